@@ -1,0 +1,6 @@
+//! The `mikado` command.
+#![warn(missing_docs)]
+
+fn main() {
+    println!("mikado");
+}

@@ -1,0 +1,123 @@
+//! The meshed network: nodes and two-node beam elements, ready for a DOF map.
+//!
+//! This is the contract between `mikado-network` (which builds it) and `mikado-rve` (which turns
+//! it into equations). Its layout is fixed; add fields only with a default.
+//!
+//! # Geometry and periodicity
+//! Node positions are reference positions inside the box `[0, lx0) × [0, ly0)` (for the unit
+//! cell, plate nodes sit exactly on `y = 0` and `y = ly0`). An element runs from node `a` to node
+//! `b`; its reference chord is
+//!
+//! ```text
+//! d0 = x_b + (shift[0] · lx0, shift[1] · ly0) − x_a  =  length · (cos angle, sin angle)
+//! ```
+//!
+//! so `shift` is the integer periodic image of `b` seen from `a`. In the deformed periodic RVE the
+//! current chord is `d0 + u_b − u_a + shift[0] · (U1, 0) + shift[1] · (U12, U2)` (thesis
+//! eq. 4.1–4.2). In the unit cell `shift[1]` is always 0.
+
+use mikado_core::{CrosslinkId, ElementId, FilamentId, NodeId, RotationId, SegmentId};
+use serde::{Deserialize, Serialize};
+
+/// What a mesh node stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NodeKind {
+    /// A crosslink between two filaments.
+    Crosslink(CrosslinkId),
+    /// A node inside a segment, added by meshing (or a kept filament end).
+    Interior,
+    /// Unit cell only: a node where a filament meets the bottom plate `y = 0` (clamped, eq. 3.4).
+    Bottom,
+    /// Unit cell only: a node where a filament meets the top plate `y = ly0` (driven, eq. 3.5).
+    Top,
+}
+
+/// How crosslinks transmit rotation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CrosslinkKind {
+    /// Shared displacement and rotation (the thesis default, §3.1).
+    #[default]
+    Rigid,
+    /// Shared displacement; each filament keeps its own rotation.
+    Hinged,
+}
+
+/// Which boundary model the mesh is built for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryModel {
+    /// Fully periodic RVE (thesis ch. 4): periodic in e1 and e2.
+    #[default]
+    Periodic,
+    /// Unit cell (thesis ch. 3): periodic in e1, filaments cut at the plates `y = 0`, `y = ly0`.
+    UnitCell,
+}
+
+/// A node of the mesh.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeshNode {
+    /// Reference position, in the box (length units of the network).
+    pub position: [f64; 2],
+    /// What the node stands for.
+    pub kind: NodeKind,
+}
+
+/// A two-node beam element.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeshElement {
+    /// Start node `a` and end node `b`.
+    pub nodes: [NodeId; 2],
+    /// The rotational DOF used at each end. With rigid crosslinks this is the node's only
+    /// rotation; with hinged crosslinks each filament through a crosslink has its own.
+    pub rotations: [RotationId; 2],
+    /// The filament the element belongs to.
+    pub filament: FilamentId,
+    /// The inter-crosslink segment the element belongs to (`None` for a kept dangling end).
+    pub segment: Option<SegmentId>,
+    /// Reference length `|d0|` (> 0).
+    pub length: f64,
+    /// Reference angle of `d0` from e1, radians in (−π, π].
+    pub angle: f64,
+    /// Integer periodic image shift of node `b` as seen from node `a`.
+    pub shift: [i32; 2],
+}
+
+/// Nodes and elements of a meshed network.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Mesh {
+    /// Reference box `[lx0, ly0]`.
+    pub box_size: [f64; 2],
+    /// The boundary model the mesh was built for.
+    pub model: BoundaryModel,
+    /// The crosslink kind the mesh was built for.
+    pub crosslinks: CrosslinkKind,
+    /// Nodes, indexed by [`NodeId`].
+    pub nodes: Vec<MeshNode>,
+    /// Elements, indexed by [`ElementId`].
+    pub elements: Vec<MeshElement>,
+    /// Number of rotational DOFs; [`RotationId`]s run over `0..n_rotations`.
+    pub n_rotations: usize,
+}
+
+impl Mesh {
+    /// The element with id `e`.
+    pub fn element(&self, e: ElementId) -> &MeshElement {
+        &self.elements[e.index()]
+    }
+
+    /// The node with id `n`.
+    pub fn node(&self, n: NodeId) -> &MeshNode {
+        &self.nodes[n.index()]
+    }
+
+    /// Reference chord `d0` of an element, from its end nodes and image shift.
+    pub fn reference_chord(&self, e: &MeshElement) -> [f64; 2] {
+        let a = self.nodes[e.nodes[0].index()].position;
+        let b = self.nodes[e.nodes[1].index()].position;
+        [
+            b[0] + f64::from(e.shift[0]) * self.box_size[0] - a[0],
+            b[1] + f64::from(e.shift[1]) * self.box_size[1] - a[1],
+        ]
+    }
+}
