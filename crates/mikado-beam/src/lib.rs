@@ -48,3 +48,10 @@ impl BeamEval {
         self.energy_stretch + self.energy_bend
     }
 }
+
+/// Corotational element (being written, issue 3): energy split, internal force and consistent
+/// tangent at the local DOFs `u` (layout in the crate docs).
+pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEval {
+    let _ = (geometry, section, u);
+    todo!("issue 3: corotational beam kernel")
+}

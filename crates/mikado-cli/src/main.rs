@@ -1,6 +1,52 @@
-//! The `mikado` command.
+//! The `mikado` command: generate networks, run scenes, and small verification tools.
+//!
+//! Each subcommand lives in its own module with a `clap` argument struct and a `run` function.
 #![warn(missing_docs)]
 
-fn main() {
-    println!("mikado");
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod cantilever;
+mod generate;
+mod principal;
+mod run;
+
+/// Mechanics of two-dimensional cross-linked semiflexible biopolymer networks.
+#[derive(Parser, Debug)]
+#[command(name = "mikado", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scene file (or the built-in example) and write curve.csv, scene.toml, network.json.
+    Run(run::Args),
+    /// Generate a periodic Mikado network and print its statistics as JSON.
+    Generate(generate::Args),
+    /// Large-deflection cantilever under a dead tip load, against which the beam is validated.
+    Cantilever(cantilever::Args),
+    /// Principal stretches and directions of the macroscopic deformation (U1, U2, U12).
+    Principal(principal::Args),
+}
+
+/// The error every subcommand returns: printed as `error: …`, exit code 1.
+pub type CliResult = Result<(), Box<dyn std::error::Error>>;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => run::run(a),
+        Command::Generate(a) => generate::run(a),
+        Command::Cantilever(a) => cantilever::run(a),
+        Command::Principal(a) => principal::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
