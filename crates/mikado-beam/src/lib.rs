@@ -298,20 +298,30 @@ pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> 
     force[2] += ma;
     force[5] += mb;
 
-    // p_a = e3 − g, p_b = e6 − g.
-    let mut pa = -g;
-    pa[2] += 1.0;
-    let mut pb = -g;
-    pb[5] += 1.0;
-
-    let br = b * r.transpose();
-    let tangent = b * b.transpose() * ka
-        + (pa * pa.transpose() * 4.0
-            + (pa * pb.transpose() + pb * pa.transpose()) * 2.0
-            + pb * pb.transpose() * 4.0)
-            * kb
-        + r * r.transpose() * (n * inv_l)
-        + (br + br.transpose()) * (msum * inv_l * inv_l);
+    // Expanding Σ c_ij p_i p_jᵀ with p_a = e₃ − g, p_b = e₆ − g, g = r/l and w = e₃ + e₆:
+    //   (EI/l0)[C on (θ_a, θ_b)] − (6EI/(l0 l))(w rᵀ + r wᵀ) + (12EI/(l0 l²)) r rᵀ,
+    // so the tangent is a few symmetric rank-one/two terms in b, r, w:
+    //   ka b bᵀ + crr r rᵀ + cbr (b rᵀ + r bᵀ) − cwr (w rᵀ + r wᵀ) + kb C.
+    let crr = (n + 12.0 * kb * inv_l) * inv_l;
+    let cbr = msum * inv_l * inv_l;
+    let cwr = 6.0 * kb * inv_l;
+    let mut tangent = Matrix6::zeros();
+    for j in 0..6 {
+        let (bj, rj) = (b[j], r[j]);
+        let wj = if j == 2 || j == 5 { 1.0 } else { 0.0 };
+        for i in j..6 {
+            let (bi, ri) = (b[i], r[i]);
+            let wi = if i == 2 || i == 5 { 1.0 } else { 0.0 };
+            let v = ka * bi * bj + crr * ri * rj + cbr * (bi * rj + ri * bj)
+                - cwr * (wi * rj + ri * wj);
+            tangent[(i, j)] = v;
+            tangent[(j, i)] = v;
+        }
+    }
+    tangent[(2, 2)] += 4.0 * kb;
+    tangent[(5, 5)] += 4.0 * kb;
+    tangent[(2, 5)] += 2.0 * kb;
+    tangent[(5, 2)] += 2.0 * kb;
 
     BeamEval {
         energy_stretch: en.stretch,

@@ -1,0 +1,26 @@
+//! Cost of one element evaluation (ns per call): the full kernel (energy, force, tangent), the
+//! energy-only path used by line searches, and the thesis's rotated linear stiffness.
+//!
+//! `cargo bench -p mikado-beam --bench kernel`
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use mikado_beam::{corotational, energy, linear_rotated, BeamGeometry, Vector6};
+use mikado_core::Section;
+
+fn kernel(c: &mut Criterion) {
+    let g = BeamGeometry::new(0.1, 0.7).unwrap();
+    let s = Section::new(1.0, 1e-6).unwrap();
+    // A large-rotation state: chord turned by 1 rad, slightly stretched and bent.
+    let u = Vector6::new(0.01, -0.02, 1.1, -0.05, 0.04, 0.9);
+    c.bench_function("corotational (energy, force, tangent)", |b| {
+        b.iter(|| corotational(black_box(&g), black_box(&s), black_box(&u)))
+    });
+    c.bench_function("energy only", |b| {
+        b.iter(|| energy(black_box(&g), black_box(&s), black_box(&u)))
+    });
+    c.bench_function("linear_rotated (thesis stiffness)", |b| {
+        b.iter(|| linear_rotated(black_box(&g), black_box(&s), black_box(&u)))
+    });
+}
+
+criterion_group!(benches, kernel);
+criterion_main!(benches);
