@@ -2,6 +2,9 @@
 //! energy-only path used by line searches, and the thesis's rotated linear stiffness.
 //!
 //! `cargo bench -p mikado-beam --bench kernel`
+// `criterion_group!` generates an undocumented `pub fn benches`.
+#![allow(missing_docs)]
+
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use mikado_beam::{corotational, energy, linear_rotated, BeamGeometry, Vector6};
 use mikado_core::Section;
