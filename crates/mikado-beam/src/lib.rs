@@ -39,12 +39,20 @@
 //! rotations are `φ_a = θ_a − ψ`, `φ_b = θ_b − ψ`.
 //!
 //! # Energy
-//! * Stretching: `E_s = EA/(2 l0) (l − l0)²`, i.e. `l0 · EA ε²/2` with the engineering (Biot)
-//!   strain of the chord `ε = (l − l0)/l0`; the axial force is `N = EA ε` (tension positive).
-//!   This is eq. 3.11's `σ1 = (EA/l) ε1` with `ε1 = l − l0` measured on the rotated chord.
+//! * Stretching: `E_s = l0 · EA ε²/2`, with the axial force `N = EA ε` (tension positive) and
+//!   the axial strain (see [`AxialStrain`]; the default is the first)
+//!   `ε = (l − l0)/l0 + (2φ_a² − φ_a φ_b + 2φ_b²)/30`: the engineering (Biot) strain of the chord
+//!   plus the *bowing* term, the element mean of `½ w'²` for the cubic local deflection `w` with
+//!   end slopes φ_a, φ_b (Crisfield's "shallow-arch" local strain). Without the bowing term
+//!   (`AxialStrain::Chord`, `E_s = EA/(2 l0)(l − l0)²`) a bent inextensible element would see its
+//!   chord shorten and carry a spurious compression, and its geometric stiffness would be the
+//!   string term `N/l` alone: buckling loads come out 5% (pinned) and 22% (clamped) high with 4
+//!   elements, against 0.05% and 0.75% with the bowing term, which reproduces the consistent
+//!   geometric stiffness of the cubic element. Both measures agree to first order, so the linear
+//!   limit (eq. 3.11's `σ1 = (EA/l) ε1`) is the same.
 //! * Bending: `E_b = (EI/l0)(2φ_a² + 2φ_a φ_b + 2φ_b²)`, the cubic Hermite element: eq. 3.11's
 //!   `½ [ε2 ε3] (E/l³)[[12I, 6I], [6I, 4I]] [ε2 ε3]ᵀ` with `ε2 = l0 φ_a`,
-//!   `ε3 = l0 (φ_b − φ_a)`. The end moments are `M_a = ∂E_b/∂φ_a = (EI/l0)(4φ_a + 2φ_b)` and
+//!   `ε3 = l0 (φ_b − φ_a)`. The bending moments are `M_a = ∂E_b/∂φ_a = (EI/l0)(4φ_a + 2φ_b)` and
 //!   `M_b = (EI/l0)(2φ_a + 4φ_b)` (counter-clockwise positive, acting on the element).
 //!
 //! # Example
@@ -54,12 +62,14 @@
 //!
 //! let geometry = BeamGeometry { length: 1.0, angle: 0.0 };
 //! let section = Section::new(1.0, 1e-4).unwrap();
-//! // Bend node b by a small rotation: only bending energy, force = the end moments.
+//! // Bend node b by a small rotation φ_b = 1e-3: bending energy 2 (EI/l0) φ_b², end moments
+//! // M_b = 4 (EI/l0) φ_b and M_a = 2 (EI/l0) φ_b; the stretching energy is of order φ⁴.
 //! let u = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1e-3);
 //! let eval = corotational(&geometry, &section, &u);
-//! assert_eq!(eval.energy_stretch, 0.0);
 //! assert!((eval.energy_bend - 2e-4 * 1e-6).abs() < 1e-18);
-//! assert!((eval.force[5] - 4e-4 * 1e-3).abs() < 1e-15);
+//! assert!(eval.energy_stretch < 1e-14);
+//! assert!((eval.force[5] - 4e-4 * 1e-3).abs() < 1e-10);
+//! assert!((eval.force[2] - 2e-4 * 1e-3).abs() < 1e-10);
 //! ```
 #![warn(missing_docs)]
 
@@ -174,7 +184,7 @@ impl BeamEval {
 /// Strain energy of one element, split into its two parts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BeamEnergy {
-    /// Stretching part `EA/(2 l0)(l − l0)²`.
+    /// Stretching part `l0 EA ε²/2` (ε of the chosen [`AxialStrain`]).
     pub stretch: f64,
     /// Bending part `(EI/l0)(2φ_a² + 2φ_a φ_b + 2φ_b²)`.
     pub bend: f64,
@@ -187,6 +197,33 @@ impl BeamEnergy {
     }
 }
 
+/// The axial strain measure of the element (see the crate docs, "Energy").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum AxialStrain {
+    /// `ε = (l − l0)/l0 + (2φ_a² − φ_a φ_b + 2φ_b²)/30`: the chord strain plus the bowing term
+    /// (the mean of `½ w'²` over the cubic local deflection). The default: its geometric
+    /// stiffness is the consistent one of the cubic element, so buckling loads and post-buckling
+    /// paths are accurate with few elements, and a bent inextensible element carries no spurious
+    /// axial force.
+    #[default]
+    ChordWithBowing,
+    /// `ε = (l − l0)/l0`, the strain of the chord alone, so `E_s = EA/(2 l0)(l − l0)²`. Its
+    /// geometric stiffness is the string term `N/l` only, which overestimates buckling loads
+    /// (5% for a pinned column with 4 elements, 22% for a clamped one). Kept for comparison.
+    Chord,
+}
+
+impl AxialStrain {
+    #[inline]
+    fn bowing(self) -> f64 {
+        match self {
+            AxialStrain::ChordWithBowing => 1.0,
+            AxialStrain::Chord => 0.0,
+        }
+    }
+}
+
 /// Local (corotated) quantities of one element, for post-processing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BeamLocal {
@@ -196,7 +233,7 @@ pub struct BeamLocal {
     pub angle: f64,
     /// Chord rotation ψ from the reference chord, radians, on the branch nearest `(θ_a+θ_b)/2`.
     pub chord_rotation: f64,
-    /// Engineering axial strain `ε = (l − l0)/l0`.
+    /// Axial strain ε of the chosen [`AxialStrain`] measure.
     pub strain: f64,
     /// Axial force `N = EA ε`, tension positive.
     pub axial_force: f64,
@@ -204,11 +241,11 @@ pub struct BeamLocal {
     pub phi_a: f64,
     /// Local rotation of end `b` from the chord, `φ_b = θ_b − ψ`.
     pub phi_b: f64,
-    /// End moment `M_a = (EI/l0)(4φ_a + 2φ_b)`, counter-clockwise positive, exerted on the
-    /// element at `a` by the node.
+    /// Bending moment at end `a`, `M_a = (EI/l0)(4φ_a + 2φ_b)`, counter-clockwise positive,
+    /// exerted on the element at `a` by the node (the `∂E_b/∂φ_a` of the bending energy alone).
     pub moment_a: f64,
-    /// End moment `M_b = (EI/l0)(2φ_a + 4φ_b)`, counter-clockwise positive, exerted on the
-    /// element at `b` by the node.
+    /// Bending moment at end `b`, `M_b = (EI/l0)(2φ_a + 4φ_b)`, counter-clockwise positive,
+    /// exerted on the element at `b` by the node.
     pub moment_b: f64,
 }
 
@@ -251,78 +288,117 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
 }
 
 #[inline]
-fn energy_from_frame(geometry: &BeamGeometry, section: &Section, f: &Frame) -> BeamEnergy {
+fn strain_of(geometry: &BeamGeometry, f: &Frame, measure: AxialStrain) -> f64 {
+    let (a, b) = (f.phi_a, f.phi_b);
+    (f.l - geometry.length) / geometry.length
+        + measure.bowing() * (2.0 * a * a - a * b + 2.0 * b * b) / 30.0
+}
+
+#[inline]
+fn energy_from_frame(
+    geometry: &BeamGeometry,
+    section: &Section,
+    f: &Frame,
+    measure: AxialStrain,
+) -> BeamEnergy {
     let l0 = geometry.length;
-    let dl = f.l - l0;
+    let eps = strain_of(geometry, f, measure);
     BeamEnergy {
-        stretch: 0.5 * section.ea / l0 * dl * dl,
+        stretch: 0.5 * section.ea * l0 * eps * eps,
         bend: section.ei / l0 * 2.0 * (f.phi_a * f.phi_a + f.phi_a * f.phi_b + f.phi_b * f.phi_b),
     }
 }
 
-/// Corotational element: energy split, internal force `∂E/∂u` and consistent tangent `∂²E/∂u²`
-/// at the local DOFs `u` (layout and formulas in the crate docs).
-///
-/// With `e = d/l` the unit chord and `z = (−e_y, e_x)` its normal, let
-/// `b = [−e, 0, e, 0] = ∂l/∂u` and `r = [−z, 0, z, 0]`, so `∂ψ/∂u = r/l`,
-/// `∂²l/∂u² = r rᵀ/l` and `∂²ψ/∂u² = −(b rᵀ + r bᵀ)/l²`. Then
-///
-/// * force `= N b + M_a e₃ + M_b e₆ − (M_a + M_b) r/l`,
-/// * tangent `= (EA/l0) b bᵀ + (EI/l0) Σ_ij c_ij p_i p_jᵀ + (N/l) r rᵀ
-///   + ((M_a + M_b)/l²)(b rᵀ + r bᵀ)`,
-///
-/// with `p_a = e₃ − r/l`, `p_b = e₆ − r/l`, `c = [[4, 2], [2, 4]]`. The first two terms are the
-/// material part, the last two the geometric part.
+/// Corotational element with the default strain measure ([`AxialStrain::ChordWithBowing`]):
+/// energy split, internal force `∂E/∂u` and consistent tangent `∂²E/∂u²` at the local DOFs `u`
+/// (layout and formulas in the crate docs; derivation in [`corotational_with`]).
 ///
 /// The inputs are not validated here (this is the hot kernel): a collapsed chord (`l = 0`) gives
 /// non-finite force and tangent. Use [`try_corotational`] at a boundary where the input is not
 /// already known to be good.
+#[inline]
 pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEval {
+    corotational_with(geometry, section, u, AxialStrain::default())
+}
+
+/// Corotational element with a chosen axial strain measure.
+///
+/// With `e = d/l` the unit chord and `z = (−e_y, e_x)` its normal, let
+/// `b = [−e, 0, e, 0] = ∂l/∂u` and `r = [−z, 0, z, 0]`, so `∂ψ/∂u = g = r/l`,
+/// `∂²l/∂u² = r rᵀ/l` and `∂²ψ/∂u² = −(b rᵀ + r bᵀ)/l²`; `∂φ_a/∂u = p_a = e₃ − g`,
+/// `∂φ_b/∂u = p_b = e₆ − g`. With the bowing factor `β = (2φ_a² − φ_aφ_b + 2φ_b²)/30` (zero for
+/// [`AxialStrain::Chord`]), `ε = (l − l0)/l0 + β`, `N = EA ε`, and the *effective* end moments
+/// `M̃_a = M_a + N l0 ∂β/∂φ_a`, `M̃_b = M_b + N l0 ∂β/∂φ_b`:
+///
+/// * force `= N b + M̃_a e₃ + M̃_b e₆ − (M̃_a + M̃_b) g`,
+/// * tangent `= EA l0 q qᵀ + Σ_ij c̃_ij p_i p_jᵀ + (N/l) r rᵀ + ((M̃_a + M̃_b)/l²)(b rᵀ + r bᵀ)`,
+///
+/// where `q = ∂ε/∂u = b/l0 + (∂β/∂φ_a) p_a + (∂β/∂φ_b) p_b` and
+/// `c̃ = (EI/l0)[[4, 2], [2, 4]] + (N l0/30)[[4, −1], [−1, 4]]`. The first two terms with `N = 0`
+/// are the material part, the rest the geometric part.
+pub fn corotational_with(
+    geometry: &BeamGeometry,
+    section: &Section,
+    u: &Vector6,
+    measure: AxialStrain,
+) -> BeamEval {
     let l0 = geometry.length;
     let f = frame(geometry, u);
-    let en = energy_from_frame(geometry, section, &f);
+    let bow = measure.bowing();
+    let (pa_, pb_) = (f.phi_a, f.phi_b);
+    let eps = strain_of(geometry, &f, measure);
     let kb = section.ei / l0;
-    let ka = section.ea / l0;
-    let n = ka * (f.l - l0);
-    let ma = kb * (4.0 * f.phi_a + 2.0 * f.phi_b);
-    let mb = kb * (2.0 * f.phi_a + 4.0 * f.phi_b);
+    let n = section.ea * eps;
+    let nl0 = n * l0;
+    // ∂β/∂φ.
+    let dba = bow * (4.0 * pa_ - pb_) / 30.0;
+    let dbb = bow * (4.0 * pb_ - pa_) / 30.0;
+    let ma = kb * (4.0 * pa_ + 2.0 * pb_) + nl0 * dba;
+    let mb = kb * (2.0 * pa_ + 4.0 * pb_) + nl0 * dbb;
     let inv_l = 1.0 / f.l;
     let (ex, ey) = (f.dx * inv_l, f.dy * inv_l);
-    // z = (−ey, ex).
     let b = Vector6::new(-ex, -ey, 0.0, ex, ey, 0.0);
     let r = Vector6::new(ey, -ex, 0.0, -ey, ex, 0.0);
-    let g = r * inv_l; // ∂ψ/∂u
     let msum = ma + mb;
 
-    let mut force = b * n - g * msum;
+    let mut force = b * n - r * (msum * inv_l);
     force[2] += ma;
     force[5] += mb;
 
-    // Expanding Σ c_ij p_i p_jᵀ with p_a = e₃ − g, p_b = e₆ − g, g = r/l and w = e₃ + e₆:
-    //   (EI/l0)[C on (θ_a, θ_b)] − (6EI/(l0 l))(w rᵀ + r wᵀ) + (12EI/(l0 l²)) r rᵀ,
-    // so the tangent is a few symmetric rank-one/two terms in b, r, w:
-    //   ka b bᵀ + crr r rᵀ + cbr (b rᵀ + r bᵀ) − cwr (w rᵀ + r wᵀ) + kb C.
-    let crr = (n + 12.0 * kb * inv_l) * inv_l;
+    // q = ∂ε/∂u.
+    let mut q = b / l0 - r * ((dba + dbb) * inv_l);
+    q[2] += dba;
+    q[5] += dbb;
+
+    // c̃ and its row sums; expanding Σ c̃_ij (e_i − g)(e_j − g)ᵀ with w = s_a e₃ + s_b e₆:
+    //   c̃ on (θ_a, θ_b) − (w gᵀ + g wᵀ) + S g gᵀ,   S = Σ_ij c̃_ij.
+    let cg = bow * nl0 / 30.0;
+    let caa = 4.0 * kb + 4.0 * cg;
+    let cab = 2.0 * kb - cg;
+    let cbb = caa;
+    let (sa, sb) = (caa + cab, cab + cbb);
+    let ssum = sa + sb;
+    let w = Vector6::new(0.0, 0.0, sa, 0.0, 0.0, sb);
+    let ka = section.ea * l0;
+    let crr = (n + ssum * inv_l) * inv_l;
     let cbr = msum * inv_l * inv_l;
-    let cwr = 6.0 * kb * inv_l;
     let mut tangent = Matrix6::zeros();
     for j in 0..6 {
-        let (bj, rj) = (b[j], r[j]);
-        let wj = if j == 2 || j == 5 { 1.0 } else { 0.0 };
+        let (bj, rj, qj, wj) = (b[j], r[j], q[j], w[j]);
         for i in j..6 {
-            let (bi, ri) = (b[i], r[i]);
-            let wi = if i == 2 || i == 5 { 1.0 } else { 0.0 };
-            let v = ka * bi * bj + crr * ri * rj + cbr * (bi * rj + ri * bj)
-                - cwr * (wi * rj + ri * wj);
+            let (bi, ri, qi, wi) = (b[i], r[i], q[i], w[i]);
+            let v = ka * qi * qj + crr * ri * rj + cbr * (bi * rj + ri * bj)
+                - inv_l * (wi * rj + ri * wj);
             tangent[(i, j)] = v;
             tangent[(j, i)] = v;
         }
     }
-    tangent[(2, 2)] += 4.0 * kb;
-    tangent[(5, 5)] += 4.0 * kb;
-    tangent[(2, 5)] += 2.0 * kb;
-    tangent[(5, 2)] += 2.0 * kb;
+    tangent[(2, 2)] += caa;
+    tangent[(5, 5)] += cbb;
+    tangent[(2, 5)] += cab;
+    tangent[(5, 2)] += cab;
 
+    let en = energy_from_frame(geometry, section, &f, measure);
     BeamEval {
         energy_stretch: en.stretch,
         energy_bend: en.bend,
@@ -361,16 +437,36 @@ fn check(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> Result<(), 
 /// Strain energy only (for line searches): the same value as [`corotational`]`(..).energy()`,
 /// at a fraction of the cost. Finite for any finite input, including a collapsed chord.
 pub fn energy(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEnergy {
-    energy_from_frame(geometry, section, &frame(geometry, u))
+    energy_with(geometry, section, u, AxialStrain::default())
+}
+
+/// [`energy`] with a chosen axial strain measure (matches [`corotational_with`]).
+pub fn energy_with(
+    geometry: &BeamGeometry,
+    section: &Section,
+    u: &Vector6,
+    measure: AxialStrain,
+) -> BeamEnergy {
+    energy_from_frame(geometry, section, &frame(geometry, u), measure)
 }
 
 /// Local quantities (length, strain, axial force, chord rotation, end rotations and moments) for
 /// post-processing. Conventions in [`BeamLocal`].
 pub fn local_state(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamLocal {
+    local_state_with(geometry, section, u, AxialStrain::default())
+}
+
+/// [`local_state`] with a chosen axial strain measure (matches [`corotational_with`]).
+pub fn local_state_with(
+    geometry: &BeamGeometry,
+    section: &Section,
+    u: &Vector6,
+    measure: AxialStrain,
+) -> BeamLocal {
     let l0 = geometry.length;
     let f = frame(geometry, u);
     let kb = section.ei / l0;
-    let strain = (f.l - l0) / l0;
+    let strain = strain_of(geometry, &f, measure);
     BeamLocal {
         length: f.l,
         angle: geometry.angle + f.psi,
@@ -422,6 +518,50 @@ mod tests {
         let g = BeamGeometry::from_points([1.0, 1.0], [0.0, 0.0]).unwrap();
         assert!((g.length - 2f64.sqrt()).abs() < 1e-15);
         assert!((g.angle + 0.75 * PI).abs() < 1e-15);
+    }
+
+    #[test]
+    fn defaults_use_the_bowing_measure() {
+        let g = BeamGeometry::new(0.7, -2.0).unwrap();
+        let s = Section::new(3.0, 0.2).unwrap();
+        let u = Vector6::new(0.1, -0.2, 0.9, 0.05, 0.3, 1.4);
+        let m = AxialStrain::ChordWithBowing;
+        assert_eq!(corotational(&g, &s, &u), corotational_with(&g, &s, &u, m));
+        assert_eq!(energy(&g, &s, &u), energy_with(&g, &s, &u, m));
+        assert_eq!(local_state(&g, &s, &u), local_state_with(&g, &s, &u, m));
+        assert_ne!(
+            energy(&g, &s, &u),
+            energy_with(&g, &s, &u, AxialStrain::Chord)
+        );
+    }
+
+    #[test]
+    fn an_inextensible_arc_has_no_axial_strain_with_bowing() {
+        // Nodes on a circular arc of length l0 and curvature κ, end slopes ∓κ l0/2 from the
+        // chord: the arc is not stretched. The chord strain alone is −(κ l0)²/24 + O((κ l0)⁴);
+        // with the bowing term the strain is O((κ l0)⁴) (the next term of the chord series is
+        // (κ l0)⁴/1920).
+        let g = BeamGeometry::new(1.0, 0.3).unwrap();
+        let s = Section::new(1.0, 1.0).unwrap();
+        for kl in [0.05_f64, 0.1, 0.2] {
+            let chord = 2.0 / kl * (kl / 2.0).sin();
+            let (sn, cs) = g.angle.sin_cos();
+            let u = Vector6::new(
+                0.0,
+                0.0,
+                -kl / 2.0,
+                (chord - 1.0) * cs,
+                (chord - 1.0) * sn,
+                kl / 2.0,
+            );
+            let with = local_state(&g, &s, &u).strain;
+            let without = local_state_with(&g, &s, &u, AxialStrain::Chord).strain;
+            assert!(
+                (without + kl * kl / 24.0).abs() < kl.powi(4) / 1000.0,
+                "{without}"
+            );
+            assert!(with.abs() < kl.powi(4) / 1000.0, "{with}");
+        }
     }
 
     #[test]

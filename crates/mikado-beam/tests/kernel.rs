@@ -8,8 +8,8 @@
 //! reference angles in (−π, π] that include angles at ±π exactly.
 
 use mikado_beam::{
-    corotational, energy, linear_force_increment, linear_rotated, local_state, BeamGeometry,
-    Matrix6, Vector6,
+    corotational, corotational_with, energy_with, linear_force_increment, linear_rotated,
+    local_state_with, AxialStrain, BeamGeometry, Matrix6, Vector6,
 };
 use mikado_core::Section;
 use nalgebra::{Matrix3, SMatrix};
@@ -22,6 +22,7 @@ struct Case {
     g: BeamGeometry,
     s: Section,
     u: Vector6,
+    m: AxialStrain,
 }
 
 fn angle() -> impl Strategy<Value = f64> {
@@ -44,6 +45,7 @@ prop_compose! {
         phi_b in -2.5f64..2.5,
         tx in -2.0f64..2.0,
         ty in -2.0f64..2.0,
+        bowing in any::<bool>(),
     ) -> Case {
         let g = BeamGeometry::new(l0, alpha0).unwrap();
         let s = Section::new(1.0, ei).unwrap();
@@ -57,12 +59,17 @@ prop_compose! {
             ty + d[1] - d0[1],
             psi + phi_b,
         );
-        Case { g, s, u }
+        let m = if bowing { AxialStrain::ChordWithBowing } else { AxialStrain::Chord };
+        Case { g, s, u, m }
     }
 }
 
 fn energy_total(c: &Case, u: &Vector6) -> f64 {
-    energy(&c.g, &c.s, u).total()
+    energy_with(&c.g, &c.s, u, c.m).total()
+}
+
+fn eval(c: &Case, u: &Vector6) -> mikado_beam::BeamEval {
+    corotational_with(&c.g, &c.s, u, c.m)
 }
 
 /// Central-difference step. The error of a central difference is `h²/6 · |third derivative|`
@@ -79,7 +86,7 @@ proptest! {
 
     #[test]
     fn force_is_the_gradient_of_the_energy(c in case()) {
-        let ev = corotational(&c.g, &c.s, &c.u);
+        let ev = eval(&c, &c.u);
         let scale = ev.force.amax().max(1.0);
         for i in 0..6 {
             let mut up = c.u;
@@ -94,14 +101,14 @@ proptest! {
 
     #[test]
     fn tangent_is_the_jacobian_of_the_force(c in case()) {
-        let ev = corotational(&c.g, &c.s, &c.u);
+        let ev = eval(&c, &c.u);
         let scale = ev.tangent.amax().max(1.0);
         for j in 0..6 {
             let mut up = c.u;
             up[j] += H;
             let mut um = c.u;
             um[j] -= H;
-            let fd = (corotational(&c.g, &c.s, &up).force - corotational(&c.g, &c.s, &um).force)
+            let fd = (eval(&c, &up).force - eval(&c, &um).force)
                 / (2.0 * H);
             for i in 0..6 {
                 prop_assert!((fd[i] - ev.tangent[(i, j)]).abs() <= TOL * scale,
@@ -112,21 +119,21 @@ proptest! {
 
     #[test]
     fn tangent_is_symmetric(c in case()) {
-        let k = corotational(&c.g, &c.s, &c.u).tangent;
+        let k = eval(&c, &c.u).tangent;
         // Built from symmetric outer products: symmetric up to round-off of one addition.
         prop_assert!((k - k.transpose()).amax() <= 1e-14 * k.amax());
     }
 
     #[test]
     fn energy_parts_add_up_and_match_the_energy_only_path(c in case()) {
-        let ev = corotational(&c.g, &c.s, &c.u);
-        let en = energy(&c.g, &c.s, &c.u);
+        let ev = eval(&c, &c.u);
+        let en = energy_with(&c.g, &c.s, &c.u, c.m);
         // Same arithmetic on both paths: bit-identical.
         prop_assert_eq!(ev.energy_stretch, en.stretch);
         prop_assert_eq!(ev.energy_bend, en.bend);
         prop_assert_eq!(ev.energy(), en.stretch + en.bend);
         // Each part against its formula from the local quantities.
-        let loc = local_state(&c.g, &c.s, &c.u);
+        let loc = local_state_with(&c.g, &c.s, &c.u, c.m);
         let l0 = c.g.length;
         let es = 0.5 * c.s.ea * l0 * loc.strain * loc.strain;
         let eb = 0.5 * (loc.moment_a * loc.phi_a + loc.moment_b * loc.phi_b);
@@ -153,9 +160,9 @@ proptest! {
     fn rigid_motion_of_a_deformed_state_is_objective(
         c in case(), omega in -3.0 * PI..3.0 * PI, tx in -5.0f64..5.0, ty in -5.0f64..5.0,
     ) {
-        let ev = corotational(&c.g, &c.s, &c.u);
+        let ev = eval(&c, &c.u);
         let moved = rigid(&c.g, &c.u, omega, [tx, ty]);
-        let ev2 = corotational(&c.g, &c.s, &moved);
+        let ev2 = eval(&c, &moved);
         // Energy unchanged; force rotated with the body (moments unchanged).
         let scale = 1e-11 * (1.0 + ev.energy());
         prop_assert!((ev.energy() - ev2.energy()).abs() <= scale);
@@ -170,7 +177,7 @@ proptest! {
     fn internal_force_is_self_equilibrated(c in case()) {
         // Σ fx = Σ fy = 0 and Σ moments about a = 0 (eq. 3.6): the force is orthogonal to the
         // infinitesimal rigid motions of the current configuration.
-        let f = corotational(&c.g, &c.s, &c.u).force;
+        let f = eval(&c, &c.u).force;
         let scale = 1e-12 * f.amax().max(1.0);
         let d = [c.g.length * c.g.angle.cos() + c.u[3] - c.u[0],
                  c.g.length * c.g.angle.sin() + c.u[4] - c.u[1]];
