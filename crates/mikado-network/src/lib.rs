@@ -1,9 +1,399 @@
 //! Periodic Mikado networks: generation, crosslinking, pruning, meshing and JSON I/O
 //! (thesis §3.1).
 //!
-//! (Being written: see issue 2.) The [`mesh`] module holds the fixed contract with `mikado-rve`.
+//! A *Mikado network* is `N` filaments of length `L` dropped with uniformly random centres and
+//! orientations into a periodic box `lx × ly`; every crossing of two filaments, also through the
+//! periodic images, is a crosslink. The density is `ρ̄ = N L² / (lx ly)` (the thesis's line
+//! density `ρ = N L / (lx ly)` of eq. 3.1 made dimensionless with `L`), and the expected number of
+//! crossings per filament is `2 (N − 1) L² / (π lx ly)`.
+//!
+//! The pipeline:
+//! 1. [`Network::generate`] (random, from [`GeneratorOptions`] with an explicit seed and the
+//!    portable `ChaCha8Rng`) or [`Network::from_filaments`] / [`NetworkBuilder`] /
+//!    [`FilamentList`] (filaments given by a host code or another program);
+//! 2. the crossing search ([`crossing`]): a uniform cell grid, O(N ρ̄), exact f64 segment
+//!    intersection, a documented [`DegeneracyPolicy`];
+//! 3. topology: [`Segment`]s between consecutive crosslinks, dangling ends;
+//! 4. [`Network::prune`]: dangling ends, parts hanging on a single node, clusters that cannot
+//!    carry load ([`topology`] documents the rules), with a [`PruningReport`] per step;
+//! 5. [`Network::mesh`] into the [`Mesh`] consumed by `mikado-rve`.
+//!
+//! ```
+//! use mikado_network::{GeneratorOptions, FilamentCount, MeshOptions, Network, BoundaryModel};
+//! let mut net = Network::generate(&GeneratorOptions {
+//!     box_size: [3.0, 3.0],
+//!     count: FilamentCount::Density(13.0),
+//!     seed: 7,
+//!     ..Default::default()
+//! })?;
+//! net.prune(BoundaryModel::Periodic);
+//! let mesh = net.mesh(&MeshOptions::default())?;
+//! for e in &mesh.elements {
+//!     let d = mesh.reference_chord(e);
+//!     assert!((d[0].hypot(d[1]) - e.length).abs() < 1e-12);
+//! }
+//! # Ok::<(), mikado_network::NetworkError>(())
+//! ```
 #![warn(missing_docs)]
 
+pub mod crossing;
+mod error;
+mod filament;
 pub mod mesh;
+mod meshing;
+mod options;
+mod stats;
+pub mod topology;
 
+pub use error::NetworkError;
+pub use filament::{Filament, FilamentList, FilamentSpec};
 pub use mesh::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, NodeKind};
+pub use options::{
+    CoincidencePolicy, DegeneracyPolicy, FilamentCount, GeneratorOptions, MeshOptions,
+    ParallelPolicy, MAX_FILAMENTS,
+};
+pub use stats::{NetworkStats, Spanning};
+pub use topology::{Endpoint, Piece, PruneStep, PruneStepReport, Pruning, PruningReport, Segment};
+
+use filament::wrap2;
+use mikado_core::{CrosslinkId, FilamentId};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// One filament passing through a crosslink.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrosslinkMember {
+    /// The filament.
+    pub filament: FilamentId,
+    /// Arc length of the crosslink along it, in `[0, L]`.
+    pub arc: f64,
+}
+
+/// A crosslink: a point shared by two (rarely, after merging, more) filaments.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Crosslink {
+    /// Position, wrapped into the box `[0, lx) × [0, ly)`.
+    pub position: [f64; 2],
+    /// The filaments through it, sorted by id, each once.
+    pub members: Vec<CrosslinkMember>,
+}
+
+/// A generated or imported network: filaments, crosslinks, segments, and (after
+/// [`Network::prune`]) the pruning record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Network {
+    /// Box `[lx, ly]`.
+    pub box_size: [f64; 2],
+    /// The filaments, indexed by [`FilamentId`].
+    pub filaments: Vec<Filament>,
+    /// The crosslinks, indexed by [`CrosslinkId`].
+    pub crosslinks: Vec<Crosslink>,
+    /// Segments between consecutive crosslinks, indexed by [`mikado_core::SegmentId`], ordered
+    /// by filament then arc length.
+    pub segments: Vec<Segment>,
+    /// The degeneracy policy the crosslinks were built with.
+    pub degeneracy: DegeneracyPolicy,
+    /// The generator options, for a generated network.
+    #[serde(default)]
+    pub generator: Option<GeneratorOptions>,
+    /// The pruning record, once pruned.
+    #[serde(default)]
+    pub pruning: Option<Pruning>,
+}
+
+/// A whole network with (optionally) its mesh, as written by `mikado generate --out`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NetworkDocument {
+    /// The network.
+    pub network: Network,
+    /// A mesh of it.
+    #[serde(default)]
+    pub mesh: Option<Mesh>,
+}
+
+/// Draws one standard normal variate (Box–Muller; portable: only `ln`, `sqrt`, `cos`).
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl Network {
+    /// Generates a random network (thesis §3.1).
+    ///
+    /// Random draws, in this order, from `ChaCha8Rng::seed_from_u64(seed)`: per filament the
+    /// centre x, centre y (uniform in the box), the angle (uniform in `[0, π)`), then, for
+    /// undulated filaments, `chain_pieces − 1` normal angle increments (two uniforms each).
+    pub fn generate(opts: &GeneratorOptions) -> Result<Network, NetworkError> {
+        let n = opts.validate()?;
+        let [lx, ly] = opts.box_size;
+        let l = opts.length;
+        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        let undulated = opts.is_undulated();
+        let mut filaments = Vec::with_capacity(n);
+        let mut angles = Vec::new();
+        for _ in 0..n {
+            let x: f64 = rng.random::<f64>() * lx;
+            let y: f64 = rng.random::<f64>() * ly;
+            let theta: f64 = rng.random::<f64>() * std::f64::consts::PI;
+            let c = wrap2([x, y], opts.box_size);
+            if undulated {
+                let lp = opts.persistence_length.expect("undulated");
+                let m = opts.chain_pieces;
+                let sigma = (l / m as f64 / lp).sqrt();
+                angles.clear();
+                let mut a = 0.0;
+                angles.push(a);
+                for _ in 1..m {
+                    a += sigma * normal(&mut rng);
+                    angles.push(a);
+                }
+                filaments.push(Filament::chain(c, theta, l, &angles));
+            } else {
+                filaments.push(Filament::straight(c, theta, l));
+            }
+        }
+        let mut net = Self::assemble(opts.box_size, filaments, opts.degeneracy)?;
+        net.generator = Some(opts.clone());
+        Ok(net)
+    }
+
+    /// A network from filaments given in code (the same path as a [`FilamentList`] import),
+    /// with the default degeneracy policy and `L ≤ min(lx, ly)/2` enforced.
+    pub fn from_filaments(
+        box_size: [f64; 2],
+        filaments: Vec<FilamentSpec>,
+    ) -> Result<Network, NetworkError> {
+        NetworkBuilder::new(box_size).filaments(filaments).build()
+    }
+
+    /// A network from a plain [`FilamentList`].
+    pub fn from_filament_list(list: &FilamentList) -> Result<Network, NetworkError> {
+        Self::from_filaments(list.box_size, list.filaments.clone())
+    }
+
+    /// The plain filament list of this network.
+    pub fn filament_list(&self) -> FilamentList {
+        FilamentList {
+            box_size: self.box_size,
+            filaments: self
+                .filaments
+                .iter()
+                .map(FilamentSpec::from_filament)
+                .collect(),
+        }
+    }
+
+    fn assemble(
+        box_size: [f64; 2],
+        filaments: Vec<Filament>,
+        degeneracy: DegeneracyPolicy,
+    ) -> Result<Network, NetworkError> {
+        let raw = crossing::find_crossings(box_size, &filaments, &degeneracy)?;
+        let crosslinks = crossing::crosslinks_from_crossings(&raw, &filaments, &degeneracy);
+        let segments = topology::segments(box_size, &filaments, &crosslinks);
+        Ok(Network {
+            box_size,
+            filaments,
+            crosslinks,
+            segments,
+            degeneracy,
+            generator: None,
+            pruning: None,
+        })
+    }
+
+    /// The crosslinks on filament `f`, as `(arc, crosslink)` sorted by arc length.
+    pub fn crosslinks_on(&self, f: FilamentId) -> Vec<(f64, CrosslinkId)> {
+        topology::stations(&self.crosslinks, self.filaments.len())
+            .swap_remove(f.index())
+            .into_iter()
+            .collect()
+    }
+
+    /// Prunes the network for `model` and returns the report of this pass.
+    ///
+    /// Pruning again for the same model continues from the kept part (and, because pruning is
+    /// idempotent, removes nothing more); pruning for another model starts afresh from the whole
+    /// network. The removed pieces stay in [`Pruning::pieces`] with the step that removed them.
+    pub fn prune(&mut self, model: BoundaryModel) -> &PruningReport {
+        let mut record = match self.pruning.take() {
+            Some(p) if p.model == model => p,
+            _ => Pruning::new(self, model),
+        };
+        record.run(self);
+        let record = self.pruning.insert(record);
+        record.reports.last().expect("run() pushes a report")
+    }
+
+    /// Meshes the network into beam elements (see [`MeshOptions`] for element sizes).
+    ///
+    /// If the network was pruned, only the kept pieces are meshed and `opts.model` must equal the
+    /// pruning model; otherwise every piece, dangling ends included, is meshed.
+    pub fn mesh(&self, opts: &MeshOptions) -> Result<Mesh, NetworkError> {
+        meshing::mesh(self, opts)
+    }
+
+    /// Statistics of the network (see [`NetworkStats`]).
+    pub fn stats(&self) -> NetworkStats {
+        stats::stats(self)
+    }
+
+    /// The whole network as compact JSON (round-trip exact).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a network always serialises")
+    }
+
+    /// A network from JSON written by [`Network::to_json`]; checks the box, filaments and
+    /// crosslink references.
+    pub fn from_json(text: &str) -> Result<Network, NetworkError> {
+        let net: Network = serde_json::from_str(text).map_err(|e| NetworkError::Json {
+            message: e.to_string(),
+        })?;
+        net.check()?;
+        Ok(net)
+    }
+
+    /// Checks the invariants an imported network must satisfy.
+    pub fn check(&self) -> Result<(), NetworkError> {
+        error::positive("box_size[0]", self.box_size[0])?;
+        error::positive("box_size[1]", self.box_size[1])?;
+        self.degeneracy.validate()?;
+        let nf = self.filaments.len();
+        for (i, f) in self.filaments.iter().enumerate() {
+            error::positive(format!("filaments[{i}].length"), f.length)?;
+            if f.points.len() < 2 || f.arcs.len() != f.points.len() {
+                return Err(NetworkError::Inconsistent {
+                    what: format!("filaments[{i}] needs >= 2 points and one arc per point"),
+                });
+            }
+            for (k, p) in f.points.iter().enumerate() {
+                error::finite(format!("filaments[{i}].points[{k}][0]"), p[0])?;
+                error::finite(format!("filaments[{i}].points[{k}][1]"), p[1])?;
+            }
+            if f.arcs.windows(2).any(|w| w[1].is_nan() || w[1] <= w[0]) {
+                return Err(NetworkError::Inconsistent {
+                    what: format!("filaments[{i}].arcs must increase strictly"),
+                });
+            }
+        }
+        for (i, c) in self.crosslinks.iter().enumerate() {
+            if c.members.len() < 2 {
+                return Err(NetworkError::Inconsistent {
+                    what: format!("crosslinks[{i}] joins fewer than two filaments"),
+                });
+            }
+            for m in &c.members {
+                if m.filament.index() >= nf {
+                    return Err(NetworkError::Inconsistent {
+                        what: format!("crosslinks[{i}] refers to missing {}", m.filament),
+                    });
+                }
+            }
+        }
+        let nc = self.crosslinks.len();
+        for (i, s) in self.segments.iter().enumerate() {
+            if s.filament.index() >= nf || s.crosslinks.iter().any(|c| c.index() >= nc) {
+                return Err(NetworkError::Inconsistent {
+                    what: format!("segments[{i}] refers to a missing filament or crosslink"),
+                });
+            }
+        }
+        if let Some(p) = &self.pruning {
+            for (i, piece) in p.pieces.iter().enumerate() {
+                let bad_end = piece
+                    .ends
+                    .iter()
+                    .any(|e| matches!(e, Endpoint::Crosslink(c) if c.index() >= nc));
+                if piece.filament.index() >= nf || bad_end {
+                    return Err(NetworkError::Inconsistent {
+                        what: format!("pruning.pieces[{i}] refers to a missing item"),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Builds a network from filaments given in code.
+///
+/// ```
+/// use mikado_network::{FilamentSpec, NetworkBuilder};
+/// let net = NetworkBuilder::new([2.0, 2.0])
+///     .filament(FilamentSpec::new(1.0, 1.0, 0.0, 1.0))
+///     .filament(FilamentSpec::new(1.0, 1.0, 1.5, 1.0))
+///     .build()?;
+/// assert_eq!(net.crosslinks.len(), 1);
+/// # Ok::<(), mikado_network::NetworkError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct NetworkBuilder {
+    box_size: [f64; 2],
+    filaments: Vec<FilamentSpec>,
+    degeneracy: DegeneracyPolicy,
+    allow_long_filaments: bool,
+}
+
+impl NetworkBuilder {
+    /// An empty builder for a box `[lx, ly]`.
+    pub fn new(box_size: [f64; 2]) -> Self {
+        NetworkBuilder {
+            box_size,
+            filaments: Vec::new(),
+            degeneracy: DegeneracyPolicy::default(),
+            allow_long_filaments: false,
+        }
+    }
+
+    /// Adds one filament.
+    pub fn filament(mut self, f: FilamentSpec) -> Self {
+        self.filaments.push(f);
+        self
+    }
+
+    /// Adds filaments.
+    pub fn filaments(mut self, fs: impl IntoIterator<Item = FilamentSpec>) -> Self {
+        self.filaments.extend(fs);
+        self
+    }
+
+    /// Sets the degeneracy policy.
+    pub fn degeneracy(mut self, p: DegeneracyPolicy) -> Self {
+        self.degeneracy = p;
+        self
+    }
+
+    /// Accepts filaments longer than `min(lx, ly)/2`.
+    pub fn allow_long_filaments(mut self, allow: bool) -> Self {
+        self.allow_long_filaments = allow;
+        self
+    }
+
+    /// Validates everything and builds the network (crosslinks, segments).
+    pub fn build(self) -> Result<Network, NetworkError> {
+        error::positive("box[0]", self.box_size[0])?;
+        error::positive("box[1]", self.box_size[1])?;
+        self.degeneracy.validate()?;
+        if self.filaments.len() > MAX_FILAMENTS {
+            return Err(NetworkError::InvalidCount {
+                field: "filaments".into(),
+                value: self.filaments.len() as u64,
+                allowed: "at most 20000000 filaments",
+            });
+        }
+        let mut fs = Vec::with_capacity(self.filaments.len());
+        for (i, spec) in self.filaments.iter().enumerate() {
+            let f = spec.build(i, self.box_size)?;
+            options::check_length(
+                &format!("filaments[{i}].length"),
+                f.length,
+                self.box_size,
+                self.allow_long_filaments,
+            )?;
+            fs.push(f);
+        }
+        Network::assemble(self.box_size, fs, self.degeneracy)
+    }
+}

@@ -1,0 +1,203 @@
+//! Meshing a network into the [`Mesh`] of two-node beam elements.
+
+use crate::error::NetworkError;
+use crate::filament::wrap2;
+use crate::mesh::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, NodeKind};
+use crate::options::MeshOptions;
+use crate::topology::{self, image, Endpoint, Piece};
+use crate::Network;
+use mikado_core::{CrosslinkId, FilamentId, NodeId, RotationId};
+
+pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkError> {
+    opts.validate()?;
+    let b = net.box_size;
+    let tol = net.degeneracy.coincidence_tolerance;
+    let owned;
+    let pieces: Vec<&Piece> = match &net.pruning {
+        Some(p) => {
+            if p.model != opts.model {
+                return Err(NetworkError::PruningModelMismatch {
+                    pruned: p.model,
+                    requested: opts.model,
+                });
+            }
+            p.kept_pieces().collect()
+        }
+        None => {
+            owned = topology::pieces(net, opts.model);
+            owned.iter().collect()
+        }
+    };
+    let mut nodes: Vec<MeshNode> = Vec::new();
+    let mut elements: Vec<MeshElement> = Vec::new();
+    let mut xl_node: Vec<Option<NodeId>> = vec![None; net.crosslinks.len()];
+    // Per node, the rotations handed out (hinged: one per filament at a crosslink).
+    let mut node_rot: Vec<Vec<(FilamentId, RotationId)>> = Vec::new();
+    let mut n_rot = 0usize;
+    let hinged = opts.crosslinks == CrosslinkKind::Hinged;
+
+    let new_node = |nodes: &mut Vec<MeshNode>,
+                    node_rot: &mut Vec<Vec<(FilamentId, RotationId)>>,
+                    position: [f64; 2],
+                    kind: NodeKind|
+     -> NodeId {
+        let id = NodeId::new(nodes.len());
+        nodes.push(MeshNode { position, kind });
+        node_rot.push(Vec::new());
+        id
+    };
+    let mut rotation = |node_rot: &mut Vec<Vec<(FilamentId, RotationId)>>,
+                        nodes: &[MeshNode],
+                        n: NodeId,
+                        f: FilamentId|
+     -> RotationId {
+        if !hinged {
+            return RotationId(n.0);
+        }
+        let per_filament = matches!(nodes[n.index()].kind, NodeKind::Crosslink(_));
+        let list = &mut node_rot[n.index()];
+        if let Some(&(_, r)) = list.iter().find(|(g, _)| !per_filament || *g == f) {
+            return r;
+        }
+        let r = RotationId::new(n_rot);
+        n_rot += 1;
+        list.push((f, r));
+        r
+    };
+
+    let mut arcs: Vec<f64> = Vec::new();
+    for piece in pieces {
+        let f = &net.filaments[piece.filament.index()];
+        let [s0, s1] = piece.arcs;
+        // Breakpoints: chain corners inside the piece and the equal subdivision points.
+        arcs.clear();
+        arcs.push(s0);
+        for &a in &f.arcs[1..f.arcs.len() - 1] {
+            if a > s0 + tol && a < s1 - tol {
+                arcs.push(a);
+            }
+        }
+        let m = opts.elements_per_segment;
+        for k in 1..m {
+            arcs.push(s0 + (s1 - s0) * k as f64 / m as f64);
+        }
+        arcs.push(s1);
+        arcs.sort_by(|x, y| x.partial_cmp(y).expect("finite arcs"));
+        let mut fine: Vec<f64> = Vec::with_capacity(arcs.len());
+        fine.push(s0);
+        for &a in &arcs[1..arcs.len() - 1] {
+            if a - fine[fine.len() - 1] >= tol && s1 - a >= tol {
+                fine.push(a);
+            }
+        }
+        fine.push(s1);
+        if let Some(h) = opts.max_element_length {
+            let mut refined = Vec::with_capacity(fine.len());
+            refined.push(fine[0]);
+            for w in fine.windows(2) {
+                let n = ((w[1] - w[0]) / h).ceil().max(1.0) as usize;
+                for k in 1..n {
+                    refined.push(w[0] + (w[1] - w[0]) * k as f64 / n as f64);
+                }
+                refined.push(w[1]);
+            }
+            fine = refined;
+        }
+        // Nodes.
+        let mut ids: Vec<NodeId> = Vec::with_capacity(fine.len());
+        let last = fine.len() - 1;
+        for (i, &s) in fine.iter().enumerate() {
+            let end = if i == 0 {
+                Some(piece.ends[0])
+            } else if i == last {
+                Some(piece.ends[1])
+            } else {
+                None
+            };
+            let p = f.point_at(s);
+            let id = match end {
+                Some(Endpoint::Crosslink(c)) => match xl_node[c.index()] {
+                    Some(n) => n,
+                    None => {
+                        let n = new_node(
+                            &mut nodes,
+                            &mut node_rot,
+                            net.crosslinks[c.index()].position,
+                            NodeKind::Crosslink(CrosslinkId(c.0)),
+                        );
+                        xl_node[c.index()] = Some(n);
+                        n
+                    }
+                },
+                Some(Endpoint::Bottom) => new_node(
+                    &mut nodes,
+                    &mut node_rot,
+                    [wrap2(p, b)[0], 0.0],
+                    NodeKind::Bottom,
+                ),
+                Some(Endpoint::Top) => new_node(
+                    &mut nodes,
+                    &mut node_rot,
+                    [wrap2(p, b)[0], b[1]],
+                    NodeKind::Top,
+                ),
+                Some(Endpoint::Free) | None => {
+                    new_node(&mut nodes, &mut node_rot, wrap2(p, b), NodeKind::Interior)
+                }
+            };
+            ids.push(id);
+        }
+        // Elements.
+        for i in 0..last {
+            let (na, nb) = (ids[i], ids[i + 1]);
+            let (wa, wb) = (nodes[na.index()].position, nodes[nb.index()].position);
+            let ka = image(f.point_at(fine[i]), wa, b);
+            let kb = image(f.point_at(fine[i + 1]), wb, b);
+            let shift = [kb[0] - ka[0], kb[1] - ka[1]];
+            if opts.model == BoundaryModel::UnitCell && shift[1] != 0 {
+                return Err(NetworkError::DegenerateElement {
+                    filament: piece.filament,
+                    arc: fine[i],
+                    reason: "a unit-cell element would cross the plates (a crosslink lies within \
+                             rounding of y = 0)",
+                });
+            }
+            let d = [
+                wb[0] + f64::from(shift[0]) * b[0] - wa[0],
+                wb[1] + f64::from(shift[1]) * b[1] - wa[1],
+            ];
+            let length = d[0].hypot(d[1]);
+            if length.is_nan() || length <= 1e-12 * f.length || (na == nb && shift == [0, 0]) {
+                return Err(NetworkError::DegenerateElement {
+                    filament: piece.filament,
+                    arc: fine[i],
+                    reason: "zero-length element",
+                });
+            }
+            let mut angle = d[1].atan2(d[0]);
+            if angle <= -std::f64::consts::PI {
+                angle = std::f64::consts::PI;
+            }
+            let ra = rotation(&mut node_rot, &nodes, na, piece.filament);
+            let rb = rotation(&mut node_rot, &nodes, nb, piece.filament);
+            elements.push(MeshElement {
+                nodes: [na, nb],
+                rotations: [ra, rb],
+                filament: piece.filament,
+                segment: piece.segment,
+                length,
+                angle,
+                shift,
+            });
+        }
+    }
+    let n_rotations = if hinged { n_rot } else { nodes.len() };
+    Ok(Mesh {
+        box_size: b,
+        model: opts.model,
+        crosslinks: opts.crosslinks,
+        nodes,
+        elements,
+        n_rotations,
+    })
+}

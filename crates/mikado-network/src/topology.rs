@@ -1,0 +1,806 @@
+//! Topology of a network: segments, pieces, the crosslink graph, and pruning.
+//!
+//! # Segments and pieces
+//! A [`Segment`] is the section of a filament between two consecutive crosslinks; the sections
+//! before the first and after the last crosslink are the *dangling ends*. A [`Piece`] is what
+//! the mesher turns into elements: in the periodic model the segments and dangling ends; in the
+//! unit-cell model these are further cut where the filament crosses the plate line `y = 0 ≡ ly`,
+//! with a [`Endpoint::Top`] end on the side below the cut and a [`Endpoint::Bottom`] end on the
+//! side above it. Fragments shorter than the coincidence tolerance between a cut and a free end
+//! are dropped.
+//!
+//! # The graph
+//! Vertices are the crosslinks, plus (unit cell) one vertex for the bottom plate and one for the
+//! top plate, both rigid. Edges are the pieces between two such vertices; each carries the
+//! integer image shift between its ends (`shift` of the far end seen from the near end).
+//!
+//! # Pruning (in this order, each step reported)
+//! 1. [`PruneStep::DanglingEnds`]: every piece with a free end.
+//! 2. [`PruneStep::Hanging`]: repeatedly, whatever hangs on a single node: first vertices of
+//!    degree one (the plates excepted) with their edge; then every leaf block of the
+//!    block–cut-vertex tree (a biconnected part attached to the rest through one cut vertex)
+//!    that cannot carry load through that single node: in the periodic model a block none of
+//!    whose cycles wraps the torus (all cycle image shifts zero); in the unit cell a block that
+//!    touches no plate other than through its cut vertex. Repeated until nothing changes.
+//! 3. [`PruneStep::Clusters`]: whole connected clusters that cannot carry load. Periodic: a
+//!    cluster is kept only if the image shifts of its cycles span both directions (rank 2, which
+//!    implies that some cycle has a non-zero net shift in x and some in y; a cluster that wraps
+//!    only along one line, even a diagonal one, is a loose strand and is removed). Unit cell: the
+//!    cluster must contain both plates.
+//!
+//! The result is a fixed point of the three steps, so pruning is idempotent; every kept crosslink
+//! has degree ≥ 2 in the kept graph. Because in 2-D every crossing is a crosslink, two disjoint
+//! clusters cannot both wrap with rank 2, so the periodic model keeps at most one cluster (unless
+//! the degeneracy policy dropped crossings).
+
+use crate::filament::{wrap2, Filament};
+use crate::mesh::BoundaryModel;
+use crate::{Crosslink, Network};
+use mikado_core::{CrosslinkId, FilamentId, SegmentId};
+use serde::{Deserialize, Serialize};
+
+/// A section of a filament between two consecutive crosslinks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// The filament.
+    pub filament: FilamentId,
+    /// Arc lengths of its two ends, increasing.
+    pub arcs: [f64; 2],
+    /// Crosslinks at its two ends.
+    pub crosslinks: [CrosslinkId; 2],
+    /// Contour length (`arcs[1] − arcs[0]`, > 0).
+    pub length: f64,
+    /// Integer periodic image of the end crosslink seen from the start crosslink.
+    pub shift: [i32; 2],
+}
+
+/// An end of a [`Piece`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Endpoint {
+    /// A crosslink.
+    Crosslink(CrosslinkId),
+    /// A free filament end.
+    Free,
+    /// Unit cell: the filament meets the bottom plate `y = 0`.
+    Bottom,
+    /// Unit cell: the filament meets the top plate `y = ly`.
+    Top,
+}
+
+/// Why a piece or crosslink was removed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PruneStep {
+    /// Step 1: dangling ends.
+    DanglingEnds,
+    /// Step 2: parts hanging on a single node.
+    Hanging,
+    /// Step 3: clusters that cannot carry load.
+    Clusters,
+}
+
+/// A piece of filament between two [`Endpoint`]s, the unit of pruning and meshing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Piece {
+    /// The filament.
+    pub filament: FilamentId,
+    /// Arc lengths of its two ends, increasing.
+    pub arcs: [f64; 2],
+    /// Its two ends.
+    pub ends: [Endpoint; 2],
+    /// The segment it belongs to (`None` for a dangling end).
+    pub segment: Option<SegmentId>,
+    /// Integer periodic image of the end seen from the start (periodic model; in the unit cell
+    /// only the x component is meaningful and the y component is 0).
+    pub shift: [i32; 2],
+    /// The pruning step that removed it, or `None` if kept.
+    pub removed: Option<PruneStep>,
+}
+
+impl Piece {
+    /// Contour length.
+    pub fn length(&self) -> f64 {
+        self.arcs[1] - self.arcs[0]
+    }
+}
+
+/// Counts of one pruning step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PruneStepReport {
+    /// The step.
+    pub step: PruneStep,
+    /// Pieces removed by this step.
+    pub pieces: usize,
+    /// Crosslinks left without any kept piece by this step.
+    pub crosslinks: usize,
+    /// Filament length removed by this step.
+    pub length: f64,
+}
+
+/// Report of one pruning pass.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PruningReport {
+    /// The boundary model.
+    pub model: BoundaryModel,
+    /// One entry per step, in order.
+    pub steps: Vec<PruneStepReport>,
+    /// Pieces kept after the pass.
+    pub kept_pieces: usize,
+    /// Crosslinks kept after the pass.
+    pub kept_crosslinks: usize,
+    /// Filament length kept after the pass.
+    pub kept_length: f64,
+    /// Total filament length of the network.
+    pub total_length: f64,
+}
+
+/// The pruning record: every piece (kept or removed, with the step that removed it), the state
+/// of every crosslink, and the report of every pass.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pruning {
+    /// The boundary model pruned for.
+    pub model: BoundaryModel,
+    /// All pieces of the network for this model, by filament then arc length.
+    pub pieces: Vec<Piece>,
+    /// Per crosslink: the step that removed it, or `None` if kept.
+    pub crosslinks: Vec<Option<PruneStep>>,
+    /// One report per call of [`Network::prune`] for this model.
+    pub reports: Vec<PruningReport>,
+}
+
+/// Per filament, the crosslinks on it as `(arc, id)` sorted by arc.
+pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Vec<Vec<(f64, CrosslinkId)>> {
+    let mut on: Vec<Vec<(f64, CrosslinkId)>> = vec![Vec::new(); nf];
+    for (i, c) in crosslinks.iter().enumerate() {
+        for m in &c.members {
+            on[m.filament.index()].push((m.arc, CrosslinkId::new(i)));
+        }
+    }
+    for v in on.iter_mut() {
+        v.sort_by(|a, b| a.partial_cmp(b).expect("finite arcs"));
+    }
+    on
+}
+
+/// Integer image `k` with `p ≈ w + k · box` (rounded, so robust to rounding of `w`).
+#[inline]
+pub(crate) fn image(p: [f64; 2], w: [f64; 2], b: [f64; 2]) -> [i32; 2] {
+    [
+        ((p[0] - w[0]) / b[0]).round() as i32,
+        ((p[1] - w[1]) / b[1]).round() as i32,
+    ]
+}
+
+/// The segments of a network, by filament then arc.
+pub(crate) fn segments(
+    box_size: [f64; 2],
+    filaments: &[Filament],
+    crosslinks: &[Crosslink],
+) -> Vec<Segment> {
+    let on = stations(crosslinks, filaments.len());
+    let mut out = Vec::new();
+    for (fi, st) in on.iter().enumerate() {
+        let f = &filaments[fi];
+        for w in st.windows(2) {
+            let (sa, ca) = w[0];
+            let (sb, cb) = w[1];
+            let ka = image(f.point_at(sa), crosslinks[ca.index()].position, box_size);
+            let kb = image(f.point_at(sb), crosslinks[cb.index()].position, box_size);
+            out.push(Segment {
+                filament: FilamentId::new(fi),
+                arcs: [sa, sb],
+                crosslinks: [ca, cb],
+                length: sb - sa,
+                shift: [kb[0] - ka[0], kb[1] - ka[1]],
+            });
+        }
+    }
+    out
+}
+
+/// A station along a filament: the end seen by the piece before it and by the piece after it.
+#[derive(Clone, Copy)]
+struct Station {
+    arc: f64,
+    before: Endpoint,
+    after: Endpoint,
+}
+
+/// Arcs where the unwrapped filament crosses `y = m ly`, with `true` if it goes upward.
+fn plate_cuts(f: &Filament, ly: f64) -> Vec<(f64, bool)> {
+    let mut cuts: Vec<(f64, bool)> = Vec::new();
+    for k in 0..f.n_pieces() {
+        let (p, q) = (f.points[k], f.points[k + 1]);
+        let (a0, a1) = (f.arcs[k], f.arcs[k + 1]);
+        if q[1] == p[1] {
+            continue;
+        }
+        let up = q[1] > p[1];
+        let (lo, hi) = if up { (p[1], q[1]) } else { (q[1], p[1]) };
+        // Cut lines strictly inside (lo, hi], counted once at a chain corner.
+        let m0 = (lo / ly).floor() as i64 + 1;
+        let m1 = (hi / ly).floor() as i64;
+        let mut ms: Vec<i64> = (m0..=m1).collect();
+        if !up {
+            ms.reverse();
+        }
+        for m in ms {
+            let y = m as f64 * ly;
+            if (up && y == lo) || (!up && y == hi) {
+                continue;
+            }
+            let t = ((y - p[1]) / (q[1] - p[1])).clamp(0.0, 1.0);
+            cuts.push((a0 + t * (a1 - a0), up));
+        }
+    }
+    cuts
+}
+
+impl Pruning {
+    /// All pieces of `net` for `model`, none removed yet.
+    pub(crate) fn new(net: &Network, model: BoundaryModel) -> Pruning {
+        Pruning {
+            model,
+            pieces: pieces(net, model),
+            crosslinks: vec![None; net.crosslinks.len()],
+            reports: Vec::new(),
+        }
+    }
+
+    /// Kept pieces.
+    pub fn kept_pieces(&self) -> impl Iterator<Item = &Piece> {
+        self.pieces.iter().filter(|p| p.removed.is_none())
+    }
+
+    /// Removed pieces, with the step that removed them.
+    pub fn removed_pieces(&self) -> impl Iterator<Item = (&Piece, PruneStep)> {
+        self.pieces.iter().filter_map(|p| p.removed.map(|s| (p, s)))
+    }
+
+    /// `true` if crosslink `c` is kept.
+    pub fn is_kept(&self, c: CrosslinkId) -> bool {
+        self.crosslinks.get(c.index()).is_some_and(|s| s.is_none())
+    }
+
+    pub(crate) fn run(&mut self, net: &Network) {
+        let nc = net.crosslinks.len();
+        let unit = self.model == BoundaryModel::UnitCell;
+        let nv = nc + if unit { 2 } else { 0 };
+        let vertex = |e: Endpoint| -> Option<usize> {
+            match e {
+                Endpoint::Crosslink(c) => Some(c.index()),
+                Endpoint::Free => None,
+                Endpoint::Bottom => Some(nc),
+                Endpoint::Top => Some(nc + 1),
+            }
+        };
+        let mut steps = Vec::new();
+
+        // Step 1: dangling ends.
+        let mut removed_now = Vec::new();
+        for (i, p) in self.pieces.iter().enumerate() {
+            if p.removed.is_none() && p.ends.contains(&Endpoint::Free) {
+                removed_now.push(i);
+            }
+        }
+        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, nc));
+
+        // Step 2: hanging parts.
+        let edges: Vec<(usize, usize)> = self
+            .pieces
+            .iter()
+            .map(|p| {
+                (
+                    vertex(p.ends[0]).unwrap_or(usize::MAX),
+                    vertex(p.ends[1]).unwrap_or(usize::MAX),
+                )
+            })
+            .collect();
+        let is_plate = |v: usize| unit && v >= nc;
+        let mut hanging: Vec<usize> = Vec::new();
+        let mut alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
+        // 2a: peel vertices of degree one.
+        {
+            let mut deg = vec![0usize; nv];
+            let mut inc: Vec<Vec<usize>> = vec![Vec::new(); nv];
+            for (e, &(a, b)) in edges.iter().enumerate() {
+                if alive[e] {
+                    deg[a] += 1;
+                    deg[b] += 1;
+                    inc[a].push(e);
+                    if a != b {
+                        inc[b].push(e);
+                    }
+                }
+            }
+            let mut queue: Vec<usize> = (0..nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
+            while let Some(v) = queue.pop() {
+                if deg[v] != 1 {
+                    continue;
+                }
+                let Some(&e) = inc[v].iter().find(|&&e| alive[e]) else {
+                    continue;
+                };
+                alive[e] = false;
+                hanging.push(e);
+                let (a, b) = edges[e];
+                deg[a] -= 1;
+                deg[b] -= 1;
+                let w = if a == v { b } else { a };
+                if deg[w] == 1 && !is_plate(w) {
+                    queue.push(w);
+                }
+            }
+        }
+        // 2b: leaf blocks that cannot carry load through their single cut vertex.
+        loop {
+            let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
+            let removable = removable_leaf_blocks(nv, &edges, &shifts, &alive, unit, nc);
+            if removable.is_empty() {
+                break;
+            }
+            for e in removable {
+                alive[e] = false;
+                hanging.push(e);
+            }
+        }
+        hanging.sort_unstable();
+        steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
+
+        // Step 3: clusters.
+        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
+        let comps = components(nv, &edges, &shifts, &alive);
+        let mut cluster_edges = Vec::new();
+        for c in &comps {
+            let keep = if unit {
+                c.vertices.contains(&nc) && c.vertices.contains(&(nc + 1))
+            } else {
+                c.rank == 2
+            };
+            if !keep {
+                cluster_edges.extend_from_slice(&c.edges);
+            }
+        }
+        cluster_edges.sort_unstable();
+        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, nc));
+
+        let kept: Vec<&Piece> = self.kept_pieces().collect();
+        let report = PruningReport {
+            model: self.model,
+            steps,
+            kept_pieces: kept.len(),
+            kept_crosslinks: self.crosslinks.iter().filter(|c| c.is_none()).count(),
+            kept_length: kept.iter().map(|p| p.length()).sum(),
+            total_length: net.filaments.iter().map(|f| f.length).sum(),
+        };
+        self.reports.push(report);
+    }
+
+    /// Marks `pieces` removed by `step`, then every crosslink left without kept pieces.
+    fn remove(&mut self, step: PruneStep, pieces: &[usize], nc: usize) -> PruneStepReport {
+        let mut length = 0.0;
+        let mut count = 0;
+        for &i in pieces {
+            let p = &mut self.pieces[i];
+            if p.removed.is_none() {
+                p.removed = Some(step);
+                length += p.arcs[1] - p.arcs[0];
+                count += 1;
+            }
+        }
+        let mut used = vec![false; nc];
+        for p in self.pieces.iter().filter(|p| p.removed.is_none()) {
+            for e in p.ends {
+                if let Endpoint::Crosslink(c) = e {
+                    used[c.index()] = true;
+                }
+            }
+        }
+        let mut crosslinks = 0;
+        for (c, state) in self.crosslinks.iter_mut().enumerate() {
+            if state.is_none() && !used[c] {
+                *state = Some(step);
+                crosslinks += 1;
+            }
+        }
+        PruneStepReport {
+            step,
+            pieces: count,
+            crosslinks,
+            length,
+        }
+    }
+}
+
+/// All pieces of a network for a boundary model, by filament then arc length.
+pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
+    let b = net.box_size;
+    let tol = net.degeneracy.coincidence_tolerance;
+    let on = stations(&net.crosslinks, net.filaments.len());
+    let mut seg_start = vec![0usize; net.filaments.len() + 1];
+    for s in &net.segments {
+        seg_start[s.filament.index() + 1] += 1;
+    }
+    for i in 0..net.filaments.len() {
+        seg_start[i + 1] += seg_start[i];
+    }
+    let mut out = Vec::new();
+    for (fi, f) in net.filaments.iter().enumerate() {
+        let mut st: Vec<Station> = Vec::with_capacity(on[fi].len() + 4);
+        st.push(Station {
+            arc: 0.0,
+            before: Endpoint::Free,
+            after: Endpoint::Free,
+        });
+        for &(s, c) in &on[fi] {
+            st.push(Station {
+                arc: s,
+                before: Endpoint::Crosslink(c),
+                after: Endpoint::Crosslink(c),
+            });
+        }
+        if model == BoundaryModel::UnitCell {
+            for (s, up) in plate_cuts(f, b[1]) {
+                let (before, after) = if up {
+                    (Endpoint::Top, Endpoint::Bottom)
+                } else {
+                    (Endpoint::Bottom, Endpoint::Top)
+                };
+                st.push(Station {
+                    arc: s,
+                    before,
+                    after,
+                });
+            }
+            // Stable sort: a cut at the same arc as a crosslink comes after it.
+            st[1..].sort_by(|x, y| x.arc.partial_cmp(&y.arc).expect("finite arcs"));
+        }
+        st.push(Station {
+            arc: f.length,
+            before: Endpoint::Free,
+            after: Endpoint::Free,
+        });
+        let mut crossed = 0usize;
+        let ncross = on[fi].len();
+        for w in st.windows(2) {
+            let (a, z) = (w[0], w[1]);
+            if matches!(a.after, Endpoint::Crosslink(_)) {
+                crossed += 1;
+            }
+            let ends = [a.after, z.before];
+            let len = z.arc - a.arc;
+            let free = ends.contains(&Endpoint::Free);
+            if free && len < tol {
+                continue;
+            }
+            let segment = if crossed >= 1 && crossed < ncross {
+                Some(SegmentId::new(seg_start[fi] + crossed - 1))
+            } else {
+                None
+            };
+            let pos = |e: Endpoint, s: f64| -> [f64; 2] {
+                match e {
+                    Endpoint::Crosslink(c) => net.crosslinks[c.index()].position,
+                    _ => wrap2(f.point_at(s), b),
+                }
+            };
+            let ka = image(f.point_at(a.arc), pos(ends[0], a.arc), b);
+            let kb = image(f.point_at(z.arc), pos(ends[1], z.arc), b);
+            let mut shift = [kb[0] - ka[0], kb[1] - ka[1]];
+            if model == BoundaryModel::UnitCell {
+                shift[1] = 0;
+            }
+            out.push(Piece {
+                filament: FilamentId::new(fi),
+                arcs: [a.arc, z.arc],
+                ends,
+                segment,
+                shift,
+                removed: None,
+            });
+        }
+    }
+    out
+}
+
+/// A connected cluster of the graph.
+pub(crate) struct Component {
+    pub vertices: Vec<usize>,
+    pub edges: Vec<usize>,
+    /// Rank (0, 1, 2) of the lattice spanned by the cycle image shifts.
+    pub rank: u8,
+    /// Whether some cycle has a non-zero net shift in x, resp. y.
+    pub wraps: [bool; 2],
+}
+
+/// Offsets by BFS; returns the cycle vectors' rank and wrap flags for a set of edges.
+struct Wrap {
+    rank: u8,
+    wraps: [bool; 2],
+    first: [i32; 2],
+}
+
+impl Wrap {
+    fn new() -> Self {
+        Wrap {
+            rank: 0,
+            wraps: [false; 2],
+            first: [0; 2],
+        }
+    }
+    fn add(&mut self, v: [i32; 2]) {
+        if v == [0, 0] {
+            return;
+        }
+        self.wraps[0] |= v[0] != 0;
+        self.wraps[1] |= v[1] != 0;
+        match self.rank {
+            0 => {
+                self.rank = 1;
+                self.first = v;
+            }
+            1 => {
+                let c = i64::from(self.first[0]) * i64::from(v[1])
+                    - i64::from(self.first[1]) * i64::from(v[0]);
+                if c != 0 {
+                    self.rank = 2;
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Connected components of the alive edges (`usize::MAX` endpoints are ignored), with wrapping.
+pub(crate) fn components(
+    nv: usize,
+    edges: &[(usize, usize)],
+    shifts: &[[i32; 2]],
+    alive: &[bool],
+) -> Vec<Component> {
+    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nv];
+    for (e, &(a, b)) in edges.iter().enumerate() {
+        if alive[e] && a < nv && b < nv {
+            adj[a].push((e, b));
+            if a != b {
+                adj[b].push((e, a));
+            }
+        }
+    }
+    let mut off: Vec<Option<[i32; 2]>> = vec![None; nv];
+    let mut edge_seen = vec![false; edges.len()];
+    let mut out = Vec::new();
+    for root in 0..nv {
+        if off[root].is_some() || adj[root].is_empty() {
+            continue;
+        }
+        let mut comp = Component {
+            vertices: vec![root],
+            edges: Vec::new(),
+            rank: 0,
+            wraps: [false; 2],
+        };
+        let mut wrap = Wrap::new();
+        off[root] = Some([0, 0]);
+        let mut queue = std::collections::VecDeque::from([root]);
+        while let Some(v) = queue.pop_front() {
+            let ov = off[v].expect("visited");
+            for &(e, w) in &adj[v] {
+                if edge_seen[e] {
+                    continue;
+                }
+                edge_seen[e] = true;
+                comp.edges.push(e);
+                // Offset of w reached through e from v.
+                let s = shifts[e];
+                let s = if edges[e].0 == v { s } else { [-s[0], -s[1]] };
+                let ow = [ov[0] + s[0], ov[1] + s[1]];
+                match off[w] {
+                    None => {
+                        off[w] = Some(ow);
+                        comp.vertices.push(w);
+                        queue.push_back(w);
+                    }
+                    Some(prev) => wrap.add([ow[0] - prev[0], ow[1] - prev[1]]),
+                }
+            }
+        }
+        comp.rank = wrap.rank;
+        comp.wraps = wrap.wraps;
+        comp.vertices.sort_unstable();
+        comp.edges.sort_unstable();
+        out.push(comp);
+    }
+    out
+}
+
+/// Biconnected blocks (edge lists) and cut vertices of the alive, non-loop edges
+/// (iterative Hopcroft–Tarjan).
+fn blocks(nv: usize, edges: &[(usize, usize)], alive: &[bool]) -> (Vec<Vec<usize>>, Vec<bool>) {
+    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nv];
+    for (e, &(a, b)) in edges.iter().enumerate() {
+        if alive[e] && a < nv && b < nv && a != b {
+            adj[a].push((e, b));
+            adj[b].push((e, a));
+        }
+    }
+    const NONE: usize = usize::MAX;
+    let mut disc = vec![NONE; nv];
+    let mut low = vec![0usize; nv];
+    let mut is_cut = vec![false; nv];
+    let mut blocks = Vec::new();
+    let mut estack: Vec<usize> = Vec::new();
+    let mut stack: Vec<(usize, usize, usize)> = Vec::new(); // (vertex, parent edge, next adj)
+    let mut time = 0usize;
+    for root in 0..nv {
+        if disc[root] != NONE || adj[root].is_empty() {
+            continue;
+        }
+        disc[root] = time;
+        low[root] = time;
+        time += 1;
+        let mut root_children = 0;
+        stack.push((root, NONE, 0));
+        while let Some(&(v, pe, pos)) = stack.last() {
+            if pos < adj[v].len() {
+                stack.last_mut().expect("non-empty").2 += 1;
+                let (e, w) = adj[v][pos];
+                if e == pe {
+                    continue;
+                }
+                if disc[w] == NONE {
+                    estack.push(e);
+                    disc[w] = time;
+                    low[w] = time;
+                    time += 1;
+                    if v == root {
+                        root_children += 1;
+                    }
+                    stack.push((w, e, 0));
+                } else if disc[w] < disc[v] {
+                    estack.push(e);
+                    low[v] = low[v].min(disc[w]);
+                }
+            } else {
+                stack.pop();
+                if let Some(&(u, _, _)) = stack.last() {
+                    low[u] = low[u].min(low[v]);
+                    if low[v] >= disc[u] {
+                        if u != root {
+                            is_cut[u] = true;
+                        }
+                        let mut block = Vec::new();
+                        while let Some(x) = estack.pop() {
+                            block.push(x);
+                            if x == pe {
+                                break;
+                            }
+                        }
+                        blocks.push(block);
+                    }
+                }
+            }
+        }
+        if root_children >= 2 {
+            is_cut[root] = true;
+        }
+    }
+    (blocks, is_cut)
+}
+
+/// Edges of the leaf blocks (exactly one cut vertex) that cannot carry load, plus non-wrapping
+/// self-loops.
+fn removable_leaf_blocks(
+    nv: usize,
+    edges: &[(usize, usize)],
+    shifts: &[[i32; 2]],
+    alive: &[bool],
+    unit: bool,
+    nc: usize,
+) -> Vec<usize> {
+    let mut out = Vec::new();
+    // Self-loops: a closed loop on one node carries load only if it wraps (periodic model).
+    let mut loop_alive = alive.to_vec();
+    let mut has_wrapping_loop = vec![false; nv];
+    for (e, &(a, b)) in edges.iter().enumerate() {
+        if alive[e] && a == b && a < nv {
+            if unit || shifts[e] == [0, 0] {
+                out.push(e);
+                loop_alive[e] = false;
+            } else {
+                has_wrapping_loop[a] = true;
+            }
+        }
+    }
+    let (blocks, mut is_cut) = blocks(nv, edges, &loop_alive);
+    for v in 0..nv {
+        if has_wrapping_loop[v] {
+            is_cut[v] = true;
+        }
+    }
+    let mut mark = vec![false; nv];
+    let mut local = vec![usize::MAX; nv];
+    for block in &blocks {
+        let mut verts: Vec<usize> = Vec::new();
+        for &e in block {
+            for v in [edges[e].0, edges[e].1] {
+                if !mark[v] {
+                    mark[v] = true;
+                    verts.push(v);
+                }
+            }
+        }
+        for &v in &verts {
+            mark[v] = false;
+        }
+        let cuts: Vec<usize> = verts.iter().copied().filter(|&v| is_cut[v]).collect();
+        if cuts.len() != 1 {
+            continue;
+        }
+        let removable = if unit {
+            !verts.iter().any(|&v| v >= nc && v != cuts[0])
+        } else {
+            edges_wrap(block, &verts, edges, shifts, &mut local).rank == 0
+        };
+        if removable {
+            out.extend_from_slice(block);
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Wrapping of the cycles of one block (`verts` are its vertices); `local` is scratch of length
+/// `nv` filled with `usize::MAX`, restored on return.
+fn edges_wrap(
+    block: &[usize],
+    verts: &[usize],
+    edges: &[(usize, usize)],
+    shifts: &[[i32; 2]],
+    local: &mut [usize],
+) -> Wrap {
+    for (i, &v) in verts.iter().enumerate() {
+        local[v] = i;
+    }
+    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); verts.len()];
+    for (k, &e) in block.iter().enumerate() {
+        let (a, b) = (local[edges[e].0], local[edges[e].1]);
+        adj[a].push((k, b));
+        if a != b {
+            adj[b].push((k, a));
+        }
+    }
+    let mut off: Vec<Option<[i32; 2]>> = vec![None; verts.len()];
+    let mut seen = vec![false; block.len()];
+    let mut wrap = Wrap::new();
+    off[0] = Some([0, 0]);
+    let mut queue = std::collections::VecDeque::from([0usize]);
+    while let Some(v) = queue.pop_front() {
+        let ov = off[v].expect("visited");
+        for &(k, w) in &adj[v] {
+            if seen[k] {
+                continue;
+            }
+            seen[k] = true;
+            let e = block[k];
+            let s = shifts[e];
+            let s = if local[edges[e].0] == v {
+                s
+            } else {
+                [-s[0], -s[1]]
+            };
+            let ow = [ov[0] + s[0], ov[1] + s[1]];
+            match off[w] {
+                None => {
+                    off[w] = Some(ow);
+                    queue.push_back(w);
+                }
+                Some(prev) => wrap.add([ow[0] - prev[0], ow[1] - prev[1]]),
+            }
+        }
+    }
+    for &v in verts {
+        local[v] = usize::MAX;
+    }
+    wrap
+}
