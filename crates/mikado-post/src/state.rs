@@ -1,0 +1,339 @@
+//! The read-only view of a deformed network that every analysis takes, and the segment chains.
+//!
+//! # Current chord
+//! In the periodic RVE the current chord of element `e = (a → b)` is (mesh docs, eq. 4.1–4.2)
+//!
+//! ```text
+//! d = d0 + u_b − u_a + shift[0] · (U1, 0) + shift[1] · (U12, U2)
+//! ```
+//!
+//! and in the unit cell the same formula holds with `shift[1] = 0`.
+//!
+//! # Local end rotations
+//! The chord rotates by `ψ = angle(d) − α0`, reduced to (−π, π] (α0 the reference angle of the
+//! element). The nodes rotate by their total rotations θ (radians, counter-clockwise). The local
+//! end rotations of the corotational element are `φa = θa − ψ`, `φb = θb − ψ`, each reduced to
+//! (−π, π]: they are the slopes of the element's deflection relative to its chord.
+
+use crate::error::{all_finite, PostError};
+use crate::principal::{apply, deformation_gradient, Mat2};
+use mikado_core::{ElementId, NodeId, SegmentId};
+use mikado_network::{Mesh, NodeKind};
+use std::f64::consts::PI;
+
+/// A deformed state of a meshed network, borrowed from whoever owns it (the facade fills it from
+/// the RVE state). The fields are public; every analysis validates the view first.
+#[derive(Clone, Copy, Debug)]
+pub struct DeformedState<'a> {
+    /// The meshed network (reference geometry and topology).
+    pub mesh: &'a Mesh,
+    /// Displacement of each node from its reference position, indexed by `NodeId`.
+    pub node_displacements: &'a [[f64; 2]],
+    /// Total rotation of each rotational DOF, radians, counter-clockwise, indexed by
+    /// `RotationId`.
+    pub rotations: &'a [f64],
+    /// Macro DOFs `[U1, U2, U12]` (thesis eq. 4.10a). Zero for an undeformed box; in the unit
+    /// cell `U1 = U2 = 0` and `U12 = Γ ly0` is the plate displacement.
+    pub macro_q: [f64; 3],
+}
+
+/// Reduces an angle to (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let mut x = a % (2.0 * PI);
+    if x > PI {
+        x -= 2.0 * PI;
+    } else if x <= -PI {
+        x += 2.0 * PI;
+    }
+    x
+}
+
+/// Reduces an orientation angle to the π-periodic range [0, π).
+pub fn orientation_angle(v: [f64; 2]) -> f64 {
+    let mut a = v[1].atan2(v[0]);
+    if a < 0.0 {
+        a += PI;
+    }
+    if a >= PI {
+        a -= PI;
+    }
+    // atan2 returns exactly -0.0 or π for vectors on the negative e1 axis.
+    if !(0.0..PI).contains(&a) {
+        a = 0.0;
+    }
+    a
+}
+
+impl<'a> DeformedState<'a> {
+    /// A validated view.
+    pub fn new(
+        mesh: &'a Mesh,
+        node_displacements: &'a [[f64; 2]],
+        rotations: &'a [f64],
+        macro_q: [f64; 3],
+    ) -> Result<Self, PostError> {
+        let s = DeformedState {
+            mesh,
+            node_displacements,
+            rotations,
+            macro_q,
+        };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Checks lengths and finiteness of the arrays and that `det F > 0`.
+    pub fn validate(&self) -> Result<(), PostError> {
+        if self.node_displacements.len() != self.mesh.nodes.len() {
+            return Err(PostError::LengthMismatch {
+                field: "node_displacements",
+                expected: self.mesh.nodes.len(),
+                actual: self.node_displacements.len(),
+            });
+        }
+        if self.rotations.len() != self.mesh.n_rotations {
+            return Err(PostError::LengthMismatch {
+                field: "rotations",
+                expected: self.mesh.n_rotations,
+                actual: self.rotations.len(),
+            });
+        }
+        for (i, u) in self.node_displacements.iter().enumerate() {
+            for (k, &x) in u.iter().enumerate() {
+                if !x.is_finite() {
+                    return Err(PostError::NotFinite {
+                        field: "node_displacements",
+                        index: 2 * i + k,
+                        value: x,
+                    });
+                }
+            }
+        }
+        all_finite("rotations", self.rotations)?;
+        deformation_gradient(self.mesh.box_size, self.macro_q)?;
+        Ok(())
+    }
+
+    /// The macroscopic deformation gradient `F` (see [`crate::principal`]).
+    pub fn deformation_gradient(&self) -> Result<Mat2, PostError> {
+        deformation_gradient(self.mesh.box_size, self.macro_q)
+    }
+
+    /// Current box `[lx, ly] = [lx0 + U1, ly0 + U2]` (eq. 4.3).
+    pub fn current_box(&self) -> [f64; 2] {
+        [
+            self.mesh.box_size[0] + self.macro_q[0],
+            self.mesh.box_size[1] + self.macro_q[1],
+        ]
+    }
+
+    /// Current chord of element `e` (module docs). Panics if `e` is out of range.
+    pub fn current_chord(&self, e: ElementId) -> [f64; 2] {
+        let el = self.mesh.element(e);
+        let d0 = self.mesh.reference_chord(el);
+        let ua = self.node_displacements[el.nodes[0].index()];
+        let ub = self.node_displacements[el.nodes[1].index()];
+        let (s0, s1) = (f64::from(el.shift[0]), f64::from(el.shift[1]));
+        let [u1, u2, u12] = self.macro_q;
+        [
+            d0[0] + ub[0] - ua[0] + s0 * u1 + s1 * u12,
+            d0[1] + ub[1] - ua[1] + s1 * u2,
+        ]
+    }
+
+    /// Local end rotations `(φa, φb)` of element `e` relative to its current chord (module docs).
+    pub fn local_end_rotations(&self, e: ElementId) -> (f64, f64) {
+        let el = self.mesh.element(e);
+        let d = self.current_chord(e);
+        let psi = wrap_angle(d[1].atan2(d[0]) - el.angle);
+        let ta = self.rotations[el.rotations[0].index()];
+        let tb = self.rotations[el.rotations[1].index()];
+        (wrap_angle(ta - psi), wrap_angle(tb - psi))
+    }
+}
+
+/// An owned deformed state (displacements, rotations, macro DOFs), for building states in code.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OwnedState {
+    /// Node displacements, indexed by `NodeId`.
+    pub node_displacements: Vec<[f64; 2]>,
+    /// Total rotations, indexed by `RotationId`.
+    pub rotations: Vec<f64>,
+    /// Macro DOFs `[U1, U2, U12]`.
+    pub macro_q: [f64; 3],
+}
+
+impl OwnedState {
+    /// The affine state of `mesh` under the macro DOFs `macro_q`: every node displaced by
+    /// `u = (F − I) X` and every rotation set to the chord rotation of the first element (in
+    /// element order) that uses it.
+    ///
+    /// Because `(F − I)(shift[0] lx0, shift[1] ly0) = shift[0] (U1, 0) + shift[1] (U12, U2)`,
+    /// every current chord is exactly `F d0`. If each rotation DOF belongs to one straight
+    /// filament (hinged crosslinks), all local end rotations vanish; with rigid crosslinks the
+    /// second filament through a crosslink sees a local rotation, the mismatch of the two affine
+    /// chord rotations.
+    pub fn affine(mesh: &Mesh, macro_q: [f64; 3]) -> Result<Self, PostError> {
+        let f = deformation_gradient(mesh.box_size, macro_q)?;
+        let node_displacements = mesh
+            .nodes
+            .iter()
+            .map(|n| {
+                let fx = apply(&f, n.position);
+                [fx[0] - n.position[0], fx[1] - n.position[1]]
+            })
+            .collect();
+        let mut rotations = vec![0.0; mesh.n_rotations];
+        let mut set = vec![false; mesh.n_rotations];
+        for el in &mesh.elements {
+            let d = apply(&f, mesh.reference_chord(el));
+            let psi = wrap_angle(d[1].atan2(d[0]) - el.angle);
+            for r in el.rotations {
+                let i = r.index();
+                if i < rotations.len() && !set[i] {
+                    rotations[i] = psi;
+                    set[i] = true;
+                }
+            }
+        }
+        Ok(OwnedState {
+            node_displacements,
+            rotations,
+            macro_q,
+        })
+    }
+
+    /// The undeformed state of `mesh` (all zero).
+    pub fn undeformed(mesh: &Mesh) -> Self {
+        OwnedState {
+            node_displacements: vec![[0.0; 2]; mesh.nodes.len()],
+            rotations: vec![0.0; mesh.n_rotations],
+            macro_q: [0.0; 3],
+        }
+    }
+
+    /// A validated borrowed view on `mesh`.
+    pub fn view<'a>(&'a self, mesh: &'a Mesh) -> Result<DeformedState<'a>, PostError> {
+        DeformedState::new(
+            mesh,
+            &self.node_displacements,
+            &self.rotations,
+            self.macro_q,
+        )
+    }
+}
+
+/// The elements of one inter-crosslink section (segment), in order along the filament.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentChain {
+    /// The segment.
+    pub segment: SegmentId,
+    /// Its elements in order from `start` to `end`, with `+1.0` if the element runs `a → b` in
+    /// the direction of travel and `−1.0` if it runs backwards.
+    pub elements: Vec<(ElementId, f64)>,
+    /// First node (a crosslink, or a plate node in the unit cell).
+    pub start: NodeId,
+    /// Last node.
+    pub end: NodeId,
+}
+
+/// The segments of a mesh as ordered chains of elements: topology only, built once per mesh and
+/// reused for every state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentChains {
+    /// One chain per segment that has elements, ordered by `SegmentId`.
+    pub chains: Vec<SegmentChain>,
+}
+
+impl SegmentChains {
+    /// Groups the elements of `mesh` by `MeshElement::segment` and orders each group into a
+    /// chain. Elements without a segment (kept dangling ends) are left out.
+    ///
+    /// The chain starts at a node that only one element of the group touches (or, for a section
+    /// that closes on itself through a periodic image, at a crosslink node of the group).
+    /// Errors with [`PostError::BrokenSegment`] if a group is not one simple chain.
+    pub fn new(mesh: &Mesh) -> Result<Self, PostError> {
+        use std::collections::BTreeMap;
+        let mut groups: BTreeMap<SegmentId, Vec<ElementId>> = BTreeMap::new();
+        for (i, el) in mesh.elements.iter().enumerate() {
+            if let Some(s) = el.segment {
+                groups.entry(s).or_default().push(ElementId::new(i));
+            }
+        }
+        let mut chains = Vec::with_capacity(groups.len());
+        for (segment, elems) in groups {
+            chains.push(order_chain(mesh, segment, &elems)?);
+        }
+        Ok(SegmentChains { chains })
+    }
+}
+
+fn order_chain(
+    mesh: &Mesh,
+    segment: SegmentId,
+    elems: &[ElementId],
+) -> Result<SegmentChain, PostError> {
+    use std::collections::BTreeMap;
+    let broken = PostError::BrokenSegment { segment };
+    let mut degree: BTreeMap<NodeId, usize> = BTreeMap::new();
+    for &e in elems {
+        for n in mesh.element(e).nodes {
+            if n.index() >= mesh.nodes.len() {
+                return Err(broken);
+            }
+            *degree.entry(n).or_default() += 1;
+        }
+    }
+    let ends: Vec<NodeId> = degree
+        .iter()
+        .filter(|(_, &d)| d == 1)
+        .map(|(&n, _)| n)
+        .collect();
+    let start = match ends.len() {
+        2 => {
+            // Prefer the end that the first element starts from, so that a chain meshed a → b
+            // keeps its orientation.
+            let first_a = mesh.element(elems[0]).nodes[0];
+            if ends.contains(&first_a) && first_a == ends[1] {
+                ends[1]
+            } else {
+                ends[0]
+            }
+        }
+        0 => {
+            // A closed section: start at a crosslink node.
+            *degree
+                .keys()
+                .find(|n| matches!(mesh.node(**n).kind, NodeKind::Crosslink(_)))
+                .unwrap_or(&mesh.element(elems[0]).nodes[0])
+        }
+        _ => return Err(broken),
+    };
+    let mut used = vec![false; elems.len()];
+    let mut current = start;
+    let mut ordered = Vec::with_capacity(elems.len());
+    for _ in 0..elems.len() {
+        let next = elems
+            .iter()
+            .enumerate()
+            .find(|(i, &e)| !used[*i] && mesh.element(e).nodes.contains(&current));
+        let Some((i, &e)) = next else {
+            return Err(broken);
+        };
+        used[i] = true;
+        let [a, b] = mesh.element(e).nodes;
+        if a == current {
+            ordered.push((e, 1.0));
+            current = b;
+        } else {
+            ordered.push((e, -1.0));
+            current = a;
+        }
+    }
+    Ok(SegmentChain {
+        segment,
+        elements: ordered,
+        start,
+        end: current,
+    })
+}
