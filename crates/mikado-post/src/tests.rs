@@ -709,3 +709,130 @@ fn bad_states_are_rejected() {
         Err(PostError::Empty { .. })
     ));
 }
+
+/// A network from the `mikado-network` generator (ρ̄ = 13, hinged crosslinks so that each
+/// filament keeps its own rotations, two elements per segment), deformed affinely by simple
+/// shear Γ = 0.3 (prescribed, not solved).
+fn generated(side: f64, seed: u64) -> (Mesh, SegmentChains, OwnedState) {
+    use mikado_network::{FilamentCount, GeneratorOptions, MeshOptions, Network};
+    let mut net = Network::generate(&GeneratorOptions {
+        box_size: [side, side],
+        count: FilamentCount::Density(13.0),
+        seed,
+        ..Default::default()
+    })
+    .unwrap();
+    net.prune(BoundaryModel::Periodic);
+    let mesh = net
+        .mesh(&MeshOptions {
+            crosslinks: CrosslinkKind::Hinged,
+            elements_per_segment: 2,
+            ..Default::default()
+        })
+        .unwrap();
+    let chains = SegmentChains::new(&mesh).unwrap();
+    let st = OwnedState::affine(&mesh, [0.0, 0.0, 0.3 * side]).unwrap();
+    (mesh, chains, st)
+}
+
+/// Generated networks: every section is a chain, the affine state has no slack, its virial
+/// stress equals the affine stress of its own segments, and the DODF approaches the CODF as N
+/// grows. Elements of one filament share an orientation, so the statistics are those of the
+/// `N_f` filaments: E[L1] ≈ 0.8 √(bins/N_f); the bound is 3× that for the larger box, and the
+/// distance must fall from the 4L to the 12L box (expected factor 3).
+#[test]
+fn generated_network_affine_checks() {
+    let bins = AngleBins::new(18).unwrap();
+    let mut dist = Vec::new();
+    let mut n_filaments = Vec::new();
+    for side in [4.0, 12.0] {
+        let (mesh, chains, st) = generated(side, 3);
+        let view = st.view(&mesh).unwrap();
+        let secs = sections(&view, &chains).unwrap();
+        assert!(secs.len() > 100);
+        assert!(secs.iter().all(|s| s.slack() < 1e-12));
+        let d = dodf(&view, bins, ElementSelection::Segments).unwrap();
+        let f = view.deformation_gradient().unwrap();
+        dist.push(l1_distance(bins, &d.count, &codf_bins(&f, bins).unwrap()).unwrap());
+        let nf = mesh
+            .elements
+            .iter()
+            .map(|e| e.filament)
+            .collect::<std::collections::BTreeSet<_>>();
+        n_filaments.push(nf.len() as f64);
+        if side == 4.0 {
+            let forces: Vec<f64> = mesh
+                .elements
+                .iter()
+                .enumerate()
+                .map(|(i, el)| {
+                    let c = view.current_chord(ElementId::new(i));
+                    if el.segment.is_some() {
+                        (c[0].hypot(c[1]) / el.length - 1.0).max(0.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let net = virial_stress_axial(&view, &forces).unwrap();
+            let aff =
+                affine_stress_discrete(&mesh, &chains, &f, 1.0, Buckling::TensionOnly).unwrap();
+            for (a, b) in [(net.s11, aff.s11), (net.s22, aff.s22), (net.s12, aff.s12)] {
+                assert!((a - b).abs() < 1e-11 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+        } else {
+            // Discrete affine sum against the continuum at the segments' density, within 4
+            // standard errors of the filament-level (correlated) sampling.
+            let disc =
+                affine_stress_discrete(&mesh, &chains, &f, 1.0, Buckling::TensionOnly).unwrap();
+            let rho = segment_density(&mesh, &chains, 1.0).unwrap();
+            let cont = affine_stress_continuum(&f, rho, Buckling::TensionOnly)
+                .unwrap()
+                .stress;
+            let mut per: std::collections::BTreeMap<FilamentId, (f64, [f64; 3])> =
+                Default::default();
+            for c in &chains.chains {
+                let el = mesh.element(c.elements[0].0);
+                let (mut l0, mut d0) = (0.0, [0.0; 2]);
+                for &(e, s) in &c.elements {
+                    let r = mesh.reference_chord(mesh.element(e));
+                    l0 += mesh.element(e).length;
+                    d0 = [d0[0] + s * r[0], d0[1] + s * r[1]];
+                }
+                let n = d0[0].hypot(d0[1]);
+                let m = apply(&f, [d0[0] / n, d0[1] / n]);
+                let lam = m[0].hypot(m[1]);
+                let t = (lam - 1.0).max(0.0) / lam * l0;
+                let entry = per.entry(el.filament).or_insert((0.0, [0.0; 3]));
+                entry.0 += l0;
+                entry.1[0] += t * m[0] * m[0];
+                entry.1[1] += t * m[1] * m[1];
+                entry.1[2] += t * m[0] * m[1];
+            }
+            let wsum: f64 = per.values().map(|p| p.0).sum();
+            for (k, (dv, cv)) in [
+                (disc.s11, cont.s11),
+                (disc.s22, cont.s22),
+                (disc.s12, cont.s12),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let mean = per.values().map(|p| p.1[k]).sum::<f64>() / wsum;
+                let var: f64 = per.values().map(|p| (p.1[k] - p.0 * mean).powi(2)).sum();
+                let se = rho * var.sqrt() / wsum;
+                assert!(
+                    (dv - cv).abs() < 4.0 * se,
+                    "component {k}: {dv} vs {cv} (se {se})"
+                );
+                assert!(
+                    se < 0.1 * cv.abs(),
+                    "the test must be sharp: se {se} vs {cv}"
+                );
+            }
+        }
+    }
+    let bound = 3.0 * 0.8 * (18.0 / n_filaments[1]).sqrt();
+    assert!(dist[1] < bound, "{dist:?} vs {bound}");
+    assert!(dist[0] > dist[1], "{dist:?}");
+}
