@@ -1,10 +1,100 @@
 //! Fixed-pattern sparse assembly, linear solvers, nonlinear solvers and load stepping.
 //!
-//! (Being written: see issue 3.) This crate knows nothing about networks: it solves any
-//! [`Problem`] that exposes its energy, gradient and Hessian as a sum of small dense blocks over
-//! a fixed set of unknowns. The [`Problem`] trait below is the fixed contract with `mikado-rve`
-//! and the facade.
+//! This crate knows nothing about networks or beams: it solves any [`Problem`] that exposes its
+//! energy, gradient and Hessian as a sum of small dense blocks over a fixed set of unknowns,
+//! `E(x) = Σ_b E_b(x)`. It is the solver core of the thesis's quasi-static analyses (§3.3 and
+//! App. A): the equilibrium `∂Π/∂x = 0` of the total potential `Π(x) = E(x) − f_ext·x` is found
+//! at each load step with some unknowns prescribed.
+//!
+//! # Pieces
+//! - [`Assembler`] / [`SparsePattern`]: the CSC pattern of the Hessian's upper triangle and a
+//!   block → non-zero scatter map, built once; assembly of `E`, `∇E`, `∇²E` in one pass, or `E`
+//!   alone (line searches), serial or parallel with bit-identical results.
+//! - [`System`]: external forces, prescribed unknowns (rows/columns zeroed, positive diagonal,
+//!   zero residual, so the pattern survives stage changes), Jacobi scaling, the linear solve.
+//! - [`LinearSolver`]: [`FaerLlt`] (sparse Cholesky, symbolic factorisation reused; a failed
+//!   pivot names its equation), [`FaerLdlt`] (indefinite), [`DenseReference`] (tests).
+//! - [`NonlinearSolver`]: [`Newton`] (energy line search, Levenberg shift for indefinite
+//!   tangents), [`Incremental`] (the thesis's scheme: one linear solve per load increment),
+//!   [`Fire`] (Bitzek et al. 2006). Each returns an [`Outcome`] with a [`Status`].
+//! - [`Stepper`]: load stepping along a [`LoadPath`] and [`Schedule`], with predictors, step
+//!   cutting and regrowth, stages, one step at a time; an [`Observer`] sees every iteration and
+//!   step.
+//!
+//! # Conventions
+//! - Unknowns are plain `f64` indexed `0..n_dofs`; their meaning (displacement, rotation, macro
+//!   strain) belongs to the caller. The gradient `∂E/∂x_i` is the internal generalised force
+//!   conjugate to `x_i`; an external force component `f_i > 0` does work `f_i x_i` (pushes
+//!   `x_i` up).
+//! - The residual is `r = ∂E/∂x − f_ext` on free unknowns and `0` on prescribed ones. On a
+//!   prescribed unknown, `∂E/∂x_i − f_i` is the *reaction* (the force the constraint applies to
+//!   hold it, with the sign of a force acting on the system: see [`System::gradient`]).
+//! - Convergence: `‖r‖_∞ ≤ residual_tol · Problem::force_scale()` **and** the last increment
+//!   `‖Δx‖_∞ ≤ increment_tol · Problem::length_scale()`.
+//! - Mixed units (lengths and radians) are put on one footing for the linear algebra by Jacobi
+//!   scaling (see [`system`]); tolerances use the problem's stated scales.
+//!
+//! # Example
+//! Two nonlinear springs in series, `E = ½k(x₀)² + ¼c(x₁ − x₀)⁴ + ½k(x₁ − x₀)²`, with the left
+//! end fixed (`x₀ = 0`) and a dead force `P` on the right end, ramped in 4 steps:
+//! ```
+//! use mikado_solve::*;
+//!
+//! struct Springs { dofs: [[usize; 2]; 2] }
+//! impl Problem for Springs {
+//!     fn n_dofs(&self) -> usize { 3 }
+//!     fn n_blocks(&self) -> usize { 2 }
+//!     fn block_dofs(&self, b: usize) -> &[usize] { &self.dofs[b] }
+//!     fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+//!         let [i, j] = self.dofs[b];
+//!         let u = x[j] - x[i];
+//!         // E = u²/2 + u⁴/4: force u + u³, stiffness 1 + 3u².
+//!         let (f, k) = (u + u * u * u, 1.0 + 3.0 * u * u);
+//!         if let Some(g) = g { g[0] = -f; g[1] = f; }
+//!         if let Some(h) = h { h.copy_from_slice(&[k, -k, -k, k]); }
+//!         0.5 * u * u + 0.25 * u.powi(4)
+//!     }
+//! }
+//!
+//! let problem = Springs { dofs: [[0, 1], [1, 2]] };
+//! let system = System::new(&problem, Box::new(FaerLlt::new())).unwrap();
+//! // x0 = 0 held; force on x2 from 0 to P = 2 as t goes 0 → 1.
+//! let load = LinearLoadPath::new(3, vec![0], vec![0.0], vec![0.0]).unwrap()
+//!     .with_force(vec![0.0; 3], vec![0.0, 0.0, 2.0]).unwrap();
+//! let mut stepper = Stepper::new(
+//!     system, Box::new(Newton::default()), vec![0.0; 3], "load",
+//!     Box::new(load), Schedule::linear(0.0, 1.0, 4).unwrap(),
+//! ).unwrap();
+//! let summary = stepper.run(&problem, &mut NoObserver);
+//! assert!(summary.failure.is_none());
+//! // Each spring carries P = 2: u + u³ = 2 gives u = 1, so x2 = 2.
+//! assert!((stepper.state()[2] - 2.0).abs() < 1e-10);
+//! // The reaction at the fixed end balances the load.
+//! assert!((stepper.reactions(&problem).unwrap()[0] + 2.0).abs() < 1e-8);
+//! ```
 #![warn(missing_docs)]
+
+pub mod assembly;
+pub mod error;
+pub mod linear;
+pub mod load;
+pub mod nonlinear;
+pub mod stepping;
+pub mod system;
+
+pub use assembly::{Assembler, EnergySum, SparsePattern};
+pub use error::{LinearError, SolveError};
+pub use linear::{DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearSolver};
+pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
+pub use nonlinear::{
+    Context, Control, Fire, FireMass, FireSettings, Incremental, IterationInfo, Newton,
+    NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status,
+};
+pub use stepping::{Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperSettings};
+pub use system::{System, TangentError};
+
+/// What [`Observer::on_step`] sees (the same as a [`StepReport`]).
+pub type StepInfo = StepReport;
 
 /// A nonlinear problem `min_x E(x)` written as a sum of blocks (elements):
 /// `E(x) = Σ_b E_b(x)`, where block `b` depends only on the unknowns `block_dofs(b)`.
@@ -34,4 +124,20 @@ pub trait Problem: Sync {
         grad: Option<&mut [f64]>,
         hess: Option<&mut [f64]>,
     ) -> f64;
+
+    /// A typical magnitude of the generalised forces of the problem (units of `∂E/∂x`), against
+    /// which the residual tolerance is measured: converged means `‖r‖_∞ ≤ residual_tol ·
+    /// force_scale()`. Default `1.0`. For beam networks, e.g. `EI/L²` or `EA` times a strain
+    /// scale; with rotations stored as `L·θ` (thesis eq. 3.3) all components share one unit. A
+    /// non-positive or non-finite value is treated as `1.0`.
+    fn force_scale(&self) -> f64 {
+        1.0
+    }
+
+    /// A typical magnitude of the unknowns (units of `x`), against which the increment
+    /// tolerance is measured: `‖Δx‖_∞ ≤ increment_tol · length_scale()`. Default `1.0`. A
+    /// non-positive or non-finite value is treated as `1.0`.
+    fn length_scale(&self) -> f64 {
+        1.0
+    }
 }

@@ -1,0 +1,495 @@
+//! Fixed-pattern sparse assembly.
+//!
+//! [`SparsePattern`] is the compressed-sparse-column (CSC) pattern of the **upper triangle**
+//! (row ≤ column, diagonal included) of the symmetric Hessian over *all* unknowns. Every diagonal
+//! entry is present, even for an unknown that no block touches, so that a prescribed unknown
+//! always has a diagonal slot. [`Assembler`] builds the pattern once from
+//! [`Problem::block_dofs`] together with a block → non-zero scatter map; an assembly afterwards
+//! only refills values, without allocating.
+//!
+//! Parallel assembly ([`Assembler::set_parallel`]) evaluates the blocks on the rayon pool into
+//! per-block buffers, then scatters them serially in block order. Because the additions into each
+//! global entry happen in exactly the same order as in the serial path, the two give
+//! bit-identical results at any thread count.
+
+use crate::error::SolveError;
+use crate::Problem;
+
+/// Marker in the scatter map for a local entry in the strict lower triangle (not stored).
+const SKIP: usize = usize::MAX;
+
+/// Blocks per leaf task in the parallel evaluation.
+const PAR_LEAF: usize = 128;
+
+/// CSC pattern of the upper triangle (row ≤ column) of a symmetric `n × n` matrix, with sorted
+/// row indices and every diagonal entry present.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparsePattern {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    diag: Vec<usize>,
+}
+
+impl SparsePattern {
+    /// Builds the pattern from per-column row lists (`rows[j]` = rows `i ≤ j` of column `j`).
+    /// Diagonals are added, rows sorted and deduplicated.
+    fn from_columns(mut rows: Vec<Vec<usize>>) -> Self {
+        let n = rows.len();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        let mut diag = Vec::with_capacity(n);
+        col_ptr.push(0);
+        for (j, r) in rows.iter_mut().enumerate() {
+            r.push(j);
+            r.sort_unstable();
+            r.dedup();
+            row_idx.extend_from_slice(r);
+            diag.push(row_idx.len() - 1); // the diagonal is the largest row of an upper column
+            col_ptr.push(row_idx.len());
+        }
+        Self {
+            n,
+            col_ptr,
+            row_idx,
+            diag,
+        }
+    }
+
+    /// Builds the pattern of a dense symmetric `n × n` matrix (used by tests and references).
+    pub fn dense(n: usize) -> Self {
+        Self::from_columns((0..n).map(|j| (0..j).collect()).collect())
+    }
+
+    /// Matrix dimension `n`.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of stored entries (upper triangle including the diagonal).
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Column pointers, length `n + 1`.
+    pub fn col_ptr(&self) -> &[usize] {
+        &self.col_ptr
+    }
+
+    /// Row indices, sorted within each column, length `nnz`.
+    pub fn row_idx(&self) -> &[usize] {
+        &self.row_idx
+    }
+
+    /// Position of the diagonal entry of each column in the values array, length `n`.
+    pub fn diag(&self) -> &[usize] {
+        &self.diag
+    }
+
+    /// Position of entry `(i, j)` (either order) in the values array, if it is in the pattern.
+    pub fn find(&self, i: usize, j: usize) -> Option<usize> {
+        let (r, c) = if i <= j { (i, j) } else { (j, i) };
+        if c >= self.n {
+            return None;
+        }
+        let lo = self.col_ptr[c];
+        let hi = self.col_ptr[c + 1];
+        self.row_idx[lo..hi].binary_search(&r).ok().map(|p| lo + p)
+    }
+
+    /// `y = A x` for the symmetric matrix whose upper triangle is `values`.
+    ///
+    /// Lengths must match (`values.len() == nnz`, `x.len() == y.len() == n`); otherwise
+    /// [`SolveError::Length`].
+    pub fn sym_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) -> Result<(), SolveError> {
+        check_len("values", self.nnz(), values.len())?;
+        check_len("x", self.n, x.len())?;
+        check_len("y", self.n, y.len())?;
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..self.n {
+            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let i = self.row_idx[p];
+                let a = values[p];
+                y[i] += a * x[j];
+                if i != j {
+                    y[j] += a * x[i];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The full symmetric matrix as a dense column-major `n × n` array (for tests and small
+    /// references; allocates `n²`).
+    pub fn to_dense(&self, values: &[f64]) -> Result<Vec<f64>, SolveError> {
+        check_len("values", self.nnz(), values.len())?;
+        let n = self.n;
+        let mut a = vec![0.0; n * n];
+        for j in 0..n {
+            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let i = self.row_idx[p];
+                a[i + j * n] = values[p];
+                a[j + i * n] = values[p];
+            }
+        }
+        Ok(a)
+    }
+}
+
+pub(crate) fn check_len(
+    what: &'static str,
+    expected: usize,
+    found: usize,
+) -> Result<(), SolveError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(SolveError::Length {
+            what,
+            expected,
+            found,
+        })
+    }
+}
+
+/// What an assembly pass evaluates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Want {
+    Energy,
+    Gradient,
+    Hessian,
+}
+
+/// Energy of an assembly pass: the sum `Σ_b E_b` and the sum of magnitudes `Σ_b |E_b|` (an
+/// estimate of the round-off scale of the sum, used by line searches).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergySum {
+    /// `Σ_b E_b`.
+    pub total: f64,
+    /// `Σ_b |E_b|`.
+    pub magnitude: f64,
+}
+
+/// Builds and refills the sparse Hessian, the gradient and the energy of a [`Problem`].
+///
+/// Created once per problem topology ([`Assembler::new`]); all buffers live inside, so an
+/// assembly allocates nothing. The assembled quantities are the *internal* ones of the problem,
+/// `E = Σ_b E_b`, `g = ∂E/∂x`, `K = ∂²E/∂x²` (upper triangle); external forces and prescribed
+/// unknowns are applied by [`System`](crate::System).
+#[derive(Debug, Clone)]
+pub struct Assembler {
+    pattern: SparsePattern,
+    n_blocks: usize,
+    dof_ptr: Vec<usize>,
+    dofs: Vec<usize>,
+    hess_ptr: Vec<usize>,
+    scatter: Vec<usize>,
+    local_grad: Vec<f64>,
+    local_hess: Vec<f64>,
+    parallel: bool,
+    block_energy: Vec<f64>,
+    block_grad: Vec<f64>,
+    block_hess: Vec<f64>,
+}
+
+impl Assembler {
+    /// Builds the pattern and the scatter map from the problem's `block_dofs`.
+    ///
+    /// Errors: a block that names an unknown outside `0..n_dofs` or the same unknown twice.
+    pub fn new(problem: &dyn Problem) -> Result<Self, SolveError> {
+        let n = problem.n_dofs();
+        let nb = problem.n_blocks();
+        let mut dof_ptr = Vec::with_capacity(nb + 1);
+        let mut dofs = Vec::new();
+        let mut hess_ptr = Vec::with_capacity(nb + 1);
+        dof_ptr.push(0);
+        hess_ptr.push(0);
+        let mut seen = vec![usize::MAX; n];
+        let mut rows: Vec<Vec<usize>> = vec![Vec::new(); n];
+        let mut kmax = 0;
+        for b in 0..nb {
+            let bd = problem.block_dofs(b);
+            for &d in bd {
+                if d >= n {
+                    return Err(SolveError::DofOutOfRange {
+                        block: b,
+                        dof: d,
+                        n_dofs: n,
+                    });
+                }
+                if seen[d] == b {
+                    return Err(SolveError::RepeatedDof { block: b, dof: d });
+                }
+                seen[d] = b;
+            }
+            for &gj in bd {
+                for &gi in bd {
+                    if gi < gj {
+                        rows[gj].push(gi);
+                    }
+                }
+            }
+            dofs.extend_from_slice(bd);
+            dof_ptr.push(dofs.len());
+            hess_ptr.push(hess_ptr[b] + bd.len() * bd.len());
+            kmax = kmax.max(bd.len());
+        }
+        let pattern = SparsePattern::from_columns(rows);
+        let mut scatter = Vec::with_capacity(hess_ptr[nb]);
+        for b in 0..nb {
+            let bd = &dofs[dof_ptr[b]..dof_ptr[b + 1]];
+            // Local Hessian is column-major: local entry (a, c) at a + c k.
+            for &gc in bd {
+                for &ga in bd {
+                    if ga <= gc {
+                        // Present by construction.
+                        scatter.push(pattern.find(ga, gc).unwrap_or(SKIP));
+                    } else {
+                        scatter.push(SKIP);
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            pattern,
+            n_blocks: nb,
+            dof_ptr,
+            dofs,
+            hess_ptr,
+            scatter,
+            local_grad: vec![0.0; kmax],
+            local_hess: vec![0.0; kmax * kmax],
+            parallel: false,
+            block_energy: Vec::new(),
+            block_grad: Vec::new(),
+            block_hess: Vec::new(),
+        })
+    }
+
+    /// The pattern of the Hessian's upper triangle.
+    pub fn pattern(&self) -> &SparsePattern {
+        &self.pattern
+    }
+
+    /// Number of unknowns.
+    pub fn n_dofs(&self) -> usize {
+        self.pattern.n
+    }
+
+    /// Number of blocks.
+    pub fn n_blocks(&self) -> usize {
+        self.n_blocks
+    }
+
+    /// Whether blocks are evaluated in parallel.
+    pub fn is_parallel(&self) -> bool {
+        self.parallel
+    }
+
+    /// Switches parallel block evaluation on or off. Switching on allocates the per-block
+    /// buffers (once); results are bit-identical to the serial path.
+    pub fn set_parallel(&mut self, on: bool) {
+        self.parallel = on;
+        if on && self.block_energy.len() != self.n_blocks {
+            self.block_energy = vec![0.0; self.n_blocks];
+            self.block_grad = vec![0.0; self.dofs.len()];
+            self.block_hess = vec![0.0; self.scatter.len()];
+        }
+    }
+
+    fn check(&self, problem: &dyn Problem, x: &[f64]) -> Result<(), SolveError> {
+        if problem.n_dofs() != self.pattern.n || problem.n_blocks() != self.n_blocks {
+            return Err(SolveError::ProblemChanged {
+                n_dofs: problem.n_dofs(),
+                n_blocks: problem.n_blocks(),
+                pattern_dofs: self.pattern.n,
+                pattern_blocks: self.n_blocks,
+            });
+        }
+        check_len("x", self.pattern.n, x.len())
+    }
+
+    /// Energy only: `Σ_b E_b(x)` (for line searches).
+    pub fn energy(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<EnergySum, SolveError> {
+        self.check(problem, x)?;
+        Ok(self.run(problem, x, Want::Energy, None, None))
+    }
+
+    /// Energy and gradient: writes `∂E/∂x` into `grad` (length `n`, overwritten).
+    pub fn energy_gradient(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        grad: &mut [f64],
+    ) -> Result<EnergySum, SolveError> {
+        self.check(problem, x)?;
+        check_len("grad", self.pattern.n, grad.len())?;
+        Ok(self.run(problem, x, Want::Gradient, Some(grad), None))
+    }
+
+    /// Energy, gradient and Hessian in one pass: writes `∂E/∂x` into `grad` (length `n`) and the
+    /// upper triangle of `∂²E/∂x²` into `values` (length `pattern().nnz()`), both overwritten.
+    pub fn assemble(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        grad: &mut [f64],
+        values: &mut [f64],
+    ) -> Result<EnergySum, SolveError> {
+        self.check(problem, x)?;
+        check_len("grad", self.pattern.n, grad.len())?;
+        check_len("values", self.pattern.nnz(), values.len())?;
+        Ok(self.run(problem, x, Want::Hessian, Some(grad), Some(values)))
+    }
+
+    fn run(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        want: Want,
+        mut grad: Option<&mut [f64]>,
+        mut values: Option<&mut [f64]>,
+    ) -> EnergySum {
+        if let Some(g) = grad.as_deref_mut() {
+            g.iter_mut().for_each(|v| *v = 0.0);
+        }
+        if let Some(v) = values.as_deref_mut() {
+            v.iter_mut().for_each(|v| *v = 0.0);
+        }
+        let mut sum = EnergySum::default();
+        if self.parallel && self.n_blocks > PAR_LEAF {
+            let Self {
+                dof_ptr,
+                hess_ptr,
+                block_energy,
+                block_grad,
+                block_hess,
+                ..
+            } = self;
+            let (bg, bh) = match want {
+                Want::Energy => (None, None),
+                Want::Gradient => (Some(&mut block_grad[..]), None),
+                Want::Hessian => (Some(&mut block_grad[..]), Some(&mut block_hess[..])),
+            };
+            par_eval(
+                problem,
+                x,
+                0,
+                self.n_blocks,
+                dof_ptr,
+                hess_ptr,
+                block_energy,
+                bg,
+                bh,
+            );
+            for b in 0..self.n_blocks {
+                let e = self.block_energy[b];
+                sum.total += e;
+                sum.magnitude += e.abs();
+                let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+                if let Some(g) = grad.as_deref_mut() {
+                    for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                        g[d] += self.block_grad[d0 + a];
+                    }
+                }
+                if let Some(v) = values.as_deref_mut() {
+                    let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
+                    for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
+                        if p != SKIP {
+                            v[p] += self.block_hess[h0 + l];
+                        }
+                    }
+                }
+            }
+        } else {
+            for b in 0..self.n_blocks {
+                let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+                let k = d1 - d0;
+                let lg = &mut self.local_grad[..k];
+                let lh = &mut self.local_hess[..k * k];
+                let e = match want {
+                    Want::Energy => problem.eval_block(b, x, None, None),
+                    Want::Gradient => {
+                        lg.iter_mut().for_each(|v| *v = 0.0);
+                        problem.eval_block(b, x, Some(lg), None)
+                    }
+                    Want::Hessian => {
+                        lg.iter_mut().for_each(|v| *v = 0.0);
+                        lh.iter_mut().for_each(|v| *v = 0.0);
+                        problem.eval_block(b, x, Some(lg), Some(lh))
+                    }
+                };
+                sum.total += e;
+                sum.magnitude += e.abs();
+                if let Some(g) = grad.as_deref_mut() {
+                    for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                        g[d] += self.local_grad[a];
+                    }
+                }
+                if let Some(v) = values.as_deref_mut() {
+                    let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
+                    for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
+                        if p != SKIP {
+                            v[p] += self.local_hess[l];
+                        }
+                    }
+                }
+            }
+        }
+        sum
+    }
+}
+
+/// Evaluates blocks `lo..hi` into the per-block buffers, splitting recursively with
+/// `rayon::join` (no allocation, deterministic placement).
+#[allow(clippy::too_many_arguments)]
+fn par_eval(
+    problem: &dyn Problem,
+    x: &[f64],
+    lo: usize,
+    hi: usize,
+    dof_ptr: &[usize],
+    hess_ptr: &[usize],
+    energy: &mut [f64],
+    grad: Option<&mut [f64]>,
+    hess: Option<&mut [f64]>,
+) {
+    if hi - lo <= PAR_LEAF {
+        let mut grad = grad;
+        let mut hess = hess;
+        for b in lo..hi {
+            let g = grad.as_deref_mut().map(|g| {
+                let s = &mut g[dof_ptr[b] - dof_ptr[lo]..dof_ptr[b + 1] - dof_ptr[lo]];
+                s.iter_mut().for_each(|v| *v = 0.0);
+                s
+            });
+            let h = hess.as_deref_mut().map(|h| {
+                let s = &mut h[hess_ptr[b] - hess_ptr[lo]..hess_ptr[b + 1] - hess_ptr[lo]];
+                s.iter_mut().for_each(|v| *v = 0.0);
+                s
+            });
+            energy[b - lo] = problem.eval_block(b, x, g, h);
+        }
+        return;
+    }
+    let mid = lo + (hi - lo) / 2;
+    let (e0, e1) = energy.split_at_mut(mid - lo);
+    let (g0, g1) = match grad {
+        Some(g) => {
+            let (a, b) = g.split_at_mut(dof_ptr[mid] - dof_ptr[lo]);
+            (Some(a), Some(b))
+        }
+        None => (None, None),
+    };
+    let (h0, h1) = match hess {
+        Some(h) => {
+            let (a, b) = h.split_at_mut(hess_ptr[mid] - hess_ptr[lo]);
+            (Some(a), Some(b))
+        }
+        None => (None, None),
+    };
+    rayon::join(
+        || par_eval(problem, x, lo, mid, dof_ptr, hess_ptr, e0, g0, h0),
+        || par_eval(problem, x, mid, hi, dof_ptr, hess_ptr, e1, g1, h1),
+    );
+}

@@ -1,0 +1,529 @@
+//! Linear solvers for the symmetric tangent system `K Δx = b`.
+//!
+//! A [`LinearSolver`] analyses a [`SparsePattern`] once (fill-reducing ordering and symbolic
+//! factorisation), then factorises new values and solves as often as needed without
+//! re-analysing. The values are the upper triangle of the symmetric matrix in the pattern's
+//! order. Implementations:
+//! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering, simplicial or supernodal chosen by
+//!   faer). Fails with [`LinearError::NotPositiveDefinite`] naming the global equation whose
+//!   pivot was not positive — this is how the Newton solver detects an indefinite tangent.
+//! - [`FaerLdlt`]: faer's sparse `LDLᵀ` without pivoting, for symmetric indefinite tangents.
+//! - [`DenseReference`]: a dense `LLᵀ` (or partially pivoted `LU`) written out plainly, for
+//!   tests; `O(n³)`.
+
+use crate::assembly::SparsePattern;
+use crate::error::LinearError;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Analyse once, factorise values, solve. Object safe; implementations are `Send` so that a
+/// simulation can move to another thread.
+pub trait LinearSolver: Send {
+    /// Analyses the pattern: ordering and symbolic factorisation. Called once per topology.
+    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError>;
+
+    /// Numerically factorises the matrix whose upper-triangle values (in the analysed pattern's
+    /// order) are `values`.
+    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError>;
+
+    /// Solves `A y = rhs` with the last factorisation, overwriting `rhs` with `y`.
+    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError>;
+
+    /// Whether a successful factorisation proves the matrix positive definite (true for
+    /// Cholesky `LLᵀ`). The Newton solver uses this to decide whether a descent check is needed.
+    fn proves_positive_definite(&self) -> bool;
+
+    /// A short name for reports ("faer-llt", …).
+    fn name(&self) -> &'static str;
+}
+
+/// Kind of factorisation of a faer-backed solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Llt,
+    Ldlt,
+}
+
+/// State shared by the two faer-backed solvers.
+struct FaerCore {
+    kind: Kind,
+    par: Par,
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    symbolic: Option<SymbolicCholesky<usize>>,
+    l_values: Vec<f64>,
+    buffer: MemBuffer,
+    factorised: bool,
+}
+
+impl std::fmt::Debug for FaerCore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FaerCore")
+            .field("kind", &self.kind)
+            .field("n", &self.n)
+            .field("nnz", &self.row_idx.len())
+            .field("l_nnz", &self.l_values.len())
+            .field("factorised", &self.factorised)
+            .finish()
+    }
+}
+
+impl FaerCore {
+    fn new(kind: Kind, par: Par) -> Self {
+        Self {
+            kind,
+            par,
+            n: 0,
+            col_ptr: Vec::new(),
+            row_idx: Vec::new(),
+            symbolic: None,
+            l_values: Vec::new(),
+            buffer: MemBuffer::new(StackReq::EMPTY),
+            factorised: false,
+        }
+    }
+
+    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
+        self.n = pattern.n();
+        self.col_ptr = pattern.col_ptr().to_vec();
+        self.row_idx = pattern.row_idx().to_vec();
+        let a = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        let symbolic = factorize_symbolic_cholesky(
+            a,
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| LinearError::Backend(format!("{e:?}")))?;
+        let fact = match self.kind {
+            Kind::Llt => {
+                symbolic.factorize_numeric_llt_scratch::<f64>(self.par, Default::default())
+            }
+            Kind::Ldlt => {
+                symbolic.factorize_numeric_ldlt_scratch::<f64>(self.par, Default::default())
+            }
+        };
+        let req = fact.or(symbolic.solve_in_place_scratch::<f64>(1, self.par));
+        self.buffer = MemBuffer::new(req);
+        self.l_values = vec![0.0; symbolic.len_val()];
+        self.symbolic = Some(symbolic);
+        self.factorised = false;
+        Ok(())
+    }
+
+    /// Maps a pivot index of the permuted matrix back to the global equation.
+    fn unpermute(symbolic: &SymbolicCholesky<usize>, index: usize) -> usize {
+        match symbolic.perm() {
+            Some(p) => p.arrays().0.get(index).copied().unwrap_or(index),
+            None => index,
+        }
+    }
+
+    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        self.factorised = false;
+        let symbolic = self
+            .symbolic
+            .as_ref()
+            .ok_or(LinearError::NotReady { missing: "analyse" })?;
+        if values.len() != self.row_idx.len() {
+            return Err(LinearError::Length {
+                what: "values",
+                expected: self.row_idx.len(),
+                found: values.len(),
+            });
+        }
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(LinearError::NonFinite { index });
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
+        let a = SparseColMatRef::new(sym, values);
+        let stack = MemStack::new(&mut self.buffer);
+        match self.kind {
+            Kind::Llt => {
+                let r = symbolic.factorize_numeric_llt::<f64>(
+                    &mut self.l_values,
+                    a,
+                    Side::Upper,
+                    LltRegularization::default(),
+                    self.par,
+                    stack,
+                    Default::default(),
+                );
+                match r {
+                    Ok(_) => {}
+                    Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot {
+                        index,
+                    }) => {
+                        return Err(LinearError::NotPositiveDefinite {
+                            equation: Self::unpermute(symbolic, index),
+                        })
+                    }
+                }
+            }
+            Kind::Ldlt => {
+                let r = symbolic.factorize_numeric_ldlt::<f64>(
+                    &mut self.l_values,
+                    a,
+                    Side::Upper,
+                    LdltRegularization::default(),
+                    self.par,
+                    stack,
+                    Default::default(),
+                );
+                match r {
+                    Ok(_) => {}
+                    Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
+                        return Err(LinearError::Singular {
+                            equation: Self::unpermute(symbolic, index),
+                        })
+                    }
+                }
+            }
+        }
+        self.factorised = true;
+        Ok(())
+    }
+
+    fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        let symbolic = self
+            .symbolic
+            .as_ref()
+            .ok_or(LinearError::NotReady { missing: "analyse" })?;
+        if !self.factorised {
+            return Err(LinearError::NotReady {
+                missing: "factorise",
+            });
+        }
+        if rhs.len() != self.n {
+            return Err(LinearError::Length {
+                what: "rhs",
+                expected: self.n,
+                found: rhs.len(),
+            });
+        }
+        let n = self.n;
+        let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let stack = MemStack::new(&mut self.buffer);
+        match self.kind {
+            Kind::Llt => LltRef::new(symbolic, &self.l_values).solve_in_place_with_conj(
+                Conj::No,
+                rhs_mat,
+                self.par,
+                stack,
+            ),
+            Kind::Ldlt => LdltRef::new(symbolic, &self.l_values).solve_in_place_with_conj(
+                Conj::No,
+                rhs_mat,
+                self.par,
+                stack,
+            ),
+        }
+        Ok(())
+    }
+}
+
+/// faer sparse Cholesky `LLᵀ` with the symbolic factorisation computed once in
+/// [`analyse`](LinearSolver::analyse) and all scratch memory allocated there.
+#[derive(Debug)]
+pub struct FaerLlt {
+    core: FaerCore,
+}
+
+impl FaerLlt {
+    /// Sequential factorisation (deterministic, the default).
+    pub fn new() -> Self {
+        Self {
+            core: FaerCore::new(Kind::Llt, Par::Seq),
+        }
+    }
+
+    /// Factorisation parallelised with faer's [`Par`] (e.g. `Par::rayon(0)` for all threads).
+    pub fn with_par(par: Par) -> Self {
+        Self {
+            core: FaerCore::new(Kind::Llt, par),
+        }
+    }
+
+    /// Number of stored entries of the factor `L` (after `analyse`).
+    pub fn factor_nnz(&self) -> usize {
+        self.core.l_values.len()
+    }
+}
+
+impl Default for FaerLlt {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LinearSolver for FaerLlt {
+    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
+        self.core.analyse(pattern)
+    }
+    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        self.core.factorise(values)
+    }
+    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        self.core.solve(rhs)
+    }
+    fn proves_positive_definite(&self) -> bool {
+        true
+    }
+    fn name(&self) -> &'static str {
+        "faer-llt"
+    }
+}
+
+/// faer sparse `LDLᵀ` (no pivoting) for symmetric indefinite matrices; symbolic factorisation
+/// reused. A zero pivot is reported as [`LinearError::Singular`].
+#[derive(Debug)]
+pub struct FaerLdlt {
+    core: FaerCore,
+}
+
+impl FaerLdlt {
+    /// Sequential factorisation.
+    pub fn new() -> Self {
+        Self {
+            core: FaerCore::new(Kind::Ldlt, Par::Seq),
+        }
+    }
+
+    /// Factorisation parallelised with faer's [`Par`].
+    pub fn with_par(par: Par) -> Self {
+        Self {
+            core: FaerCore::new(Kind::Ldlt, par),
+        }
+    }
+}
+
+impl Default for FaerLdlt {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LinearSolver for FaerLdlt {
+    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
+        self.core.analyse(pattern)
+    }
+    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        self.core.factorise(values)
+    }
+    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        self.core.solve(rhs)
+    }
+    fn proves_positive_definite(&self) -> bool {
+        false
+    }
+    fn name(&self) -> &'static str {
+        "faer-ldlt"
+    }
+}
+
+/// Which dense factorisation [`DenseReference`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DenseKind {
+    /// Cholesky `LLᵀ`, natural order; reports the first non-positive pivot.
+    Llt,
+    /// `LU` with partial (row) pivoting; reports a zero pivot.
+    Lu,
+}
+
+/// A plain dense reference solver for tests (`O(n³)` factorisation, `O(n²)` memory).
+#[derive(Debug, Clone)]
+pub struct DenseReference {
+    kind: DenseKind,
+    pattern: Option<SparsePattern>,
+    a: Vec<f64>,
+    piv: Vec<usize>,
+    factorised: bool,
+}
+
+impl DenseReference {
+    /// A dense reference of the given kind.
+    pub fn new(kind: DenseKind) -> Self {
+        Self {
+            kind,
+            pattern: None,
+            a: Vec::new(),
+            piv: Vec::new(),
+            factorised: false,
+        }
+    }
+}
+
+impl LinearSolver for DenseReference {
+    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
+        let n = pattern.n();
+        self.pattern = Some(pattern.clone());
+        self.a = vec![0.0; n * n];
+        self.piv = (0..n).collect();
+        self.factorised = false;
+        Ok(())
+    }
+
+    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
+        self.factorised = false;
+        let pattern = self
+            .pattern
+            .as_ref()
+            .ok_or(LinearError::NotReady { missing: "analyse" })?;
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(LinearError::NonFinite { index });
+        }
+        let dense = pattern.to_dense(values).map_err(|_| LinearError::Length {
+            what: "values",
+            expected: pattern.nnz(),
+            found: values.len(),
+        })?;
+        let n = pattern.n();
+        self.a.copy_from_slice(&dense);
+        let a = &mut self.a;
+        match self.kind {
+            DenseKind::Llt => {
+                // Column-major, lower triangle: a[i + j n] = L_ij.
+                for j in 0..n {
+                    let mut d = a[j + j * n];
+                    for k in 0..j {
+                        d -= a[j + k * n] * a[j + k * n];
+                    }
+                    if d.is_nan() || d <= 0.0 {
+                        return Err(LinearError::NotPositiveDefinite { equation: j });
+                    }
+                    let d = d.sqrt();
+                    a[j + j * n] = d;
+                    for i in j + 1..n {
+                        let mut s = a[i + j * n];
+                        for k in 0..j {
+                            s -= a[i + k * n] * a[j + k * n];
+                        }
+                        a[i + j * n] = s / d;
+                    }
+                }
+            }
+            DenseKind::Lu => {
+                for p in self.piv.iter_mut().enumerate() {
+                    *p.1 = p.0;
+                }
+                for k in 0..n {
+                    let (mut best, mut arg) = (0.0_f64, k);
+                    for i in k..n {
+                        if a[i + k * n].abs() > best {
+                            best = a[i + k * n].abs();
+                            arg = i;
+                        }
+                    }
+                    if best == 0.0 {
+                        return Err(LinearError::Singular { equation: k });
+                    }
+                    if arg != k {
+                        for j in 0..n {
+                            a.swap(k + j * n, arg + j * n);
+                        }
+                        self.piv.swap(k, arg);
+                    }
+                    let pivot = a[k + k * n];
+                    for i in k + 1..n {
+                        a[i + k * n] /= pivot;
+                    }
+                    for j in k + 1..n {
+                        let akj = a[k + j * n];
+                        if akj != 0.0 {
+                            for i in k + 1..n {
+                                a[i + j * n] -= a[i + k * n] * akj;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.factorised = true;
+        Ok(())
+    }
+
+    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+        let n = self.piv.len();
+        if !self.factorised {
+            return Err(LinearError::NotReady {
+                missing: "factorise",
+            });
+        }
+        if rhs.len() != n {
+            return Err(LinearError::Length {
+                what: "rhs",
+                expected: n,
+                found: rhs.len(),
+            });
+        }
+        let a = &self.a;
+        match self.kind {
+            DenseKind::Llt => {
+                for i in 0..n {
+                    let mut s = rhs[i];
+                    for k in 0..i {
+                        s -= a[i + k * n] * rhs[k];
+                    }
+                    rhs[i] = s / a[i + i * n];
+                }
+                for i in (0..n).rev() {
+                    let mut s = rhs[i];
+                    for k in i + 1..n {
+                        s -= a[k + i * n] * rhs[k];
+                    }
+                    rhs[i] = s / a[i + i * n];
+                }
+            }
+            DenseKind::Lu => {
+                let b: Vec<f64> = self.piv.iter().map(|&p| rhs[p]).collect();
+                rhs.copy_from_slice(&b);
+                for i in 0..n {
+                    let mut s = rhs[i];
+                    for k in 0..i {
+                        s -= a[i + k * n] * rhs[k];
+                    }
+                    rhs[i] = s;
+                }
+                for i in (0..n).rev() {
+                    let mut s = rhs[i];
+                    for k in i + 1..n {
+                        s -= a[i + k * n] * rhs[k];
+                    }
+                    rhs[i] = s / a[i + i * n];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn proves_positive_definite(&self) -> bool {
+        self.kind == DenseKind::Llt
+    }
+
+    fn name(&self) -> &'static str {
+        match self.kind {
+            DenseKind::Llt => "dense-llt",
+            DenseKind::Lu => "dense-lu",
+        }
+    }
+}

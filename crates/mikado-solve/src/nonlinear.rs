@@ -1,0 +1,881 @@
+//! Nonlinear solvers behind the [`NonlinearSolver`] trait, their [`Outcome`], and the
+//! [`Observer`] that sees every iteration and every load step.
+//!
+//! ## Convergence
+//! A solver has converged when **both**
+//! - the residual `‖r‖_∞ ≤ residual_tol · F`, with `F = Problem::force_scale()` (a typical
+//!   generalised force of the problem; see [`Problem::force_scale`](crate::Problem::force_scale)),
+//!   and
+//! - the last increment taken `‖Δx‖_∞ ≤ increment_tol · L`, with
+//!   `L = Problem::length_scale()`.
+//!
+//! A start that already satisfies the residual test is accepted with zero iterations (no
+//! increment is taken then).
+
+use crate::error::{LinearError, SolveError};
+use crate::system::System;
+use crate::Problem;
+
+/// Why a solver stopped. `Converged` (and `NotChecked` for the incremental scheme) are
+/// successes; the others are failures that leave the caller's state unchanged when a stepper
+/// runs the solver.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Status {
+    /// Residual and increment criteria both met.
+    Converged,
+    /// The solver took its step(s) without checking equilibrium (the incremental scheme).
+    NotChecked,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No step length along the search direction decreased the merit function.
+    LineSearchFailed,
+    /// Energy, gradient or Hessian became NaN/infinite, or the residual exploded.
+    Diverged,
+    /// The tangent could not be factorised even with the largest Levenberg shift; `equation` is
+    /// the global unknown at which the pivot failed (look for a mechanism there).
+    SingularTangent {
+        /// Global unknown with the failed pivot.
+        equation: usize,
+    },
+    /// An observer asked to stop.
+    Stopped,
+    /// Bad input (wrong lengths, a problem that changed size…), with the message.
+    InvalidInput(String),
+    /// The stepper has no step left in its schedule.
+    ScheduleFinished,
+}
+
+impl Status {
+    /// `Converged` or `NotChecked`.
+    pub fn is_success(&self) -> bool {
+        matches!(self, Status::Converged | Status::NotChecked)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Converged => write!(f, "converged"),
+            Status::NotChecked => write!(f, "step taken without equilibrium check"),
+            Status::MaxIterations => write!(f, "iteration limit reached"),
+            Status::LineSearchFailed => write!(f, "line search failed"),
+            Status::Diverged => write!(f, "diverged (non-finite or exploding residual)"),
+            Status::SingularTangent { equation } => {
+                write!(f, "singular tangent: pivot failed at equation {equation}")
+            }
+            Status::Stopped => write!(f, "stopped by the observer"),
+            Status::InvalidInput(m) => write!(f, "invalid input: {m}"),
+            Status::ScheduleFinished => write!(f, "schedule finished"),
+        }
+    }
+}
+
+/// The result of one nonlinear solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Why the solver stopped.
+    pub status: Status,
+    /// Iterations performed (Newton: linear solves; FIRE: MD steps).
+    pub iterations: usize,
+    /// `‖r‖_∞` at the start of each iteration and at the end.
+    pub residual_history: Vec<f64>,
+    /// Final `‖r‖_∞`.
+    pub residual_norm: f64,
+    /// Final `‖Δx‖_∞` (last increment).
+    pub increment_norm: f64,
+    /// Final total energy `Π`.
+    pub energy: f64,
+    /// Numerical factorisations used (including failed attempts).
+    pub factorisations: usize,
+}
+
+impl Outcome {
+    fn new(capacity: usize) -> Self {
+        Self {
+            status: Status::MaxIterations,
+            iterations: 0,
+            residual_history: Vec::with_capacity(capacity.min(1024) + 1),
+            residual_norm: f64::NAN,
+            increment_norm: 0.0,
+            energy: f64::NAN,
+            factorisations: 0,
+        }
+    }
+
+    /// An outcome that failed before iterating.
+    pub fn failed(status: Status) -> Self {
+        let mut o = Self::new(0);
+        o.status = status;
+        o
+    }
+}
+
+/// Where a solve happens, for messages and observers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Context<'a> {
+    /// Stage label.
+    pub stage: &'a str,
+    /// Stage index (0-based).
+    pub stage_index: usize,
+    /// Scheduled step (1-based; 0 outside a stepper).
+    pub step: usize,
+    /// Load parameter being solved for.
+    pub t: f64,
+}
+
+impl Default for Context<'_> {
+    fn default() -> Self {
+        Self {
+            stage: "",
+            stage_index: 0,
+            step: 0,
+            t: 0.0,
+        }
+    }
+}
+
+/// What an observer sees after each iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationInfo<'a> {
+    /// Where.
+    pub context: Context<'a>,
+    /// Iteration number (0 = the starting point).
+    pub iteration: usize,
+    /// Total energy `Π` at the current point.
+    pub energy: f64,
+    /// `‖r‖_∞` at the current point.
+    pub residual_norm: f64,
+    /// `‖Δx‖_∞` of the increment that led here (0 at iteration 0).
+    pub increment_norm: f64,
+    /// Line-search step length of that increment (1 = full Newton step).
+    pub step_length: f64,
+    /// Levenberg shift μ used for that increment (0 = pure Newton).
+    pub shift: f64,
+}
+
+/// What a host may answer after a load step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Control {
+    /// Go on.
+    #[default]
+    Continue,
+    /// Stop after this step (the state is kept).
+    Stop,
+}
+
+/// Sees every iteration and every load step; all methods default to no-ops.
+pub trait Observer {
+    /// Called at the start and after every iteration of a nonlinear solve.
+    fn on_iteration(&mut self, info: &IterationInfo<'_>) {
+        let _ = info;
+    }
+    /// Called after every scheduled load step, converged or not.
+    fn on_step(&mut self, info: &crate::stepping::StepReport) -> Control {
+        let _ = info;
+        Control::Continue
+    }
+}
+
+/// An observer that does nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// A nonlinear equilibrium solver: drives the free unknowns of `x` to a minimum (or
+/// equilibrium) of `Π` with the prescribed unknowns held at their current values in `x`.
+pub trait NonlinearSolver: Send {
+    /// Solves in place. Never panics; failures are reported in the [`Outcome`]'s status. On
+    /// failure `x` holds the last iterate (a stepper restores its own copy).
+    fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+    ) -> Outcome;
+
+    /// A short name for reports.
+    fn name(&self) -> &'static str;
+}
+
+fn check_problem(problem: &dyn Problem, system: &System, x: &[f64]) -> Result<(), Status> {
+    if x.len() != system.n() || problem.n_dofs() != system.n() {
+        return Err(Status::InvalidInput(format!(
+            "x has length {}, problem n_dofs {}, system built for {}",
+            x.len(),
+            problem.n_dofs(),
+            system.n()
+        )));
+    }
+    Ok(())
+}
+
+fn scales(problem: &dyn Problem) -> (f64, f64) {
+    let f = problem.force_scale();
+    let l = problem.length_scale();
+    let f = if f.is_finite() && f > 0.0 { f } else { 1.0 };
+    let l = if l.is_finite() && l > 0.0 { l } else { 1.0 };
+    (f, l)
+}
+
+fn status_of(e: &SolveError) -> Status {
+    match e {
+        SolveError::NonFinite { .. } => Status::Diverged,
+        other => Status::InvalidInput(other.to_string()),
+    }
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Settings of [`Newton`]. Defaults in brackets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewtonSettings {
+    /// Iteration limit \[50\].
+    pub max_iterations: usize,
+    /// Residual tolerance relative to `Problem::force_scale` \[1e-8\].
+    pub residual_tol: f64,
+    /// Increment tolerance relative to `Problem::length_scale` \[1e-6\].
+    pub increment_tol: f64,
+    /// Energy-based backtracking line search \[true\]; off = always full steps.
+    pub line_search: bool,
+    /// Armijo constant `c₁` in `Π(x+αd) ≤ Π(x) + c₁ α ∇Π·d` \[1e-4\].
+    pub armijo: f64,
+    /// Maximum number of step-length reductions \[30\].
+    pub max_backtracks: usize,
+    /// First Levenberg shift tried when the tangent is indefinite \[1e-6\], in units of the
+    /// Jacobi-scaled diagonal (i.e. relative to each unknown's own stiffness).
+    pub shift_initial: f64,
+    /// Growth factor of the shift after each failed factorisation \[10\].
+    pub shift_growth: f64,
+    /// Largest shift before giving up with `SingularTangent` \[1e8\].
+    pub shift_max: f64,
+    /// `Diverged` when `‖r‖_∞ > divergence_factor · F` \[1e14\].
+    pub divergence_factor: f64,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 50,
+            residual_tol: 1e-8,
+            increment_tol: 1e-6,
+            line_search: true,
+            armijo: 1e-4,
+            max_backtracks: 30,
+            shift_initial: 1e-6,
+            shift_growth: 10.0,
+            shift_max: 1e8,
+            divergence_factor: 1e14,
+        }
+    }
+}
+
+impl NewtonSettings {
+    /// Checks the ranges of all fields.
+    pub fn validate(&self) -> Result<(), SolveError> {
+        let pos = |name, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(SolveError::BadSetting {
+                    name,
+                    value: v,
+                    allowed: "finite and > 0",
+                })
+            }
+        };
+        pos("residual_tol", self.residual_tol)?;
+        pos("increment_tol", self.increment_tol)?;
+        pos("shift_initial", self.shift_initial)?;
+        pos("shift_max", self.shift_max)?;
+        pos("divergence_factor", self.divergence_factor)?;
+        if !(self.armijo > 0.0 && self.armijo < 0.5) {
+            return Err(SolveError::BadSetting {
+                name: "armijo",
+                value: self.armijo,
+                allowed: "in (0, 0.5)",
+            });
+        }
+        if !(self.shift_growth > 1.0 && self.shift_growth.is_finite()) {
+            return Err(SolveError::BadSetting {
+                name: "shift_growth",
+                value: self.shift_growth,
+                allowed: "finite and > 1",
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(SolveError::BadSetting {
+                name: "max_iterations",
+                value: 0.0,
+                allowed: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Newton–Raphson with an energy-based backtracking line search and a Levenberg-type shift.
+///
+/// Each iteration: assemble `Π`, `r`, `K` in one pass; factorise `K̂ + μI` (Jacobi-scaled,
+/// see [`System`]), starting from `μ = 0` (or a fraction of the last shift that worked) and
+/// growing `μ` while the factorisation reports an indefinite matrix (or, for solvers that do not
+/// prove definiteness, while `d` is not a descent direction); `d = −(K̂+μI)⁻¹ r`; then a
+/// backtracking line search on `Π` with the Armijo condition. When the predicted energy change
+/// is below round-off (`|α ∇Π·d| ≤ 100 ε Σ|E_b|`), energy cannot discriminate and the search
+/// falls back to requiring a smaller residual norm.
+#[derive(Debug, Clone)]
+pub struct Newton {
+    /// Settings (validated at the start of each solve).
+    pub settings: NewtonSettings,
+    d: Vec<f64>,
+    x0: Vec<f64>,
+    last_shift: f64,
+}
+
+impl Newton {
+    /// Newton with the given settings.
+    pub fn new(settings: NewtonSettings) -> Self {
+        Self {
+            settings,
+            d: Vec::new(),
+            x0: Vec::new(),
+            last_shift: 0.0,
+        }
+    }
+}
+
+impl Default for Newton {
+    fn default() -> Self {
+        Self::new(NewtonSettings::default())
+    }
+}
+
+/// Result of computing a search direction.
+enum Direction {
+    Ok { shift: f64 },
+    Fail(Status),
+}
+
+impl Newton {
+    fn direction(&mut self, system: &mut System, out: &mut Outcome) -> Direction {
+        let s = &self.settings;
+        let mut shift = if self.last_shift > 0.0 {
+            let m = self.last_shift * 0.1;
+            if m < s.shift_initial {
+                0.0
+            } else {
+                m
+            }
+        } else {
+            0.0
+        };
+        let check_descent = !system.proves_positive_definite();
+        let mut last_eq = 0usize;
+        loop {
+            out.factorisations += 1;
+            match system.factorise(shift) {
+                Ok(()) => match system.newton_direction(&mut self.d) {
+                    Ok(()) => {
+                        let slope: f64 = self
+                            .d
+                            .iter()
+                            .zip(system.residual())
+                            .map(|(d, r)| d * r)
+                            .sum();
+                        let finite = self.d.iter().all(|v| v.is_finite());
+                        if finite && (!check_descent || slope < 0.0 || slope == 0.0) {
+                            self.last_shift = shift;
+                            return Direction::Ok { shift };
+                        }
+                        if !finite && !check_descent {
+                            return Direction::Fail(Status::Diverged);
+                        }
+                    }
+                    Err(e) => return Direction::Fail(Status::InvalidInput(e.to_string())),
+                },
+                Err(LinearError::NotPositiveDefinite { equation })
+                | Err(LinearError::Singular { equation }) => {
+                    last_eq = equation;
+                }
+                Err(LinearError::NonFinite { .. }) => return Direction::Fail(Status::Diverged),
+                Err(e) => return Direction::Fail(Status::InvalidInput(e.to_string())),
+            }
+            shift = if shift == 0.0 {
+                s.shift_initial
+            } else {
+                shift * s.shift_growth
+            };
+            if shift > s.shift_max {
+                return Direction::Fail(Status::SingularTangent { equation: last_eq });
+            }
+        }
+    }
+}
+
+impl NonlinearSolver for Newton {
+    fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+    ) -> Outcome {
+        let mut out = Outcome::new(self.settings.max_iterations);
+        if let Err(e) = self.settings.validate() {
+            out.status = Status::InvalidInput(e.to_string());
+            return out;
+        }
+        if let Err(st) = check_problem(problem, system, x) {
+            out.status = st;
+            return out;
+        }
+        let n = x.len();
+        self.d.resize(n, 0.0);
+        self.x0.resize(n, 0.0);
+        let (fs, ls) = scales(problem);
+        let s = self.settings.clone();
+        let mut last_inc = f64::INFINITY;
+        let mut step_length = 0.0;
+        let mut shift = 0.0;
+        for it in 0..=s.max_iterations {
+            let pi = match system.assemble(problem, x) {
+                Ok(pi) => pi,
+                Err(e) => {
+                    out.status = status_of(&e);
+                    return out;
+                }
+            };
+            let rn = system.residual_norm();
+            out.residual_history.push(rn);
+            out.residual_norm = rn;
+            out.energy = pi;
+            out.iterations = it;
+            observer.on_iteration(&IterationInfo {
+                context,
+                iteration: it,
+                energy: pi,
+                residual_norm: rn,
+                increment_norm: if it == 0 { 0.0 } else { last_inc },
+                step_length,
+                shift,
+            });
+            if rn <= s.residual_tol * fs && (it == 0 || last_inc <= s.increment_tol * ls) {
+                out.status = Status::Converged;
+                out.increment_norm = if it == 0 { 0.0 } else { last_inc };
+                return out;
+            }
+            if rn > s.divergence_factor * fs {
+                out.status = Status::Diverged;
+                return out;
+            }
+            if it == s.max_iterations {
+                break;
+            }
+            match self.direction(system, &mut out) {
+                Direction::Ok { shift: mu } => shift = mu,
+                Direction::Fail(st) => {
+                    out.status = st;
+                    return out;
+                }
+            }
+            // Line search along d.
+            let slope: f64 = self
+                .d
+                .iter()
+                .zip(system.residual())
+                .map(|(d, r)| d * r)
+                .sum();
+            let dn = inf_norm(&self.d);
+            self.x0.copy_from_slice(x);
+            if !s.line_search || slope >= 0.0 {
+                for i in 0..n {
+                    x[i] = self.x0[i] + self.d[i];
+                }
+                step_length = 1.0;
+            } else {
+                let roundoff = 100.0 * system.energy_roundoff();
+                let r0 = rn;
+                let mut alpha = 1.0;
+                let mut accepted = false;
+                for _ in 0..=s.max_backtracks {
+                    for i in 0..n {
+                        x[i] = self.x0[i] + alpha * self.d[i];
+                    }
+                    let trial = system.energy(problem, x);
+                    match trial {
+                        Ok(pt) => {
+                            if (alpha * slope).abs() <= roundoff {
+                                // Energy cannot discriminate: compare residual norms.
+                                match system.assemble_gradient(problem, x) {
+                                    Ok(_) if system.residual_norm() < r0 => {
+                                        accepted = true;
+                                        break;
+                                    }
+                                    _ => {}
+                                }
+                                alpha *= 0.5;
+                                continue;
+                            }
+                            if pt <= pi + s.armijo * alpha * slope {
+                                accepted = true;
+                                break;
+                            }
+                            // Quadratic interpolation of Π along d, safeguarded to [0.1, 0.5] α.
+                            let denom = 2.0 * (pt - pi - slope * alpha);
+                            let a_q = if denom > 0.0 {
+                                -slope * alpha * alpha / denom
+                            } else {
+                                0.5 * alpha
+                            };
+                            alpha = a_q.clamp(0.1 * alpha, 0.5 * alpha);
+                        }
+                        Err(_) => alpha *= 0.25,
+                    }
+                }
+                if !accepted {
+                    x.copy_from_slice(&self.x0);
+                    out.status = Status::LineSearchFailed;
+                    return out;
+                }
+                step_length = alpha;
+            }
+            last_inc = step_length * dn;
+            out.increment_norm = last_inc;
+        }
+        out.status = Status::MaxIterations;
+        out
+    }
+
+    fn name(&self) -> &'static str {
+        "newton"
+    }
+}
+
+/// The thesis's incremental scheme (App. A): one linear solve per load increment, no
+/// equilibrium iterations. Takes a single full tangent step `Δx = −K(x)⁻¹ r(x)` from the given
+/// state (in a stepper: the previous equilibrium with the prescribed unknowns already moved to
+/// the new load), and reports [`Status::NotChecked`]; `residual_norm` is the residual the step
+/// started from (the imbalance it linearly removed), the residual after the step is not computed.
+#[derive(Debug, Clone, Default)]
+pub struct Incremental {
+    d: Vec<f64>,
+}
+
+impl Incremental {
+    /// The incremental scheme.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl NonlinearSolver for Incremental {
+    fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+    ) -> Outcome {
+        let mut out = Outcome::new(1);
+        if let Err(st) = check_problem(problem, system, x) {
+            out.status = st;
+            return out;
+        }
+        self.d.resize(x.len(), 0.0);
+        let pi = match system.assemble(problem, x) {
+            Ok(pi) => pi,
+            Err(e) => {
+                out.status = status_of(&e);
+                return out;
+            }
+        };
+        let rn = system.residual_norm();
+        out.residual_history.push(rn);
+        out.residual_norm = rn;
+        out.energy = pi;
+        observer.on_iteration(&IterationInfo {
+            context,
+            iteration: 0,
+            energy: pi,
+            residual_norm: rn,
+            increment_norm: 0.0,
+            step_length: 0.0,
+            shift: 0.0,
+        });
+        out.factorisations = 1;
+        match system.factorise(0.0) {
+            Ok(()) => {}
+            Err(LinearError::NotPositiveDefinite { equation })
+            | Err(LinearError::Singular { equation }) => {
+                out.status = Status::SingularTangent { equation };
+                return out;
+            }
+            Err(LinearError::NonFinite { .. }) => {
+                out.status = Status::Diverged;
+                return out;
+            }
+            Err(e) => {
+                out.status = Status::InvalidInput(e.to_string());
+                return out;
+            }
+        }
+        if let Err(e) = system.newton_direction(&mut self.d) {
+            out.status = Status::InvalidInput(e.to_string());
+            return out;
+        }
+        if self.d.iter().any(|v| !v.is_finite()) {
+            out.status = Status::Diverged;
+            return out;
+        }
+        for (xi, di) in x.iter_mut().zip(&self.d) {
+            *xi += di;
+        }
+        out.iterations = 1;
+        out.increment_norm = inf_norm(&self.d);
+        out.status = Status::NotChecked;
+        out
+    }
+
+    fn name(&self) -> &'static str {
+        "incremental"
+    }
+}
+
+/// Masses used by [`Fire`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FireMass {
+    /// Unit mass on every unknown, as in Bitzek et al.; `dt` is then in units of
+    /// `1/√(max_i K_ii)` (the fastest diagonal frequency at the start).
+    Unit,
+    /// Mass `m_i = K_ii` at the start (a diagonal preconditioner), so that rotations and
+    /// displacements move on one time scale; `dt` is dimensionless.
+    #[default]
+    Diagonal,
+}
+
+/// Settings of [`Fire`] (Bitzek, Koskinen, Gähler, Moseler, Gumbsch, PRL 97 170201, 2006).
+/// Defaults in brackets are the paper's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FireSettings {
+    /// MD step limit \[100 000\].
+    pub max_iterations: usize,
+    /// Residual tolerance relative to `Problem::force_scale` \[1e-8\].
+    pub residual_tol: f64,
+    /// Increment tolerance relative to `Problem::length_scale` \[1e-6\].
+    pub increment_tol: f64,
+    /// Masses \[Diagonal\].
+    pub mass: FireMass,
+    /// Initial time step \[0.1\] (see [`FireMass`] for its unit).
+    pub dt: f64,
+    /// Largest time step \[1.0 = 10 dt\].
+    pub dt_max: f64,
+    /// Steps with `P > 0` before the time step may grow \[5\].
+    pub n_min: usize,
+    /// Time-step growth \[1.1\].
+    pub f_inc: f64,
+    /// Time-step reduction when `P ≤ 0` \[0.5\].
+    pub f_dec: f64,
+    /// Initial mixing parameter \[0.1\].
+    pub alpha_start: f64,
+    /// Mixing decay \[0.99\].
+    pub f_alpha: f64,
+}
+
+impl Default for FireSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 100_000,
+            residual_tol: 1e-8,
+            increment_tol: 1e-6,
+            mass: FireMass::Diagonal,
+            dt: 0.1,
+            dt_max: 1.0,
+            n_min: 5,
+            f_inc: 1.1,
+            f_dec: 0.5,
+            alpha_start: 0.1,
+            f_alpha: 0.99,
+        }
+    }
+}
+
+/// FIRE: damped molecular dynamics with velocity mixing `v ← (1−α) v + α |v| F̂` and an
+/// adaptive time step, restarting (`v = 0`) whenever the power `P = F·v` becomes non-positive.
+/// Semi-implicit Euler integration with masses from [`FireMass`]. Uses only energy gradients
+/// (plus one Hessian diagonal for the masses at the start).
+#[derive(Debug, Clone)]
+pub struct Fire {
+    /// Settings.
+    pub settings: FireSettings,
+    v: Vec<f64>,
+    m: Vec<f64>,
+}
+
+impl Fire {
+    /// FIRE with the given settings.
+    pub fn new(settings: FireSettings) -> Self {
+        Self {
+            settings,
+            v: Vec::new(),
+            m: Vec::new(),
+        }
+    }
+}
+
+impl Default for Fire {
+    fn default() -> Self {
+        Self::new(FireSettings::default())
+    }
+}
+
+impl NonlinearSolver for Fire {
+    fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+    ) -> Outcome {
+        let s = self.settings.clone();
+        let mut out = Outcome::new(s.max_iterations.min(64));
+        if let Err(st) = check_problem(problem, system, x) {
+            out.status = st;
+            return out;
+        }
+        if !(s.dt > 0.0 && s.dt_max >= s.dt && s.f_inc > 1.0 && s.f_dec > 0.0 && s.f_dec < 1.0) {
+            out.status = Status::InvalidInput(
+                "FIRE settings: need dt > 0, dt_max >= dt, f_inc > 1, 0 < f_dec < 1".into(),
+            );
+            return out;
+        }
+        let n = x.len();
+        let (fs, ls) = scales(problem);
+        // Masses from the Hessian diagonal at the start.
+        if let Err(e) = system.assemble(problem, x) {
+            out.status = status_of(&e);
+            return out;
+        }
+        let diag = system.pattern().diag().to_vec();
+        let kd: Vec<f64> = diag
+            .iter()
+            .map(|&q| system.matrix_values()[q].abs())
+            .collect();
+        let kmax = kd.iter().fold(0.0_f64, |m, v| m.max(*v));
+        let kmax = if kmax > 0.0 { kmax } else { 1.0 };
+        self.m.clear();
+        let mut time_unit = 1.0;
+        match s.mass {
+            FireMass::Unit => {
+                self.m.resize(n, 1.0);
+                time_unit = 1.0 / kmax.sqrt();
+            }
+            FireMass::Diagonal => {
+                self.m
+                    .extend(kd.iter().map(|&k| if k > 1e-12 * kmax { k } else { kmax }))
+            }
+        }
+        self.v.clear();
+        self.v.resize(n, 0.0);
+        let mut dt = s.dt * time_unit;
+        let dt_max = s.dt_max * time_unit;
+        let mut alpha = s.alpha_start;
+        let mut n_pos = 0usize;
+        let mut last_inc = f64::INFINITY;
+        let mut rn;
+        for it in 0..=s.max_iterations {
+            let pi = match system.assemble_gradient(problem, x) {
+                Ok(pi) => pi,
+                Err(e) => {
+                    out.status = status_of(&e);
+                    return out;
+                }
+            };
+            rn = system.residual_norm();
+            if it % 16 == 0 || out.residual_history.len() < 64 {
+                out.residual_history.push(rn);
+            }
+            out.residual_norm = rn;
+            out.energy = pi;
+            out.iterations = it;
+            observer.on_iteration(&IterationInfo {
+                context,
+                iteration: it,
+                energy: pi,
+                residual_norm: rn,
+                increment_norm: if it == 0 { 0.0 } else { last_inc },
+                step_length: dt,
+                shift: 0.0,
+            });
+            if rn <= s.residual_tol * fs && (it == 0 || last_inc <= s.increment_tol * ls) {
+                out.status = Status::Converged;
+                out.increment_norm = if it == 0 { 0.0 } else { last_inc };
+                return out;
+            }
+            if it == s.max_iterations {
+                break;
+            }
+            let r = system.residual();
+            // F = −r; power P = F·v.
+            let p: f64 = r.iter().zip(&self.v).map(|(r, v)| -r * v).sum();
+            if p > 0.0 {
+                let vn = self
+                    .v
+                    .iter()
+                    .zip(&self.m)
+                    .map(|(v, m)| m * v * v)
+                    .sum::<f64>()
+                    .sqrt();
+                let fn_ = r
+                    .iter()
+                    .zip(&self.m)
+                    .map(|(r, m)| r * r / m)
+                    .sum::<f64>()
+                    .sqrt();
+                if fn_ > 0.0 {
+                    for i in 0..n {
+                        // Mixing in the mass metric: v̂ along M⁻¹F.
+                        self.v[i] =
+                            (1.0 - alpha) * self.v[i] + alpha * vn * (-r[i] / self.m[i]) / fn_;
+                    }
+                }
+                n_pos += 1;
+                if n_pos > s.n_min {
+                    dt = (dt * s.f_inc).min(dt_max);
+                    alpha *= s.f_alpha;
+                }
+            } else {
+                n_pos = 0;
+                dt *= s.f_dec;
+                alpha = s.alpha_start;
+                self.v.iter_mut().for_each(|v| *v = 0.0);
+            }
+            let mut inc = 0.0_f64;
+            for i in 0..n {
+                if system.is_prescribed(i) {
+                    self.v[i] = 0.0;
+                    continue;
+                }
+                self.v[i] += dt * (-r[i]) / self.m[i];
+                let dx = dt * self.v[i];
+                x[i] += dx;
+                inc = inc.max(dx.abs());
+            }
+            last_inc = inc;
+            out.increment_norm = inc;
+        }
+        out.status = Status::MaxIterations;
+        out
+    }
+
+    fn name(&self) -> &'static str {
+        "fire"
+    }
+}

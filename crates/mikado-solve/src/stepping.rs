@@ -1,0 +1,540 @@
+//! Quasi-static load stepping with prediction, automatic step cutting and regrowth.
+//!
+//! A [`Stepper`] owns the [`System`], a [`NonlinearSolver`], the current [`LoadPath`] and
+//! [`Schedule`] (a *stage*), and the state: the last converged unknowns `x` at load parameter
+//! `t`. [`Stepper::step`] advances one scheduled step `t_{k−1} → t_k`:
+//! 1. predict: prescribed unknowns take their values at the trial load; free unknowns are
+//!    extrapolated ([`Predictor`]);
+//! 2. correct with the nonlinear solver;
+//! 3. on failure, halve the sub-step (up to `max_cuts` times, not below `min_step_fraction` of
+//!    the scheduled step) and retry from the last converged state; after a success the sub-step
+//!    grows again by `growth` up to the full scheduled step.
+//!
+//! When a step finally fails, the state stays at the last converged sub-step and the
+//! [`StepReport`] names stage, step, load parameter and reason. Between steps the host may read
+//! and modify the state ([`Stepper::state_mut`]) or start a new stage ([`Stepper::set_stage`]).
+
+use crate::error::SolveError;
+use crate::load::{LoadPath, Schedule};
+use crate::nonlinear::{Context, Control, NonlinearSolver, Observer, Outcome, Status};
+use crate::system::System;
+use crate::Problem;
+
+/// How free unknowns are predicted at the start of a (sub-)step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Predictor {
+    /// Keep the free unknowns at the last converged values.
+    None,
+    /// Secant extrapolation from the last two converged states (none when only one is known).
+    Secant,
+    /// First-order (tangent) increment from the stiffness at the last converged state: one extra
+    /// factorisation per sub-step.
+    Tangent,
+    /// Secant when two converged states are known, tangent otherwise \[default\].
+    #[default]
+    Auto,
+}
+
+/// Settings of a [`Stepper`]. Defaults in brackets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepperSettings {
+    /// Maximum number of halvings within one scheduled step \[8\].
+    pub max_cuts: usize,
+    /// Smallest sub-step as a fraction of the scheduled step \[1e-4\].
+    pub min_step_fraction: f64,
+    /// Sub-step growth after a converged sub-step \[2\].
+    pub growth: f64,
+    /// Predictor \[Auto\].
+    pub predictor: Predictor,
+}
+
+impl Default for StepperSettings {
+    fn default() -> Self {
+        Self {
+            max_cuts: 8,
+            min_step_fraction: 1e-4,
+            growth: 2.0,
+            predictor: Predictor::Auto,
+        }
+    }
+}
+
+impl StepperSettings {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), SolveError> {
+        if !(self.min_step_fraction > 0.0 && self.min_step_fraction <= 1.0) {
+            return Err(SolveError::BadSetting {
+                name: "min_step_fraction",
+                value: self.min_step_fraction,
+                allowed: "in (0, 1]",
+            });
+        }
+        if !(self.growth >= 1.0 && self.growth.is_finite()) {
+            return Err(SolveError::BadSetting {
+                name: "growth",
+                value: self.growth,
+                allowed: "finite and >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What happened in one scheduled load step. Also what [`Observer::on_step`] sees.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// Stage label.
+    pub stage: String,
+    /// Stage index (0-based, incremented by [`Stepper::set_stage`]).
+    pub stage_index: usize,
+    /// Scheduled step (1-based: step `k` goes from `t_{k−1}` to `t_k`).
+    pub step: usize,
+    /// Load parameter of the state after the step (the target on success, the last converged
+    /// value on failure).
+    pub t: f64,
+    /// The scheduled target `t_k`.
+    pub target: f64,
+    /// The load parameter of the last attempt (on failure: the one that failed).
+    pub attempted: f64,
+    /// `Converged`/`NotChecked` on success, else the reason of the last failed attempt.
+    pub status: Status,
+    /// Nonlinear iterations over all attempts of this step.
+    pub iterations: usize,
+    /// Converged sub-steps.
+    pub substeps: usize,
+    /// Step halvings.
+    pub cuts: usize,
+    /// Factorisations over all attempts (including predictors and failed pivots).
+    pub factorisations: usize,
+    /// The last solver outcome.
+    pub outcome: Outcome,
+    /// What the observer answered.
+    pub control: Control,
+}
+
+impl StepReport {
+    /// Whether the step reached its target.
+    pub fn is_success(&self) -> bool {
+        self.status.is_success()
+    }
+
+    /// The failure as a typed error, when the step failed.
+    pub fn failure(&self) -> Option<StepFailure> {
+        if self.is_success() {
+            None
+        } else {
+            Some(StepFailure {
+                stage: self.stage.clone(),
+                stage_index: self.stage_index,
+                step: self.step,
+                t: self.t,
+                attempted: self.attempted,
+                status: self.status.clone(),
+                iterations: self.outcome.iterations,
+                residual_norm: self.outcome.residual_norm,
+            })
+        }
+    }
+}
+
+/// A load step that finally failed; the state is the last converged one (at `t`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("stage {stage_index} ({stage:?}), step {step}: failed at t = {attempted} ({status}; {iterations} iterations, residual {residual_norm:e}); state kept at t = {t}")]
+#[non_exhaustive]
+pub struct StepFailure {
+    /// Stage label.
+    pub stage: String,
+    /// Stage index.
+    pub stage_index: usize,
+    /// Scheduled step (1-based).
+    pub step: usize,
+    /// Load parameter of the kept (last converged) state.
+    pub t: f64,
+    /// Load parameter of the failed attempt.
+    pub attempted: f64,
+    /// Why.
+    pub status: Status,
+    /// Iterations of the failed attempt.
+    pub iterations: usize,
+    /// Residual of the failed attempt.
+    pub residual_norm: f64,
+}
+
+/// Summary of [`Stepper::run`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    /// Steps completed in this call.
+    pub steps: usize,
+    /// Nonlinear iterations in this call.
+    pub iterations: usize,
+    /// Factorisations in this call.
+    pub factorisations: usize,
+    /// The failure, if a step failed.
+    pub failure: Option<StepFailure>,
+    /// Whether the observer stopped the run.
+    pub stopped: bool,
+}
+
+/// Load stepping over stages; see the module docs.
+pub struct Stepper {
+    system: System,
+    solver: Box<dyn NonlinearSolver>,
+    load: Box<dyn LoadPath>,
+    schedule: Schedule,
+    next: usize,
+    /// Step-control settings.
+    pub settings: StepperSettings,
+    stage: String,
+    stage_index: usize,
+    x: Vec<f64>,
+    t: f64,
+    prev: Vec<f64>,
+    prev_t: Option<f64>,
+    fraction: f64,
+    trial: Vec<f64>,
+    values: Vec<f64>,
+    force: Vec<f64>,
+    force_now: Vec<f64>,
+    delta_f: Vec<f64>,
+}
+
+impl std::fmt::Debug for Stepper {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stepper")
+            .field("system", &self.system)
+            .field("solver", &self.solver.name())
+            .field("stage", &self.stage)
+            .field("stage_index", &self.stage_index)
+            .field("next_step", &self.next)
+            .field("t", &self.t)
+            .finish()
+    }
+}
+
+impl Stepper {
+    /// A stepper starting from `x0` at `t = schedule.values()[0]`, stage label `stage`. `x0` is
+    /// taken as is (it should be an equilibrium, or the first step will find one).
+    pub fn new(
+        system: System,
+        solver: Box<dyn NonlinearSolver>,
+        x0: Vec<f64>,
+        stage: impl Into<String>,
+        load: Box<dyn LoadPath>,
+        schedule: Schedule,
+    ) -> Result<Self, SolveError> {
+        let n = system.n();
+        crate::assembly::check_len("x0", n, x0.len())?;
+        if x0.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite { what: "x0" });
+        }
+        let mut s = Self {
+            system,
+            solver,
+            load,
+            next: 1,
+            t: schedule.values()[0],
+            schedule,
+            settings: StepperSettings::default(),
+            stage: stage.into(),
+            stage_index: 0,
+            prev: vec![0.0; n],
+            prev_t: None,
+            fraction: 1.0,
+            trial: vec![0.0; n],
+            values: Vec::new(),
+            force: vec![0.0; n],
+            force_now: vec![0.0; n],
+            delta_f: vec![0.0; n],
+            x: x0,
+        };
+        s.install_load()?;
+        Ok(s)
+    }
+
+    fn install_load(&mut self) -> Result<(), SolveError> {
+        let dofs = self.load.prescribed().to_vec();
+        self.system.set_prescribed(&dofs)?;
+        self.values = vec![0.0; dofs.len()];
+        self.force_now.iter_mut().for_each(|v| *v = 0.0);
+        self.load.external_force(self.t, &mut self.force_now);
+        if self.force_now.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite {
+                what: "external force",
+            });
+        }
+        self.system.set_external_force(&self.force_now)?;
+        Ok(())
+    }
+
+    /// Starts a new stage: a new load path and schedule, from the current state. The pattern
+    /// and symbolic factorisation are kept; the secant history is cleared.
+    pub fn set_stage(
+        &mut self,
+        stage: impl Into<String>,
+        load: Box<dyn LoadPath>,
+        schedule: Schedule,
+    ) -> Result<(), SolveError> {
+        self.load = load;
+        self.t = schedule.values()[0];
+        self.schedule = schedule;
+        self.next = 1;
+        self.stage = stage.into();
+        self.stage_index += 1;
+        self.prev_t = None;
+        self.fraction = 1.0;
+        self.install_load()
+    }
+
+    /// The converged state.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Mutable access to the state (between steps). Clears the secant history.
+    pub fn state_mut(&mut self) -> &mut [f64] {
+        self.prev_t = None;
+        &mut self.x
+    }
+
+    /// Load parameter of the state.
+    pub fn load_parameter(&self) -> f64 {
+        self.t
+    }
+
+    /// Stage label.
+    pub fn stage(&self) -> &str {
+        &self.stage
+    }
+
+    /// Stage index.
+    pub fn stage_index(&self) -> usize {
+        self.stage_index
+    }
+
+    /// The next scheduled step (1-based); `> schedule.n_steps()` when finished.
+    pub fn next_step(&self) -> usize {
+        self.next
+    }
+
+    /// The schedule of the current stage.
+    pub fn schedule(&self) -> &Schedule {
+        &self.schedule
+    }
+
+    /// Whether every step of the current stage is done.
+    pub fn is_finished(&self) -> bool {
+        self.next >= self.schedule.values().len()
+    }
+
+    /// The system (pattern, last gradient — reactions on prescribed unknowns — and matrix).
+    pub fn system(&self) -> &System {
+        &self.system
+    }
+
+    /// Mutable access to the system (e.g. parallel assembly, scaling).
+    pub fn system_mut(&mut self) -> &mut System {
+        &mut self.system
+    }
+
+    /// Replaces the nonlinear solver.
+    pub fn set_solver(&mut self, solver: Box<dyn NonlinearSolver>) {
+        self.solver = solver;
+    }
+
+    /// Recomputes the gradient at the current state and returns it: on prescribed unknowns the
+    /// reactions (generalised forces conjugate to them, `∂E/∂x_i − f_i`).
+    pub fn reactions(&mut self, problem: &dyn Problem) -> Result<&[f64], SolveError> {
+        self.system.assemble_gradient(problem, &self.x)?;
+        Ok(self.system.gradient())
+    }
+
+    /// Builds the trial state at load `t_new` into `self.trial`; returns factorisations used.
+    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> usize {
+        let n = self.x.len();
+        self.load.prescribed_values(t_new, &mut self.values);
+        self.force.iter_mut().for_each(|v| *v = 0.0);
+        self.load.external_force(t_new, &mut self.force);
+        let mode = match (self.settings.predictor, self.prev_t) {
+            (Predictor::Auto, Some(_)) => Predictor::Secant,
+            (Predictor::Auto, None) => Predictor::Tangent,
+            (p, _) => p,
+        };
+        self.trial.copy_from_slice(&self.x);
+        let mut facts = 0;
+        match mode {
+            Predictor::Secant => {
+                if let Some(tp) = self.prev_t {
+                    let dt = self.t - tp;
+                    if dt != 0.0 {
+                        let c = (t_new - self.t) / dt;
+                        for i in 0..n {
+                            self.trial[i] += c * (self.x[i] - self.prev[i]);
+                        }
+                    }
+                }
+            }
+            Predictor::Tangent => {
+                // delta on prescribed = new value − current.
+                let mut delta = std::mem::take(&mut self.trial);
+                delta.iter_mut().for_each(|v| *v = 0.0);
+                for (k, &d) in self.load.prescribed().iter().enumerate() {
+                    if d < n {
+                        delta[d] = self.values[k] - self.x[d];
+                    }
+                }
+                for i in 0..n {
+                    self.delta_f[i] = self.force[i] - self.force_now[i];
+                }
+                // The external force at the current state is in the system already.
+                facts += 1;
+                let ok = self
+                    .system
+                    .tangent_increment(problem, &self.x, &mut delta, &self.delta_f)
+                    .is_ok();
+                for i in 0..n {
+                    let d = if ok && delta[i].is_finite() {
+                        delta[i]
+                    } else {
+                        0.0
+                    };
+                    delta[i] = self.x[i] + d;
+                }
+                self.trial = delta;
+            }
+            Predictor::None | Predictor::Auto => {}
+        }
+        for (k, &d) in self.load.prescribed().iter().enumerate() {
+            if d < n {
+                self.trial[d] = self.values[k];
+            }
+        }
+        facts
+    }
+
+    /// Advances one scheduled step (with sub-steps as needed) and reports it to the observer.
+    pub fn step(&mut self, problem: &dyn Problem, observer: &mut dyn Observer) -> StepReport {
+        let mut report = StepReport {
+            stage: self.stage.clone(),
+            stage_index: self.stage_index,
+            step: self.next,
+            t: self.t,
+            target: self.t,
+            attempted: self.t,
+            status: Status::ScheduleFinished,
+            iterations: 0,
+            substeps: 0,
+            cuts: 0,
+            factorisations: 0,
+            outcome: Outcome::failed(Status::ScheduleFinished),
+            control: Control::Continue,
+        };
+        if self.is_finished() {
+            return report;
+        }
+        if let Err(e) = self.settings.validate() {
+            report.status = Status::InvalidInput(e.to_string());
+            report.outcome = Outcome::failed(report.status.clone());
+            return report;
+        }
+        if problem.n_dofs() != self.x.len() {
+            report.status = Status::InvalidInput(format!(
+                "problem has n_dofs = {}, the stepper was built for {}",
+                problem.n_dofs(),
+                self.x.len()
+            ));
+            report.outcome = Outcome::failed(report.status.clone());
+            return report;
+        }
+        let t_begin = self.schedule.values()[self.next - 1];
+        let target = self.schedule.values()[self.next];
+        report.target = target;
+        let full = target - t_begin;
+        let mut fraction = self.fraction;
+        loop {
+            let remaining = target - self.t;
+            let mut h = fraction * full;
+            if h.abs() >= remaining.abs() * (1.0 - 1e-12) {
+                h = remaining;
+            }
+            let t_new = if h == remaining { target } else { self.t + h };
+            report.attempted = t_new;
+            report.factorisations += self.predict(problem, t_new);
+            let f_ok = self.system.set_external_force(&self.force);
+            let outcome = match f_ok {
+                Ok(()) => {
+                    let ctx = Context {
+                        stage: &self.stage,
+                        stage_index: self.stage_index,
+                        step: self.next,
+                        t: t_new,
+                    };
+                    self.solver
+                        .solve(problem, &mut self.system, &mut self.trial, observer, ctx)
+                }
+                Err(e) => Outcome::failed(Status::InvalidInput(e.to_string())),
+            };
+            report.iterations += outcome.iterations;
+            report.factorisations += outcome.factorisations;
+            let ok = outcome.status.is_success();
+            report.status = outcome.status.clone();
+            report.outcome = outcome;
+            if ok {
+                std::mem::swap(&mut self.prev, &mut self.x);
+                self.x.copy_from_slice(&self.trial);
+                self.prev_t = Some(self.t);
+                self.t = t_new;
+                self.force_now.copy_from_slice(&self.force);
+                report.substeps += 1;
+                fraction = (fraction * self.settings.growth).min(1.0);
+                if t_new == target {
+                    break;
+                }
+            } else {
+                // Restore the external force of the kept state.
+                let _ = self.system.set_external_force(&self.force_now);
+                let terminal = matches!(report.status, Status::InvalidInput(_));
+                if terminal
+                    || report.cuts >= self.settings.max_cuts
+                    || fraction * 0.5 < self.settings.min_step_fraction
+                {
+                    break;
+                }
+                report.cuts += 1;
+                fraction *= 0.5;
+            }
+        }
+        report.t = self.t;
+        if report.is_success() {
+            self.next += 1;
+            self.fraction = fraction;
+        }
+        report.control = observer.on_step(&report);
+        report
+    }
+
+    /// Runs the remaining steps of the stage until done, a failure, or the observer stops.
+    pub fn run(&mut self, problem: &dyn Problem, observer: &mut dyn Observer) -> RunSummary {
+        let mut sum = RunSummary {
+            steps: 0,
+            iterations: 0,
+            factorisations: 0,
+            failure: None,
+            stopped: false,
+        };
+        while !self.is_finished() {
+            let r = self.step(problem, observer);
+            sum.iterations += r.iterations;
+            sum.factorisations += r.factorisations;
+            if let Some(f) = r.failure() {
+                sum.failure = Some(f);
+                break;
+            }
+            sum.steps += 1;
+            if r.control == Control::Stop {
+                sum.stopped = true;
+                break;
+            }
+        }
+        sum
+    }
+}

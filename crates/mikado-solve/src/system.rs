@@ -1,0 +1,447 @@
+//! The discrete equations at one load: assembly with external forces and prescribed unknowns,
+//! Jacobi scaling, and the linear solve.
+//!
+//! ## Total energy and residual
+//! With internal energy `E(x)` (the [`Problem`]) and dead external forces `f`, the total
+//! potential is `Π(x) = E(x) − f·x`; its gradient `g = ∂E/∂x − f` is the out-of-balance force.
+//! On a *prescribed* unknown `i`, `g_i` is the generalised force the support must supply to
+//! hold it (the reaction, conjugate to `x_i`), see [`System::gradient`]; the *residual*
+//! [`System::residual`] equals `g` on free unknowns and `0` on prescribed ones.
+//!
+//! ## Prescribed unknowns
+//! The pattern spans all unknowns, so that it (and the symbolic factorisation) survive stage
+//! changes in which an unknown switches between prescribed and free. After each assembly the
+//! rows and columns of prescribed unknowns are zeroed and their diagonal set to a positive
+//! value (the mean magnitude of the free diagonal, or 1 after scaling); with zero residual there
+//! the solve returns a zero increment for them.
+//!
+//! ## Jacobi scaling
+//! Displacements (lengths) and rotations (radians) have different units, so the entries of `K`
+//! differ by powers of the element length. Before factorising, the system is scaled
+//! symmetrically, `K̂ = S K S`, `S = diag(1/√|K_ii|)` (1 where `K_ii = 0`), so that `K̂` has a unit
+//! diagonal; the increment is recovered as `Δx = S ŷ` with `K̂ ŷ = S b`. This leaves the exact
+//! Newton step unchanged but makes pivots comparable, and makes the Levenberg shift
+//! `K̂ + μ I` (i.e. `K + μ diag|K|`) act on all unknowns in proportion to their own stiffness.
+
+use crate::assembly::{check_len, Assembler, SparsePattern};
+use crate::error::{LinearError, SolveError};
+use crate::linear::LinearSolver;
+use crate::Problem;
+
+/// Assembler, constraint state, work vectors and linear solver of one problem topology.
+///
+/// Created once ([`System::new`]); everything afterwards reuses its buffers.
+pub struct System {
+    assembler: Assembler,
+    linear: Box<dyn LinearSolver>,
+    fixed: Vec<bool>,
+    prescribed: Vec<usize>,
+    bc_zero: Vec<usize>,
+    f_ext: Vec<f64>,
+    values: Vec<f64>,
+    factor_values: Vec<f64>,
+    gradient: Vec<f64>,
+    residual: Vec<f64>,
+    scale: Vec<f64>,
+    work: Vec<f64>,
+    /// Jacobi scaling of the linear system (on by default; see the module docs).
+    pub jacobi_scaling: bool,
+    energy: f64,
+    energy_magnitude: f64,
+    factorisations: usize,
+}
+
+impl std::fmt::Debug for System {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("System")
+            .field("n", &self.n())
+            .field("nnz", &self.pattern().nnz())
+            .field("linear", &self.linear.name())
+            .field("prescribed", &self.prescribed.len())
+            .field("jacobi_scaling", &self.jacobi_scaling)
+            .finish()
+    }
+}
+
+impl System {
+    /// Builds the pattern of `problem` and analyses it with `linear`.
+    pub fn new(problem: &dyn Problem, linear: Box<dyn LinearSolver>) -> Result<Self, SolveError> {
+        let assembler = Assembler::new(problem)?;
+        let mut linear = linear;
+        linear.analyse(assembler.pattern())?;
+        let n = assembler.n_dofs();
+        let nnz = assembler.pattern().nnz();
+        Ok(Self {
+            assembler,
+            linear,
+            fixed: vec![false; n],
+            prescribed: Vec::new(),
+            bc_zero: Vec::new(),
+            f_ext: vec![0.0; n],
+            values: vec![0.0; nnz],
+            factor_values: vec![0.0; nnz],
+            gradient: vec![0.0; n],
+            residual: vec![0.0; n],
+            scale: vec![1.0; n],
+            work: vec![0.0; n],
+            jacobi_scaling: true,
+            energy: 0.0,
+            energy_magnitude: 0.0,
+            factorisations: 0,
+        })
+    }
+
+    /// Number of unknowns.
+    pub fn n(&self) -> usize {
+        self.fixed.len()
+    }
+
+    /// The Hessian pattern.
+    pub fn pattern(&self) -> &SparsePattern {
+        self.assembler.pattern()
+    }
+
+    /// The assembler (e.g. to switch parallel evaluation).
+    pub fn assembler_mut(&mut self) -> &mut Assembler {
+        &mut self.assembler
+    }
+
+    /// Evaluates blocks in parallel (bit-identical results) or serially.
+    pub fn set_parallel(&mut self, on: bool) {
+        self.assembler.set_parallel(on);
+    }
+
+    /// Name of the linear solver.
+    pub fn linear_solver_name(&self) -> &'static str {
+        self.linear.name()
+    }
+
+    /// Replaces the linear solver (analyses the pattern with it).
+    pub fn set_linear_solver(&mut self, linear: Box<dyn LinearSolver>) -> Result<(), SolveError> {
+        let mut linear = linear;
+        linear.analyse(self.assembler.pattern())?;
+        self.linear = linear;
+        Ok(())
+    }
+
+    /// Whether the linear solver's success proves positive definiteness.
+    pub fn proves_positive_definite(&self) -> bool {
+        self.linear.proves_positive_definite()
+    }
+
+    /// Sets the prescribed unknowns (each once, `< n`). The pattern is kept.
+    pub fn set_prescribed(&mut self, dofs: &[usize]) -> Result<(), SolveError> {
+        let n = self.n();
+        let mut fixed = vec![false; n];
+        for &d in dofs {
+            if d >= n || fixed[d] {
+                return Err(SolveError::BadPrescribed { dof: d, n_dofs: n });
+            }
+            fixed[d] = true;
+        }
+        let p = self.assembler.pattern();
+        let mut bc_zero = Vec::new();
+        for j in 0..n {
+            for q in p.col_ptr()[j]..p.col_ptr()[j + 1] {
+                let i = p.row_idx()[q];
+                if i != j && (fixed[i] || fixed[j]) {
+                    bc_zero.push(q);
+                }
+            }
+        }
+        self.fixed = fixed;
+        self.prescribed = dofs.to_vec();
+        self.bc_zero = bc_zero;
+        Ok(())
+    }
+
+    /// The prescribed unknowns.
+    pub fn prescribed(&self) -> &[usize] {
+        &self.prescribed
+    }
+
+    /// Whether unknown `i` is prescribed (false when out of range).
+    pub fn is_prescribed(&self, i: usize) -> bool {
+        self.fixed.get(i).copied().unwrap_or(false)
+    }
+
+    /// Sets the dead external force `f` (length `n`; entries on prescribed unknowns are kept but
+    /// only matter through the reaction).
+    pub fn set_external_force(&mut self, f: &[f64]) -> Result<(), SolveError> {
+        check_len("external force", self.n(), f.len())?;
+        if f.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite {
+                what: "external force",
+            });
+        }
+        self.f_ext.copy_from_slice(f);
+        Ok(())
+    }
+
+    /// The external force.
+    pub fn external_force(&self) -> &[f64] {
+        &self.f_ext
+    }
+
+    fn finish_gradient(&mut self, x: &[f64], e: f64) -> Result<f64, SolveError> {
+        let mut work = 0.0;
+        for i in 0..self.gradient.len() {
+            work += self.f_ext[i] * x[i];
+            self.gradient[i] -= self.f_ext[i];
+            self.residual[i] = if self.fixed[i] { 0.0 } else { self.gradient[i] };
+        }
+        let pi = e - work;
+        if !pi.is_finite() {
+            return Err(SolveError::NonFinite { what: "energy" });
+        }
+        if self.gradient.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite { what: "gradient" });
+        }
+        self.energy = pi;
+        self.energy_magnitude += work.abs();
+        Ok(pi)
+    }
+
+    /// Total energy `Π(x) = E(x) − f·x` only (for line searches); does not touch the stored
+    /// gradient or matrix. Errors when `Π` is not finite.
+    pub fn energy(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<f64, SolveError> {
+        let s = self.assembler.energy(problem, x)?;
+        let work: f64 = self.f_ext.iter().zip(x).map(|(f, x)| f * x).sum();
+        let pi = s.total - work;
+        if !pi.is_finite() {
+            return Err(SolveError::NonFinite { what: "energy" });
+        }
+        Ok(pi)
+    }
+
+    /// Round-off scale of the last assembled energy: `ε (Σ_b |E_b| + |f·x|)`.
+    pub fn energy_roundoff(&self) -> f64 {
+        f64::EPSILON * self.energy_magnitude
+    }
+
+    /// Energy and gradient/residual at `x` (no matrix). Returns `Π(x)`.
+    pub fn assemble_gradient(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+    ) -> Result<f64, SolveError> {
+        let s = self
+            .assembler
+            .energy_gradient(problem, x, &mut self.gradient)?;
+        self.energy_magnitude = s.magnitude;
+        self.finish_gradient(x, s.total)
+    }
+
+    /// Energy, gradient/residual and the constrained matrix at `x` in one pass. Returns `Π(x)`.
+    pub fn assemble(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<f64, SolveError> {
+        self.assemble_raw(problem, x)?;
+        self.apply_constraints();
+        Ok(self.energy)
+    }
+
+    /// Like [`assemble`](Self::assemble) but leaves the matrix unconstrained (the full Hessian).
+    fn assemble_raw(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<f64, SolveError> {
+        let s = self
+            .assembler
+            .assemble(problem, x, &mut self.gradient, &mut self.values)?;
+        self.energy_magnitude = s.magnitude;
+        let pi = self.finish_gradient(x, s.total)?;
+        if self.values.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite { what: "Hessian" });
+        }
+        Ok(pi)
+    }
+
+    fn apply_constraints(&mut self) {
+        if self.prescribed.is_empty() {
+            return;
+        }
+        for &q in &self.bc_zero {
+            self.values[q] = 0.0;
+        }
+        let diag = self.assembler.pattern().diag();
+        let (mut sum, mut count) = (0.0, 0usize);
+        for (i, &q) in diag.iter().enumerate() {
+            if !self.fixed[i] {
+                sum += self.values[q].abs();
+                count += 1;
+            }
+        }
+        let d = if count > 0 && sum > 0.0 {
+            sum / count as f64
+        } else {
+            1.0
+        };
+        for &i in &self.prescribed {
+            self.values[diag[i]] = d;
+        }
+    }
+
+    /// `Π` at the last assembly.
+    pub fn last_energy(&self) -> f64 {
+        self.energy
+    }
+
+    /// `g = ∂E/∂x − f` at the last assembly, over all unknowns. On prescribed unknowns this is
+    /// the reaction: the generalised force conjugate to `x_i` that holds it in place.
+    pub fn gradient(&self) -> &[f64] {
+        &self.gradient
+    }
+
+    /// The residual: `g` on free unknowns, `0` on prescribed ones.
+    pub fn residual(&self) -> &[f64] {
+        &self.residual
+    }
+
+    /// `max_i |residual_i|`.
+    pub fn residual_norm(&self) -> f64 {
+        self.residual.iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    /// Values of the constrained matrix (upper triangle) at the last assembly.
+    pub fn matrix_values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Number of numerical factorisations attempted so far.
+    pub fn factorisations(&self) -> usize {
+        self.factorisations
+    }
+
+    /// Factorises `K̂ + shift · I` (the Jacobi-scaled matrix when scaling is on, else `K` itself
+    /// with `shift · |K_ii|` added to the diagonal). Errors name the failing global equation.
+    pub fn factorise(&mut self, shift: f64) -> Result<(), LinearError> {
+        let pattern = self.assembler.pattern();
+        let diag = pattern.diag();
+        let n = self.fixed.len();
+        if self.jacobi_scaling {
+            for i in 0..n {
+                let d = self.values[diag[i]].abs();
+                self.scale[i] = if d > 0.0 && d.is_finite() {
+                    1.0 / d.sqrt()
+                } else {
+                    1.0
+                };
+            }
+            let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+            for j in 0..n {
+                let sj = self.scale[j];
+                for q in cp[j]..cp[j + 1] {
+                    self.factor_values[q] = self.values[q] * self.scale[ri[q]] * sj;
+                }
+            }
+            if shift != 0.0 {
+                for &q in diag {
+                    self.factor_values[q] += shift;
+                }
+            }
+        } else {
+            self.scale.iter_mut().for_each(|s| *s = 1.0);
+            self.factor_values.copy_from_slice(&self.values);
+            if shift != 0.0 {
+                for &q in diag {
+                    let d = self.values[q].abs();
+                    self.factor_values[q] += shift * if d > 0.0 { d } else { 1.0 };
+                }
+            }
+        }
+        self.factorisations += 1;
+        self.linear.factorise(&self.factor_values)
+    }
+
+    /// Solves `(K + shift) y = b` with the last factorisation, overwriting `b` (length `n`)
+    /// with `y`; entries of `b` on prescribed unknowns should be zero.
+    pub fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError> {
+        if b.len() != self.n() {
+            return Err(LinearError::Length {
+                what: "rhs",
+                expected: self.n(),
+                found: b.len(),
+            });
+        }
+        for (v, s) in b.iter_mut().zip(&self.scale) {
+            *v *= s;
+        }
+        self.linear.solve_in_place(b)?;
+        for (v, s) in b.iter_mut().zip(&self.scale) {
+            *v *= s;
+        }
+        Ok(())
+    }
+
+    /// The Newton direction `d = −K⁻¹ r` with the last factorisation, written into `d`.
+    pub fn newton_direction(&mut self, d: &mut [f64]) -> Result<(), LinearError> {
+        if d.len() != self.n() {
+            return Err(LinearError::Length {
+                what: "direction",
+                expected: self.n(),
+                found: d.len(),
+            });
+        }
+        for (o, r) in d.iter_mut().zip(&self.residual) {
+            *o = -r;
+        }
+        self.solve(d)
+    }
+
+    /// Tangent (first-order) increment at the equilibrium state `x` for a load change: the
+    /// prescribed unknowns move by `delta[i]` (entries of `delta` on prescribed unknowns, input)
+    /// and the external force changes by `delta_f`. Solves `K_ff Δx_f = Δf_f − K_fp Δa_p`
+    /// (without the current residual) and writes `Δx_f` into the free entries of `delta`.
+    /// Assembles at `x`, so the stored gradient and matrix afterwards belong to `x`.
+    pub fn tangent_increment(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        delta: &mut [f64],
+        delta_f: &[f64],
+    ) -> Result<(), TangentError> {
+        check_len("delta", self.n(), delta.len())?;
+        check_len("delta_f", self.n(), delta_f.len())?;
+        self.assemble_raw(problem, x)?;
+        for i in 0..delta.len() {
+            if !self.fixed[i] {
+                delta[i] = 0.0;
+            }
+        }
+        let mut kd = std::mem::take(&mut self.work);
+        let r = self
+            .assembler
+            .pattern()
+            .sym_matvec(&self.values, delta, &mut kd);
+        self.apply_constraints();
+        let result = r.map_err(TangentError::from).and_then(|_| {
+            for i in 0..kd.len() {
+                kd[i] = if self.fixed[i] {
+                    0.0
+                } else {
+                    delta_f[i] - kd[i]
+                };
+            }
+            self.factorise(0.0)?;
+            self.solve(&mut kd)?;
+            Ok(())
+        });
+        if result.is_ok() {
+            for i in 0..delta.len() {
+                if !self.fixed[i] {
+                    delta[i] = kd[i];
+                }
+            }
+        }
+        self.work = kd;
+        result
+    }
+}
+
+/// Failure of [`System::tangent_increment`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TangentError {
+    /// Bad input or non-finite evaluation.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// The tangent could not be factorised.
+    #[error(transparent)]
+    Linear(#[from] LinearError),
+}
