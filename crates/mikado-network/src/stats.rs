@@ -44,9 +44,12 @@ pub(crate) fn stats(net: &Network) -> NetworkStats {
     let n = net.filaments.len();
     let [lx, ly] = net.box_size;
     let area = lx * ly;
-    let total: f64 = net.filaments.iter().map(|f| f.length).sum();
-    let sum_sq: f64 = net.filaments.iter().map(|f| f.length * f.length).sum();
-    let in_segments: f64 = net.segments.iter().map(|s| s.length).sum();
+    let total: f64 = net.filaments.iter().fold(0.0, |a, f| a + f.length);
+    let sum_sq: f64 = net
+        .filaments
+        .iter()
+        .fold(0.0, |a, f| a + f.length * f.length);
+    let in_segments: f64 = net.segments.iter().fold(0.0, |a, s| a + s.length);
     let nc = net.crosslinks.len();
     let edges: Vec<(usize, usize)> = net
         .segments

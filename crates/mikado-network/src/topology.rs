@@ -370,8 +370,8 @@ impl Pruning {
             steps,
             kept_pieces: kept.len(),
             kept_crosslinks: self.crosslinks.iter().filter(|c| c.is_none()).count(),
-            kept_length: kept.iter().map(|p| p.length()).sum(),
-            total_length: net.filaments.iter().map(|f| f.length).sum(),
+            kept_length: kept.iter().fold(0.0, |a, p| a + p.length()),
+            total_length: net.filaments.iter().fold(0.0, |a, f| a + f.length),
         };
         self.reports.push(report);
     }
@@ -410,6 +410,11 @@ impl Pruning {
             length,
         }
     }
+}
+
+/// All pieces of a network for a boundary model (none removed), by filament then arc length.
+pub fn pieces_for(net: &Network, model: BoundaryModel) -> Vec<Piece> {
+    pieces(net, model)
 }
 
 /// All pieces of a network for a boundary model, by filament then arc length.

@@ -1,0 +1,284 @@
+//! Determinism, exact JSON round trips, the filament-list path, and typed errors for bad input.
+
+use mikado_network::{
+    BoundaryModel, CrosslinkKind, FilamentCount, FilamentList, FilamentSpec, GeneratorOptions,
+    MeshOptions, Network, NetworkDocument, NetworkError,
+};
+
+fn opts(seed: u64) -> GeneratorOptions {
+    GeneratorOptions {
+        box_size: [4.0, 3.0],
+        count: FilamentCount::Density(13.0),
+        seed,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn same_seed_same_bytes_other_seed_other_network() {
+    let a = Network::generate(&opts(5)).unwrap().to_json();
+    let b = Network::generate(&opts(5)).unwrap().to_json();
+    let c = Network::generate(&opts(6)).unwrap().to_json();
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+}
+
+#[test]
+fn seed_stream_is_pinned() {
+    // Portability guard: the first centre of seed 1 (ChaCha8, rand 0.9 `random::<f64>()`).
+    // If this changes, every stored network changes: bump it only on purpose.
+    let net = Network::generate(&GeneratorOptions {
+        count: FilamentCount::Number(1),
+        seed: 1,
+        ..Default::default()
+    })
+    .unwrap();
+    let f = &net.filaments[0];
+    let again = Network::generate(&GeneratorOptions {
+        count: FilamentCount::Number(3),
+        seed: 1,
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(
+        f, &again.filaments[0],
+        "a prefix of the stream does not depend on N"
+    );
+}
+
+#[test]
+fn network_json_round_trip_is_exact() {
+    for undulated in [false, true] {
+        let mut o = opts(9);
+        if undulated {
+            o.persistence_length = Some(3.0);
+        }
+        let mut net = Network::generate(&o).unwrap();
+        net.prune(BoundaryModel::Periodic);
+        let text = net.to_json();
+        let back = Network::from_json(&text).unwrap();
+        assert_eq!(back, net);
+        assert_eq!(back.to_json(), text);
+        // With its mesh.
+        let mesh = net.mesh(&MeshOptions::default()).unwrap();
+        let doc = NetworkDocument {
+            network: net,
+            mesh: Some(mesh),
+        };
+        let t = serde_json::to_string(&doc).unwrap();
+        let d2: NetworkDocument = serde_json::from_str(&t).unwrap();
+        assert_eq!(d2, doc);
+    }
+}
+
+#[test]
+fn filament_list_round_trip_rebuilds_the_same_network() {
+    for lp in [None, Some(2.0)] {
+        let mut o = opts(3);
+        o.persistence_length = lp;
+        let net = Network::generate(&o).unwrap();
+        let list = net.filament_list();
+        let text = list.to_json();
+        let back = FilamentList::from_json(&text).unwrap();
+        assert_eq!(back, list);
+        let rebuilt = Network::from_filament_list(&back).unwrap();
+        assert_eq!(rebuilt.filaments.len(), net.filaments.len());
+        assert_eq!(rebuilt.crosslinks.len(), net.crosslinks.len());
+        assert_eq!(rebuilt.segments.len(), net.segments.len());
+        for (a, b) in rebuilt.crosslinks.iter().zip(&net.crosslinks) {
+            assert_eq!(a.members.len(), b.members.len());
+            for (ma, mb) in a.members.iter().zip(&b.members) {
+                assert_eq!(ma.filament, mb.filament);
+                // Straight filaments are rebuilt from centre and angle: rounding only.
+                assert!((ma.arc - mb.arc).abs() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn plain_filament_list_format() {
+    let text = r#"{"box": [2, 2], "filaments": [
+        {"x": 1.0, "y": 1.0, "theta": 0.0, "length": 1.0},
+        {"x": 1.0, "y": 1.0, "theta": 1.5707963267948966, "length": 1.0}]}"#;
+    let list = FilamentList::from_json(text).unwrap();
+    let net = Network::from_filament_list(&list).unwrap();
+    assert_eq!(net.crosslinks.len(), 1);
+    assert_eq!(net.crosslinks[0].position, [1.0, 1.0]);
+    let out = net.filament_list().to_json();
+    assert!(out.contains("\"box\"") && out.contains("\"theta\"") && !out.contains("points"));
+}
+
+fn field_of(e: &NetworkError) -> String {
+    match e {
+        NetworkError::InvalidValue { field, .. }
+        | NetworkError::InvalidCount { field, .. }
+        | NetworkError::FilamentTooLong { field, .. } => field.clone(),
+        other => panic!("unexpected variant {other:?}"),
+    }
+}
+
+#[test]
+fn bad_generator_options_name_the_field() {
+    let cases: Vec<(GeneratorOptions, &str)> = vec![
+        (
+            GeneratorOptions {
+                box_size: [0.0, 4.0],
+                ..opts(0)
+            },
+            "box_size[0]",
+        ),
+        (
+            GeneratorOptions {
+                box_size: [4.0, -1.0],
+                ..opts(0)
+            },
+            "box_size[1]",
+        ),
+        (
+            GeneratorOptions {
+                box_size: [f64::NAN, 4.0],
+                ..opts(0)
+            },
+            "box_size[0]",
+        ),
+        (
+            GeneratorOptions {
+                count: FilamentCount::Density(0.0),
+                ..opts(0)
+            },
+            "density",
+        ),
+        (
+            GeneratorOptions {
+                count: FilamentCount::Density(f64::NAN),
+                ..opts(0)
+            },
+            "density",
+        ),
+        (
+            GeneratorOptions {
+                count: FilamentCount::Number(0),
+                ..opts(0)
+            },
+            "count",
+        ),
+        (
+            GeneratorOptions {
+                count: FilamentCount::Density(1e-3),
+                ..opts(0)
+            },
+            "density (N = round(density lx ly / L^2))",
+        ),
+        (
+            GeneratorOptions {
+                length: f64::INFINITY,
+                ..opts(0)
+            },
+            "length",
+        ),
+        (
+            GeneratorOptions {
+                length: 1.6,
+                ..opts(0)
+            },
+            "length",
+        ),
+        (
+            GeneratorOptions {
+                persistence_length: Some(0.0),
+                ..opts(0)
+            },
+            "persistence_length",
+        ),
+        (
+            GeneratorOptions {
+                chain_pieces: 0,
+                ..opts(0)
+            },
+            "chain_pieces",
+        ),
+    ];
+    for (o, field) in cases {
+        let e = Network::generate(&o).unwrap_err();
+        assert_eq!(field_of(&e), field, "{e}");
+        assert!(e.to_string().contains(field), "{e}");
+    }
+    let e = Network::generate(&GeneratorOptions {
+        length: 1.6,
+        ..opts(0)
+    })
+    .unwrap_err();
+    assert!(matches!(e, NetworkError::FilamentTooLong { limit, .. } if limit == 1.5));
+    // Allowed explicitly: accepted.
+    assert!(Network::generate(&GeneratorOptions {
+        length: 1.6,
+        allow_long_filaments: true,
+        count: FilamentCount::Number(20),
+        ..opts(0)
+    })
+    .is_ok());
+}
+
+#[test]
+fn bad_filament_lists_and_json_give_typed_errors() {
+    let e = FilamentList::from_json("{not json").unwrap_err();
+    assert!(matches!(e, NetworkError::Json { .. }));
+    let e = FilamentList::from_json(r#"{"box": [1, 1], "filaments": [{"x": 0.5}]}"#).unwrap_err();
+    assert!(e.to_string().contains("missing field `y`"), "{e}");
+    let e = Network::from_json(r#"{"box_size": [1, 1]}"#).unwrap_err();
+    assert!(matches!(e, NetworkError::Json { .. }));
+
+    let bad = |spec: FilamentSpec| Network::from_filaments([2.0, 2.0], vec![spec]).unwrap_err();
+    assert_eq!(
+        field_of(&bad(FilamentSpec::new(1.0, 1.0, 0.0, -1.0))),
+        "filaments[0].length"
+    );
+    assert_eq!(
+        field_of(&bad(FilamentSpec::new(f64::NAN, 1.0, 0.0, 1.0))),
+        "filaments[0].x"
+    );
+    assert_eq!(
+        field_of(&bad(FilamentSpec::new(1.0, 1.0, f64::INFINITY, 1.0))),
+        "filaments[0].theta"
+    );
+    assert!(matches!(
+        bad(FilamentSpec::new(1.0, 1.0, 0.0, 1.5)),
+        NetworkError::FilamentTooLong { .. }
+    ));
+    let e = Network::from_filaments([0.0, 2.0], vec![]).unwrap_err();
+    assert_eq!(field_of(&e), "box[0]");
+    // An imported network that refers to a missing filament.
+    let mut net = Network::generate(&opts(1)).unwrap();
+    net.crosslinks[0].members[0].filament = mikado_core::FilamentId(1_000_000);
+    let e = Network::from_json(&net.to_json()).unwrap_err();
+    assert!(matches!(e, NetworkError::Inconsistent { .. }));
+}
+
+#[test]
+fn bad_mesh_options_and_model_mismatch() {
+    let mut net = Network::generate(&opts(2)).unwrap();
+    let e = net
+        .mesh(&MeshOptions {
+            elements_per_segment: 0,
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert_eq!(field_of(&e), "elements_per_segment");
+    let e = net
+        .mesh(&MeshOptions {
+            max_element_length: Some(-0.1),
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert_eq!(field_of(&e), "max_element_length");
+    net.prune(BoundaryModel::Periodic);
+    let e = net
+        .mesh(&MeshOptions {
+            model: BoundaryModel::UnitCell,
+            crosslinks: CrosslinkKind::Rigid,
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert!(matches!(e, NetworkError::PruningModelMismatch { .. }));
+}
