@@ -1,0 +1,213 @@
+//! Typed simulation options: boundary model, material, mesh, liquid and solver.
+//!
+//! Every option has a documented default and is validated in
+//! `SimulationBuilder::build`. Units: lengths in units of the
+//! filament length `L` where a network is generated with `L = 1` (the default), forces in units of
+//! `EA`.
+
+use serde::{Deserialize, Serialize};
+
+pub use mikado_network::CrosslinkKind;
+
+/// The boundary model (thesis ch. 3 and ch. 4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Model {
+    /// Unit cell (thesis §3.1): periodic in e1, bottom plate clamped (eq. 3.4), top plate driven
+    /// by `U12` (eq. 3.5). It only shears: `U1 = U2 = 0` always.
+    UnitCell,
+    /// Fully periodic representative volume element with the macroscopic DOFs
+    /// `Q = [U1, U2, U12]` (thesis §4.1, eq. 4.1–4.3).
+    #[default]
+    Rve,
+}
+
+impl Model {
+    /// The name used in scene files and on the command line (`unit-cell`, `rve`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::UnitCell => "unit-cell",
+            Model::Rve => "rve",
+        }
+    }
+
+    /// The mesh contract's boundary model.
+    pub fn boundary_model(self) -> mikado_network::BoundaryModel {
+        match self {
+            Model::UnitCell => mikado_network::BoundaryModel::UnitCell,
+            Model::Rve => mikado_network::BoundaryModel::Periodic,
+        }
+    }
+}
+
+impl std::str::FromStr for Model {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "unit-cell" => Ok(Model::UnitCell),
+            "rve" => Ok(Model::Rve),
+            _ => Err(format!("model `{s}` is not one of: unit-cell, rve")),
+        }
+    }
+}
+
+/// Filament material: stretching stiffness `EA` and bending stiffness `EI`, independent of
+/// each other (thesis §3.1). The default is `EA = 1`, `l_b = √(EI/EA) = 10⁻³ L`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    /// Stretching stiffness EA (force). Reports divide forces by it.
+    pub ea: f64,
+    /// Bending stiffness EI (force × length²).
+    pub ei: f64,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material { ea: 1.0, ei: 1e-6 }
+    }
+}
+
+impl Material {
+    /// `EA = ea` and `EI = EA l_b²`.
+    pub fn from_bending_length(ea: f64, bending_length: f64) -> Self {
+        Material {
+            ea,
+            ei: ea * bending_length * bending_length,
+        }
+    }
+
+    /// The bending length `l_b = √(EI/EA)`.
+    pub fn bending_length(&self) -> f64 {
+        (self.ei / self.ea).sqrt()
+    }
+
+    /// The section used by the beam elements.
+    pub fn section(&self) -> mikado_core::Section {
+        mikado_core::Section {
+            ea: self.ea,
+            ei: self.ei,
+        }
+    }
+}
+
+/// Meshing of the inter-crosslink segments into beam elements.
+///
+/// Each segment (the part of a filament between two consecutive crosslinks) gets at least
+/// `elements_per_segment` equal elements, and more if needed so that no element is longer than
+/// `max_element_length`. The thesis's "10 elements per filament" (§3.2) corresponds to
+/// `max_element_length = 0.1 L`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeshOptions {
+    /// Minimum number of elements per segment (≥ 1). Default 1.
+    pub elements_per_segment: usize,
+    /// Optional maximum element length (> 0, in network length units). Default none.
+    pub max_element_length: Option<f64>,
+}
+
+impl Default for MeshOptions {
+    fn default() -> Self {
+        MeshOptions {
+            elements_per_segment: 1,
+            max_element_length: None,
+        }
+    }
+}
+
+/// The liquid cell of thesis ch. 5, acting on the macroscopic DOFs `U1`, `U2` only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Liquid {
+    /// No liquid: the box is empty between the filaments (thesis ch. 4).
+    #[default]
+    None,
+    /// The bulk-modulus volume term (eq. 5.1–5.5) with bulk modulus `bulk_modulus` (units of
+    /// EA/L) and filament diameter `diameter` (units of L), which sets the network area fraction
+    /// `f = N L D/(lx ly)` (eq. 5.3).
+    Penalty {
+        /// Bulk modulus k (> 0, units of EA/L).
+        bulk_modulus: f64,
+        /// Filament diameter D (≥ 0, units of L).
+        diameter: f64,
+    },
+    /// Exact incompressibility `lx ly = lx0 ly0`, with no stiff penalty.
+    Incompressible {
+        /// Filament diameter D (≥ 0, units of L); only reported (area fraction).
+        diameter: f64,
+    },
+}
+
+impl Liquid {
+    /// The name used in scene files and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Liquid::None => "none",
+            Liquid::Penalty { .. } => "penalty",
+            Liquid::Incompressible { .. } => "incompressible",
+        }
+    }
+}
+
+/// Which nonlinear solver equilibrates each load step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Newton–Raphson with line search (the default).
+    #[default]
+    Newton,
+    /// The thesis's incremental linear scheme: one linear solve per step, no equilibrium
+    /// iterations (thesis §3.2, App. A).
+    Incremental,
+    /// FIRE, the fast inertial relaxation engine.
+    Fire,
+}
+
+impl SolverKind {
+    /// The name used in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Newton => "newton",
+            SolverKind::Incremental => "incremental",
+            SolverKind::Fire => "fire",
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "newton" => Ok(SolverKind::Newton),
+            "incremental" => Ok(SolverKind::Incremental),
+            "fire" => Ok(SolverKind::Fire),
+            _ => Err(format!(
+                "solver `{s}` is not one of: newton, incremental, fire"
+            )),
+        }
+    }
+}
+
+/// Solver choice and tolerances.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverOptions {
+    /// The nonlinear solver. Default Newton.
+    pub kind: SolverKind,
+    /// Convergence tolerance on the residual relative to the force scale `EA` (> 0, < 1).
+    /// Default 1e-8.
+    pub tolerance: f64,
+    /// Maximum iterations per (sub)step (≥ 1). Default 50 (FIRE: multiplied by 1000).
+    pub max_iterations: usize,
+    /// How many times a failing step may be halved before the failure is reported. 0 turns step
+    /// cutting off. Default 6.
+    pub max_step_cuts: usize,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            kind: SolverKind::Newton,
+            tolerance: 1e-8,
+            max_iterations: 50,
+            max_step_cuts: 6,
+        }
+    }
+}

@@ -1,0 +1,885 @@
+//! TOML scene files: everything a simulation needs, in one file, with every key validated.
+//!
+//! A scene has top-level keys `model` and `crosslinks` and the sections `[network]`,
+//! `[material]`, `[mesh]`, `[[stages]]`, `[liquid]`, `[solver]` and `[outputs]`. Unknown keys are
+//! errors naming the key (`#[serde(deny_unknown_fields)]` everywhere); out-of-range values are
+//! [`SceneError::OutOfRange`] naming the key (`network.density`, `stages[1].steps`, …).
+//! Omitted keys take the defaults written below; [`Scene::to_toml`] writes the resolved scene with
+//! every default filled in, and reads back to the same scene.
+//!
+//! ```toml
+//! model = "rve"              # "rve" (thesis ch. 4) or "unit-cell" (ch. 3); default "rve"
+//! crosslinks = "rigid"       # "rigid" or "hinged"; default "rigid"
+//!
+//! [network]                  # exactly one of: density (generated), file, filaments
+//! density = 13.0             # ρ̄ = N L²/(lx ly) > 0
+//! box = [4.0, 4.0]           # [lx, ly] in units of L; default [4, 4]
+//! seed = 1                   # default 1
+//! length = 1.0               # filament length L; default 1
+//! # file = "network.json"       a network saved by `mikado generate --out` (path relative to the scene)
+//! # filaments = "fil.json"      {"box":[lx,ly],"filaments":[{"x","y","theta","length"}]}
+//!
+//! [material]                 # either bending_length or ei; ea defaults to 1
+//! bending_length = 1e-3      # l_b = √(EI/EA), units of L; default 1e-3
+//! # ea = 1.0
+//! # ei = 1e-6
+//!
+//! [mesh]
+//! elements_per_segment = 1   # ≥ 1; default 1
+//! # max_element_length = 0.1 # > 0 (the thesis's 10 elements per filament: 0.1 L)
+//!
+//! [[stages]]                 # one or more, run in order
+//! name = "shear"             # default "stage<i>"
+//! steps = 50                 # ≥ 1
+//! gamma = 0.5                # target Γ = U12/ly at the stage end; omitted: U12 held
+//! # eps1 = 0.1               # target ln(lx/lx0); omitted: U1 held (unless free)
+//! # eps2 = -0.1              # target ln(ly/ly0); omitted: U2 held (unless free)
+//! bc = "fixed"               # "fixed" | "free" | "free-x" | "free-y" (thesis §4.3); default "fixed"
+//! # free_shear = false       # U12 force-free (F12 = 0); default false
+//!
+//! [liquid]
+//! kind = "none"              # "none" | "penalty" | "incompressible"; default "none"
+//! # bulk_modulus = 2.15e9    # penalty only, units of EA/L, > 0; default 2.15e9 (thesis code)
+//! # diameter = 7e-4          # penalty/incompressible, units of L, ≥ 0; default 7e-4
+//!
+//! [solver]
+//! kind = "newton"            # "newton" | "incremental" | "fire"; default "newton"
+//! tolerance = 1e-8           # residual relative to EA, in (0, 1); default 1e-8
+//! max_iterations = 50        # ≥ 1; default 50
+//! max_step_cuts = 6          # ≥ 0; default 6
+//!
+//! [outputs]
+//! directory = "out"          # default "out" (`mikado run --out` overrides it)
+//! snapshot_strains = []      # Γ values at which the orientation distribution is written
+//! ```
+
+use crate::options::{
+    CrosslinkKind, Liquid, Material, MeshOptions, Model, SolverKind, SolverOptions,
+};
+use crate::stage::{BcSet, MacroSpec, Stage};
+use crate::Config;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The thesis code's bulk modulus, the default of the penalty liquid (units of EA/L).
+pub const DEFAULT_BULK_MODULUS: f64 = 2.15e9;
+/// Default filament diameter `D` in units of `L`: actin, 7 nm, with `L` = 10 µm (the thesis's
+/// 40 µm box is `4L`, Fig. 4.6).
+pub const DEFAULT_DIAMETER: f64 = 7e-4;
+
+/// An error in a scene file or in overrides of it.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("cannot read scene {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, a key is unknown, or a value has the wrong type. The message names
+    /// the key (`unknown field `foo``) and its line.
+    #[error("scene {origin}: {message}")]
+    Parse {
+        /// The file (or `<string>`).
+        origin: String,
+        /// The TOML parser's message.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("scene key `{key}` = {value} is out of range: allowed {allowed}")]
+    OutOfRange {
+        /// The key, e.g. `network.density` or `stages[0].steps`.
+        key: String,
+        /// The value given.
+        value: String,
+        /// The allowed range.
+        allowed: &'static str,
+    },
+    /// Two keys that exclude each other were both given, or a key needs another one.
+    #[error("scene keys conflict: {message}")]
+    Conflict {
+        /// What conflicts with what.
+        message: String,
+    },
+    /// The resolved scene could not be written as TOML.
+    #[error("cannot write the scene as TOML: {0}")]
+    Serialize(String),
+}
+
+fn out_of_range(key: impl Into<String>, value: impl ToString, allowed: &'static str) -> SceneError {
+    SceneError::OutOfRange {
+        key: key.into(),
+        value: value.to_string(),
+        allowed,
+    }
+}
+
+fn conflict(message: impl Into<String>) -> SceneError {
+    SceneError::Conflict {
+        message: message.into(),
+    }
+}
+
+/// `[network]`: where the network comes from.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSection {
+    /// Density ρ̄ of a generated network (> 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// Box `[lx, ly]` of a generated network, units of L (each > 0). Default `[4, 4]`.
+    #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
+    pub box_size: Option<[f64; 2]>,
+    /// Seed of a generated network. Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Filament length of a generated network (> 0). Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// A network JSON file (as saved by `mikado generate --out` or `mikado run`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// A filament-list JSON file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub filaments: Option<PathBuf>,
+}
+
+/// Where a scene's network comes from, after validation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NetworkSource {
+    /// Generated (thesis §3.1).
+    Generate {
+        /// ρ̄ (> 0).
+        density: f64,
+        /// `[lx, ly]`.
+        box_size: [f64; 2],
+        /// Seed.
+        seed: u64,
+        /// Filament length L.
+        length: f64,
+    },
+    /// A network JSON file.
+    File(PathBuf),
+    /// A filament-list JSON file.
+    Filaments(PathBuf),
+}
+
+/// Default seed of a generated network.
+pub const DEFAULT_SEED: u64 = 1;
+
+impl NetworkSection {
+    /// Validates the section and says where the network comes from. Relative paths are taken
+    /// relative to `base` (the scene file's directory).
+    pub fn source(&self, base: &Path) -> Result<NetworkSource, SceneError> {
+        let generated = self.density.is_some()
+            || self.box_size.is_some()
+            || self.seed.is_some()
+            || self.length.is_some();
+        let n = usize::from(generated)
+            + usize::from(self.file.is_some())
+            + usize::from(self.filaments.is_some());
+        if n > 1 {
+            return Err(conflict(
+                "network: give exactly one of `density` (with `box`, `seed`, `length`), `file`, `filaments`",
+            ));
+        }
+        if let Some(f) = &self.file {
+            return Ok(NetworkSource::File(base.join(f)));
+        }
+        if let Some(f) = &self.filaments {
+            return Ok(NetworkSource::Filaments(base.join(f)));
+        }
+        let density = self.density.ok_or_else(|| {
+            conflict("network: `density` is required for a generated network (or give `file` or `filaments`)")
+        })?;
+        if !(density.is_finite() && density > 0.0) {
+            return Err(out_of_range("network.density", density, "finite and > 0"));
+        }
+        let box_size = self.box_size.unwrap_or([4.0, 4.0]);
+        for (i, v) in box_size.iter().enumerate() {
+            if !(v.is_finite() && *v > 0.0) {
+                return Err(out_of_range(
+                    format!("network.box[{i}]"),
+                    v,
+                    "finite and > 0",
+                ));
+            }
+        }
+        let length = self.length.unwrap_or(1.0);
+        if !(length.is_finite() && length > 0.0) {
+            return Err(out_of_range("network.length", length, "finite and > 0"));
+        }
+        Ok(NetworkSource::Generate {
+            density,
+            box_size,
+            seed: self.seed.unwrap_or(DEFAULT_SEED),
+            length,
+        })
+    }
+}
+
+/// `[material]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    /// Bending length `l_b = √(EI/EA)` (units of L, > 0). Default 1e-3 unless `ei` is given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bending_length: Option<f64>,
+    /// Stretching stiffness EA (> 0). Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ea: Option<f64>,
+    /// Bending stiffness EI (> 0). Excludes `bending_length`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ei: Option<f64>,
+}
+
+impl MaterialSection {
+    /// The validated material.
+    pub fn material(&self) -> Result<Material, SceneError> {
+        let ea = self.ea.unwrap_or(1.0);
+        if !(ea.is_finite() && ea > 0.0) {
+            return Err(out_of_range("material.ea", ea, "finite and > 0"));
+        }
+        match (self.bending_length, self.ei) {
+            (Some(_), Some(_)) => Err(conflict(
+                "material: give either `bending_length` or `ei`, not both",
+            )),
+            (_, Some(ei)) => {
+                if !(ei.is_finite() && ei > 0.0) {
+                    return Err(out_of_range("material.ei", ei, "finite and > 0"));
+                }
+                Ok(Material { ea, ei })
+            }
+            (lb, None) => {
+                let lb = lb.unwrap_or(1e-3);
+                if !(lb.is_finite() && lb > 0.0) {
+                    return Err(out_of_range(
+                        "material.bending_length",
+                        lb,
+                        "finite and > 0",
+                    ));
+                }
+                Ok(Material::from_bending_length(ea, lb))
+            }
+        }
+    }
+}
+
+/// `[mesh]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSection {
+    /// Minimum elements per segment (≥ 1). Default 1.
+    #[serde(default = "one")]
+    pub elements_per_segment: usize,
+    /// Maximum element length (> 0, units of L). Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_element_length: Option<f64>,
+}
+
+fn one() -> usize {
+    1
+}
+
+impl Default for MeshSection {
+    fn default() -> Self {
+        MeshSection {
+            elements_per_segment: 1,
+            max_element_length: None,
+        }
+    }
+}
+
+impl MeshSection {
+    /// The validated mesh options.
+    pub fn options(&self) -> Result<MeshOptions, SceneError> {
+        if self.elements_per_segment == 0 || self.elements_per_segment > 10_000 {
+            return Err(out_of_range(
+                "mesh.elements_per_segment",
+                self.elements_per_segment,
+                "an integer in 1..=10000",
+            ));
+        }
+        if let Some(h) = self.max_element_length {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(out_of_range("mesh.max_element_length", h, "finite and > 0"));
+            }
+        }
+        Ok(MeshOptions {
+            elements_per_segment: self.elements_per_segment,
+            max_element_length: self.max_element_length,
+        })
+    }
+}
+
+/// One `[[stages]]` entry.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSection {
+    /// Name. Default `stage<i>` (from 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Number of steps (≥ 1).
+    pub steps: usize,
+    /// Target Γ at the stage end. Omitted: U12 held.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    /// Target ε1 = ln(lx/lx0). Omitted: U1 held, unless `bc` frees it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps1: Option<f64>,
+    /// Target ε2 = ln(ly/ly0). Omitted: U2 held, unless `bc` frees it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps2: Option<f64>,
+    /// Which of U1, U2 are force-free (§4.3). Default `fixed`.
+    #[serde(default)]
+    pub bc: BcSet,
+    /// U12 force-free. Default false.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub free_shear: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+impl StageSection {
+    /// The stage, with range checks on the keys (consistency is checked by
+    /// [`Config::validate`]).
+    pub fn stage(&self, index: usize) -> Result<Stage, SceneError> {
+        if self.steps == 0 || self.steps > 10_000_000 {
+            return Err(out_of_range(
+                format!("stages[{index}].steps"),
+                self.steps,
+                "an integer in 1..=10000000",
+            ));
+        }
+        for (key, v) in [
+            ("gamma", self.gamma),
+            ("eps1", self.eps1),
+            ("eps2", self.eps2),
+        ] {
+            if let Some(v) = v {
+                if !v.is_finite() || v.abs() > 100.0 {
+                    return Err(out_of_range(
+                        format!("stages[{index}].{key}"),
+                        v,
+                        "finite, in [-100, 100]",
+                    ));
+                }
+            }
+        }
+        let [f1, f2] = self.bc.free();
+        Ok(Stage {
+            name: self
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("stage{}", index + 1)),
+            steps: self.steps,
+            macro_dofs: [
+                MacroSpec {
+                    target: self.eps1,
+                    free: f1,
+                },
+                MacroSpec {
+                    target: self.eps2,
+                    free: f2,
+                },
+                MacroSpec {
+                    target: self.gamma,
+                    free: self.free_shear,
+                },
+            ],
+        })
+    }
+}
+
+/// The liquid kind named in a scene or on the command line.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LiquidKind {
+    /// No liquid.
+    #[default]
+    None,
+    /// Bulk-modulus penalty (eq. 5.1–5.5).
+    Penalty,
+    /// Exact incompressibility.
+    Incompressible,
+}
+
+impl std::str::FromStr for LiquidKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" => Ok(LiquidKind::None),
+            "penalty" => Ok(LiquidKind::Penalty),
+            "incompressible" => Ok(LiquidKind::Incompressible),
+            _ => Err(format!(
+                "liquid `{s}` is not one of: none, penalty, incompressible"
+            )),
+        }
+    }
+}
+
+/// `[liquid]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiquidSection {
+    /// Kind. Default none.
+    #[serde(default)]
+    pub kind: LiquidKind,
+    /// Bulk modulus k (penalty only; units of EA/L; > 0). Default [`DEFAULT_BULK_MODULUS`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk_modulus: Option<f64>,
+    /// Filament diameter D (units of L; ≥ 0). Default [`DEFAULT_DIAMETER`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter: Option<f64>,
+}
+
+impl LiquidSection {
+    /// The validated liquid.
+    pub fn liquid(&self) -> Result<Liquid, SceneError> {
+        let d = self.diameter.unwrap_or(DEFAULT_DIAMETER);
+        if self.kind != LiquidKind::None && !(d.is_finite() && (0.0..1.0).contains(&d)) {
+            return Err(out_of_range(
+                "liquid.diameter",
+                d,
+                "finite, in [0, 1) (units of L)",
+            ));
+        }
+        match self.kind {
+            LiquidKind::None => {
+                if self.bulk_modulus.is_some() || self.diameter.is_some() {
+                    return Err(conflict(
+                        "liquid: `bulk_modulus` and `diameter` need kind = \"penalty\" or \"incompressible\"",
+                    ));
+                }
+                Ok(Liquid::None)
+            }
+            LiquidKind::Penalty => {
+                let k = self.bulk_modulus.unwrap_or(DEFAULT_BULK_MODULUS);
+                if !(k.is_finite() && k > 0.0) {
+                    return Err(out_of_range(
+                        "liquid.bulk_modulus",
+                        k,
+                        "finite and > 0 (units of EA/L)",
+                    ));
+                }
+                Ok(Liquid::Penalty {
+                    bulk_modulus: k,
+                    diameter: d,
+                })
+            }
+            LiquidKind::Incompressible => {
+                if self.bulk_modulus.is_some() {
+                    return Err(conflict(
+                        "liquid: `bulk_modulus` is for kind = \"penalty\"; the incompressible liquid has none",
+                    ));
+                }
+                Ok(Liquid::Incompressible { diameter: d })
+            }
+        }
+    }
+}
+
+/// `[solver]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSection {
+    /// Nonlinear solver.
+    pub kind: SolverKind,
+    /// Residual tolerance relative to EA, in (0, 1).
+    pub tolerance: f64,
+    /// Iterations per (sub)step, ≥ 1.
+    pub max_iterations: usize,
+    /// Step halvings before a failure, ≥ 0.
+    pub max_step_cuts: usize,
+}
+
+impl Default for SolverSection {
+    fn default() -> Self {
+        let d = SolverOptions::default();
+        SolverSection {
+            kind: d.kind,
+            tolerance: d.tolerance,
+            max_iterations: d.max_iterations,
+            max_step_cuts: d.max_step_cuts,
+        }
+    }
+}
+
+impl SolverSection {
+    /// The validated solver options.
+    pub fn options(&self) -> Result<SolverOptions, SceneError> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance < 1.0) {
+            return Err(out_of_range(
+                "solver.tolerance",
+                self.tolerance,
+                "in (0, 1)",
+            ));
+        }
+        if self.max_iterations == 0 || self.max_iterations > 1_000_000 {
+            return Err(out_of_range(
+                "solver.max_iterations",
+                self.max_iterations,
+                "an integer in 1..=1000000",
+            ));
+        }
+        if self.max_step_cuts > 60 {
+            return Err(out_of_range(
+                "solver.max_step_cuts",
+                self.max_step_cuts,
+                "an integer in 0..=60",
+            ));
+        }
+        Ok(SolverOptions {
+            kind: self.kind,
+            tolerance: self.tolerance,
+            max_iterations: self.max_iterations,
+            max_step_cuts: self.max_step_cuts,
+        })
+    }
+}
+
+/// `[outputs]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputsSection {
+    /// Output directory. Default `out`.
+    pub directory: PathBuf,
+    /// Γ values at which the orientation distribution of the elements is written
+    /// (`orientation.csv`, the converged step nearest each value).
+    pub snapshot_strains: Vec<f64>,
+}
+
+impl Default for OutputsSection {
+    fn default() -> Self {
+        OutputsSection {
+            directory: PathBuf::from("out"),
+            snapshot_strains: Vec::new(),
+        }
+    }
+}
+
+/// A whole scene file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Boundary model. Default rve.
+    #[serde(default)]
+    pub model: Model,
+    /// Crosslink kind. Default rigid.
+    #[serde(default)]
+    pub crosslinks: CrosslinkKind,
+    /// The network.
+    pub network: NetworkSection,
+    /// The material.
+    #[serde(default)]
+    pub material: MaterialSection,
+    /// The mesh.
+    #[serde(default)]
+    pub mesh: MeshSection,
+    /// The liquid.
+    #[serde(default)]
+    pub liquid: LiquidSection,
+    /// The solver.
+    #[serde(default)]
+    pub solver: SolverSection,
+    /// The outputs.
+    #[serde(default)]
+    pub outputs: OutputsSection,
+    /// The loading stages (at least one).
+    pub stages: Vec<StageSection>,
+}
+
+/// Command-line style overrides of a scene (the flags of `mikado run`). `None` leaves the scene's
+/// value.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// `--filaments FILE`: load the network from a filament list (replaces the scene's network).
+    pub filaments: Option<PathBuf>,
+    /// `--density`: generate the network with this density (replaces a file network).
+    pub density: Option<f64>,
+    /// `--box LX[,LY]`.
+    pub box_size: Option<[f64; 2]>,
+    /// `--seed`.
+    pub seed: Option<u64>,
+    /// `--model`.
+    pub model: Option<Model>,
+    /// `--crosslinks`.
+    pub crosslinks: Option<CrosslinkKind>,
+    /// `--bending-length` (replaces `ei` if the scene gives one; `ea` is kept).
+    pub bending_length: Option<f64>,
+    /// `--elements-per-segment`.
+    pub elements_per_segment: Option<usize>,
+    /// `--gamma-max`: the target Γ of the last stage.
+    pub gamma_max: Option<f64>,
+    /// `--steps`: the steps of the last stage.
+    pub steps: Option<usize>,
+    /// `--solver`.
+    pub solver: Option<SolverKind>,
+    /// `--liquid`.
+    pub liquid: Option<LiquidKind>,
+    /// `--bulk-modulus K` (units of EA/L).
+    pub bulk_modulus: Option<f64>,
+    /// `--diameter D` (units of L).
+    pub diameter: Option<f64>,
+    /// `--bc`: the §4.3 set of the last stage.
+    pub bc: Option<BcSet>,
+}
+
+impl Scene {
+    /// The built-in example of `mikado run`: simple shear of an RVE at ρ̄ = 13 in a 4L × 4L box,
+    /// `l_b/L = 1e-3`, fixed box (`U1 = U2 = 0`), Γ from 0 to 0.5 in 50 steps, seed 1, rigid
+    /// crosslinks, one element per segment, Newton.
+    pub fn builtin_example() -> Scene {
+        Scene {
+            model: Model::Rve,
+            crosslinks: CrosslinkKind::Rigid,
+            network: NetworkSection {
+                density: Some(13.0),
+                box_size: Some([4.0, 4.0]),
+                seed: Some(DEFAULT_SEED),
+                length: Some(1.0),
+                file: None,
+                filaments: None,
+            },
+            material: MaterialSection {
+                bending_length: Some(1e-3),
+                ea: Some(1.0),
+                ei: None,
+            },
+            mesh: MeshSection::default(),
+            liquid: LiquidSection::default(),
+            solver: SolverSection::default(),
+            outputs: OutputsSection::default(),
+            stages: vec![StageSection {
+                name: Some("shear".into()),
+                steps: 50,
+                gamma: Some(0.5),
+                eps1: None,
+                eps2: None,
+                bc: BcSet::Fixed,
+                free_shear: false,
+            }],
+        }
+    }
+
+    /// Parses a scene from TOML text. `origin` names the text in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Scene, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })
+    }
+
+    /// Reads and parses a scene file (not yet validated: see [`Scene::config`]).
+    pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Scene::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The scene as TOML (every key written, so that the file is the resolved scene).
+    pub fn to_toml(&self) -> Result<String, SceneError> {
+        toml::to_string(self).map_err(|e| SceneError::Serialize(e.to_string()))
+    }
+
+    /// The scene with its defaults written out: the material as `ea` and `bending_length` or
+    /// `ei`, the generated network with box, seed and length, every stage named; relative
+    /// network paths made relative to `base` joined. Fails on the same input as
+    /// [`Scene::config`].
+    pub fn resolved(&self, base: &Path) -> Result<Scene, SceneError> {
+        let mut s = self.clone();
+        s.network = match self.network.source(base)? {
+            NetworkSource::Generate {
+                density,
+                box_size,
+                seed,
+                length,
+            } => NetworkSection {
+                density: Some(density),
+                box_size: Some(box_size),
+                seed: Some(seed),
+                length: Some(length),
+                file: None,
+                filaments: None,
+            },
+            NetworkSource::File(p) => NetworkSection {
+                file: Some(p),
+                ..NetworkSection::default()
+            },
+            NetworkSource::Filaments(p) => NetworkSection {
+                filaments: Some(p),
+                ..NetworkSection::default()
+            },
+        };
+        let m = self.material.material()?;
+        s.material = if self.material.ei.is_some() {
+            MaterialSection {
+                bending_length: None,
+                ea: Some(m.ea),
+                ei: Some(m.ei),
+            }
+        } else {
+            MaterialSection {
+                bending_length: Some(self.material.bending_length.unwrap_or(1e-3)),
+                ea: Some(m.ea),
+                ei: None,
+            }
+        };
+        let liquid = self.liquid.liquid()?;
+        s.liquid = match liquid {
+            Liquid::None => LiquidSection::default(),
+            Liquid::Penalty {
+                bulk_modulus,
+                diameter,
+            } => LiquidSection {
+                kind: LiquidKind::Penalty,
+                bulk_modulus: Some(bulk_modulus),
+                diameter: Some(diameter),
+            },
+            Liquid::Incompressible { diameter } => LiquidSection {
+                kind: LiquidKind::Incompressible,
+                bulk_modulus: None,
+                diameter: Some(diameter),
+            },
+        };
+        for (i, st) in s.stages.iter_mut().enumerate() {
+            if st.name.is_none() {
+                st.name = Some(format!("stage{}", i + 1));
+            }
+        }
+        s.config()?;
+        Ok(s)
+    }
+
+    /// Validates every section and returns the simulation configuration (everything but the
+    /// network). Consistency across options (a DOF both prescribed and free, a unit cell with a
+    /// free DOF, …) is checked too, through [`Config::validate`], and reported as
+    /// [`SceneError::Conflict`] naming the stage.
+    pub fn config(&self) -> Result<Config, SceneError> {
+        if self.stages.is_empty() {
+            return Err(conflict("scene: at least one [[stages]] entry is required"));
+        }
+        let stages = self
+            .stages
+            .iter()
+            .enumerate()
+            .map(|(i, s)| s.stage(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        for v in &self.outputs.snapshot_strains {
+            if !v.is_finite() {
+                return Err(out_of_range("outputs.snapshot_strains", v, "finite values"));
+            }
+        }
+        let config = Config {
+            model: self.model,
+            crosslinks: self.crosslinks,
+            material: self.material.material()?,
+            mesh: self.mesh.options()?,
+            stages,
+            liquid: self.liquid.liquid()?,
+            solver: self.solver.options()?,
+        };
+        config.validate().map_err(|e| conflict(e.to_string()))?;
+        Ok(config)
+    }
+
+    /// Applies command-line overrides (see [`Overrides`] for what each one replaces). Conflicts
+    /// (e.g. `--bulk-modulus` without a penalty liquid) are errors; ranges are checked later by
+    /// [`Scene::config`].
+    pub fn apply(&mut self, o: &Overrides) -> Result<(), SceneError> {
+        if o.filaments.is_some()
+            && (o.density.is_some() || o.box_size.is_some() || o.seed.is_some())
+        {
+            return Err(conflict(
+                "--filaments loads a network: it excludes --density, --box and --seed",
+            ));
+        }
+        if let Some(f) = &o.filaments {
+            self.network = NetworkSection {
+                filaments: Some(f.clone()),
+                ..NetworkSection::default()
+            };
+        }
+        if o.density.is_some() || o.box_size.is_some() || o.seed.is_some() {
+            if self.network.file.is_some() || self.network.filaments.is_some() {
+                // Switch to a generated network; unspecified fields take the defaults.
+                self.network = NetworkSection::default();
+            }
+            if let Some(d) = o.density {
+                self.network.density = Some(d);
+            }
+            if let Some(b) = o.box_size {
+                self.network.box_size = Some(b);
+            }
+            if let Some(s) = o.seed {
+                self.network.seed = Some(s);
+            }
+            if self.network.density.is_none() {
+                return Err(conflict(
+                    "--box/--seed generate a network: the scene or --density must give its density",
+                ));
+            }
+        }
+        if let Some(m) = o.model {
+            self.model = m;
+        }
+        if let Some(c) = o.crosslinks {
+            self.crosslinks = c;
+        }
+        if let Some(lb) = o.bending_length {
+            self.material.bending_length = Some(lb);
+            self.material.ei = None;
+        }
+        if let Some(n) = o.elements_per_segment {
+            self.mesh.elements_per_segment = n;
+        }
+        if let Some(k) = o.solver {
+            self.solver.kind = k;
+        }
+        if let Some(kind) = o.liquid {
+            if kind != self.liquid.kind {
+                self.liquid = LiquidSection {
+                    kind,
+                    bulk_modulus: None,
+                    diameter: None,
+                };
+            }
+        }
+        if let Some(k) = o.bulk_modulus {
+            if self.liquid.kind != LiquidKind::Penalty {
+                return Err(conflict("--bulk-modulus needs --liquid penalty"));
+            }
+            self.liquid.bulk_modulus = Some(k);
+        }
+        if let Some(d) = o.diameter {
+            if self.liquid.kind == LiquidKind::None {
+                return Err(conflict(
+                    "--diameter needs --liquid penalty or incompressible",
+                ));
+            }
+            self.liquid.diameter = Some(d);
+        }
+        if o.gamma_max.is_some() || o.steps.is_some() || o.bc.is_some() {
+            let last = self.stages.last_mut().ok_or_else(|| {
+                conflict("--gamma-max/--steps/--bc act on the last stage, and the scene has none")
+            })?;
+            if let Some(g) = o.gamma_max {
+                last.gamma = Some(g);
+            }
+            if let Some(n) = o.steps {
+                last.steps = n;
+            }
+            if let Some(bc) = o.bc {
+                last.bc = bc;
+            }
+        }
+        Ok(())
+    }
+}
