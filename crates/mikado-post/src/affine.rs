@@ -44,9 +44,22 @@
 //!
 //! So the sign discrepancy is a comparison of two different stress components, not a failure of
 //! the affine model: the affine `σ22` at fixed box is tensile like the network's, and the affine
-//! `σ22 − σ11` is compressive and small, consistent with the near-zero normal stress the thesis
-//! measured in the liquid cell with `F1 = 0`, `U2 = 0` (where the network's `σ2 ≈ σ1`). The test
-//! `affine_normal_stress_sign_resolution` checks both signs at Γ = 0.3.
+//! `σ22 − σ11` is compressive. With tension only, σ11 and σ22 are both of first order in Γ and
+//! equal to that order, while `σ22 − σ11` is of second order — consistent with the near-zero
+//! normal stress the thesis measured in the liquid cell with `F1 = 0`, `U2 = 0` (where the
+//! network's `σ2 ≈ σ1`). At ρ̄ = 13 the affine model gives
+//!
+//! | Γ | σ̄22 | σ̄22 − σ̄11 | τ̄ | angle of v1 |
+//! |---|---|---|---|---|
+//! | 0.1 | 0.1094 | −0.0092 | 0.0920 | 43.6° |
+//! | 0.3 | 0.3618 | −0.1039 | 0.3463 | 40.7° |
+//! | 0.5 | 0.6508 | −0.3524 | 0.7048 | 38.0° |
+//!
+//! (`cargo run -p mikado-post --example affine_normal_stress`); the force-weighted mean current
+//! angle of the stretched filaments at Γ = 0.3 is 40.73°, the angle of `v1`. The tests
+//! `affine_normal_stress_sign_resolution` (signs, quadrature against a brute-force rule, the mean
+//! angle) and `generated_network_affine_checks` (the discrete sum over a generated network
+//! against the integral) check this.
 //!
 //! # Affine shear modulus
 //! For simple shear `F = [[1, Γ], [0, 1]]` and small Γ, `λ = 1 + Γ c s + O(Γ²)` with
@@ -213,6 +226,7 @@ fn segment_directions(
     mesh: &Mesh,
     chains: &SegmentChains,
 ) -> Result<Vec<(f64, [f64; 2])>, PostError> {
+    crate::state::validate_mesh_ids(mesh)?;
     let mut out = Vec::with_capacity(chains.chains.len());
     for c in &chains.chains {
         let mut l0 = 0.0;

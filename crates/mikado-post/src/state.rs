@@ -111,7 +111,7 @@ impl<'a> DeformedState<'a> {
         }
         all_finite("rotations", self.rotations)?;
         deformation_gradient(self.mesh.box_size, self.macro_q)?;
-        Ok(())
+        validate_mesh_ids(self.mesh)
     }
 
     /// The macroscopic deformation gradient `F` (see [`crate::principal`]).
@@ -152,6 +152,39 @@ impl<'a> DeformedState<'a> {
     }
 }
 
+/// Checks that every element's node and rotation ids are in range, so that no analysis can
+/// index out of bounds on a malformed mesh.
+pub fn validate_mesh_ids(mesh: &Mesh) -> Result<(), PostError> {
+    for (i, el) in mesh.elements.iter().enumerate() {
+        for n in el.nodes {
+            if n.index() >= mesh.nodes.len() {
+                return Err(PostError::InvalidCount {
+                    field: "element node id",
+                    value: n.index(),
+                    allowed: "node ids must be below the number of mesh nodes",
+                });
+            }
+        }
+        for r in el.rotations {
+            if r.index() >= mesh.n_rotations {
+                return Err(PostError::InvalidCount {
+                    field: "element rotation id",
+                    value: r.index(),
+                    allowed: "rotation ids must be below mesh.n_rotations",
+                });
+            }
+        }
+        if !(el.length.is_finite() && el.length > 0.0) {
+            return Err(PostError::NotFinite {
+                field: "element length (must be finite and > 0)",
+                index: i,
+                value: el.length,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// An owned deformed state (displacements, rotations, macro DOFs), for building states in code.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OwnedState {
@@ -174,6 +207,7 @@ impl OwnedState {
     /// second filament through a crosslink sees a local rotation, the mismatch of the two affine
     /// chord rotations.
     pub fn affine(mesh: &Mesh, macro_q: [f64; 3]) -> Result<Self, PostError> {
+        validate_mesh_ids(mesh)?;
         let f = deformation_gradient(mesh.box_size, macro_q)?;
         let node_displacements = mesh
             .nodes

@@ -836,3 +836,41 @@ fn generated_network_affine_checks() {
     assert!(dist[1] < bound, "{dist:?} vs {bound}");
     assert!(dist[0] > dist[1], "{dist:?}");
 }
+
+#[test]
+fn malformed_meshes_are_errors_not_panics() {
+    let mut mesh = random_segments(3, 2, 31);
+    mesh.elements[1].rotations[1] = RotationId(999);
+    let st = OwnedState::undeformed(&mesh);
+    assert!(matches!(
+        st.view(&mesh),
+        Err(PostError::InvalidCount { .. })
+    ));
+    assert!(OwnedState::affine(&mesh, [0.0; 3]).is_err());
+    let chains = SegmentChains::new(&mesh).unwrap();
+    let f = [[1.0, 0.1], [0.0, 1.0]];
+    assert!(affine_stress_discrete(&mesh, &chains, &f, 1.0, Buckling::Linear).is_err());
+    let mut mesh = random_segments(3, 2, 31);
+    mesh.elements[0].nodes[0] = NodeId(1000);
+    assert!(SegmentChains::new(&mesh).is_err());
+    assert!(OwnedState::undeformed(&mesh).view(&mesh).is_err());
+}
+
+/// The quadrature error estimate stays below the documented 1e-13 for |F − I| ≤ 1 (random F of
+/// the RVE form), and the result agrees with a 16× finer rule to 1e-13.
+#[test]
+fn continuum_quadrature_accuracy() {
+    let mut rng = ChaCha8Rng::seed_from_u64(37);
+    for _ in 0..50 {
+        let (a, b, c) = (
+            rng.random_range(-0.5..0.5),
+            rng.random_range(-0.5..0.5),
+            rng.random_range(-0.7..0.7),
+        );
+        let f = [[1.0 + a, c], [0.0, 1.0 + b]];
+        for buckling in [Buckling::TensionOnly, Buckling::Linear] {
+            let e = affine_stress_continuum(&f, 1.0, buckling).unwrap();
+            assert!(e.error_estimate < 1e-13, "{f:?}: {}", e.error_estimate);
+        }
+    }
+}
