@@ -874,3 +874,27 @@ fn continuum_quadrature_accuracy() {
         }
     }
 }
+
+/// A section that closes on itself through a periodic image (a filament crossing its own image):
+/// the chain is found, and under any affine deformation its end-to-end vector is the deformed
+/// box vector `F (lx0, 0)` and its slack is zero.
+#[test]
+fn closed_section_through_a_periodic_image() {
+    let mut b = MeshBuilder::new([1.5, 1.0]);
+    let pts: Vec<[f64; 2]> = (0..=3).map(|k| [0.2 + 0.5 * k as f64, 0.4]).collect();
+    b.polyline(&pts);
+    let mut mesh = b.mesh;
+    // Identify the last node with the first: the last element ends on node 0 one image over.
+    mesh.elements[2].nodes[1] = NodeId(0);
+    mesh.elements[2].rotations[1] = RotationId(0);
+    mesh.elements[2].shift = [1, 0];
+    mesh.nodes.pop();
+    mesh.n_rotations -= 1;
+    let chains = SegmentChains::new(&mesh).unwrap();
+    assert_eq!(chains.chains[0].start, chains.chains[0].end);
+    let q = [0.3, 0.1, 0.4];
+    let st = OwnedState::affine(&mesh, q).unwrap();
+    let s = sections(&st.view(&mesh).unwrap(), &chains).unwrap()[0];
+    assert!((s.end_to_end[0] - 1.8).abs() < 1e-12 && s.end_to_end[1].abs() < 1e-12);
+    assert!(s.slack() < 1e-12);
+}
