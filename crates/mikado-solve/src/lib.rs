@@ -141,3 +141,6 @@ pub trait Problem: Sync {
         1.0
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -18,7 +18,7 @@ use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -125,8 +125,14 @@ impl FaerCore {
         Ok(())
     }
 
-    /// Maps a pivot index of the permuted matrix back to the global equation.
+    /// Maps a pivot index reported by faer back to the global equation. faer 0.24 reports the
+    /// failed column of the *permuted* matrix, 1-based from the simplicial kernel and 0-based
+    /// from the supernodal one (checked by the tests with a single negative diagonal entry).
     fn unpermute(symbolic: &SymbolicCholesky<usize>, index: usize) -> usize {
+        let index = match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(_) => index.saturating_sub(1),
+            SymbolicCholeskyRaw::Supernodal(_) => index,
+        };
         match symbolic.perm() {
             Some(p) => p.arrays().0.get(index).copied().unwrap_or(index),
             None => index,
@@ -267,6 +273,14 @@ impl FaerLlt {
     /// Number of stored entries of the factor `L` (after `analyse`).
     pub fn factor_nnz(&self) -> usize {
         self.core.l_values.len()
+    }
+
+    /// Whether faer chose its supernodal (blocked) kernel for the analysed pattern.
+    pub fn is_supernodal(&self) -> bool {
+        matches!(
+            self.core.symbolic.as_ref().map(|s| s.raw()),
+            Some(SymbolicCholeskyRaw::Supernodal(_))
+        )
     }
 }
 

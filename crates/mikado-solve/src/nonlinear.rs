@@ -4,10 +4,12 @@
 //! ## Convergence
 //! A solver has converged when **both**
 //! - the residual `‖r‖_∞ ≤ residual_tol · F`, with `F = Problem::force_scale()` (a typical
-//!   generalised force of the problem; see [`Problem::force_scale`](crate::Problem::force_scale)),
+//!   generalised force of the problem; see [`crate::Problem::force_scale`]),
 //!   and
-//! - the last increment taken `‖Δx‖_∞ ≤ increment_tol · L`, with
-//!   `L = Problem::length_scale()`.
+//! - the estimated size of the next increment `‖Δx_{k−1}‖_∞ · min(1, ‖r_k‖/‖r_{k−1}‖) ≤
+//!   increment_tol · L`, with `L = Problem::length_scale()` (the error contracts with the
+//!   residual, so this estimates the correction still missing without another factorisation;
+//!   FIRE uses its last MD displacement instead).
 //!
 //! A start that already satisfies the residual test is accepted with zero iterations (no
 //! increment is taken then).
@@ -199,6 +201,12 @@ pub trait NonlinearSolver: Send {
 
     /// A short name for reports.
     fn name(&self) -> &'static str;
+
+    /// A predictor this solver needs, overriding the stepper's setting (the pure incremental
+    /// scheme needs the tangent predictor). Default: none.
+    fn predictor(&self) -> Option<crate::stepping::Predictor> {
+        None
+    }
 }
 
 fn check_problem(problem: &dyn Problem, system: &System, x: &[f64]) -> Result<(), Status> {
@@ -465,7 +473,18 @@ impl NonlinearSolver for Newton {
                 step_length,
                 shift,
             });
-            if rn <= s.residual_tol * fs && (it == 0 || last_inc <= s.increment_tol * ls) {
+            let next_inc = if it == 0 {
+                0.0
+            } else {
+                let prev = out.residual_history[it - 1];
+                let ratio = if prev > 0.0 {
+                    (rn / prev).min(1.0)
+                } else {
+                    1.0
+                };
+                last_inc * ratio
+            };
+            if rn <= s.residual_tol * fs && next_inc <= s.increment_tol * ls {
                 out.status = Status::Converged;
                 out.increment_norm = if it == 0 { 0.0 } else { last_inc };
                 return out;
@@ -558,19 +577,36 @@ impl NonlinearSolver for Newton {
 }
 
 /// The thesis's incremental scheme (App. A): one linear solve per load increment, no
-/// equilibrium iterations. Takes a single full tangent step `Δx = −K(x)⁻¹ r(x)` from the given
-/// state (in a stepper: the previous equilibrium with the prescribed unknowns already moved to
-/// the new load), and reports [`Status::NotChecked`]; `residual_norm` is the residual the step
-/// started from (the imbalance it linearly removed), the residual after the step is not computed.
+/// equilibrium iterations.
+///
+/// - [`Incremental::new`] (the thesis's scheme): the increment is the tangent response to the
+///   load change alone, `K_ff Δx_f = Δf_f − K_fp Δa_p` at the previous state. Inside a
+///   [`Stepper`](crate::Stepper) this solve is the tangent predictor, which this solver
+///   requests through [`NonlinearSolver::predictor`]; `solve` itself only evaluates and
+///   reports the residual left at the new state (the drift, which grows at first order in the
+///   step), with status [`Status::NotChecked`] and zero iterations.
+/// - [`Incremental::with_correction`]: a single full Newton step `Δx = −K(x)⁻¹ r(x)` from the
+///   given state (the previous equilibrium with the new prescribed values), so the current
+///   out-of-balance force is removed linearly as well; the residual reported is the one the step
+///   started from.
 #[derive(Debug, Clone, Default)]
 pub struct Incremental {
+    correction: bool,
     d: Vec<f64>,
 }
 
 impl Incremental {
-    /// The incremental scheme.
+    /// The thesis's scheme (pure incremental; needs the stepper's tangent predictor).
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// One Newton step per increment with the current residual.
+    pub fn with_correction() -> Self {
+        Self {
+            correction: true,
+            d: Vec::new(),
+        }
     }
 }
 
@@ -589,7 +625,12 @@ impl NonlinearSolver for Incremental {
             return out;
         }
         self.d.resize(x.len(), 0.0);
-        let pi = match system.assemble(problem, x) {
+        let evaluated = if self.correction {
+            system.assemble(problem, x)
+        } else {
+            system.assemble_gradient(problem, x)
+        };
+        let pi = match evaluated {
             Ok(pi) => pi,
             Err(e) => {
                 out.status = status_of(&e);
@@ -609,6 +650,10 @@ impl NonlinearSolver for Incremental {
             step_length: 0.0,
             shift: 0.0,
         });
+        if !self.correction {
+            out.status = Status::NotChecked;
+            return out;
+        }
         out.factorisations = 1;
         match system.factorise(0.0) {
             Ok(()) => {}
@@ -644,7 +689,19 @@ impl NonlinearSolver for Incremental {
     }
 
     fn name(&self) -> &'static str {
-        "incremental"
+        if self.correction {
+            "incremental-corrected"
+        } else {
+            "incremental"
+        }
+    }
+
+    fn predictor(&self) -> Option<crate::stepping::Predictor> {
+        if self.correction {
+            None
+        } else {
+            Some(crate::stepping::Predictor::Tangent)
+        }
     }
 }
 

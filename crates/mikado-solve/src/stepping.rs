@@ -348,13 +348,17 @@ impl Stepper {
         Ok(self.system.gradient())
     }
 
-    /// Builds the trial state at load `t_new` into `self.trial`; returns factorisations used.
-    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> usize {
+    /// Builds the trial state at load `t_new` into `self.trial`; returns factorisations used,
+    /// or the failure when a tangent predictor the solver depends on cannot be computed.
+    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> (usize, Option<Status>) {
         let n = self.x.len();
         self.load.prescribed_values(t_new, &mut self.values);
         self.force.iter_mut().for_each(|v| *v = 0.0);
         self.load.external_force(t_new, &mut self.force);
-        let mode = match (self.settings.predictor, self.prev_t) {
+        let required = self.solver.predictor();
+        let chosen = required.unwrap_or(self.settings.predictor);
+        let mut failure = None;
+        let mode = match (chosen, self.prev_t) {
             (Predictor::Auto, Some(_)) => Predictor::Secant,
             (Predictor::Auto, None) => Predictor::Tangent,
             (p, _) => p,
@@ -387,16 +391,25 @@ impl Stepper {
                 }
                 // The external force at the current state is in the system already.
                 facts += 1;
-                let ok = self
-                    .system
-                    .tangent_increment(problem, &self.x, &mut delta, &self.delta_f)
-                    .is_ok();
+                let result =
+                    self.system
+                        .tangent_increment(problem, &self.x, &mut delta, &self.delta_f);
+                let ok = result.is_ok() && delta.iter().all(|v| v.is_finite());
+                if !ok && required.is_some() {
+                    failure = Some(match result {
+                        Err(crate::system::TangentError::Linear(
+                            crate::error::LinearError::NotPositiveDefinite { equation }
+                            | crate::error::LinearError::Singular { equation },
+                        )) => Status::SingularTangent { equation },
+                        Err(crate::system::TangentError::Solve(
+                            crate::error::SolveError::NonFinite { .. },
+                        ))
+                        | Ok(()) => Status::Diverged,
+                        Err(e) => Status::InvalidInput(e.to_string()),
+                    });
+                }
                 for i in 0..n {
-                    let d = if ok && delta[i].is_finite() {
-                        delta[i]
-                    } else {
-                        0.0
-                    };
+                    let d = if ok { delta[i] } else { 0.0 };
                     delta[i] = self.x[i] + d;
                 }
                 self.trial = delta;
@@ -408,7 +421,7 @@ impl Stepper {
                 self.trial[d] = self.values[k];
             }
         }
-        facts
+        (facts, failure)
     }
 
     /// Advances one scheduled step (with sub-steps as needed) and reports it to the observer.
@@ -458,10 +471,12 @@ impl Stepper {
             }
             let t_new = if h == remaining { target } else { self.t + h };
             report.attempted = t_new;
-            report.factorisations += self.predict(problem, t_new);
+            let (facts, predictor_failure) = self.predict(problem, t_new);
+            report.factorisations += facts;
             let f_ok = self.system.set_external_force(&self.force);
-            let outcome = match f_ok {
-                Ok(()) => {
+            let outcome = match (f_ok, predictor_failure) {
+                (_, Some(status)) => Outcome::failed(status),
+                (Ok(()), None) => {
                     let ctx = Context {
                         stage: &self.stage,
                         stage_index: self.stage_index,
@@ -471,7 +486,7 @@ impl Stepper {
                     self.solver
                         .solve(problem, &mut self.system, &mut self.trial, observer, ctx)
                 }
-                Err(e) => Outcome::failed(Status::InvalidInput(e.to_string())),
+                (Err(e), None) => Outcome::failed(Status::InvalidInput(e.to_string())),
             };
             report.iterations += outcome.iterations;
             report.factorisations += outcome.factorisations;

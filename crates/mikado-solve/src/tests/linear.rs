@@ -1,0 +1,216 @@
+//! Each linear solver against the dense reference; failed pivots name their equation.
+
+use super::problems::{Mix, RandomBlocks};
+use crate::{
+    Assembler, DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearError, LinearSolver,
+    SparsePattern,
+};
+
+/// An SPD sparse matrix: the Hessian of the convex `RandomBlocks` (each block SPD).
+fn spd(n: usize, nb: usize, seed: u64) -> (SparsePattern, Vec<f64>) {
+    let p = RandomBlocks::new(n, nb, seed);
+    let mut asm = Assembler::new(&p).unwrap();
+    let mut g = vec![0.0; n];
+    let mut v = vec![0.0; asm.pattern().nnz()];
+    let x: Vec<f64> = (0..n).map(|i| 0.01 * i as f64).collect();
+    asm.assemble(&p, &x, &mut g, &mut v).unwrap();
+    // Unknowns in no block have an empty diagonal: make it 1.
+    for &q in asm.pattern().diag() {
+        if v[q] == 0.0 {
+            v[q] = 1.0;
+        }
+    }
+    (asm.pattern().clone(), v)
+}
+
+fn solve_with(s: &mut dyn LinearSolver, p: &SparsePattern, v: &[f64], b: &[f64]) -> Vec<f64> {
+    s.analyse(p).unwrap();
+    s.factorise(v).unwrap();
+    let mut y = b.to_vec();
+    s.solve_in_place(&mut y).unwrap();
+    y
+}
+
+fn residual(p: &SparsePattern, v: &[f64], y: &[f64], b: &[f64]) -> f64 {
+    let mut ay = vec![0.0; p.n()];
+    p.sym_matvec(v, y, &mut ay).unwrap();
+    let bn = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    ay.iter()
+        .zip(b)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))
+        / bn
+}
+
+#[test]
+fn sparse_solvers_agree_with_dense_reference() {
+    for seed in 0..4 {
+        let n = 60;
+        let (p, v) = spd(n, 90, seed);
+        let mut r = Mix(seed + 7);
+        let b: Vec<f64> = (0..n).map(|_| r.sym()).collect();
+        let yd = solve_with(&mut DenseReference::new(DenseKind::Llt), &p, &v, &b);
+        let yl = solve_with(&mut DenseReference::new(DenseKind::Lu), &p, &v, &b);
+        let y1 = solve_with(&mut FaerLlt::new(), &p, &v, &b);
+        let y2 = solve_with(&mut FaerLdlt::new(), &p, &v, &b);
+        // Backward error of a stable factorisation is O(n ε ‖A‖‖y‖); 1e-10 leaves ample room
+        // for the condition numbers here (diagonal shift 0.1 per block).
+        for y in [&yd, &yl, &y1, &y2] {
+            assert!(residual(&p, &v, y, &b) < 1e-10);
+        }
+        let ymax = yd.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        for i in 0..n {
+            for y in [&yl, &y1, &y2] {
+                assert!((y[i] - yd[i]).abs() <= 1e-8 * ymax, "entry {i}");
+            }
+        }
+    }
+}
+
+#[test]
+fn refactorisation_reuses_the_analysis() {
+    let (p, v) = spd(50, 80, 3);
+    let mut s = FaerLlt::new();
+    s.analyse(&p).unwrap();
+    for scale in [1.0, 2.0, 5.0] {
+        let w: Vec<f64> = v.iter().map(|x| x * scale).collect();
+        s.factorise(&w).unwrap();
+        let b = vec![1.0; 50];
+        let mut y = b.clone();
+        s.solve_in_place(&mut y).unwrap();
+        assert!(residual(&p, &w, &y, &b) < 1e-10);
+    }
+}
+
+/// A block-diagonal matrix: SPD 2×2 blocks on (2i, 2i+1) except an indefinite one
+/// `[[1, 2], [2, 1]]` (eigenvalues 3, −1) on unknowns (8, 9).
+fn indefinite_blocks() -> (SparsePattern, Vec<f64>) {
+    struct P;
+    impl crate::Problem for P {
+        fn n_dofs(&self) -> usize {
+            16
+        }
+        fn n_blocks(&self) -> usize {
+            8
+        }
+        fn block_dofs(&self, b: usize) -> &[usize] {
+            const D: [[usize; 2]; 8] = [
+                [0, 1],
+                [2, 3],
+                [4, 5],
+                [6, 7],
+                [8, 9],
+                [10, 11],
+                [12, 13],
+                [14, 15],
+            ];
+            &D[b]
+        }
+        fn eval_block(
+            &self,
+            b: usize,
+            _: &[f64],
+            _: Option<&mut [f64]>,
+            h: Option<&mut [f64]>,
+        ) -> f64 {
+            if let Some(h) = h {
+                let o = if b == 4 { 2.0 } else { 0.5 };
+                h.copy_from_slice(&[1.0, o, o, 1.0]);
+            }
+            0.0
+        }
+    }
+    let mut asm = Assembler::new(&P).unwrap();
+    let mut g = vec![0.0; 16];
+    let mut v = vec![0.0; asm.pattern().nnz()];
+    asm.assemble(&P, &[0.0; 16], &mut g, &mut v).unwrap();
+    (asm.pattern().clone(), v)
+}
+
+#[test]
+fn llt_on_indefinite_matrix_reports_the_failing_equation() {
+    let (p, v) = indefinite_blocks();
+    let mut s = FaerLlt::new();
+    s.analyse(&p).unwrap();
+    match s.factorise(&v) {
+        // The pivot that fails is the second of the indefinite pair in elimination order.
+        Err(LinearError::NotPositiveDefinite { equation }) => {
+            assert!(equation == 8 || equation == 9, "equation {equation}")
+        }
+        other => panic!("expected NotPositiveDefinite, got {other:?}"),
+    }
+    let mut b = vec![1.0; 16];
+    assert!(matches!(
+        s.solve_in_place(&mut b),
+        Err(LinearError::NotReady { .. })
+    ));
+    let mut d = DenseReference::new(DenseKind::Llt);
+    d.analyse(&p).unwrap();
+    assert_eq!(
+        d.factorise(&v),
+        Err(LinearError::NotPositiveDefinite { equation: 9 })
+    );
+    // A single negative diagonal entry: every ordering fails exactly there.
+    let mut w = vec![0.0; p.nnz()];
+    for (i, &q) in p.diag().iter().enumerate() {
+        w[q] = if i == 11 { -1.0 } else { 1.0 + i as f64 };
+    }
+    assert_eq!(
+        s.factorise(&w),
+        Err(LinearError::NotPositiveDefinite { equation: 11 })
+    );
+    assert!(!s.is_supernodal());
+    // The same on a dense pattern, where faer chooses its supernodal kernel.
+    let dense = SparsePattern::dense(120);
+    let mut s = FaerLlt::new();
+    s.analyse(&dense).unwrap();
+    assert!(s.is_supernodal());
+    for bad in [0, 37, 119] {
+        let mut w = vec![0.0; dense.nnz()];
+        for (i, &q) in dense.diag().iter().enumerate() {
+            w[q] = if i == bad { -2.0 } else { 1.0 + (i % 7) as f64 };
+        }
+        assert_eq!(
+            s.factorise(&w),
+            Err(LinearError::NotPositiveDefinite { equation: bad })
+        );
+    }
+}
+
+#[test]
+fn ldlt_solves_an_indefinite_system() {
+    let (p, v) = indefinite_blocks();
+    let b: Vec<f64> = (0..16).map(|i| 1.0 + i as f64).collect();
+    let y = solve_with(&mut FaerLdlt::new(), &p, &v, &b);
+    let yl = solve_with(&mut DenseReference::new(DenseKind::Lu), &p, &v, &b);
+    // Well conditioned (eigenvalues in [−1, 3]): agreement to round-off.
+    for i in 0..16 {
+        assert!((y[i] - yl[i]).abs() < 1e-12, "{i}: {} vs {}", y[i], yl[i]);
+    }
+    assert!(residual(&p, &v, &y, &b) < 1e-14);
+}
+
+#[test]
+fn misuse_is_reported_not_panicking() {
+    let (p, v) = spd(10, 10, 1);
+    let mut s = FaerLlt::new();
+    assert!(matches!(s.factorise(&v), Err(LinearError::NotReady { .. })));
+    s.analyse(&p).unwrap();
+    assert!(matches!(
+        s.factorise(&v[1..]),
+        Err(LinearError::Length { .. })
+    ));
+    let mut nan = v.clone();
+    nan[3] = f64::NAN;
+    assert_eq!(s.factorise(&nan), Err(LinearError::NonFinite { index: 3 }));
+    s.factorise(&v).unwrap();
+    let mut short = vec![0.0; 3];
+    assert!(matches!(
+        s.solve_in_place(&mut short),
+        Err(LinearError::Length { .. })
+    ));
+    let mut z = vec![0.0; p.nnz()];
+    z[p.diag()[0]] = 1.0;
+    let mut d = DenseReference::new(DenseKind::Lu);
+    d.analyse(&p).unwrap();
+    assert!(matches!(d.factorise(&z), Err(LinearError::Singular { .. })));
+}

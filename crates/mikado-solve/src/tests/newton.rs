@@ -1,0 +1,315 @@
+//! Newton (convergence order, line search, Levenberg shift), FIRE, the incremental scheme,
+//! prescribed unknowns and reactions, non-finite evaluation.
+
+use super::problems::{
+    DoubleWells, NanBeyondOne, Overshoot, RandomBlocks, Rosenbrock, SpringChain,
+};
+use crate::{
+    Context, DenseKind, DenseReference, FaerLdlt, FaerLlt, Fire, Incremental, IterationInfo,
+    Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Problem, Status,
+    System,
+};
+
+fn run(p: &dyn Problem, s: &mut dyn NonlinearSolver, sys: &mut System, x: &mut [f64]) -> Outcome {
+    s.solve(p, sys, x, &mut NoObserver, Context::default())
+}
+
+/// Chain of 8 stiffening springs, node 0 fixed, dead force P on the last node: every spring
+/// carries P, so u solves k u + c u³ = P and x_i = i u.
+fn chain_setup(p: &SpringChain, force: f64) -> System {
+    let mut sys = System::new(p, Box::new(FaerLlt::new())).unwrap();
+    sys.set_prescribed(&[0]).unwrap();
+    let n = p.n_dofs();
+    let mut f = vec![0.0; n];
+    f[n - 1] = force;
+    sys.set_external_force(&f).unwrap();
+    sys
+}
+
+fn cubic_root(k: f64, c: f64, p: f64) -> f64 {
+    // Newton on a scalar, to round-off; k u + c u³ is monotone for k, c > 0.
+    let mut u = p / k;
+    for _ in 0..100 {
+        u -= (k * u + c * u * u * u - p) / (k + 3.0 * c * u * u);
+    }
+    u
+}
+
+#[test]
+fn newton_converges_quadratically_on_a_smooth_problem() {
+    let p = SpringChain::new(8, 1.0, 1.0);
+    let mut sys = chain_setup(&p, 10.0);
+    let mut x = vec![0.0; 9];
+    let mut newton = Newton::new(NewtonSettings {
+        residual_tol: 1e-13,
+        ..Default::default()
+    });
+    let out = run(&p, &mut newton, &mut sys, &mut x);
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    let u = cubic_root(1.0, 1.0, 10.0);
+    for i in 0..9 {
+        assert!((x[i] - i as f64 * u).abs() < 1e-10 * 8.0 * u);
+    }
+    // Order estimate p = log(r_{k+1}/r_k) / log(r_k/r_{k−1}) on consecutive residuals in the
+    // asymptotic range (below 1e-1 and well above round-off 1e-14·P): quadratic means p ≈ 2.
+    let h = &out.residual_history;
+    let mut orders = Vec::new();
+    for k in 1..h.len() - 1 {
+        if h[k - 1] < 1.0 && h[k + 1] > 1e-12 {
+            orders.push((h[k + 1] / h[k]).ln() / (h[k] / h[k - 1]).ln());
+        }
+    }
+    assert!(!orders.is_empty(), "history {h:?}");
+    for o in orders {
+        assert!(o > 1.8, "convergence order {o}, history {h:?}");
+    }
+}
+
+#[test]
+fn line_search_saves_an_overshooting_newton_step() {
+    // E = √(1+x²): from x = 1.5 pure Newton maps x → −x³ and blows up.
+    let mut sys = System::new(&Overshoot, Box::new(FaerLlt::new())).unwrap();
+    let mut x = [1.5];
+    let mut pure = Newton::new(NewtonSettings {
+        line_search: false,
+        ..Default::default()
+    });
+    let out = run(&Overshoot, &mut pure, &mut sys, &mut x);
+    assert!(!out.status.is_success(), "{out:?}");
+    let mut x = [1.5];
+    let out = run(&Overshoot, &mut Newton::default(), &mut sys, &mut x);
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    // Residual tol 1e-8 on g = x/√(1+x²) ≈ x near 0.
+    assert!(x[0].abs() < 1e-8);
+}
+
+#[test]
+fn levenberg_shift_handles_an_indefinite_start() {
+    // At x ≈ 0 the Hessian −1 + κ L is indefinite (κ = 0.1).
+    let p = DoubleWells::new(20, 0.1);
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut x: Vec<f64> = (0..20).map(|i| 0.01 * (i as f64 - 9.5)).collect();
+    let e0 = sys.energy(&p, &x).unwrap();
+    assert!(sys.assemble(&p, &x).is_ok());
+    assert!(sys.factorise(0.0).is_err(), "start must be indefinite");
+    let out = run(&p, &mut Newton::default(), &mut sys, &mut x);
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    assert!(out.energy < e0);
+    // A minimum: the tangent there is positive definite.
+    sys.assemble(&p, &x).unwrap();
+    assert!(sys.factorise(0.0).is_ok());
+    // Every well is near ±1 (coupling shifts them by O(κ)).
+    assert!(x.iter().all(|v| (v.abs() - 1.0).abs() < 0.3), "{x:?}");
+}
+
+#[test]
+fn newton_minimises_rosenbrock() {
+    // The classic start (−1.2, 1) crosses the region where the Hessian is indefinite.
+    // (For n ≥ 4 the chained function also has a local minimum near (−1, 1, …, 1), so the
+    // larger chain starts at 0, from where the descent leads to all ones.)
+    for (n, start) in [(2, vec![-1.2, 1.0]), (6, vec![0.0; 6])] {
+        let p = Rosenbrock::new(n);
+        for linear in [true, false] {
+            let mut sys = if linear {
+                System::new(&p, Box::new(FaerLlt::new())).unwrap()
+            } else {
+                System::new(&p, Box::new(FaerLdlt::new())).unwrap()
+            };
+            let mut x = start.clone();
+            let mut newton = Newton::new(NewtonSettings {
+                max_iterations: 200,
+                ..Default::default()
+            });
+            let out = run(&p, &mut newton, &mut sys, &mut x);
+            assert_eq!(out.status, Status::Converged, "{out:?}");
+            // Residual 1e-8 with Hessian eigenvalues ≥ ~0.4 at the minimum: error ≲ 1e-7.
+            assert!(x.iter().all(|v| (v - 1.0).abs() < 1e-6), "n = {n}: {x:?}");
+        }
+    }
+}
+
+#[test]
+fn fire_converges_to_the_newton_solution() {
+    let p = SpringChain::new(8, 1.0, 0.5);
+    let mut sys = chain_setup(&p, 2.0);
+    let mut xn = vec![0.0; 9];
+    assert_eq!(
+        run(&p, &mut Newton::default(), &mut sys, &mut xn).status,
+        Status::Converged
+    );
+    let mut xf = vec![0.0; 9];
+    let out = run(&p, &mut Fire::default(), &mut sys, &mut xf);
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    assert!(out.iterations > 10, "FIRE is an MD scheme, not a one-shot");
+    // Both stop at residual 1e-8 with chain compliance ≤ 8: states within ~1e-7.
+    for i in 0..9 {
+        assert!((xf[i] - xn[i]).abs() < 1e-6, "{i}: {} vs {}", xf[i], xn[i]);
+    }
+}
+
+#[test]
+fn fire_with_unit_masses_converges() {
+    let p = RandomBlocks::new(30, 40, 5);
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut xn = vec![0.0; 30];
+    assert_eq!(
+        run(&p, &mut Newton::default(), &mut sys, &mut xn).status,
+        Status::Converged
+    );
+    let mut xf = vec![0.0; 30];
+    let mut fire = Fire::default();
+    fire.settings.mass = crate::FireMass::Unit;
+    fire.settings.residual_tol = 1e-7;
+    let out = run(&p, &mut fire, &mut sys, &mut xf);
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    let err = xf
+        .iter()
+        .zip(&xn)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    // Residual 1e-7 and smallest Hessian eigenvalue ≥ 0.1·(min block count) ~ O(0.1): ≲ 1e-5.
+    assert!(err < 1e-4, "{err}");
+}
+
+#[test]
+fn incremental_step_is_exact_for_a_linear_problem() {
+    let p = SpringChain::new(5, 2.0, 0.0);
+    let mut sys = chain_setup(&p, 3.0);
+    let mut x = vec![0.0; 6];
+    let out = run(&p, &mut Incremental::with_correction(), &mut sys, &mut x);
+    assert_eq!(out.status, Status::NotChecked);
+    assert_eq!(out.iterations, 1);
+    for i in 0..6 {
+        assert!((x[i] - 1.5 * i as f64).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn prescribed_dofs_give_the_known_reaction() {
+    // Both ends held: x0 = 0, x8 = 4 → every spring stretched u = 0.5, force k u + c u³.
+    let p = SpringChain::new(8, 1.0, 2.0);
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    sys.set_prescribed(&[0, 8]).unwrap();
+    let mut x = vec![0.0; 9];
+    x[8] = 4.0;
+    let out = run(&p, &mut Newton::default(), &mut sys, &mut x);
+    assert_eq!(out.status, Status::Converged);
+    let f = p.force(0.5);
+    assert_eq!(x[8], 4.0, "prescribed value untouched");
+    // Reaction = ∂E/∂x at the held unknowns; the residual there is zero.
+    assert!((sys.gradient()[8] - f).abs() < 1e-9);
+    assert!((sys.gradient()[0] + f).abs() < 1e-9);
+    assert_eq!(sys.residual()[8], 0.0);
+    for i in 0..9 {
+        assert!((x[i] - 0.5 * i as f64).abs() < 1e-9);
+    }
+    // Matrix rows of held unknowns are decoupled.
+    let pat = sys.pattern().clone();
+    assert_eq!(sys.matrix_values()[pat.find(7, 8).unwrap()], 0.0);
+    assert!(sys.matrix_values()[pat.diag()[8]] > 0.0);
+    // The dense reference gives the same state (pattern over all unknowns, same constraints).
+    let mut sd = System::new(&p, Box::new(DenseReference::new(DenseKind::Llt))).unwrap();
+    sd.set_prescribed(&[0, 8]).unwrap();
+    let mut y = vec![0.0; 9];
+    y[8] = 4.0;
+    assert_eq!(
+        run(&p, &mut Newton::default(), &mut sd, &mut y).status,
+        Status::Converged
+    );
+    assert!(x.iter().zip(&y).all(|(a, b)| (a - b).abs() < 1e-10));
+}
+
+#[test]
+fn jacobi_scaling_does_not_change_the_solution() {
+    let p = RandomBlocks::new(40, 60, 8);
+    let mut a = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut b = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    b.jacobi_scaling = false;
+    let mut xa = vec![0.0; 40];
+    let mut xb = vec![0.0; 40];
+    assert_eq!(
+        run(&p, &mut Newton::default(), &mut a, &mut xa).status,
+        Status::Converged
+    );
+    assert_eq!(
+        run(&p, &mut Newton::default(), &mut b, &mut xb).status,
+        Status::Converged
+    );
+    assert!(xa.iter().zip(&xb).all(|(u, v)| (u - v).abs() < 1e-7));
+}
+
+#[test]
+fn non_finite_energy_is_diverged_not_a_panic() {
+    let mut sys = System::new(&NanBeyondOne, Box::new(FaerLlt::new())).unwrap();
+    let mut x = [0.0];
+    let mut pure = Newton::new(NewtonSettings {
+        line_search: false,
+        ..Default::default()
+    });
+    let out = run(&NanBeyondOne, &mut pure, &mut sys, &mut x);
+    assert_eq!(out.status, Status::Diverged);
+    // With the line search the NaN region is avoided, but the minimiser (x = 3) is unreachable:
+    // a failure status, a finite state.
+    let mut x = [0.0];
+    let out = run(&NanBeyondOne, &mut Newton::default(), &mut sys, &mut x);
+    assert!(!out.status.is_success(), "{out:?}");
+    assert!(x[0].is_finite() && x[0] <= 1.0);
+    // FIRE too.
+    let mut x = [0.0];
+    let mut fire = Fire::default();
+    fire.settings.max_iterations = 1000;
+    let out = run(&NanBeyondOne, &mut fire, &mut sys, &mut x);
+    assert!(!out.status.is_success());
+}
+
+#[test]
+fn wrong_state_length_is_invalid_input() {
+    let p = SpringChain::new(3, 1.0, 0.0);
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut x = vec![0.0; 2];
+    for s in [
+        &mut Newton::default() as &mut dyn NonlinearSolver,
+        &mut Fire::default(),
+        &mut Incremental::new(),
+    ] {
+        assert!(matches!(
+            run(&p, s, &mut sys, &mut x).status,
+            Status::InvalidInput(_)
+        ));
+    }
+    let mut bad = Newton::new(NewtonSettings {
+        armijo: 0.7,
+        ..Default::default()
+    });
+    let mut x = vec![0.0; 4];
+    assert!(
+        matches!(run(&p, &mut bad, &mut sys, &mut x).status, Status::InvalidInput(m) if m.contains("armijo"))
+    );
+}
+
+#[derive(Default)]
+struct Count {
+    iterations: Vec<usize>,
+    shifts: usize,
+}
+
+impl Observer for Count {
+    fn on_iteration(&mut self, info: &IterationInfo<'_>) {
+        self.iterations.push(info.iteration);
+        if info.shift > 0.0 {
+            self.shifts += 1;
+        }
+    }
+}
+
+#[test]
+fn observer_sees_every_iteration() {
+    let p = DoubleWells::new(10, 0.1);
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut x: Vec<f64> = (0..10).map(|i| 0.02 * (i as f64 - 4.5)).collect();
+    let mut obs = Count::default();
+    let out = Newton::default().solve(&p, &mut sys, &mut x, &mut obs, Context::default());
+    assert_eq!(out.status, Status::Converged);
+    assert_eq!(obs.iterations, (0..=out.iterations).collect::<Vec<_>>());
+    assert!(obs.shifts > 0, "the indefinite start needs a shift");
+    assert_eq!(out.residual_history.len(), out.iterations + 1);
+}

@@ -1,0 +1,350 @@
+//! Small analytic test problems.
+
+use crate::Problem;
+
+/// A chain of nonlinear springs on a line: unknown `i` is the position of node `i`; spring `b`
+/// joins nodes `b` and `b+1` with energy `½ k u² + ¼ c u⁴`, `u = x_{b+1} − x_b` (stiffening for
+/// `c > 0`). Force `k u + c u³`.
+pub struct SpringChain {
+    pub dofs: Vec<[usize; 2]>,
+    pub k: f64,
+    pub c: f64,
+}
+
+impl SpringChain {
+    pub fn new(n_springs: usize, k: f64, c: f64) -> Self {
+        Self {
+            dofs: (0..n_springs).map(|b| [b, b + 1]).collect(),
+            k,
+            c,
+        }
+    }
+    pub fn force(&self, u: f64) -> f64 {
+        self.k * u + self.c * u * u * u
+    }
+}
+
+impl Problem for SpringChain {
+    fn n_dofs(&self) -> usize {
+        self.dofs.len() + 1
+    }
+    fn n_blocks(&self) -> usize {
+        self.dofs.len()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.dofs[b]
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        let [i, j] = self.dofs[b];
+        let u = x[j] - x[i];
+        let f = self.force(u);
+        let k = self.k + 3.0 * self.c * u * u;
+        if let Some(g) = g {
+            g[0] = -f;
+            g[1] = f;
+        }
+        if let Some(h) = h {
+            h.copy_from_slice(&[k, -k, -k, k]);
+        }
+        0.5 * self.k * u * u + 0.25 * self.c * u.powi(4)
+    }
+}
+
+/// A deterministic pseudo-random generator (SplitMix64) so that tests need no RNG crate.
+pub struct Mix(pub u64);
+
+impl Mix {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [-1, 1).
+    pub fn sym(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// Random blocks over `n` unknowns: block `b` has `k_b ∈ [1, 6]` distinct unknowns and energy
+/// `E_b = ½ yᵀ A_b y + ¼ c_b (Σ y)⁴ − a_b·y` with `y = x_local`, `A_b = B Bᵀ + 0.1 I` (SPD).
+/// The sum is strictly convex, so it has one minimiser.
+pub struct RandomBlocks {
+    pub n: usize,
+    pub dofs: Vec<Vec<usize>>,
+    pub a: Vec<Vec<f64>>,
+    pub lin: Vec<Vec<f64>>,
+    pub c: Vec<f64>,
+}
+
+impl RandomBlocks {
+    pub fn new(n: usize, n_blocks: usize, seed: u64) -> Self {
+        let mut r = Mix(seed);
+        let mut dofs = Vec::new();
+        let mut a = Vec::new();
+        let mut lin = Vec::new();
+        let mut c = Vec::new();
+        for _ in 0..n_blocks {
+            let k = 1 + r.below(6.min(n));
+            let mut d: Vec<usize> = Vec::new();
+            while d.len() < k {
+                let i = r.below(n);
+                if !d.contains(&i) {
+                    d.push(i);
+                }
+            }
+            let bm: Vec<f64> = (0..k * k).map(|_| r.sym()).collect();
+            let mut am = vec![0.0; k * k];
+            for i in 0..k {
+                for j in 0..k {
+                    let mut s = if i == j { 0.1 } else { 0.0 };
+                    for l in 0..k {
+                        s += bm[i + l * k] * bm[j + l * k];
+                    }
+                    am[i + j * k] = s;
+                }
+            }
+            lin.push((0..k).map(|_| r.sym()).collect());
+            c.push(0.5 * (r.sym() + 1.0));
+            a.push(am);
+            dofs.push(d);
+        }
+        Self { n, dofs, a, lin, c }
+    }
+}
+
+impl Problem for RandomBlocks {
+    fn n_dofs(&self) -> usize {
+        self.n
+    }
+    fn n_blocks(&self) -> usize {
+        self.dofs.len()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.dofs[b]
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        let d = &self.dofs[b];
+        let k = d.len();
+        let a = &self.a[b];
+        let y: Vec<f64> = d.iter().map(|&i| x[i]).collect();
+        let s: f64 = y.iter().sum();
+        let c = self.c[b];
+        let mut e = 0.25 * c * s.powi(4);
+        let mut ay = vec![0.0; k];
+        for i in 0..k {
+            for j in 0..k {
+                ay[i] += a[i + j * k] * y[j];
+            }
+            e += 0.5 * y[i] * ay[i] - self.lin[b][i] * y[i];
+        }
+        if let Some(g) = g {
+            for i in 0..k {
+                g[i] = ay[i] - self.lin[b][i] + c * s.powi(3);
+            }
+        }
+        if let Some(h) = h {
+            for i in 0..k * k {
+                h[i] = a[i] + 3.0 * c * s * s;
+            }
+        }
+        e
+    }
+}
+
+/// Chained Rosenbrock: `E = Σ_i (1 − x_i)² + 100 (x_{i+1} − x_i²)²`; minimiser all ones;
+/// the Hessian is indefinite in parts of the domain (e.g. near `x_i² > x_{i+1} + 1/200`).
+pub struct Rosenbrock {
+    pub dofs: Vec<[usize; 2]>,
+}
+
+impl Rosenbrock {
+    pub fn new(n: usize) -> Self {
+        Self {
+            dofs: (0..n - 1).map(|b| [b, b + 1]).collect(),
+        }
+    }
+}
+
+impl Problem for Rosenbrock {
+    fn n_dofs(&self) -> usize {
+        self.dofs.len() + 1
+    }
+    fn n_blocks(&self) -> usize {
+        self.dofs.len()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.dofs[b]
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        let [i, j] = self.dofs[b];
+        let (p, q) = (x[i], x[j]);
+        let w = q - p * p;
+        if let Some(g) = g {
+            g[0] = -2.0 * (1.0 - p) - 400.0 * p * w;
+            g[1] = 200.0 * w;
+        }
+        if let Some(h) = h {
+            let hpp = 2.0 - 400.0 * w + 800.0 * p * p;
+            let hpq = -400.0 * p;
+            h.copy_from_slice(&[hpp, hpq, hpq, 200.0]);
+        }
+        (1.0 - p).powi(2) + 100.0 * w * w
+    }
+}
+
+/// A chain of double wells coupled by springs: `E = Σ_i ¼ (x_i² − 1)² + Σ_i ½ κ (x_{i+1} − x_i)²`.
+/// At `x = 0` the Hessian is `−I + κ L` (indefinite for small κ); minima near `x = ±1`.
+pub struct DoubleWells {
+    pub n: usize,
+    pub kappa: f64,
+    pub dofs: Vec<Vec<usize>>,
+}
+
+impl DoubleWells {
+    pub fn new(n: usize, kappa: f64) -> Self {
+        let mut dofs: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
+        dofs.extend((0..n - 1).map(|i| vec![i, i + 1]));
+        Self { n, kappa, dofs }
+    }
+}
+
+impl Problem for DoubleWells {
+    fn n_dofs(&self) -> usize {
+        self.n
+    }
+    fn n_blocks(&self) -> usize {
+        self.dofs.len()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.dofs[b]
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        if b < self.n {
+            let v = x[b];
+            if let Some(g) = g {
+                g[0] = v * (v * v - 1.0);
+            }
+            if let Some(h) = h {
+                h[0] = 3.0 * v * v - 1.0;
+            }
+            0.25 * (v * v - 1.0).powi(2)
+        } else {
+            let i = b - self.n;
+            let u = x[i + 1] - x[i];
+            let k = self.kappa;
+            if let Some(g) = g {
+                g[0] = -k * u;
+                g[1] = k * u;
+            }
+            if let Some(h) = h {
+                h.copy_from_slice(&[k, -k, -k, k]);
+            }
+            0.5 * k * u * u
+        }
+    }
+}
+
+/// One unknown with `E = √(1 + x²)`: pure Newton maps `x → −x³` and diverges from `|x| > 1`.
+pub struct Overshoot;
+
+impl Problem for Overshoot {
+    fn n_dofs(&self) -> usize {
+        1
+    }
+    fn n_blocks(&self) -> usize {
+        1
+    }
+    fn block_dofs(&self, _b: usize) -> &[usize] {
+        &[0]
+    }
+    fn eval_block(
+        &self,
+        _b: usize,
+        x: &[f64],
+        g: Option<&mut [f64]>,
+        h: Option<&mut [f64]>,
+    ) -> f64 {
+        let s = (1.0 + x[0] * x[0]).sqrt();
+        if let Some(g) = g {
+            g[0] = x[0] / s;
+        }
+        if let Some(h) = h {
+            h[0] = 1.0 / (s * s * s);
+        }
+        s
+    }
+}
+
+/// A softening spring between a fixed node 0 and node 1: force `u e^{−u}` (peak `1/e` at
+/// `u = 1`), energy `1 − (1 + u) e^{−u}`, plus a linear spring `½ k_s x₁²`-free: only the one
+/// block. Under a dead force `P > 1/e` there is no equilibrium.
+pub struct Softening;
+
+impl Problem for Softening {
+    fn n_dofs(&self) -> usize {
+        2
+    }
+    fn n_blocks(&self) -> usize {
+        1
+    }
+    fn block_dofs(&self, _b: usize) -> &[usize] {
+        &[0, 1]
+    }
+    fn eval_block(
+        &self,
+        _b: usize,
+        x: &[f64],
+        g: Option<&mut [f64]>,
+        h: Option<&mut [f64]>,
+    ) -> f64 {
+        let u = x[1] - x[0];
+        let ex = (-u).exp();
+        let f = u * ex;
+        let k = (1.0 - u) * ex;
+        if let Some(g) = g {
+            g[0] = -f;
+            g[1] = f;
+        }
+        if let Some(h) = h {
+            h.copy_from_slice(&[k, -k, -k, k]);
+        }
+        1.0 - (1.0 + u) * ex
+    }
+}
+
+/// Returns NaN energy once `x₀` exceeds 1 (a broken element).
+pub struct NanBeyondOne;
+
+impl Problem for NanBeyondOne {
+    fn n_dofs(&self) -> usize {
+        1
+    }
+    fn n_blocks(&self) -> usize {
+        1
+    }
+    fn block_dofs(&self, _b: usize) -> &[usize] {
+        &[0]
+    }
+    fn eval_block(
+        &self,
+        _b: usize,
+        x: &[f64],
+        g: Option<&mut [f64]>,
+        h: Option<&mut [f64]>,
+    ) -> f64 {
+        // E = ½ (x − 3)², but undefined beyond x = 1.
+        let v = if x[0] > 1.0 { f64::NAN } else { x[0] };
+        if let Some(g) = g {
+            g[0] = v - 3.0;
+        }
+        if let Some(h) = h {
+            h[0] = 1.0;
+        }
+        0.5 * (v - 3.0).powi(2)
+    }
+}

@@ -1,0 +1,329 @@
+//! Load stepping: predictors, step cutting and regrowth, clean final failure, stages, observer
+//! control, determinism, schedules.
+
+use super::problems::{Softening, SpringChain};
+use crate::{
+    Control, FaerLlt, FnLoadPath, Incremental, LinearLoadPath, Newton, NewtonSettings, NoObserver,
+    Observer, Predictor, Problem, Schedule, SolveError, Status, StepReport, Stepper, System,
+};
+
+fn chain_force_stepper(p: &SpringChain, force: f64, steps: usize) -> Stepper {
+    let n = p.n_dofs();
+    let mut f1 = vec![0.0; n];
+    f1[n - 1] = force;
+    let load = LinearLoadPath::new(n, vec![0], vec![0.0], vec![0.0])
+        .unwrap()
+        .with_force(vec![0.0; n], f1)
+        .unwrap();
+    let system = System::new(p, Box::new(FaerLlt::new())).unwrap();
+    Stepper::new(
+        system,
+        Box::new(Newton::default()),
+        vec![0.0; n],
+        "force",
+        Box::new(load),
+        Schedule::linear(0.0, 1.0, steps).unwrap(),
+    )
+    .unwrap()
+}
+
+fn cubic_root(k: f64, c: f64, p: f64) -> f64 {
+    let mut u = p / k;
+    for _ in 0..100 {
+        u -= (k * u + c * u * u * u - p) / (k + 3.0 * c * u * u);
+    }
+    u
+}
+
+#[test]
+fn smooth_path_needs_few_newton_iterations_per_step() {
+    let p = SpringChain::new(10, 1.0, 1.0);
+    let mut s = chain_force_stepper(&p, 20.0, 20);
+    let sum = s.run(&p, &mut NoObserver);
+    assert!(sum.failure.is_none());
+    assert_eq!(sum.steps, 20);
+    let avg = sum.iterations as f64 / sum.steps as f64;
+    // The project target: ≤ 4 Newton iterations per step on a smooth path.
+    assert!(avg <= 4.0, "average {avg} iterations per step");
+    let u = cubic_root(1.0, 1.0, 20.0);
+    assert!((s.state()[10] - 10.0 * u).abs() < 1e-8 * 10.0 * u);
+    assert_eq!(s.load_parameter(), 1.0);
+    assert!(s.is_finished());
+    assert_eq!(s.step(&p, &mut NoObserver).status, Status::ScheduleFinished);
+}
+
+#[test]
+fn tangent_predictor_is_exact_on_a_linear_problem() {
+    let p = SpringChain::new(6, 3.0, 0.0);
+    let mut s = chain_force_stepper(&p, 6.0, 3);
+    s.settings.predictor = Predictor::Tangent;
+    let r = s.step(&p, &mut NoObserver);
+    assert_eq!(r.status, Status::Converged);
+    // The predicted state is already in equilibrium: zero Newton iterations.
+    assert_eq!(r.iterations, 0, "{r:?}");
+    assert!((s.state()[6] - 6.0 * (2.0 / 3.0)).abs() < 1e-12);
+}
+
+#[test]
+fn step_cutting_recovers_from_a_step_that_is_too_large() {
+    // One step to a large stiffening load with a Newton that gives up early and takes no line
+    // search: the full step fails, halved steps succeed, then the step regrows.
+    let p = SpringChain::new(4, 1.0, 5.0);
+    let mut s = chain_force_stepper(&p, 200.0, 1);
+    s.settings.predictor = Predictor::None;
+    s.set_solver(Box::new(Newton::new(NewtonSettings {
+        max_iterations: 6,
+        line_search: false,
+        ..Default::default()
+    })));
+    let r = s.step(&p, &mut NoObserver);
+    assert_eq!(r.status, Status::Converged, "{r:?}");
+    assert!(r.cuts >= 1, "{r:?}");
+    assert!(r.substeps >= 2);
+    assert_eq!(r.t, 1.0);
+    let u = cubic_root(1.0, 5.0, 200.0);
+    assert!((s.state()[4] - 4.0 * u).abs() < 1e-8 * u);
+}
+
+#[derive(Default)]
+struct Log {
+    steps: Vec<StepReport>,
+    iterations: usize,
+    stop_after: Option<usize>,
+}
+
+impl Observer for Log {
+    fn on_iteration(&mut self, _: &crate::IterationInfo<'_>) {
+        self.iterations += 1;
+    }
+    fn on_step(&mut self, info: &StepReport) -> Control {
+        self.steps.push(info.clone());
+        match self.stop_after {
+            Some(k) if self.steps.len() >= k => Control::Stop,
+            _ => Control::Continue,
+        }
+    }
+}
+
+#[test]
+fn final_failure_names_step_and_reason_and_keeps_the_last_converged_state() {
+    // Softening spring (peak force 1/e at u = 1) under a dead force ramped to P = 0.5: no
+    // equilibrium beyond t* = 1/(0.5 e) ≈ 0.7358, so step 8 (t: 0.7 → 0.8) cannot finish.
+    let load = FnLoadPath::new()
+        .prescribe(0, |_| 0.0)
+        .force(1, |t| 0.5 * t);
+    let system = System::new(&Softening, Box::new(FaerLlt::new())).unwrap();
+    let mut s = Stepper::new(
+        system,
+        Box::new(Newton::default()),
+        vec![0.0; 2],
+        "pull",
+        Box::new(load),
+        Schedule::linear(0.0, 1.0, 10).unwrap(),
+    )
+    .unwrap();
+    s.settings.max_cuts = 6;
+    let mut log = Log::default();
+    let sum = s.run(&Softening, &mut log);
+    let f = sum.failure.expect("must fail");
+    assert_eq!(sum.steps, 7);
+    assert_eq!(f.step, 8);
+    assert_eq!(f.stage, "pull");
+    assert!(!f.status.is_success());
+    let t_star = 1.0 / (0.5 * std::f64::consts::E);
+    assert!(f.t >= 0.7 && f.t < t_star, "kept t = {}", f.t);
+    assert!(f.attempted > f.t);
+    let msg = f.to_string();
+    assert!(msg.contains("step 8") && msg.contains("pull"), "{msg}");
+    // The kept state is the equilibrium at the kept load: u e^{-u} = 0.5 t with u < 1.
+    let u = s.state()[1];
+    assert!(u < 1.0);
+    assert!((u * (-u).exp() - 0.5 * s.load_parameter()).abs() < 1e-8);
+    assert_eq!(s.load_parameter(), f.t);
+    // The observer saw every step, the failed one last.
+    assert_eq!(log.steps.len(), 8);
+    assert!(!log.steps[7].is_success());
+    assert!(log.iterations > 0);
+    // Not finished; the host may retry or change course.
+    assert!(!s.is_finished());
+    assert_eq!(s.next_step(), 8);
+}
+
+#[test]
+fn observer_can_stop_and_host_advances_one_step_at_a_time() {
+    let p = SpringChain::new(5, 1.0, 1.0);
+    let mut s = chain_force_stepper(&p, 5.0, 10);
+    let mut log = Log {
+        stop_after: Some(3),
+        ..Default::default()
+    };
+    let sum = s.run(&p, &mut log);
+    assert!(sum.stopped);
+    assert_eq!(sum.steps, 3);
+    assert!((s.load_parameter() - 0.3).abs() < 1e-15);
+    // One step at a time, reading and changing the state in between.
+    let r = s.step(&p, &mut NoObserver);
+    assert_eq!(r.step, 4);
+    assert!(r.is_success());
+    let before = s.state()[5];
+    s.state_mut()[5] += 0.1; // a perturbation the next step must remove
+    let r = s.step(&p, &mut NoObserver);
+    assert!(r.is_success());
+    let u = cubic_root(1.0, 1.0, 5.0 * 0.5);
+    assert!(
+        (s.state()[5] - 5.0 * u).abs() < 1e-8,
+        "{} vs {}",
+        s.state()[5],
+        before
+    );
+}
+
+#[test]
+fn stages_switch_a_dof_between_prescribed_and_free() {
+    // Stage 0: pull the end to x8 = 2 by displacement; stage 1: release it and apply the
+    // reaction it had as a dead force: the state must stay put.
+    let p = SpringChain::new(8, 1.0, 1.0);
+    let load = LinearLoadPath::new(9, vec![0, 8], vec![0.0, 0.0], vec![0.0, 2.0]).unwrap();
+    let system = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut s = Stepper::new(
+        system,
+        Box::new(Newton::default()),
+        vec![0.0; 9],
+        "pull",
+        Box::new(load),
+        Schedule::linear(0.0, 1.0, 4).unwrap(),
+    )
+    .unwrap();
+    assert!(s.run(&p, &mut NoObserver).failure.is_none());
+    let reaction = s.reactions(&p).unwrap()[8];
+    assert!((reaction - p.force(0.25)).abs() < 1e-9);
+    let x_before = s.state().to_vec();
+    let mut f = vec![0.0; 9];
+    f[8] = reaction;
+    let hold = LinearLoadPath::new(9, vec![0], vec![0.0], vec![0.0])
+        .unwrap()
+        .with_force(f.clone(), f)
+        .unwrap();
+    s.set_stage(
+        "hold",
+        Box::new(hold),
+        Schedule::linear(0.0, 1.0, 2).unwrap(),
+    )
+    .unwrap();
+    let r = s.step(&p, &mut NoObserver);
+    assert!(r.is_success());
+    assert_eq!(r.stage_index, 1);
+    assert_eq!(r.stage, "hold");
+    for i in 0..9 {
+        assert!((s.state()[i] - x_before[i]).abs() < 1e-8);
+    }
+}
+
+#[test]
+fn incremental_schemes_drift_at_first_and_second_order() {
+    // Without equilibrium iterations the end-of-path error is O(Δt) for the thesis's pure
+    // incremental scheme; with the residual correction (one Newton step per increment) O(Δt²).
+    let p = SpringChain::new(4, 1.0, 1.0);
+    let u = cubic_root(1.0, 1.0, 4.0);
+    for (corrected, order) in [(false, 1), (true, 2)] {
+        let mut errs = Vec::new();
+        for steps in [20, 40, 80] {
+            let mut s = chain_force_stepper(&p, 4.0, steps);
+            s.set_solver(Box::new(if corrected {
+                Incremental::with_correction()
+            } else {
+                Incremental::new()
+            }));
+            s.settings.predictor = Predictor::None;
+            let sum = s.run(&p, &mut NoObserver);
+            assert!(sum.failure.is_none());
+            // One linear solve per step either way.
+            assert_eq!(sum.factorisations, steps);
+            errs.push((s.state()[4] - 4.0 * u).abs());
+        }
+        let expected = (2.0_f64).powi(order);
+        for w in errs.windows(2) {
+            let ratio = w[0] / w[1];
+            // Halving the step divides the error by 2^order; ±20 % allows the next-order term.
+            assert!(
+                (0.8 * expected..1.2 * expected).contains(&ratio),
+                "order {order}: errors {errs:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn stepping_is_deterministic_and_parallel_matches_serial() {
+    let p = SpringChain::new(300, 1.0, 1.0);
+    let runs: Vec<Vec<f64>> = (0..3)
+        .map(|k| {
+            let mut s = chain_force_stepper(&p, 3.0, 5);
+            if k == 2 {
+                s.system_mut().set_parallel(true);
+            }
+            assert!(s.run(&p, &mut NoObserver).failure.is_none());
+            s.state().to_vec()
+        })
+        .collect();
+    for r in &runs[1..] {
+        assert!(r
+            .iter()
+            .zip(&runs[0])
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+}
+
+#[test]
+fn schedules_are_validated() {
+    let s = Schedule::log(1e-3, 1.0, 3).unwrap();
+    let v = s.values();
+    assert_eq!(v.len(), 4);
+    assert!((v[1] - 1e-2).abs() < 1e-15 && v[3] == 1.0);
+    assert_eq!(Schedule::linear(0.0, 2.0, 4).unwrap().values()[2], 1.0);
+    assert!(Schedule::linear(0.0, 1.0, 0).is_err());
+    assert!(Schedule::log(0.0, 1.0, 3).is_err());
+    assert!(Schedule::from_values(vec![0.0, 0.5, 0.5]).is_err());
+    assert!(Schedule::from_values(vec![0.0, f64::NAN]).is_err());
+    assert!(Schedule::from_values(vec![1.0, 0.5, 0.0]).is_ok());
+    assert!(matches!(
+        LinearLoadPath::new(3, vec![0, 5], vec![0.0; 2], vec![0.0; 2]),
+        Err(SolveError::BadPrescribed { dof: 5, .. })
+    ));
+    let p = SpringChain::new(2, 1.0, 0.0);
+    let sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let load = FnLoadPath::new();
+    assert!(matches!(
+        Stepper::new(
+            sys,
+            Box::new(Newton::default()),
+            vec![0.0; 2],
+            "x",
+            Box::new(load),
+            Schedule::linear(0.0, 1.0, 1).unwrap()
+        ),
+        Err(SolveError::Length { .. })
+    ));
+}
+
+#[test]
+fn public_types_are_send() {
+    fn send<T: Send>() {}
+    send::<Stepper>();
+    send::<System>();
+    send::<crate::Assembler>();
+    send::<crate::FaerLlt>();
+    send::<crate::FaerLdlt>();
+    send::<crate::Newton>();
+    send::<crate::Fire>();
+    send::<StepReport>();
+    send::<crate::Outcome>();
+    // A whole simulation runs on another thread.
+    let h = std::thread::spawn(|| {
+        let p = SpringChain::new(3, 1.0, 0.0);
+        let mut s = chain_force_stepper(&p, 1.0, 2);
+        s.run(&p, &mut NoObserver).failure.is_none()
+    });
+    assert!(h.join().unwrap());
+    let _ = <SpringChain as Problem>::force_scale;
+}
