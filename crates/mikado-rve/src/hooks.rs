@@ -1,7 +1,7 @@
 //! Hooks through which other crates (notably `mikado-liquid`) act on the macroscopic DOFs.
 //!
 //! * [`MacroTerm`]: an extra energy `E_Q(U1, U2, U12; lx0, ly0)` on the macroscopic state, with
-//!   its gradient and Hessian. The `NetworkProblem` adds it as one more
+//!   its gradient and Hessian. The [`NetworkProblem`](crate::NetworkProblem) adds it as one more
 //!   block over the macro unknowns (the liquid cell's bulk term, thesis eq. 5.1–5.5, is one).
 //! * [`MacroConstraint`]: one macro DOF as a nonlinear function of another,
 //!   `Q_dep = g(Q_ind)` (exact incompressibility, `U2 = lx0 ly0/(lx0 + U1) − ly0`). The dependent
@@ -64,7 +64,7 @@ pub struct MacroEval {
 /// gradient and Hessian for macro DOFs that are not unknowns (held at zero throughout, see
 /// [`MacroSet`](crate::MacroSet)) are ignored; for a dependent DOF of a [`MacroConstraint`] the
 /// chain rule is applied. Its gradient enters the conjugate forces
-/// (`NetworkProblem::conjugate_forces`), hence the
+/// ([`NetworkProblem::conjugate_forces`](crate::NetworkProblem::conjugate_forces)), hence the
 /// reported total stress.
 pub trait MacroTerm: Send + Sync {
     /// Energy, gradient and Hessian at `state`. Must be pure and finite for any state with

@@ -1,0 +1,779 @@
+//! The network as a [`mikado_solve::Problem`]: one block per beam element (plus one for a
+//! [`MacroTerm`]), and the post-processing that reads a state: displacements, box size, energies,
+//! conjugate forces, stresses (eq. 4.10, 4.13), the virial stress and strains (eq. 5.8).
+
+use crate::dofmap::{DofMap, MacroSlot, NodeSlot, Source};
+use crate::error::RveError;
+use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
+use crate::local::LocalMap;
+use crate::MacroSet;
+use mikado_beam::{corotational, BeamEnergy, BeamGeometry, Vector6};
+use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
+use mikado_network::{BoundaryModel, Mesh, NodeKind};
+
+/// Stress components (force per length in 2D), from the conjugate forces (eq. 4.10):
+/// `σ1 = F1/ly`, `σ2 = F2/lx`, `τ = F12/lx`. Tension positive; `τ > 0` resists `U12 > 0`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stress {
+    /// `σ1 = F1/ly`. This is the Cauchy `σ_xx` only when `U12 = 0` (see the crate docs).
+    pub sigma1: f64,
+    /// `σ2 = F2/lx` (= Cauchy `σ_yy`).
+    pub sigma2: f64,
+    /// `τ = F12/lx` (= Cauchy `σ_yx`).
+    pub tau: f64,
+}
+
+impl Stress {
+    /// The dimensionless stress `σ̄ = σ L/EA` (eq. 4.12).
+    pub fn dimensionless(self, filament_length: f64, ea: f64) -> Stress {
+        let s = filament_length / ea;
+        Stress {
+            sigma1: self.sigma1 * s,
+            sigma2: self.sigma2 * s,
+            tau: self.tau * s,
+        }
+    }
+}
+
+/// Macroscopic strains: `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8, the
+/// integral of `dε = dU/l`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Strains {
+    /// Shear strain `Γ = U12/ly`.
+    pub gamma: f64,
+    /// Logarithmic strain along e1.
+    pub eps1: f64,
+    /// Logarithmic strain along e2.
+    pub eps2: f64,
+}
+
+/// The energy of a state, split.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// Total stretching energy of the beams.
+    pub stretch: f64,
+    /// Total bending energy of the beams.
+    pub bend: f64,
+    /// Energy of the [`MacroTerm`], 0 without one.
+    pub macro_term: f64,
+}
+
+impl Energies {
+    /// The sum of all parts.
+    pub fn total(&self) -> f64 {
+        self.stretch + self.bend + self.macro_term
+    }
+}
+
+/// What a block stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BlockKind {
+    /// A beam element.
+    Element(ElementId),
+    /// The [`MacroTerm`] block over the macro unknowns.
+    MacroTerm,
+}
+
+/// Builder of a [`NetworkProblem`] (taken by value; `build` validates everything).
+pub struct NetworkProblemBuilder<'a> {
+    mesh: &'a Mesh,
+    section: Section,
+    macros: MacroSet,
+    filament_length: f64,
+    term: Option<Box<dyn MacroTerm>>,
+    constraint: Option<Box<dyn MacroConstraint>>,
+}
+
+impl<'a> NetworkProblemBuilder<'a> {
+    /// Which macro DOFs are unknowns (default: none).
+    pub fn macros(mut self, macros: MacroSet) -> Self {
+        self.macros = macros;
+        self
+    }
+
+    /// The filament length `L` used for dimensionless stresses (default 1, i.e. lengths are in
+    /// units of `L`).
+    pub fn filament_length(mut self, length: f64) -> Self {
+        self.filament_length = length;
+        self
+    }
+
+    /// Adds an energy on the macro state (e.g. the liquid cell).
+    pub fn macro_term(mut self, term: Box<dyn MacroTerm>) -> Self {
+        self.term = Some(term);
+        self
+    }
+
+    /// Eliminates one macro DOF through `dependent = g(independent)`.
+    pub fn macro_constraint(mut self, constraint: Box<dyn MacroConstraint>) -> Self {
+        self.constraint = Some(constraint);
+        self
+    }
+
+    /// Validates the input and sets up the DOF map, the blocks and their local maps.
+    pub fn build(self) -> Result<NetworkProblem, RveError> {
+        self.section.validate()?;
+        if !(self.filament_length.is_finite() && self.filament_length > 0.0) {
+            return Err(RveError::InvalidOption {
+                field: "filament_length",
+                value: self.filament_length,
+                allowed: "finite and > 0",
+            });
+        }
+        let pair = self
+            .constraint
+            .as_ref()
+            .map(|c| (c.dependent(), c.independent()));
+        let map = DofMap::new(self.mesh, self.macros, pair)?;
+        let mesh = self.mesh;
+        let independent = map
+            .constraint_independent()
+            .and_then(|q| map.macro_unknown(q));
+
+        let n_el = mesh.elements.len();
+        let mut geometry = Vec::with_capacity(n_el);
+        let mut shifts = Vec::with_capacity(n_el);
+        let mut ends = Vec::with_capacity(n_el);
+        let mut maps = Vec::with_capacity(n_el);
+        let mut dofs = Vec::new();
+        let mut offsets = vec![0usize];
+        let top: Vec<bool> = mesh.nodes.iter().map(|n| n.kind == NodeKind::Top).collect();
+        let u1 = map.macro_source(MacroDof::U1);
+        let u2 = map.macro_source(MacroDof::U2);
+        let u12 = map.macro_source(MacroDof::U12);
+        for e in &mesh.elements {
+            geometry.push(BeamGeometry {
+                length: e.length,
+                angle: e.angle,
+            });
+            shifts.push(e.shift);
+            ends.push((e.nodes, e.rotations));
+            let [a, b] = e.nodes;
+            let (s0, s1) = (f64::from(e.shift[0]), f64::from(e.shift[1]));
+            let mut rows: [Vec<(Source, f64)>; 6] = Default::default();
+            let mut push = |r: usize, s: Option<Source>, c: f64| {
+                if let Some(s) = s {
+                    rows[r].push((s, c));
+                }
+            };
+            push(0, map.node_source(a, 0), 1.0);
+            push(1, map.node_source(a, 1), 1.0);
+            push(2, map.rotation_source(e.rotations[0]), 1.0);
+            push(3, map.node_source(b, 0), 1.0);
+            push(4, map.node_source(b, 1), 1.0);
+            push(5, map.rotation_source(e.rotations[1]), 1.0);
+            if mesh.model == BoundaryModel::Periodic {
+                push(3, u1, s0);
+                push(3, u12, s1);
+                push(4, u2, s1);
+            }
+            maps.push(LocalMap::<6>::build(&rows, independent, &mut dofs));
+            offsets.push(dofs.len());
+        }
+        let mut problem = NetworkProblem {
+            map,
+            section: self.section,
+            filament_length: self.filament_length,
+            reference_positions: mesh.nodes.iter().map(|n| n.position).collect(),
+            top,
+            geometry,
+            shifts,
+            ends,
+            maps,
+            dofs,
+            offsets,
+            macro_map: None,
+            macro_term: None,
+            constraint: self.constraint,
+        };
+        if let Some(t) = self.term {
+            problem = problem.with_macro_term(t);
+        }
+        Ok(problem)
+    }
+}
+
+/// A meshed network under a boundary model, as a [`mikado_solve::Problem`].
+///
+/// Blocks `0..n_elements` are the beam elements (block `e` is element `e`); if a
+/// [`MacroTerm`] is present and at least one macro DOF is an unknown, one more block follows
+/// over the macro unknowns. Each element block's local DOFs are `u = B y` with `B` a 6 × k
+/// matrix of 0/±1/shift entries fixed at setup (`y` = the block's unknowns, and the dependent
+/// macro DOF of a constraint when present); its gradient is `Bᵀ f`, its Hessian `Bᵀ K B`, with
+/// `f`, `K` from [`mikado_beam::corotational`].
+///
+/// Every accessor taking a state `x` panics if `x.len() != n_dofs()`, like slice indexing.
+pub struct NetworkProblem {
+    map: DofMap,
+    section: Section,
+    filament_length: f64,
+    reference_positions: Vec<[f64; 2]>,
+    top: Vec<bool>,
+    geometry: Vec<BeamGeometry>,
+    shifts: Vec<[i32; 2]>,
+    ends: Vec<([NodeId; 2], [RotationId; 2])>,
+    maps: Vec<LocalMap<6>>,
+    dofs: Vec<usize>,
+    offsets: Vec<usize>,
+    macro_map: Option<LocalMap<3>>,
+    macro_term: Option<Box<dyn MacroTerm>>,
+    constraint: Option<Box<dyn MacroConstraint>>,
+}
+
+impl std::fmt::Debug for NetworkProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NetworkProblem")
+            .field("model", &self.map.model())
+            .field("n_unknowns", &self.map.n_unknowns())
+            .field("n_elements", &self.geometry.len())
+            .field("macro_term", &self.macro_term.as_ref().map(|t| t.name()))
+            .field("constraint", &self.constraint.as_ref().map(|c| c.name()))
+            .finish()
+    }
+}
+
+impl NetworkProblem {
+    /// A problem with the given macro unknowns, no macro term and no constraint, `L = 1`.
+    pub fn new(mesh: &Mesh, section: Section, macros: MacroSet) -> Result<Self, RveError> {
+        Self::builder(mesh, section).macros(macros).build()
+    }
+
+    /// A builder (macro unknowns, filament length, macro term, constraint).
+    pub fn builder(mesh: &Mesh, section: Section) -> NetworkProblemBuilder<'_> {
+        NetworkProblemBuilder {
+            mesh,
+            section,
+            macros: MacroSet::default(),
+            filament_length: 1.0,
+            term: None,
+            constraint: None,
+        }
+    }
+
+    /// Adds (or replaces) the energy term on the macro state, as one more block over the macro
+    /// unknowns. Call before handing the problem to a solver (the block list must then stay
+    /// fixed).
+    pub fn with_macro_term(mut self, term: Box<dyn MacroTerm>) -> Self {
+        self.dofs.truncate(self.offsets[self.geometry.len()]);
+        self.offsets.truncate(self.geometry.len() + 1);
+        self.macro_map = None;
+        let independent = self
+            .map
+            .constraint_independent()
+            .and_then(|q| self.map.macro_unknown(q));
+        let mut rows: [Vec<(Source, f64)>; 3] = Default::default();
+        for q in MacroDof::ALL {
+            if let Some(s) = self.map.macro_source(q) {
+                rows[q.index()].push((s, 1.0));
+            }
+        }
+        let start = self.dofs.len();
+        let m = LocalMap::<3>::build(&rows, independent, &mut self.dofs);
+        if self.dofs.len() > start {
+            self.offsets.push(self.dofs.len());
+            self.macro_map = Some(m);
+        }
+        self.macro_term = Some(term);
+        self
+    }
+
+    /// The DOF map.
+    pub fn dof_map(&self) -> &DofMap {
+        &self.map
+    }
+
+    /// The section (EA, EI) of every element.
+    pub fn section(&self) -> Section {
+        self.section
+    }
+
+    /// The filament length `L` used for dimensionless stresses.
+    pub fn filament_length(&self) -> f64 {
+        self.filament_length
+    }
+
+    /// Number of beam elements.
+    pub fn n_elements(&self) -> usize {
+        self.geometry.len()
+    }
+
+    /// What block `b` stands for.
+    pub fn block_kind(&self, b: usize) -> BlockKind {
+        if b < self.geometry.len() {
+            BlockKind::Element(ElementId::new(b))
+        } else {
+            BlockKind::MacroTerm
+        }
+    }
+
+    /// The macro term, if any.
+    pub fn macro_term(&self) -> Option<&dyn MacroTerm> {
+        self.macro_term.as_deref()
+    }
+
+    /// The unknown of a macro DOF (`None`: held at zero, or the dependent DOF of a constraint).
+    pub fn macro_unknown(&self, q: MacroDof) -> Option<usize> {
+        self.map.macro_unknown(q)
+    }
+
+    /// A zero state (the reference configuration).
+    pub fn zero_state(&self) -> Vec<f64> {
+        vec![0.0; self.map.n_unknowns()]
+    }
+
+    /// Checks a state's length and finiteness.
+    pub fn check_state(&self, x: &[f64]) -> Result<(), RveError> {
+        if x.len() != self.map.n_unknowns() {
+            return Err(RveError::StateLength {
+                got: x.len(),
+                expected: self.map.n_unknowns(),
+            });
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Err(RveError::InvalidOption {
+                field: "state entry",
+                value: x[i],
+                allowed: "finite",
+            });
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn dep_value(&self, x: &[f64]) -> MacroMapValue {
+        match (&self.constraint, self.map.constraint_independent()) {
+            (Some(c), Some(ind)) => {
+                let i = self.map.macro_unknown(ind).expect("validated at setup");
+                c.map(x[i])
+            }
+            _ => MacroMapValue {
+                value: 0.0,
+                d1: 0.0,
+                d2: 0.0,
+            },
+        }
+    }
+
+    /// `Q = [U1, U2, U12]` at state `x` (0 for a DOF not modelled, `g(Q_ind)` for a dependent).
+    pub fn macro_values(&self, x: &[f64]) -> [f64; 3] {
+        let dep = self.dep_value(x).value;
+        let mut q = [0.0; 3];
+        for d in MacroDof::ALL {
+            q[d.index()] = match self.map.macro_slot(d) {
+                MacroSlot::Zero => 0.0,
+                MacroSlot::Unknown(i) => x[i],
+                MacroSlot::Dependent => dep,
+            };
+        }
+        q
+    }
+
+    /// Current box `[lx, ly] = [lx0 + U1, ly0 + U2]` (eq. 4.3).
+    pub fn box_size(&self, x: &[f64]) -> [f64; 2] {
+        let q = self.macro_values(x);
+        let [lx0, ly0] = self.map.reference_box();
+        [lx0 + q[0], ly0 + q[1]]
+    }
+
+    /// Macro state (for [`MacroTerm`]s and reports).
+    pub fn macro_state(&self, x: &[f64]) -> MacroState {
+        MacroState {
+            q: self.macro_values(x),
+            reference_box: self.map.reference_box(),
+        }
+    }
+
+    /// Displacement `[ux, uy]` of a node (0 for fixed DOFs, `[U12, U2]` on the unit cell's top
+    /// plate).
+    pub fn node_displacement(&self, x: &[f64], node: NodeId) -> [f64; 2] {
+        let q = self.macro_values(x);
+        let mut u = [0.0; 2];
+        for (axis, dof) in [(0, Dof::Ux), (1, Dof::Uy)] {
+            u[axis] = match self.map.node_slot(node, dof) {
+                NodeSlot::Fixed => 0.0,
+                NodeSlot::Unknown(i) => x[i],
+                NodeSlot::Macro(m) => q[m.index()],
+            };
+        }
+        u
+    }
+
+    /// Current position `X + u` of a node (not wrapped into the box).
+    pub fn node_position(&self, x: &[f64], node: NodeId) -> [f64; 2] {
+        let u = self.node_displacement(x, node);
+        let p = self.reference_positions[node.index()];
+        [p[0] + u[0], p[1] + u[1]]
+    }
+
+    /// A rotation (radians, counter-clockwise positive; 0 when fixed).
+    pub fn rotation(&self, x: &[f64], r: RotationId) -> f64 {
+        self.map.rotation_unknown(r).map_or(0.0, |i| x[i])
+    }
+
+    /// The element's local DOFs `[ux_a, uy_a, θ_a, ux_b, uy_b, θ_b]`, with node `b`'s
+    /// displacement including its image shift (`shift[0]·(U1, 0) + shift[1]·(U12, U2)`).
+    pub fn element_local_dofs(&self, x: &[f64], e: ElementId) -> Vector6 {
+        let b = e.index();
+        let dep = if self.maps[b].has_dep() {
+            self.dep_value(x).value
+        } else {
+            0.0
+        };
+        let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+        Vector6::from(self.maps[b].gather(dofs, x, dep))
+    }
+
+    /// The element's reference geometry.
+    pub fn element_geometry(&self, e: ElementId) -> BeamGeometry {
+        self.geometry[e.index()]
+    }
+
+    /// The element's current chord `d = d0 + u_b − u_a` (including the image shift).
+    pub fn element_chord(&self, x: &[f64], e: ElementId) -> [f64; 2] {
+        let u = self.element_local_dofs(x, e);
+        let g = &self.geometry[e.index()];
+        let (s, c) = g.angle.sin_cos();
+        [g.length * c + u[3] - u[0], g.length * s + u[4] - u[1]]
+    }
+
+    /// One element's energy split.
+    pub fn element_energy(&self, x: &[f64], e: ElementId) -> BeamEnergy {
+        let u = self.element_local_dofs(x, e);
+        mikado_beam::energy(&self.geometry[e.index()], &self.section, &u)
+    }
+
+    /// Energy of every element, in element order.
+    pub fn element_energies(&self, x: &[f64]) -> Vec<BeamEnergy> {
+        (0..self.geometry.len())
+            .map(|e| self.element_energy(x, ElementId::new(e)))
+            .collect()
+    }
+
+    /// Total energies: stretching, bending and the macro term.
+    pub fn energies(&self, x: &[f64]) -> Energies {
+        let mut out = Energies::default();
+        for e in 0..self.geometry.len() {
+            let en = self.element_energy(x, ElementId::new(e));
+            out.stretch += en.stretch;
+            out.bend += en.bend;
+        }
+        if let Some(t) = &self.macro_term {
+            out.macro_term = t.energy(&self.macro_state(x));
+        }
+        out
+    }
+
+    /// Total energy `E(x)` (beams plus macro term).
+    pub fn energy(&self, x: &[f64]) -> f64 {
+        self.energies(x).total()
+    }
+
+    /// Internal force `∂E/∂u_n` of every node (translational part, assembled from the elements),
+    /// indexed by [`NodeId`]. It is zero at equilibrium on a free node; on a fixed node (pinned,
+    /// clamped, or following a plate) it is the reaction, i.e. the external force needed to
+    /// hold the node.
+    pub fn node_forces(&self, x: &[f64]) -> Vec<[f64; 2]> {
+        let mut out = vec![[0.0; 2]; self.reference_positions.len()];
+        for e in 0..self.geometry.len() {
+            let f = self.element_force(x, e);
+            let ([a, b], _) = self.ends[e];
+            out[a.index()][0] += f[0];
+            out[a.index()][1] += f[1];
+            out[b.index()][0] += f[3];
+            out[b.index()][1] += f[4];
+        }
+        out
+    }
+
+    fn element_force(&self, x: &[f64], e: usize) -> Vector6 {
+        let u = self.element_local_dofs(x, ElementId::new(e));
+        corotational(&self.geometry[e], &self.section, &u).force
+    }
+
+    /// Conjugate forces of the beams alone, `F = ∂E_beams/∂Q` with all node DOFs held fixed, for
+    /// every macro DOF whether or not it is an unknown (eq. 4.10b). For a prescribed macro DOF
+    /// at equilibrium this is its reaction; for a free one it is zero. In the unit cell,
+    /// `F12 = Σ_top F1^(i)` and `F2 = Σ_top F2^(i)` (the top-plate forces of eq. 4.13) and
+    /// `F1 = Σ_e shift[0] f_bx` is the derivative with respect to the (fixed) box width.
+    pub fn network_conjugate_forces(&self, x: &[f64]) -> [f64; 3] {
+        let mut big_f = [0.0; 3];
+        for e in 0..self.geometry.len() {
+            let f = self.element_force(x, e);
+            let [s0, s1] = self.shifts[e];
+            let (s0, s1) = (f64::from(s0), f64::from(s1));
+            big_f[0] += s0 * f[3];
+            big_f[1] += s1 * f[4];
+            big_f[2] += s1 * f[3];
+            let ([a, b], _) = self.ends[e];
+            if self.top[a.index()] {
+                big_f[2] += f[0];
+                big_f[1] += f[1];
+            }
+            if self.top[b.index()] {
+                big_f[2] += f[3];
+                big_f[1] += f[4];
+            }
+        }
+        big_f
+    }
+
+    /// Total conjugate forces `F = ∂E/∂Q` (beams plus the macro term's gradient), each taken as a
+    /// partial derivative with the node DOFs held fixed and, under a constraint, the dependent
+    /// DOF treated as an independent variable (so its entry is the constraint's reaction).
+    pub fn conjugate_forces(&self, x: &[f64]) -> [f64; 3] {
+        let mut f = self.network_conjugate_forces(x);
+        if let Some(t) = &self.macro_term {
+            let g = t.eval(&self.macro_state(x)).grad;
+            for i in 0..3 {
+                f[i] += g[i];
+            }
+        }
+        f
+    }
+
+    fn stress_from(&self, x: &[f64], f: [f64; 3]) -> Stress {
+        let [lx, ly] = self.box_size(x);
+        Stress {
+            sigma1: f[0] / ly,
+            sigma2: f[1] / lx,
+            tau: f[2] / lx,
+        }
+    }
+
+    /// Total stress from the conjugate forces (eq. 4.10): `σ1 = F1/ly`, `σ2 = F2/lx`,
+    /// `τ = F12/lx` (force/length), including the macro term.
+    pub fn stress(&self, x: &[f64]) -> Stress {
+        self.stress_from(x, self.conjugate_forces(x))
+    }
+
+    /// The network's part of [`NetworkProblem::stress`] (without the macro term).
+    pub fn network_stress(&self, x: &[f64]) -> Stress {
+        self.stress_from(x, self.network_conjugate_forces(x))
+    }
+
+    /// [`NetworkProblem::stress`] made dimensionless, `σ̄ = σ L/EA` (eq. 4.12).
+    pub fn stress_bar(&self, x: &[f64]) -> Stress {
+        self.stress(x)
+            .dimensionless(self.filament_length, self.section.ea)
+    }
+
+    /// Unit cell only: the top-plate reaction stresses of eq. 4.13, `τ = (1/lx) Σ_top F1^(i)`,
+    /// `σ2 = (1/lx) Σ_top F2^(i)`, assembled from the element forces on the top nodes
+    /// (`sigma1` is `F1/ly` as in [`NetworkProblem::network_stress`]). `None` for the RVE.
+    pub fn top_plate_stress(&self, x: &[f64]) -> Option<Stress> {
+        if self.map.model() != BoundaryModel::UnitCell {
+            return None;
+        }
+        let forces = self.node_forces(x);
+        let (mut fx, mut fy) = (0.0, 0.0);
+        for (n, f) in forces.iter().enumerate() {
+            if self.top[n] {
+                fx += f[0];
+                fy += f[1];
+            }
+        }
+        let [lx, ly] = self.box_size(x);
+        Some(Stress {
+            sigma1: self.network_conjugate_forces(x)[0] / ly,
+            sigma2: fy / lx,
+            tau: fx / lx,
+        })
+    }
+
+    /// Virial stress `W = (1/A) Σ_e d_e ⊗ f_e`, `W[i][j] = (1/A) Σ_e d_i f_j`, with `d_e` the
+    /// current chord (image shift included), `f_e` the element's translational internal force
+    /// at node `b` and `A = lx ly`. At equilibrium of a periodic RVE, `W_yy = σ2`,
+    /// `W_yx = W_xy = τ` and `W_xx = σ1 + U12 τ/ly` (derivation in the crate docs).
+    pub fn virial_stress(&self, x: &[f64]) -> [[f64; 2]; 2] {
+        let mut w = [[0.0; 2]; 2];
+        for e in 0..self.geometry.len() {
+            let id = ElementId::new(e);
+            let u = self.element_local_dofs(x, id);
+            let g = &self.geometry[e];
+            let f = corotational(g, &self.section, &u).force;
+            let d = self.element_chord(x, id);
+            for i in 0..2 {
+                for j in 0..2 {
+                    w[i][j] += d[i] * f[3 + j];
+                }
+            }
+        }
+        let [lx, ly] = self.box_size(x);
+        let a = lx * ly;
+        for row in &mut w {
+            for v in row {
+                *v /= a;
+            }
+        }
+        w
+    }
+
+    /// Strains `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8).
+    pub fn strains(&self, x: &[f64]) -> Strains {
+        let q = self.macro_values(x);
+        let [lx0, ly0] = self.map.reference_box();
+        let (lx, ly) = (lx0 + q[0], ly0 + q[1]);
+        Strains {
+            gamma: q[2] / ly,
+            eps1: (lx / lx0).ln(),
+            eps2: (ly / ly0).ln(),
+        }
+    }
+
+    /// The affine state for macro values `q = [U1, U2, U12]`: every node at
+    /// `x_n = F X_n` relative to the pinned node (the origin for the unit cell), with
+    /// `F = [[lx/lx0, U12/ly0], [0, ly/ly0]]`, so that every element chord is `d = F d0`; every
+    /// free rotation set to the chord rotation of the first element that uses it (exact for
+    /// hinged crosslinks on straight filaments). Under a constraint the dependent entry of `q`
+    /// is replaced by `g(q_ind)`.
+    ///
+    /// Fails if `q` is non-zero in a macro DOF that is not modelled.
+    pub fn affine_state(&self, q: [f64; 3]) -> Result<Vec<f64>, RveError> {
+        let mut q = q;
+        for d in MacroDof::ALL {
+            if !q[d.index()].is_finite() {
+                return Err(RveError::InvalidOption {
+                    field: "affine macro value",
+                    value: q[d.index()],
+                    allowed: "finite",
+                });
+            }
+            if self.map.macro_slot(d) == MacroSlot::Zero && q[d.index()] != 0.0 {
+                return Err(RveError::MacroNotModelled { dof: d });
+            }
+        }
+        let mut x = self.zero_state();
+        for d in MacroDof::ALL {
+            if let Some(i) = self.map.macro_unknown(d) {
+                x[i] = q[d.index()];
+            }
+        }
+        if let Some(c) = &self.constraint {
+            q[c.dependent().index()] = c.map(q[c.independent().index()]).value;
+        }
+        let [lx0, ly0] = self.map.reference_box();
+        let fm = [[q[0] / lx0, q[2] / ly0], [0.0, q[1] / ly0]]; // F − I
+        let origin = self
+            .map
+            .pinned_node()
+            .map_or([0.0, 0.0], |n| self.reference_positions[n.index()]);
+        for (n, p) in self.reference_positions.iter().enumerate() {
+            let dx = [p[0] - origin[0], p[1] - origin[1]];
+            for (axis, dof) in [(0, Dof::Ux), (1, Dof::Uy)] {
+                if let Some(i) = self.map.node_unknown(NodeId::new(n), dof) {
+                    x[i] = fm[axis][0] * dx[0] + fm[axis][1] * dx[1];
+                }
+            }
+        }
+        let mut done = vec![false; self.map.n_rotations()];
+        for e in 0..self.geometry.len() {
+            let g = &self.geometry[e];
+            let (s, c) = g.angle.sin_cos();
+            let d0 = [g.length * c, g.length * s];
+            let d = [
+                d0[0] + fm[0][0] * d0[0] + fm[0][1] * d0[1],
+                d0[1] + fm[1][1] * d0[1],
+            ];
+            let psi = (d0[0] * d[1] - d0[1] * d[0]).atan2(d0[0] * d[0] + d0[1] * d[1]);
+            for r in self.ends[e].1 {
+                if !done[r.index()] {
+                    done[r.index()] = true;
+                    if let Some(i) = self.map.rotation_unknown(r) {
+                        x[i] = psi;
+                    }
+                }
+            }
+        }
+        Ok(x)
+    }
+
+    /// A natural force scale of the problem, `EA` (used by solvers to make residual tolerances
+    /// dimensionless).
+    pub fn ea(&self) -> f64 {
+        self.section.ea
+    }
+}
+
+impl mikado_solve::Problem for NetworkProblem {
+    fn n_dofs(&self) -> usize {
+        self.map.n_unknowns()
+    }
+
+    fn n_blocks(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.dofs[self.offsets[b]..self.offsets[b + 1]]
+    }
+
+    /// `EA`: residuals are measured against the stretching stiffness.
+    fn force_scale(&self) -> f64 {
+        self.section.ea
+    }
+
+    /// The filament length `L`.
+    fn length_scale(&self) -> f64 {
+        self.filament_length
+    }
+
+    fn eval_block(
+        &self,
+        b: usize,
+        x: &[f64],
+        grad: Option<&mut [f64]>,
+        hess: Option<&mut [f64]>,
+    ) -> f64 {
+        let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+        if b < self.geometry.len() {
+            let m = &self.maps[b];
+            let g = if m.has_dep() {
+                self.dep_value(x)
+            } else {
+                MacroMapValue {
+                    value: 0.0,
+                    d1: 0.0,
+                    d2: 0.0,
+                }
+            };
+            let u = Vector6::from(m.gather(dofs, x, g.value));
+            let geom = &self.geometry[b];
+            if grad.is_none() && hess.is_none() {
+                return mikado_beam::energy(geom, &self.section, &u).total();
+            }
+            let ev = corotational(geom, &self.section, &u);
+            m.scatter(ev.force.as_slice(), ev.tangent.as_slice(), g, grad, hess);
+            ev.energy()
+        } else {
+            let (Some(m), Some(t)) = (&self.macro_map, &self.macro_term) else {
+                return 0.0;
+            };
+            let g = if m.has_dep() {
+                self.dep_value(x)
+            } else {
+                MacroMapValue {
+                    value: 0.0,
+                    d1: 0.0,
+                    d2: 0.0,
+                }
+            };
+            let q = m.gather(dofs, x, g.value);
+            let state = MacroState {
+                q,
+                reference_box: self.map.reference_box(),
+            };
+            if grad.is_none() && hess.is_none() {
+                return t.energy(&state);
+            }
+            let ev = t.eval(&state);
+            let mut h = [0.0; 9];
+            for j in 0..3 {
+                for i in 0..3 {
+                    h[i + 3 * j] = ev.hess[i][j];
+                }
+            }
+            m.scatter(&ev.grad, &h, g, grad, hess);
+            ev.energy
+        }
+    }
+}
