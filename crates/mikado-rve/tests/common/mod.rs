@@ -442,3 +442,87 @@ pub fn dense(p: &dyn Problem, x: &[f64]) -> (f64, Vec<f64>, Vec<Vec<f64>>) {
     }
     (e, g, h)
 }
+
+/// Runs a loading with mikado-solve's Newton (LDLᵀ, residual tol `tol`·EA) from the zero state;
+/// returns the state after every step of every stage.
+pub fn solve(
+    p: &mikado_rve::NetworkProblem,
+    loading: &mikado_rve::Loading,
+    tol: f64,
+) -> Vec<Vec<f64>> {
+    use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
+    let system = System::new(p, Box::new(FaerLdlt::new())).unwrap();
+    let newton = Newton::new(NewtonSettings {
+        residual_tol: tol,
+        increment_tol: 1e-6,
+        ..NewtonSettings::default()
+    });
+    let x0 = p.zero_state();
+    let (path, sched) = loading
+        .load_path(0, p.dof_map(), p.macro_values(&x0))
+        .unwrap();
+    let mut st = Stepper::new(
+        system,
+        Box::new(newton),
+        x0,
+        loading.stages[0].label.clone(),
+        Box::new(path),
+        sched,
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    for s in 0..loading.stages.len() {
+        if s > 0 {
+            let q = p.macro_values(st.state());
+            let (path, sched) = loading.load_path(s, p.dof_map(), q).unwrap();
+            st.set_stage(loading.stages[s].label.clone(), Box::new(path), sched)
+                .unwrap();
+        }
+        while !st.is_finished() {
+            let r = st.step(p, &mut NoObserver);
+            assert!(r.is_success(), "step failed: {:?}", r.failure());
+            out.push(st.state().to_vec());
+        }
+    }
+    out
+}
+
+/// The same mesh scaled by `s` (positions, lengths, box).
+pub fn scaled(mesh: &Mesh, s: f64) -> Mesh {
+    let mut m = mesh.clone();
+    m.box_size = [mesh.box_size[0] * s, mesh.box_size[1] * s];
+    for n in &mut m.nodes {
+        n.position = [n.position[0] * s, n.position[1] * s];
+    }
+    for e in &mut m.elements {
+        e.length *= s;
+    }
+    m
+}
+
+/// A generated, pruned and meshed network from mikado-network.
+pub fn generated(
+    density: f64,
+    b: f64,
+    seed: u64,
+    model: BoundaryModel,
+    kind: CrosslinkKind,
+    eps: usize,
+) -> Mesh {
+    use mikado_network::{FilamentCount, GeneratorOptions, MeshOptions, Network};
+    let mut net = Network::generate(&GeneratorOptions {
+        box_size: [b, b],
+        count: FilamentCount::Density(density),
+        seed,
+        ..Default::default()
+    })
+    .unwrap();
+    net.prune(model);
+    net.mesh(&MeshOptions {
+        model,
+        crosslinks: kind,
+        elements_per_segment: eps,
+        ..MeshOptions::default()
+    })
+    .unwrap()
+}
