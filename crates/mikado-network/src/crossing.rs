@@ -60,15 +60,14 @@ pub(crate) fn intersect(
 ) -> Hit {
     let denom = cross(r, s);
     let qp = [q[0] - p[0], q[1] - p[1]];
-    let nr = r[0].hypot(r[1]);
-    let ns = s[0].hypot(s[1]);
-    if denom.abs() <= parallel_tol * nr * ns {
-        let dist = cross(qp, r).abs() / nr;
+    let rr = r[0] * r[0] + r[1] * r[1];
+    let ss = s[0] * s[0] + s[1] * s[1];
+    if denom * denom <= parallel_tol * parallel_tol * rr * ss {
+        let dist = cross(qp, r).abs() / rr.sqrt();
         if dist > dist_tol {
             return Hit::None;
         }
         // Projections of q and q + s on r, in units of |r|².
-        let rr = nr * nr;
         let t0 = (qp[0] * r[0] + qp[1] * r[1]) / rr;
         let t1 = t0 + (s[0] * r[0] + s[1] * r[1]) / rr;
         let (lo, hi) = if t0 <= t1 { (t0, t1) } else { (t1, t0) };
@@ -210,6 +209,21 @@ fn test_pair(
     let reach_y = 0.5 * (a.d[1].abs() + b.d[1].abs()) + 1e-12 * ly;
     let dx = b.mid[0] - a.mid[0];
     let dy = b.mid[1] - a.mid[1];
+    // Fast rejection by bounding boxes when at most one image can be within reach (always so
+    // for L <= min(lx, ly)/2): both midpoints lie in the box, so |d| < l and the nearest image
+    // is d or d ∓ l.
+    if 2.0 * reach_x < lx {
+        let m = dx.abs().min(lx - dx.abs());
+        if m > reach_x {
+            return Ok(());
+        }
+    }
+    if 2.0 * reach_y < ly {
+        let m = dy.abs().min(ly - dy.abs());
+        if m > reach_y {
+            return Ok(());
+        }
+    }
     let kx0 = ((-reach_x - dx) / lx).ceil() as i64;
     let kx1 = ((reach_x - dx) / lx).floor() as i64;
     let ky0 = ((-reach_y - dy) / ly).ceil() as i64;

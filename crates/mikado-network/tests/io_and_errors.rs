@@ -34,6 +34,8 @@ fn seed_stream_is_pinned() {
     })
     .unwrap();
     let f = &net.filaments[0];
+    assert_eq!(f.center, [1.6099426546593922, 0.3215348357191279]);
+    assert_eq!(f.theta, 1.8741490818491378);
     let again = Network::generate(&GeneratorOptions {
         count: FilamentCount::Number(3),
         seed: 1,

@@ -117,3 +117,18 @@ fn the_uniformity_tests_can_fail() {
     assert!(ks_statistic(v) > KS_CRIT_0001);
     assert!((chi2_crit_0001(63.0) - 103.4).abs() < 0.5); // tabulated: 103.44
 }
+
+/// The same checks over 200 seeds at both densities (the fast tests use 20).
+///
+/// `cargo test --release -p mikado-network --test statistics -- --ignored many_seeds`
+#[test]
+#[ignore]
+fn many_seeds() {
+    for (rho, base) in [(13.0, 1000), (38.0, 2000)] {
+        let (mean, se, expected) = crossings(rho, base..base + 200);
+        assert!(
+            (mean - expected).abs() < 3.0 * se,
+            "rho {rho}: mean {mean} vs expected {expected}, se {se}"
+        );
+    }
+}
