@@ -72,6 +72,35 @@ pub enum LiquidError {
         tolerance: f64,
     },
 
+    /// A stage holds one box DOF and drives the other with exact incompressibility: the area
+    /// would change.
+    #[error(
+        "stage {stage}: with an incompressible liquid one of U1, U2 is held while the other is \
+         driven, which changes the area; leave one of them force-free (it then follows from \
+         lx·ly = lx0·ly0)"
+    )]
+    HeldAndDriven {
+        /// The stage index (from 0).
+        stage: usize,
+    },
+
+    /// Two stages need different DOFs eliminated, but a problem has one constraint map.
+    #[error(
+        "stages {first} and {second} need different macro DOFs eliminated by incompressibility \
+         ({first_dependent} and {second_dependent}); one constraint map must serve the whole \
+         loading: free the same DOF in every stage that frees one"
+    )]
+    IncompatibleStages {
+        /// The first stage that decided.
+        first: usize,
+        /// The DOF it needs eliminated.
+        first_dependent: MacroDof,
+        /// The conflicting stage.
+        second: usize,
+        /// The DOF it needs eliminated.
+        second_dependent: MacroDof,
+    },
+
     /// A liquid model name that is not one of `none`, `penalty`, `incompressible`.
     #[error("liquid = '{0}' is not allowed: it must be one of none, penalty, incompressible")]
     UnknownModel(String),

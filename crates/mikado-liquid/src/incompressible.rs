@@ -25,6 +25,9 @@
 //! | force-controlled | prescribed      | eliminate `U1 = h(U2)` (tension/compression along e2, §5.3) |
 //! | prescribed      | prescribed      | nothing eliminated, allowed only if the values keep the area (the fixed box does) |
 //!
+//! ("prescribed" includes held at the stage-start value; [`plan_stages`] makes one choice that
+//! suits every stage of a loading.)
+//!
 //! # The pressure
 //! The constrained equilibrium is stationarity of `E_net − Σ F_ext,i Q_i + p c(Q)` with
 //! `c(Q) = lx ly − lx0 ly0`, `∇c = [ly, lx, 0]`. The liquid's conjugate forces are
@@ -150,8 +153,10 @@ pub fn area_error(q: [f64; 3], reference: ReferenceBox) -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AxisBc {
-    /// The displacement is prescribed (units of length).
+    /// The displacement is driven to this value over the stage (units of length).
     Prescribed(f64),
+    /// The displacement is held at its value at the stage start.
+    Hold,
     /// The displacement is free and the conjugate external force is given (0 = force-free).
     Force(f64),
 }
@@ -162,14 +167,16 @@ impl AxisBc {
     }
 }
 
-/// What exact incompressibility does to a stage's box boundary conditions.
+/// What exact incompressibility does to a loading's box boundary conditions.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum IncompressiblePlan {
-    /// Both `U1` and `U2` are prescribed at area-preserving values (e.g. the fixed box): nothing
-    /// is eliminated and the pressure is reported as 0.
+    /// `U1` and `U2` are prescribed or held in every stage, at area-preserving values (e.g. the
+    /// fixed box): nothing is eliminated and the pressure is reported as 0.
     BoxPrescribed,
-    /// One DOF is eliminated through the constraint map.
+    /// One DOF is eliminated through the constraint map, for every stage. On a stage where the
+    /// dependent DOF is prescribed or held too, its prescription is implied by the independent
+    /// one (checked here) and must not be passed to the solver: it is not an unknown.
     Eliminate(AreaConstraint),
 }
 
@@ -183,56 +190,121 @@ impl IncompressiblePlan {
     }
 }
 
-/// Decides, for the boundary conditions of `U1` and `U2` in a stage, which macro DOF exact
-/// incompressibility eliminates (see the table in the [module docs](self)), and checks that the
-/// set is consistent: a prescribed value must keep its box edge positive, and if both are
-/// prescribed their values must satisfy `|(1 + U1/lx0)(1 + U2/ly0) − 1| ≤`
-/// [`AREA_TOLERANCE`]. A stage whose prescribed values change with the load should call this with
-/// the values of every step (or at least its end points).
+/// Decides, for the boundary conditions of `U1` and `U2` in one stage, which macro DOF exact
+/// incompressibility eliminates (the table in the [module docs](self)); see [`plan_stages`].
 pub fn plan_incompressible(
     u1: AxisBc,
     u2: AxisBc,
     reference: ReferenceBox,
 ) -> Result<IncompressiblePlan, LiquidError> {
-    let p1 = if let AxisBc::Prescribed(v) = u1 {
-        v
-    } else {
-        0.0
-    };
-    let p2 = if let AxisBc::Prescribed(v) = u2 {
-        v
-    } else {
-        0.0
-    };
-    box_lengths([p1, p2, 0.0], reference)?;
-    match (u1, u2) {
-        (AxisBc::Prescribed(a), AxisBc::Prescribed(b)) => {
-            let ratio = (1.0 + a / reference.lx0) * (1.0 + b / reference.ly0);
-            let err = area_error([a, b, 0.0], reference);
-            if err.abs() <= AREA_TOLERANCE {
-                Ok(IncompressiblePlan::BoxPrescribed)
-            } else {
-                Err(LiquidError::InconsistentPrescription {
-                    u1: a,
-                    u2: b,
-                    ratio,
-                    tolerance: AREA_TOLERANCE,
-                })
+    plan_stages(&[(u1, u2)], reference)
+}
+
+/// Decides which macro DOF exact incompressibility eliminates for a whole loading (one
+/// `(U1, U2)` pair of boundary conditions per stage, in order), and checks that every stage is
+/// consistent with `lx ly = lx0 ly0`. A network problem has one constraint map for all stages,
+/// so the choice must suit each:
+///
+/// * `(prescribed or held, force)` needs `U2 = g(U1)`; `(force, prescribed or held)` needs
+///   `U1 = h(U2)` (tension along e2 with `F1 = 0`, §5.3); `(force, force)` takes either
+///   (`U2 = g(U1)` if nothing else decides);
+/// * `(held, held)` keeps the area the previous stage left (the fixed box after a pre-strain);
+/// * `(prescribed a, prescribed b)` is allowed only if `|(1 + a/lx0)(1 + b/ly0) − 1| ≤`
+///   [`AREA_TOLERANCE`]; `(held, prescribed)` and `(prescribed, held)` change the area and are
+///   rejected (free the other DOF instead);
+/// * a stage needing `U1` eliminated and another needing `U2` eliminated cannot share one map:
+///   [`LiquidError::IncompatibleStages`];
+/// * a prescribed value must keep its box edge positive.
+///
+/// If no stage leaves `U1` or `U2` free, nothing is eliminated ([`IncompressiblePlan::BoxPrescribed`]).
+pub fn plan_stages(
+    stages: &[(AxisBc, AxisBc)],
+    reference: ReferenceBox,
+) -> Result<IncompressiblePlan, LiquidError> {
+    let mut needs: Option<(MacroDof, usize)> = None;
+    let mut any_free = false;
+    for (stage, &(u1, u2)) in stages.iter().enumerate() {
+        let p1 = if let AxisBc::Prescribed(v) = u1 {
+            v
+        } else {
+            0.0
+        };
+        let p2 = if let AxisBc::Prescribed(v) = u2 {
+            v
+        } else {
+            0.0
+        };
+        box_lengths([p1, p2, 0.0], reference)?;
+        for (field, bc) in [("F1", u1), ("F2", u2)] {
+            if let AxisBc::Force(f) = bc {
+                if !f.is_finite() {
+                    return Err(LiquidError::OutOfRange {
+                        field,
+                        value: f,
+                        allowed: "finite",
+                    });
+                }
             }
         }
-        (AxisBc::Force(_), AxisBc::Prescribed(_)) => Ok(IncompressiblePlan::Eliminate(
-            AreaConstraint::eliminate_u1(reference),
-        )),
-        _ => Ok(IncompressiblePlan::Eliminate(AreaConstraint::eliminate_u2(
-            reference,
-        ))),
+        let dependent = match (u1, u2) {
+            (AxisBc::Prescribed(a), AxisBc::Prescribed(b)) => {
+                let err = area_error([a, b, 0.0], reference);
+                if err.abs() > AREA_TOLERANCE {
+                    return Err(LiquidError::InconsistentPrescription {
+                        u1: a,
+                        u2: b,
+                        ratio: 1.0 + err,
+                        tolerance: AREA_TOLERANCE,
+                    });
+                }
+                None
+            }
+            (AxisBc::Hold, AxisBc::Hold) => None,
+            (AxisBc::Hold, AxisBc::Prescribed(_)) | (AxisBc::Prescribed(_), AxisBc::Hold) => {
+                return Err(LiquidError::HeldAndDriven { stage });
+            }
+            (AxisBc::Force(_), AxisBc::Force(_)) => {
+                any_free = true;
+                None
+            }
+            (AxisBc::Force(_), _) => {
+                any_free = true;
+                Some(MacroDof::U1)
+            }
+            (_, AxisBc::Force(_)) => {
+                any_free = true;
+                Some(MacroDof::U2)
+            }
+        };
+        if let Some(d) = dependent {
+            match needs {
+                Some((prev, first)) if prev != d => {
+                    return Err(LiquidError::IncompatibleStages {
+                        first,
+                        first_dependent: prev,
+                        second: stage,
+                        second_dependent: d,
+                    });
+                }
+                None => needs = Some((d, stage)),
+                _ => {}
+            }
+        }
     }
+    Ok(match needs {
+        Some((MacroDof::U1, _)) => {
+            IncompressiblePlan::Eliminate(AreaConstraint::eliminate_u1(reference))
+        }
+        Some(_) => IncompressiblePlan::Eliminate(AreaConstraint::eliminate_u2(reference)),
+        None if any_free => IncompressiblePlan::Eliminate(AreaConstraint::eliminate_u2(reference)),
+        None => IncompressiblePlan::BoxPrescribed,
+    })
 }
 
 /// The incompressible liquid's pressure and stress contribution at a converged state, recovered
 /// as the constraint's multiplier (see the [module docs](self)):
 /// `p = Σ_free ∇c_i (F_net,i − F_ext,i) / Σ_free ∇c_i²` over the force-controlled axes, with
-/// `∇c = [ly, lx]`; `p = 0` if both axes are prescribed.
+/// `∇c = [ly, lx]`; `p = 0` if both axes are prescribed or held.
 ///
 /// `net_forces = [F1_net, F2_net]` are `∂E_net/∂U1` and `∂E_net/∂U2` at `q`, the dependent DOF
 /// treated as independent (units of force).

@@ -51,7 +51,7 @@
 //! // Pure shear at a fixed box: no volume change, no energy, no force.
 //! let e = liquid.eval([0.0, 0.0, 1.2])?;
 //! assert_eq!(e.energy, 0.0);
-//! assert_eq!(e.gradient, [0.0; 3]);
+//! assert_eq!(e.grad, [0.0; 3]);
 //! // An isochoric stretch costs nothing either: (4 + 1)(4 − 0.8) = 16.
 //! assert!(liquid.energy([1.0, -0.8, 0.0]) < 1e-12 * liquid.coefficient());
 //! # Ok::<(), mikado_liquid::LiquidError>(())
@@ -59,17 +59,22 @@
 #![warn(missing_docs)]
 
 mod error;
+mod hooks;
 pub mod incompressible;
 pub mod penalty;
 mod spec;
 
 pub use error::LiquidError;
 pub use incompressible::{
-    area_error, incompressible_pressure, plan_incompressible, AreaConstraint, AxisBc,
+    area_error, incompressible_pressure, plan_incompressible, plan_stages, AreaConstraint, AxisBc,
     IncompressiblePlan, AREA_TOLERANCE,
 };
 pub use penalty::{area_fraction, log_strains, volumetric_strain, PenaltyLiquid};
 pub use spec::{IncompressibleLiquid, Liquid, LiquidModel, LiquidSpec, DEFAULT_DIAMETER};
+
+/// The energy/gradient/Hessian triple of a term on `Q = [U1, U2, U12]` (fields `energy`,
+/// `grad`, `hess`), shared with `mikado-rve`'s [`MacroTerm`](mikado_rve::MacroTerm) hook.
+pub use mikado_rve::MacroEval;
 
 use mikado_core::MacroDof;
 use serde::{Deserialize, Serialize};
@@ -127,17 +132,6 @@ pub fn box_lengths(q: [f64; 3], reference: ReferenceBox) -> Result<(f64, f64), L
         });
     }
     Ok((lx, ly))
-}
-
-/// Energy, gradient and Hessian of a term on the macro DOFs, in the order `[U1, U2, U12]`.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
-pub struct MacroEval {
-    /// Energy (units of `EA·L`).
-    pub energy: f64,
-    /// `∂E/∂Q`: the term's conjugate forces `[F1, F2, F12]` (units of `EA`).
-    pub gradient: [f64; 3],
-    /// `∂²E/∂Q²`, symmetric (units of `EA/L`).
-    pub hessian: [[f64; 3]; 3],
 }
 
 /// The liquid's hydrostatic pressure and its contribution to the cell stresses.

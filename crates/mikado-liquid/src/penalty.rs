@@ -138,12 +138,12 @@ impl PenaltyLiquid {
             energy: 0.5 * c * ev * ev,
             ..MacroEval::default()
         };
-        out.gradient[0] = c * ev / lx;
-        out.gradient[1] = c * ev / ly;
-        out.hessian[0][0] = c * (1.0 - ev) / (lx * lx);
-        out.hessian[1][1] = c * (1.0 - ev) / (ly * ly);
-        out.hessian[0][1] = c / (lx * ly);
-        out.hessian[1][0] = out.hessian[0][1];
+        out.grad[0] = c * ev / lx;
+        out.grad[1] = c * ev / ly;
+        out.hess[0][0] = c * (1.0 - ev) / (lx * lx);
+        out.hess[1][1] = c * (1.0 - ev) / (ly * ly);
+        out.hess[0][1] = c / (lx * ly);
+        out.hess[1][0] = out.hess[0][1];
         Ok(out)
     }
 

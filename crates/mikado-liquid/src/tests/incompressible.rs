@@ -214,3 +214,76 @@ fn pressure_sign_agrees_between_models() {
     let u = 4.0 * (ev / 2.0).exp_m1();
     assert!(pen.stress([u, u, 0.0]).unwrap().pressure > 0.0);
 }
+
+/// One constraint map for a whole loading (thesis ch. 6: pre-strain ε2 = −0.1 with F1 = 0, then
+/// shear at a fixed box): U1 = h(U2) serves both stages.
+#[test]
+fn plans_for_multi_stage_loadings() {
+    use crate::plan_stages;
+    let r = square_box();
+    let u2 = 4.0 * ((-0.1f64).exp() - 1.0);
+    let pre_then_shear = [
+        (AxisBc::Force(0.0), AxisBc::Prescribed(u2)),
+        (AxisBc::Hold, AxisBc::Hold),
+    ];
+    let c = plan_stages(&pre_then_shear, r)
+        .unwrap()
+        .constraint()
+        .unwrap();
+    assert_eq!(c.dependent(), MacroDof::U1);
+    // Shear at a free box only: U2 = g(U1).
+    let free = [(AxisBc::Force(0.0), AxisBc::Force(0.0))];
+    assert_eq!(
+        plan_stages(&free, r)
+            .unwrap()
+            .constraint()
+            .unwrap()
+            .dependent(),
+        MacroDof::U2
+    );
+    // Free-x (F1 = 0, U2 held) after free: U1 = h(U2) for both.
+    let mixed = [
+        (AxisBc::Force(0.0), AxisBc::Force(0.0)),
+        (AxisBc::Force(0.0), AxisBc::Hold),
+    ];
+    assert_eq!(
+        plan_stages(&mixed, r)
+            .unwrap()
+            .constraint()
+            .unwrap()
+            .dependent(),
+        MacroDof::U1
+    );
+    // Free-x then free-y cannot share one map.
+    let clash = [
+        (AxisBc::Force(0.0), AxisBc::Hold),
+        (AxisBc::Hold, AxisBc::Force(0.0)),
+    ];
+    let e = plan_stages(&clash, r).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            LiquidError::IncompatibleStages {
+                first: 0,
+                second: 1,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // Holding one and driving the other changes the area.
+    let e = plan_stages(&[(AxisBc::Hold, AxisBc::Prescribed(0.1))], r).unwrap_err();
+    assert_eq!(e, LiquidError::HeldAndDriven { stage: 0 });
+    assert!(e.to_string().contains("stage 0"));
+    // A fixed box throughout: nothing to eliminate.
+    let fixed = [
+        (AxisBc::Hold, AxisBc::Hold),
+        (AxisBc::Prescribed(0.0), AxisBc::Prescribed(0.0)),
+    ];
+    assert_eq!(
+        plan_stages(&fixed, r).unwrap(),
+        IncompressiblePlan::BoxPrescribed
+    );
+    let e = plan_stages(&[(AxisBc::Force(f64::NAN), AxisBc::Hold)], r).unwrap_err();
+    assert!(e.to_string().contains("F1"));
+}

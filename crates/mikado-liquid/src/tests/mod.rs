@@ -3,6 +3,7 @@
 mod incompressible;
 mod model_problem;
 mod penalty;
+mod rve;
 mod spec;
 
 use crate::ReferenceBox;

@@ -31,12 +31,12 @@ struct Solution {
 fn total(liq: &PenaltyLiquid, q: [f64; 3], f: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
     let e = liq.eval(q).unwrap();
     let g = [
-        e.gradient[0] + S[0] * q[0] - f[0],
-        e.gradient[1] + S[1] * q[1] - f[1],
+        e.grad[0] + S[0] * q[0] - f[0],
+        e.grad[1] + S[1] * q[1] - f[1],
     ];
     let h = [
-        [e.hessian[0][0] + S[0], e.hessian[0][1]],
-        [e.hessian[1][0], e.hessian[1][1] + S[1]],
+        [e.hess[0][0] + S[0], e.hess[0][1]],
+        [e.hess[1][0], e.hess[1][1] + S[1]],
     ];
     (g, h)
 }

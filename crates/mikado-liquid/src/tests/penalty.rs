@@ -34,27 +34,27 @@ proptest! {
         for i in 0..3 {
             let h = 1e-5 * l;
             let fd = central_diff(|x| liq.energy(x), q, i, h);
-            prop_assert!((fd - ev.gradient[i]).abs() <= 1e-7 * c / l,
-                "dE/dQ{i}: fd {fd} vs {}", ev.gradient[i]);
+            prop_assert!((fd - ev.grad[i]).abs() <= 1e-7 * c / l,
+                "dE/dQ{i}: fd {fd} vs {}", ev.grad[i]);
             for j in 0..3 {
-                let fd = central_diff(|x| liq.eval(x).unwrap().gradient[j], q, i, h);
-                prop_assert!((fd - ev.hessian[i][j]).abs() <= 1e-7 * c / (l * l),
-                    "d2E/dQ{i}dQ{j}: fd {fd} vs {}", ev.hessian[i][j]);
+                let fd = central_diff(|x| liq.eval(x).unwrap().grad[j], q, i, h);
+                prop_assert!((fd - ev.hess[i][j]).abs() <= 1e-7 * c / (l * l),
+                    "d2E/dQ{i}dQ{j}: fd {fd} vs {}", ev.hess[i][j]);
             }
         }
         // Symmetric (exactly, by construction), and U12 plays no role.
         for i in 0..3 {
             for j in 0..3 {
-                prop_assert_eq!(ev.hessian[i][j], ev.hessian[j][i]);
+                prop_assert_eq!(ev.hess[i][j], ev.hess[j][i]);
             }
-            prop_assert_eq!(ev.hessian[2][i], 0.0);
+            prop_assert_eq!(ev.hess[2][i], 0.0);
         }
-        prop_assert_eq!(ev.gradient[2], 0.0);
+        prop_assert_eq!(ev.grad[2], 0.0);
         // The reported stress is eq. 4.10 applied to the liquid's conjugate forces.
         let s = liq.stress(q).unwrap();
         let (lx, ly) = (lx0 + q[0], ly0 + q[1]);
-        prop_assert!((s.sigma1 - ev.gradient[0] / ly).abs() <= 1e-13 * c / (lx * ly));
-        prop_assert!((s.sigma2 - ev.gradient[1] / lx).abs() <= 1e-13 * c / (lx * ly));
+        prop_assert!((s.sigma1 - ev.grad[0] / ly).abs() <= 1e-13 * c / (lx * ly));
+        prop_assert!((s.sigma2 - ev.grad[1] / lx).abs() <= 1e-13 * c / (lx * ly));
         prop_assert_eq!(s.pressure, -s.sigma1);
     }
 
@@ -70,14 +70,14 @@ proptest! {
         let liq = liquid(10f64.powf(logk), 0.1, lx0, ly0);
         let e = liq.eval([0.0, 0.0, u12]).unwrap();
         prop_assert_eq!(e.energy, 0.0);
-        prop_assert_eq!(e.gradient, [0.0; 3]);
+        prop_assert_eq!(e.grad, [0.0; 3]);
         let q = AreaConstraint::eliminate_u2(liq.reference()).complete([lx0 * e1, 0.0, u12]).unwrap();
         let e = liq.eval(q).unwrap();
         let c = liq.coefficient();
         prop_assert!(liq.volumetric_strain(q).unwrap().abs() <= 2e-15);
         prop_assert!(e.energy <= 2e-30 * c);
         let l = lx0.min(ly0) * 0.5;
-        prop_assert!(e.gradient[0].abs() <= 2e-15 * c / l && e.gradient[1].abs() <= 2e-15 * c / l);
+        prop_assert!(e.grad[0].abs() <= 2e-15 * c / l && e.grad[1].abs() <= 2e-15 * c / l);
     }
 }
 
@@ -86,7 +86,7 @@ proptest! {
 #[test]
 fn small_strain_limit_is_thesis_eq_5_4_and_5_5() {
     let liq = liquid(3.0, 0.2, 2.0, 5.0);
-    let h0 = liq.eval([0.0, 0.0, 0.7]).unwrap().hessian;
+    let h0 = liq.eval([0.0, 0.0, 0.7]).unwrap().hess;
     let k0 = liq.thesis_stiffness(2.0, 5.0);
     for i in 0..2 {
         for j in 0..2 {
@@ -97,7 +97,7 @@ fn small_strain_limit_is_thesis_eq_5_4_and_5_5() {
     let dir = [0.3, -0.1];
     let err = |t: f64| {
         let u = [t * dir[0], t * dir[1]];
-        let g = liq.eval([u[0], u[1], 0.0]).unwrap().gradient;
+        let g = liq.eval([u[0], u[1], 0.0]).unwrap().grad;
         let lin = [
             k0[0][0] * u[0] + k0[0][1] * u[1],
             k0[1][0] * u[0] + k0[1][1] * u[1],
@@ -130,7 +130,7 @@ fn pressure_sign_convention() {
 #[test]
 fn huge_bulk_modulus_hessian_is_well_formed() {
     let liq = liquid(THESIS_BULK_MODULUS, 0.009, 4.0, 4.0);
-    let h = liq.eval([0.0, 0.0, 2.0]).unwrap().hessian;
+    let h = liq.eval([0.0, 0.0, 2.0]).unwrap().hess;
     assert!(h.iter().flatten().all(|v| v.is_finite()));
     assert_eq!(h[0][1], h[1][0]);
     let tr = h[0][0] + h[1][1];
@@ -142,7 +142,7 @@ fn huge_bulk_modulus_hessian_is_well_formed() {
     // Near the reference (|εv| = 1e-10, the size reached at equilibrium) it stays finite and
     // its diagonal changes by the relative amount εv only.
     let q = [4.0 * 1e-10, 0.0, 0.0];
-    let h2 = liq.eval(q).unwrap().hessian;
+    let h2 = liq.eval(q).unwrap().hess;
     assert!(h2.iter().flatten().all(|v| v.is_finite()));
     assert!((h2[0][0] / h[0][0] - 1.0).abs() < 1e-9);
 }

@@ -116,3 +116,18 @@ fn command_line_flags() {
     let e = LiquidSpec::from_flags("penalty", Some(-3.0), None).unwrap_err();
     assert!(e.to_string().contains("bulk_modulus"), "{e}");
 }
+
+/// The TOML layout of a scene's `[liquid]` table, as the crate docs show it.
+#[test]
+fn toml_layout() {
+    #[derive(serde::Deserialize)]
+    struct Scene {
+        liquid: LiquidSpec,
+    }
+    let s: Scene =
+        toml::from_str("[liquid]\nmodel = \"penalty\"\nbulk_modulus = 2.15e9\ndiameter = 7e-4\n")
+            .unwrap();
+    assert_eq!(s.liquid, LiquidSpec::penalty(2.15e9, 7e-4));
+    let s: Scene = toml::from_str("[liquid]\nmodel = \"incompressible\"\n").unwrap();
+    assert_eq!(s.liquid, LiquidSpec::incompressible());
+}
