@@ -59,12 +59,13 @@
 #![warn(missing_docs)]
 
 mod error;
-mod hooks;
+pub mod hooks;
 pub mod incompressible;
 pub mod penalty;
 mod spec;
 
 pub use error::LiquidError;
+pub use hooks::{incompressible_stress, prepare_loading, IncompressibleLoading};
 pub use incompressible::{
     area_error, incompressible_pressure, plan_incompressible, plan_stages, AreaConstraint, AxisBc,
     IncompressiblePlan, AREA_TOLERANCE,

@@ -194,3 +194,130 @@ fn incompressible_constraint_in_the_network_problem() {
         check_fd(&p, &x);
     }
 }
+
+/// Runs a loading with mikado-solve's Newton (LDLᵀ) from the zero state; the state after every
+/// step.
+fn solve(p: &NetworkProblem, loading: &mikado_rve::Loading, tol: f64) -> Vec<Vec<f64>> {
+    use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
+    let system = System::new(p, Box::new(FaerLdlt::new())).unwrap();
+    let newton = Newton::new(NewtonSettings {
+        residual_tol: tol,
+        increment_tol: 1e-6,
+        ..NewtonSettings::default()
+    });
+    let x0 = p.zero_state();
+    let (path, sched) = loading
+        .load_path(0, p.dof_map(), p.macro_values(&x0))
+        .unwrap();
+    let mut st = Stepper::new(
+        system,
+        Box::new(newton),
+        x0,
+        loading.stages[0].label.clone(),
+        Box::new(path),
+        sched,
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    for s in 0..loading.stages.len() {
+        if s > 0 {
+            let q = p.macro_values(st.state());
+            let (path, sched) = loading.load_path(s, p.dof_map(), q).unwrap();
+            st.set_stage(loading.stages[s].label.clone(), Box::new(path), sched)
+                .unwrap();
+        }
+        while !st.is_finished() {
+            let r = st.step(p, &mut NoObserver);
+            assert!(r.is_success(), "step failed: {:?}", r.failure());
+            out.push(st.state().to_vec());
+        }
+    }
+    out
+}
+
+/// Shear with F1 = F2 = 0 (thesis §4.3/§5.2) on the tiny network: exact incompressibility keeps
+/// (1 + U1/lx0)(1 + U2/ly0) = 1 to 1e-12 at every step (the issue's test; the map gives a few
+/// ulps), the recovered pressure balances both free axes (total σ1 = σ2 = 0 to the Newton
+/// tolerance 1e-10 EA over edges of length ≈ 1), and a penalty liquid with k = 1e4 reaches the
+/// same pressure and shear stress to O(s/k), s ≲ 1 EA/L the network's box stiffness, i.e.
+/// ≈ 1e-4 relative (measured 7.5e-5 for p, 4.5e-5 for τ); checked as ≤ 1e-3.
+#[test]
+fn free_box_shear_incompressible_and_penalty_agree() {
+    use mikado_rve::{Loading, ShearBc};
+    let m = mesh();
+    let r = ReferenceBox::new(1.0, 1.0).unwrap();
+    let loading = Loading::simple_shear(m.box_size, 0.3, 6, ShearBc::Free).unwrap();
+    let prep = crate::prepare_loading(&loading, r).unwrap();
+    let c = prep.constraint.unwrap();
+    assert_eq!(c.dependent(), MacroDof::U2);
+    let p_inc = NetworkProblem::builder(&m, section())
+        .macros(prep.macros)
+        .macro_constraint(c.boxed())
+        .build()
+        .unwrap();
+    let states = solve(&p_inc, &prep.loading, 1e-10);
+    for x in &states {
+        let q = p_inc.macro_values(x);
+        let e = (1.0 + q[0]) * (1.0 + q[1]) - 1.0;
+        assert!(e.abs() <= 1e-12, "area error {e}");
+    }
+    let x = states.last().unwrap();
+    let ls = crate::incompressible_stress(&p_inc, x, prep.axis_bcs[0]).unwrap();
+    let total = ls.add_to({
+        let s = p_inc.network_stress(x);
+        [s.sigma1, s.sigma2, s.tau]
+    });
+    assert!(
+        total[0].abs() <= 1e-9 && total[1].abs() <= 1e-9,
+        "total {total:?}"
+    );
+
+    let k = 1e4;
+    let liq = PenaltyLiquid::new(k, 0.0, r).unwrap();
+    let p_pen = NetworkProblem::builder(&m, section())
+        .macros(loading.macro_set())
+        .macro_term(Box::new(liq))
+        .build()
+        .unwrap();
+    let xp = solve(&p_pen, &loading, 1e-10).pop().unwrap();
+    let qp = p_pen.macro_values(&xp);
+    let pp = liq.stress(qp).unwrap().pressure;
+    // Total stress on the free axes vanishes with the penalty too.
+    let s = p_pen.stress(&xp);
+    assert!(s.sigma1.abs() <= 1e-9 && s.sigma2.abs() <= 1e-9, "{s:?}");
+    assert!(
+        ls.pressure.abs() > 1e-6,
+        "a pressure to compare: {}",
+        ls.pressure
+    );
+    assert!(
+        (pp - ls.pressure).abs() <= 1e-3 * ls.pressure.abs(),
+        "p: penalty {pp} vs multiplier {}",
+        ls.pressure
+    );
+    assert!(
+        (p_pen.stress(&xp).tau - total[2]).abs() <= 1e-3 * total[2].abs(),
+        "τ: penalty {} vs incompressible {}",
+        p_pen.stress(&xp).tau,
+        total[2]
+    );
+}
+
+/// Simple shear at a fixed box gives zero liquid energy (issue 5), at every step.
+#[test]
+fn fixed_box_shear_has_zero_liquid_energy() {
+    use mikado_rve::{Loading, ShearBc};
+    let m = mesh();
+    let r = ReferenceBox::new(1.0, 1.0).unwrap();
+    let liq = PenaltyLiquid::new(crate::THESIS_BULK_MODULUS, 0.0, r).unwrap();
+    let loading = Loading::simple_shear(m.box_size, 0.3, 3, ShearBc::Fixed).unwrap();
+    let p = NetworkProblem::builder(&m, section())
+        .macros(loading.macro_set())
+        .macro_term(Box::new(liq))
+        .build()
+        .unwrap();
+    for x in solve(&p, &loading, 1e-10) {
+        assert_eq!(p.energies(&x).macro_term, 0.0);
+        assert_eq!(p.stress(&x), p.network_stress(&x));
+    }
+}
