@@ -1,12 +1,240 @@
-//! `mikado run` (being written).
+//! `mikado run [SCENE.toml] [--out DIR] [flags]`: run a scene (or the built-in example) and
+//! write `DIR/curve.csv`, `DIR/scene.toml` (the resolved scene) and `DIR/network.json`.
+//!
+//! Without a scene the built-in example runs: simple shear of an RVE at ρ̄ = 13 in a 4L × 4L box,
+//! `l_b/L = 1e-3`, fixed box (`U1 = U2 = 0`), Γ from 0 to 0.5 in 50 steps, seed 1. Flags override
+//! the scene (see `mikado run --help`); `--gamma-max`, `--steps` and `--bc` act on the last stage.
+//! The output directory is `--out`, else the scene's `outputs.directory`, else `out/`.
+//!
+//! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
+//! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out"}`. `curve.csv`
+//! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
+//! the command then exits with status 1 and a message naming the stage, the step and the reason.
 
 use crate::CliResult;
+use mikado::scene::LiquidKind;
+use mikado::{BcSet, CrosslinkKind, CurveWriter, Model, Overrides, Scene, Simulation, SolverKind};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Arguments of `mikado run`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Scene file (TOML). Without one, the built-in example runs.
+    pub scene: Option<PathBuf>,
+    /// Output directory [default: the scene's outputs.directory, else `out`].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Load the network from a filament list `{"box":[lx,ly],"filaments":[{"x","y","theta","length"}]}`.
+    #[arg(long, value_name = "FILE")]
+    pub filaments: Option<PathBuf>,
+    /// Density ρ̄ = N L²/(lx ly) of a generated network.
+    #[arg(long)]
+    pub density: Option<f64>,
+    /// Box `LX[,LY]` in units of L (one value: square).
+    #[arg(long = "box", value_name = "LX[,LY]", value_parser = parse_box)]
+    pub box_size: Option<[f64; 2]>,
+    /// Seed of a generated network.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Boundary model: `unit-cell` or `rve`.
+    #[arg(long, value_parser = parse_model)]
+    pub model: Option<Model>,
+    /// Crosslinks: `rigid` or `hinged`.
+    #[arg(long, value_parser = parse_crosslinks)]
+    pub crosslinks: Option<CrosslinkKind>,
+    /// Bending length l_b = √(EI/EA) in units of L.
+    #[arg(long)]
+    pub bending_length: Option<f64>,
+    /// Minimum number of elements per segment.
+    #[arg(long)]
+    pub elements_per_segment: Option<usize>,
+    /// Target shear strain Γ of the last stage.
+    #[arg(long)]
+    pub gamma_max: Option<f64>,
+    /// Number of steps of the last stage.
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Nonlinear solver: `newton`, `incremental` or `fire`.
+    #[arg(long, value_parser = parse_solver)]
+    pub solver: Option<SolverKind>,
+    /// Liquid cell: `none`, `penalty` or `incompressible`.
+    #[arg(long, value_parser = parse_liquid)]
+    pub liquid: Option<LiquidKind>,
+    /// Bulk modulus K of the penalty liquid, in units of EA/L.
+    #[arg(long, value_name = "K")]
+    pub bulk_modulus: Option<f64>,
+    /// Filament diameter D in units of L (liquid area fraction).
+    #[arg(long, value_name = "D")]
+    pub diameter: Option<f64>,
+    /// Boundary conditions of the last stage (thesis §4.3): `fixed`, `free`, `free-x`, `free-y`.
+    #[arg(long, value_parser = parse_bc)]
+    pub bc: Option<BcSet>,
+}
+
+fn parse_box(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("--box: `{p}` is not a number: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [a] => Ok([*a, *a]),
+        [a, b] => Ok([*a, *b]),
+        _ => Err("--box takes LX or LX,LY".into()),
+    }
+}
+fn parse_model(s: &str) -> Result<Model, String> {
+    s.parse()
+}
+fn parse_solver(s: &str) -> Result<SolverKind, String> {
+    s.parse()
+}
+fn parse_liquid(s: &str) -> Result<LiquidKind, String> {
+    s.parse()
+}
+fn parse_bc(s: &str) -> Result<BcSet, String> {
+    s.parse()
+}
+fn parse_crosslinks(s: &str) -> Result<CrosslinkKind, String> {
+    match s {
+        "rigid" => Ok(CrosslinkKind::Rigid),
+        "hinged" => Ok(CrosslinkKind::Hinged),
+        _ => Err(format!("crosslinks `{s}` is not one of: rigid, hinged")),
+    }
+}
+
+impl Args {
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            filaments: self.filaments.clone(),
+            density: self.density,
+            box_size: self.box_size,
+            seed: self.seed,
+            model: self.model,
+            crosslinks: self.crosslinks,
+            bending_length: self.bending_length,
+            elements_per_segment: self.elements_per_segment,
+            gamma_max: self.gamma_max,
+            steps: self.steps,
+            solver: self.solver,
+            liquid: self.liquid,
+            bulk_modulus: self.bulk_modulus,
+            diameter: self.diameter,
+            bc: self.bc,
+        }
+    }
+}
+
+fn json_f64(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        "null".into()
+    }
+}
+
+fn write_file(path: &Path, text: &str) -> CliResult {
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+}
 
 /// Runs `mikado run`.
-pub fn run(_args: Args) -> CliResult {
-    Err("`mikado run` is not implemented yet".into())
+pub fn run(args: Args) -> CliResult {
+    let t0 = Instant::now();
+    let (mut scene, base) = match &args.scene {
+        Some(p) => (
+            Scene::from_file(p)?,
+            p.parent().map(Path::to_path_buf).unwrap_or_default(),
+        ),
+        None => (Scene::builtin_example(), PathBuf::new()),
+    };
+    // Flag paths are relative to the working directory, scene paths to the scene's directory.
+    let mut o = args.overrides();
+    if let Some(f) = o.filaments.take() {
+        o.filaments = Some(std::path::absolute(&f).unwrap_or(f));
+    }
+    scene.apply(&o)?;
+    let mut resolved = scene.resolved(&base)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| resolved.outputs.directory.clone());
+    resolved.outputs.directory = out.clone();
+    let config = resolved.config()?;
+    let source = resolved.network.source(Path::new(""))?;
+    let network = source.load()?;
+    std::fs::create_dir_all(&out)
+        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
+    let mut sim = Simulation::builder(network).config(config).build()?;
+    write_file(&out.join("network.json"), &sim.network().to_json())?;
+    let curve_path = out.join("curve.csv");
+    let file = std::fs::File::create(&curve_path)
+        .map_err(|e| format!("cannot create {}: {e}", curve_path.display()))?;
+    let mut curve = CurveWriter::new(std::io::BufWriter::new(file))?;
+    let total = sim.total_steps();
+    eprintln!(
+        "mikado run: {} filaments, {} elements, {} unknowns, {} steps -> {}",
+        sim.network().filaments.len(),
+        sim.mesh().elements.len(),
+        sim.n_unknowns(),
+        total,
+        out.display()
+    );
+    let mut iterations = 0usize;
+    let mut last_tau = f64::NAN;
+    let stderr = std::io::stderr();
+    loop {
+        match sim.step() {
+            Ok(None) => break,
+            Ok(Some(rec)) => {
+                let r = &rec.row;
+                curve.write_row(r)?;
+                iterations += r.newton_iterations;
+                last_tau = r.tau;
+                let _ = writeln!(
+                    stderr.lock(),
+                    "[{}/{}] {} gamma={:.4} eps1={:.4} eps2={:.4} tau={:.4e} sigma2={:.4e} iterations={} residual={:.1e}",
+                    r.step,
+                    total,
+                    r.stage,
+                    r.gamma,
+                    r.eps1,
+                    r.eps2,
+                    r.tau,
+                    r.sigma2,
+                    r.newton_iterations,
+                    r.residual
+                );
+            }
+            Err(failure) => {
+                return Err(format!(
+                    "{failure}; the {} converged steps are in {}",
+                    sim.steps_done(),
+                    curve_path.display()
+                )
+                .into());
+            }
+        }
+    }
+    let steps = sim.steps_done();
+    let mean = if steps > 0 {
+        iterations as f64 / steps as f64
+    } else {
+        0.0
+    };
+    println!(
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{}}}",
+        json_f64(t0.elapsed().as_secs_f64()),
+        steps,
+        json_f64(mean),
+        json_f64(last_tau),
+        sim.n_unknowns(),
+        serde_json::to_string(&out.display().to_string())?
+    );
+    Ok(())
 }

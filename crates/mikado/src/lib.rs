@@ -1,17 +1,66 @@
 //! mikado: mechanics of two-dimensional cross-linked semiflexible biopolymer networks.
 //!
-//! The facade: a typed simulation builder, scenes and results. (Being written: see issue 4.)
+//! This is the facade. It wires the expert crates (`mikado-network`: generation, pruning,
+//! meshing; `mikado-rve`: DOF maps, macroscopic DOFs, stress; `mikado-liquid`: the liquid cell;
+//! `mikado-solve`: assembly, Newton, load stepping) into
+//!
+//! * [`Simulation::builder`]: a typed builder whose [`build`](SimulationBuilder::build)
+//!   validates every option ([`BuildError`] names the field);
+//! * [`Simulation`]: advanced one load step at a time ([`Simulation::step`]) or to the end
+//!   ([`Simulation::run`]), with the state readable and changeable between steps;
+//! * [`Results`]: per converged step the state and its [`CurveRow`] (the columns of
+//!   `curve.csv`, [`CSV_HEADER`]);
+//! * [`Scene`]: TOML scene files, the input of `mikado run`.
+//!
+//! Thesis equations: the unit cell (§3.1, eq. 3.2–3.5) and the periodic RVE (§4.1, eq. 4.1–4.3)
+//! are the [`Model`]s; stresses from the conjugate forces, `σ1 = F1/ly`, `σ2 = F2/lx`,
+//! `τ = F12/lx` (eq. 4.10), reported dimensionless as `σ̄ = σL/EA` (eq. 4.12); strains
+//! `Γ = U12/ly` and the logarithmic `ε = ln(l/l0)` (eq. 5.7–5.8); the four boundary-condition sets
+//! of §4.3 ([`BcSet`]); the liquid cell of ch. 5 ([`Liquid`]); loading stages of §5.3 and ch. 6
+//! ([`Stage`]).
+//!
+//! Units: lengths in units of the filament length `L`, forces in units of `EA`, energies in
+//! units of `EA·L`.
+//!
+//! # Example: a small shear simulation
+//! ```
+//! use mikado::{Network, NoObserver, Simulation};
+//! use mikado_network::{FilamentCount, GeneratorOptions};
+//!
+//! let network = Network::generate(&GeneratorOptions {
+//!     box_size: [2.5, 2.5],
+//!     count: FilamentCount::Density(13.0),
+//!     seed: 1,
+//!     ..Default::default()
+//! })?;
+//! let mut sim = Simulation::builder(network)
+//!     .bending_length(1e-2) // l_b/L
+//!     .simple_shear(0.1, 5) // Γ to 0.1 in 5 steps, fixed box (U1 = U2 = 0)
+//!     .build()?;
+//! let results = sim.run(&mut NoObserver)?;
+//! let last = &results.last().unwrap().row;
+//! assert!((last.gamma - 0.1).abs() < 1e-12);
+//! assert!(last.tau > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod config;
 pub mod curve;
+pub mod liquid;
 pub mod options;
 pub mod scene;
+pub mod simulation;
 pub mod stage;
 
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{MacroDof, Section};
+pub use mikado_network::Network;
 pub use options::{CrosslinkKind, Liquid, Material, MeshOptions, Model, SolverKind, SolverOptions};
 pub use scene::{Overrides, Scene, SceneError};
+pub use simulation::{
+    NoObserver, Observer, Results, Simulation, SimulationBuilder, State, StateError, StepFailure,
+    StepRecord,
+};
 pub use stage::{Axis, BcSet, MacroSpec, Stage};

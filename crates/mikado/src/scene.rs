@@ -104,6 +104,14 @@ pub enum SceneError {
         /// What conflicts with what.
         message: String,
     },
+    /// The network could not be generated or loaded.
+    #[error("network ({origin}): {message}")]
+    Network {
+        /// The file, or `generated`.
+        origin: String,
+        /// What went wrong.
+        message: String,
+    },
     /// The resolved scene could not be written as TOML.
     #[error("cannot write the scene as TOML: {0}")]
     Serialize(String),
@@ -628,6 +636,62 @@ pub struct Overrides {
     pub diameter: Option<f64>,
     /// `--bc`: the §4.3 set of the last stage.
     pub bc: Option<BcSet>,
+}
+
+impl NetworkSource {
+    /// Generates or loads the network. A `file` may hold a network JSON (as written by
+    /// [`Network::to_json`](mikado_network::Network::to_json)) or a whole network document
+    /// (`{"network": …, "mesh": …}`, as written by `mikado generate --out`).
+    pub fn load(&self) -> Result<mikado_network::Network, SceneError> {
+        use mikado_network::{
+            FilamentCount, FilamentList, GeneratorOptions, Network, NetworkDocument,
+        };
+        let read = |p: &Path| {
+            std::fs::read_to_string(p).map_err(|e| SceneError::Network {
+                origin: p.display().to_string(),
+                message: e.to_string(),
+            })
+        };
+        let fail = |p: &Path, e: &dyn std::fmt::Display| SceneError::Network {
+            origin: p.display().to_string(),
+            message: e.to_string(),
+        };
+        match self {
+            NetworkSource::Generate {
+                density,
+                box_size,
+                seed,
+                length,
+            } => Network::generate(&GeneratorOptions {
+                box_size: *box_size,
+                count: FilamentCount::Density(*density),
+                length: *length,
+                seed: *seed,
+                ..GeneratorOptions::default()
+            })
+            .map_err(|e| SceneError::Network {
+                origin: "generated".into(),
+                message: e.to_string(),
+            }),
+            NetworkSource::File(p) => {
+                let text = read(p)?;
+                match Network::from_json(&text) {
+                    Ok(n) => Ok(n),
+                    Err(first) => match serde_json::from_str::<NetworkDocument>(&text) {
+                        Ok(doc) => {
+                            doc.network.check().map_err(|e| fail(p, &e))?;
+                            Ok(doc.network)
+                        }
+                        Err(_) => Err(fail(p, &first)),
+                    },
+                }
+            }
+            NetworkSource::Filaments(p) => {
+                let list = FilamentList::from_json(&read(p)?).map_err(|e| fail(p, &e))?;
+                Network::from_filament_list(&list).map_err(|e| fail(p, &e))
+            }
+        }
+    }
 }
 
 impl Scene {

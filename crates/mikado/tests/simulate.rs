@@ -1,0 +1,143 @@
+//! Small simulations end to end: shear stress grows with Γ, no liquid energy without a liquid,
+//! stepping equals running, failures keep earlier rows.
+
+use mikado::{
+    BcSet, Liquid, MacroDof, Network, NoObserver, Simulation, SolverKind, Stage, StepFailure,
+};
+use mikado_network::{FilamentCount, GeneratorOptions};
+
+/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few hundred unknowns.
+fn tiny(seed: u64) -> Network {
+    Network::generate(&GeneratorOptions {
+        box_size: [2.5, 2.5],
+        count: FilamentCount::Density(13.0),
+        seed,
+        ..GeneratorOptions::default()
+    })
+    .unwrap()
+}
+
+#[test]
+fn tiny_shear_stress_is_positive_and_grows() {
+    let mut sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .simple_shear(0.2, 8)
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let rows: Vec<_> = sim.results().rows().cloned().collect();
+    assert_eq!(rows.len(), 8);
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r.step, k + 1);
+        // Γ = U12/ly with a fixed box: exactly the schedule (round-off only).
+        assert!(
+            (r.gamma - 0.2 * (k + 1) as f64 / 8.0).abs() < 1e-12,
+            "{r:?}"
+        );
+        assert_eq!(r.energy_liquid, 0.0);
+        assert_eq!((r.u1, r.u2, r.eps1, r.eps2), (0.0, 0.0, 0.0, 0.0));
+        assert!(r.tau > 0.0, "{r:?}");
+        assert!(r.residual <= 1e-8, "{r:?}");
+    }
+    for w in rows.windows(2) {
+        assert!(
+            w[1].tau > w[0].tau,
+            "τ must grow with Γ: {:?} then {:?}",
+            w[0],
+            w[1]
+        );
+    }
+}
+
+#[test]
+fn stepping_equals_running_bit_for_bit() {
+    let build = || {
+        Simulation::builder(tiny(5))
+            .bending_length(1e-2)
+            .stage(Stage::simple_shear(0.1, 3).bc(BcSet::FreeX))
+            .stage(Stage::simple_shear(0.15, 2))
+            .build()
+            .unwrap()
+    };
+    let mut a = build();
+    a.run(&mut NoObserver).unwrap();
+    let mut b = build();
+    let mut n = 0;
+    while let Some(rec) = b.step().unwrap() {
+        n += 1;
+        assert_eq!(rec.row.step, n);
+        // State readable between steps.
+        assert_eq!(b.macro_dofs(), b.results().last().unwrap().state.macro_dofs);
+    }
+    assert_eq!(n, 5);
+    assert!(b.is_finished());
+    assert_eq!(a.results(), b.results());
+    assert_eq!(b.results().steps[4].row.stage, "shear");
+}
+
+#[test]
+fn a_failing_step_names_stage_and_step_and_keeps_earlier_rows() {
+    // One Newton iteration and no step cutting cannot converge a nonlinear step from a cold
+    // start, except the first step can be close to linear; ask for a tight tolerance.
+    let mut sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .simple_shear(0.3, 3)
+        .max_iterations(1)
+        .max_step_cuts(0)
+        .tolerance(1e-13)
+        .build()
+        .unwrap();
+    let err: StepFailure = sim.run(&mut NoObserver).unwrap_err();
+    assert_eq!(err.stage, "shear");
+    assert_eq!(err.stage_index, 0);
+    let kept = sim.results().steps.len();
+    assert_eq!(err.step, kept + 1);
+    let msg = err.to_string();
+    assert!(
+        msg.contains("shear") && msg.contains(&format!("step {}", err.stage_step)),
+        "{msg}"
+    );
+}
+
+#[test]
+fn liquid_and_solver_variants_build_and_step() {
+    let mut sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .stage(Stage::simple_shear(0.05, 2).bc(BcSet::Free))
+        .liquid(Liquid::Incompressible { diameter: 1e-3 })
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let [u1, u2, _] = sim.macro_dofs();
+    let [lx0, ly0] = sim.mesh().box_size;
+    // Exact incompressibility by elimination: area kept to round-off.
+    assert!(((lx0 + u1) * (ly0 + u2) / (lx0 * ly0) - 1.0).abs() < 1e-12);
+    let mut sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .simple_shear(0.05, 2)
+        .solver(SolverKind::Incremental)
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    assert_eq!(sim.results().steps.len(), 2);
+    assert!(sim.set_macro_dof(MacroDof::U1, 0.1).is_err());
+}
+
+/// Every public type can move to another thread.
+#[test]
+fn public_types_are_send() {
+    fn send<T: Send>() {}
+    send::<Simulation>();
+    send::<mikado::SimulationBuilder>();
+    send::<mikado::Results>();
+    send::<mikado::State>();
+    send::<mikado::StepRecord>();
+    send::<mikado::StepFailure>();
+    send::<mikado::Config>();
+    send::<mikado::Scene>();
+    send::<mikado::BuildError>();
+    send::<mikado::SceneError>();
+    send::<mikado::CurveRow>();
+    send::<mikado::CurveWriter<std::fs::File>>();
+    send::<Network>();
+}
