@@ -200,8 +200,18 @@ pub mod conditioning {
     //!      soft directions (2–3 digits left at `κ ≈ 10¹³`, e.g. `k = 2.15·10⁹` against network
     //!      stiffnesses of `10⁻⁴ EA/L`) and is removed by the next Newton iterations, because the
     //!      residual is evaluated exactly from the energy's gradient. The 2-DOF model test does
-    //!      precisely this (Jacobi scaling + `LDLᵀ` + Newton) at `k = 2.15·10⁹` and converges
-    //!      quadratically.
+    //!      precisely this (Jacobi scaling + `LDLᵀ` + Newton) at `k = 2.15·10⁹`.
+    //!    * *Newton's convergence.* The constant-area set `lx ly = A0` is curved in `(U1, U2)`,
+    //!      so a Newton update `δ` along it leaves an area error `≈ (δ/l)²`, which the penalty
+    //!      turns into a force `≈ c (δ/l)²/l`; the next iteration removes it. The quadratic basin
+    //!      in the stiff direction thus shrinks like `1/k`, and a huge `k` costs a few extra
+    //!      iterations per load step, not divergence: measured 5 → 8 per step (k = 10⁴ → 2.15·10⁹)
+    //!      on the 2-DOF model ramped in 50 steps, and 2.0 / 2.9 / 5.4 (k = 10⁴ / 10⁶ / 2.15·10⁹)
+    //!      against 1.7 with the exact elimination for shear at a free box on a small network
+    //!      through `mikado-solve` (tests `stepping_at_huge_bulk_modulus_costs_few_extra_iterations`
+    //!      and `thesis_bulk_modulus_converges_through_the_solver`). The target of ≤ 4
+    //!      iterations per step is met by the elimination; with the penalty use a moderate `k`
+    //!      (the area error is `≈ |p|/k` anyway) or accept the extra iterations.
     //!
     //! 3. **The residual floor — the real limit.** The liquid's force `c εv/lx` is a product of
     //!    a huge `c = (1 − f0) k A0` and a tiny `εv = O(p/k)`. `εv` is evaluated with `ln_1p` from
@@ -209,8 +219,10 @@ pub mod conditioning {
     //!    `ε_machine (|ε1| + |ε2|)` and the liquid force is only known to
     //!    `≈ c ε_machine (|ε1| + |ε2|)/l`. For `k = 2.15·10⁹`, a 4L × 4L cell and strains of
     //!    30 %, that is `≈ 3.4·10¹⁰ · 1.1·10⁻¹⁶ · 0.6 / 4 ≈ 6·10⁻⁷ EA`. A Newton force tolerance
-    //!    must sit above that floor (at a fixed box, `ε1 = ε2 = 0`, the floor is 0). The exact
-    //!    elimination has no such floor.
+    //!    (`mikado-solve`'s `residual_tol · EA`) must sit above that floor (at a fixed box,
+    //!    `ε1 = ε2 = 0`, the floor is 0); this is an upper estimate — on the small test network
+    //!    at `k = 2.15·10⁹` a tolerance of `10⁻⁸ EA` converges and `10⁻¹⁰ EA` stalls at
+    //!    `2·10⁻¹⁰ EA`. The exact elimination has no such floor.
     //!
     //! Penalty accuracy: the area error is `εv ≈ −p A0/((1 − f0) k A0)·(A/A0) ≈ −p/((1 − f0) k)`,
     //! i.e. it falls as `1/k` (tested on the 2-DOF model of a liquid plus linear springs): with

@@ -198,6 +198,15 @@ fn incompressible_constraint_in_the_network_problem() {
 /// Runs a loading with mikado-solve's Newton (LDLᵀ) from the zero state; the state after every
 /// step.
 fn solve(p: &NetworkProblem, loading: &mikado_rve::Loading, tol: f64) -> Vec<Vec<f64>> {
+    solve_counting(p, loading, tol).0
+}
+
+/// [`solve`], also returning the mean Newton iterations per step and the number of step cuts.
+fn solve_counting(
+    p: &NetworkProblem,
+    loading: &mikado_rve::Loading,
+    tol: f64,
+) -> (Vec<Vec<f64>>, f64, usize) {
     use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
     let system = System::new(p, Box::new(FaerLdlt::new())).unwrap();
     let newton = Newton::new(NewtonSettings {
@@ -219,6 +228,7 @@ fn solve(p: &NetworkProblem, loading: &mikado_rve::Loading, tol: f64) -> Vec<Vec
     )
     .unwrap();
     let mut out = Vec::new();
+    let (mut iterations, mut cuts) = (0, 0);
     for s in 0..loading.stages.len() {
         if s > 0 {
             let q = p.macro_values(st.state());
@@ -229,10 +239,13 @@ fn solve(p: &NetworkProblem, loading: &mikado_rve::Loading, tol: f64) -> Vec<Vec
         while !st.is_finished() {
             let r = st.step(p, &mut NoObserver);
             assert!(r.is_success(), "step failed: {:?}", r.failure());
+            iterations += r.iterations;
+            cuts += r.cuts;
             out.push(st.state().to_vec());
         }
     }
-    out
+    let mean = iterations as f64 / out.len() as f64;
+    (out, mean, cuts)
 }
 
 /// Shear with F1 = F2 = 0 (thesis §4.3/§5.2) on the tiny network: exact incompressibility keeps
@@ -319,5 +332,54 @@ fn fixed_box_shear_has_zero_liquid_energy() {
     for x in solve(&p, &loading, 1e-10) {
         assert_eq!(p.energies(&x).macro_term, 0.0);
         assert_eq!(p.stress(&x), p.network_stress(&x));
+    }
+}
+
+/// The thesis's k = 2.15e9 through the real solver (Jacobi scaling + LDLᵀ + Newton with line
+/// search) on shear to Γ = 0.5 in 25 steps, for the three BC sets with a free box DOF: every step
+/// converges without a cut, and the penalty solution equals the exactly incompressible one to
+/// the Newton tolerance (1e-8 EA on a network whose box stiffness is ≳ 1e-2 EA/L: |Δτ| ≲ 1e-6,
+/// checked as 1e-6 |τ| + 1e-6). Measured mean Newton iterations per step (Free): 1.7 with the
+/// elimination, 2.0 / 2.9 / 5.4 with the penalty at k = 1e4 / 1e6 / 2.15e9. The residual
+/// tolerance must sit above the penalty's rounding floor (`conditioning`, item 3): at 1e-10 EA
+/// the k = 2.15e9 run stalls (line search failure at a residual of 2e-10 EA, step 6), while the
+/// elimination converges at any tolerance.
+#[test]
+fn thesis_bulk_modulus_converges_through_the_solver() {
+    use mikado_rve::{Loading, ShearBc};
+    let m = mesh();
+    let r = ReferenceBox::new(1.0, 1.0).unwrap();
+    for bc in [ShearBc::Free, ShearBc::FreeX, ShearBc::FreeY] {
+        let loading = Loading::simple_shear(m.box_size, 0.5, 25, bc).unwrap();
+        let prep = crate::prepare_loading(&loading, r).unwrap();
+        let p_inc = NetworkProblem::builder(&m, section())
+            .macros(prep.macros)
+            .macro_constraint(prep.constraint.unwrap().boxed())
+            .build()
+            .unwrap();
+        let (xs, it_inc, cuts) = solve_counting(&p_inc, &prep.loading, 1e-8);
+        assert_eq!(cuts, 0);
+        let x = xs.last().unwrap();
+        let tau_inc = p_inc.network_stress(x).tau;
+
+        let liq = PenaltyLiquid::new(crate::THESIS_BULK_MODULUS, 0.0, r).unwrap();
+        let p = NetworkProblem::builder(&m, section())
+            .macros(loading.macro_set())
+            .macro_term(Box::new(liq))
+            .build()
+            .unwrap();
+        let (xs, it_pen, cuts) = solve_counting(&p, &loading, 1e-8);
+        assert_eq!(cuts, 0, "{bc:?}");
+        assert!(
+            it_pen <= 8.0 && it_inc <= 4.0,
+            "{bc:?}: iterations {it_pen} / {it_inc}"
+        );
+        let x = xs.last().unwrap();
+        let tau = p.stress(x).tau;
+        assert!(
+            (tau - tau_inc).abs() <= 1e-6 * tau_inc.abs() + 1e-6,
+            "{bc:?}: τ penalty {tau} vs incompressible {tau_inc}"
+        );
+        assert!(crate::area_error(p.macro_values(x), r).abs() <= 1e-8);
     }
 }
