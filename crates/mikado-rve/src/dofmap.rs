@@ -7,6 +7,8 @@
 //! 2. For every rotation used by an element, in [`RotationId`] order, if it is not fixed.
 //! 3. The macro unknowns, in the order `U1, U2, U12`, each only if it is modelled
 //!    ([`MacroSet`]) and not the dependent DOF of a constraint.
+//! 4. Only in the penalty-tie variant ([`Periodicity::PenaltyTie`](crate::Periodicity)): the
+//!    `Ux`, `Uy` of every separate image node and the image rotations, in element order.
 //!
 //! # Boundary models
 //! * [`BoundaryModel::UnitCell`] (thesis §3.1): left and right images are one node (the mesh's
@@ -38,6 +40,11 @@ pub enum Unknown {
     Rotation(RotationId),
     /// A macroscopic DOF.
     Macro(MacroDof),
+    /// Penalty-tie variant only: a displacement of the separate image of `node` at the
+    /// periodic image `shift`, tied to the node by a stiff spring.
+    ImageNode(NodeId, [i32; 2], Dof),
+    /// Penalty-tie variant only: the rotation of an image, tied to `RotationId`.
+    ImageRotation(RotationId, [i32; 2]),
 }
 
 impl std::fmt::Display for Unknown {
@@ -46,6 +53,8 @@ impl std::fmt::Display for Unknown {
             Unknown::Node(n, d) => write!(f, "{n} {d:?}"),
             Unknown::Rotation(r) => write!(f, "{r}"),
             Unknown::Macro(q) => write!(f, "macro {q}"),
+            Unknown::ImageNode(n, s, d) => write!(f, "image {s:?} of {n} {d:?}"),
+            Unknown::ImageRotation(r, s) => write!(f, "image {s:?} of {r}"),
         }
     }
 }
@@ -379,6 +388,12 @@ impl DofMap {
     /// Number of rotations of the mesh.
     pub fn n_rotations(&self) -> usize {
         self.rotation_slots.len()
+    }
+
+    /// Appends an unknown (image DOFs of the penalty-tie variant) and returns its index.
+    pub(crate) fn push_unknown(&mut self, u: Unknown) -> usize {
+        self.unknowns.push(u);
+        self.unknowns.len() - 1
     }
 
     pub(crate) fn macro_source(&self, q: MacroDof) -> Option<Source> {

@@ -113,6 +113,14 @@ pub enum RveError {
         /// The macro DOF.
         dof: MacroDof,
     },
+    /// Penalty-tie variant: a node drifted too far from its image.
+    #[error("penalty tie drift {drift} exceeds the limit {limit} (thesis §3.1: L/10³); increase the tie stiffness")]
+    TieDrift {
+        /// Largest drift.
+        drift: f64,
+        /// The limit.
+        limit: f64,
+    },
     /// A loading stage is invalid.
     #[error("loading stage {stage}: {reason}")]
     InvalidStage {

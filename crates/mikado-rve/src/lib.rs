@@ -117,7 +117,10 @@ pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
 pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
-pub use problem::{BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Strains, Stress};
+pub use problem::{
+    BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Strains, Stress,
+    TIE_DRIFT_LIMIT,
+};
 
 /// Which macroscopic DOFs are solver unknowns ("model only what a scene needs").
 ///

@@ -2,7 +2,7 @@
 //! [`MacroTerm`]), and the post-processing that reads a state: displacements, box size, energies,
 //! conjugate forces, stresses (eq. 4.10, 4.13), the virial stress and strains (eq. 5.8).
 
-use crate::dofmap::{DofMap, MacroSlot, NodeSlot, Source};
+use crate::dofmap::{DofMap, MacroSlot, NodeSlot, Source, Unknown};
 use crate::error::RveError;
 use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
@@ -56,12 +56,14 @@ pub struct Energies {
     pub bend: f64,
     /// Energy of the [`MacroTerm`], 0 without one.
     pub macro_term: f64,
+    /// Energy of the penalty ties ([`Periodicity::PenaltyTie`]), 0 with exact periodicity.
+    pub tie: f64,
 }
 
 impl Energies {
     /// The sum of all parts.
     pub fn total(&self) -> f64 {
-        self.stretch + self.bend + self.macro_term
+        self.stretch + self.bend + self.macro_term + self.tie
     }
 }
 
@@ -70,6 +72,8 @@ impl Energies {
 pub enum BlockKind {
     /// A beam element.
     Element(ElementId),
+    /// A penalty tie between a node and its image at `shift` ([`Periodicity::PenaltyTie`]).
+    Tie(NodeId, [i32; 2]),
     /// The [`MacroTerm`] block over the macro unknowns.
     MacroTerm,
 }
@@ -82,9 +86,50 @@ pub struct NetworkProblemBuilder<'a> {
     filament_length: f64,
     term: Option<Box<dyn MacroTerm>>,
     constraint: Option<Box<dyn MacroConstraint>>,
+    periodicity: Periodicity,
 }
 
+/// How periodic images are joined.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Periodicity {
+    /// Exact elimination: a node and its images are one set of DOFs (the default).
+    #[default]
+    Exact,
+    /// The thesis's tie (§3.1, eq. 4.6–4.9): every element end that reaches a node through a
+    /// periodic image gets a separate image node (and image rotation), tied to the node by a
+    /// stiff spring,
+    ///
+    /// ```text
+    /// E_tie = k/2 |u_img − u_node − s1 (U1, 0) − s2 (U12, U2)|²  +  k L²/2 (θ_img − θ_node)²
+    /// ```
+    ///
+    /// (`L` the filament length). For comparison with the exact map; check the drift with
+    /// [`NetworkProblem::tie_drift`] (the thesis allows `L/10³`). Plate nodes of the unit cell
+    /// are never split (their displacement is prescribed).
+    PenaltyTie {
+        /// Spring stiffness `k` (force/length, finite and > 0; e.g. `1e6 EA/L`).
+        stiffness: f64,
+    },
+}
+
+/// A penalty tie between a node and its image (see [`Periodicity::PenaltyTie`]).
+#[derive(Clone, Debug)]
+struct Tie {
+    node: NodeId,
+    map: LocalMap<3>,
+    shift: [i32; 2],
+}
+
+/// The largest tie drift the thesis allows, relative to the filament length (§3.1: `l/10³`).
+pub const TIE_DRIFT_LIMIT: f64 = 1e-3;
+
 impl<'a> NetworkProblemBuilder<'a> {
+    /// Exact periodicity (default) or the penalty-tie variant.
+    pub fn periodicity(mut self, periodicity: Periodicity) -> Self {
+        self.periodicity = periodicity;
+        self
+    }
+
     /// Which macro DOFs are unknowns (default: none).
     pub fn macros(mut self, macros: MacroSet) -> Self {
         self.macros = macros;
@@ -124,7 +169,20 @@ impl<'a> NetworkProblemBuilder<'a> {
             .constraint
             .as_ref()
             .map(|c| (c.dependent(), c.independent()));
-        let map = DofMap::new(self.mesh, self.macros, pair)?;
+        let tie_k = match self.periodicity {
+            Periodicity::Exact => None,
+            Periodicity::PenaltyTie { stiffness } => {
+                if !(stiffness.is_finite() && stiffness > 0.0) {
+                    return Err(RveError::InvalidOption {
+                        field: "tie stiffness",
+                        value: stiffness,
+                        allowed: "finite and > 0",
+                    });
+                }
+                Some(stiffness)
+            }
+        };
+        let mut map = DofMap::new(self.mesh, self.macros, pair)?;
         let mesh = self.mesh;
         let independent = map
             .constraint_independent()
@@ -141,6 +199,11 @@ impl<'a> NetworkProblemBuilder<'a> {
         let u1 = map.macro_source(MacroDof::U1);
         let u2 = map.macro_source(MacroDof::U2);
         let u12 = map.macro_source(MacroDof::U12);
+        let mut image_nodes: std::collections::HashMap<(NodeId, [i32; 2]), [usize; 2]> =
+            Default::default();
+        let mut image_rots: std::collections::HashMap<(RotationId, [i32; 2]), Option<usize>> =
+            Default::default();
+        let mut ties = Vec::new();
         for e in &mesh.elements {
             geometry.push(BeamGeometry {
                 length: e.length,
@@ -150,31 +213,95 @@ impl<'a> NetworkProblemBuilder<'a> {
             ends.push((e.nodes, e.rotations));
             let [a, b] = e.nodes;
             let (s0, s1) = (f64::from(e.shift[0]), f64::from(e.shift[1]));
+            let plate_b = matches!(mesh.nodes[b.index()].kind, NodeKind::Top | NodeKind::Bottom);
+            let tied = tie_k.is_some() && e.shift != [0, 0] && !plate_b;
             let mut rows: [Vec<(Source, f64)>; 6] = Default::default();
-            let mut push = |r: usize, s: Option<Source>, c: f64| {
+            let push = |rows: &mut [Vec<(Source, f64)>], r: usize, s: Option<Source>, c: f64| {
                 if let Some(s) = s {
                     rows[r].push((s, c));
                 }
             };
-            push(0, map.node_source(a, 0), 1.0);
-            push(1, map.node_source(a, 1), 1.0);
-            push(2, map.rotation_source(e.rotations[0]), 1.0);
-            push(3, map.node_source(b, 0), 1.0);
-            push(4, map.node_source(b, 1), 1.0);
-            push(5, map.rotation_source(e.rotations[1]), 1.0);
-            if mesh.model == BoundaryModel::Periodic {
-                push(3, u1, s0);
-                push(3, u12, s1);
-                push(4, u2, s1);
+            push(&mut rows, 0, map.node_source(a, 0), 1.0);
+            push(&mut rows, 1, map.node_source(a, 1), 1.0);
+            push(&mut rows, 2, map.rotation_source(e.rotations[0]), 1.0);
+            if tied {
+                let key = (b, e.shift);
+                let img = match image_nodes.get(&key) {
+                    Some(&i) => i,
+                    None => {
+                        let i = [
+                            map.push_unknown(Unknown::ImageNode(b, e.shift, Dof::Ux)),
+                            map.push_unknown(Unknown::ImageNode(b, e.shift, Dof::Uy)),
+                        ];
+                        image_nodes.insert(key, i);
+                        // The tie: image − node − macro image displacement.
+                        let mut trows: [Vec<(Source, f64)>; 3] = Default::default();
+                        trows[0].push((Source::Unknown(i[0]), 1.0));
+                        trows[1].push((Source::Unknown(i[1]), 1.0));
+                        push(&mut trows, 0, map.node_source(b, 0), -1.0);
+                        push(&mut trows, 1, map.node_source(b, 1), -1.0);
+                        if mesh.model == BoundaryModel::Periodic {
+                            push(&mut trows, 0, u1, -s0);
+                            push(&mut trows, 0, u12, -s1);
+                            push(&mut trows, 1, u2, -s1);
+                        }
+                        ties.push((b, e.shift, trows));
+                        i
+                    }
+                };
+                let rkey = (e.rotations[1], e.shift);
+                let rimg = match image_rots.get(&rkey) {
+                    Some(&r) => r,
+                    None => {
+                        let r = map.rotation_source(e.rotations[1]).map(|_| {
+                            map.push_unknown(Unknown::ImageRotation(e.rotations[1], e.shift))
+                        });
+                        image_rots.insert(rkey, r);
+                        if let (Some(ri), Some(orig)) = (r, map.rotation_unknown(e.rotations[1])) {
+                            let mut trows: [Vec<(Source, f64)>; 3] = Default::default();
+                            trows[2].push((Source::Unknown(ri), 1.0));
+                            trows[2].push((Source::Unknown(orig), -1.0));
+                            ties.push((b, e.shift, trows));
+                        }
+                        r
+                    }
+                };
+                push(&mut rows, 3, Some(Source::Unknown(img[0])), 1.0);
+                push(&mut rows, 4, Some(Source::Unknown(img[1])), 1.0);
+                push(&mut rows, 5, rimg.map(Source::Unknown), 1.0);
+            } else {
+                push(&mut rows, 3, map.node_source(b, 0), 1.0);
+                push(&mut rows, 4, map.node_source(b, 1), 1.0);
+                push(&mut rows, 5, map.rotation_source(e.rotations[1]), 1.0);
+                if mesh.model == BoundaryModel::Periodic {
+                    push(&mut rows, 3, u1, s0);
+                    push(&mut rows, 3, u12, s1);
+                    push(&mut rows, 4, u2, s1);
+                }
             }
             maps.push(LocalMap::<6>::build(&rows, independent, &mut dofs));
             offsets.push(dofs.len());
+        }
+        let mut tie_blocks = Vec::with_capacity(ties.len());
+        for (node, shift, trows) in &ties {
+            let m = LocalMap::<3>::build(trows, independent, &mut dofs);
+            offsets.push(dofs.len());
+            tie_blocks.push(Tie {
+                node: *node,
+                map: m,
+                shift: *shift,
+            });
         }
         let mut problem = NetworkProblem {
             map,
             section: self.section,
             filament_length: self.filament_length,
             reference_positions: mesh.nodes.iter().map(|n| n.position).collect(),
+            plate: mesh
+                .nodes
+                .iter()
+                .map(|n| matches!(n.kind, NodeKind::Top | NodeKind::Bottom))
+                .collect(),
             top,
             geometry,
             shifts,
@@ -185,6 +312,8 @@ impl<'a> NetworkProblemBuilder<'a> {
             macro_map: None,
             macro_term: None,
             constraint: self.constraint,
+            ties: tie_blocks,
+            tie_k: tie_k.unwrap_or(0.0),
         };
         if let Some(t) = self.term {
             problem = problem.with_macro_term(t);
@@ -209,6 +338,7 @@ pub struct NetworkProblem {
     filament_length: f64,
     reference_positions: Vec<[f64; 2]>,
     top: Vec<bool>,
+    plate: Vec<bool>,
     geometry: Vec<BeamGeometry>,
     shifts: Vec<[i32; 2]>,
     ends: Vec<([NodeId; 2], [RotationId; 2])>,
@@ -218,6 +348,8 @@ pub struct NetworkProblem {
     macro_map: Option<LocalMap<3>>,
     macro_term: Option<Box<dyn MacroTerm>>,
     constraint: Option<Box<dyn MacroConstraint>>,
+    ties: Vec<Tie>,
+    tie_k: f64,
 }
 
 impl std::fmt::Debug for NetworkProblem {
@@ -247,6 +379,7 @@ impl NetworkProblem {
             filament_length: 1.0,
             term: None,
             constraint: None,
+            periodicity: Periodicity::Exact,
         }
     }
 
@@ -254,8 +387,9 @@ impl NetworkProblem {
     /// unknowns. Call before handing the problem to a solver (the block list must then stay
     /// fixed).
     pub fn with_macro_term(mut self, term: Box<dyn MacroTerm>) -> Self {
-        self.dofs.truncate(self.offsets[self.geometry.len()]);
-        self.offsets.truncate(self.geometry.len() + 1);
+        let n_fixed = self.geometry.len() + self.ties.len();
+        self.dofs.truncate(self.offsets[n_fixed]);
+        self.offsets.truncate(n_fixed + 1);
         self.macro_map = None;
         let independent = self
             .map
@@ -301,6 +435,9 @@ impl NetworkProblem {
     pub fn block_kind(&self, b: usize) -> BlockKind {
         if b < self.geometry.len() {
             BlockKind::Element(ElementId::new(b))
+        } else if b < self.geometry.len() + self.ties.len() {
+            let t = &self.ties[b - self.geometry.len()];
+            BlockKind::Tie(t.node, t.shift)
         } else {
             BlockKind::MacroTerm
         }
@@ -460,7 +597,72 @@ impl NetworkProblem {
         if let Some(t) = &self.macro_term {
             out.macro_term = t.energy(&self.macro_state(x));
         }
+        for i in 0..self.ties.len() {
+            out.tie += self.tie_eval(i, x, None, None);
+        }
         out
+    }
+
+    /// Tie block `i`: energy, and optionally gradient/Hessian.
+    fn tie_eval(
+        &self,
+        i: usize,
+        x: &[f64],
+        grad: Option<&mut [f64]>,
+        hess: Option<&mut [f64]>,
+    ) -> f64 {
+        let t = &self.ties[i];
+        let b = self.geometry.len() + i;
+        let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+        let g = if t.map.has_dep() {
+            self.dep_value(x)
+        } else {
+            MacroMapValue {
+                value: 0.0,
+                d1: 0.0,
+                d2: 0.0,
+            }
+        };
+        let d = t.map.gather(dofs, x, g.value);
+        let k = self.tie_k;
+        let kr = k * self.filament_length * self.filament_length;
+        let energy = 0.5 * k * (d[0] * d[0] + d[1] * d[1]) + 0.5 * kr * d[2] * d[2];
+        if grad.is_some() || hess.is_some() {
+            let f = [k * d[0], k * d[1], kr * d[2]];
+            let km = [k, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, kr];
+            t.map.scatter(&f, &km, g, grad, hess);
+        }
+        energy
+    }
+
+    /// Penalty-tie variant: the largest distance `|u_img − u_node − image shift|` between a node
+    /// and its tied image (0 with exact periodicity).
+    pub fn tie_drift(&self, x: &[f64]) -> f64 {
+        let mut m = 0.0f64;
+        for (i, t) in self.ties.iter().enumerate() {
+            let b = self.geometry.len() + i;
+            let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+            let dep = if t.map.has_dep() {
+                self.dep_value(x).value
+            } else {
+                0.0
+            };
+            let d = t.map.gather(dofs, x, dep);
+            m = m.max(d[0].hypot(d[1]));
+        }
+        m
+    }
+
+    /// Penalty-tie variant: checks the drift against the thesis's limit
+    /// `TIE_DRIFT_LIMIT · L` (§3.1); returns the drift.
+    pub fn check_tie_drift(&self, x: &[f64]) -> Result<f64, RveError> {
+        let drift = self.tie_drift(x);
+        let limit = TIE_DRIFT_LIMIT * self.filament_length;
+        if drift.is_finite() && drift < limit {
+            Ok(drift)
+        } else {
+            Err(RveError::TieDrift { drift, limit })
+        }
     }
 
     /// Total energy `E(x)` (beams plus macro term).
@@ -501,10 +703,13 @@ impl NetworkProblem {
             let f = self.element_force(x, e);
             let [s0, s1] = self.shifts[e];
             let (s0, s1) = (f64::from(s0), f64::from(s1));
-            big_f[0] += s0 * f[3];
-            big_f[1] += s1 * f[4];
-            big_f[2] += s1 * f[3];
             let ([a, b], _) = self.ends[e];
+            let tied = !self.ties.is_empty() && self.shifts[e] != [0, 0] && !self.plate[b.index()];
+            if !tied {
+                big_f[0] += s0 * f[3];
+                big_f[1] += s1 * f[4];
+                big_f[2] += s1 * f[3];
+            }
             if self.top[a.index()] {
                 big_f[2] += f[0];
                 big_f[1] += f[1];
@@ -512,6 +717,25 @@ impl NetworkProblem {
             if self.top[b.index()] {
                 big_f[2] += f[3];
                 big_f[1] += f[4];
+            }
+        }
+        // Penalty ties carry the image shifts instead: ∂E_tie/∂Q = −s·(k Δ).
+        for (i, t) in self.ties.iter().enumerate() {
+            let b = self.geometry.len() + i;
+            let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+            let dep = if t.map.has_dep() {
+                self.dep_value(x).value
+            } else {
+                0.0
+            };
+            let d = t.map.gather(dofs, x, dep);
+            let (s0, s1) = (f64::from(t.shift[0]), f64::from(t.shift[1]));
+            if self.map.model() == BoundaryModel::Periodic {
+                big_f[0] -= s0 * self.tie_k * d[0];
+                big_f[2] -= s1 * self.tie_k * d[0];
+                big_f[1] -= s1 * self.tie_k * d[1];
+            } else {
+                big_f[0] -= s0 * self.tie_k * d[0];
             }
         }
         big_f
@@ -744,6 +968,8 @@ impl mikado_solve::Problem for NetworkProblem {
             let ev = corotational(geom, &self.section, &u);
             m.scatter(ev.force.as_slice(), ev.tangent.as_slice(), g, grad, hess);
             ev.energy()
+        } else if b < self.geometry.len() + self.ties.len() {
+            self.tie_eval(b - self.geometry.len(), x, grad, hess)
         } else {
             let (Some(m), Some(t)) = (&self.macro_map, &self.macro_term) else {
                 return 0.0;

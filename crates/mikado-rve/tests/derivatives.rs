@@ -27,8 +27,8 @@ fn random_state(p: &NetworkProblem, seed: u64, amp: f64) -> Vec<f64> {
     let mut x = p.zero_state();
     for (i, v) in x.iter_mut().enumerate() {
         let scale = match p.dof_map().unknown(i).unwrap() {
-            mikado_rve::Unknown::Node(..) => 0.02 * amp,
-            mikado_rve::Unknown::Rotation(_) => 0.3 * amp,
+            mikado_rve::Unknown::Node(..) | mikado_rve::Unknown::ImageNode(..) => 0.02 * amp,
+            mikado_rve::Unknown::Rotation(_) | mikado_rve::Unknown::ImageRotation(..) => 0.3 * amp,
             mikado_rve::Unknown::Macro(_) => 0.2 * amp,
         };
         *v = scale * (2.0 * rng.random::<f64>() - 1.0);
@@ -185,6 +185,42 @@ proptest! {
         let [lx, ly] = p.box_size(&x);
         prop_assert!((lx * ly - mesh.box_size[0] * mesh.box_size[1]).abs() < 1e-12);
         prop_assert!((q[1] - (ly - mesh.box_size[1])).abs() < 1e-15);
+    }
+
+    #[test]
+    fn penalty_tie_blocks_match_finite_differences(seed in 0u64..1000, amp in 0.1f64..1.0) {
+        let tie = mikado_rve::Periodicity::PenaltyTie { stiffness: 50.0 };
+        let mesh = rve(seed % 5, CrosslinkKind::Rigid);
+        let p = NetworkProblem::builder(&mesh, section(0.05))
+            .macros(MacroSet::ALL)
+            .periodicity(tie)
+            .build()
+            .unwrap();
+        let wraps = mesh.elements.iter().any(|e| e.shift != [0, 0]);
+        prop_assert_eq!(p.n_blocks() > p.n_elements(), wraps);
+        let x = random_state(&p, seed, amp);
+        check_blocks(&p, &x)?;
+        // F = ∂E/∂Q holds in the tie variant too (the ties carry the shifts).
+        let f = p.conjugate_forces(&x);
+        let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for q in MacroDof::ALL {
+            let i = p.macro_unknown(q).unwrap();
+            let mut xp = x.clone();
+            xp[i] += H;
+            let ep = total_energy(&p, &xp);
+            xp[i] -= 2.0 * H;
+            let em = total_energy(&p, &xp);
+            let fd = (ep - em) / (2.0 * H);
+            prop_assert!((fd - f[q.index()]).abs() <= 1e-5 * scale + 1e-7);
+        }
+        let uc = unit_cell_mesh(7, 1.2, seed % 5, CrosslinkKind::Hinged, 2);
+        let p = NetworkProblem::builder(&uc, section(0.05))
+            .macros(MacroSet { u1: false, u2: true, u12: true })
+            .periodicity(tie)
+            .build()
+            .unwrap();
+        let x = random_state(&p, seed, amp);
+        check_blocks(&p, &x)?;
     }
 
     /// F = ∂E/∂Q by central differences of the total energy, with every macro DOF an unknown;

@@ -344,3 +344,38 @@ fn generated_network_shear_converges_and_satisfies_the_virial_identities() {
     assert!(top.tau > 0.0);
     let _ = NodeId::new(0);
 }
+
+/// The thesis's penalty tie (§3.1) against exact elimination on the unit cell: the shear
+/// stress converges as O(1/k) and the drift stays below L/10³. With k = 1e6 EA/L the relative
+/// difference is of order (element stiffness)/k ≲ EA/(l_min k) ~ 1e-3; it must drop by ~100×
+/// at k = 1e8.
+#[test]
+fn penalty_tie_converges_to_exact_elimination() {
+    use mikado_rve::Periodicity;
+    let uc = unit_cell_mesh(40, 2.0, 3, CrosslinkKind::Rigid, 2);
+    let loading = Loading::simple_shear(uc.box_size, 0.1, 2, ShearBc::Fixed).unwrap();
+    let run = |per| {
+        let p = NetworkProblem::builder(&uc, section(0.02))
+            .macros(loading.macro_set())
+            .periodicity(per)
+            .build()
+            .unwrap();
+        let x = solve(&p, &loading, TOL).pop().unwrap();
+        (
+            p.stress(&x).tau,
+            p.check_tie_drift(&x).unwrap(),
+            p.energies(&x).tie,
+        )
+    };
+    let (exact, d0, t0) = run(Periodicity::Exact);
+    assert_eq!((d0, t0), (0.0, 0.0));
+    let (k6, d6, _) = run(Periodicity::PenaltyTie { stiffness: 1e6 });
+    let (k8, d8, _) = run(Periodicity::PenaltyTie { stiffness: 1e8 });
+    let (e6, e8) = ((k6 - exact).abs() / exact, (k8 - exact).abs() / exact);
+    assert!(e6 < 1e-2, "k = 1e6: τ {k6} vs exact {exact}");
+    assert!(
+        e8 < 1e-4 && e8 < e6 / 20.0,
+        "k = 1e8: rel. error {e8} (k = 1e6: {e6})"
+    );
+    assert!(d6 > d8 && d8 < 1e-3, "drifts {d6} {d8}");
+}
