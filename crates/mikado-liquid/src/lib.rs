@@ -19,7 +19,8 @@
 //!   `εv = ln(A/A0) = ε1 + ε2` (exactly the thesis's `ε1 + ε2` with the strains of 5.8), its
 //!   gradient and Hessian. At the reference box the Hessian is exactly (5.5) and the force is
 //!   (5.4) to first order; away from it they stay the exact derivatives of one energy (a Hencky
-//!   bulk law), so Newton converges quadratically at any strain. The logarithm also makes
+//!   bulk law), so force and tangent are consistent at any strain (the thesis code's tangent
+//!   (5.5) at the current box is not the derivative of any force it applies). The logarithm also makes
 //!   `E → ∞` as `A → 0`, a barrier against the collapse of §4.3. `f0 = N L D/(lx0 ly0)` is taken
 //!   at the **reference** area: `(1 − f0) A0 = A0 − N L D` is the liquid's own reference area,
 //!   which keeps the term one energy (see [`PenaltyLiquid`]).
@@ -27,6 +28,12 @@
 //!   (or `U1 = h(U2)`) with exact `g'`, `g''`; [`plan_incompressible`] says which DOF a BC set
 //!   eliminates and rejects inconsistent sets; [`incompressible_pressure`] recovers the pressure
 //!   as the multiplier from the network forces.
+//! * [`hooks`]: the liquid inside `mikado-rve`: [`PenaltyLiquid`] is a
+//!   [`MacroTerm`](mikado_rve::MacroTerm), [`AreaConstraint`] a
+//!   [`MacroConstraint`](mikado_rve::MacroConstraint); [`prepare_loading`] adapts a loading to
+//!   exact incompressibility and [`incompressible_stress`] gives the pressure at a converged
+//!   state. The hooks' module docs say how total and network stresses and `energy_liquid` are
+//!   read.
 //! * [`LiquidSpec`]: the serde scene type (`model = "none" | "penalty" | "incompressible"`),
 //!   validated, built into a [`Liquid`].
 //! * [`conditioning`]: why a huge `k` (2.15·10⁹, the thesis code's value) breaks neither the
