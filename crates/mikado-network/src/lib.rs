@@ -112,6 +112,23 @@ pub struct NetworkDocument {
     pub mesh: Option<Mesh>,
 }
 
+impl NetworkDocument {
+    /// The document as compact JSON (round-trip exact).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a network document always serialises")
+    }
+
+    /// Parses a document written by [`NetworkDocument::to_json`] (or `mikado generate --out`)
+    /// and checks the network as [`Network::from_json`] does.
+    pub fn from_json(text: &str) -> Result<NetworkDocument, NetworkError> {
+        let doc: NetworkDocument = serde_json::from_str(text).map_err(|e| NetworkError::Json {
+            message: e.to_string(),
+        })?;
+        doc.network.check()?;
+        Ok(doc)
+    }
+}
+
 /// Draws one standard normal variate (Box–Muller; portable: only `ln`, `sqrt`, `cos`).
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]

@@ -302,23 +302,19 @@ impl Pruning {
         // 2a: peel vertices of degree one.
         {
             let mut deg = vec![0usize; nv];
-            let mut inc: Vec<Vec<usize>> = vec![Vec::new(); nv];
             for (e, &(a, b)) in edges.iter().enumerate() {
                 if alive[e] {
                     deg[a] += 1;
                     deg[b] += 1;
-                    inc[a].push(e);
-                    if a != b {
-                        inc[b].push(e);
-                    }
                 }
             }
+            let inc = Csr::new(nv, &edges, &alive, true);
             let mut queue: Vec<usize> = (0..nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
             while let Some(v) = queue.pop() {
                 if deg[v] != 1 {
                     continue;
                 }
-                let Some(&e) = inc[v].iter().find(|&&e| alive[e]) else {
+                let Some(&(e, _)) = inc.row(v).iter().find(|&&(e, _)| alive[e]) else {
                     continue;
                 };
                 alive[e] = false;
@@ -508,6 +504,50 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     out
 }
 
+/// Adjacency in compressed rows: for each vertex its incident `(edge, other vertex)`.
+struct Csr {
+    start: Vec<usize>,
+    list: Vec<(usize, usize)>,
+}
+
+impl Csr {
+    /// From the alive edges with both ends `< nv`; self-loops are listed once, or skipped if
+    /// `loops` is false.
+    fn new(nv: usize, edges: &[(usize, usize)], alive: &[bool], loops: bool) -> Csr {
+        let ok = |e: usize, a: usize, b: usize| alive[e] && a < nv && b < nv && (loops || a != b);
+        let mut start = vec![0usize; nv + 1];
+        for (e, &(a, b)) in edges.iter().enumerate() {
+            if ok(e, a, b) {
+                start[a + 1] += 1;
+                if a != b {
+                    start[b + 1] += 1;
+                }
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![(0usize, 0usize); start[nv]];
+        for (e, &(a, b)) in edges.iter().enumerate() {
+            if ok(e, a, b) {
+                list[fill[a]] = (e, b);
+                fill[a] += 1;
+                if a != b {
+                    list[fill[b]] = (e, a);
+                    fill[b] += 1;
+                }
+            }
+        }
+        Csr { start, list }
+    }
+
+    #[inline]
+    fn row(&self, v: usize) -> &[(usize, usize)] {
+        &self.list[self.start[v]..self.start[v + 1]]
+    }
+}
+
 /// A connected cluster of the graph.
 pub(crate) struct Component {
     pub vertices: Vec<usize>,
@@ -563,20 +603,12 @@ pub(crate) fn components(
     shifts: &[[i32; 2]],
     alive: &[bool],
 ) -> Vec<Component> {
-    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nv];
-    for (e, &(a, b)) in edges.iter().enumerate() {
-        if alive[e] && a < nv && b < nv {
-            adj[a].push((e, b));
-            if a != b {
-                adj[b].push((e, a));
-            }
-        }
-    }
+    let adj = Csr::new(nv, edges, alive, true);
     let mut off: Vec<Option<[i32; 2]>> = vec![None; nv];
     let mut edge_seen = vec![false; edges.len()];
     let mut out = Vec::new();
     for root in 0..nv {
-        if off[root].is_some() || adj[root].is_empty() {
+        if off[root].is_some() || adj.row(root).is_empty() {
             continue;
         }
         let mut comp = Component {
@@ -590,7 +622,7 @@ pub(crate) fn components(
         let mut queue = std::collections::VecDeque::from([root]);
         while let Some(v) = queue.pop_front() {
             let ov = off[v].expect("visited");
-            for &(e, w) in &adj[v] {
+            for &(e, w) in adj.row(v) {
                 if edge_seen[e] {
                     continue;
                 }
@@ -622,13 +654,7 @@ pub(crate) fn components(
 /// Biconnected blocks (edge lists) and cut vertices of the alive, non-loop edges
 /// (iterative Hopcroft–Tarjan).
 fn blocks(nv: usize, edges: &[(usize, usize)], alive: &[bool]) -> (Vec<Vec<usize>>, Vec<bool>) {
-    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nv];
-    for (e, &(a, b)) in edges.iter().enumerate() {
-        if alive[e] && a < nv && b < nv && a != b {
-            adj[a].push((e, b));
-            adj[b].push((e, a));
-        }
-    }
+    let adj = Csr::new(nv, edges, alive, false);
     const NONE: usize = usize::MAX;
     let mut disc = vec![NONE; nv];
     let mut low = vec![0usize; nv];
@@ -638,7 +664,7 @@ fn blocks(nv: usize, edges: &[(usize, usize)], alive: &[bool]) -> (Vec<Vec<usize
     let mut stack: Vec<(usize, usize, usize)> = Vec::new(); // (vertex, parent edge, next adj)
     let mut time = 0usize;
     for root in 0..nv {
-        if disc[root] != NONE || adj[root].is_empty() {
+        if disc[root] != NONE || adj.row(root).is_empty() {
             continue;
         }
         disc[root] = time;
@@ -647,9 +673,9 @@ fn blocks(nv: usize, edges: &[(usize, usize)], alive: &[bool]) -> (Vec<Vec<usize
         let mut root_children = 0;
         stack.push((root, NONE, 0));
         while let Some(&(v, pe, pos)) = stack.last() {
-            if pos < adj[v].len() {
+            if pos < adj.row(v).len() {
                 stack.last_mut().expect("non-empty").2 += 1;
-                let (e, w) = adj[v][pos];
+                let (e, w) = adj.row(v)[pos];
                 if e == pe {
                     continue;
                 }

@@ -67,9 +67,10 @@ fn network_json_round_trip_is_exact() {
             network: net,
             mesh: Some(mesh),
         };
-        let t = serde_json::to_string(&doc).unwrap();
-        let d2: NetworkDocument = serde_json::from_str(&t).unwrap();
+        let t = doc.to_json();
+        let d2 = NetworkDocument::from_json(&t).unwrap();
         assert_eq!(d2, doc);
+        assert_eq!(d2.to_json(), t);
     }
 }
 
