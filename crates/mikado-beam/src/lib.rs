@@ -261,6 +261,8 @@ struct Frame {
     psi: f64,
     phi_a: f64,
     phi_b: f64,
+    /// Chord strain `(l − l0)/l0`.
+    chord_strain: f64,
 }
 
 #[inline]
@@ -271,6 +273,11 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
     let dx = d0x + u[3] - u[0];
     let dy = d0y + u[4] - u[1];
     let l = dx.hypot(dy);
+    // (l − l0)/l0 without the cancellation of l − l0: with Δ = u_b − u_a,
+    // l² − l0² = Δ·(2 d0 + Δ), so the strain keeps its relative accuracy when it is small
+    // (stiff EA), instead of carrying an absolute round-off ε_mach.
+    let (ddx, ddy) = (u[3] - u[0], u[4] - u[1]);
+    let chord_strain = (ddx * (2.0 * d0x + ddx) + ddy * (2.0 * d0y + ddy)) / (l0 * (l + l0));
     // Angle from d0 to d in (−π, π], robust for any α0 (no difference of two atan2's).
     let psi0 = (d0x * dy - d0y * dx).atan2(d0x * dx + d0y * dy);
     // Branch nearest to the mean nodal rotation.
@@ -284,14 +291,14 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
         psi,
         phi_a: u[2] - psi,
         phi_b: u[5] - psi,
+        chord_strain,
     }
 }
 
 #[inline]
-fn strain_of(geometry: &BeamGeometry, f: &Frame, measure: AxialStrain) -> f64 {
+fn strain_of(f: &Frame, measure: AxialStrain) -> f64 {
     let (a, b) = (f.phi_a, f.phi_b);
-    (f.l - geometry.length) / geometry.length
-        + measure.bowing() * (2.0 * a * a - a * b + 2.0 * b * b) / 30.0
+    f.chord_strain + measure.bowing() * (2.0 * a * a - a * b + 2.0 * b * b) / 30.0
 }
 
 #[inline]
@@ -302,7 +309,7 @@ fn energy_from_frame(
     measure: AxialStrain,
 ) -> BeamEnergy {
     let l0 = geometry.length;
-    let eps = strain_of(geometry, f, measure);
+    let eps = strain_of(f, measure);
     BeamEnergy {
         stretch: 0.5 * section.ea * l0 * eps * eps,
         bend: section.ei / l0 * 2.0 * (f.phi_a * f.phi_a + f.phi_a * f.phi_b + f.phi_b * f.phi_b),
@@ -346,7 +353,7 @@ pub fn corotational_with(
     let f = frame(geometry, u);
     let bow = measure.bowing();
     let (pa_, pb_) = (f.phi_a, f.phi_b);
-    let eps = strain_of(geometry, &f, measure);
+    let eps = strain_of(&f, measure);
     let kb = section.ei / l0;
     let n = section.ea * eps;
     let nl0 = n * l0;
@@ -466,7 +473,7 @@ pub fn local_state_with(
     let l0 = geometry.length;
     let f = frame(geometry, u);
     let kb = section.ei / l0;
-    let strain = strain_of(geometry, &f, measure);
+    let strain = strain_of(&f, measure);
     BeamLocal {
         length: f.l,
         angle: geometry.angle + f.psi,
@@ -562,6 +569,20 @@ mod tests {
             );
             assert!(with.abs() < kl.powi(4) / 1000.0, "{with}");
         }
+    }
+
+    #[test]
+    fn tiny_strains_keep_their_relative_accuracy() {
+        // A stretch of 1e-12 along an inclined chord: computing l − l0 by subtraction would
+        // leave only ~2e-4 relative accuracy (ε_mach l0 / 1e-12 l0); the cancellation-free form
+        // keeps it to a few ε_mach relative to the displacement.
+        let g = BeamGeometry::new(3.0, 2.2).unwrap();
+        let s = Section::new(1.0, 1.0).unwrap();
+        let eps = 1e-12;
+        let (sn, cs) = g.angle.sin_cos();
+        let u = Vector6::new(0.0, 0.0, 0.0, eps * 3.0 * cs, eps * 3.0 * sn, 0.0);
+        let strain = local_state_with(&g, &s, &u, AxialStrain::Chord).strain;
+        assert!((strain - eps).abs() < 1e-6 * eps, "{strain}");
     }
 
     #[test]
