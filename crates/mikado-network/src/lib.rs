@@ -16,7 +16,16 @@
 //! 3. topology: [`Segment`]s between consecutive crosslinks, dangling ends;
 //! 4. [`Network::prune`]: dangling ends, parts hanging on a single node, clusters that cannot
 //!    carry load ([`topology`] documents the rules), with a [`PruningReport`] per step;
-//! 5. [`Network::mesh`] into the [`Mesh`] consumed by `mikado-rve`.
+//! 5. [`Network::mesh`] into the [`Mesh`] consumed by `mikado-rve`: a node at every crosslink,
+//!    node positions wrapped into the box, each element with its filament, segment, reference
+//!    length and angle and the integer image shift of its end node (see [`mesh`]). The thesis's
+//!    "10 equal elements per filament" (§3.2) corresponds to
+//!    `MeshOptions { max_element_length: Some(L / 10), .. }` (see [`MeshOptions`]).
+//!
+//! Units: lengths in the unit of the input (the generator's default `L = 1`); angles in
+//! radians, counter-clockwise from e1. Coordinates of a [`Filament`] are unwrapped (continuous
+//! across the periodic edges); crosslink and mesh-node positions are wrapped into
+//! `[0, lx) × [0, ly)`.
 //!
 //! ```
 //! use mikado_network::{GeneratorOptions, FilamentCount, MeshOptions, Network, BoundaryModel};
@@ -301,11 +310,29 @@ impl Network {
                     what: format!("crosslinks[{i}] joins fewer than two filaments"),
                 });
             }
+            for k in 0..2 {
+                let p = c.position[k];
+                if !(p.is_finite() && p >= 0.0 && p < self.box_size[k]) {
+                    return Err(NetworkError::value(
+                        format!("crosslinks[{i}].position[{k}]"),
+                        p,
+                        "inside the box, in [0, box_size)",
+                    ));
+                }
+            }
             for m in &c.members {
                 if m.filament.index() >= nf {
                     return Err(NetworkError::Inconsistent {
                         what: format!("crosslinks[{i}] refers to missing {}", m.filament),
                     });
+                }
+                let len = self.filaments[m.filament.index()].length;
+                if !(m.arc >= 0.0 && m.arc <= len) {
+                    return Err(NetworkError::value(
+                        format!("crosslinks[{i}] arc on {}", m.filament),
+                        m.arc,
+                        "in [0, filament length]",
+                    ));
                 }
             }
         }

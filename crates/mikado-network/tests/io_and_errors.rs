@@ -256,6 +256,14 @@ fn bad_filament_lists_and_json_give_typed_errors() {
     net.crosslinks[0].members[0].filament = mikado_core::FilamentId(1_000_000);
     let e = Network::from_json(&net.to_json()).unwrap_err();
     assert!(matches!(e, NetworkError::Inconsistent { .. }));
+    let mut net = Network::generate(&opts(1)).unwrap();
+    net.crosslinks[3].position[1] = 3.0; // ly = 3: outside [0, ly)
+    let e = Network::from_json(&net.to_json()).unwrap_err();
+    assert_eq!(field_of(&e), "crosslinks[3].position[1]");
+    let mut net = Network::generate(&opts(1)).unwrap();
+    net.filaments[2].arcs[1] = 0.0;
+    let e = Network::from_json(&net.to_json()).unwrap_err();
+    assert!(matches!(e, NetworkError::Inconsistent { .. }), "{e}");
 }
 
 #[test]
