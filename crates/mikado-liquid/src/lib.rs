@@ -213,7 +213,7 @@ pub mod conditioning {
     //!      turns into a force `≈ c (δ/l)²/l`; the next iteration removes it. The quadratic basin
     //!      in the stiff direction thus shrinks like `1/k`, and a huge `k` costs a few extra
     //!      iterations per load step, not divergence: measured 5 → 8 per step (k = 10⁴ → 2.15·10⁹)
-    //!      on the 2-DOF model ramped in 50 steps, and 2.0 / 2.9 / 5.4 (k = 10⁴ / 10⁶ / 2.15·10⁹)
+    //!      on the 2-DOF model ramped in 50 steps, and 2.0 / 2.9 / 5.3 (k = 10⁴ / 10⁶ / 2.15·10⁹)
     //!      against 1.7 with the exact elimination for shear at a free box on a small network
     //!      through `mikado-solve` (tests `stepping_at_huge_bulk_modulus_costs_few_extra_iterations`
     //!      and `thesis_bulk_modulus_converges_through_the_solver`). The target of ≤ 4

@@ -340,7 +340,8 @@ fn fixed_box_shear_has_zero_liquid_energy() {
 /// converges without a cut, and the penalty solution equals the exactly incompressible one to
 /// the Newton tolerance (1e-8 EA on a network whose box stiffness is ≳ 1e-2 EA/L: |Δτ| ≲ 1e-6,
 /// checked as 1e-6 |τ| + 1e-6). Measured mean Newton iterations per step (Free): 1.7 with the
-/// elimination, 2.0 / 2.9 / 5.4 with the penalty at k = 1e4 / 1e6 / 2.15e9. The residual
+/// elimination, 2.0 / 2.9 / 5.3 with the penalty at k = 1e4 / 1e6 / 2.15e9 (FreeX, FreeY:
+/// 1.4 / 1.4 and 1.4 / 1.6 with elimination / penalty at 2.15e9). The residual
 /// tolerance must sit above the penalty's rounding floor (`conditioning`, item 3): at 1e-10 EA
 /// the k = 2.15e9 run stalls (line search failure at a residual of 2e-10 EA, step 6), while the
 /// elimination converges at any tolerance.
