@@ -343,8 +343,8 @@ fn fixed_box_shear_has_zero_liquid_energy() {
 /// elimination, 2.0 / 2.9 / 5.3 with the penalty at k = 1e4 / 1e6 / 2.15e9 (FreeX, FreeY:
 /// 1.4 / 1.4 and 1.4 / 1.6 with elimination / penalty at 2.15e9). The residual
 /// tolerance must sit above the penalty's rounding floor (`conditioning`, item 3): at 1e-10 EA
-/// the k = 2.15e9 run stalls (line search failure at a residual of 2e-10 EA, step 6), while the
-/// elimination converges at any tolerance.
+/// the k = 2.15e9 run stalls (line search failure at a residual of ≈ 2e-10 EA, step 6), while the
+/// elimination has no such floor.
 #[test]
 fn thesis_bulk_modulus_converges_through_the_solver() {
     use mikado_rve::{Loading, ShearBc};
