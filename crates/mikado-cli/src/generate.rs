@@ -228,8 +228,8 @@ pub fn run(args: Args) -> CliResult {
             network: net.clone(),
             mesh: Some(mesh.clone()),
         };
-        let text = serde_json::to_string(&doc)?;
-        std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        std::fs::write(path, doc.to_json())
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     if args.stats {
         let mut obj = match serde_json::to_value(&stats)? {
@@ -262,4 +262,20 @@ pub fn run(args: Args) -> CliResult {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_box;
+
+    #[test]
+    fn box_flag_accepts_one_or_two_positive_sizes() {
+        assert_eq!(parse_box("4").unwrap(), [4.0, 4.0]);
+        assert_eq!(parse_box("6, 4.5").unwrap(), [6.0, 4.5]);
+        for bad in ["0", "-1", "nan", "inf", "4,", "a,b", "1,2,3", ""] {
+            let e = parse_box(bad).unwrap_err();
+            assert!(!e.is_empty(), "{bad}");
+        }
+        assert!(parse_box("4,-2").unwrap_err().contains("> 0"));
+    }
 }
