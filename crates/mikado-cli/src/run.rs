@@ -10,6 +10,8 @@
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out"}`. `curve.csv`
 //! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
+//! With `outputs.snapshot_strains` in the scene, `DIR/orientation.csv` holds the discrete
+//! orientation distribution (thesis eq. 6.1) at the converged steps nearest those Γ values.
 
 use crate::CliResult;
 use mikado::scene::LiquidKind;
@@ -142,6 +144,41 @@ fn write_file(path: &Path, text: &str) -> CliResult {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
 
+/// Number of angle bins of `orientation.csv` (10° each).
+const ORIENTATION_BINS: usize = 18;
+
+/// Writes `DIR/orientation.csv` for the scene's `outputs.snapshot_strains`: for each value, the
+/// DODF at the converged step whose Γ is nearest (the last such step on ties, e.g. the end of a
+/// pre-strain for Γ = 0). Columns: `snapshot_gamma,step,stage,gamma,phi_start,phi_end,dodf`
+/// (angles in radians, DODF per radian, thesis eq. 6.1–6.3).
+fn write_orientation(sim: &Simulation, snapshots: &[f64], out: &Path) -> CliResult {
+    if snapshots.is_empty() || sim.results().steps.is_empty() {
+        return Ok(());
+    }
+    let mut text = String::from("snapshot_gamma,step,stage,gamma,phi_start,phi_end,dodf\n");
+    for &g in snapshots {
+        let mut best = &sim.results().steps[0];
+        for rec in &sim.results().steps {
+            if (rec.row.gamma - g).abs() <= (best.row.gamma - g).abs() {
+                best = rec;
+            }
+        }
+        let d = sim.dodf(&best.state.x, ORIENTATION_BINS)?;
+        let w = std::f64::consts::PI / ORIENTATION_BINS as f64;
+        for (k, v) in d.iter().enumerate() {
+            text.push_str(&format!(
+                "{g},{},{},{},{},{},{v}\n",
+                best.row.step,
+                best.row.stage,
+                best.row.gamma,
+                k as f64 * w,
+                (k + 1) as f64 * w
+            ));
+        }
+    }
+    write_file(&out.join("orientation.csv"), &text)
+}
+
 /// Runs `mikado run`.
 pub fn run(args: Args) -> CliResult {
     let t0 = Instant::now();
@@ -212,6 +249,7 @@ pub fn run(args: Args) -> CliResult {
                 );
             }
             Err(failure) => {
+                write_orientation(&sim, &resolved.outputs.snapshot_strains, &out)?;
                 return Err(format!(
                     "{failure}; the {} converged steps are in {}",
                     sim.steps_done(),
@@ -221,6 +259,7 @@ pub fn run(args: Args) -> CliResult {
             }
         }
     }
+    write_orientation(&sim, &resolved.outputs.snapshot_strains, &out)?;
     let steps = sim.steps_done();
     let mean = if steps > 0 {
         iterations as f64 / steps as f64

@@ -47,7 +47,6 @@
 
 pub mod config;
 pub mod curve;
-pub mod liquid;
 pub mod options;
 pub mod scene;
 pub mod simulation;

@@ -49,7 +49,7 @@
 //! max_step_cuts = 6          # ≥ 0; default 6
 //!
 //! [outputs]
-//! directory = "out"          # default "out" (`mikado run --out` overrides it)
+//! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
 //! snapshot_strains = []      # Γ values at which the orientation distribution is written
 //! ```
 

@@ -14,7 +14,10 @@
 //! conjugate forces are its energy gradient (eq. 5.4). With the incompressible liquid one box DOF
 //! is eliminated (`lx ly = lx0 ly0`); its pressure is the multiplier `p` that holds the dependent
 //! DOF, `p = σ_network` of that DOF (`F1/ly` for `U1`, `F2/lx` for `U2`), and the totals are
-//! `σ1 − p`, `σ2 − p`. The network part alone is [`Simulation::network_stress`].
+//! `σ1 − p`, `σ2 − p`; in a stage that prescribes both box sizes the pressure is indeterminate
+//! (the box is held from outside) and is reported as 0. `energy_liquid` is the penalty energy,
+//! and 0 for the incompressible liquid (it stores none). The network part alone is
+//! [`Simulation::network_stress`].
 
 use crate::config::{BuildError, Config};
 use crate::curve::CurveRow;
@@ -360,7 +363,7 @@ impl SimulationBuilder {
                 )
                 .map_err(|e| liquid_error(e, diameter, total_length, lx0 * ly0))?;
                 area_fraction = p.area_fraction();
-                pb = pb.macro_term(Box::new(crate::liquid::PenaltyTerm(p)));
+                pb = pb.macro_term(Box::new(p));
             }
             Liquid::Incompressible { diameter } => {
                 area_fraction = total_length * diameter / (lx0 * ly0);
@@ -372,14 +375,14 @@ impl SimulationBuilder {
                 }
                 match dependent {
                     Some(MacroDof::U1) => {
-                        pb = pb.macro_constraint(Box::new(crate::liquid::AreaTie(
-                            mikado_liquid::AreaConstraint::eliminate_u1(reference),
-                        )))
+                        pb = pb.macro_constraint(
+                            mikado_liquid::AreaConstraint::eliminate_u1(reference).boxed(),
+                        )
                     }
                     Some(_) => {
-                        pb = pb.macro_constraint(Box::new(crate::liquid::AreaTie(
-                            mikado_liquid::AreaConstraint::eliminate_u2(reference),
-                        )))
+                        pb = pb.macro_constraint(
+                            mikado_liquid::AreaConstraint::eliminate_u2(reference).boxed(),
+                        )
                     }
                     None => {}
                 }
@@ -669,6 +672,43 @@ impl Simulation {
         [s.sigma1, s.sigma2, s.tau]
     }
 
+    /// The discrete orientation distribution function (thesis eq. 6.1–6.3) of the element chords
+    /// in state `x` (e.g. a [`StepRecord`]'s `state.x`): the chord angles, taken modulo π, in
+    /// `bins` equal bins over `[0, π)`, each element counted once; `D_k = n_k / (2 N Δφ)` so that,
+    /// continued π-periodically, `Σ_{[0, 2π)} D Δφ = 1` (eq. 6.3). Errors if `x` does not fit or
+    /// `bins` is 0.
+    pub fn dodf(&self, x: &[f64], bins: usize) -> Result<Vec<f64>, StateError> {
+        let n = self.problem.n_dofs();
+        if x.len() != n {
+            return Err(StateError::Length {
+                got: x.len(),
+                expected: n,
+            });
+        }
+        if bins == 0 {
+            return Err(StateError::Length {
+                got: 0,
+                expected: 1,
+            });
+        }
+        let pi = std::f64::consts::PI;
+        let mut h = vec![0.0; bins];
+        let n_el = self.mesh.elements.len();
+        for e in 0..n_el {
+            let d = self
+                .problem
+                .element_chord(x, mikado_core::ElementId::new(e));
+            let a = d[1].atan2(d[0]).rem_euclid(pi);
+            let k = ((a / pi * bins as f64) as usize).min(bins - 1);
+            h[k] += 1.0;
+        }
+        let dphi = pi / bins as f64;
+        for v in &mut h {
+            *v /= 2.0 * n_el as f64 * dphi;
+        }
+        Ok(h)
+    }
+
     fn row(&self, iterations: usize, residual: f64) -> CurveRow {
         let x = self.stepper.state();
         let p = &self.problem;
@@ -679,11 +719,16 @@ impl Simulation {
         let ea = self.config.material.ea;
         let mut s = p.stress(x).dimensionless(l, ea);
         if let Some(d) = self.dependent {
-            // The incompressible liquid's pressure holds the dependent box DOF.
+            // The incompressible liquid's pressure holds the dependent box DOF in a stage that
+            // frees a box DOF; in a stage that prescribes both, the box is held from outside and
+            // the pressure is indeterminate: reported as 0.
             let net = p.network_stress(x).dimensionless(l, ea);
-            let pressure = match d {
-                MacroDof::U1 => net.sigma1,
-                _ => net.sigma2,
+            let st = &self.config.stages[self.stage];
+            let frees_box = st.macro_dofs[0].free || st.macro_dofs[1].free;
+            let pressure = match (frees_box, d) {
+                (false, _) => 0.0,
+                (true, MacroDof::U1) => net.sigma1,
+                (true, _) => net.sigma2,
             };
             s.sigma1 = net.sigma1 - pressure;
             s.sigma2 = net.sigma2 - pressure;

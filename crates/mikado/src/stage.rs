@@ -11,11 +11,13 @@
 //!
 //! Targets are given as strains, the quantities the curve reports:
 //! `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (the logarithmic strains of eq. 5.8) and the shear strain
-//! `Γ = U12/ly`. At step `k` of `n` the prescribed strain is `s_k = s_0 + (k/n)(s_target − s_0)`,
-//! so that `U1 = lx0 (e^{ε1} − 1)`, `U2 = ly0 (e^{ε2} − 1)` and `U12 = Γ_k ly_k`, where `ly_k` is
-//! the prescribed box height of that step when `U2` is prescribed, and the box height at the stage
-//! start when `U2` is force-free (then the reported `Γ = U12/ly` is the actual shear strain, which
-//! differs from `Γ_k` as the box height changes).
+//! `Γ = U12/ly`. At the stage start they are turned into displacement targets,
+//! `U1 = lx0 (e^{ε1} − 1)`, `U2 = ly0 (e^{ε2} − 1)` and `U12 = Γ ly_end`, where `ly_end` is the
+//! box height at the stage end when `U2` is prescribed, and the box height at the stage start when
+//! `U2` is force-free; the displacements then go linearly from their stage-start values to these
+//! targets over the stage's steps. So with a prescribed box height the reported `Γ = U12/ly` is
+//! exactly the target at the stage end (and, at a fixed box, linear in the step); with a free one it
+//! is the actual shear strain, which differs from the target as the box height changes.
 //!
 //! The four boundary-condition sets of thesis §4.3 are [`BcSet`].
 
