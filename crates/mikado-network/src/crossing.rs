@@ -126,7 +126,11 @@ pub fn find_crossings(
     }
     // Grid: cells at least max_len wide, so intersecting pieces have midpoints in neighbouring
     // cells (their midpoints differ by at most max_len per component).
-    let cell = max_len.max(1e-300);
+    // Never more than about two cells per piece (sparse networks of short filaments in a huge
+    // box would otherwise allocate a huge empty grid); larger cells stay correct.
+    let cell = max_len
+        .max((lx * ly / (2.0 * pieces.len() as f64)).sqrt())
+        .max(1e-300);
     let nx = ((lx / cell).floor() as usize).clamp(1, 1 << 15);
     let ny = ((ly / cell).floor() as usize).clamp(1, 1 << 15);
     let cx = lx / nx as f64;

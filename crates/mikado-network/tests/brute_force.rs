@@ -205,3 +205,25 @@ fn parallel_overlap_is_ignored_or_refused() {
         mikado_network::NetworkError::ParallelOverlap { .. }
     ));
 }
+
+#[test]
+fn sparse_short_filaments_in_a_huge_box() {
+    // 200 filaments of length 1e-3 in a 10 × 10 box: the grid is capped at ~2 cells per piece
+    // (not 10⁸ cells of width L) and the result still matches the brute force.
+    let opts = GeneratorOptions {
+        box_size: [10.0, 10.0],
+        count: FilamentCount::Number(200),
+        length: 1e-3,
+        seed: 4,
+        ..Default::default()
+    };
+    check(&opts);
+    let dense_small = GeneratorOptions {
+        box_size: [0.05, 0.03],
+        count: FilamentCount::Number(60),
+        length: 0.01,
+        seed: 5,
+        ..Default::default()
+    };
+    assert!(check(&dense_small) > 20);
+}
