@@ -34,6 +34,14 @@
 //! - Mixed units (lengths and radians) are put on one footing for the linear algebra by Jacobi
 //!   scaling (see [`system`]); tolerances use the problem's stated scales.
 //!
+//! # Performance
+//! `cargo bench -p mikado-solve -- --warm-up-time 1 --measurement-time 3` on a synthetic
+//! corotational frame lattice (10 092 unknowns, 9 861 six-unknown blocks, 2 shared cores, faer
+//! sequential): assembly of energy + gradient + Hessian 2.7 ms (parallel 2.2 ms), energy only
+//! 0.7 ms, factorisation 28.8 ms, factorise + solve 32.3 ms, one full Newton iteration (assemble,
+//! constrain, scale, factorise, solve, one line-search energy) 31.8 ms, i.e. **1.1× one bare
+//! factorisation** (target ≤ 3×).
+//!
 //! # Example
 //! Two nonlinear springs in series, `E = ½k(x₀)² + ¼c(x₁ − x₀)⁴ + ½k(x₁ − x₀)²`, with the left
 //! end fixed (`x₀ = 0`) and a dead force `P` on the right end, ramped in 4 steps:

@@ -327,3 +327,46 @@ fn public_types_are_send() {
     assert!(h.join().unwrap());
     let _ = <SpringChain as Problem>::force_scale;
 }
+
+#[test]
+fn secant_predictor_saves_iterations_on_a_log_spaced_path() {
+    // Displacement-controlled stretch of a stiffening chain, log-spaced steps.
+    let p = SpringChain::new(6, 1.0, 1.0);
+    let mut counts = Vec::new();
+    for predictor in [Predictor::None, Predictor::Secant, Predictor::Auto] {
+        let load = FnLoadPath::new()
+            .prescribe(0, |_| 0.0)
+            .prescribe(6, |t| 3.0 * t);
+        let system = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+        let mut s = Stepper::new(
+            system,
+            Box::new(Newton::default()),
+            vec![0.0; 7],
+            "stretch",
+            Box::new(load),
+            Schedule::log(0.01, 1.0, 12).unwrap(),
+        )
+        .unwrap();
+        s.settings.predictor = predictor;
+        let sum = s.run(&p, &mut NoObserver);
+        assert!(sum.failure.is_none());
+        // Uniform stretch: x_i = 0.5 i at t = 1, reaction k u + c u³ with u = 0.5.
+        for i in 0..7 {
+            assert!((s.state()[i] - 0.5 * i as f64).abs() < 1e-9);
+        }
+        assert!((s.reactions(&p).unwrap()[6] - p.force(0.5)).abs() < 1e-9);
+        counts.push(sum.iterations);
+    }
+    assert!(
+        counts[1] < counts[0],
+        "secant {} vs none {}",
+        counts[1],
+        counts[0]
+    );
+    assert!(
+        counts[2] <= counts[1],
+        "auto {} vs secant {}",
+        counts[2],
+        counts[1]
+    );
+}
