@@ -652,6 +652,23 @@ impl Simulation {
         Ok(())
     }
 
+    /// Replaces the solver choice and tolerances between steps (validated like `build`). The
+    /// state, the pattern and the factorisation's analysis are kept.
+    pub fn set_solver_options(&mut self, options: crate::SolverOptions) -> Result<(), BuildError> {
+        let mut config = self.config.clone();
+        config.solver = options;
+        config.validate()?;
+        self.stepper.set_solver(nonlinear_solver(&config));
+        self.stepper.settings.max_cuts = options.max_step_cuts;
+        self.stepper.settings.min_step_fraction = if options.max_step_cuts == 0 {
+            1.0
+        } else {
+            mikado_solve::StepperSettings::default().min_step_fraction
+        };
+        self.config = config;
+        Ok(())
+    }
+
     /// The current state, to save (serde) and later [`Simulation::set_unknowns`] from.
     pub fn state(&self) -> State {
         State {

@@ -77,26 +77,41 @@ fn stepping_equals_running_bit_for_bit() {
 
 #[test]
 fn a_failing_step_names_stage_and_step_and_keeps_earlier_rows() {
-    // One Newton iteration and no step cutting cannot converge a nonlinear step from a cold
-    // start, except the first step can be close to linear; ask for a tight tolerance.
     let mut sim = Simulation::builder(tiny(3))
         .bending_length(1e-2)
-        .simple_shear(0.3, 3)
-        .max_iterations(1)
-        .max_step_cuts(0)
-        .tolerance(1e-13)
+        .simple_shear(0.3, 6)
         .build()
         .unwrap();
+    sim.step().unwrap().unwrap();
+    sim.step().unwrap().unwrap();
+    let before = sim.results().clone();
+    // One Newton iteration, no step cutting and a tolerance below round-off: step 3 cannot
+    // converge.
+    sim.set_solver_options(mikado::SolverOptions {
+        max_iterations: 1,
+        max_step_cuts: 0,
+        tolerance: 1e-15,
+        ..mikado::SolverOptions::default()
+    })
+    .unwrap();
     let err: StepFailure = sim.run(&mut NoObserver).unwrap_err();
     assert_eq!(err.stage, "shear");
     assert_eq!(err.stage_index, 0);
-    let kept = sim.results().steps.len();
-    assert_eq!(err.step, kept + 1);
+    assert_eq!((err.stage_step, err.step), (3, 3));
+    assert_eq!(err.iterations, 1);
     let msg = err.to_string();
     assert!(
-        msg.contains("shear") && msg.contains(&format!("step {}", err.stage_step)),
+        msg.contains("`shear`") && msg.contains("step 3") && msg.contains("iteration limit"),
         "{msg}"
     );
+    // Everything before the failure is kept, and the state is the last converged one.
+    assert_eq!(sim.results(), &before);
+    assert_eq!(sim.unknowns(), &before.steps[1].state.x[..]);
+    // Back to the default settings, the run continues from there.
+    sim.set_solver_options(mikado::SolverOptions::default())
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    assert_eq!(sim.results().steps.len(), 6);
 }
 
 #[test]
@@ -140,4 +155,58 @@ fn public_types_are_send() {
     send::<mikado::CurveRow>();
     send::<mikado::CurveWriter<std::fs::File>>();
     send::<Network>();
+}
+
+#[test]
+fn states_results_and_networks_round_trip_through_serde() {
+    let net = tiny(7);
+    let net_back = Network::from_json(&net.to_json()).unwrap();
+    assert_eq!(net_back, net);
+    let mut sim = Simulation::builder(net_back)
+        .bending_length(1e-2)
+        .simple_shear(0.05, 2)
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let state = sim.state();
+    let text = serde_json::to_string(&state).unwrap();
+    let back: mikado::State = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, state);
+    let results: mikado::Results =
+        serde_json::from_str(&serde_json::to_string(sim.results()).unwrap()).unwrap();
+    assert_eq!(&results, sim.results());
+    // A saved state can be put back.
+    sim.set_unknowns(&back.x).unwrap();
+    assert_eq!(sim.unknowns(), &state.x[..]);
+    assert!(sim.set_unknowns(&back.x[1..]).is_err());
+}
+
+#[test]
+fn liquid_at_a_fixed_box_stores_no_energy_and_unit_cell_shears() {
+    // Fixed box: εv = 0 exactly, so the penalty energy is exactly 0 (issue 5).
+    let mut sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .simple_shear(0.05, 2)
+        .liquid(Liquid::Penalty {
+            bulk_modulus: 2.15e9,
+            diameter: 7e-4,
+        })
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    assert!(sim.area_fraction() > 0.0);
+    for r in sim.results().rows() {
+        assert_eq!(r.energy_liquid, 0.0);
+        assert!(r.tau > 0.0);
+    }
+    let mut uc = Simulation::builder(tiny(3))
+        .model(mikado::Model::UnitCell)
+        .bending_length(1e-2)
+        .simple_shear(0.05, 2)
+        .build()
+        .unwrap();
+    uc.run(&mut NoObserver).unwrap();
+    let rows: Vec<_> = uc.results().rows().cloned().collect();
+    assert!(rows[1].tau > rows[0].tau && rows[0].tau > 0.0, "{rows:?}");
+    assert!((rows[1].gamma - 0.05).abs() < 1e-12);
 }
