@@ -29,8 +29,8 @@
 //! - The residual is `r = ∂E/∂x − f_ext` on free unknowns and `0` on prescribed ones. On a
 //!   prescribed unknown, `∂E/∂x_i − f_i` is the *reaction* (the force the constraint applies to
 //!   hold it, with the sign of a force acting on the system: see [`System::gradient`]).
-//! - Convergence: `‖r‖_∞ ≤ residual_tol · Problem::force_scale()` **and** the last increment
-//!   `‖Δx‖_∞ ≤ increment_tol · Problem::length_scale()`.
+//! - Convergence: `‖r‖_∞ ≤ residual_tol · Problem::force_scale()` **and** the estimated next
+//!   increment `‖Δx‖_∞ ≤ increment_tol · Problem::length_scale()` (see [`nonlinear`]).
 //! - Mixed units (lengths and radians) are put on one footing for the linear algebra by Jacobi
 //!   scaling (see [`system`]); tolerances use the problem's stated scales.
 //!
@@ -92,7 +92,7 @@ pub mod system;
 
 pub use assembly::{Assembler, EnergySum, SparsePattern};
 pub use error::{LinearError, SolveError};
-pub use linear::{DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearSolver};
+pub use linear::{DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearSolver, DEFAULT_PIVOT_TOL};
 pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
 pub use nonlinear::{
     Context, Control, Fire, FireMass, FireSettings, Incremental, IterationInfo, Newton,

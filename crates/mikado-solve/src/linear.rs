@@ -6,7 +6,9 @@
 //! order. Implementations:
 //! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering, simplicial or supernodal chosen by
 //!   faer). Fails with [`LinearError::NotPositiveDefinite`] naming the global equation whose
-//!   pivot was not positive — this is how the Newton solver detects an indefinite tangent.
+//!   pivot was not positive — this is how the Newton solver detects an indefinite tangent — and
+//!   with [`LinearError::Singular`] when a pivot is positive but negligible against its
+//!   diagonal entry (a mechanism; see [`FaerLlt::with_pivot_tolerance`]).
 //! - [`FaerLdlt`]: faer's sparse `LDLᵀ` without pivoting, for symmetric indefinite tangents.
 //! - [`DenseReference`]: a dense `LLᵀ` (or partially pivoted `LU`) written out plainly, for
 //!   tests; `O(n³)`.
@@ -16,12 +18,16 @@ use crate::error::LinearError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
+
+/// Default relative pivot tolerance of [`FaerLlt`]: see [`FaerLlt::with_pivot_tolerance`].
+pub const DEFAULT_PIVOT_TOL: f64 = 1e-12;
 
 /// Analyse once, factorise values, solve. Object safe; implementations are `Send` so that a
 /// simulation can move to another thread.
@@ -62,6 +68,8 @@ struct FaerCore {
     l_values: Vec<f64>,
     buffer: MemBuffer,
     factorised: bool,
+    diag: Vec<usize>,
+    pivot_tol: f64,
 }
 
 impl std::fmt::Debug for FaerCore {
@@ -88,6 +96,8 @@ impl FaerCore {
             l_values: Vec::new(),
             buffer: MemBuffer::new(StackReq::EMPTY),
             factorised: false,
+            diag: Vec::new(),
+            pivot_tol: DEFAULT_PIVOT_TOL,
         }
     }
 
@@ -95,6 +105,7 @@ impl FaerCore {
         self.n = pattern.n();
         self.col_ptr = pattern.col_ptr().to_vec();
         self.row_idx = pattern.row_idx().to_vec();
+        self.diag = pattern.diag().to_vec();
         let a = SymbolicSparseColMatRef::new_checked(
             self.n,
             self.n,
@@ -206,8 +217,53 @@ impl FaerCore {
                 }
             }
         }
+        if self.kind == Kind::Llt && self.pivot_tol > 0.0 {
+            if let Some((ratio, equation)) = self.min_pivot_ratio(values) {
+                if ratio.is_nan() || ratio < self.pivot_tol {
+                    return Err(LinearError::Singular { equation });
+                }
+            }
+        }
         self.factorised = true;
         Ok(())
+    }
+
+    /// Smallest `pivot_j / A_jj` over all equations of the last `LLᵀ` factorisation (pivot =
+    /// `L_jj²`), with the global equation where it occurs.
+    fn min_pivot_ratio(&self, values: &[f64]) -> Option<(f64, usize)> {
+        let symbolic = self.symbolic.as_ref()?;
+        let fwd: Option<&[usize]> = symbolic.perm().map(|p| p.arrays().0);
+        let orig = |j: usize| fwd.and_then(|f| f.get(j).copied()).unwrap_or(j);
+        let mut best: Option<(f64, usize)> = None;
+        let mut visit = |j: usize, ljj: f64| {
+            let e = orig(j);
+            let ajj = values[self.diag[e]];
+            if ajj > 0.0 {
+                let r = ljj * ljj / ajj;
+                if best.is_none_or(|(b, _)| r < b) {
+                    best = Some((r, e));
+                }
+            }
+        };
+        match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let cp = sym.col_ptr();
+                for j in 0..self.n {
+                    visit(j, self.l_values[cp[j]]);
+                }
+            }
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let l = SupernodalLltRef::new(sym, &self.l_values);
+                for sn in 0..sym.n_supernodes() {
+                    let node = l.supernode(sn);
+                    let m = node.val();
+                    for i in 0..m.ncols() {
+                        visit(node.start() + i, m[(i, i)]);
+                    }
+                }
+            }
+        }
+        best
     }
 
     fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
@@ -273,6 +329,20 @@ impl FaerLlt {
     /// Number of stored entries of the factor `L` (after `analyse`).
     pub fn factor_nnz(&self) -> usize {
         self.core.l_values.len()
+    }
+
+    /// Sets the relative pivot tolerance \[[`DEFAULT_PIVOT_TOL`] = 1e-12\]: a factorisation in
+    /// which some pivot `L_jj²` is smaller than `tol · A_jj` is rejected as
+    /// [`LinearError::Singular`] naming that equation — a mechanism (zero-energy mode) rather
+    /// than a stiff-but-regular system, which would give round-off-sized pivots and huge
+    /// increments. `0` disables the check.
+    pub fn with_pivot_tolerance(mut self, tol: f64) -> Self {
+        self.core.pivot_tol = if tol.is_finite() && tol > 0.0 {
+            tol
+        } else {
+            0.0
+        };
+        self
     }
 
     /// Whether faer chose its supernodal (blocked) kernel for the analysed pattern.

@@ -214,3 +214,31 @@ fn misuse_is_reported_not_panicking() {
     d.analyse(&p).unwrap();
     assert!(matches!(d.factorise(&z), Err(LinearError::Singular { .. })));
 }
+
+#[test]
+fn a_mechanism_is_reported_as_singular_with_its_equation() {
+    // A free-floating chain of springs: rigid translation is a zero-energy mode, so the
+    // Hessian is singular and the last pivot is round-off sized.
+    use super::problems::SpringChain;
+    let p = SpringChain::new(30, 1.0, 0.0);
+    let mut asm = Assembler::new(&p).unwrap();
+    let mut g = vec![0.0; 31];
+    let mut v = vec![0.0; asm.pattern().nnz()];
+    asm.assemble(&p, &[0.0; 31], &mut g, &mut v).unwrap();
+    let mut s = FaerLlt::new();
+    s.analyse(asm.pattern()).unwrap();
+    match s.factorise(&v) {
+        Err(LinearError::Singular { equation })
+        | Err(LinearError::NotPositiveDefinite { equation }) => {
+            assert!(equation < 31)
+        }
+        other => panic!("a mechanism must not factorise: {other:?}"),
+    }
+    // Holding one end removes the mode.
+    let d0 = asm.pattern().diag()[0];
+    let q01 = asm.pattern().find(0, 1).unwrap();
+    v[q01] = 0.0;
+    v[d0] = 1.0;
+    // (Row/column 0 decoupled as System does for a prescribed unknown.)
+    assert!(s.factorise(&v).is_ok());
+}

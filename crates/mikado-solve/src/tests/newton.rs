@@ -313,3 +313,23 @@ fn observer_sees_every_iteration() {
     assert!(obs.shifts > 0, "the indefinite start needs a shift");
     assert_eq!(out.residual_history.len(), out.iterations + 1);
 }
+
+#[test]
+fn newton_regularises_a_mechanism_with_the_shift() {
+    // Free-floating chain under self-equilibrated end forces ±P: the translation mode carries
+    // no force, so the shifted Newton converges to an equilibrium (stretch u = P/k per spring).
+    let p = SpringChain::new(10, 2.0, 0.0);
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut f = vec![0.0; 11];
+    f[0] = -1.0;
+    f[10] = 1.0;
+    sys.set_external_force(&f).unwrap();
+    let mut x = vec![0.0; 11];
+    let mut obs = Count::default();
+    let out = Newton::default().solve(&p, &mut sys, &mut x, &mut obs, Context::default());
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    assert!(obs.shifts > 0);
+    for i in 0..10 {
+        assert!((x[i + 1] - x[i] - 0.5).abs() < 1e-7);
+    }
+}
