@@ -47,6 +47,7 @@
 
 pub mod config;
 pub mod curve;
+pub mod frame;
 pub mod options;
 pub mod scene;
 pub mod simulation;
