@@ -32,6 +32,12 @@
 //!   zero (its energy depends on translations only through `u_b − u_a`), so at equilibrium
 //!   the reaction on the pinned node is minus the sum of the (zero) forces on all others.
 //!
+//! *Penalty-tie variant* ([`Periodicity::PenaltyTie`], for comparison with the thesis's own
+//! code): instead of eliminating the image, each element end reached through a periodic image
+//! gets a separate image node tied to the node by a stiff spring `k` (§3.1, eq. 4.6–4.9);
+//! [`NetworkProblem::check_tie_drift`] applies the thesis's drift limit `L/10³`. Exact
+//! elimination ([`Periodicity::Exact`]) is the default and has no stiff penalty at all.
+//!
 //! *Model only what a scene needs:* a macro DOF is an unknown only if it is listed in the
 //! [`MacroSet`] (use [`Loading::macro_set`]: the DOFs some stage frees or prescribes to a
 //! non-zero value); one held at zero throughout does not exist in the system.
@@ -68,6 +74,11 @@
 //! So the thesis's `σ1 = F1/ly` is the Cauchy `σ_xx` only when `U12 = 0`; under shear the
 //! Cauchy normal stress along e1 is `σ1 + Γ τ`. [`NetworkProblem::stress`] reports the
 //! thesis's `σ1`; [`NetworkProblem::virial_stress`] gives the Cauchy tensor.
+//!
+//! # Threads
+//! [`NetworkProblem`] is `Send + Sync` (its hooks are `Send + Sync` trait objects) and holds no
+//! global state; block evaluation is pure and allocation-free (fixed-size stack arrays), so the
+//! solver may evaluate blocks in parallel and many problems may run on threads.
 //!
 //! # Example
 //! ```

@@ -283,3 +283,11 @@ fn dof_layout_of_the_unit_cell() {
     // Γ = U12/ly and σ̄ scale.
     assert!((p.strains(&x).gamma - 0.15).abs() < 1e-15);
 }
+
+#[test]
+fn problem_is_send_and_sync() {
+    fn check<T: Send + Sync>() {}
+    check::<NetworkProblem>();
+    check::<Loading>();
+    check::<mikado_rve::DofMap>();
+}
