@@ -57,7 +57,9 @@ pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{MacroDof, Section};
 pub use mikado_network::Network;
-pub use options::{CrosslinkKind, Liquid, Material, MeshOptions, Model, SolverKind, SolverOptions};
+pub use options::{
+    CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
+};
 pub use scene::{Overrides, Scene, SceneError};
 pub use simulation::{
     NoObserver, Observer, Results, Simulation, SimulationBuilder, State, StateError, StepFailure,

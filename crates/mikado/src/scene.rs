@@ -47,6 +47,7 @@
 //! tolerance = 1e-8           # residual relative to EA, in (0, 1); default 1e-8
 //! max_iterations = 50        # ≥ 1; default 50
 //! max_step_cuts = 6          # ≥ 0; default 6
+//! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -504,6 +505,8 @@ pub struct SolverSection {
     pub max_iterations: usize,
     /// Step halvings before a failure, ≥ 0.
     pub max_step_cuts: usize,
+    /// Predictor: `tangent` (default), `secant`, `auto` or `none`.
+    pub predictor: crate::options::PredictorKind,
 }
 
 impl Default for SolverSection {
@@ -514,6 +517,7 @@ impl Default for SolverSection {
             tolerance: d.tolerance,
             max_iterations: d.max_iterations,
             max_step_cuts: d.max_step_cuts,
+            predictor: d.predictor,
         }
     }
 }
@@ -547,6 +551,7 @@ impl SolverSection {
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             max_step_cuts: self.max_step_cuts,
+            predictor: self.predictor,
         })
     }
 }

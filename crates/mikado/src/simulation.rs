@@ -84,7 +84,7 @@ impl Results {
 /// A load step that did not converge. The simulation keeps its state at the last converged
 /// step; [`Simulation::step`] may be called again (e.g. after changing solver settings).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("stage {stage_index} (`{stage}`), step {stage_step} (step {step} overall) failed: {reason} after {iterations} iterations, residual {residual:e}")]
+#[error("stage `{stage}` (index {stage_index}), step {stage_step} of the stage (step {step} overall) failed: {reason} after {iterations} iterations, residual {residual:e}")]
 pub struct StepFailure {
     /// Stage name.
     pub stage: String,
@@ -403,6 +403,7 @@ impl SimulationBuilder {
         )
         .map_err(|e| BuildError::Setup(e.to_string()))?;
         stepper.settings.max_cuts = config.solver.max_step_cuts;
+        stepper.settings.predictor = config.solver.predictor.to_solve();
         if config.solver.max_step_cuts == 0 {
             stepper.settings.min_step_fraction = 1.0;
         }
@@ -660,6 +661,7 @@ impl Simulation {
         config.validate()?;
         self.stepper.set_solver(nonlinear_solver(&config));
         self.stepper.settings.max_cuts = options.max_step_cuts;
+        self.stepper.settings.predictor = options.predictor.to_solve();
         self.stepper.settings.min_step_fraction = if options.max_step_cuts == 0 {
             1.0
         } else {
