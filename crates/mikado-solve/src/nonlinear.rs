@@ -396,7 +396,7 @@ impl Newton {
                             .map(|(d, r)| d * r)
                             .sum();
                         let finite = self.d.iter().all(|v| v.is_finite());
-                        if finite && (!check_descent || slope < 0.0 || slope == 0.0) {
+                        if finite && (!check_descent || slope <= 0.0) {
                             self.last_shift = shift;
                             return Direction::Ok { shift };
                         }

@@ -333,3 +333,56 @@ fn newton_regularises_a_mechanism_with_the_shift() {
         assert!((x[i + 1] - x[i] - 0.5).abs() < 1e-7);
     }
 }
+
+/// Adds a constant `offset` and a deterministic "round-off noise" `1e-9 sin(1e12 Σ x_local + b)` to
+/// every block energy, leaving the gradient and Hessian exact: as in a real element whose
+/// energy is a difference of large terms, the energy is only known to ~ε·offset.
+struct Noisy<P>(P, f64);
+
+impl<P: Problem> Problem for Noisy<P> {
+    fn n_dofs(&self) -> usize {
+        self.0.n_dofs()
+    }
+    fn n_blocks(&self) -> usize {
+        self.0.n_blocks()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        self.0.block_dofs(b)
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        let s: f64 = self.0.block_dofs(b).iter().map(|&i| x[i]).sum();
+        self.1 + 1e-9 * (1e12 * s + b as f64).sin() + self.0.eval_block(b, x, g, h)
+    }
+}
+
+#[test]
+fn line_search_falls_back_to_the_residual_when_energy_is_round_off() {
+    // Offset 1e6 per block: the round-off scale 100 ε Σ|E_b| ≈ 2e-7 exceeds the 1e-9 noise,
+    // while the last Newton steps change the energy by ~r²/k ≪ 1e-9: an Armijo test on the
+    // noisy energy rejects about half of them, and the search must judge them by the residual.
+    // Twenty loads, so that the outcome does not hinge on one lucky noise sample.
+    let p = Noisy(SpringChain::new(8, 1.0, 1.0), 1e6);
+    for k in 0..20 {
+        let load = 0.5 + 0.125 * k as f64;
+        let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+        sys.set_prescribed(&[0]).unwrap();
+        let mut f = vec![0.0; 9];
+        f[8] = load;
+        sys.set_external_force(&f).unwrap();
+        let mut x = vec![0.0; 9];
+        let mut newton = Newton::new(NewtonSettings {
+            residual_tol: 1e-12,
+            ..Default::default()
+        });
+        let out = run(&p, &mut newton, &mut sys, &mut x);
+        assert_eq!(out.status, Status::Converged, "load {load}: {out:?}");
+        let u = cubic_root(1.0, 1.0, load);
+        // Residual ≤ 1e-12 and tangent stiffness ≥ 1 per spring: error ≤ 8e-12.
+        assert!(
+            (x[8] - 8.0 * u).abs() < 8e-12 + 1e-14 * u,
+            "{} vs {}",
+            x[8],
+            8.0 * u
+        );
+    }
+}
