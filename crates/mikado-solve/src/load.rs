@@ -177,8 +177,10 @@ impl LoadPath for FnLoadPath {
 
 /// The load parameters `t_0, t_1, …, t_n` of a stage: the stepper starts at `t_0` and seeks
 /// equilibrium at `t_1 … t_n` (step `k` goes from `t_{k−1}` to `t_k`). Strictly monotone
-/// (increasing or decreasing), finite.
-#[derive(Debug, Clone, PartialEq)]
+/// (increasing or decreasing), finite. Serialises as the list of values; deserialising
+/// validates it like [`Schedule::from_values`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "Vec<f64>", into = "Vec<f64>")]
 pub struct Schedule {
     values: Vec<f64>,
 }
@@ -273,5 +275,18 @@ impl Schedule {
     /// Number of steps `n`.
     pub fn n_steps(&self) -> usize {
         self.values.len() - 1
+    }
+}
+
+impl TryFrom<Vec<f64>> for Schedule {
+    type Error = SolveError;
+    fn try_from(values: Vec<f64>) -> Result<Self, SolveError> {
+        Self::from_values(values)
+    }
+}
+
+impl From<Schedule> for Vec<f64> {
+    fn from(s: Schedule) -> Vec<f64> {
+        s.values
     }
 }

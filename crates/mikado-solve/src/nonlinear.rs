@@ -21,7 +21,7 @@ use crate::Problem;
 /// Why a solver stopped. `Converged` (and `NotChecked` for the incremental scheme) are
 /// successes; the others are failures that leave the caller's state unchanged when a stepper
 /// runs the solver.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub enum Status {
     /// Residual and increment criteria both met.
@@ -74,7 +74,7 @@ impl std::fmt::Display for Status {
 }
 
 /// The result of one nonlinear solve.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Outcome {
     /// Why the solver stopped.
     pub status: Status,
@@ -157,7 +157,7 @@ pub struct IterationInfo<'a> {
 }
 
 /// What a host may answer after a load step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Control {
     /// Go on.
     #[default]
@@ -241,7 +241,7 @@ fn inf_norm(v: &[f64]) -> f64 {
 }
 
 /// Settings of [`Newton`]. Defaults in brackets.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NewtonSettings {
     /// Iteration limit \[50\].
     pub max_iterations: usize,
@@ -706,7 +706,7 @@ impl NonlinearSolver for Incremental {
 }
 
 /// Masses used by [`Fire`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum FireMass {
     /// Unit mass on every unknown, as in Bitzek et al.; `dt` is then in units of
     /// `1/√(max_i K_ii)` (the fastest diagonal frequency at the start).
@@ -719,7 +719,7 @@ pub enum FireMass {
 
 /// Settings of [`Fire`] (Bitzek, Koskinen, Gähler, Moseler, Gumbsch, PRL 97 170201, 2006).
 /// Defaults in brackets are the paper's.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FireSettings {
     /// MD step limit \[100 000\].
     pub max_iterations: usize,

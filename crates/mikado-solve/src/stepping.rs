@@ -21,7 +21,7 @@ use crate::system::System;
 use crate::Problem;
 
 /// How free unknowns are predicted at the start of a (sub-)step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Predictor {
     /// Keep the free unknowns at the last converged values.
     None,
@@ -36,7 +36,7 @@ pub enum Predictor {
 }
 
 /// Settings of a [`Stepper`]. Defaults in brackets.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepperSettings {
     /// Maximum number of halvings within one scheduled step \[8\].
     pub max_cuts: usize,
@@ -81,7 +81,7 @@ impl StepperSettings {
 }
 
 /// What happened in one scheduled load step. Also what [`Observer::on_step`] sees.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepReport {
     /// Stage label.
     pub stage: String,
@@ -138,7 +138,7 @@ impl StepReport {
 }
 
 /// A load step that finally failed; the state is the last converged one (at `t`).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error, serde::Serialize, serde::Deserialize)]
 #[error("stage {stage_index} ({stage:?}), step {step}: failed at t = {attempted} ({status}; {iterations} iterations, residual {residual_norm:e}); state kept at t = {t}")]
 #[non_exhaustive]
 pub struct StepFailure {
@@ -161,7 +161,7 @@ pub struct StepFailure {
 }
 
 /// Summary of [`Stepper::run`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunSummary {
     /// Steps completed in this call.
     pub steps: usize,

@@ -286,6 +286,10 @@ fn schedules_are_validated() {
     assert!(Schedule::from_values(vec![0.0, 0.5, 0.5]).is_err());
     assert!(Schedule::from_values(vec![0.0, f64::NAN]).is_err());
     assert!(Schedule::from_values(vec![1.0, 0.5, 0.0]).is_ok());
+    // The serde path (try_from/into a list of values) validates as well.
+    assert!(Schedule::try_from(vec![0.0, 0.0]).is_err());
+    let v: Vec<f64> = Schedule::linear(0.0, 1.0, 2).unwrap().into();
+    assert_eq!(v, vec![0.0, 0.5, 1.0]);
     assert!(matches!(
         LinearLoadPath::new(3, vec![0, 5], vec![0.0; 2], vec![0.0; 2]),
         Err(SolveError::BadPrescribed { dof: 5, .. })
