@@ -36,11 +36,12 @@
 //!
 //! # Performance
 //! `cargo bench -p mikado-solve -- --warm-up-time 1 --measurement-time 3` on a synthetic
-//! corotational frame lattice (10 092 unknowns, 9 861 six-unknown blocks, 2 shared cores, faer
-//! sequential): assembly of energy + gradient + Hessian 2.7 ms (parallel 2.2 ms), energy only
-//! 0.7 ms, factorisation 28.8 ms, factorise + solve 32.3 ms, one full Newton iteration (assemble,
-//! constrain, scale, factorise, solve, one line-search energy) 31.8 ms, i.e. **1.1× one bare
-//! factorisation** (target ≤ 3×).
+//! corotational frame lattice (10 092 unknowns, 9 861 six-unknown blocks; 2 cores shared with
+//! other jobs, so ±15 % between runs; faer sequential, supernodal, 8.3·10⁵ entries in `L`):
+//! assembly of energy + gradient + Hessian 2.0–2.7 ms (parallel 1.9–2.2 ms), energy only
+//! 0.45–0.7 ms, factorisation 17–29 ms, one full Newton iteration (assemble, constrain, scale,
+//! factorise with the pivot check, solve, one line-search energy) 21–32 ms: **1.1–1.2× one bare
+//! factorisation** of the same matrix (target ≤ 3×).
 //!
 //! # Example
 //! Two nonlinear springs in series, `E = ½k(x₀)² + ¼c(x₁ − x₀)⁴ + ½k(x₁ − x₀)²`, with the left
