@@ -80,6 +80,11 @@ fn step_cutting_recovers_from_a_step_that_is_too_large() {
     assert_eq!(r.status, Status::Converged, "{r:?}");
     assert!(r.cuts >= 1, "{r:?}");
     assert!(r.substeps >= 2);
+    // Regrowth: after the cuts the sub-step doubles again, so fewer sub-steps are needed than
+    // the 2^cuts of the smallest sub-step size.
+    if r.cuts >= 2 {
+        assert!(r.substeps < 1 << r.cuts, "{r:?}");
+    }
     assert_eq!(r.t, 1.0);
     let u = cubic_root(1.0, 5.0, 200.0);
     assert!((s.state()[4] - 4.0 * u).abs() < 1e-8 * u);
@@ -373,4 +378,30 @@ fn secant_predictor_saves_iterations_on_a_log_spaced_path() {
         counts[2],
         counts[1]
     );
+}
+
+#[test]
+fn pure_incremental_reports_a_singular_tangent_instead_of_a_silent_zero_step() {
+    // Nothing held: the tangent has a rigid-translation mechanism. The thesis scheme's one
+    // linear solve must fail loudly, naming an equation.
+    let p = SpringChain::new(4, 1.0, 0.0);
+    let load = FnLoadPath::new().force(4, |t| t).force(0, |t| -t);
+    let system = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut s = Stepper::new(
+        system,
+        Box::new(Incremental::new()),
+        vec![0.0; 5],
+        "free",
+        Box::new(load),
+        Schedule::linear(0.0, 1.0, 2).unwrap(),
+    )
+    .unwrap();
+    s.settings.max_cuts = 1;
+    let r = s.step(&p, &mut NoObserver);
+    assert!(
+        matches!(r.status, Status::SingularTangent { equation } if equation < 5),
+        "{r:?}"
+    );
+    assert_eq!(s.state(), &[0.0; 5]);
+    assert_eq!(s.load_parameter(), 0.0);
 }
