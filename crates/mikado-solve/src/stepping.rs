@@ -316,6 +316,11 @@ impl Stepper {
         self.next
     }
 
+    /// The load path of the current stage.
+    pub fn load_path(&self) -> &dyn LoadPath {
+        self.load.as_ref()
+    }
+
     /// The schedule of the current stage.
     pub fn schedule(&self) -> &Schedule {
         &self.schedule
