@@ -8,3 +8,4 @@ mod elastica_cantilever;
 mod euler_buckling_clamped;
 mod euler_buckling_pinned;
 mod snap_through_arch;
+mod thesis_incremental_scheme;
