@@ -222,7 +222,9 @@ pub struct SolverOptions {
     /// Convergence tolerance on the residual relative to the force scale `EA` (> 0, < 1).
     /// Default 1e-8.
     pub tolerance: f64,
-    /// Maximum iterations per (sub)step (≥ 1). Default 50 (FIRE: multiplied by 1000).
+    /// Maximum iterations per (sub)step (≥ 1). Default 200: most steps converge in a handful, but
+    /// a step through a buckling event can need tens of line-searched Newton iterations (FIRE:
+    /// multiplied by 2000).
     pub max_iterations: usize,
     /// How many times a failing step may be halved before the failure is reported. 0 turns step
     /// cutting off. Default 6.
@@ -237,7 +239,7 @@ impl Default for SolverOptions {
         SolverOptions {
             kind: SolverKind::Newton,
             tolerance: 1e-8,
-            max_iterations: 50,
+            max_iterations: 200,
             max_step_cuts: 6,
             predictor: PredictorKind::Tangent,
         }

@@ -45,7 +45,7 @@
 //! [solver]
 //! kind = "newton"            # "newton" | "incremental" | "fire"; default "newton"
 //! tolerance = 1e-8           # residual relative to EA, in (0, 1); default 1e-8
-//! max_iterations = 50        # ≥ 1; default 50
+//! max_iterations = 200       # ≥ 1; default 200
 //! max_step_cuts = 6          # ≥ 0; default 6
 //! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
 //!
