@@ -1,0 +1,126 @@
+//! End-to-end shear curves: the built-in example of `mikado run` (periodic RVE, ρ̄ = 13,
+//! box 4L × 4L, l_b/L = 1e-3, fixed box U1 = U2 = 0, Γ from 0 to 0.5 in 50 steps, seed 1) and the
+//! same at ρ̄ = 38.
+//!
+//! The timed part is the simulation, `Simulation::builder(network)…build()` plus the 50 steps,
+//! from a pre-generated network (network generation is timed separately). Once per network the
+//! bench prints the number of unknowns, the Newton iterations per step and the factorisations.
+//! The facade does not expose the solver's factorisation counter, so factorisations are counted
+//! from the iteration observer: one per nonlinear iteration, plus one for every iteration that
+//! needed a Levenberg shift (a lower bound when a shift was retried more than once). A bare
+//! factorisation of the tangent at the undeformed state is benched too, through `mikado-solve`
+//! on the simulation's own problem, to compare a Newton iteration with it.
+//!
+//! Targets (DEVELOPERS.md): ρ̄ = 13 in < 0.5 s, ρ̄ = 38 in < 10 s, ≤ 4 Newton iterations per step.
+//!
+//! Run: `cargo bench -p mikado-workspace --bench shear_curve -- --warm-up-time 1 --measurement-time 5`.
+
+// `criterion_group!` generates an undocumented function.
+#![allow(missing_docs)]
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use mikado::{NoObserver, Observer, Simulation};
+use mikado_network::{FilamentCount, GeneratorOptions, Network};
+use mikado_solve::{FaerLlt, IterationInfo, System};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Seed of the built-in example.
+const SEED: u64 = 1;
+
+fn generator(density: f64) -> GeneratorOptions {
+    GeneratorOptions {
+        box_size: [4.0, 4.0],
+        count: FilamentCount::Density(density),
+        length: 1.0,
+        seed: SEED,
+        ..Default::default()
+    }
+}
+
+fn simulation(network: Network) -> Simulation {
+    Simulation::builder(network)
+        .bending_length(1e-3)
+        .simple_shear(0.5, 50)
+        .build()
+        .expect("the built-in example builds")
+}
+
+/// Counts nonlinear iterations and (estimated) factorisations.
+#[derive(Default)]
+struct Counter {
+    iterations: usize,
+    factorisations: usize,
+}
+
+impl Observer for Counter {
+    fn on_iteration(&mut self, info: &IterationInfo<'_>) {
+        if info.iteration > 0 {
+            self.iterations += 1;
+            self.factorisations += 1 + usize::from(info.shift > 0.0);
+        }
+    }
+}
+
+/// Runs the curve once, untimed by criterion, and prints its figures.
+fn report(density: f64, network: &Network) {
+    let mut sim = simulation(network.clone());
+    let n = sim.n_unknowns();
+    let mut counter = Counter::default();
+    let t = Instant::now();
+    let failure = sim.run(&mut counter).err();
+    let secs = t.elapsed().as_secs_f64();
+    let steps = sim.results().steps.len();
+    let newton: usize = sim.results().rows().map(|r| r.newton_iterations).sum();
+    if let Some(e) = failure {
+        eprintln!("rho = {density}: step failure: {e}");
+    }
+    let last_tau = sim.results().last().map(|r| r.row.tau).unwrap_or(f64::NAN);
+    println!(
+        "rho = {density}: {} filaments, {n} unknowns, {steps} steps, {:.2} Newton iterations/step \
+         ({newton} total), ~{} factorisations (observer count), tau(last) = {last_tau:.6e}, \
+         one untimed run {secs:.3} s wall",
+        network.filaments.len(),
+        newton as f64 / steps.max(1) as f64,
+        counter.factorisations,
+    );
+}
+
+fn bench_density(c: &mut Criterion, density: f64, measurement: Duration) {
+    let opts = generator(density);
+    let mut group = c.benchmark_group(format!("rho{density}"));
+    group.sample_size(10);
+    group.measurement_time(measurement);
+    group.bench_function("generate", |b| {
+        b.iter(|| Network::generate(black_box(&opts)).expect("generates"))
+    });
+    let network = Network::generate(&opts).expect("generates");
+    report(density, &network);
+    {
+        // One bare factorisation of the tangent at the undeformed state.
+        let sim = simulation(network.clone());
+        let problem = sim.problem();
+        let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
+        let x = problem.zero_state();
+        system.assemble(problem, &x).expect("assembles");
+        group.bench_function("bare_factorisation", |b| {
+            b.iter(|| system.factorise(black_box(0.0)).expect("factorises"))
+        });
+    }
+    group.bench_function("shear_curve_50_steps", |b| {
+        b.iter(|| {
+            let mut sim = simulation(network.clone());
+            sim.run(&mut NoObserver).expect("every step converges");
+            black_box(sim.results().last().map(|r| r.row.tau))
+        })
+    });
+    group.finish();
+}
+
+fn shear_curves(c: &mut Criterion) {
+    bench_density(c, 13.0, Duration::from_secs(5));
+    bench_density(c, 38.0, Duration::from_secs(10));
+}
+
+criterion_group!(benches, shear_curves);
+criterion_main!(benches);
