@@ -95,19 +95,28 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration) {
         b.iter(|| Network::generate(black_box(&opts)).expect("generates"))
     });
     let network = Network::generate(&opts).expect("generates");
-    report(density, &network);
-    {
-        // One bare factorisation of the tangent at the undeformed state.
-        let sim = simulation(network.clone());
-        let problem = sim.problem();
-        let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
-        let x = problem.zero_state();
-        system.assemble(problem, &x).expect("assembles");
-        group.bench_function("bare_factorisation", |b| {
-            b.iter(|| system.factorise(black_box(0.0)).expect("factorises"))
+    // The untimed report and the factorisation set-up run only when their bench is selected
+    // (a criterion filter such as `rho13` skips the rest).
+    let mut system: Option<System> = None;
+    group.bench_function("bare_factorisation", |b| {
+        let system = system.get_or_insert_with(|| {
+            // One bare factorisation of the tangent at the undeformed state.
+            let sim = simulation(network.clone());
+            let problem = sim.problem();
+            let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
+            system
+                .assemble(problem, &problem.zero_state())
+                .expect("assembles");
+            system
         });
-    }
+        b.iter(|| system.factorise(black_box(0.0)).expect("factorises"))
+    });
+    let mut reported = false;
     group.bench_function("shear_curve_50_steps", |b| {
+        if !reported {
+            report(density, &network);
+            reported = true;
+        }
         b.iter(|| {
             let mut sim = simulation(network.clone());
             sim.run(&mut NoObserver).expect("every step converges");
