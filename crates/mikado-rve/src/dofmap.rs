@@ -33,6 +33,7 @@ use mikado_network::{BoundaryModel, Mesh, NodeKind};
 
 /// What an entry of the unknown vector stands for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum Unknown {
     /// A node displacement (`Dof::Ux` or `Dof::Uy`).
     Node(NodeId, Dof),

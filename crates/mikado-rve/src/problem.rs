@@ -69,6 +69,7 @@ impl Energies {
 
 /// What a block stands for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum BlockKind {
     /// A beam element.
     Element(ElementId),

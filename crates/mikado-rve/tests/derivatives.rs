@@ -29,7 +29,7 @@ fn random_state(p: &NetworkProblem, seed: u64, amp: f64) -> Vec<f64> {
         let scale = match p.dof_map().unknown(i).unwrap() {
             mikado_rve::Unknown::Node(..) | mikado_rve::Unknown::ImageNode(..) => 0.02 * amp,
             mikado_rve::Unknown::Rotation(_) | mikado_rve::Unknown::ImageRotation(..) => 0.3 * amp,
-            mikado_rve::Unknown::Macro(_) => 0.2 * amp,
+            _ => 0.2 * amp, // macro DOFs
         };
         *v = scale * (2.0 * rng.random::<f64>() - 1.0);
     }

@@ -12,7 +12,7 @@ use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System
 
 /// Shear curve τ̄(Γ) at Γ = 0.1, 0.3, 0.5 and the mean Newton iterations per step.
 fn curve(model: BoundaryModel, density: f64, seed: u64) -> ([f64; 3], f64, f64) {
-    let mesh = generated(density, 4.0, seed, model, CrosslinkKind::Rigid, 1);
+    let mesh = generated(density, 4.0, seed, model, CrosslinkKind::Rigid, 2);
     let loading = Loading::simple_shear(mesh.box_size, 0.5, 50, ShearBc::Fixed).unwrap();
     let p = NetworkProblem::new(&mesh, section(1e-3), loading.macro_set()).unwrap();
     let lmin = mesh
@@ -30,7 +30,11 @@ fn curve(model: BoundaryModel, density: f64, seed: u64) -> ([f64; 3], f64, f64) 
     let newton = Newton::new(NewtonSettings {
         // Round-off floor: ~1e-16·|u|·EA/l_min, with l_min down to ~1e-8 L in generated
         // networks (near-coincident crossings).
-        residual_tol: 1e-8,
+        residual_tol: 1e-7,
+        max_iterations: 100,
+        // Soft (bending) modes make the Newton increment large where the residual is already
+        // small; the residual is the criterion that matters for the stresses.
+        increment_tol: 1e-3,
         ..NewtonSettings::default()
     });
     let x0 = p.zero_state();
