@@ -115,3 +115,28 @@ fn every_scene_parses_validates_and_takes_a_step() {
         }
     }
 }
+
+/// The built-in example of `mikado run` end to end (ρ̄ = 13, 4L × 4L, 50 steps to Γ = 0.5):
+/// every step converges and τ̄ grows with Γ. Slow in the dev profile; run with
+/// `cargo test --release -p mikado --test scenes -- --ignored builtin_example_runs`.
+#[test]
+#[ignore]
+fn builtin_example_runs() {
+    let scene = Scene::builtin_example();
+    let network = scene.network.source(&scenes_dir()).unwrap().load().unwrap();
+    let mut sim = Simulation::builder(network)
+        .config(scene.config().unwrap())
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let rows: Vec<_> = sim.results().rows().cloned().collect();
+    assert_eq!(rows.len(), 50);
+    assert!((rows[49].gamma - 0.5).abs() < 1e-12);
+    for w in rows.windows(2) {
+        assert!(w[1].tau > w[0].tau, "{:?} then {:?}", w[0], w[1]);
+    }
+    for r in &rows {
+        assert_eq!(r.energy_liquid, 0.0);
+        assert!(r.residual <= 1e-8);
+    }
+}
