@@ -22,7 +22,7 @@
 //! ```sh
 //! cargo run --release -p mikado-workspace --example study -- --densities 13 --seeds 3
 //! # options: --densities 13,38  --seeds N  --quick (half the steps)  --penalty
-//! #          --issue 4|5|all  --no-unit-cell
+//! #          --issue 4|5|all  --no-unit-cell  --tolerance T (residual, relative to EA)
 //! ```
 
 use mikado::{BcSet, CurveRow, Liquid, Model, NoObserver, Simulation, Stage};
@@ -43,6 +43,7 @@ struct Args {
     issue4: bool,
     issue5: bool,
     unit_cell: bool,
+    tolerance: Option<f64>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -54,6 +55,7 @@ fn parse_args() -> Result<Args, String> {
         issue4: true,
         issue5: true,
         unit_cell: true,
+        tolerance: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
@@ -76,6 +78,13 @@ fn parse_args() -> Result<Args, String> {
                 if a.seeds == 0 {
                     return Err("--seeds must be >= 1".into());
                 }
+            }
+            "--tolerance" => {
+                a.tolerance = Some(
+                    value("--tolerance")?
+                        .parse()
+                        .map_err(|e| format!("--tolerance: {e}"))?,
+                );
             }
             "--quick" => a.quick = true,
             "--penalty" => a.penalty = true,
@@ -188,14 +197,17 @@ impl Outcome {
     }
 }
 
-fn run_case(case: &Case, network: &Network) -> Outcome {
+fn run_case(case: &Case, network: &Network, tolerance: Option<f64>) -> Outcome {
     let stage = Stage::simple_shear(case.gamma_max, case.steps).bc(case.bc);
-    let built = Simulation::builder(network.clone())
+    let mut builder = Simulation::builder(network.clone())
         .model(case.model)
         .bending_length(1e-3)
         .liquid(case.liquid)
-        .stage(stage)
-        .build();
+        .stage(stage);
+    if let Some(t) = tolerance {
+        builder = builder.tolerance(t);
+    }
+    let built = builder.build();
     let wall0 = Instant::now();
     let cpu0 = cpu_seconds();
     let mut sim = match built {
@@ -303,7 +315,13 @@ fn main() {
     let steps_for = |gamma: f64| ((gamma * 100.0).round() as usize / scale).max(1);
     let study_wall = Instant::now();
     let study_cpu = cpu_seconds();
-    println!("# load average at start: {}", load_average());
+    println!(
+        "# load average at start: {}; residual tolerance {}",
+        load_average(),
+        args.tolerance
+            .map_or("default (facade, 1e-8 of EA)".to_string(), |t| t
+                .to_string())
+    );
 
     let mut cases = Vec::new();
     for &density in &args.densities {
@@ -409,7 +427,7 @@ fn main() {
             results.push((case, out));
             continue;
         };
-        let out = run_case(&case, net);
+        let out = run_case(&case, net, args.tolerance);
         if let Some(e) = &out.build_error {
             eprintln!("FAILED to build {}: {e}", case.label());
         }
