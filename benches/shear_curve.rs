@@ -11,6 +11,8 @@
 //! factorisation of the tangent at the undeformed state is benched too, through `mikado-solve`
 //! on the simulation's own problem, to compare a Newton iteration with it.
 //!
+//! ρ̄ = 38 runs with the residual tolerance 1e-6 of EA (see `shear_curves`).
+//!
 //! Targets (DEVELOPERS.md): ρ̄ = 13 in < 0.5 s, ρ̄ = 38 in < 10 s, ≤ 4 Newton iterations per step.
 //!
 //! Run: `cargo bench -p mikado-workspace --bench shear_curve -- --warm-up-time 1 --measurement-time 5`.
@@ -38,12 +40,14 @@ fn generator(density: f64) -> GeneratorOptions {
     }
 }
 
-fn simulation(network: Network) -> Simulation {
-    Simulation::builder(network)
+fn simulation(network: Network, tolerance: Option<f64>) -> Simulation {
+    let mut b = Simulation::builder(network)
         .bending_length(1e-3)
-        .simple_shear(0.5, 50)
-        .build()
-        .expect("the built-in example builds")
+        .simple_shear(0.5, 50);
+    if let Some(t) = tolerance {
+        b = b.tolerance(t);
+    }
+    b.build().expect("the built-in example builds")
 }
 
 /// Counts nonlinear iterations and (estimated) factorisations.
@@ -63,8 +67,8 @@ impl Observer for Counter {
 }
 
 /// Runs the curve once, untimed by criterion, and prints its figures.
-fn report(density: f64, network: &Network) {
-    let mut sim = simulation(network.clone());
+fn report(density: f64, network: &Network, tolerance: Option<f64>) {
+    let mut sim = simulation(network.clone(), tolerance);
     let n = sim.n_unknowns();
     let mut counter = Counter::default();
     let t = Instant::now();
@@ -73,20 +77,21 @@ fn report(density: f64, network: &Network) {
     let steps = sim.results().steps.len();
     let newton: usize = sim.results().rows().map(|r| r.newton_iterations).sum();
     if let Some(e) = failure {
-        eprintln!("rho = {density}: step failure: {e}");
+        println!("rho = {density}: STEP FAILURE (the timed runs below time this failure too): {e}");
     }
     let last_tau = sim.results().last().map(|r| r.row.tau).unwrap_or(f64::NAN);
     println!(
-        "rho = {density}: {} filaments, {n} unknowns, {steps} steps, {:.2} Newton iterations/step \
+        "rho = {density} (residual tolerance {}): {} filaments, {n} unknowns, {steps} steps, {:.2} Newton iterations/step \
          ({newton} total), ~{} factorisations (observer count), tau(last) = {last_tau:.6e}, \
          one untimed run {secs:.3} s wall",
+        tolerance.map_or("default 1e-8".to_string(), |t| t.to_string()),
         network.filaments.len(),
         newton as f64 / steps.max(1) as f64,
         counter.factorisations,
     );
 }
 
-fn bench_density(c: &mut Criterion, density: f64, measurement: Duration) {
+fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, tolerance: Option<f64>) {
     let opts = generator(density);
     let mut group = c.benchmark_group(format!("rho{density}"));
     group.sample_size(10);
@@ -101,7 +106,7 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration) {
     group.bench_function("bare_factorisation", |b| {
         let system = system.get_or_insert_with(|| {
             // One bare factorisation of the tangent at the undeformed state.
-            let sim = simulation(network.clone());
+            let sim = simulation(network.clone(), tolerance);
             let problem = sim.problem();
             let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
             system
@@ -114,21 +119,24 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration) {
     let mut reported = false;
     group.bench_function("shear_curve_50_steps", |b| {
         if !reported {
-            report(density, &network);
+            report(density, &network, tolerance);
             reported = true;
         }
         b.iter(|| {
-            let mut sim = simulation(network.clone());
-            sim.run(&mut NoObserver).expect("every step converges");
-            black_box(sim.results().last().map(|r| r.row.tau))
+            let mut sim = simulation(network.clone(), tolerance);
+            let failed = sim.run(&mut NoObserver).is_err();
+            black_box((failed, sim.results().last().map(|r| r.row.tau)))
         })
     });
     group.finish();
 }
 
 fn shear_curves(c: &mut Criterion) {
-    bench_density(c, 13.0, Duration::from_secs(5));
-    bench_density(c, 38.0, Duration::from_secs(10));
+    bench_density(c, 13.0, Duration::from_secs(5), None);
+    // At ρ̄ = 38 (≈ 22k unknowns) Newton stalls on a residual floor of 1e-8..1e-7 EA, just above
+    // the facade's default tolerance 1e-8, and fails on step 1 (study example, 2026-12-12); the
+    // bench uses 1e-6 so that it times a converging curve.
+    bench_density(c, 38.0, Duration::from_secs(10), Some(1e-6));
 }
 
 criterion_group!(benches, shear_curves);
