@@ -96,8 +96,8 @@ pub use error::{LinearError, SolveError};
 pub use linear::{DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearSolver, DEFAULT_PIVOT_TOL};
 pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
 pub use nonlinear::{
-    Context, Control, Fire, FireMass, FireSettings, Incremental, IterationInfo, Newton,
-    NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status,
+    Context, Control, Fire, FireMass, FireSettings, Globalisation, Incremental, IterationInfo,
+    Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status,
 };
 pub use stepping::{Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperSettings};
 pub use system::{System, TangentError};

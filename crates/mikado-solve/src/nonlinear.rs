@@ -264,6 +264,49 @@ pub struct NewtonSettings {
     pub shift_max: f64,
     /// `Diverged` when `‖r‖_∞ > divergence_factor · F` \[1e14\].
     pub divergence_factor: f64,
+    /// How a Newton step is made safe far from the solution \[`LineSearch`\]; see
+    /// [`Globalisation`].
+    #[serde(default)]
+    pub globalisation: Globalisation,
+    /// Chord estimate of the next increment \[true\]: when the residual test already passes
+    /// but the contraction estimate of the increment does not, the next increment is estimated
+    /// as `‖K_{k−1}⁻¹ r_k‖_∞` with the previous (unshifted) factorisation — one back-substitution
+    /// instead of another assembly and factorisation. This is the next Newton increment to
+    /// first order in `‖Δx_{k−1}‖`.
+    #[serde(default = "default_true")]
+    pub chord_check: bool,
+    /// Second-order correction \[true\]: the full-step trial point `x + d` is followed by one
+    /// chord step `c = −(K+μ)⁻¹ r(x+d)` with the same factorisation, kept when it lowers `Π`
+    /// (the line search then judges `x + d + c`; shorter steps are not corrected). Costs one
+    /// gradient assembly and one back-substitution per iteration and makes an iteration a
+    /// third-order (Traub) step near the solution. It removes most of the axial force a
+    /// linearised rotation of a stiff segment creates (`≈ EA Δψ²/2`).
+    #[serde(default = "default_true")]
+    pub second_order_correction: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+/// Globalisation of [`Newton`]: what is done when the full Newton step is not acceptable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum Globalisation {
+    /// Backtracking line search on `Π` along the (possibly shifted) Newton direction, with
+    /// the Armijo condition; the Levenberg shift only grows while the factorisation fails
+    /// \[default: on the ρ̄ = 13 shear curve it needs fewer iterations than the trust region\].
+    #[default]
+    LineSearch,
+    /// Levenberg–Marquardt trust region: the shift `μ` (in units of the Jacobi-scaled
+    /// diagonal) is the trust-region parameter, chosen from the ratio
+    /// `ρ = ΔΠ_actual / ΔΠ_model` of the actual energy change to the one predicted by the
+    /// quadratic model `m(d) = r·d + ½ dᵀK d`. A step is accepted when `ρ > armijo`; `μ` is
+    /// divided by `shift_growth` when `ρ > 0.75` (set to 0 below `shift_initial`, which
+    /// restores pure Newton steps and quadratic convergence), multiplied by it when
+    /// `ρ < 0.25`, and a rejected step is retried from the same point with a larger `μ` (one
+    /// more factorisation, no assembly), at most `max_backtracks` times per iteration.
+    TrustRegion,
 }
 
 impl Default for NewtonSettings {
@@ -279,6 +322,9 @@ impl Default for NewtonSettings {
             shift_growth: 10.0,
             shift_max: 1e8,
             divergence_factor: 1e14,
+            globalisation: Globalisation::LineSearch,
+            chord_check: true,
+            second_order_correction: true,
         }
     }
 }
@@ -336,12 +382,18 @@ impl NewtonSettings {
 /// backtracking line search on `Π` with the Armijo condition. When the predicted energy change
 /// is below round-off (`|α ∇Π·d| ≤ 100 ε Σ|E_b|`), energy cannot discriminate and the search
 /// falls back to requiring a smaller residual norm.
+///
+/// Options (see [`NewtonSettings`]): a second-order (chord) correction of the full step, a
+/// chord estimate of the last increment that saves the final iteration, and a
+/// Levenberg–Marquardt trust region instead of the line search ([`Globalisation`]).
 #[derive(Debug, Clone)]
 pub struct Newton {
     /// Settings (validated at the start of each solve).
     pub settings: NewtonSettings,
     d: Vec<f64>,
     x0: Vec<f64>,
+    kd: Vec<f64>,
+    r0: Vec<f64>,
     last_shift: f64,
 }
 
@@ -352,6 +404,8 @@ impl Newton {
             settings,
             d: Vec::new(),
             x0: Vec::new(),
+            kd: Vec::new(),
+            r0: Vec::new(),
             last_shift: 0.0,
         }
     }
@@ -425,6 +479,160 @@ impl Newton {
     }
 }
 
+impl Newton {
+    /// One Levenberg–Marquardt trust-region step from `x` (assembled: `Π = pi`, `r`, `K` in
+    /// `system`). On success `x` holds the accepted point; returns `(‖Δx‖_∞, μ used)` and
+    /// updates `mu` for the next iteration.
+    fn trust_region_step(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        pi: f64,
+        mu: &mut f64,
+        out: &mut Outcome,
+    ) -> Result<(f64, f64), Status> {
+        let s = self.settings.clone();
+        let n = x.len();
+        let check_descent = !system.proves_positive_definite();
+        let roundoff = 100.0 * system.energy_roundoff();
+        let r0 = system.residual_norm();
+        let grow = |m: f64| {
+            if m < s.shift_initial {
+                s.shift_initial
+            } else {
+                m * s.shift_growth
+            }
+        };
+        self.x0.copy_from_slice(x);
+        self.r0.clear();
+        self.r0.extend_from_slice(system.residual());
+        let mut rejections = 0usize;
+        let mut last_eq = 0usize;
+        loop {
+            if *mu > s.shift_max {
+                return Err(if rejections == 0 {
+                    Status::SingularTangent { equation: last_eq }
+                } else {
+                    Status::LineSearchFailed
+                });
+            }
+            out.factorisations += 1;
+            match system.factorise(*mu) {
+                Ok(()) => {}
+                Err(LinearError::NotPositiveDefinite { equation })
+                | Err(LinearError::Singular { equation }) => {
+                    last_eq = equation;
+                    *mu = grow(*mu);
+                    continue;
+                }
+                Err(LinearError::NonFinite { .. }) => return Err(Status::Diverged),
+                Err(e) => return Err(Status::InvalidInput(e.to_string())),
+            }
+            // d = −(K+μ)⁻¹ r(x₀) (the system's residual may belong to a rejected trial).
+            for (d, r) in self.d.iter_mut().zip(&self.r0) {
+                *d = -r;
+            }
+            if let Err(e) = system.solve(&mut self.d) {
+                return Err(Status::InvalidInput(e.to_string()));
+            }
+            if self.d.iter().any(|v| !v.is_finite()) {
+                if check_descent {
+                    *mu = grow(*mu);
+                    continue;
+                }
+                return Err(Status::Diverged);
+            }
+            // Quadratic model m(d) = r·d + ½ dᵀK d with the unshifted constrained K.
+            let slope: f64 = self.d.iter().zip(&self.r0).map(|(d, r)| d * r).sum();
+            if system
+                .pattern()
+                .sym_matvec(system.matrix_values(), &self.d, &mut self.kd)
+                .is_err()
+            {
+                return Err(Status::InvalidInput("matrix-vector product failed".into()));
+            }
+            let curv: f64 = self.d.iter().zip(&self.kd).map(|(d, k)| d * k).sum();
+            let model = slope + 0.5 * curv;
+            if check_descent && !(slope < 0.0 && model < 0.0) {
+                *mu = grow(*mu);
+                continue;
+            }
+            let used = *mu;
+            for i in 0..n {
+                x[i] = self.x0[i] + self.d[i];
+            }
+            let trial = if s.second_order_correction {
+                self.corrected_trial(problem, system, x)
+            } else {
+                system.energy(problem, x)
+            };
+            let rho = match trial {
+                Ok(pt) if model.abs() <= roundoff => {
+                    // Energy cannot discriminate: accept when the residual norm decreases.
+                    let _ = pt;
+                    match system.assemble_gradient(problem, x) {
+                        Ok(_) if system.residual_norm() < r0 => 1.0,
+                        _ => f64::NEG_INFINITY,
+                    }
+                }
+                Ok(pt) => (pt - pi) / model,
+                Err(_) => f64::NEG_INFINITY,
+            };
+            if rho > 0.75 {
+                let m = *mu / s.shift_growth;
+                *mu = if m < s.shift_initial { 0.0 } else { m };
+            } else if rho < 0.25 {
+                *mu = grow(*mu);
+            }
+            if rho > s.armijo {
+                let inc = x
+                    .iter()
+                    .zip(&self.x0)
+                    .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+                return Ok((inc, used));
+            }
+            x.copy_from_slice(&self.x0);
+            rejections += 1;
+            if rejections > s.max_backtracks {
+                return Err(Status::LineSearchFailed);
+            }
+        }
+    }
+}
+
+impl Newton {
+    /// Second-order correction of the trial point `x = x₀ + d`: with the factorisation that
+    /// gave `d`, the chord step `c = −(K+μ)⁻¹ r(x₀+d)` removes the out-of-balance force the
+    /// linearised step created (for beams mostly the axial force from rotating stiff segments
+    /// along a straight line, `≈ EA Δψ²/2`). Keeps `x₀+d+c` when it has the lower energy,
+    /// else `x₀+d`; returns that energy.
+    fn corrected_trial(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+    ) -> Result<f64, SolveError> {
+        let p1 = system.assemble_gradient(problem, x)?;
+        if system.newton_direction(&mut self.kd).is_err() || self.kd.iter().any(|v| !v.is_finite())
+        {
+            return Ok(p1);
+        }
+        for (xi, ci) in x.iter_mut().zip(&self.kd) {
+            *xi += ci;
+        }
+        match system.energy(problem, x) {
+            Ok(p2) if p2 < p1 => Ok(p2),
+            _ => {
+                for (xi, ci) in x.iter_mut().zip(&self.kd) {
+                    *xi -= ci;
+                }
+                Ok(p1)
+            }
+        }
+    }
+}
+
 impl NonlinearSolver for Newton {
     fn solve(
         &mut self,
@@ -451,6 +659,11 @@ impl NonlinearSolver for Newton {
         let mut last_inc = f64::INFINITY;
         let mut step_length = 0.0;
         let mut shift = 0.0;
+        // Trust-region parameter (kept between iterations of one solve).
+        let mut mu = 0.0;
+        // Whether the linear solver holds an unshifted factorisation of the last iterate's K.
+        let mut unshifted_factor = false;
+        self.kd.resize(n, 0.0);
         for it in 0..=s.max_iterations {
             let pi = match system.assemble(problem, x) {
                 Ok(pi) => pi,
@@ -489,6 +702,18 @@ impl NonlinearSolver for Newton {
                 out.increment_norm = if it == 0 { 0.0 } else { last_inc };
                 return out;
             }
+            if rn <= s.residual_tol * fs && s.chord_check && it > 0 && unshifted_factor {
+                // The last factorisation is K at the previous iterate: one back-substitution
+                // estimates the next Newton increment to first order.
+                if system.newton_direction(&mut self.kd).is_ok() {
+                    let chord = inf_norm(&self.kd);
+                    if chord.is_finite() && chord <= s.increment_tol * ls {
+                        out.status = Status::Converged;
+                        out.increment_norm = last_inc;
+                        return out;
+                    }
+                }
+            }
             if rn > s.divergence_factor * fs {
                 out.status = Status::Diverged;
                 return out;
@@ -496,8 +721,27 @@ impl NonlinearSolver for Newton {
             if it == s.max_iterations {
                 break;
             }
+            if s.globalisation == Globalisation::TrustRegion {
+                match self.trust_region_step(problem, system, x, pi, &mut mu, &mut out) {
+                    Ok((inc, mu_used)) => {
+                        shift = mu_used;
+                        unshifted_factor = mu_used == 0.0;
+                        step_length = 1.0;
+                        last_inc = inc;
+                        out.increment_norm = inc;
+                        continue;
+                    }
+                    Err(st) => {
+                        out.status = st;
+                        return out;
+                    }
+                }
+            }
             match self.direction(system, &mut out) {
-                Direction::Ok { shift: mu } => shift = mu,
+                Direction::Ok { shift: m } => {
+                    shift = m;
+                    unshifted_factor = m == 0.0;
+                }
                 Direction::Fail(st) => {
                     out.status = st;
                     return out;
@@ -526,7 +770,11 @@ impl NonlinearSolver for Newton {
                     for i in 0..n {
                         x[i] = self.x0[i] + alpha * self.d[i];
                     }
-                    let trial = system.energy(problem, x);
+                    let trial = if s.second_order_correction && alpha == 1.0 {
+                        self.corrected_trial(problem, system, x)
+                    } else {
+                        system.energy(problem, x)
+                    };
                     match trial {
                         Ok(pt) => {
                             if (alpha * slope).abs() <= roundoff {
@@ -564,7 +812,14 @@ impl NonlinearSolver for Newton {
                 }
                 step_length = alpha;
             }
-            last_inc = step_length * dn;
+            // The actual increment (the second-order correction may have moved x off the line).
+            last_inc = if s.second_order_correction {
+                x.iter()
+                    .zip(&self.x0)
+                    .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))
+            } else {
+                step_length * dn
+            };
             out.increment_norm = last_inc;
         }
         out.status = Status::MaxIterations;

@@ -5,9 +5,9 @@ use super::problems::{
     DoubleWells, NanBeyondOne, Overshoot, RandomBlocks, Rosenbrock, SpringChain,
 };
 use crate::{
-    Context, DenseKind, DenseReference, FaerLdlt, FaerLlt, Fire, Incremental, IterationInfo,
-    Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Problem, Status,
-    System,
+    Context, DenseKind, DenseReference, FaerLdlt, FaerLlt, Fire, Globalisation, Incremental,
+    IterationInfo, Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Problem,
+    Status, System,
 };
 
 fn run(p: &dyn Problem, s: &mut dyn NonlinearSolver, sys: &mut System, x: &mut [f64]) -> Outcome {
@@ -40,8 +40,10 @@ fn newton_converges_quadratically_on_a_smooth_problem() {
     let p = SpringChain::new(8, 1.0, 1.0);
     let mut sys = chain_setup(&p, 10.0);
     let mut x = vec![0.0; 9];
+    // Plain Newton (the second-order correction makes each iteration two chord-Newton steps).
     let mut newton = Newton::new(NewtonSettings {
         residual_tol: 1e-13,
+        second_order_correction: false,
         ..Default::default()
     });
     let out = run(&p, &mut newton, &mut sys, &mut x);
@@ -384,5 +386,58 @@ fn line_search_falls_back_to_the_residual_when_energy_is_round_off() {
             x[8],
             8.0 * u
         );
+    }
+}
+
+/// The second-order correction (a chord step with the same factorisation after each trial
+/// point) reaches the same solution of the smooth spring chain in fewer factorisations than
+/// plain Newton: Newton + chord step is a third-order method (Traub), so it cannot need more.
+#[test]
+fn second_order_correction_saves_factorisations() {
+    let p = SpringChain::new(8, 1.0, 1.0);
+    let u = cubic_root(1.0, 1.0, 10.0);
+    let mut facts = Vec::new();
+    for correction in [false, true] {
+        let mut sys = chain_setup(&p, 10.0);
+        let mut x = vec![0.0; 9];
+        let mut newton = Newton::new(NewtonSettings {
+            residual_tol: 1e-13,
+            second_order_correction: correction,
+            ..Default::default()
+        });
+        let out = run(&p, &mut newton, &mut sys, &mut x);
+        assert_eq!(out.status, Status::Converged, "{out:?}");
+        // Tolerance: the residual test 1e-13·P with stiffness ≥ 1 bounds the error by ~1e-12.
+        for (i, xi) in x.iter().enumerate() {
+            assert!((xi - i as f64 * u).abs() < 1e-10 * 8.0 * u);
+        }
+        facts.push(out.factorisations);
+    }
+    assert!(
+        facts[1] < facts[0],
+        "factorisations plain/corrected {facts:?}"
+    );
+}
+
+/// The trust-region globalisation reaches the same minimum as the line search on an
+/// overshooting start (the stiffening spring chain under a large load, from zero).
+#[test]
+fn trust_region_converges_to_the_line_search_solution() {
+    let p = SpringChain::new(8, 1.0, 1.0);
+    let u = cubic_root(1.0, 1.0, 100.0);
+    for glob in [Globalisation::LineSearch, Globalisation::TrustRegion] {
+        let mut sys = chain_setup(&p, 100.0);
+        let mut x = vec![0.0; 9];
+        let mut newton = Newton::new(NewtonSettings {
+            residual_tol: 1e-12,
+            globalisation: glob,
+            ..Default::default()
+        });
+        let out = run(&p, &mut newton, &mut sys, &mut x);
+        assert_eq!(out.status, Status::Converged, "{glob:?}: {out:?}");
+        // Tolerance as above, scaled by the load 100.
+        for (i, xi) in x.iter().enumerate() {
+            assert!((xi - i as f64 * u).abs() < 1e-9 * 8.0 * u, "{glob:?}");
+        }
     }
 }
