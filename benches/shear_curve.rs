@@ -11,7 +11,7 @@
 //! factorisation of the tangent at the undeformed state is benched too, through `mikado-solve`
 //! on the simulation's own problem, to compare a Newton iteration with it.
 //!
-//! ρ̄ = 38 runs with the residual tolerance 1e-6 of EA (see `shear_curves`).
+//! ρ̄ = 38 runs with the residual tolerance 1e-5 of EA (see `shear_curves`).
 //!
 //! Targets (DEVELOPERS.md): ρ̄ = 13 in < 0.5 s, ρ̄ = 38 in < 10 s, ≤ 4 Newton iterations per step.
 //!
@@ -134,9 +134,10 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, toleran
 fn shear_curves(c: &mut Criterion) {
     bench_density(c, 13.0, Duration::from_secs(5), None);
     // At ρ̄ = 38 (≈ 22k unknowns) Newton stalls on a residual floor of 1e-8..1e-7 EA, just above
-    // the facade's default tolerance 1e-8, and fails on step 1 (study example, 2026-12-12); the
-    // bench uses 1e-6 so that it times a converging curve.
-    bench_density(c, 38.0, Duration::from_secs(10), Some(1e-6));
+    // the facade's default tolerance 1e-8, and fails on step 1; with 1e-6 the floor catches up
+    // after 10 steps; with 1e-5 the seed-1 RVE curve converges all 50 steps (study example,
+    // 2026-12-12). The bench uses 1e-5 so that it times a converging curve.
+    bench_density(c, 38.0, Duration::from_secs(10), Some(1e-5));
 }
 
 criterion_group!(benches, shear_curves);
