@@ -275,10 +275,10 @@ pub struct NewtonSettings {
     /// first order in `‖Δx_{k−1}‖`.
     #[serde(default = "default_true")]
     pub chord_check: bool,
-    /// Second-order correction \[true\]: the full-step trial point `x + d` is followed by one
-    /// chord step `c = −(K+μ)⁻¹ r(x+d)` with the same factorisation, kept when it lowers `Π`
-    /// (the line search then judges `x + d + c`; shorter steps are not corrected). Costs one
-    /// gradient assembly and one back-substitution per iteration and makes an iteration a
+    /// Second-order correction \[true\]: every trial point `x + αd` of the line search (or
+    /// `x + d` of the trust region) is followed by one chord step `c = −(K+μ)⁻¹ r(x+αd)` with
+    /// the same factorisation, kept when it lowers `Π` (the search then judges `x + αd + c`).
+    /// Costs one gradient assembly and one back-substitution per trial and makes an iteration a
     /// third-order (Traub) step near the solution. It removes most of the axial force a
     /// linearised rotation of a stiff segment creates (`≈ EA Δψ²/2`).
     #[serde(default = "default_true")]
@@ -770,7 +770,7 @@ impl NonlinearSolver for Newton {
                     for i in 0..n {
                         x[i] = self.x0[i] + alpha * self.d[i];
                     }
-                    let trial = if s.second_order_correction && alpha == 1.0 {
+                    let trial = if s.second_order_correction {
                         self.corrected_trial(problem, system, x)
                     } else {
                         system.energy(problem, x)
