@@ -275,18 +275,25 @@ pub struct NewtonSettings {
     /// first order in `‖Δx_{k−1}‖`.
     #[serde(default = "default_true")]
     pub chord_check: bool,
-    /// Second-order correction \[true\]: every trial point `x + αd` of the line search (or
-    /// `x + d` of the trust region) is followed by one chord step `c = −(K+μ)⁻¹ r(x+αd)` with
-    /// the same factorisation, kept when it lowers `Π` (the search then judges `x + αd + c`).
-    /// Costs one gradient assembly and one back-substitution per trial and makes an iteration a
-    /// third-order (Traub) step near the solution. It removes most of the axial force a
-    /// linearised rotation of a stiff segment creates (`≈ EA Δψ²/2`).
-    #[serde(default = "default_true")]
-    pub second_order_correction: bool,
+    /// Second-order (chord) corrections per trial point \[1\]; 0 = off. Every trial point
+    /// `x + αd` of the line search (or `x + d` of the trust region) is followed by up to this
+    /// many chord steps `c = −(K+μ)⁻¹ r` with the same factorisation, each kept only when it
+    /// lowers `Π` (the search then judges the corrected point). One correction makes an
+    /// iteration a third-order (Traub) step near the solution and removes most of the axial
+    /// force that a linearised rotation of a stiff segment creates (`≈ EA Δψ²/2`). Each costs
+    /// one gradient assembly and one back-substitution. On the ρ̄ = 13 shear curve
+    /// (50 steps): 0 → 8.00 iterations/step, 1 → 6.62, 3 → 5.90, 8 → 5.44, with roughly equal
+    /// CPU time for 0 and 1 and more for 8.
+    #[serde(default = "default_corrections")]
+    pub corrections: usize,
 }
 
 fn default_true() -> bool {
     true
+}
+
+fn default_corrections() -> usize {
+    1
 }
 
 /// Globalisation of [`Newton`]: what is done when the full Newton step is not acceptable.
@@ -324,7 +331,7 @@ impl Default for NewtonSettings {
             divergence_factor: 1e14,
             globalisation: Globalisation::LineSearch,
             chord_check: true,
-            second_order_correction: true,
+            corrections: 1,
         }
     }
 }
@@ -562,7 +569,7 @@ impl Newton {
             for i in 0..n {
                 x[i] = self.x0[i] + self.d[i];
             }
-            let trial = if s.second_order_correction {
+            let trial = if s.corrections > 0 {
                 self.corrected_trial(problem, system, x)
             } else {
                 system.energy(problem, x)
@@ -605,31 +612,41 @@ impl Newton {
     /// Second-order correction of the trial point `x = x₀ + d`: with the factorisation that
     /// gave `d`, the chord step `c = −(K+μ)⁻¹ r(x₀+d)` removes the out-of-balance force the
     /// linearised step created (for beams mostly the axial force from rotating stiff segments
-    /// along a straight line, `≈ EA Δψ²/2`). Keeps `x₀+d+c` when it has the lower energy,
-    /// else `x₀+d`; returns that energy.
+    /// along a straight line, `≈ EA Δψ²/2`). Up to `settings.corrections` such steps, each
+    /// kept only while it lowers the energy; returns the energy of the point kept in `x`.
     fn corrected_trial(
         &mut self,
         problem: &dyn Problem,
         system: &mut System,
         x: &mut [f64],
     ) -> Result<f64, SolveError> {
-        let p1 = system.assemble_gradient(problem, x)?;
-        if system.newton_direction(&mut self.kd).is_err() || self.kd.iter().any(|v| !v.is_finite())
-        {
-            return Ok(p1);
-        }
-        for (xi, ci) in x.iter_mut().zip(&self.kd) {
-            *xi += ci;
-        }
-        match system.energy(problem, x) {
-            Ok(p2) if p2 < p1 => Ok(p2),
-            _ => {
-                for (xi, ci) in x.iter_mut().zip(&self.kd) {
-                    *xi -= ci;
+        let mut p = system.assemble_gradient(problem, x)?;
+        let rounds = self.settings.corrections;
+        for round in 0..rounds {
+            if system.newton_direction(&mut self.kd).is_err()
+                || self.kd.iter().any(|v| !v.is_finite())
+            {
+                break;
+            }
+            for (xi, ci) in x.iter_mut().zip(&self.kd) {
+                *xi += ci;
+            }
+            let pt = if round + 1 < rounds {
+                system.assemble_gradient(problem, x)
+            } else {
+                system.energy(problem, x)
+            };
+            match pt {
+                Ok(v) if v < p => p = v,
+                _ => {
+                    for (xi, ci) in x.iter_mut().zip(&self.kd) {
+                        *xi -= ci;
+                    }
+                    break;
                 }
-                Ok(p1)
             }
         }
+        Ok(p)
     }
 }
 
@@ -770,7 +787,7 @@ impl NonlinearSolver for Newton {
                     for i in 0..n {
                         x[i] = self.x0[i] + alpha * self.d[i];
                     }
-                    let trial = if s.second_order_correction {
+                    let trial = if s.corrections > 0 {
                         self.corrected_trial(problem, system, x)
                     } else {
                         system.energy(problem, x)
@@ -813,7 +830,7 @@ impl NonlinearSolver for Newton {
                 step_length = alpha;
             }
             // The actual increment (the second-order correction may have moved x off the line).
-            last_inc = if s.second_order_correction {
+            last_inc = if s.corrections > 0 {
                 x.iter()
                     .zip(&self.x0)
                     .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))

@@ -43,7 +43,7 @@ fn newton_converges_quadratically_on_a_smooth_problem() {
     // Plain Newton (the second-order correction makes each iteration two chord-Newton steps).
     let mut newton = Newton::new(NewtonSettings {
         residual_tol: 1e-13,
-        second_order_correction: false,
+        corrections: 0,
         ..Default::default()
     });
     let out = run(&p, &mut newton, &mut sys, &mut x);
@@ -397,12 +397,12 @@ fn second_order_correction_saves_factorisations() {
     let p = SpringChain::new(8, 1.0, 1.0);
     let u = cubic_root(1.0, 1.0, 10.0);
     let mut facts = Vec::new();
-    for correction in [false, true] {
+    for correction in [0, 1] {
         let mut sys = chain_setup(&p, 10.0);
         let mut x = vec![0.0; 9];
         let mut newton = Newton::new(NewtonSettings {
             residual_tol: 1e-13,
-            second_order_correction: correction,
+            corrections: correction,
             ..Default::default()
         });
         let out = run(&p, &mut newton, &mut sys, &mut x);
