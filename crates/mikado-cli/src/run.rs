@@ -10,8 +10,16 @@
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out"}`. `curve.csv`
 //! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
-//! With `outputs.snapshot_strains` in the scene, `DIR/orientation.csv` holds the discrete
-//! orientation distribution (thesis eq. 6.1) at the converged steps nearest those Γ values.
+//!
+//! Snapshots (thesis ch. 6): for each Γ of the scene's `outputs.snapshot_strains` (or of
+//! `--snapshots G1,G2,...`, which replaces them), the converged step nearest that Γ (the last on
+//! ties, so Γ = 0 is the end of a pre-strain, or the reference state, step 0, without one) gets
+//! `DIR/orientation_<step>.csv` with columns `phi_lo,phi_hi,dodf_count,dodf_length,sof,codf`
+//! (`outputs.orientation_bins` bins over [0, π), default 18) and `DIR/orientation_<step>.json`,
+//! the summary (total slack, principal stretches and directions, affine stress,
+//! non-affinity; see `mikado::post`). They are written at the end of the run, and also when a
+//! step fails, from the converged steps; a Γ that the converged steps did not reach is skipped
+//! with a note on stderr.
 
 use crate::CliResult;
 use mikado::scene::LiquidKind;
@@ -73,6 +81,9 @@ pub struct Args {
     /// Boundary conditions of the last stage (thesis §4.3): `fixed`, `free`, `free-x`, `free-y`.
     #[arg(long, value_parser = parse_bc)]
     pub bc: Option<BcSet>,
+    /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
+    #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots)]
+    pub snapshots: Option<Vec<f64>>,
 }
 
 fn parse_box(s: &str) -> Result<[f64; 2], String> {
@@ -89,6 +100,20 @@ fn parse_box(s: &str) -> Result<[f64; 2], String> {
         [a, b] => Ok([*a, *b]),
         _ => Err("--box takes LX or LX,LY".into()),
     }
+}
+fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
+    if s.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    s.split(',')
+        .map(|p| match p.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(v) => Err(format!(
+                "--snapshots: `{v}` is not finite (finite Γ values)"
+            )),
+            Err(e) => Err(format!("--snapshots: `{p}` is not a number: {e}")),
+        })
+        .collect()
 }
 fn parse_model(s: &str) -> Result<Model, String> {
     s.parse()
@@ -144,39 +169,35 @@ fn write_file(path: &Path, text: &str) -> CliResult {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
 
-/// Number of angle bins of `orientation.csv` (10° each).
-const ORIENTATION_BINS: usize = 18;
-
-/// Writes `DIR/orientation.csv` for the scene's `outputs.snapshot_strains`: for each value, the
-/// DODF at the converged step whose Γ is nearest (the last such step on ties, e.g. the end of a
-/// pre-strain for Γ = 0). Columns: `snapshot_gamma,step,stage,gamma,phi_start,phi_end,dodf`
-/// (angles in radians, DODF per radian, thesis eq. 6.1–6.3).
-fn write_orientation(sim: &Simulation, snapshots: &[f64], out: &Path) -> CliResult {
-    if snapshots.is_empty() || sim.results().steps.is_empty() {
-        return Ok(());
+/// Writes the snapshots of `snapshots` (Γ values) from `sim`'s converged steps into `out`:
+/// `orientation_<step>.csv` and `orientation_<step>.json` per step named (see `mikado::post`
+/// for the choice of step: the nearest converged step, the last on ties, the reference for
+/// Γ = 0 without pre-strain; values not reached are skipped with a note on stderr).
+pub(crate) fn write_orientation(
+    sim: &Simulation,
+    snapshots: &[f64],
+    bins: usize,
+    out: &Path,
+) -> Result<mikado::post::WrittenSnapshots, Box<dyn std::error::Error>> {
+    let w = mikado::post::write_snapshots(sim, snapshots, bins, out)?;
+    for r in &w.reports {
+        eprintln!(
+            "mikado run: snapshot Γ = {:?} -> step {} ({}, gamma={:.4}): {}, {}",
+            r.requested_gamma,
+            r.step,
+            r.stage,
+            r.gamma,
+            mikado::post::orientation_file_name(r.step),
+            mikado::post::summary_file_name(r.step)
+        );
     }
-    let mut text = String::from("snapshot_gamma,step,stage,gamma,phi_start,phi_end,dodf\n");
-    for &g in snapshots {
-        let mut best = &sim.results().steps[0];
-        for rec in &sim.results().steps {
-            if (rec.row.gamma - g).abs() <= (best.row.gamma - g).abs() {
-                best = rec;
-            }
-        }
-        let d = sim.dodf(&best.state.x, ORIENTATION_BINS)?;
-        let w = std::f64::consts::PI / ORIENTATION_BINS as f64;
-        for (k, v) in d.iter().enumerate() {
-            text.push_str(&format!(
-                "{g},{},{},{},{},{},{v}\n",
-                best.row.step,
-                best.row.stage,
-                best.row.gamma,
-                k as f64 * w,
-                (k + 1) as f64 * w
-            ));
-        }
+    if !w.skipped.is_empty() {
+        eprintln!(
+            "mikado run: snapshot strains {:?} not reached by the converged steps, not written",
+            w.skipped
+        );
     }
-    write_file(&out.join("orientation.csv"), &text)
+    Ok(w)
 }
 
 /// Runs `mikado run`.
@@ -201,6 +222,11 @@ pub fn run(args: Args) -> CliResult {
         .clone()
         .unwrap_or_else(|| resolved.outputs.directory.clone());
     resolved.outputs.directory = out.clone();
+    if let Some(g) = &args.snapshots {
+        resolved.outputs.snapshot_strains = g.clone();
+    }
+    let snapshots = resolved.outputs.snapshot_strains.clone();
+    let bins = resolved.outputs.orientation_bins;
     let config = resolved.config()?;
     let source = resolved.network.source(Path::new(""))?;
     let network = source.load()?;
@@ -249,7 +275,11 @@ pub fn run(args: Args) -> CliResult {
                 );
             }
             Err(failure) => {
-                write_orientation(&sim, &resolved.outputs.snapshot_strains, &out)?;
+                // The step failure is the error to report; a snapshot that cannot be written
+                // is noted beside it.
+                if let Err(e) = write_orientation(&sim, &snapshots, bins, &out) {
+                    eprintln!("mikado run: snapshots not written: {e}");
+                }
                 return Err(format!(
                     "{failure}; the {} converged steps are in {}",
                     sim.steps_done(),
@@ -259,7 +289,7 @@ pub fn run(args: Args) -> CliResult {
             }
         }
     }
-    write_orientation(&sim, &resolved.outputs.snapshot_strains, &out)?;
+    write_orientation(&sim, &snapshots, bins, &out)?;
     let steps = sim.steps_done();
     let mean = if steps > 0 {
         iterations as f64 / steps as f64

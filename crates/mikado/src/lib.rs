@@ -49,6 +49,7 @@ pub mod config;
 pub mod curve;
 pub mod frame;
 pub mod options;
+pub mod post;
 pub mod scene;
 pub mod simulation;
 pub mod stage;
@@ -60,6 +61,7 @@ pub use mikado_network::Network;
 pub use options::{
     CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
 };
+pub use post::{SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};
 pub use simulation::{
     NoObserver, Observer, Results, Simulation, SimulationBuilder, State, StateError, StepFailure,

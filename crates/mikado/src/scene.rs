@@ -51,7 +51,8 @@
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
-//! snapshot_strains = []      # Γ values at which the orientation distribution is written
+//! snapshot_strains = []      # Γ values of the snapshots orientation_<step>.csv/.json (nearest converged step)
+//! orientation_bins = 18      # orientation bins over [0, π) of the snapshots, 1..=100000; default 18
 //! ```
 
 use crate::options::{
@@ -562,16 +563,25 @@ impl SolverSection {
 pub struct OutputsSection {
     /// Output directory. Default `out`.
     pub directory: PathBuf,
-    /// Γ values at which the orientation distribution of the elements is written
-    /// (`orientation.csv`, the converged step nearest each value).
+    /// Γ values at which a snapshot is written: `orientation_<step>.csv` and
+    /// `orientation_<step>.json` of the converged step nearest each value (see
+    /// [`crate::post`]). Γ = 0 is the state before shear (the reference, or the end of a
+    /// pre-strain).
     pub snapshot_strains: Vec<f64>,
+    /// Number of orientation bins over [0, π) of the snapshots, 1 to 100 000. Default 18
+    /// (10° each).
+    pub orientation_bins: usize,
 }
+
+/// Default of `outputs.orientation_bins` (10° bins).
+pub const DEFAULT_ORIENTATION_BINS: usize = 18;
 
 impl Default for OutputsSection {
     fn default() -> Self {
         OutputsSection {
             directory: PathBuf::from("out"),
             snapshot_strains: Vec::new(),
+            orientation_bins: DEFAULT_ORIENTATION_BINS,
         }
     }
 }
@@ -845,6 +855,13 @@ impl Scene {
             if !v.is_finite() {
                 return Err(out_of_range("outputs.snapshot_strains", v, "finite values"));
             }
+        }
+        if !(1..=100_000).contains(&self.outputs.orientation_bins) {
+            return Err(out_of_range(
+                "outputs.orientation_bins",
+                self.outputs.orientation_bins,
+                "an integer from 1 to 100000",
+            ));
         }
         let config = Config {
             model: self.model,
