@@ -307,3 +307,68 @@ pub fn run(args: Args) -> CliResult {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapshot_flag_parses_lists_and_rejects_bad_values() {
+        assert_eq!(parse_snapshots("0,0.3").unwrap(), vec![0.0, 0.3]);
+        assert_eq!(parse_snapshots(" 0.1 ").unwrap(), vec![0.1]);
+        assert_eq!(parse_snapshots("").unwrap(), Vec::<f64>::new());
+        assert!(parse_snapshots("0,x").unwrap_err().contains("--snapshots"));
+        assert!(parse_snapshots("inf").unwrap_err().contains("not finite"));
+    }
+
+    /// `mikado run --density 13 --box 2.5 --gamma-max 0.1 --steps 2 --snapshots 0,0.1,0.7`
+    /// on the built-in example: the snapshots of the reference and of step 2 are written, the
+    /// unreached 0.7 is not, and the resolved scene records the flag's list.
+    #[test]
+    fn run_writes_orientation_files_for_the_snapshot_strains() {
+        let out = std::env::temp_dir().join(format!("mikado-cli-run-{}", std::process::id()));
+        let args = Args {
+            scene: None,
+            out: Some(out.clone()),
+            filaments: None,
+            density: Some(13.0),
+            box_size: Some([2.5, 2.5]),
+            seed: None,
+            model: None,
+            crosslinks: None,
+            bending_length: Some(1e-2),
+            elements_per_segment: None,
+            gamma_max: Some(0.1),
+            steps: Some(2),
+            solver: None,
+            liquid: None,
+            bulk_modulus: None,
+            diameter: None,
+            bc: None,
+            snapshots: Some(vec![0.0, 0.1, 0.7]),
+        };
+        run(args).unwrap();
+        for step in [0, 2] {
+            let csv =
+                std::fs::read_to_string(out.join(mikado_post::output::orientation_file_name(step)))
+                    .unwrap();
+            assert_eq!(
+                csv.lines().next(),
+                Some("phi_lo,phi_hi,dodf_count,dodf_length,sof,codf")
+            );
+            // Default outputs.orientation_bins: 18 rows.
+            assert_eq!(csv.lines().count(), 19);
+            let json: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(out.join(format!("orientation_{step}.json"))).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(json["step"], step);
+            assert!(json["total_slack"].as_f64().unwrap() >= 0.0);
+        }
+        assert!(!out.join("orientation_1.csv").exists());
+        assert!(!out.join("orientation.csv").exists());
+        let scene = Scene::from_file(&out.join("scene.toml")).unwrap();
+        assert_eq!(scene.outputs.snapshot_strains, vec![0.0, 0.1, 0.7]);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
