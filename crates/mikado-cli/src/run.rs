@@ -48,6 +48,10 @@ pub struct Args {
     /// Seed of a generated network.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Merge distance of a generated network (units of L, in (0, 0.01], default 1e-4):
+    /// crossings closer than this along a filament become one crosslink.
+    #[arg(long)]
+    pub merge_distance: Option<f64>,
     /// Boundary model: `unit-cell` or `rve`.
     #[arg(long, value_parser = parse_model)]
     pub model: Option<Model>,
@@ -142,6 +146,7 @@ impl Args {
             density: self.density,
             box_size: self.box_size,
             seed: self.seed,
+            merge_distance: self.merge_distance,
             model: self.model,
             crosslinks: self.crosslinks,
             bending_length: self.bending_length,
@@ -334,6 +339,7 @@ mod tests {
             density: Some(13.0),
             box_size: Some([2.5, 2.5]),
             seed: None,
+            merge_distance: None,
             model: None,
             crosslinks: None,
             bending_length: Some(1e-2),

@@ -149,6 +149,14 @@ pub struct NetworkSection {
     /// Filament length of a generated network (> 0). Default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length: Option<f64>,
+    /// Merge distance of a generated network (units of L, in (0, 0.01]): crossings closer than
+    /// this along a filament (or to its end) become one crosslink. Default
+    /// [`DEFAULT_MERGE_DISTANCE`] = 1e-4: a segment that short is below the filament diameter
+    /// and `(l_typ/l)³ > 10⁶` times stiffer in bending than a typical one, which ruins the
+    /// conditioning of the tangent (at ρ̄ = 38 the generator's own 1e-6 leaves segments of 3e-6 L
+    /// and Newton stalls on step 1). The generator library keeps its exact-geometry default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merge_distance: Option<f64>,
     /// A network JSON file (as saved by `mikado generate --out` or `mikado run`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<PathBuf>,
@@ -170,6 +178,8 @@ pub enum NetworkSource {
         seed: u64,
         /// Filament length L.
         length: f64,
+        /// Crossings closer than this (absolute length) are merged.
+        merge_distance: f64,
     },
     /// A network JSON file.
     File(PathBuf),
@@ -180,6 +190,10 @@ pub enum NetworkSource {
 /// Default seed of a generated network.
 pub const DEFAULT_SEED: u64 = 1;
 
+/// Default merge distance of a scene's generated network, units of L (see
+/// [`NetworkSection::merge_distance`]).
+pub const DEFAULT_MERGE_DISTANCE: f64 = 1e-4;
+
 impl NetworkSection {
     /// Validates the section and says where the network comes from. Relative paths are taken
     /// relative to `base` (the scene file's directory).
@@ -187,7 +201,8 @@ impl NetworkSection {
         let generated = self.density.is_some()
             || self.box_size.is_some()
             || self.seed.is_some()
-            || self.length.is_some();
+            || self.length.is_some()
+            || self.merge_distance.is_some();
         let n = usize::from(generated)
             + usize::from(self.file.is_some())
             + usize::from(self.filaments.is_some());
@@ -222,11 +237,20 @@ impl NetworkSection {
         if !(length.is_finite() && length > 0.0) {
             return Err(out_of_range("network.length", length, "finite and > 0"));
         }
+        let merge = self.merge_distance.unwrap_or(DEFAULT_MERGE_DISTANCE);
+        if !(merge.is_finite() && merge > 0.0 && merge <= 0.01) {
+            return Err(out_of_range(
+                "network.merge_distance",
+                merge,
+                "finite, > 0 and <= 0.01 (units of L)",
+            ));
+        }
         Ok(NetworkSource::Generate {
             density,
             box_size,
             seed: self.seed.unwrap_or(DEFAULT_SEED),
             length,
+            merge_distance: merge * length,
         })
     }
 }
@@ -651,6 +675,8 @@ pub struct Overrides {
     pub diameter: Option<f64>,
     /// `--bc`: the §4.3 set of the last stage.
     pub bc: Option<BcSet>,
+    /// `--merge-distance` (units of L): replaces `network.merge_distance` of a generated network.
+    pub merge_distance: Option<f64>,
 }
 
 impl NetworkSource {
@@ -677,11 +703,16 @@ impl NetworkSource {
                 box_size,
                 seed,
                 length,
+                merge_distance,
             } => Network::generate(&GeneratorOptions {
                 box_size: *box_size,
                 count: FilamentCount::Density(*density),
                 length: *length,
                 seed: *seed,
+                degeneracy: mikado_network::DegeneracyPolicy {
+                    coincidence_tolerance: *merge_distance,
+                    ..mikado_network::DegeneracyPolicy::default()
+                },
                 ..GeneratorOptions::default()
             })
             .map_err(|e| SceneError::Network {
@@ -722,6 +753,7 @@ impl Scene {
                 box_size: Some([4.0, 4.0]),
                 seed: Some(DEFAULT_SEED),
                 length: Some(1.0),
+                merge_distance: None,
                 file: None,
                 filaments: None,
             },
@@ -780,11 +812,13 @@ impl Scene {
                 box_size,
                 seed,
                 length,
+                merge_distance,
             } => NetworkSection {
                 density: Some(density),
                 box_size: Some(box_size),
                 seed: Some(seed),
                 length: Some(length),
+                merge_distance: Some(merge_distance / length),
                 file: None,
                 filaments: None,
             },
@@ -912,6 +946,14 @@ impl Scene {
                     "--box/--seed generate a network: the scene or --density must give its density",
                 ));
             }
+        }
+        if let Some(m) = o.merge_distance {
+            if self.network.file.is_some() || self.network.filaments.is_some() {
+                return Err(conflict(
+                    "--merge-distance applies to a generated network, not to a loaded one",
+                ));
+            }
+            self.network.merge_distance = Some(m);
         }
         if let Some(m) = o.model {
             self.model = m;

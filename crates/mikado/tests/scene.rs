@@ -40,10 +40,17 @@ fn minimal_scene_takes_the_documented_defaults() {
             box_size,
             seed,
             length,
+            merge_distance,
         } => {
             assert_eq!(
-                (density, box_size, seed, length),
-                (13.0, [4.0, 4.0], 1, 1.0)
+                (density, box_size, seed, length, merge_distance),
+                (
+                    13.0,
+                    [4.0, 4.0],
+                    1,
+                    1.0,
+                    mikado::scene::DEFAULT_MERGE_DISTANCE
+                )
             );
         }
         other => panic!("expected a generated network, got {other:?}"),
@@ -223,7 +230,8 @@ fn builtin_example_is_the_documented_one() {
             density: 13.0,
             box_size: [4.0, 4.0],
             seed: 1,
-            length: 1.0
+            length: 1.0,
+            merge_distance: mikado::scene::DEFAULT_MERGE_DISTANCE,
         }
     );
 }
@@ -260,7 +268,8 @@ fn overrides_replace_what_they_name() {
             density: 38.0,
             box_size: [3.0, 2.0],
             seed: 9,
-            length: 1.0
+            length: 1.0,
+            merge_distance: mikado::scene::DEFAULT_MERGE_DISTANCE,
         }
     );
 
@@ -324,4 +333,55 @@ fn overrides_replace_what_they_name() {
         .unwrap_err()
         .to_string()
         .contains("stages[0].steps"));
+}
+
+/// `network.merge_distance` reaches the generator (crossings closer than it along a filament
+/// become one crosslink, so no element is shorter than it), is range-checked with the key's name,
+/// and `--merge-distance` refuses a loaded network.
+#[test]
+fn merge_distance_reaches_the_generator_and_is_range_checked() {
+    use mikado::scene::NetworkSection;
+    let section = NetworkSection {
+        density: Some(38.0),
+        box_size: Some([2.5, 2.5]),
+        merge_distance: Some(1e-3),
+        ..NetworkSection::default()
+    };
+    let net = section.source(Path::new(".")).unwrap().load().unwrap();
+    assert_eq!(net.degeneracy.coincidence_tolerance, 1e-3);
+    let mesh = net
+        .mesh(&mikado_network::MeshOptions::default())
+        .expect("mesh");
+    let shortest = mesh
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        shortest >= 1e-3 * (1.0 - 1e-9),
+        "shortest element {shortest}"
+    );
+
+    for bad in [0.0, -1e-4, 0.5, f64::NAN] {
+        let section = NetworkSection {
+            density: Some(13.0),
+            merge_distance: Some(bad),
+            ..NetworkSection::default()
+        };
+        let err = section.source(Path::new(".")).unwrap_err();
+        assert!(err.to_string().contains("network.merge_distance"), "{err}");
+    }
+
+    let mut loaded = Scene::builtin_example();
+    loaded.network = NetworkSection {
+        file: Some(PathBuf::from("n.json")),
+        ..NetworkSection::default()
+    };
+    let err = loaded
+        .apply(&Overrides {
+            merge_distance: Some(1e-4),
+            ..Overrides::default()
+        })
+        .unwrap_err();
+    assert!(err.to_string().contains("--merge-distance"), "{err}");
 }
