@@ -11,7 +11,9 @@
 //! factorisation of the tangent at the undeformed state is benched too, through `mikado-solve`
 //! on the simulation's own problem, to compare a Newton iteration with it.
 //!
-//! ρ̄ = 38 runs with the residual tolerance 1e-5 of EA (see `shear_curves`).
+//! Networks are generated as `mikado run` generates them: crossings closer than
+//! `mikado::scene::DEFAULT_MERGE_DISTANCE` (1e-4 L) are merged. Both densities run at the
+//! default residual tolerance (1e-8 EA).
 //!
 //! Targets (DEVELOPERS.md): ρ̄ = 13 in < 0.5 s, ρ̄ = 38 in < 10 s, ≤ 4 Newton iterations per step.
 //!
@@ -36,6 +38,10 @@ fn generator(density: f64) -> GeneratorOptions {
         count: FilamentCount::Density(density),
         length: 1.0,
         seed: SEED,
+        degeneracy: mikado_network::DegeneracyPolicy {
+            coincidence_tolerance: mikado::scene::DEFAULT_MERGE_DISTANCE,
+            ..Default::default()
+        },
         ..Default::default()
     }
 }
@@ -133,11 +139,10 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, toleran
 
 fn shear_curves(c: &mut Criterion) {
     bench_density(c, 13.0, Duration::from_secs(5), None);
-    // At ρ̄ = 38 (≈ 22k unknowns) Newton stalls on a residual floor of 1e-8..1e-7 EA, just above
-    // the facade's default tolerance 1e-8, and fails on step 1; with 1e-6 the floor catches up
-    // after 10 steps; with 1e-5 the seed-1 RVE curve converges all 50 steps (study example,
-    // 2026-12-12). The bench uses 1e-5 so that it times a converging curve.
-    bench_density(c, 38.0, Duration::from_secs(10), Some(1e-5));
+    // At ρ̄ = 38 (≈ 22k unknowns) the generator's exact-geometry merge distance (1e-6 L) leaves
+    // segments of 3e-6 L and Newton stalls on step 1 at the default tolerance; with the scene
+    // default 1e-4 L the curve converges all 50 steps at 1e-8 EA.
+    bench_density(c, 38.0, Duration::from_secs(10), None);
 }
 
 criterion_group!(benches, shear_curves);

@@ -393,6 +393,11 @@ fn main() {
                 count: FilamentCount::Density(case.density),
                 length: 1.0,
                 seed: case.seed,
+                // As `mikado run` generates networks (see `network.merge_distance`).
+                degeneracy: mikado_network::DegeneracyPolicy {
+                    coincidence_tolerance: mikado::scene::DEFAULT_MERGE_DISTANCE,
+                    ..Default::default()
+                },
                 ..Default::default()
             });
             match generated {
