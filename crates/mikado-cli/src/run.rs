@@ -7,7 +7,9 @@
 //! The output directory is `--out`, else the scene's `outputs.directory`, else `out/`.
 //!
 //! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
-//! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out"}`. `curve.csv`
+//! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
+//! "affine_shear_modulus", "small_strain_shear_modulus"}` (the last two side by side, see
+//! [`shear_moduli`]; `null` when not computable). `curve.csv`
 //! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
 //!
@@ -301,16 +303,44 @@ pub fn run(args: Args) -> CliResult {
     } else {
         0.0
     };
+    let (affine, measured) = shear_moduli(&sim);
+    let opt = |v: Option<f64>| v.map_or_else(|| "null".to_string(), json_f64);
     println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{}}}",
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{}}}",
         json_f64(t0.elapsed().as_secs_f64()),
         steps,
         json_f64(mean),
         json_f64(last_tau),
         sim.n_unknowns(),
-        serde_json::to_string(&out.display().to_string())?
+        serde_json::to_string(&out.display().to_string())?,
+        opt(affine),
+        opt(measured)
     );
     Ok(())
+}
+
+/// The network's affine shear modulus beside the measured one (issue 6), both as Ḡ = G L/EA
+/// (σ̄ per unit Γ): the affine modulus of its own straight segments under an infinitesimal shear,
+/// all segments carrying load (`Buckling::Linear`: at Γ → 0 nothing has buckled yet,
+/// `mikado_post::affine`), and the least-squares slope of τ̄ against Γ through the reference
+/// state (0, 0) and the first three converged steps. `None` where either cannot be computed.
+fn shear_moduli(sim: &Simulation) -> (Option<f64>, Option<f64>) {
+    use mikado_post::affine::{affine_shear_modulus, small_strain_modulus, Buckling};
+    let affine = mikado::post::segment_chains(sim.mesh())
+        .ok()
+        .and_then(|chains| {
+            affine_shear_modulus(sim.mesh(), &chains, sim.filament_length(), Buckling::Linear).ok()
+        });
+    let (mut x, mut y) = (vec![0.0], vec![0.0]);
+    for row in sim.results().rows().take(3) {
+        x.push(row.gamma);
+        y.push(row.tau);
+    }
+    let measured = small_strain_modulus(&x, &y, x.len())
+        .ok()
+        .map(|fit| fit.slope)
+        .filter(|g| g.is_finite());
+    (affine, measured)
 }
 
 #[cfg(test)]
@@ -376,5 +406,45 @@ mod tests {
         let scene = Scene::from_file(&out.join("scene.toml")).unwrap();
         assert_eq!(scene.outputs.snapshot_strains, vec![0.0, 0.1, 0.7]);
         std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// The affine modulus of a network's own segments is an upper (Voigt) bound of its
+    /// small-strain shear modulus: the affine field is kinematically admissible, so by minimum
+    /// potential energy the equilibrium energy at a given Γ is no larger (up to the bending energy
+    /// the affine trial field puts into rigid crosslinks, O(l_b²) relative). Both must be
+    /// positive, and the affine one at most the isotropic continuum value ρ̄/8 times the fraction
+    /// of length kept by pruning (≤ 1) with 30% room for the finite-N spread of the orientations.
+    #[test]
+    fn shear_moduli_are_side_by_side_and_ordered() {
+        let mut scene = Scene::builtin_example();
+        scene
+            .apply(&Overrides {
+                box_size: Some([2.5, 2.5]),
+                gamma_max: Some(0.03),
+                steps: Some(3),
+                ..Overrides::default()
+            })
+            .unwrap();
+        let config = scene.config().unwrap();
+        let network = scene
+            .network
+            .source(Path::new("."))
+            .unwrap()
+            .load()
+            .unwrap();
+        let mut sim = Simulation::builder(network).config(config).build().unwrap();
+        while !sim.is_finished() {
+            sim.step().unwrap();
+        }
+        let (affine, measured) = shear_moduli(&sim);
+        let (affine, measured) = (affine.unwrap(), measured.unwrap());
+        assert!(
+            affine > 0.0 && affine <= 1.3 * 13.0 / 8.0,
+            "affine {affine}"
+        );
+        assert!(
+            measured > 0.0 && measured < affine,
+            "measured {measured}, affine {affine}"
+        );
     }
 }
