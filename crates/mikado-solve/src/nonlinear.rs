@@ -4,7 +4,9 @@
 //! ## Convergence
 //! A solver has converged when **both**
 //! - the residual `‖r‖_∞ ≤ residual_tol · F`, with `F = Problem::force_scale()` (a typical
-//!   generalised force of the problem; see [`crate::Problem::force_scale`]),
+//!   generalised force of the problem; see [`crate::Problem::force_scale`]) — for Newton, an
+//!   unknown so stiff that this is below its round-off floor passes at that floor instead
+//!   (`NewtonSettings::roundoff_factor`, [`System::residual_within`]),
 //!   and
 //! - the estimated size of the next increment `‖Δx_{k−1}‖_∞ · min(1, ‖r_k‖/‖r_{k−1}‖) ≤
 //!   increment_tol · L`, with `L = Problem::length_scale()` (the error contracts with the
@@ -286,6 +288,17 @@ pub struct NewtonSettings {
     /// CPU time for 0 and 1 and more for 8.
     #[serde(default = "default_corrections")]
     pub corrections: usize,
+    /// Round-off allowance of the residual test \[1000\]: an unknown also passes when
+    /// `|r_i| ≤ roundoff_factor · ε (‖x‖_∞ + L) |K_ii|`, its floor in `f64` (see
+    /// [`System::residual_within`]); 0 = the absolute test only. Matters only for unknowns stiffer
+    /// than `≈ residual_tol · F / (roundoff_factor · ε · ‖x‖)` (1e4 EA/L for the defaults and a
+    /// 4 L box), where the absolute tolerance cannot be reached.
+    #[serde(default = "default_roundoff_factor")]
+    pub roundoff_factor: f64,
+}
+
+fn default_roundoff_factor() -> f64 {
+    1000.0
 }
 
 fn default_true() -> bool {
@@ -332,6 +345,7 @@ impl Default for NewtonSettings {
             globalisation: Globalisation::LineSearch,
             chord_check: true,
             corrections: 1,
+            roundoff_factor: default_roundoff_factor(),
         }
     }
 }
@@ -355,6 +369,13 @@ impl NewtonSettings {
         pos("shift_initial", self.shift_initial)?;
         pos("shift_max", self.shift_max)?;
         pos("divergence_factor", self.divergence_factor)?;
+        if !(self.roundoff_factor.is_finite() && self.roundoff_factor >= 0.0) {
+            return Err(SolveError::BadSetting {
+                name: "roundoff_factor",
+                value: self.roundoff_factor,
+                allowed: "finite and >= 0",
+            });
+        }
         if !(self.armijo > 0.0 && self.armijo < 0.5) {
             return Err(SolveError::BadSetting {
                 name: "armijo",
@@ -714,12 +735,15 @@ impl NonlinearSolver for Newton {
                 };
                 last_inc * ratio
             };
-            if rn <= s.residual_tol * fs && next_inc <= s.increment_tol * ls {
+            let residual_ok = rn <= s.residual_tol * fs
+                || (s.roundoff_factor > 0.0
+                    && system.residual_within(x, ls, s.residual_tol * fs, s.roundoff_factor));
+            if residual_ok && next_inc <= s.increment_tol * ls {
                 out.status = Status::Converged;
                 out.increment_norm = if it == 0 { 0.0 } else { last_inc };
                 return out;
             }
-            if rn <= s.residual_tol * fs && s.chord_check && it > 0 && unshifted_factor {
+            if residual_ok && s.chord_check && it > 0 && unshifted_factor {
                 // The last factorisation is K at the previous iterate: one back-substitution
                 // estimates the next Newton increment to first order.
                 if system.newton_direction(&mut self.kd).is_ok() {

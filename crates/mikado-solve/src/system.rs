@@ -293,6 +293,24 @@ impl System {
         &self.residual
     }
 
+    /// Whether every free residual entry is within `max(tolerance, c · ε (‖x‖_∞ + length_scale)
+    /// |K_ii|)`: below the absolute tolerance, or at its round-off floor. An unknown `x_i` can
+    /// only be resolved to about one unit in the last place of the largest coordinate, and the
+    /// residual moves by `|K_ii|` per unit of `x_i`; for very stiff unknowns (a crosslink between
+    /// two crossings 1e-4 L apart has `K_ii ~ 12 EI/l³ ~ 1e9 EA/L` at `l_b = 1e-2`) that floor
+    /// is above an absolute tolerance of 1e-8 EA, and no solver can get below it in `f64`.
+    /// `c` of order 100–1000 absorbs the summation of many element contributions (the stalled
+    /// residual of such a network sits at ≈ 76 of these units). Needs the matrix of the last
+    /// [`assemble`](Self::assemble).
+    pub fn residual_within(&self, x: &[f64], length_scale: f64, tolerance: f64, c: f64) -> bool {
+        let xmax = x.iter().fold(0.0_f64, |m, v| m.max(v.abs())) + length_scale.abs();
+        let diag = self.assembler.pattern().diag();
+        diag.iter().enumerate().all(|(i, &q)| {
+            let r = self.residual[i].abs();
+            r <= tolerance || r <= c * f64::EPSILON * xmax * self.values[q].abs()
+        })
+    }
+
     /// `max_i |residual_i|`.
     pub fn residual_norm(&self) -> f64 {
         self.residual.iter().fold(0.0, |m, v| m.max(v.abs()))

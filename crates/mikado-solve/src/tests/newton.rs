@@ -441,3 +441,37 @@ fn trust_region_converges_to_the_line_search_solution() {
         }
     }
 }
+
+/// A residual below round-off cannot be asked for: four stiff linear springs (k = 1e9) at
+/// coordinates ~1e3 carry a dead force P = 1. Each spring force `k (x_{j} − x_i)` is computed
+/// from coordinates known to ε·1e3 ≈ 2e-13, so the residual cannot drop below ≈ k·2e-13 = 2e-4,
+/// far above 1e-8 · F. The absolute test alone never passes; with the round-off allowance
+/// (`roundoff_factor`, default 1000 units of ε ‖x‖ K_ii ≈ 0.4 here) Newton stops at the floor
+/// with the exact solution to a few ulp of the coordinates.
+#[test]
+fn newton_stops_at_the_round_off_floor_of_stiff_unknowns() {
+    let p = SpringChain::new(4, 1e9, 0.0);
+    let x_start: Vec<f64> = (0..5).map(|i| 1000.0 + i as f64).collect();
+    // Zero rest length: every spring ends at u = P/k = 1e-9.
+    let exact: Vec<f64> = (0..5).map(|i| 1000.0 + i as f64 * 1e-9).collect();
+
+    let mut sys = chain_setup(&p, 1.0);
+    let mut x = x_start.clone();
+    let out = run(&p, &mut Newton::default(), &mut sys, &mut x);
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    for (a, b) in x.iter().zip(&exact) {
+        // A few ulp of 1e3 (2.3e-13 each).
+        assert!((a - b).abs() < 2e-12, "{a} vs {b}");
+    }
+
+    let mut sys = chain_setup(&p, 1.0);
+    let mut x = x_start.clone();
+    let mut strict = Newton::new(NewtonSettings {
+        roundoff_factor: 0.0,
+        max_iterations: 20,
+        ..Default::default()
+    });
+    let out = run(&p, &mut strict, &mut sys, &mut x);
+    assert_ne!(out.status, Status::Converged, "{out:?}");
+    assert!(out.residual_norm > 1e-8, "{out:?}");
+}
