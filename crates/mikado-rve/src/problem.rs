@@ -580,6 +580,25 @@ impl NetworkProblem {
         mikado_beam::energy(&self.geometry[e.index()], &self.section, &u)
     }
 
+    /// The largest local end rotation `max(|φ_a|, |φ_b|)` over all elements (radians, the end
+    /// rotation from the element's chord; see [`mikado_beam::BeamLocal`]) and the element where it
+    /// occurs (`None` without elements). A measure of whether the mesh resolves the deformation:
+    /// the cubic element (and its bowing term) is accurate for `|φ| ≲ 0.5`; beyond `≈ 1` an
+    /// element stands for a strongly curved piece of filament and the mesh should be refined.
+    pub fn max_local_rotation(&self, x: &[f64]) -> (f64, Option<ElementId>) {
+        let mut best = (0.0, None);
+        for e in 0..self.geometry.len() {
+            let id = ElementId::new(e);
+            let u = self.element_local_dofs(x, id);
+            let l = mikado_beam::local_state(&self.geometry[e], &self.section, &u);
+            let m = l.phi_a.abs().max(l.phi_b.abs());
+            if best.1.is_none() || m > best.0 {
+                best = (m, Some(id));
+            }
+        }
+        best
+    }
+
     /// Energy of every element, in element order.
     pub fn element_energies(&self, x: &[f64]) -> Vec<BeamEnergy> {
         (0..self.geometry.len())

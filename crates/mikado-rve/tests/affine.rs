@@ -97,3 +97,32 @@ proptest! {
         prop_assert!((de[0] / ly - (w_an[0][0] - u12 / ly * w_an[0][1])).abs() <= 1e-12 * ws + 1e-15);
     }
 }
+
+/// `max_local_rotation`: zero at the reference state and along an affine path with the rotations
+/// set to the chord rotations (hinged crosslinks, the state above: φ ~ 1e-16), invariant under a
+/// rigid rotation of every node rotation together with the chords (here: only the rotations move,
+/// so it measures exactly the added rotation).
+#[test]
+fn max_local_rotation_measures_end_rotation_from_the_chord() {
+    let mesh = rve_mesh(30, 2.0, 1, CrosslinkKind::Hinged, 2);
+    let p = NetworkProblem::new(&mesh, section(0.03), MacroSet::ALL).unwrap();
+    let x0 = p.zero_state();
+    let (m0, e0) = p.max_local_rotation(&x0);
+    assert_eq!(m0, 0.0);
+    assert!(e0.is_some());
+    let x = p.affine_state([0.1, -0.05, 0.3]).unwrap();
+    let (m, _) = p.max_local_rotation(&x);
+    // Round-off of the chord angle: a few ε_mach.
+    assert!(m < 1e-12, "affine state: max |φ| = {m}");
+    // Rotate every rotation unknown by 0.25 rad more: each element end now sits 0.25 rad off its
+    // chord (the chords did not move), so the maximum is 0.25 up to the affine state's round-off.
+    let mut y = x.clone();
+    let map = p.dof_map();
+    for r in 0..map.n_rotations() {
+        if let Some(i) = map.rotation_unknown(mikado_core::RotationId::new(r)) {
+            y[i] += 0.25;
+        }
+    }
+    let (m1, _) = p.max_local_rotation(&y);
+    assert!((m1 - 0.25).abs() < 1e-12, "max |φ| = {m1}, expected 0.25");
+}
