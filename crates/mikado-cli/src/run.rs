@@ -8,8 +8,10 @@
 //!
 //! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
-//! "affine_shear_modulus", "small_strain_shear_modulus"}` (the last two side by side, see
-//! [`shear_moduli`]; `null` when not computable). `curve.csv`
+//! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation"}` (the moduli side
+//! by side, see [`shear_moduli`]; `null` when not computable; `max_local_rotation` is the largest
+//! element end rotation from its chord at the last step, radians, with a warning on stderr above
+//! 1 rad, where the mesh no longer resolves the deformation). `curve.csv`
 //! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
 //!
@@ -66,6 +68,10 @@ pub struct Args {
     /// Minimum number of elements per segment.
     #[arg(long)]
     pub elements_per_segment: Option<usize>,
+    /// Maximum element length in units of L (default 0.1, the thesis's 10 elements per
+    /// filament; 100 gives one element per segment).
+    #[arg(long)]
+    pub max_element_length: Option<f64>,
     /// Target shear strain Γ of the last stage.
     #[arg(long)]
     pub gamma_max: Option<f64>,
@@ -153,6 +159,7 @@ impl Args {
             crosslinks: self.crosslinks,
             bending_length: self.bending_length,
             elements_per_segment: self.elements_per_segment,
+            max_element_length: self.max_element_length,
             gamma_max: self.gamma_max,
             steps: self.steps,
             solver: self.solver,
@@ -305,8 +312,15 @@ pub fn run(args: Args) -> CliResult {
     };
     let (affine, measured) = shear_moduli(&sim);
     let opt = |v: Option<f64>| v.map_or_else(|| "null".to_string(), json_f64);
+    let phi = sim.max_local_rotation();
+    if phi > MESH_WARNING_ROTATION {
+        eprintln!(
+            "mikado run: warning: an element end is {phi:.2} rad off its chord at the last step; \
+             the mesh is coarse for this deformation (refine with --max-element-length)"
+        );
+    }
     println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{}}}",
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{}}}",
         json_f64(t0.elapsed().as_secs_f64()),
         steps,
         json_f64(mean),
@@ -314,10 +328,14 @@ pub fn run(args: Args) -> CliResult {
         sim.n_unknowns(),
         serde_json::to_string(&out.display().to_string())?,
         opt(affine),
-        opt(measured)
+        opt(measured),
+        json_f64(phi)
     );
     Ok(())
 }
+
+/// `max_local_rotation` (rad) above which `mikado run` warns that the mesh is coarse.
+const MESH_WARNING_ROTATION: f64 = 1.0;
 
 /// The network's affine shear modulus beside the measured one (issue 6), both as Ḡ = G L/EA
 /// (σ̄ per unit Γ): the affine modulus of its own straight segments under an infinitesimal shear,
@@ -374,6 +392,7 @@ mod tests {
             crosslinks: None,
             bending_length: Some(1e-2),
             elements_per_segment: None,
+            max_element_length: None,
             gamma_max: Some(0.1),
             steps: Some(2),
             solver: None,

@@ -56,7 +56,7 @@ pub enum BuildError {
     /// A mesh option is out of range.
     #[error("mesh.{field} = {value} is not allowed: {allowed}")]
     Mesh {
-        /// `elements_per_segment` or `max_element_length`.
+        /// `elements_per_segment`, `max_element_length` or `max_element_fraction`.
         field: &'static str,
         /// The value given.
         value: f64,
@@ -210,6 +210,15 @@ impl Config {
                     field: "max_element_length",
                     value: h,
                     allowed: "finite and > 0",
+                });
+            }
+        }
+        if let Some(f) = self.mesh.max_element_fraction {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(BuildError::Mesh {
+                    field: "max_element_fraction",
+                    value: f,
+                    allowed: "finite and > 0 (a fraction of the filament length)",
                 });
             }
         }

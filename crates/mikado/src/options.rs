@@ -90,18 +90,58 @@ impl Material {
     }
 }
 
+/// Default of [`MeshOptions::max_element_fraction`]: elements no longer than `0.1 L`, the
+/// thesis's "10 elements per filament" (§3.2).
+pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.1;
+
 /// Meshing of the inter-crosslink segments into beam elements.
 ///
 /// Each segment (the part of a filament between two consecutive crosslinks) gets at least
 /// `elements_per_segment` equal elements, and more if needed so that no element is longer than
-/// `max_element_length`. The thesis's "10 elements per filament" (§3.2) corresponds to
-/// `max_element_length = 0.1 L`.
+/// `max_element_fraction · L` (with `L` the filament length) nor `max_element_length`.
+///
+/// **Why the default is `0.1 L` and not one element per segment.** A single cubic element
+/// cannot buckle between two clamped crosslinks, and at large strain its end rotations relative
+/// to its chord leave the range where the element is accurate. On the built-in example (ρ̄ = 13,
+/// box 4L, l_b = 1e-3 L, seed 1), τ̄ at Γ = 0.1 / 0.3 / 0.5 is
+///
+/// | mesh | unknowns | τ̄(0.1) | τ̄(0.3) | τ̄(0.5) |
+/// |---|---|---|---|---|
+/// | 1 element per segment | 2 684 | 7.83e-4 | 4.11e-2 | 0.1666 |
+/// | `0.1 L` (default) | 5 525 | 4.90e-4 | 3.50e-2 | 0.1496 |
+/// | 2 per segment | 7 430 | 5.10e-4 | 3.52e-2 | 0.1495 |
+/// | `0.05 L` | 10 118 | 4.82e-4 | 3.38e-2 | 0.1462 |
+/// | 4 per segment | 16 898 | 4.86e-4 | 3.38e-2 | 0.1458 |
+///
+/// so one element per segment overestimates the stress by 61 % at Γ = 0.1, while `0.1 L` is
+/// within 1 % / 4 % / 3 % of the finest mesh. One element per segment remains available
+/// (`max_element_fraction: None`) for speed studies.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeshOptions {
     /// Minimum number of elements per segment (≥ 1). Default 1.
     pub elements_per_segment: usize,
     /// Optional maximum element length (> 0, in network length units). Default none.
     pub max_element_length: Option<f64>,
+    /// Optional maximum element length as a fraction of the filament length `L` (> 0).
+    /// Default `Some(0.1)` ([`DEFAULT_MAX_ELEMENT_FRACTION`]); `None` = no limit.
+    #[serde(default = "default_fraction")]
+    pub max_element_fraction: Option<f64>,
+}
+
+fn default_fraction() -> Option<f64> {
+    Some(DEFAULT_MAX_ELEMENT_FRACTION)
+}
+
+impl MeshOptions {
+    /// The effective maximum element length for filaments of length `filament_length`
+    /// (network length units): the smaller of the two limits, or none.
+    pub fn effective_max_length(&self, filament_length: f64) -> Option<f64> {
+        let frac = self.max_element_fraction.map(|f| f * filament_length);
+        match (self.max_element_length, frac) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
 }
 
 impl Default for MeshOptions {
@@ -109,6 +149,7 @@ impl Default for MeshOptions {
         MeshOptions {
             elements_per_segment: 1,
             max_element_length: None,
+            max_element_fraction: default_fraction(),
         }
     }
 }

@@ -26,7 +26,9 @@
 //!
 //! [mesh]
 //! elements_per_segment = 1   # ≥ 1; default 1
-//! # max_element_length = 0.1 # > 0 (the thesis's 10 elements per filament: 0.1 L)
+//! max_element_length = 0.1   # > 0, units of L; default 0.1 (the thesis's 10 elements per
+//!                            # filament); 100 = one element per segment (fast, but τ̄ 61 % high
+//!                            # at Γ = 0.1 on the built-in example: see `MeshOptions`)
 //!
 //! [[stages]]                 # one or more, run in order
 //! name = "shear"             # default "stage<i>"
@@ -309,9 +311,14 @@ pub struct MeshSection {
     /// Minimum elements per segment (≥ 1). Default 1.
     #[serde(default = "one")]
     pub elements_per_segment: usize,
-    /// Maximum element length (> 0, units of L). Default none.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_element_length: Option<f64>,
+    /// Maximum element length (> 0, units of L). Default 0.1 (the thesis's 10 elements per
+    /// filament); a value at least the segment length (e.g. 100) gives one element per segment.
+    #[serde(default = "default_max_element_length")]
+    pub max_element_length: f64,
+}
+
+fn default_max_element_length() -> f64 {
+    crate::options::DEFAULT_MAX_ELEMENT_FRACTION
 }
 
 fn one() -> usize {
@@ -322,7 +329,7 @@ impl Default for MeshSection {
     fn default() -> Self {
         MeshSection {
             elements_per_segment: 1,
-            max_element_length: None,
+            max_element_length: default_max_element_length(),
         }
     }
 }
@@ -337,14 +344,18 @@ impl MeshSection {
                 "an integer in 1..=10000",
             ));
         }
-        if let Some(h) = self.max_element_length {
-            if !(h.is_finite() && h > 0.0) {
-                return Err(out_of_range("mesh.max_element_length", h, "finite and > 0"));
-            }
+        let h = self.max_element_length;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(out_of_range(
+                "mesh.max_element_length",
+                h,
+                "finite and > 0 (units of L)",
+            ));
         }
         Ok(MeshOptions {
             elements_per_segment: self.elements_per_segment,
-            max_element_length: self.max_element_length,
+            max_element_length: None,
+            max_element_fraction: Some(h),
         })
     }
 }
@@ -661,6 +672,8 @@ pub struct Overrides {
     pub bending_length: Option<f64>,
     /// `--elements-per-segment`.
     pub elements_per_segment: Option<usize>,
+    /// `--max-element-length` (units of L).
+    pub max_element_length: Option<f64>,
     /// `--gamma-max`: the target Γ of the last stage.
     pub gamma_max: Option<f64>,
     /// `--steps`: the steps of the last stage.
@@ -967,6 +980,9 @@ impl Scene {
         }
         if let Some(n) = o.elements_per_segment {
             self.mesh.elements_per_segment = n;
+        }
+        if let Some(h) = o.max_element_length {
+            self.mesh.max_element_length = h;
         }
         if let Some(k) = o.solver {
             self.solver.kind = k;

@@ -210,9 +210,16 @@ impl SimulationBuilder {
         self.config.mesh.elements_per_segment = n;
         self
     }
-    /// Maximum element length.
+    /// Maximum element length (network length units), on top of the fractional limit.
     pub fn max_element_length(mut self, h: f64) -> Self {
         self.config.mesh.max_element_length = Some(h);
+        self
+    }
+    /// Maximum element length as a fraction of the filament length; `None` removes the limit
+    /// (one element per segment unless `elements_per_segment` asks for more). Default
+    /// `Some(0.1)`: see [`MeshOptions`] for why.
+    pub fn max_element_fraction(mut self, fraction: Option<f64>) -> Self {
+        self.config.mesh.max_element_fraction = fraction;
         self
     }
     /// Appends a stage.
@@ -283,7 +290,7 @@ impl SimulationBuilder {
                 model: bm,
                 crosslinks: config.crosslinks,
                 elements_per_segment: config.mesh.elements_per_segment,
-                max_element_length: config.mesh.max_element_length,
+                max_element_length: config.mesh.effective_max_length(filament_length),
             })
             .map_err(|e| BuildError::Network(e.to_string()))?;
         if mesh.elements.is_empty() {
@@ -680,6 +687,14 @@ impl Simulation {
             stage_step: self.stepper.next_step() - 1,
             step: self.step,
         }
+    }
+
+    /// The largest local end rotation `|φ|` (radians, from the element chord) over the mesh now:
+    /// whether the mesh resolves the deformation (see
+    /// [`NetworkProblem::max_local_rotation`](mikado_rve::NetworkProblem::max_local_rotation);
+    /// refine with a smaller `max_element_fraction` when it exceeds ≈ 1).
+    pub fn max_local_rotation(&self) -> f64 {
+        self.problem.max_local_rotation(self.stepper.state()).0
     }
 
     /// Network part of the stress `[σ̄1, σ̄2, τ̄]` now (dimensionless), without the liquid.

@@ -75,6 +75,13 @@ fn each_inconsistency_has_its_variant() {
         "max_element_length",
     );
     let mut c = shear();
+    c.mesh.max_element_fraction = Some(0.0);
+    check(
+        c,
+        &|e| matches!(e, BuildError::Mesh { .. }),
+        "max_element_fraction",
+    );
+    let mut c = shear();
     c.stages.clear();
     check(c, &|e| matches!(e, BuildError::NoStages), "stage");
     let mut c = shear();

@@ -28,6 +28,8 @@ fn minimal_scene_takes_the_documented_defaults() {
     assert_eq!(c.material.ea, 1.0);
     assert!((c.material.bending_length() - 1e-3).abs() < 1e-15);
     assert_eq!(c.mesh.elements_per_segment, 1);
+    assert_eq!(c.mesh.max_element_fraction, Some(0.1));
+    assert_eq!(c.mesh.max_element_length, None);
     assert_eq!(c.liquid, Liquid::None);
     assert_eq!(c.solver.kind, SolverKind::Newton);
     assert_eq!(c.stages.len(), 1);
@@ -248,6 +250,7 @@ fn overrides_replace_what_they_name() {
         crosslinks: Some(CrosslinkKind::Hinged),
         bending_length: Some(2e-3),
         elements_per_segment: Some(3),
+        max_element_length: Some(0.05),
         gamma_max: Some(0.3),
         steps: Some(7),
         solver: Some(SolverKind::Fire),
@@ -255,6 +258,7 @@ fn overrides_replace_what_they_name() {
     })
     .unwrap();
     let c = s.config().unwrap();
+    assert_eq!(c.mesh.max_element_fraction, Some(0.05));
     assert_eq!(c.model, Model::UnitCell);
     assert_eq!(c.crosslinks, CrosslinkKind::Hinged);
     assert!((c.material.bending_length() - 2e-3).abs() < 1e-15);

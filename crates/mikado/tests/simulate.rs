@@ -25,6 +25,17 @@ fn tiny_shear_stress_is_positive_and_grows() {
         .build()
         .unwrap();
     sim.run(&mut NoObserver).unwrap();
+    // The residual test: 1e-8 EA, or the round-off floor of the stiffest unknown
+    // (`NewtonSettings::roundoff_factor` = 1000 units of ε (‖x‖ + L) K_ii), bounded here by the
+    // bending stiffness 12 EI/l³ of the shortest element (EI = 1e-4 EA L² at l_b = 1e-2).
+    let l_min = sim
+        .mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(f64::INFINITY, f64::min);
+    let floor = 1000.0 * f64::EPSILON * (2.5 + 1.0 + 0.2 * 2.5) * 12.0 * 1e-4 / l_min.powi(3);
+    let residual_bound = floor.max(1e-8);
     let rows: Vec<_> = sim.results().rows().cloned().collect();
     assert_eq!(rows.len(), 8);
     for (k, r) in rows.iter().enumerate() {
@@ -37,7 +48,10 @@ fn tiny_shear_stress_is_positive_and_grows() {
         assert_eq!(r.energy_liquid, 0.0);
         assert_eq!((r.u1, r.u2, r.eps1, r.eps2), (0.0, 0.0, 0.0, 0.0));
         assert!(r.tau > 0.0, "{r:?}");
-        assert!(r.residual <= 1e-8, "{r:?}");
+        assert!(
+            r.residual <= residual_bound,
+            "{r:?} (bound {residual_bound})"
+        );
     }
     for w in rows.windows(2) {
         assert!(
@@ -209,4 +223,37 @@ fn liquid_at_a_fixed_box_stores_no_energy_and_unit_cell_shears() {
     let rows: Vec<_> = uc.results().rows().cloned().collect();
     assert!(rows[1].tau > rows[0].tau && rows[0].tau > 0.0, "{rows:?}");
     assert!((rows[1].gamma - 0.05).abs() < 1e-12);
+}
+
+/// The default mesh keeps every element at most 0.1 L long (the thesis's 10 elements per
+/// filament); `max_element_fraction(None)` gives one element per segment, so fewer elements, each
+/// as long as its segment; and a straight reference state has no local rotation.
+#[test]
+fn default_mesh_limits_element_length_to_a_tenth_of_l() {
+    let fine = Simulation::builder(tiny(3))
+        .simple_shear(0.1, 1)
+        .build()
+        .unwrap();
+    let longest = fine
+        .mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(0.0_f64, f64::max);
+    // Equal subdivision of each segment: at most 0.1 L up to round-off of the division.
+    assert!(longest <= 0.1 * (1.0 + 1e-12), "longest element {longest}");
+    assert_eq!(fine.max_local_rotation(), 0.0);
+    let coarse = Simulation::builder(tiny(3))
+        .max_element_fraction(None)
+        .simple_shear(0.1, 1)
+        .build()
+        .unwrap();
+    let coarse_longest = coarse
+        .mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(0.0_f64, f64::max);
+    assert!(coarse.mesh().elements.len() < fine.mesh().elements.len());
+    assert!(coarse_longest > 0.1, "longest segment {coarse_longest}");
 }
