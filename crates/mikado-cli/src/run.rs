@@ -8,10 +8,11 @@
 //!
 //! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
-//! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation"}` (the moduli side
-//! by side, see [`shear_moduli`]; `null` when not computable; `max_local_rotation` is the largest
-//! element end rotation from its chord at the last step, radians, with a warning on stderr above
-//! 1 rad, where the mesh no longer resolves the deformation). `curve.csv`
+//! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation",
+//! "fraction_beyond_1rad"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
+//! computable; `max_local_rotation` is the largest element end rotation from its chord at the last
+//! step, radians, and `fraction_beyond_1rad` the fraction of elements beyond 1 rad, with a warning
+//! on stderr above 5 %, where the mesh no longer resolves the deformation). `curve.csv`
 //! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
 //!
@@ -313,14 +314,17 @@ pub fn run(args: Args) -> CliResult {
     let (affine, measured) = shear_moduli(&sim);
     let opt = |v: Option<f64>| v.map_or_else(|| "null".to_string(), json_f64);
     let phi = sim.max_local_rotation();
-    if phi > MESH_WARNING_ROTATION {
+    let beyond = sim.fraction_rotated_beyond(1.0);
+    if beyond > MESH_WARNING_FRACTION {
         eprintln!(
-            "mikado run: warning: an element end is {phi:.2} rad off its chord at the last step; \
-             the mesh is coarse for this deformation (refine with --max-element-length)"
+            "mikado run: warning: {:.1} % of the elements end more than 1 rad off their chord at \
+             the last step; the mesh is coarse for this deformation (refine with \
+             --max-element-length)",
+            100.0 * beyond
         );
     }
     println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{}}}",
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{}}}",
         json_f64(t0.elapsed().as_secs_f64()),
         steps,
         json_f64(mean),
@@ -329,13 +333,16 @@ pub fn run(args: Args) -> CliResult {
         serde_json::to_string(&out.display().to_string())?,
         opt(affine),
         opt(measured),
-        json_f64(phi)
+        json_f64(phi),
+        json_f64(beyond)
     );
     Ok(())
 }
 
-/// `max_local_rotation` (rad) above which `mikado run` warns that the mesh is coarse.
-const MESH_WARNING_ROTATION: f64 = 1.0;
+/// Fraction of elements more than 1 rad off their chord above which `mikado run` warns that the
+/// mesh is coarse: on the built-in example at Γ = 0.5 one element per segment has 6.7 % (τ̄ 14 %
+/// too high), the default 0.1 L mesh 2.3 % (τ̄ within 3 % of a 4× finer mesh).
+const MESH_WARNING_FRACTION: f64 = 0.05;
 
 /// The network's affine shear modulus beside the measured one (issue 6), both as Ḡ = G L/EA
 /// (σ̄ per unit Γ): the affine modulus of its own straight segments under an infinitesimal shear,

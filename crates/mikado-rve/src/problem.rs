@@ -599,6 +599,23 @@ impl NetworkProblem {
         best
     }
 
+    /// The fraction of elements (0..=1) with an end rotation from the chord above `threshold`
+    /// radians (0 without elements). See [`max_local_rotation`](Self::max_local_rotation).
+    pub fn fraction_rotated_beyond(&self, x: &[f64], threshold: f64) -> f64 {
+        let n = self.geometry.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let count = (0..n)
+            .filter(|&e| {
+                let u = self.element_local_dofs(x, ElementId::new(e));
+                let l = mikado_beam::local_state(&self.geometry[e], &self.section, &u);
+                l.phi_a.abs().max(l.phi_b.abs()) > threshold
+            })
+            .count();
+        count as f64 / n as f64
+    }
+
     /// Energy of every element, in element order.
     pub fn element_energies(&self, x: &[f64]) -> Vec<BeamEnergy> {
         (0..self.geometry.len())

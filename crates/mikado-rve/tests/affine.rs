@@ -125,4 +125,8 @@ fn max_local_rotation_measures_end_rotation_from_the_chord() {
     }
     let (m1, _) = p.max_local_rotation(&y);
     assert!((m1 - 0.25).abs() < 1e-12, "max |φ| = {m1}, expected 0.25");
+    // Every element is 0.25 off: all of them beyond 0.2, none beyond 0.3.
+    assert_eq!(p.fraction_rotated_beyond(&y, 0.2), 1.0);
+    assert_eq!(p.fraction_rotated_beyond(&y, 0.3), 0.0);
+    assert_eq!(p.fraction_rotated_beyond(&x, 0.2), 0.0);
 }

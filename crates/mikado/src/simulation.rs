@@ -697,6 +697,15 @@ impl Simulation {
         self.problem.max_local_rotation(self.stepper.state()).0
     }
 
+    /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
+    /// radians now. On the built-in example at Γ = 0.5, one element per segment has 6.7 % of its
+    /// elements beyond 1 rad (and τ̄ 14 % above a 4× finer mesh), the default 0.1 L mesh 2.3 %
+    /// (τ̄ within 3 %).
+    pub fn fraction_rotated_beyond(&self, threshold: f64) -> f64 {
+        self.problem
+            .fraction_rotated_beyond(self.stepper.state(), threshold)
+    }
+
     /// Network part of the stress `[σ̄1, σ̄2, τ̄]` now (dimensionless), without the liquid.
     pub fn network_stress(&self) -> [f64; 3] {
         let s = self
