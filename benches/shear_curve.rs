@@ -1,6 +1,7 @@
 //! End-to-end shear curves: the built-in example of `mikado run` (periodic RVE, ρ̄ = 13,
 //! box 4L × 4L, l_b/L = 1e-3, fixed box U1 = U2 = 0, Γ from 0 to 0.5 in 50 steps, seed 1) and the
-//! same at ρ̄ = 38.
+//! same at ρ̄ = 38; at ρ̄ = 13 with the default mesh (elements ≤ 0.1 L) and with one element per
+//! segment (group `rho13_one_element_per_segment`).
 //!
 //! The timed part is the simulation, `Simulation::builder(network)…build()` plus the 50 steps,
 //! from a pre-generated network (network generation is timed separately). Once per network the
@@ -46,10 +47,31 @@ fn generator(density: f64) -> GeneratorOptions {
     }
 }
 
-fn simulation(network: Network, tolerance: Option<f64>) -> Simulation {
+/// The two meshes compared: the default (elements ≤ 0.1 L) and one element per segment, the
+/// coarse mesh the speed targets were set for (≈ 2.7k unknowns at ρ̄ = 13), whose τ̄ is 61 % /
+/// 22 % / 14 % too high at Γ = 0.1 / 0.3 / 0.5 (`mikado::MeshOptions`).
+#[derive(Clone, Copy)]
+enum Mesh {
+    Default,
+    OneElementPerSegment,
+}
+
+impl Mesh {
+    fn label(self) -> &'static str {
+        match self {
+            Mesh::Default => "",
+            Mesh::OneElementPerSegment => "_one_element_per_segment",
+        }
+    }
+}
+
+fn simulation(network: Network, mesh: Mesh, tolerance: Option<f64>) -> Simulation {
     let mut b = Simulation::builder(network)
         .bending_length(1e-3)
         .simple_shear(0.5, 50);
+    if let Mesh::OneElementPerSegment = mesh {
+        b = b.max_element_fraction(None);
+    }
     if let Some(t) = tolerance {
         b = b.tolerance(t);
     }
@@ -73,8 +95,8 @@ impl Observer for Counter {
 }
 
 /// Runs the curve once, untimed by criterion, and prints its figures.
-fn report(density: f64, network: &Network, tolerance: Option<f64>) {
-    let mut sim = simulation(network.clone(), tolerance);
+fn report(density: f64, network: &Network, mesh: Mesh, tolerance: Option<f64>) {
+    let mut sim = simulation(network.clone(), mesh, tolerance);
     let n = sim.n_unknowns();
     let mut counter = Counter::default();
     let t = Instant::now();
@@ -83,13 +105,17 @@ fn report(density: f64, network: &Network, tolerance: Option<f64>) {
     let steps = sim.results().steps.len();
     let newton: usize = sim.results().rows().map(|r| r.newton_iterations).sum();
     if let Some(e) = failure {
-        println!("rho = {density}: STEP FAILURE (the timed runs below time this failure too): {e}");
+        println!(
+            "rho = {density}{}: STEP FAILURE (the timed runs below time this failure too): {e}",
+            mesh.label()
+        );
     }
     let last_tau = sim.results().last().map(|r| r.row.tau).unwrap_or(f64::NAN);
     println!(
-        "rho = {density} (residual tolerance {}): {} filaments, {n} unknowns, {steps} steps, {:.2} Newton iterations/step \
+        "rho = {density}{} (residual tolerance {}): {} filaments, {n} unknowns, {steps} steps, {:.2} Newton iterations/step \
          ({newton} total), ~{} factorisations (observer count), tau(last) = {last_tau:.6e}, \
          one untimed run {secs:.3} s wall",
+        mesh.label(),
         tolerance.map_or("default 1e-8".to_string(), |t| t.to_string()),
         network.filaments.len(),
         newton as f64 / steps.max(1) as f64,
@@ -97,9 +123,15 @@ fn report(density: f64, network: &Network, tolerance: Option<f64>) {
     );
 }
 
-fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, tolerance: Option<f64>) {
+fn bench_density(
+    c: &mut Criterion,
+    density: f64,
+    mesh: Mesh,
+    measurement: Duration,
+    tolerance: Option<f64>,
+) {
     let opts = generator(density);
-    let mut group = c.benchmark_group(format!("rho{density}"));
+    let mut group = c.benchmark_group(format!("rho{density}{}", mesh.label()));
     group.sample_size(10);
     group.measurement_time(measurement);
     group.bench_function("generate", |b| {
@@ -112,7 +144,7 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, toleran
     group.bench_function("bare_factorisation", |b| {
         let system = system.get_or_insert_with(|| {
             // One bare factorisation of the tangent at the undeformed state.
-            let sim = simulation(network.clone(), tolerance);
+            let sim = simulation(network.clone(), mesh, tolerance);
             let problem = sim.problem();
             let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
             system
@@ -125,11 +157,11 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, toleran
     let mut reported = false;
     group.bench_function("shear_curve_50_steps", |b| {
         if !reported {
-            report(density, &network, tolerance);
+            report(density, &network, mesh, tolerance);
             reported = true;
         }
         b.iter(|| {
-            let mut sim = simulation(network.clone(), tolerance);
+            let mut sim = simulation(network.clone(), mesh, tolerance);
             let failed = sim.run(&mut NoObserver).is_err();
             black_box((failed, sim.results().last().map(|r| r.row.tau)))
         })
@@ -138,11 +170,19 @@ fn bench_density(c: &mut Criterion, density: f64, measurement: Duration, toleran
 }
 
 fn shear_curves(c: &mut Criterion) {
-    bench_density(c, 13.0, Duration::from_secs(5), None);
-    // At ρ̄ = 38 (≈ 22k unknowns) the generator's exact-geometry merge distance (1e-6 L) leaves
+    bench_density(c, 13.0, Mesh::Default, Duration::from_secs(5), None);
+    bench_density(
+        c,
+        13.0,
+        Mesh::OneElementPerSegment,
+        Duration::from_secs(5),
+        None,
+    );
+    // At ρ̄ = 38 (≈ 26k unknowns) the generator's exact-geometry merge distance (1e-6 L) leaves
     // segments of 3e-6 L and Newton stalls on step 1 at the default tolerance; with the scene
-    // default 1e-4 L the curve converges all 50 steps at 1e-8 EA.
-    bench_density(c, 38.0, Duration::from_secs(10), None);
+    // default 1e-4 L the curve converges all 50 steps at 1e-8 EA. One element per segment fails
+    // there (step 34 of seed 2: folded elements), so only the default mesh is benched.
+    bench_density(c, 38.0, Mesh::Default, Duration::from_secs(10), None);
 }
 
 criterion_group!(benches, shear_curves);
