@@ -40,7 +40,7 @@
 //!
 //! # Energy
 //! * Stretching: `E_s = l0 · EA ε²/2`, with the axial force `N = EA ε` (tension positive) and
-//!   the axial strain (see [`AxialStrain`]; the default is the first)
+//!   the axial strain (see [`AxialStrain`]; the default is the last below), e.g.
 //!   `ε = (l − l0)/l0 + (2φ_a² − φ_a φ_b + 2φ_b²)/30`: the engineering (Biot) strain of the chord
 //!   plus the *bowing* term, the element mean of `½ w'²` for the cubic local deflection `w` with
 //!   end slopes φ_a, φ_b (Crisfield's "shallow-arch" local strain). Without the bowing term
@@ -50,6 +50,15 @@
 //!   elements, against 0.05% and 0.75% with the bowing term, which reproduces the consistent
 //!   geometric stiffness of the cubic element. Both measures agree to first order, so the linear
 //!   limit (eq. 3.11's `σ1 = (EA/l) ε1`) is the same.
+//!
+//!   **The default is `AxialStrain::ArcLength`**, `ε = (l/l0) A − 1` with
+//!   `A = ∫₀¹ √(1 + w'²) dξ` the arc length of the same cubic per unit chord: equal to the bowing
+//!   measure to second order (same geometric stiffness and buckling loads), but bounded in the
+//!   way the chord may shorten. With the quadratic bowing term an element bent to `|φ| ≈ 2.4`
+//!   folds its chord to zero at no stretching cost, a hairpin where the chord angle is undefined;
+//!   in dense networks under large shear (ρ̄ = 38, Γ ≳ 0.3, free box) such elements appeared and
+//!   Newton broke down. The arc length needs `|φ| ≈ 5` for a chord of a third of `l0`. On the
+//!   large-deflection cantilever its worst tip error is smaller on every mesh tested.
 //! * Bending: `E_b = (EI/l0)(2φ_a² + 2φ_a φ_b + 2φ_b²)`, the cubic Hermite element: eq. 3.11's
 //!   `½ [ε2 ε3] (E/l³)[[12I, 6I], [6I, 4I]] [ε2 ε3]ᵀ` with `ε2 = l0 φ_a`,
 //!   `ε3 = l0 (φ_b − φ_a)`. The bending moments are `M_a = ∂E_b/∂φ_a = (EI/l0)(4φ_a + 2φ_b)` and
@@ -206,12 +215,20 @@ pub enum AxialStrain {
     /// stiffness is the consistent one of the cubic element, so buckling loads and post-buckling
     /// paths are accurate with few elements, and a bent inextensible element carries no spurious
     /// axial force.
-    #[default]
     ChordWithBowing,
     /// `ε = (l − l0)/l0`, the strain of the chord alone, so `E_s = EA/(2 l0)(l − l0)²`. Its
     /// geometric stiffness is the string term `N/l` only, which overestimates buckling loads
     /// (5% for a pinned column with 4 elements, 22% for a clamped one). Kept for comparison.
     Chord,
+    /// `ε = (l/l0) A(φ_a, φ_b) − 1` with `A = ∫₀¹ √(1 + w'²) dξ` the arc length of the cubic
+    /// local deflection per unit chord (6-point Gauss–Legendre quadrature; `w'` as in the bowing
+    /// term). It equals [`AxialStrain::ChordWithBowing`] to second order in `φ` (same geometric
+    /// stiffness, so the same buckling loads), but the quadratic bowing term lets an element bent
+    /// to `|φ| ≈ 2.4` fold its chord to zero length at no stretching cost (a hairpin a cubic
+    /// cannot represent, where the chord angle is undefined), while the arc length keeps
+    /// growing like `|φ|` and needs `|φ| ≈ 5` for a chord of a third of `l0`. The default.
+    #[default]
+    ArcLength,
 }
 
 impl AxialStrain {
@@ -219,9 +236,46 @@ impl AxialStrain {
     fn bowing(self) -> f64 {
         match self {
             AxialStrain::ChordWithBowing => 1.0,
-            AxialStrain::Chord => 0.0,
+            AxialStrain::Chord | AxialStrain::ArcLength => 0.0,
         }
     }
+}
+
+/// Gauss–Legendre points and weights on [0, 1] (6 points: exact for polynomials of degree 11, so
+/// for the small-slope limit `½ w'²` of degree 4 exactly).
+const GAUSS6: [(f64, f64); 6] = [
+    (0.033_765_242_898_423_99, 0.085_662_246_189_585_17),
+    (0.169_395_306_766_867_74, 0.180_380_786_524_069_3),
+    (0.380_690_406_958_401_5, 0.233_956_967_286_345_5),
+    (0.619_309_593_041_598_5, 0.233_956_967_286_345_5),
+    (0.830_604_693_233_132_3, 0.180_380_786_524_069_3),
+    (0.966_234_757_101_576, 0.085_662_246_189_585_17),
+];
+
+/// `A − 1`, `∂A/∂φ` and `∂²A/∂φ²` of the arc-length factor `A = ∫₀¹ √(1 + w'²) dξ` with
+/// `w'(ξ) = φ_a (1 − ξ)(1 − 3ξ) + φ_b ξ(3ξ − 2)`. `A − 1` is summed as `w'²/(√(1+w'²) + 1)`,
+/// without cancellation.
+#[inline]
+fn arc_factor(phi_a: f64, phi_b: f64) -> (f64, [f64; 2], [[f64; 2]; 3]) {
+    let mut am1 = 0.0;
+    let mut d = [0.0; 2];
+    // Upper triangle: [aa, ab], [bb, -], stored as [[aa, ab], [bb, 0], [0, 0]] for clarity.
+    let mut h = [[0.0; 2]; 3];
+    for &(xi, w) in &GAUSS6 {
+        let pa = (1.0 - xi) * (1.0 - 3.0 * xi);
+        let pb = xi * (3.0 * xi - 2.0);
+        let sl = phi_a * pa + phi_b * pb;
+        let root = (1.0 + sl * sl).sqrt();
+        am1 += w * sl * sl / (root + 1.0);
+        let g = w * sl / root;
+        d[0] += g * pa;
+        d[1] += g * pb;
+        let c = w / (root * root * root);
+        h[0][0] += c * pa * pa;
+        h[0][1] += c * pa * pb;
+        h[1][0] += c * pb * pb;
+    }
+    (am1, d, h)
 }
 
 /// Local (corotated) quantities of one element, for post-processing.
@@ -298,7 +352,84 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
 #[inline]
 fn strain_of(f: &Frame, measure: AxialStrain) -> f64 {
     let (a, b) = (f.phi_a, f.phi_b);
+    if measure == AxialStrain::ArcLength {
+        let (am1, _, _) = arc_factor(a, b);
+        // (l/l0) A − 1 = cs + (1 + cs)(A − 1).
+        return f.chord_strain + (1.0 + f.chord_strain) * am1;
+    }
     f.chord_strain + measure.bowing() * (2.0 * a * a - a * b + 2.0 * b * b) / 30.0
+}
+
+/// The corotational element with [`AxialStrain::ArcLength`]. With `z = (l, φ_a, φ_b)`,
+/// `E(z) = ½ EA l0 ε² + (EI/l0)(2φ_a² + 2φ_aφ_b + 2φ_b²)`, `ε = (l/l0) A(φ) − 1`; the chain rule
+/// through `∂l/∂u = b`, `∂φ_{a,b}/∂u = e_{3,6} − r/l`, `∂²l/∂u² = r rᵀ/l` and
+/// `∂²φ/∂u² = (b rᵀ + r bᵀ)/l²` gives the force `Jᵀ ∂E/∂z` and the tangent
+/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`.
+fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> BeamEval {
+    let l0 = geometry.length;
+    let (pa_, pb_) = (f.phi_a, f.phi_b);
+    let (am1, da, dda) = arc_factor(pa_, pb_);
+    let lam = 1.0 + f.chord_strain;
+    let eps = f.chord_strain + lam * am1;
+    let kb = section.ei / l0;
+    let ka = section.ea * l0;
+    // ε_z and ε_zz.
+    let ez = [(1.0 + am1) / l0, lam * da[0], lam * da[1]];
+    let ezz = [
+        [0.0, da[0] / l0, da[1] / l0],
+        [da[0] / l0, lam * dda[0][0], lam * dda[0][1]],
+        [da[1] / l0, lam * dda[0][1], lam * dda[1][0]],
+    ];
+    let bend_g = [
+        0.0,
+        kb * (4.0 * pa_ + 2.0 * pb_),
+        kb * (2.0 * pa_ + 4.0 * pb_),
+    ];
+    let bend_h = [
+        [0.0, 0.0, 0.0],
+        [0.0, 4.0 * kb, 2.0 * kb],
+        [0.0, 2.0 * kb, 4.0 * kb],
+    ];
+    let mut gz = [0.0; 3];
+    let mut hz = [[0.0; 3]; 3];
+    for p in 0..3 {
+        gz[p] = ka * eps * ez[p] + bend_g[p];
+        for q in 0..3 {
+            hz[p][q] = ka * (ez[p] * ez[q] + eps * ezz[p][q]) + bend_h[p][q];
+        }
+    }
+    let inv_l = 1.0 / f.l;
+    let (ex, ey) = (f.dx * inv_l, f.dy * inv_l);
+    let b = Vector6::new(-ex, -ey, 0.0, ex, ey, 0.0);
+    let r = Vector6::new(ey, -ex, 0.0, -ey, ex, 0.0);
+    let mut ja = -r * inv_l;
+    ja[2] += 1.0;
+    let mut jb = -r * inv_l;
+    jb[5] += 1.0;
+    let j = [b, ja, jb];
+    let force = j[0] * gz[0] + j[1] * gz[1] + j[2] * gz[2];
+    let crr = gz[0] * inv_l;
+    let cbr = (gz[1] + gz[2]) * inv_l * inv_l;
+    let mut tangent = Matrix6::zeros();
+    for c in 0..6 {
+        for rr in c..6 {
+            let mut v = crr * r[rr] * r[c] + cbr * (b[rr] * r[c] + r[rr] * b[c]);
+            for p in 0..3 {
+                for q in 0..3 {
+                    v += hz[p][q] * j[p][rr] * j[q][c];
+                }
+            }
+            tangent[(rr, c)] = v;
+            tangent[(c, rr)] = v;
+        }
+    }
+    let en = energy_from_frame(geometry, section, f, AxialStrain::ArcLength);
+    BeamEval {
+        energy_stretch: en.stretch,
+        energy_bend: en.bend,
+        force,
+        tangent,
+    }
 }
 
 #[inline]
@@ -351,6 +482,9 @@ pub fn corotational_with(
 ) -> BeamEval {
     let l0 = geometry.length;
     let f = frame(geometry, u);
+    if measure == AxialStrain::ArcLength {
+        return corotational_arc(geometry, section, &f);
+    }
     let bow = measure.bowing();
     let (pa_, pb_) = (f.phi_a, f.phi_b);
     let eps = strain_of(&f, measure);
@@ -528,11 +662,11 @@ mod tests {
     }
 
     #[test]
-    fn defaults_use_the_bowing_measure() {
+    fn defaults_use_the_arc_length_measure() {
         let g = BeamGeometry::new(0.7, -2.0).unwrap();
         let s = Section::new(3.0, 0.2).unwrap();
         let u = Vector6::new(0.1, -0.2, 0.9, 0.05, 0.3, 1.4);
-        let m = AxialStrain::ChordWithBowing;
+        let m = AxialStrain::ArcLength;
         assert_eq!(corotational(&g, &s, &u), corotational_with(&g, &s, &u, m));
         assert_eq!(energy(&g, &s, &u), energy_with(&g, &s, &u, m));
         assert_eq!(local_state(&g, &s, &u), local_state_with(&g, &s, &u, m));
@@ -540,6 +674,37 @@ mod tests {
             energy(&g, &s, &u),
             energy_with(&g, &s, &u, AxialStrain::Chord)
         );
+    }
+
+    /// The arc-length measure is the bowing measure to second order: at end rotations of 1e-3
+    /// and a chord strain of 1e-3 they differ by the cross term (l/l0 − 1) β plus O(φ⁴). Far from it, a C-shaped element with φ_a = −φ_b = 2.4 at
+    /// zero axial strain keeps more than half its chord with the arc length but folds to a chord
+    /// of 4 % with the bowing term (β = 5 · 2.4²/30 = 0.96).
+    #[test]
+    fn arc_length_is_bowing_to_second_order_and_does_not_fold() {
+        let g = BeamGeometry::new(1.0, 0.0).unwrap();
+        let s = Section::new(1.0, 1e-3).unwrap();
+        let strain = |m, l: f64, pa: f64, pb: f64| {
+            // Chord along e1 of length l, nodal rotations = local rotations (ψ = 0).
+            let u = Vector6::new(0.0, 0.0, pa, l - 1.0, 0.0, pb);
+            local_state_with(&g, &s, &u, m).strain
+        };
+        let (l, pa, pb) = (1.001, 1e-3, -0.7e-3);
+        let d = strain(AxialStrain::ArcLength, l, pa, pb)
+            - strain(AxialStrain::ChordWithBowing, l, pa, pb);
+        // (l/l0) A − 1 − [(l − l0)/l0 + β] = (l/l0 − 1) β + O(φ⁴): 1e-3 β plus ~1e-13.
+        let beta = (2.0 * pa * pa - pa * pb + 2.0 * pb * pb) / 30.0;
+        assert!((d - (l - 1.0) * beta).abs() < 1e-12, "difference {d}");
+        // Zero strain: l/l0 = 1/A for the arc length; 1 − β for the bowing term.
+        let arc_chord = {
+            let (am1, _, _) = arc_factor(2.4, -2.4);
+            1.0 / (1.0 + am1)
+        };
+        assert!(arc_chord > 0.5, "arc-length chord {arc_chord}");
+        assert!(strain(AxialStrain::ArcLength, arc_chord, 2.4, -2.4).abs() < 1e-14);
+        let bow_chord = 1.0 - (2.0 * 2.4 * 2.4 + 2.4 * 2.4 + 2.0 * 2.4 * 2.4) / 30.0;
+        assert!(bow_chord < 0.05, "bowing chord {bow_chord}");
+        assert!(strain(AxialStrain::ChordWithBowing, bow_chord, 2.4, -2.4).abs() < 1e-14);
     }
 
     #[test]
@@ -561,13 +726,21 @@ mod tests {
                 (chord - 1.0) * sn,
                 kl / 2.0,
             );
-            let with = local_state(&g, &s, &u).strain;
+            let with = local_state_with(&g, &s, &u, AxialStrain::ChordWithBowing).strain;
             let without = local_state_with(&g, &s, &u, AxialStrain::Chord).strain;
             assert!(
                 (without + kl * kl / 24.0).abs() < kl.powi(4) / 1000.0,
                 "{without}"
             );
             assert!(with.abs() < kl.powi(4) / 1000.0, "{with}");
+            // The arc length of the cubic (a parabola here, end slopes ∓θ, θ = κ l0/2) is
+            // 1 + θ²/6 − θ⁴/40 + … per unit chord, the circle's chord ratio sin θ/θ, so
+            // ε = −16 θ⁴/360 + O(θ⁶) = −(κ l0)⁴/360: also fourth order.
+            let arc = local_state(&g, &s, &u).strain;
+            assert!(
+                (arc + kl.powi(4) / 360.0).abs() < kl.powi(4) / 3000.0,
+                "{arc}"
+            );
         }
     }
 

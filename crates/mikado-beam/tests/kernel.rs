@@ -45,7 +45,7 @@ prop_compose! {
         phi_b in -2.5f64..2.5,
         tx in -2.0f64..2.0,
         ty in -2.0f64..2.0,
-        bowing in any::<bool>(),
+        measure in 0usize..3,
     ) -> Case {
         let g = BeamGeometry::new(l0, alpha0).unwrap();
         let s = Section::new(1.0, ei).unwrap();
@@ -59,7 +59,7 @@ prop_compose! {
             ty + d[1] - d0[1],
             psi + phi_b,
         );
-        let m = if bowing { AxialStrain::ChordWithBowing } else { AxialStrain::Chord };
+        let m = [AxialStrain::ChordWithBowing, AxialStrain::Chord, AxialStrain::ArcLength][measure];
         Case { g, s, u, m }
     }
 }
