@@ -13,9 +13,12 @@
 //! which turns the tip by `≤ α · αc`), i.e. `≤ 1.1e-4` at α = 10 — asserted below.
 //!
 //! Tolerances: solver residual `1e-8 EI/L²` over a softest stiffness `~EI/L³` gives `≲ 1e-8` on
-//! the tip. The element converges at *fourth* order at the nodes (the cubic Hermite element is
-//! nodally exact in the linear theory, and the bowing term keeps the chord-to-arc relation
-//! exact to `O(h⁴)`), measured slopes 3.9–5.5. The issue asks for second order or better; the
+//! the tip. With the bowing measure (`AxialStrain::ChordWithBowing`) the element converges at
+//! *fourth* order at the nodes (the cubic Hermite element is nodally exact in the linear theory,
+//! and the bowing term keeps the chord-to-arc relation exact to `O(h⁴)`), measured slopes
+//! 3.9–5.5; the order is asserted for it. The default arc-length measure has smaller errors on
+//! every mesh (asserted), whose slope is not yet asymptotic on these meshes (2.6 at α = 5 from
+//! n = 4 to 16, because its n = 4 error is already 15× smaller). The issue asks for second order or better; the
 //! test asserts a slope ≥ 3.5, which a regression to the chord-only strain or an inconsistent
 //! tangent would fail, and only over meshes whose errors are ≥ 100× the solver's error bound.
 //!
@@ -25,9 +28,15 @@
 
 use crate::elastica::{cantilever_tip_load, cantilever_tip_load_extensible, CantileverTip};
 use mikado::frame::{Cantilever, CantileverSolution};
+use mikado_beam::AxialStrain;
 
 fn fe(alpha: f64, n: usize) -> CantileverSolution {
+    fe_with(alpha, n, AxialStrain::ChordWithBowing)
+}
+
+fn fe_with(alpha: f64, n: usize, measure: AxialStrain) -> CantileverSolution {
     let mut c = Cantilever::new(alpha, n);
+    c.axial_strain = measure;
     c.steps = (alpha.ceil() as usize).max(4);
     let s = c.solve().unwrap();
     assert!(s.failure.is_none(), "α = {alpha}, n = {n}: {:?}", s.failure);
@@ -70,6 +79,23 @@ fn study(cases: &[(f64, &[usize])]) {
         for &n in ns {
             let s = fe(alpha, n);
             let e = error(&s, &r);
+            // The default arc-length measure equals the bowing term to second order; they differ
+            // at O(φ⁴) per element. Its worst tip error is no larger than the bowing term's on
+            // every mesh (observed 0.7× at α = 1 down to 1/15 at α = 5, n = 4), and each tip
+            // quantity is within 3× of it (the shortening at α = 1 is 2.0–2.4× larger: the
+            // deflection and the rotation gain more). Slack 1e-8: the solver's tip error bound.
+            let arc = error(&fe_with(alpha, n, AxialStrain::ArcLength), &r);
+            let worst = |v: &[f64; 3]| v.iter().fold(0.0_f64, |m, x| m.max(*x));
+            assert!(
+                worst(&arc) <= worst(&e) + 1e-8,
+                "α = {alpha}, n = {n}: arc-length error {arc:?} vs bowing {e:?}"
+            );
+            for k in 0..3 {
+                assert!(
+                    arc[k] <= 3.0 * e[k] + 1e-8,
+                    "α = {alpha}, n = {n}: arc-length error {arc:?} vs bowing {e:?}"
+                );
+            }
             eprintln!(
                 "α = {alpha:4}, n = {n:3}: v/L = {:.8} (ref {:.8}), u/L = {:.8} (ref {:.8}), \
                  θ = {:.8} (ref {:.8}), errors {:.2e} {:.2e} {:.2e}, {} Newton iterations",

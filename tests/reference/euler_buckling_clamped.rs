@@ -57,7 +57,8 @@ fn stable(frame: &Frame, n: usize, p: f64, system: &mut System) -> bool {
     assert!(system.residual_norm() < 1e-9 * p.max(1.0));
     match system.factorise(0.0) {
         Ok(()) => true,
-        Err(LinearError::NotPositiveDefinite { .. }) => false,
+        // At the critical load itself a pivot vanishes: singular counts as not stable.
+        Err(LinearError::NotPositiveDefinite { .. } | LinearError::Singular { .. }) => false,
         Err(e) => panic!("unexpected factorisation failure: {e}"),
     }
 }

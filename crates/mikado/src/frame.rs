@@ -29,7 +29,8 @@
 //! ```
 
 use mikado_beam::{
-    corotational, energy, linear_rotated, local_state, BeamEnergy, BeamGeometry, BeamLocal, Vector6,
+    corotational_with, energy_with, linear_rotated, local_state_with, AxialStrain, BeamEnergy,
+    BeamGeometry, BeamLocal, Vector6,
 };
 use mikado_core::{Dof, ElementId, NodeId, Section};
 use mikado_solve::{
@@ -124,6 +125,8 @@ pub struct Frame {
     scales: Option<(f64, f64)>,
     /// The block Hessian handed to the solver.
     pub tangent: FrameTangent,
+    /// The elements' axial strain measure \[`AxialStrain::ArcLength`, the default\].
+    pub axial_strain: AxialStrain,
 }
 
 impl Default for Frame {
@@ -141,6 +144,7 @@ impl Frame {
             dofs: Vec::new(),
             scales: None,
             tangent: FrameTangent::Consistent,
+            axial_strain: AxialStrain::default(),
         }
     }
 
@@ -291,7 +295,12 @@ impl Frame {
     /// Local quantities (axial force, end moments, …) of element `e` in the state `x`.
     pub fn element_local(&self, e: ElementId, x: &[f64]) -> BeamLocal {
         let el = &self.elements[e.index()];
-        local_state(&el.geometry, &el.section, &self.element_dofs(e, x))
+        local_state_with(
+            &el.geometry,
+            &el.section,
+            &self.element_dofs(e, x),
+            self.axial_strain,
+        )
     }
 
     /// Strain energy of the frame in the state `x`, split into stretching and bending.
@@ -301,10 +310,11 @@ impl Frame {
             bend: 0.0,
         };
         for (k, el) in self.elements.iter().enumerate() {
-            let en = energy(
+            let en = energy_with(
                 &el.geometry,
                 &el.section,
                 &self.element_dofs(ElementId::new(k), x),
+                self.axial_strain,
             );
             sum.stretch += en.stretch;
             sum.bend += en.bend;
@@ -386,9 +396,9 @@ impl Problem for Frame {
         let el = &self.elements[b];
         let u = self.element_dofs(ElementId::new(b), x);
         if grad.is_none() && hess.is_none() {
-            return energy(&el.geometry, &el.section, &u).total();
+            return energy_with(&el.geometry, &el.section, &u, self.axial_strain).total();
         }
-        let ev = corotational(&el.geometry, &el.section, &u);
+        let ev = corotational_with(&el.geometry, &el.section, &u, self.axial_strain);
         if let Some(g) = grad {
             g.copy_from_slice(ev.force.as_slice());
         }
@@ -549,6 +559,8 @@ pub struct Cantilever {
     /// tip is that of the inextensible elastica to about `α(1 + α)·1e-6`. (Stiffer is not more
     /// accurate: the round-off floor of the residual grows like `EA · ε_mach / l0`.)
     pub ea_over_ei: f64,
+    /// The elements' axial strain measure \[`AxialStrain::ArcLength`\].
+    pub axial_strain: AxialStrain,
     /// Newton settings \[residual 1e-8 EI/L², increment 1e-6 L\]: the residual tolerance sits a
     /// factor ≥ 10 above the round-off floor `EA ε_mach / l0` up to 64 elements; the increment
     /// tolerance only guards against stagnation (Newton's last increment is about the square
@@ -581,6 +593,7 @@ impl Cantilever {
             elements,
             steps: 10,
             ea_over_ei: 1e6,
+            axial_strain: AxialStrain::default(),
             newton: NewtonSettings {
                 residual_tol: 1e-8,
                 increment_tol: 1e-6,
@@ -628,6 +641,7 @@ impl Cantilever {
         self.validate()?;
         let section = Section::new(self.ea_over_ei, 1.0)?;
         let mut frame = Frame::straight([0.0, 0.0], 0.0, 1.0, self.elements, section)?;
+        frame.axial_strain = self.axial_strain;
         frame.set_scales(1.0, 1.0)?;
         let tip = NodeId::new(self.elements);
         let loads = FrameLoads::new()
@@ -651,6 +665,7 @@ impl Cantilever {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mikado_beam::corotational;
 
     fn section() -> Section {
         Section::new(1e4, 1.0).unwrap()
