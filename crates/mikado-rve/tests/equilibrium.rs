@@ -100,7 +100,13 @@ fn virial_equals_conjugate_force_stress_at_equilibrium() {
         .filter(|(n, _)| *n != pin.index())
         .map(|(_, r)| r[0].abs() + r[1].abs())
         .sum();
-    assert!(rsum < 1e-6 * fmax.max(1e-300) + 1e-8);
+    // Each free residual component is within the solver tolerance (TOL · EA, EA = 1): the
+    // node residuals sum to at most 2 TOL per node.
+    let n_nodes = forces.len() as f64;
+    assert!(
+        rsum <= 2.0 * TOL * n_nodes,
+        "residual sum {rsum} over {n_nodes} nodes (largest node force {fmax})"
+    );
     assert!(
         fp[0].abs() <= rsum + 1e-12 && fp[1].abs() <= rsum + 1e-12,
         "pinned reaction {fp:?} (residual sum {rsum}, largest node force {fmax})"
