@@ -48,8 +48,8 @@ fn generator(density: f64) -> GeneratorOptions {
 }
 
 /// The two meshes compared: the default (elements ≤ 0.1 L) and one element per segment, the
-/// coarse mesh the speed targets were set for (≈ 2.7k unknowns at ρ̄ = 13), whose τ̄ is 61 % /
-/// 22 % / 14 % too high at Γ = 0.1 / 0.3 / 0.5 (`mikado::MeshOptions`).
+/// coarse mesh the speed targets were set for (≈ 2.7k unknowns at ρ̄ = 13), whose τ̄ is 64 % /
+/// 24 % / 16 % too high at Γ = 0.1 / 0.3 / 0.5 (`mikado::MeshOptions`).
 #[derive(Clone, Copy)]
 enum Mesh {
     Default,

@@ -107,14 +107,14 @@ pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.1;
 ///
 /// | mesh | unknowns | τ̄(0.1) | τ̄(0.3) | τ̄(0.5) |
 /// |---|---|---|---|---|
-/// | 1 element per segment | 2 684 | 7.83e-4 | 4.11e-2 | 0.1666 |
-/// | `0.1 L` (default) | 5 525 | 4.90e-4 | 3.50e-2 | 0.1496 |
-/// | 2 per segment | 7 430 | 5.10e-4 | 3.52e-2 | 0.1495 |
-/// | `0.05 L` | 10 118 | 4.82e-4 | 3.38e-2 | 0.1462 |
-/// | 4 per segment | 16 898 | 4.86e-4 | 3.38e-2 | 0.1458 |
+/// | 1 element per segment | 2 684 | 7.96e-4 | 4.20e-2 | 0.1701 |
+/// | `0.1 L` (default) | 5 525 | 4.90e-4 | 3.51e-2 | 0.1505 |
+/// | 2 per segment | 7 430 | 5.09e-4 | 3.52e-2 | 0.1500 |
+/// | `0.05 L` | 10 118 | 4.82e-4 | 3.38e-2 | 0.1466 |
+/// | 4 per segment | 16 898 | 4.86e-4 | 3.38e-2 | 0.1461 |
 ///
-/// so one element per segment overestimates the stress by 61 % at Γ = 0.1, while `0.1 L` is
-/// within 1 % / 4 % / 3 % of the finest mesh. One element per segment remains available
+/// (default `AxialStrain::ArcLength` elements), so one element per segment overestimates the
+/// stress by 64 % / 24 % / 16 %, while `0.1 L` is within 1 % / 4 % / 3 % of the finest mesh. One element per segment remains available
 /// (`max_element_fraction: None`) for speed studies.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeshOptions {

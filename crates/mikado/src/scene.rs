@@ -27,7 +27,7 @@
 //! [mesh]
 //! elements_per_segment = 1   # ≥ 1; default 1
 //! max_element_length = 0.1   # > 0, units of L; default 0.1 (the thesis's 10 elements per
-//!                            # filament); 100 = one element per segment (fast, but τ̄ 61 % high
+//!                            # filament); 100 = one element per segment (fast, but τ̄ 64 % high
 //!                            # at Γ = 0.1 on the built-in example: see `MeshOptions`)
 //!
 //! [[stages]]                 # one or more, run in order

@@ -217,7 +217,7 @@ impl SimulationBuilder {
     }
     /// Maximum element length as a fraction of the filament length; `None` removes the limit
     /// (one element per segment unless `elements_per_segment` asks for more). Default
-    /// `Some(0.1)`: see [`MeshOptions`] for why.
+    /// `Some(0.1)`: see [`MeshOptions`](crate::MeshOptions) for why.
     pub fn max_element_fraction(mut self, fraction: Option<f64>) -> Self {
         self.config.mesh.max_element_fraction = fraction;
         self
@@ -698,8 +698,8 @@ impl Simulation {
     }
 
     /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
-    /// radians now. On the built-in example at Γ = 0.5, one element per segment has 6.7 % of its
-    /// elements beyond 1 rad (and τ̄ 14 % above a 4× finer mesh), the default 0.1 L mesh 2.3 %
+    /// radians now. On the built-in example at Γ = 0.5, one element per segment has 7.1 % of its
+    /// elements beyond 1 rad (and τ̄ 16 % above a 4× finer mesh), the default 0.1 L mesh 2.2 %
     /// (τ̄ within 3 %).
     pub fn fraction_rotated_beyond(&self, threshold: f64) -> f64 {
         self.problem
