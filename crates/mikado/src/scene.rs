@@ -33,7 +33,8 @@
 //! [[stages]]                 # one or more, run in order
 //! name = "shear"             # default "stage<i>"
 //! steps = 50                 # ≥ 1
-//! gamma = 0.5                # target Γ = U12/ly at the stage end; omitted: U12 held
+//! gamma = 0.5                # target Γ = U12/ly at the stage end (a stage with ly free ends
+//!                            # when Γ reaches it, see `Stage::target`); omitted: U12 held
 //! # eps1 = 0.1               # target ln(lx/lx0); omitted: U1 held (unless free)
 //! # eps2 = -0.1              # target ln(ly/ly0); omitted: U2 held (unless free)
 //! bc = "fixed"               # "fixed" | "free" | "free-x" | "free-y" (thesis §4.3); default "fixed"

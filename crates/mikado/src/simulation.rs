@@ -422,6 +422,7 @@ impl SimulationBuilder {
             stepper,
             results: Results::default(),
             stage: 0,
+            stage_reached: false,
             step: 0,
             filament_length,
             area_fraction,
@@ -529,6 +530,9 @@ pub struct Simulation {
     area_fraction: f64,
     dependent: Option<MacroDof>,
     observers: Vec<Box<dyn Observer + Send>>,
+    /// The current stage reached its shear target `Γ = U12/ly` before its last scheduled step
+    /// (a stage in which `ly` is not prescribed; see [`Stage::target`]).
+    stage_reached: bool,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -611,7 +615,29 @@ impl Simulation {
 
     /// Whether every stage is done.
     pub fn is_finished(&self) -> bool {
-        self.stage + 1 >= self.config.stages.len() && self.stepper.is_finished()
+        self.stage + 1 >= self.config.stages.len() && self.stage_done()
+    }
+
+    fn stage_done(&self) -> bool {
+        self.stage_reached || self.stepper.is_finished()
+    }
+
+    /// Whether the current stage has reached its `Γ` target early: only a stage whose `ly` is
+    /// not prescribed (U2 free, or eliminated by incompressibility) and that prescribes `U12`
+    /// towards `Γ ≠ 0` ends on `Γ = U12/ly` itself (its `U12` schedule, `Γ · ly` at the stage
+    /// start, would overshoot when the box contracts).
+    fn gamma_reached(&self, gamma: f64) -> bool {
+        let st = &self.config.stages[self.stage];
+        let Some(target) = st.spec(MacroDof::U12).target else {
+            return false;
+        };
+        let map = self.problem.dof_map();
+        let ly_free = st.spec(MacroDof::U2).free
+            || map.macro_slot(MacroDof::U2) == mikado_rve::MacroSlot::Dependent;
+        if !ly_free || st.spec(MacroDof::U12).free || target == 0.0 {
+            return false;
+        }
+        (gamma - target) * target.signum() >= -1e-12 * target.abs()
     }
 
     /// The current (last converged) unknowns.
@@ -811,7 +837,7 @@ impl Simulation {
         &mut self,
         observer: &mut dyn Observer,
     ) -> Result<Option<&StepRecord>, StepFailure> {
-        if self.stepper.is_finished() {
+        if self.stage_done() {
             if self.stage + 1 >= self.config.stages.len() {
                 return Ok(None);
             }
@@ -833,6 +859,7 @@ impl Simulation {
                 .set_stage(stage.name.clone(), Box::new(path), schedule)
                 .map_err(|e| fail(e.to_string()))?;
             self.stage = next;
+            self.stage_reached = false;
         }
         let mut adapter = IterAdapter {
             outer: observer,
@@ -864,6 +891,7 @@ impl Simulation {
                 step: self.step,
             },
         };
+        self.stage_reached = self.gamma_reached(record.row.gamma);
         for o in &mut self.observers {
             o.on_step(&record);
         }

@@ -153,6 +153,13 @@ impl Stage {
     }
 
     /// Sets the target strain of `dof` (`ε1`, `ε2` or `Γ`).
+    ///
+    /// `U12` is prescribed along `Γ · ly` with `ly` the box height at the stage start. When `ly`
+    /// is not prescribed in the stage (U2 free, or eliminated by incompressibility) the box
+    /// height changes on the way, so the stage also ends as soon as `Γ = U12/ly` itself reaches
+    /// the target, possibly before its last scheduled step (a contracting box would otherwise
+    /// overshoot: without a liquid at ρ̄ = 13 `U12 = 0.8 ly0` is `Γ ≈ 1.4`). A box that grows
+    /// ends the stage at the schedule's end with `Γ` slightly below the target.
     pub fn target(mut self, dof: MacroDof, strain: f64) -> Self {
         self.macro_dofs[dof.index()].target = Some(strain);
         self

@@ -72,15 +72,20 @@ fn with_the_liquid_shear_stress_does_not_depend_on_the_bc_set() {
 }
 
 /// Without a liquid, F1 = F2 = 0 lets the box contract (thesis §4.3, Fig. 4.4–4.6): the
-/// network shears almost without stress. With l_b = 1e-3 L and U12 up to 0.4 ly0 in 8 steps,
-/// every step converges, both box strains are negative at the end (observed ε1 = −0.32,
-/// ε2 = −0.15), and τ̄ stays below 5 % of the fixed-box value (observed 0.8 %: the fixed box
-/// has to stretch filaments, the free one folds the network instead).
+/// network shears almost without stress. With l_b = 1e-3 L and Γ = 0.4 in 16 steps, every step
+/// converges, both box strains are negative at the end (observed ε1 ≈ −0.3, ε2 ≈ −0.15), and τ̄
+/// stays below 5 % of the fixed-box value (observed < 1 %: the fixed box has to stretch
+/// filaments, the free one folds the network instead). The contracting box reaches Γ = U12/ly
+/// = 0.4 before U12 = 0.4 ly0, and the stage ends there (`Stage::target`): the last row is the
+/// first at Γ ≥ 0.4, within one step of it.
 #[test]
 fn without_a_liquid_a_free_box_contracts_and_carries_almost_no_shear_stress() {
-    let free = curve(5, 1e-3, BcSet::Free, Liquid::None, 0.4, 8);
-    assert_eq!(free.len(), 8, "every step converges");
+    let free = curve(5, 1e-3, BcSet::Free, Liquid::None, 0.4, 16);
+    assert!(free.len() < 16, "the stage ends on Γ: {free:?}");
+    let n = free.len();
+    assert!(free[n - 1][0] >= 0.4 && free[n - 2][0] < 0.4, "{free:?}");
     let fixed = curve(5, 1e-3, BcSet::Fixed, Liquid::None, 0.4, 8);
+    assert_eq!(fixed.len(), 8);
     let (a, b) = (free.last().unwrap(), fixed.last().unwrap());
     assert!(a[2] < 0.0 && a[3] < 0.0, "the box contracts: {a:?}");
     assert!(
