@@ -1,12 +1,16 @@
 //! Cost of one element evaluation (ns per call): the full kernel (energy, force, tangent), the
-//! energy-only path used by line searches, and the thesis's rotated linear stiffness.
+//! energy-only path used by line searches, and the thesis's rotated linear stiffness; the full
+//! kernel and the energy also with the bowing-term measure (the default is the arc length).
 //!
 //! `cargo bench -p mikado-beam --bench kernel`
 // `criterion_group!` generates an undocumented `pub fn benches`.
 #![allow(missing_docs)]
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use mikado_beam::{corotational, energy, linear_rotated, BeamGeometry, Vector6};
+use mikado_beam::{
+    corotational, corotational_with, energy, energy_with, linear_rotated, AxialStrain,
+    BeamGeometry, Vector6,
+};
 use mikado_core::Section;
 
 fn kernel(c: &mut Criterion) {
@@ -19,6 +23,13 @@ fn kernel(c: &mut Criterion) {
     });
     c.bench_function("energy only", |b| {
         b.iter(|| energy(black_box(&g), black_box(&s), black_box(&u)))
+    });
+    let bow = AxialStrain::ChordWithBowing;
+    c.bench_function("corotational, bowing measure", |b| {
+        b.iter(|| corotational_with(black_box(&g), black_box(&s), black_box(&u), bow))
+    });
+    c.bench_function("energy only, bowing measure", |b| {
+        b.iter(|| energy_with(black_box(&g), black_box(&s), black_box(&u), bow))
     });
     c.bench_function("linear_rotated (thesis stiffness)", |b| {
         b.iter(|| linear_rotated(black_box(&g), black_box(&s), black_box(&u)))
