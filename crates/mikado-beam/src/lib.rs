@@ -349,23 +349,53 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
     }
 }
 
+/// `A − 1` alone, with the same arithmetic as [`arc_factor`] (bit-identical), for the energy.
+#[inline]
+fn arc_excess(phi_a: f64, phi_b: f64) -> f64 {
+    let mut am1 = 0.0;
+    for &(xi, w) in &GAUSS6 {
+        let pa = (1.0 - xi) * (1.0 - 3.0 * xi);
+        let pb = xi * (3.0 * xi - 2.0);
+        let sl = phi_a * pa + phi_b * pb;
+        let root = (1.0 + sl * sl).sqrt();
+        am1 += w * sl * sl / (root + 1.0);
+    }
+    am1
+}
+
 #[inline]
 fn strain_of(f: &Frame, measure: AxialStrain) -> f64 {
     let (a, b) = (f.phi_a, f.phi_b);
     if measure == AxialStrain::ArcLength {
-        let (am1, _, _) = arc_factor(a, b);
+        let am1 = arc_excess(a, b);
         // (l/l0) A − 1 = cs + (1 + cs)(A − 1).
         return f.chord_strain + (1.0 + f.chord_strain) * am1;
     }
     f.chord_strain + measure.bowing() * (2.0 * a * a - a * b + 2.0 * b * b) / 30.0
 }
 
-/// The corotational element with [`AxialStrain::ArcLength`]. With `z = (l, φ_a, φ_b)`,
-/// `E(z) = ½ EA l0 ε² + (EI/l0)(2φ_a² + 2φ_aφ_b + 2φ_b²)`, `ε = (l/l0) A(φ) − 1`; the chain rule
-/// through `∂l/∂u = b`, `∂φ_{a,b}/∂u = e_{3,6} − r/l`, `∂²l/∂u² = r rᵀ/l` and
-/// `∂²φ/∂u² = (b rᵀ + r bᵀ)/l²` gives the force `Jᵀ ∂E/∂z` and the tangent
-/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`.
-fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> BeamEval {
+/// The energy gradient of the [`AxialStrain::ArcLength`] element in `z = (l, φ_a, φ_b)` and the
+/// pieces of the chain rule to the local DOFs, shared by [`corotational_arc`] and
+/// [`force_with`] so that both give bit-identical forces.
+struct ArcGradient {
+    /// `ε`, `λ = l/l0`, `∂A/∂φ`, `∂²A/∂φ²` (upper triangle as in [`arc_factor`]).
+    eps: f64,
+    lam: f64,
+    am1: f64,
+    da: [f64; 2],
+    dda: [[f64; 2]; 3],
+    /// `∂E/∂z`.
+    gz: [f64; 3],
+    inv_l: f64,
+    b: Vector6,
+    r: Vector6,
+    /// Rows of `J = ∂z/∂u`.
+    j: [Vector6; 3],
+    force: Vector6,
+}
+
+#[inline]
+fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGradient {
     let l0 = geometry.length;
     let (pa_, pb_) = (f.phi_a, f.phi_b);
     let (am1, da, dda) = arc_factor(pa_, pb_);
@@ -373,30 +403,15 @@ fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> Be
     let eps = f.chord_strain + lam * am1;
     let kb = section.ei / l0;
     let ka = section.ea * l0;
-    // ε_z and ε_zz.
     let ez = [(1.0 + am1) / l0, lam * da[0], lam * da[1]];
-    let ezz = [
-        [0.0, da[0] / l0, da[1] / l0],
-        [da[0] / l0, lam * dda[0][0], lam * dda[0][1]],
-        [da[1] / l0, lam * dda[0][1], lam * dda[1][0]],
-    ];
     let bend_g = [
         0.0,
         kb * (4.0 * pa_ + 2.0 * pb_),
         kb * (2.0 * pa_ + 4.0 * pb_),
     ];
-    let bend_h = [
-        [0.0, 0.0, 0.0],
-        [0.0, 4.0 * kb, 2.0 * kb],
-        [0.0, 2.0 * kb, 4.0 * kb],
-    ];
     let mut gz = [0.0; 3];
-    let mut hz = [[0.0; 3]; 3];
     for p in 0..3 {
         gz[p] = ka * eps * ez[p] + bend_g[p];
-        for q in 0..3 {
-            hz[p][q] = ka * (ez[p] * ez[q] + eps * ezz[p][q]) + bend_h[p][q];
-        }
     }
     let inv_l = 1.0 / f.l;
     let (ex, ey) = (f.dx * inv_l, f.dy * inv_l);
@@ -408,6 +423,51 @@ fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> Be
     jb[5] += 1.0;
     let j = [b, ja, jb];
     let force = j[0] * gz[0] + j[1] * gz[1] + j[2] * gz[2];
+    ArcGradient {
+        eps,
+        lam,
+        am1,
+        da,
+        dda,
+        gz,
+        inv_l,
+        b,
+        r,
+        j,
+        force,
+    }
+}
+
+/// The corotational element with [`AxialStrain::ArcLength`]. With `z = (l, φ_a, φ_b)`,
+/// `E(z) = ½ EA l0 ε² + (EI/l0)(2φ_a² + 2φ_aφ_b + 2φ_b²)`, `ε = (l/l0) A(φ) − 1`; the chain rule
+/// through `∂l/∂u = b`, `∂φ_{a,b}/∂u = e_{3,6} − r/l`, `∂²l/∂u² = r rᵀ/l` and
+/// `∂²φ/∂u² = (b rᵀ + r bᵀ)/l²` gives the force `Jᵀ ∂E/∂z` and the tangent
+/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`.
+fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> BeamEval {
+    let l0 = geometry.length;
+    let ag = arc_gradient(geometry, section, f);
+    let (eps, lam, am1, da, dda) = (ag.eps, ag.lam, ag.am1, ag.da, ag.dda);
+    let kb = section.ei / l0;
+    let ka = section.ea * l0;
+    // ε_z and ε_zz.
+    let ez = [(1.0 + am1) / l0, lam * da[0], lam * da[1]];
+    let ezz = [
+        [0.0, da[0] / l0, da[1] / l0],
+        [da[0] / l0, lam * dda[0][0], lam * dda[0][1]],
+        [da[1] / l0, lam * dda[0][1], lam * dda[1][0]],
+    ];
+    let bend_h = [
+        [0.0, 0.0, 0.0],
+        [0.0, 4.0 * kb, 2.0 * kb],
+        [0.0, 2.0 * kb, 4.0 * kb],
+    ];
+    let mut hz = [[0.0; 3]; 3];
+    for p in 0..3 {
+        for q in 0..3 {
+            hz[p][q] = ka * (ez[p] * ez[q] + eps * ezz[p][q]) + bend_h[p][q];
+        }
+    }
+    let (gz, inv_l, b, r, j) = (ag.gz, ag.inv_l, ag.b, ag.r, ag.j);
     let crr = gz[0] * inv_l;
     let cbr = (gz[1] + gz[2]) * inv_l * inv_l;
     let mut tangent = Matrix6::zeros();
@@ -427,9 +487,61 @@ fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> Be
     BeamEval {
         energy_stretch: en.stretch,
         energy_bend: en.bend,
-        force,
+        force: ag.force,
         tangent,
     }
+}
+
+/// Energy and internal force of one element, without the tangent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeamForce {
+    /// Stretching part of the strain energy.
+    pub energy_stretch: f64,
+    /// Bending part of the strain energy.
+    pub energy_bend: f64,
+    /// Internal force `∂E/∂u`.
+    pub force: Vector6,
+}
+
+impl BeamForce {
+    /// Total strain energy.
+    pub fn energy(&self) -> f64 {
+        self.energy_stretch + self.energy_bend
+    }
+}
+
+/// Energy and internal force only (for gradient assemblies: line-search trials and
+/// corrections), bit-identical to the corresponding parts of [`corotational_with`]; with the
+/// arc-length measure it skips the tangent (about half the kernel's cost).
+#[inline]
+pub fn force_with(
+    geometry: &BeamGeometry,
+    section: &Section,
+    u: &Vector6,
+    measure: AxialStrain,
+) -> BeamForce {
+    if measure == AxialStrain::ArcLength {
+        let f = frame(geometry, u);
+        let ag = arc_gradient(geometry, section, &f);
+        let en = energy_from_frame(geometry, section, &f, measure);
+        return BeamForce {
+            energy_stretch: en.stretch,
+            energy_bend: en.bend,
+            force: ag.force,
+        };
+    }
+    let ev = corotational_with(geometry, section, u, measure);
+    BeamForce {
+        energy_stretch: ev.energy_stretch,
+        energy_bend: ev.energy_bend,
+        force: ev.force,
+    }
+}
+
+/// [`force_with`] with the default measure.
+#[inline]
+pub fn force(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamForce {
+    force_with(geometry, section, u, AxialStrain::default())
 }
 
 #[inline]

@@ -8,8 +8,8 @@
 //! reference angles in (−π, π] that include angles at ±π exactly.
 
 use mikado_beam::{
-    corotational, corotational_with, energy_with, linear_force_increment, linear_rotated,
-    local_state_with, AxialStrain, BeamGeometry, Matrix6, Vector6,
+    corotational, corotational_with, energy_with, force_with, linear_force_increment,
+    linear_rotated, local_state_with, AxialStrain, BeamGeometry, Matrix6, Vector6,
 };
 use mikado_core::Section;
 use nalgebra::{Matrix3, SMatrix};
@@ -115,6 +115,16 @@ proptest! {
                     "K[{},{}]: fd {} vs tangent {}", i, j, fd[i], ev.tangent[(i, j)]);
             }
         }
+    }
+
+    #[test]
+    fn force_only_path_matches_the_full_kernel_bit_for_bit(c in case()) {
+        let ev = eval(&c, &c.u);
+        let fo = force_with(&c.g, &c.s, &c.u, c.m);
+        // Same arithmetic on both paths (the arc-length kernel shares its gradient part).
+        prop_assert_eq!(fo.force, ev.force);
+        prop_assert_eq!(fo.energy_stretch, ev.energy_stretch);
+        prop_assert_eq!(fo.energy_bend, ev.energy_bend);
     }
 
     #[test]

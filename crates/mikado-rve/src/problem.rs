@@ -1002,6 +1002,12 @@ impl mikado_solve::Problem for NetworkProblem {
             if grad.is_none() && hess.is_none() {
                 return mikado_beam::energy(geom, &self.section, &u).total();
             }
+            if hess.is_none() {
+                // Gradient only (line-search trials, corrections): no tangent.
+                let ev = mikado_beam::force(geom, &self.section, &u);
+                m.scatter(ev.force.as_slice(), &[], g, grad, None);
+                return ev.energy();
+            }
             let ev = corotational(geom, &self.section, &u);
             m.scatter(ev.force.as_slice(), ev.tangent.as_slice(), g, grad, hess);
             ev.energy()
