@@ -1,18 +1,10 @@
 //! The four boundary-condition sets of thesis §4.3 with and without the liquid (issue 5), end to
 //! end on a small network (ρ̄ = 13, box 2.5 L, l_b = 1e-2 L, the default 0.1 L mesh).
 
-use mikado::{BcSet, Liquid, Network, NoObserver, Simulation, Stage};
-use mikado_network::{FilamentCount, GeneratorOptions};
+mod common;
 
-fn network(seed: u64) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [2.5, 2.5],
-        count: FilamentCount::Density(13.0),
-        seed,
-        ..GeneratorOptions::default()
-    })
-    .unwrap()
-}
+use common::tiny as network;
+use mikado::{BcSet, Liquid, NoObserver, Simulation, Stage};
 
 /// (Γ, τ̄, ε1, ε2) of every converged step.
 fn curve(seed: u64, lb: f64, bc: BcSet, liquid: Liquid, gamma: f64, steps: usize) -> Vec<[f64; 4]> {

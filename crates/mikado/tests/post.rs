@@ -7,21 +7,12 @@ use mikado::post::{
     pick_snapshots, snapshot, summary_file_name, write_snapshots, OrientationRow, SnapshotError,
     SnapshotReport, Snapshotter, ORIENTATION_COLUMNS,
 };
-use mikado::{Model, Network, NoObserver, Scene, SceneError, Simulation, StateError};
+use mikado::{Model, NoObserver, Scene, SceneError, Simulation, StateError};
 use mikado_core::ElementId;
-use mikado_network::{FilamentCount, GeneratorOptions};
-use mikado_post::principal::principal_of_macro;
+mod common;
 
-/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few hundred unknowns.
-fn tiny(seed: u64) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [2.5, 2.5],
-        count: FilamentCount::Density(13.0),
-        seed,
-        ..GeneratorOptions::default()
-    })
-    .unwrap()
-}
+use common::tiny;
+use mikado_post::principal::principal_of_macro;
 
 /// Simple shear of the tiny RVE to Γ = 0.3 in 3 steps, run to the end.
 fn sheared() -> Simulation {

@@ -4,18 +4,9 @@
 use mikado::{
     BcSet, Liquid, MacroDof, Network, NoObserver, Simulation, SolverKind, Stage, StepFailure,
 };
-use mikado_network::{FilamentCount, GeneratorOptions};
+mod common;
 
-/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few hundred unknowns.
-fn tiny(seed: u64) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [2.5, 2.5],
-        count: FilamentCount::Density(13.0),
-        seed,
-        ..GeneratorOptions::default()
-    })
-    .unwrap()
-}
+use common::tiny;
 
 #[test]
 fn tiny_shear_stress_is_positive_and_grows() {
@@ -234,12 +225,7 @@ fn default_mesh_limits_element_length_to_a_tenth_of_l() {
         .simple_shear(0.1, 1)
         .build()
         .unwrap();
-    let longest = fine
-        .mesh()
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(0.0_f64, f64::max);
+    let longest = common::longest_element(&fine);
     // Equal subdivision of each segment: at most 0.1 L up to round-off of the division.
     assert!(longest <= 0.1 * (1.0 + 1e-12), "longest element {longest}");
     assert_eq!(fine.max_local_rotation(), 0.0);
@@ -248,12 +234,7 @@ fn default_mesh_limits_element_length_to_a_tenth_of_l() {
         .simple_shear(0.1, 1)
         .build()
         .unwrap();
-    let coarse_longest = coarse
-        .mesh()
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(0.0_f64, f64::max);
+    let coarse_longest = common::longest_element(&coarse);
     assert!(coarse.mesh().elements.len() < fine.mesh().elements.len());
     assert!(coarse_longest > 0.1, "longest segment {coarse_longest}");
 }

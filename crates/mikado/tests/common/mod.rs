@@ -1,0 +1,26 @@
+//! Fixtures shared by the facade's integration tests.
+// Each test crate uses only some of these helpers.
+#![allow(dead_code)]
+
+use mikado::Network;
+use mikado_network::{FilamentCount, GeneratorOptions};
+
+/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few thousand unknowns with the default mesh.
+pub fn tiny(seed: u64) -> Network {
+    Network::generate(&GeneratorOptions {
+        box_size: [2.5, 2.5],
+        count: FilamentCount::Density(13.0),
+        seed,
+        ..GeneratorOptions::default()
+    })
+    .unwrap()
+}
+
+/// The longest element of a simulation's mesh (network length units).
+pub fn longest_element(sim: &mikado::Simulation) -> f64 {
+    sim.mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(0.0_f64, f64::max)
+}
