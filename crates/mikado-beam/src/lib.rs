@@ -255,6 +255,16 @@ const GAUSS6: [(f64, f64); 6] = [
 /// `A − 1`, `∂A/∂φ` and `∂²A/∂φ²` of the arc-length factor `A = ∫₀¹ √(1 + w'²) dξ` with
 /// `w'(ξ) = φ_a (1 − ξ)(1 − 3ξ) + φ_b ξ(3ξ − 2)`. `A − 1` is summed as `w'²/(√(1+w'²) + 1)`,
 /// without cancellation.
+/// At the Gauss point `ξ`: the slope shape functions `p_a = ∂w'/∂φ_a`, `p_b = ∂w'/∂φ_b`, the
+/// slope `w'` and `√(1 + w'²)`.
+#[inline]
+fn arc_point(xi: f64, phi_a: f64, phi_b: f64) -> (f64, f64, f64, f64) {
+    let pa = (1.0 - xi) * (1.0 - 3.0 * xi);
+    let pb = xi * (3.0 * xi - 2.0);
+    let sl = phi_a * pa + phi_b * pb;
+    (pa, pb, sl, (1.0 + sl * sl).sqrt())
+}
+
 #[inline]
 fn arc_factor(phi_a: f64, phi_b: f64) -> (f64, [f64; 2], [[f64; 2]; 3]) {
     let mut am1 = 0.0;
@@ -262,10 +272,7 @@ fn arc_factor(phi_a: f64, phi_b: f64) -> (f64, [f64; 2], [[f64; 2]; 3]) {
     // Upper triangle: [aa, ab], [bb, -], stored as [[aa, ab], [bb, 0], [0, 0]] for clarity.
     let mut h = [[0.0; 2]; 3];
     for &(xi, w) in &GAUSS6 {
-        let pa = (1.0 - xi) * (1.0 - 3.0 * xi);
-        let pb = xi * (3.0 * xi - 2.0);
-        let sl = phi_a * pa + phi_b * pb;
-        let root = (1.0 + sl * sl).sqrt();
+        let (pa, pb, sl, root) = arc_point(xi, phi_a, phi_b);
         am1 += w * sl * sl / (root + 1.0);
         let g = w * sl / root;
         d[0] += g * pa;
@@ -354,10 +361,7 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
 fn arc_excess(phi_a: f64, phi_b: f64) -> f64 {
     let mut am1 = 0.0;
     for &(xi, w) in &GAUSS6 {
-        let pa = (1.0 - xi) * (1.0 - 3.0 * xi);
-        let pb = xi * (3.0 * xi - 2.0);
-        let sl = phi_a * pa + phi_b * pb;
-        let root = (1.0 + sl * sl).sqrt();
+        let (_, _, sl, root) = arc_point(xi, phi_a, phi_b);
         am1 += w * sl * sl / (root + 1.0);
     }
     am1
