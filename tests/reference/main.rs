@@ -3,6 +3,7 @@
 
 mod cantilever_small_load;
 mod circle_end_moment;
+mod column;
 mod elastica;
 mod elastica_cantilever;
 mod euler_buckling_clamped;
