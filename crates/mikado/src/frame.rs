@@ -29,8 +29,8 @@
 //! ```
 
 use mikado_beam::{
-    corotational_with, energy_with, linear_rotated, local_state_with, AxialStrain, BeamEnergy,
-    BeamGeometry, BeamLocal, Vector6,
+    corotational_with, energy_with, force_with, linear_rotated, local_state_with, AxialStrain,
+    BeamEnergy, BeamGeometry, BeamLocal, Vector6,
 };
 use mikado_core::{Dof, ElementId, NodeId, Section};
 use mikado_solve::{
@@ -397,6 +397,14 @@ impl Problem for Frame {
         let u = self.element_dofs(ElementId::new(b), x);
         if grad.is_none() && hess.is_none() {
             return energy_with(&el.geometry, &el.section, &u, self.axial_strain).total();
+        }
+        if hess.is_none() {
+            // Gradient only (line-search trials, corrections): no tangent.
+            let ev = force_with(&el.geometry, &el.section, &u, self.axial_strain);
+            if let Some(g) = grad {
+                g.copy_from_slice(ev.force.as_slice());
+            }
+            return ev.energy();
         }
         let ev = corotational_with(&el.geometry, &el.section, &u, self.axial_strain);
         if let Some(g) = grad {
