@@ -1,0 +1,133 @@
+//! [`Incremental`]: the thesis's incremental scheme (App. A).
+
+use super::*;
+use crate::error::LinearError;
+
+/// The thesis's incremental scheme (App. A): one linear solve per load increment, no
+/// equilibrium iterations.
+///
+/// - [`Incremental::new`] (the thesis's scheme): the increment is the tangent response to the
+///   load change alone, `K_ff Δx_f = Δf_f − K_fp Δa_p` at the previous state. Inside a
+///   [`Stepper`](crate::Stepper) this solve is the tangent predictor, which this solver
+///   requests through [`NonlinearSolver::predictor`]; `solve` itself only evaluates and
+///   reports the residual left at the new state (the drift, which grows at first order in the
+///   step), with status [`Status::NotChecked`] and zero iterations.
+/// - [`Incremental::with_correction`]: a single full Newton step `Δx = −K(x)⁻¹ r(x)` from the
+///   given state (the previous equilibrium with the new prescribed values), so the current
+///   out-of-balance force is removed linearly as well; the residual reported is the one the step
+///   started from.
+#[derive(Debug, Clone, Default)]
+pub struct Incremental {
+    correction: bool,
+    d: Vec<f64>,
+}
+
+impl Incremental {
+    /// The thesis's scheme (pure incremental; needs the stepper's tangent predictor).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// One Newton step per increment with the current residual.
+    pub fn with_correction() -> Self {
+        Self {
+            correction: true,
+            d: Vec::new(),
+        }
+    }
+}
+
+impl NonlinearSolver for Incremental {
+    fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+    ) -> Outcome {
+        let mut out = Outcome::new(1);
+        if let Err(st) = check_problem(problem, system, x) {
+            out.status = st;
+            return out;
+        }
+        self.d.resize(x.len(), 0.0);
+        let evaluated = if self.correction {
+            system.assemble(problem, x)
+        } else {
+            system.assemble_gradient(problem, x)
+        };
+        let pi = match evaluated {
+            Ok(pi) => pi,
+            Err(e) => {
+                out.status = status_of(&e);
+                return out;
+            }
+        };
+        let rn = system.residual_norm();
+        out.residual_history.push(rn);
+        out.residual_norm = rn;
+        out.energy = pi;
+        observer.on_iteration(&IterationInfo {
+            context,
+            iteration: 0,
+            energy: pi,
+            residual_norm: rn,
+            increment_norm: 0.0,
+            step_length: 0.0,
+            shift: 0.0,
+        });
+        if !self.correction {
+            out.status = Status::NotChecked;
+            return out;
+        }
+        out.factorisations = 1;
+        match system.factorise(0.0) {
+            Ok(()) => {}
+            Err(LinearError::NotPositiveDefinite { equation })
+            | Err(LinearError::Singular { equation }) => {
+                out.status = Status::SingularTangent { equation };
+                return out;
+            }
+            Err(LinearError::NonFinite { .. }) => {
+                out.status = Status::Diverged;
+                return out;
+            }
+            Err(e) => {
+                out.status = Status::InvalidInput(e.to_string());
+                return out;
+            }
+        }
+        if let Err(e) = system.newton_direction(&mut self.d) {
+            out.status = Status::InvalidInput(e.to_string());
+            return out;
+        }
+        if self.d.iter().any(|v| !v.is_finite()) {
+            out.status = Status::Diverged;
+            return out;
+        }
+        for (xi, di) in x.iter_mut().zip(&self.d) {
+            *xi += di;
+        }
+        out.iterations = 1;
+        out.increment_norm = inf_norm(&self.d);
+        out.status = Status::NotChecked;
+        out
+    }
+
+    fn name(&self) -> &'static str {
+        if self.correction {
+            "incremental-corrected"
+        } else {
+            "incremental"
+        }
+    }
+
+    fn predictor(&self) -> Option<crate::stepping::Predictor> {
+        if self.correction {
+            None
+        } else {
+            Some(crate::stepping::Predictor::Tangent)
+        }
+    }
+}

@@ -1,0 +1,251 @@
+//! Nonlinear solvers behind the [`NonlinearSolver`] trait, their [`Outcome`], and the
+//! [`Observer`] that sees every iteration and every load step.
+//!
+//! ## Convergence
+//! A solver has converged when **both**
+//! - the residual `‖r‖_∞ ≤ residual_tol · F`, with `F = Problem::force_scale()` (a typical
+//!   generalised force of the problem; see [`crate::Problem::force_scale`]) — for Newton, an
+//!   unknown so stiff that this is below its round-off floor passes at that floor instead
+//!   (`NewtonSettings::roundoff_factor`, [`System::residual_within`]),
+//!   and
+//! - the estimated size of the next increment `‖Δx_{k−1}‖_∞ · min(1, ‖r_k‖/‖r_{k−1}‖) ≤
+//!   increment_tol · L`, with `L = Problem::length_scale()` (the error contracts with the
+//!   residual, so this estimates the correction still missing without another factorisation;
+//!   FIRE uses its last MD displacement instead).
+//!
+//! A start that already satisfies the residual test is accepted with zero iterations (no
+//! increment is taken then).
+
+use crate::error::SolveError;
+use crate::system::System;
+use crate::Problem;
+
+/// Why a solver stopped. `Converged` (and `NotChecked` for the incremental scheme) are
+/// successes; the others are failures that leave the caller's state unchanged when a stepper
+/// runs the solver.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum Status {
+    /// Residual and increment criteria both met.
+    Converged,
+    /// The solver took its step(s) without checking equilibrium (the incremental scheme).
+    NotChecked,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No step length along the search direction decreased the merit function.
+    LineSearchFailed,
+    /// Energy, gradient or Hessian became NaN/infinite, or the residual exploded.
+    Diverged,
+    /// The tangent could not be factorised even with the largest Levenberg shift; `equation` is
+    /// the global unknown at which the pivot failed (look for a mechanism there).
+    SingularTangent {
+        /// Global unknown with the failed pivot.
+        equation: usize,
+    },
+    /// An observer asked to stop.
+    Stopped,
+    /// Bad input (wrong lengths, a problem that changed size…), with the message.
+    InvalidInput(String),
+    /// The stepper has no step left in its schedule.
+    ScheduleFinished,
+}
+
+impl Status {
+    /// `Converged` or `NotChecked`.
+    pub fn is_success(&self) -> bool {
+        matches!(self, Status::Converged | Status::NotChecked)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Converged => write!(f, "converged"),
+            Status::NotChecked => write!(f, "step taken without equilibrium check"),
+            Status::MaxIterations => write!(f, "iteration limit reached"),
+            Status::LineSearchFailed => write!(f, "line search failed"),
+            Status::Diverged => write!(f, "diverged (non-finite or exploding residual)"),
+            Status::SingularTangent { equation } => {
+                write!(f, "singular tangent: pivot failed at equation {equation}")
+            }
+            Status::Stopped => write!(f, "stopped by the observer"),
+            Status::InvalidInput(m) => write!(f, "invalid input: {m}"),
+            Status::ScheduleFinished => write!(f, "schedule finished"),
+        }
+    }
+}
+
+/// The result of one nonlinear solve.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Outcome {
+    /// Why the solver stopped.
+    pub status: Status,
+    /// Iterations performed (Newton: linear solves; FIRE: MD steps).
+    pub iterations: usize,
+    /// `‖r‖_∞` at the start of each iteration and at the end.
+    pub residual_history: Vec<f64>,
+    /// Final `‖r‖_∞`.
+    pub residual_norm: f64,
+    /// Final `‖Δx‖_∞` (last increment).
+    pub increment_norm: f64,
+    /// Final total energy `Π`.
+    pub energy: f64,
+    /// Numerical factorisations used (including failed attempts).
+    pub factorisations: usize,
+}
+
+impl Outcome {
+    fn new(capacity: usize) -> Self {
+        Self {
+            status: Status::MaxIterations,
+            iterations: 0,
+            residual_history: Vec::with_capacity(capacity.min(1024) + 1),
+            residual_norm: f64::NAN,
+            increment_norm: 0.0,
+            energy: f64::NAN,
+            factorisations: 0,
+        }
+    }
+
+    /// An outcome that failed before iterating.
+    pub fn failed(status: Status) -> Self {
+        let mut o = Self::new(0);
+        o.status = status;
+        o
+    }
+}
+
+/// Where a solve happens, for messages and observers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Context<'a> {
+    /// Stage label.
+    pub stage: &'a str,
+    /// Stage index (0-based).
+    pub stage_index: usize,
+    /// Scheduled step (1-based; 0 outside a stepper).
+    pub step: usize,
+    /// Load parameter being solved for.
+    pub t: f64,
+}
+
+impl Default for Context<'_> {
+    fn default() -> Self {
+        Self {
+            stage: "",
+            stage_index: 0,
+            step: 0,
+            t: 0.0,
+        }
+    }
+}
+
+/// What an observer sees after each iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationInfo<'a> {
+    /// Where.
+    pub context: Context<'a>,
+    /// Iteration number (0 = the starting point).
+    pub iteration: usize,
+    /// Total energy `Π` at the current point.
+    pub energy: f64,
+    /// `‖r‖_∞` at the current point.
+    pub residual_norm: f64,
+    /// `‖Δx‖_∞` of the increment that led here (0 at iteration 0).
+    pub increment_norm: f64,
+    /// Line-search step length of that increment (1 = full Newton step).
+    pub step_length: f64,
+    /// Levenberg shift μ used for that increment (0 = pure Newton).
+    pub shift: f64,
+}
+
+/// What a host may answer after a load step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Control {
+    /// Go on.
+    #[default]
+    Continue,
+    /// Stop after this step (the state is kept).
+    Stop,
+}
+
+/// Sees every iteration and every load step; all methods default to no-ops.
+pub trait Observer {
+    /// Called at the start and after every iteration of a nonlinear solve.
+    fn on_iteration(&mut self, info: &IterationInfo<'_>) {
+        let _ = info;
+    }
+    /// Called after every scheduled load step, converged or not.
+    fn on_step(&mut self, info: &crate::stepping::StepReport) -> Control {
+        let _ = info;
+        Control::Continue
+    }
+}
+
+/// An observer that does nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// A nonlinear equilibrium solver: drives the free unknowns of `x` to a minimum (or
+/// equilibrium) of `Π` with the prescribed unknowns held at their current values in `x`.
+pub trait NonlinearSolver: Send {
+    /// Solves in place. Never panics; failures are reported in the [`Outcome`]'s status. On
+    /// failure `x` holds the last iterate (a stepper restores its own copy).
+    fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        x: &mut [f64],
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+    ) -> Outcome;
+
+    /// A short name for reports.
+    fn name(&self) -> &'static str;
+
+    /// A predictor this solver needs, overriding the stepper's setting (the pure incremental
+    /// scheme needs the tangent predictor). Default: none.
+    fn predictor(&self) -> Option<crate::stepping::Predictor> {
+        None
+    }
+}
+
+fn check_problem(problem: &dyn Problem, system: &System, x: &[f64]) -> Result<(), Status> {
+    if x.len() != system.n() || problem.n_dofs() != system.n() {
+        return Err(Status::InvalidInput(format!(
+            "x has length {}, problem n_dofs {}, system built for {}",
+            x.len(),
+            problem.n_dofs(),
+            system.n()
+        )));
+    }
+    Ok(())
+}
+
+fn scales(problem: &dyn Problem) -> (f64, f64) {
+    let f = problem.force_scale();
+    let l = problem.length_scale();
+    let f = if f.is_finite() && f > 0.0 { f } else { 1.0 };
+    let l = if l.is_finite() && l > 0.0 { l } else { 1.0 };
+    (f, l)
+}
+
+fn status_of(e: &SolveError) -> Status {
+    match e {
+        SolveError::NonFinite { .. } => Status::Diverged,
+        other => Status::InvalidInput(other.to_string()),
+    }
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+mod fire;
+mod incremental;
+mod newton;
+
+pub use fire::{Fire, FireMass, FireSettings};
+pub use incremental::Incremental;
+pub use newton::{Globalisation, Newton, NewtonSettings};
