@@ -978,6 +978,30 @@ impl mikado_solve::Problem for NetworkProblem {
         self.filament_length
     }
 
+    /// Rotations: 1 rad. Displacements and macro DOFs: the reference length of the shortest
+    /// element whose chord they enter (the chord `d0 + Δu` is known to `ε l0`), `L` for an
+    /// unknown no element uses.
+    fn roundoff_scales(&self, scales: &mut [f64]) {
+        for (i, v) in scales.iter_mut().enumerate() {
+            *v = match self.map.unknown(i) {
+                Some(Unknown::Rotation(_)) | Some(Unknown::ImageRotation(..)) => 1.0,
+                _ => self.filament_length,
+            };
+        }
+        for b in 0..self.geometry.len() {
+            let l0 = self.geometry[b].length;
+            for &i in &self.dofs[self.offsets[b]..self.offsets[b + 1]] {
+                let rotation = matches!(
+                    self.map.unknown(i),
+                    Some(Unknown::Rotation(_)) | Some(Unknown::ImageRotation(..))
+                );
+                if !rotation && i < scales.len() {
+                    scales[i] = scales[i].min(l0);
+                }
+            }
+        }
+    }
+
     fn eval_block(
         &self,
         b: usize,

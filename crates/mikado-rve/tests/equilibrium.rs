@@ -352,9 +352,11 @@ fn generated_network_shear_converges_and_satisfies_the_virial_identities() {
 }
 
 /// The thesis's penalty tie (§3.1) against exact elimination on the unit cell: the shear
-/// stress converges as O(1/k) and the drift stays below L/10³. With k = 1e6 EA/L the relative
-/// difference is of order (element stiffness)/k ≲ EA/(l_min k) ~ 1e-3; it must drop by ~100×
-/// at k = 1e8.
+/// stress converges as O(1/k) and the drift stays below L/10³. The relative difference is at
+/// most of order (element stiffness)/k ≲ EA/(l_min k) (measured 7e-6 at k = 1e4 EA/L and 7e-8 at
+/// 1e6 on this mesh); it must drop by ~100× from k = 1e4 to k = 1e6. At k = 1e8 it would be
+/// 7e-10, below the round-off of the tie forces (ε |u| k ≈ 4e-9 EA): measured 5e-9. The solves
+/// resolve τ to 1e-10 relative (`reaction_tol`), below both differences.
 #[test]
 fn penalty_tie_converges_to_exact_elimination() {
     use mikado_rve::Periodicity;
@@ -366,7 +368,11 @@ fn penalty_tie_converges_to_exact_elimination() {
             .periodicity(per)
             .build()
             .unwrap();
-        let x = solve(&p, &loading, TOL).pop().unwrap();
+        let settings = mikado_solve::NewtonSettings {
+            reaction_tol: 1e-10,
+            ..mikado_solve::NewtonSettings::default()
+        };
+        let x = solve_with(&p, &loading, settings).pop().unwrap();
         (
             p.stress(&x).tau,
             p.check_tie_drift(&x).unwrap(),
@@ -375,13 +381,13 @@ fn penalty_tie_converges_to_exact_elimination() {
     };
     let (exact, d0, t0) = run(Periodicity::Exact);
     assert_eq!((d0, t0), (0.0, 0.0));
+    let (k4, d4, _) = run(Periodicity::PenaltyTie { stiffness: 1e4 });
     let (k6, d6, _) = run(Periodicity::PenaltyTie { stiffness: 1e6 });
-    let (k8, d8, _) = run(Periodicity::PenaltyTie { stiffness: 1e8 });
-    let (e6, e8) = ((k6 - exact).abs() / exact, (k8 - exact).abs() / exact);
-    assert!(e6 < 1e-2, "k = 1e6: τ {k6} vs exact {exact}");
+    let (e4, e6) = ((k4 - exact).abs() / exact, (k6 - exact).abs() / exact);
+    assert!(e4 < 1e-2, "k = 1e4: τ {k4} vs exact {exact}");
     assert!(
-        e8 < 1e-4 && e8 < e6 / 20.0,
-        "k = 1e8: rel. error {e8} (k = 1e6: {e6})"
+        e6 < 1e-4 && e6 < e4 / 20.0,
+        "k = 1e6: rel. error {e6} (k = 1e4: {e4})"
     );
-    assert!(d6 > d8 && d8 < 1e-3, "drifts {d6} {d8}");
+    assert!(d4 > d6 && d6 < 1e-3, "drifts {d4} {d6}");
 }

@@ -76,10 +76,11 @@
 //! ).unwrap();
 //! let summary = stepper.run(&problem, &mut NoObserver);
 //! assert!(summary.failure.is_none());
-//! // Each spring carries P = 2: u + u³ = 2 gives u = 1, so x2 = 2.
-//! assert!((stepper.state()[2] - 2.0).abs() < 1e-10);
-//! // The reaction at the fixed end balances the load.
-//! assert!((stepper.reactions(&problem).unwrap()[0] + 2.0).abs() < 1e-8);
+//! // Each spring carries P = 2: u + u³ = 2 gives u = 1, so x2 = 2. The default residual
+//! // tolerance is 1e-8 relative to the load, so x2 is known to about 1e-8 relative.
+//! assert!((stepper.state()[2] - 2.0).abs() < 1e-7);
+//! // The reaction at the fixed end balances the load, to the reaction tolerance (1e-7 relative).
+//! assert!((stepper.reactions(&problem).unwrap()[0] + 2.0).abs() < 2e-7);
 //! ```
 #![warn(missing_docs)]
 
@@ -148,6 +149,22 @@ pub trait Problem: Sync {
     /// non-positive or non-finite value is treated as `1.0`.
     fn length_scale(&self) -> f64 {
         1.0
+    }
+
+    /// The round-off resolution scale of each unknown, in the units of that unknown, written
+    /// into `scales` (length `n_dofs`): the magnitude of the quantities from which the blocks
+    /// compute their deformations, so that `ε · scales[i]` is the smallest change of `x_i` that
+    /// a block evaluation still resolves. The residual test never asks an unknown for less than
+    /// `roundoff_factor · ε · scales[i] · |K_ii|` (see [`nonlinear`]).
+    ///
+    /// For beam elements a chord is computed as `d0 + (u_b − u_a)` from the reference chord
+    /// `d0` of length `l0`, so a displacement is resolved to `ε · l0` of the *shortest element*
+    /// it belongs to (not to `ε` times the box or the coordinates), and a rotation (radians) to
+    /// `ε`. Default: `length_scale()` for every unknown.
+    fn roundoff_scales(&self, scales: &mut [f64]) {
+        let l = self.length_scale();
+        let l = if l.is_finite() && l > 0.0 { l } else { 1.0 };
+        scales.iter_mut().for_each(|s| *s = l);
     }
 }
 

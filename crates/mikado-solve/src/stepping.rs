@@ -476,6 +476,7 @@ impl Stepper {
             }
             let t_new = if h == remaining { target } else { self.t + h };
             report.attempted = t_new;
+            self.system.begin_step();
             let (facts, predictor_failure) = self.predict(problem, t_new);
             report.factorisations += facts;
             let f_ok = self.system.set_external_force(&self.force);

@@ -37,6 +37,19 @@ pub struct System {
     fixed: Vec<bool>,
     prescribed: Vec<usize>,
     bc_zero: Vec<usize>,
+    /// (row, column) of each entry of `bc_zero`.
+    bc_rc: Vec<(usize, usize)>,
+    /// The values `bc_zero` held before the constraints zeroed them (the couplings `K_pf`).
+    bc_saved: Vec<f64>,
+    /// The unconstrained diagonal of each prescribed unknown (aligned with `prescribed`).
+    prescribed_diag: Vec<f64>,
+    /// Round-off resolution scale of each unknown ([`Problem::roundoff_scales`]).
+    roundoff: Vec<f64>,
+    /// Shift of the factorisation the linear solver holds for the current constraints.
+    held: Option<f64>,
+    /// Step stamp ([`System::begin_step`]) and the stamp of the held factorisation.
+    stamp: u64,
+    factor_stamp: u64,
     f_ext: Vec<f64>,
     values: Vec<f64>,
     factor_values: Vec<f64>,
@@ -71,12 +84,26 @@ impl System {
         linear.analyse(assembler.pattern())?;
         let n = assembler.n_dofs();
         let nnz = assembler.pattern().nnz();
+        let mut roundoff = vec![1.0; n];
+        problem.roundoff_scales(&mut roundoff);
+        for v in roundoff.iter_mut() {
+            if !(v.is_finite() && *v > 0.0) {
+                *v = 1.0;
+            }
+        }
         Ok(Self {
             assembler,
             linear,
             fixed: vec![false; n],
             prescribed: Vec::new(),
             bc_zero: Vec::new(),
+            bc_rc: Vec::new(),
+            bc_saved: Vec::new(),
+            prescribed_diag: Vec::new(),
+            roundoff,
+            held: None,
+            stamp: 0,
+            factor_stamp: 0,
             f_ext: vec![0.0; n],
             values: vec![0.0; nnz],
             factor_values: vec![0.0; nnz],
@@ -121,6 +148,7 @@ impl System {
         let mut linear = linear;
         linear.analyse(self.assembler.pattern())?;
         self.linear = linear;
+        self.held = None;
         Ok(())
     }
 
@@ -141,17 +169,23 @@ impl System {
         }
         let p = self.assembler.pattern();
         let mut bc_zero = Vec::new();
+        let mut bc_rc = Vec::new();
         for j in 0..n {
             for q in p.col_ptr()[j]..p.col_ptr()[j + 1] {
                 let i = p.row_idx()[q];
                 if i != j && (fixed[i] || fixed[j]) {
                     bc_zero.push(q);
+                    bc_rc.push((i, j));
                 }
             }
         }
         self.fixed = fixed;
         self.prescribed = dofs.to_vec();
+        self.bc_saved = vec![0.0; bc_zero.len()];
         self.bc_zero = bc_zero;
+        self.bc_rc = bc_rc;
+        self.prescribed_diag = vec![0.0; self.prescribed.len()];
+        self.held = None;
         Ok(())
     }
 
@@ -256,10 +290,14 @@ impl System {
         if self.prescribed.is_empty() {
             return;
         }
-        for &q in &self.bc_zero {
+        for (k, &q) in self.bc_zero.iter().enumerate() {
+            self.bc_saved[k] = self.values[q];
             self.values[q] = 0.0;
         }
         let diag = self.assembler.pattern().diag();
+        for (k, &i) in self.prescribed.iter().enumerate() {
+            self.prescribed_diag[k] = self.values[diag[i]].abs();
+        }
         let (mut sum, mut count) = (0.0, 0usize);
         for (i, &q) in diag.iter().enumerate() {
             if !self.fixed[i] {
@@ -291,24 +329,6 @@ impl System {
     /// The residual: `g` on free unknowns, `0` on prescribed ones.
     pub fn residual(&self) -> &[f64] {
         &self.residual
-    }
-
-    /// Whether every free residual entry is within `max(tolerance, c · ε (‖x‖_∞ + length_scale)
-    /// |K_ii|)`: below the absolute tolerance, or at its round-off floor. An unknown `x_i` can
-    /// only be resolved to about one unit in the last place of the largest coordinate, and the
-    /// residual moves by `|K_ii|` per unit of `x_i`; for very stiff unknowns (a crosslink between
-    /// two crossings 1e-4 L apart has `K_ii ~ 12 EI/l³ ~ 1e9 EA/L` at `l_b = 1e-2`) that floor
-    /// is above an absolute tolerance of 1e-8 EA, and no solver can get below it in `f64`.
-    /// `c` of order 100–1000 absorbs the summation of many element contributions (the stalled
-    /// residual of such a network sits at ≈ 76 of these units). Needs the matrix of the last
-    /// [`assemble`](Self::assemble).
-    pub fn residual_within(&self, x: &[f64], length_scale: f64, tolerance: f64, c: f64) -> bool {
-        let xmax = x.iter().fold(0.0_f64, |m, v| m.max(v.abs())) + length_scale.abs();
-        let diag = self.assembler.pattern().diag();
-        diag.iter().enumerate().all(|(i, &q)| {
-            let r = self.residual[i].abs();
-            r <= tolerance || r <= c * f64::EPSILON * xmax * self.values[q].abs()
-        })
     }
 
     /// `max_i |residual_i|`.
@@ -364,7 +384,101 @@ impl System {
             }
         }
         self.factorisations += 1;
-        self.linear.factorise(&self.factor_values)
+        let result = self.linear.factorise(&self.factor_values);
+        self.held = result.as_ref().ok().map(|_| shift);
+        self.factor_stamp = self.stamp;
+        result
+    }
+
+    /// Marks the start of a new load (sub-)step: a factorisation held from an earlier step no
+    /// longer counts as [`recent`](Self::recent_factorisation).
+    pub fn begin_step(&mut self) {
+        self.stamp += 1;
+    }
+
+    /// The shift of the factorisation the linear solver holds, when it was made for the current
+    /// prescribed set during the current step ([`begin_step`](Self::begin_step)); `None` when
+    /// there is none or it is older. A Newton solver may use a recent unshifted factorisation
+    /// for a chord estimate `−K⁻¹ r` of the correction still missing.
+    pub fn recent_factorisation(&self) -> Option<f64> {
+        if self.factor_stamp == self.stamp {
+            self.held
+        } else {
+            None
+        }
+    }
+
+    /// The first-order change of the reactions caused by an increment `d` of the free unknowns:
+    /// `change[p] = Σ_f K_pf d_f` for every prescribed `p` (0 elsewhere), with the couplings
+    /// `K_pf` of the last assembly (saved before the constraints zeroed them). With `d` the
+    /// Newton correction `−K⁻¹ r`, this is the error of the current reactions to first order: how
+    /// far the generalised forces on the prescribed unknowns (the stresses of a network) still
+    /// are from their equilibrium values. `resolution[p] = ε Σ_f |K_pf| s_f` is how well the
+    /// reaction can be known at all when each free unknown is only resolved to `ε s_f`
+    /// ([`Problem::roundoff_scales`]). Both slices have length `n`.
+    pub fn reaction_change(&self, d: &[f64], change: &mut [f64], resolution: &mut [f64]) {
+        change.iter_mut().for_each(|v| *v = 0.0);
+        resolution.iter_mut().for_each(|v| *v = 0.0);
+        for (k, &(i, j)) in self.bc_rc.iter().enumerate() {
+            let v = self.bc_saved[k];
+            let (p, f) = match (self.fixed[i], self.fixed[j]) {
+                (true, false) => (i, j),
+                (false, true) => (j, i),
+                _ => continue,
+            };
+            change[p] += v * d[f];
+            resolution[p] += f64::EPSILON * v.abs() * self.roundoff[f];
+        }
+    }
+
+    /// The load level in Jacobi-scaled units, `G = max(max_p |g_p| / √K_pp, max_i |f_i| / √K_ii)`
+    /// over the reactions `g_p` of the prescribed unknowns and the external forces `f_i` of
+    /// the last assembly: `G²/2` is the energy scale of the current load. Needs the matrix of
+    /// the last [`assemble`](Self::assemble).
+    pub fn load_level(&self) -> f64 {
+        let diag = self.assembler.pattern().diag();
+        let mut g = 0.0_f64;
+        for (k, &p) in self.prescribed.iter().enumerate() {
+            let d = self.prescribed_diag[k];
+            if d > 0.0 {
+                g = g.max(self.gradient[p].abs() / d.sqrt());
+            }
+        }
+        for (i, &f) in self.f_ext.iter().enumerate() {
+            if f != 0.0 && !self.fixed[i] {
+                let d = self.values[diag[i]].abs();
+                if d > 0.0 {
+                    g = g.max(f.abs() / d.sqrt());
+                }
+            }
+        }
+        g
+    }
+
+    /// The residual test of [`Newton`](crate::Newton) (see [`nonlinear`](crate::nonlinear)):
+    /// every free unknown satisfies `|r_i| ≤ max(rel · G · √K_ii, abs, c · ε · s_i · |K_ii|)`
+    /// with `G` the [`load_level`](Self::load_level), `abs` an absolute floor in force units
+    /// and `s_i` the unknown's round-off scale ([`Problem::roundoff_scales`]). In words: the
+    /// energy released by relaxing any one unknown alone, `r_i² / 2K_ii`, is below `rel²` times
+    /// the energy scale of the load, unless the residual is within its absolute floor or within
+    /// `c` units of round-off of the element the unknown belongs to (a displacement change of
+    /// `c ε s_i`). Needs the matrix of the last [`assemble`](Self::assemble).
+    pub fn residual_converged(&self, rel: f64, abs: f64, c: f64) -> bool {
+        let g = self.load_level();
+        let diag = self.assembler.pattern().diag();
+        diag.iter().enumerate().all(|(i, &q)| {
+            let r = self.residual[i].abs();
+            if r <= abs {
+                return true;
+            }
+            let k = self.values[q].abs();
+            r <= rel * g * k.sqrt() || r <= c * f64::EPSILON * self.roundoff[i] * k
+        })
+    }
+
+    /// The round-off resolution scales of the unknowns ([`Problem::roundoff_scales`]).
+    pub fn roundoff_scales(&self) -> &[f64] {
+        &self.roundoff
     }
 
     /// Solves `(K + shift) y = b` with the last factorisation, overwriting `b` (length `n`)

@@ -260,8 +260,10 @@ impl PredictorKind {
 pub struct SolverOptions {
     /// The nonlinear solver. Default Newton.
     pub kind: SolverKind,
-    /// Convergence tolerance on the residual relative to the force scale `EA` (> 0, < 1).
-    /// Default 1e-8.
+    /// Residual tolerance (> 0, < 1). Newton: relative to the load level in Jacobi-scaled units
+    /// (`mikado_solve::NewtonSettings::residual_tol`; the stresses are resolved to 1e-7 relative
+    /// by the reaction test whatever this is). FIRE: relative to the force scale `EA`.
+    /// Default 1e-6.
     pub tolerance: f64,
     /// Maximum iterations per (sub)step (≥ 1). Default 200: most steps converge in a handful, but
     /// a step through a buckling event can need tens of line-searched Newton iterations (FIRE:
@@ -279,7 +281,7 @@ impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
             kind: SolverKind::Newton,
-            tolerance: 1e-8,
+            tolerance: 1e-6,
             max_iterations: 200,
             max_step_cuts: 6,
             predictor: PredictorKind::Tangent,

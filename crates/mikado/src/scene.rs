@@ -47,7 +47,7 @@
 //!
 //! [solver]
 //! kind = "newton"            # "newton" | "incremental" | "fire"; default "newton"
-//! tolerance = 1e-8           # residual relative to EA, in (0, 1); default 1e-8
+//! tolerance = 1e-6           # residual relative to the load (Newton), in (0, 1); default 1e-6
 //! max_iterations = 200       # ≥ 1; default 200
 //! max_step_cuts = 6          # ≥ 0; default 6
 //! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
@@ -536,7 +536,7 @@ impl LiquidSection {
 pub struct SolverSection {
     /// Nonlinear solver.
     pub kind: SolverKind,
-    /// Residual tolerance relative to EA, in (0, 1).
+    /// Residual tolerance, in (0, 1): see `SolverOptions::tolerance`.
     pub tolerance: f64,
     /// Iterations per (sub)step, ≥ 1.
     pub max_iterations: usize,

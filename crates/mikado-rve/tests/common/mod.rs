@@ -450,13 +450,26 @@ pub fn solve(
     loading: &mikado_rve::Loading,
     tol: f64,
 ) -> Vec<Vec<f64>> {
-    use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
+    solve_with(
+        p,
+        loading,
+        mikado_solve::NewtonSettings {
+            residual_tol: tol,
+            increment_tol: 1e-6,
+            ..mikado_solve::NewtonSettings::default()
+        },
+    )
+}
+
+/// [`solve`] with explicit Newton settings (e.g. a tighter reaction tolerance).
+pub fn solve_with(
+    p: &mikado_rve::NetworkProblem,
+    loading: &mikado_rve::Loading,
+    settings: mikado_solve::NewtonSettings,
+) -> Vec<Vec<f64>> {
+    use mikado_solve::{FaerLdlt, Newton, NoObserver, Stepper, System};
     let system = System::new(p, Box::new(FaerLdlt::new())).unwrap();
-    let newton = Newton::new(NewtonSettings {
-        residual_tol: tol,
-        increment_tol: 1e-6,
-        ..NewtonSettings::default()
-    });
+    let newton = Newton::new(settings);
     let x0 = p.zero_state();
     let (path, sched) = loading
         .load_path(0, p.dof_map(), p.macro_values(&x0))

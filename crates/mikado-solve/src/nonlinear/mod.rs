@@ -1,20 +1,40 @@
 //! Nonlinear solvers behind the [`NonlinearSolver`] trait, their [`Outcome`], and the
 //! [`Observer`] that sees every iteration and every load step.
 //!
-//! ## Convergence
-//! A solver has converged when **both**
-//! - the residual `‖r‖_∞ ≤ residual_tol · F`, with `F = Problem::force_scale()` (a typical
-//!   generalised force of the problem; see [`crate::Problem::force_scale`]) — for Newton, an
-//!   unknown so stiff that this is below its round-off floor passes at that floor instead
-//!   (`NewtonSettings::roundoff_factor`, [`System::residual_within`]),
-//!   and
-//! - the estimated size of the next increment `‖Δx_{k−1}‖_∞ · min(1, ‖r_k‖/‖r_{k−1}‖) ≤
-//!   increment_tol · L`, with `L = Problem::length_scale()` (the error contracts with the
-//!   residual, so this estimates the correction still missing without another factorisation;
-//!   FIRE uses its last MD displacement instead).
+//! ## Convergence (Newton)
+//! A converged state is a promise that its reactions — the generalised forces on the
+//! prescribed unknowns, which are the stresses of a network (thesis eq. 4.10) — and its free
+//! unknowns are resolved, at any load level. [`Newton`] therefore judges an iterate `x_k` by the
+//! correction still missing, `d = −K⁻¹ r`, and declares convergence only when all three hold:
+//! 1. **Residual**, relative to the load, in Jacobi-scaled units: every free unknown has
+//!    `|r_i| ≤ residual_tol · G · √K_ii`, with the load level `G = max_p |g_p|/√K_pp` over the
+//!    reactions (and external forces) of the same assembly ([`System::load_level`]). `r_i²/2K_ii`
+//!    is the energy released by relaxing unknown `i` alone, and `G²/2` the energy scale of the
+//!    load, so the test means the same at Γ = 1e-7 as at Γ = 1, and for displacements as for
+//!    rotations, whatever their stiffness. Two floors: an absolute `absolute_tol · F`
+//!    (`F = Problem::force_scale()`, default 1e-15 EA, only for a step at zero load), and the
+//!    round-off floor `roundoff_factor · ε · s_i · |K_ii|`, with `s_i` the unknown's round-off
+//!    scale from [`crate::Problem::roundoff_scales`] — for a beam network the length of the
+//!    shortest element at the node (a chord `d0 + Δu` is only known to `ε l0`), never the box or
+//!    the coordinates. That floor is a displacement change of `roundoff_factor · ε · s_i`.
+//! 2. **Increment**: `‖d‖_∞ ≤ increment_tol · L`, with `L = Problem::length_scale()`.
+//! 3. **Reactions**: the first-order change `|K_pf d_f|` that `d` would still make to each
+//!    reaction is below `reaction_tol · max(|g_p|, reaction_floor · max_q |g_q|)`
+//!    ([`System::reaction_change`]). This is what makes the stresses accurate to
+//!    `reaction_tol` relative (1e-7 by default, well inside the promised 1e-6): the residual
+//!    alone says nothing about the stress of a floppy network, where a tiny force imbalance
+//!    still hides a large displacement error.
 //!
-//! A start that already satisfies the residual test is accepted with zero iterations (no
-//! increment is taken then).
+//! `d` is the exact Newton correction at `x_k` (one factorisation — the same one the next
+//! iteration would need, so nothing is wasted when the test fails), or, when the linear solver
+//! holds an unshifted factorisation made during this load step (the previous iterate's, or the
+//! tangent predictor's), its chord estimate `−K_{k−1}⁻¹ r_k` (one back-substitution; equal to the
+//! Newton correction to first order in `‖x_k − x_{k−1}‖`). A predicted state is thus accepted
+//! with zero iterations only after an accurate residual and a correction have been computed at
+//! it: a predictor that is one unrefined solve of an ill-conditioned tangent is refined by the
+//! iterations (iterative refinement) until the reactions stop moving.
+//!
+//! FIRE keeps the absolute test `‖r‖_∞ ≤ residual_tol · F` and its last MD displacement.
 
 use crate::error::SolveError;
 use crate::system::System;

@@ -9,10 +9,33 @@ use crate::error::{LinearError, SolveError};
 pub struct NewtonSettings {
     /// Iteration limit \[50\].
     pub max_iterations: usize,
-    /// Residual tolerance relative to `Problem::force_scale` \[1e-8\].
+    /// Residual tolerance relative to the load level, in Jacobi-scaled units \[1e-6\]: a free
+    /// unknown passes when `|r_i| ≤ residual_tol · G · √K_ii` with `G` the
+    /// [`System::load_level`] (see the [`nonlinear`](crate::nonlinear) docs). Relaxing any one
+    /// unknown alone then releases less than `1e-12` of the load's energy scale; the stresses are
+    /// guarded separately by `reaction_tol`. 1e-8 is within reach of Newton on most states, but a
+    /// near-critical soft mode can stall the line search just above it (a step of the built-in
+    /// example then took 65 iterations instead of 8, for a τ̄ change of 2e-7).
     pub residual_tol: f64,
-    /// Increment tolerance relative to `Problem::length_scale` \[1e-6\].
+    /// Increment tolerance relative to `Problem::length_scale` \[1e-6\]: the correction still
+    /// missing, `‖K⁻¹ r‖_∞`, must be below `increment_tol · L`.
     pub increment_tol: f64,
+    /// Reaction tolerance \[1e-7\]: the first-order change `|K_pf d_f|` that the missing
+    /// correction `d` would still make to each reaction `g_p` (the generalised force on a
+    /// prescribed unknown — a stress of a network) must be below
+    /// `reaction_tol · max(|g_p|, reaction_floor · max_q |g_q|)`.
+    #[serde(default = "default_reaction_tol")]
+    pub reaction_tol: f64,
+    /// Relative floor of the reaction test \[1e-3\]: reactions smaller than this fraction of the
+    /// largest one are resolved relative to the largest (a plate node that carries almost
+    /// nothing, a normal stress that is second order in a small shear).
+    #[serde(default = "default_reaction_floor")]
+    pub reaction_floor: f64,
+    /// Absolute floor of the residual and reaction tests, relative to `Problem::force_scale`
+    /// \[1e-15\]: far below any generalised force of a loaded state; it only lets a step at
+    /// (numerically) zero load pass.
+    #[serde(default = "default_absolute_tol")]
+    pub absolute_tol: f64,
     /// Energy-based backtracking line search \[true\]; off = always full steps.
     pub line_search: bool,
     /// Armijo constant `c₁` in `Π(x+αd) ≤ Π(x) + c₁ α ∇Π·d` \[1e-4\].
@@ -50,17 +73,31 @@ pub struct NewtonSettings {
     /// CPU time for 0 and 1 and more for 8.
     #[serde(default = "default_corrections")]
     pub corrections: usize,
-    /// Round-off allowance of the residual test \[1000\]: an unknown also passes when
-    /// `|r_i| ≤ roundoff_factor · ε (‖x‖_∞ + L) |K_ii|`, its floor in `f64` (see
-    /// [`System::residual_within`]); 0 = the absolute test only. Matters only for unknowns stiffer
-    /// than `≈ residual_tol · F / (roundoff_factor · ε · ‖x‖)` (1e4 EA/L for the defaults and a
-    /// 4 L box), where the absolute tolerance cannot be reached.
+    /// Round-off allowance of the residual test \[100\]: an unknown also passes when
+    /// `|r_i| ≤ roundoff_factor · ε · s_i · |K_ii|`, with `s_i` its round-off scale
+    /// ([`crate::Problem::roundoff_scales`]: the length of the shortest element it belongs to, or
+    /// 1 rad), i.e. when relaxing it would move it by less than `roundoff_factor` units of
+    /// round-off of its own element; 0 = off. It matters only for very stiff unknowns (a
+    /// crosslink on a segment of 1e-6 L), whose force cannot be resolved better in `f64`; the
+    /// reaction test still guards the stresses there.
     #[serde(default = "default_roundoff_factor")]
     pub roundoff_factor: f64,
 }
 
 fn default_roundoff_factor() -> f64 {
-    1000.0
+    100.0
+}
+
+fn default_reaction_tol() -> f64 {
+    1e-7
+}
+
+fn default_reaction_floor() -> f64 {
+    1e-3
+}
+
+fn default_absolute_tol() -> f64 {
+    1e-15
 }
 
 fn default_true() -> bool {
@@ -95,8 +132,11 @@ impl Default for NewtonSettings {
     fn default() -> Self {
         Self {
             max_iterations: 50,
-            residual_tol: 1e-8,
+            residual_tol: 1e-6,
             increment_tol: 1e-6,
+            reaction_tol: default_reaction_tol(),
+            reaction_floor: default_reaction_floor(),
+            absolute_tol: default_absolute_tol(),
             line_search: true,
             armijo: 1e-4,
             max_backtracks: 30,
@@ -128,6 +168,15 @@ impl NewtonSettings {
         };
         pos("residual_tol", self.residual_tol)?;
         pos("increment_tol", self.increment_tol)?;
+        pos("reaction_tol", self.reaction_tol)?;
+        pos("absolute_tol", self.absolute_tol)?;
+        if !(self.reaction_floor.is_finite() && (0.0..=1.0).contains(&self.reaction_floor)) {
+            return Err(SolveError::BadSetting {
+                name: "reaction_floor",
+                value: self.reaction_floor,
+                allowed: "in [0, 1]",
+            });
+        }
         pos("shift_initial", self.shift_initial)?;
         pos("shift_max", self.shift_max)?;
         pos("divergence_factor", self.divergence_factor)?;
@@ -184,6 +233,7 @@ pub struct Newton {
     x0: Vec<f64>,
     kd: Vec<f64>,
     r0: Vec<f64>,
+    dg: Vec<f64>,
     last_shift: f64,
 }
 
@@ -196,6 +246,7 @@ impl Newton {
             x0: Vec::new(),
             kd: Vec::new(),
             r0: Vec::new(),
+            dg: Vec::new(),
             last_shift: 0.0,
         }
     }
@@ -267,6 +318,37 @@ impl Newton {
             }
         }
     }
+}
+
+/// Whether the correction `d` still missing at the current iterate is negligible: `‖d‖_∞ ≤
+/// increment_tol · L` and every reaction changes by less than its tolerance (see
+/// [`NewtonSettings::reaction_tol`]), or by less than `roundoff_factor` units of its own
+/// resolution ([`System::reaction_change`]); `dg` and `res` are scratch of length `n`.
+fn correction_resolved(
+    s: &NewtonSettings,
+    system: &System,
+    d: &[f64],
+    dg: &mut [f64],
+    res: &mut [f64],
+    fs: f64,
+    ls: f64,
+) -> bool {
+    if !d.iter().all(|v| v.is_finite()) || inf_norm(d) > s.increment_tol * ls {
+        return false;
+    }
+    system.reaction_change(d, dg, res);
+    let g = system.gradient();
+    let gmax = system
+        .prescribed()
+        .iter()
+        .fold(0.0_f64, |m, &p| m.max(g[p].abs()));
+    let floor = s.reaction_floor * gmax;
+    system.prescribed().iter().all(|&p| {
+        dg[p].abs()
+            <= s.reaction_tol * g[p].abs().max(floor)
+                + s.absolute_tol * fs
+                + s.roundoff_factor * res[p]
+    })
 }
 
 impl Newton {
@@ -454,15 +536,15 @@ impl NonlinearSolver for Newton {
         let n = x.len();
         self.d.resize(n, 0.0);
         self.x0.resize(n, 0.0);
+        self.dg.resize(n, 0.0);
+        self.r0.resize(n, 0.0);
         let (fs, ls) = scales(problem);
         let s = self.settings.clone();
-        let mut last_inc = f64::INFINITY;
+        let mut last_inc = 0.0;
         let mut step_length = 0.0;
         let mut shift = 0.0;
         // Trust-region parameter (kept between iterations of one solve).
         let mut mu = 0.0;
-        // Whether the linear solver holds an unshifted factorisation of the last iterate's K.
-        let mut unshifted_factor = false;
         self.kd.resize(n, 0.0);
         for it in 0..=s.max_iterations {
             let pi = match system.assemble(problem, x) {
@@ -482,53 +564,63 @@ impl NonlinearSolver for Newton {
                 iteration: it,
                 energy: pi,
                 residual_norm: rn,
-                increment_norm: if it == 0 { 0.0 } else { last_inc },
+                increment_norm: last_inc,
                 step_length,
                 shift,
             });
-            let next_inc = if it == 0 {
-                0.0
-            } else {
-                let prev = out.residual_history[it - 1];
-                let ratio = if prev > 0.0 {
-                    (rn / prev).min(1.0)
-                } else {
-                    1.0
-                };
-                last_inc * ratio
-            };
-            let residual_ok = rn <= s.residual_tol * fs
-                || (s.roundoff_factor > 0.0
-                    && system.residual_within(x, ls, s.residual_tol * fs, s.roundoff_factor));
-            if residual_ok && next_inc <= s.increment_tol * ls {
-                out.status = Status::Converged;
-                out.increment_norm = if it == 0 { 0.0 } else { last_inc };
-                return out;
-            }
-            if residual_ok && s.chord_check && it > 0 && unshifted_factor {
-                // The last factorisation is K at the previous iterate: one back-substitution
-                // estimates the next Newton increment to first order.
-                if system.newton_direction(&mut self.kd).is_ok() {
-                    let chord = inf_norm(&self.kd);
-                    if chord.is_finite() && chord <= s.increment_tol * ls {
-                        out.status = Status::Converged;
-                        out.increment_norm = last_inc;
-                        return out;
-                    }
-                }
-            }
-            if rn > s.divergence_factor * fs {
+            if !rn.is_finite() || rn > s.divergence_factor * fs {
                 out.status = Status::Diverged;
                 return out;
+            }
+            let residual_ok =
+                system.residual_converged(s.residual_tol, s.absolute_tol * fs, s.roundoff_factor);
+            // The correction still missing, from a recent unshifted factorisation (the previous
+            // iterate's, or the tangent predictor's): one back-substitution.
+            if residual_ok && s.chord_check && system.recent_factorisation() == Some(0.0) {
+                if system.newton_direction(&mut self.kd).is_ok()
+                    && correction_resolved(&s, system, &self.kd, &mut self.dg, &mut self.r0, fs, ls)
+                {
+                    out.status = Status::Converged;
+                    out.increment_norm = inf_norm(&self.kd);
+                    return out;
+                }
             }
             if it == s.max_iterations {
                 break;
             }
+            let direction_known = if residual_ok {
+                // Without a usable chord estimate, the Newton correction at this iterate decides;
+                // if it is not negligible it is also the next search direction.
+                match self.direction(system, &mut out) {
+                    Direction::Ok { shift: m } => {
+                        if correction_resolved(
+                            &s,
+                            system,
+                            &self.d,
+                            &mut self.dg,
+                            &mut self.r0,
+                            fs,
+                            ls,
+                        ) {
+                            out.status = Status::Converged;
+                            out.increment_norm = inf_norm(&self.d);
+                            return out;
+                        }
+                        shift = m;
+                        true
+                    }
+                    Direction::Fail(st) => {
+                        out.status = st;
+                        return out;
+                    }
+                }
+            } else {
+                false
+            };
             if s.globalisation == Globalisation::TrustRegion {
                 match self.trust_region_step(problem, system, x, pi, &mut mu, &mut out) {
                     Ok((inc, mu_used)) => {
                         shift = mu_used;
-                        unshifted_factor = mu_used == 0.0;
                         step_length = 1.0;
                         last_inc = inc;
                         out.increment_norm = inc;
@@ -540,14 +632,13 @@ impl NonlinearSolver for Newton {
                     }
                 }
             }
-            match self.direction(system, &mut out) {
-                Direction::Ok { shift: m } => {
-                    shift = m;
-                    unshifted_factor = m == 0.0;
-                }
-                Direction::Fail(st) => {
-                    out.status = st;
-                    return out;
+            if !direction_known {
+                match self.direction(system, &mut out) {
+                    Direction::Ok { shift: m } => shift = m,
+                    Direction::Fail(st) => {
+                        out.status = st;
+                        return out;
+                    }
                 }
             }
             // Line search along d.

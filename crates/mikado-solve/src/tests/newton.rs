@@ -16,7 +16,7 @@ fn run(p: &dyn Problem, s: &mut dyn NonlinearSolver, sys: &mut System, x: &mut [
 
 /// Chain of 8 stiffening springs, node 0 fixed, dead force P on the last node: every spring
 /// carries P, so u solves k u + c u³ = P and x_i = i u.
-fn chain_setup(p: &SpringChain, force: f64) -> System {
+fn chain_setup(p: &dyn Problem, force: f64) -> System {
     let mut sys = System::new(p, Box::new(FaerLlt::new())).unwrap();
     sys.set_prescribed(&[0]).unwrap();
     let n = p.n_dofs();
@@ -442,19 +442,51 @@ fn trust_region_converges_to_the_line_search_solution() {
     }
 }
 
+/// The spring chain with absolute coordinates: its springs compute `x_j − x_i` from values of
+/// about `coordinates`, so an unknown is only resolved to `ε · coordinates`, which it declares.
+struct AbsoluteChain {
+    chain: SpringChain,
+    coordinates: f64,
+}
+
+impl Problem for AbsoluteChain {
+    fn n_dofs(&self) -> usize {
+        self.chain.n_dofs()
+    }
+    fn n_blocks(&self) -> usize {
+        self.chain.n_blocks()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        self.chain.block_dofs(b)
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        self.chain.eval_block(b, x, g, h)
+    }
+    fn roundoff_scales(&self, scales: &mut [f64]) {
+        scales.iter_mut().for_each(|s| *s = self.coordinates);
+    }
+}
+
 /// A residual below round-off cannot be asked for: four stiff linear springs (k = 1e9) at
 /// coordinates ~1e3 carry a dead force P = 1. Each spring force `k (x_{j} − x_i)` is computed
-/// from coordinates known to ε·1e3 ≈ 2e-13, so the residual cannot drop below ≈ k·2e-13 = 2e-4,
-/// far above 1e-8 · F. The absolute test alone never passes; with the round-off allowance
-/// (`roundoff_factor`, default 1000 units of ε ‖x‖ K_ii ≈ 0.4 here) Newton stops at the floor
-/// with the exact solution to a few ulp of the coordinates.
+/// from coordinates known to ε·1e3 ≈ 2e-13, so the residual cannot drop below ≈ k·2e-13 = 2e-4.
+/// The problem declares that resolution ([`Problem::roundoff_scales`] = 1e3); with the default
+/// allowance (100 units of ε · 1e3 · K_ii ≈ 0.04) Newton stops at the floor with the exact
+/// solution to a few ulp of the coordinates. The floor comes from the declared scale only, never
+/// from the size of `x`: the same chain declaring a resolution of 1e-3 (as a problem computing
+/// from displacements of that size would) is not accepted at that residual (its floor is then
+/// 100 ε 1e-3 K_ii ≈ 4e-8), although its coordinates are still 1e3.
 #[test]
-fn newton_stops_at_the_round_off_floor_of_stiff_unknowns() {
-    let p = SpringChain::new(4, 1e9, 0.0);
+fn newton_stops_at_the_round_off_floor_the_problem_declares() {
     let x_start: Vec<f64> = (0..5).map(|i| 1000.0 + i as f64).collect();
     // Zero rest length: every spring ends at u = P/k = 1e-9.
     let exact: Vec<f64> = (0..5).map(|i| 1000.0 + i as f64 * 1e-9).collect();
+    let chain = |coordinates| AbsoluteChain {
+        chain: SpringChain::new(4, 1e9, 0.0),
+        coordinates,
+    };
 
+    let p = chain(1e3);
     let mut sys = chain_setup(&p, 1.0);
     let mut x = x_start.clone();
     let out = run(&p, &mut Newton::default(), &mut sys, &mut x);
@@ -464,10 +496,10 @@ fn newton_stops_at_the_round_off_floor_of_stiff_unknowns() {
         assert!((a - b).abs() < 2e-12, "{a} vs {b}");
     }
 
+    let p = chain(1e-3);
     let mut sys = chain_setup(&p, 1.0);
     let mut x = x_start.clone();
     let mut strict = Newton::new(NewtonSettings {
-        roundoff_factor: 0.0,
         max_iterations: 20,
         ..Default::default()
     });
