@@ -1,0 +1,386 @@
+//! The hard-case suite of issue 10 (part 6): runs every case of `tests/support/hardcases.rs`
+//! through the public facade, one after another on one thread, and writes a Markdown report
+//! (default `docs/hardcases.md` of the workspace) with one row per case: unknowns, converged
+//! steps of those scheduled, the status (converged, the solver's typed step failure, a timeout,
+//! or a non-solver status such as "no load-bearing part after pruning"), mean and worst Newton
+//! iterations per step, wall and CPU seconds. A header gives the machine, the date, the git
+//! commit and the command; a summary line at the end counts the outcomes.
+//!
+//! The report is rewritten after every case, so an interrupted run keeps the rows it has.
+//!
+//! ```sh
+//! cargo run --release -p mikado-workspace --example hardcases            # the full suite (hours)
+//! cargo run --release -p mikado-workspace --example hardcases -- --quick # the ρ̄ 13 subset
+//! # options: --filter SUBSTR (repeatable: a case runs if its name contains any of them)
+//! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
+//! #          --list (print the selected case names and exit)
+//! ```
+
+// The tests use helpers (`by_name`, `Case::kind`) that the report does not.
+#[allow(dead_code)]
+#[path = "../tests/support/hardcases.rs"]
+mod hardcases;
+
+use hardcases::{Case, Category, Kind, Outcome};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--list]";
+
+struct Args {
+    quick: bool,
+    filters: Vec<String>,
+    out: PathBuf,
+    max_seconds: f64,
+    list: bool,
+    /// The arguments as given, for the report's command line.
+    raw: Vec<String>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let mut a = Args {
+        quick: false,
+        filters: Vec::new(),
+        out: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/hardcases.md"),
+        max_seconds: 600.0,
+        list: false,
+        raw: raw.clone(),
+    };
+    let mut it = raw.into_iter();
+    while let Some(arg) = it.next() {
+        let mut value = |name: &str| it.next().ok_or(format!("{name} needs a value"));
+        match arg.as_str() {
+            "--quick" => a.quick = true,
+            "--list" => a.list = true,
+            "--filter" => a.filters.push(value("--filter")?),
+            "--out" => a.out = PathBuf::from(value("--out")?),
+            "--max-seconds-per-case" => {
+                let v = value("--max-seconds-per-case")?;
+                a.max_seconds = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|s| *s > 0.0 && !s.is_nan())
+                    .ok_or(format!(
+                        "--max-seconds-per-case `{v}`: allowed a number of seconds > 0 (inf for no cap)"
+                    ))?;
+            }
+            "--help" | "-h" => {
+                println!("{USAGE}");
+                std::process::exit(0);
+            }
+            other => return Err(format!("unknown argument `{other}`\n{USAGE}")),
+        }
+    }
+    Ok(a)
+}
+
+/// Process CPU time (user + system) in seconds, or NaN when `/proc` is unavailable (100 ticks/s
+/// assumed, as in the study example).
+fn cpu_seconds() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    let Some(rest) = s.rfind(')').map(|i| &s[i + 2..]) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| {
+        f.get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (tick(11) + tick(12)) / 100.0
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "?".into())
+}
+
+fn machine() -> String {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "?".into());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{host}, {cpu}, {cores} cores available (the suite runs on one)")
+}
+
+/// `git` in the workspace root, or `None`.
+fn git(args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn commit() -> String {
+    let Some(hash) = git(&["rev-parse", "--short=12", "HEAD"]) else {
+        return "unknown (git not available)".into();
+    };
+    // The report itself does not count as a change of the code measured.
+    let dirty = git(&[
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        ".",
+        ":!docs/hardcases.md",
+    ])
+    .is_some_and(|s| !s.is_empty());
+    if dirty {
+        format!("{hash} with uncommitted changes")
+    } else {
+        hash
+    }
+}
+
+/// UTC date and time `YYYY-MM-DD HH:MM` from the system clock (days to civil date after
+/// H. Hinnant's algorithm).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
+        rem / 3600,
+        (rem % 3600) / 60
+    )
+}
+
+struct Row {
+    case: Case,
+    outcome: Outcome,
+    cpu: f64,
+}
+
+struct Header {
+    command: String,
+    machine: String,
+    date: String,
+    commit: String,
+    load_start: String,
+    max_seconds: f64,
+    quick: bool,
+    selected: usize,
+    total: usize,
+}
+
+fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Hard-case suite (issue 10, part 6)\n");
+    if h.quick {
+        let _ = writeln!(
+            md,
+            "> **This is the quick subset** (`--quick`: {} of the suite's {} cases, ρ̄ 13, box 4L). \
+             The full suite is `cargo run --release -p mikado-workspace --example hardcases` and takes hours.\n",
+            h.selected, h.total
+        );
+    }
+    let _ = writeln!(md, "- command: `{}`", h.command);
+    let _ = writeln!(md, "- machine: {}; load average at start {}", h.machine, h.load_start);
+    let _ = writeln!(md, "- date: {}", h.date);
+    let _ = writeln!(md, "- git commit: {}", h.commit);
+    let _ = writeln!(
+        md,
+        "- solver: the facade's defaults (`mikado::SolverOptions::default()`), serial; per-case cap {} s of wall clock, checked between steps",
+        h.max_seconds
+    );
+    let _ = writeln!(
+        md,
+        "- cases: defined in `tests/support/hardcases.rs`; generated networks use `mikado run`'s merge distance ({} L)\n",
+        mikado::scene::DEFAULT_MERGE_DISTANCE
+    );
+    let _ = writeln!(md, "## Kinds\n");
+    for k in Kind::ALL {
+        let _ = writeln!(md, "- `{}`: {}", k.name(), k.description());
+    }
+    let _ = writeln!(
+        md,
+        "\nColumns: converged steps of those scheduled; Newton iterations per converged step, all step cuts of a step included \
+         (a failed step's iterations are in its status); seconds of wall clock for the whole case (network, build, steps) \
+         and process CPU seconds.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| case | unknowns | converged steps | status | mean it./step | worst it./step | s (wall) | s (CPU) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let o = &r.outcome;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} of {} | {} | {} | {} | {:.1} | {:.1} |",
+            r.case.name,
+            o.unknowns.map_or("–".into(), |n| n.to_string()),
+            o.iterations.len(),
+            o.scheduled,
+            o.status.describe().replace('|', "\\|"),
+            o.mean_iterations().map_or("–".into(), |m| format!("{m:.2}")),
+            o.worst_iterations().map_or("–".into(), |w| w.to_string()),
+            o.seconds,
+            r.cpu,
+        );
+    }
+    let notes: Vec<_> = rows.iter().filter(|r| !r.outcome.note.is_empty()).collect();
+    if !notes.is_empty() {
+        let _ = writeln!(md, "\n## Notes\n");
+        for r in notes {
+            let _ = writeln!(md, "- `{}`: {}", r.case.name, r.outcome.note);
+        }
+    }
+    let count = |c: Category| {
+        rows.iter()
+            .filter(|r| r.outcome.status.category() == c)
+            .count()
+    };
+    let over = rows
+        .iter()
+        .filter(|r| {
+            r.outcome
+                .worst_iterations()
+                .is_some_and(|w| w > hardcases::MAX_ITERATIONS_PER_STEP)
+        })
+        .count();
+    let _ = writeln!(md);
+    if !done {
+        let _ = writeln!(
+            md,
+            "**Running**: {} of {} cases done, {elapsed:.0} s so far.",
+            rows.len(),
+            h.selected
+        );
+    } else {
+        let _ = writeln!(
+            md,
+            "**Summary**: {} cases: {} converged, {} failed by the solver, {} timed out, {} ended with a non-solver status; \
+             {} with a step over {} Newton iterations; {elapsed:.0} s wall in all.",
+            rows.len(),
+            count(Category::Converged),
+            count(Category::SolverFailure),
+            count(Category::Timeout),
+            count(Category::NonSolver),
+            over,
+            hardcases::MAX_ITERATIONS_PER_STEP,
+        );
+    }
+    md
+}
+
+fn main() {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("hardcases: {e}");
+            std::process::exit(2);
+        }
+    };
+    let all = hardcases::all();
+    let total = all.len();
+    let cases: Vec<Case> = all
+        .into_iter()
+        .filter(|c| !args.quick || c.quick)
+        .filter(|c| args.filters.is_empty() || args.filters.iter().any(|f| c.name.contains(f)))
+        .collect();
+    if args.list {
+        for c in &cases {
+            println!("{}", c.name);
+        }
+        return;
+    }
+    if cases.is_empty() {
+        eprintln!("hardcases: no case matches the filters {:?}", args.filters);
+        std::process::exit(2);
+    }
+    let mut command = "cargo run --release -p mikado-workspace --example hardcases".to_string();
+    if !args.raw.is_empty() {
+        command.push_str(" --");
+        for a in &args.raw {
+            command.push(' ');
+            command.push_str(a);
+        }
+    }
+    let header = Header {
+        command,
+        machine: machine(),
+        date: utc_now(),
+        commit: commit(),
+        load_start: load_average(),
+        max_seconds: args.max_seconds,
+        quick: args.quick,
+        selected: cases.len(),
+        total,
+    };
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("hardcases: cannot create {}: {e}", dir.display());
+            std::process::exit(1);
+        }
+    }
+    let write = |text: &str| {
+        if let Err(e) = std::fs::write(&args.out, text) {
+            eprintln!("hardcases: cannot write {}: {e}", args.out.display());
+            std::process::exit(1);
+        }
+    };
+    let t0 = Instant::now();
+    let mut rows = Vec::new();
+    let n = cases.len();
+    for (i, case) in cases.into_iter().enumerate() {
+        eprint!("[{}/{n}] {} ... ", i + 1, case.name);
+        let cpu0 = cpu_seconds();
+        let outcome = hardcases::run(&case, args.max_seconds);
+        let cpu = cpu_seconds() - cpu0;
+        eprintln!(
+            "{} steps of {}, {}, mean {} worst {} it./step, {:.1} s",
+            outcome.iterations.len(),
+            outcome.scheduled,
+            outcome.status.describe(),
+            outcome
+                .mean_iterations()
+                .map_or("–".into(), |m| format!("{m:.2}")),
+            outcome
+                .worst_iterations()
+                .map_or("–".into(), |w| w.to_string()),
+            outcome.seconds
+        );
+        rows.push(Row { case, outcome, cpu });
+        write(&report(
+            &header,
+            &rows,
+            t0.elapsed().as_secs_f64(),
+            false,
+        ));
+    }
+    let text = report(&header, &rows, t0.elapsed().as_secs_f64(), true);
+    write(&text);
+    if let Some(summary) = text.lines().last() {
+        println!("{summary}");
+    }
+    println!("report written to {}", args.out.display());
+}
