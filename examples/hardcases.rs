@@ -197,13 +197,17 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     if h.quick {
         let _ = writeln!(
             md,
-            "> **This is the quick subset** (`--quick`: {} of the suite's {} cases, ρ̄ 13, box 4L). \
-             The full suite is `cargo run --release -p mikado-workspace --example hardcases` and takes hours.\n",
+            "> **This is the quick subset** (`--quick`: {} of the suite's {} cases, all at ρ̄ 13 in a 4L box, \
+             so the 8L and 16L boxes are not in it). The full suite is `cargo run --release -p mikado-workspace --example hardcases` and takes hours.\n",
             h.selected, h.total
         );
     }
     let _ = writeln!(md, "- command: `{}`", h.command);
-    let _ = writeln!(md, "- machine: {}; load average at start {}", h.machine, h.load_start);
+    let _ = writeln!(
+        md,
+        "- machine: {}; load average at start {}",
+        h.machine, h.load_start
+    );
     let _ = writeln!(md, "- date: {}", h.date);
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
@@ -233,6 +237,10 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for r in rows {
         let o = &r.outcome;
+        let mut status = o.status.describe();
+        if o.status == hardcases::Status::Converged && o.iterations.len() < o.scheduled {
+            status.push_str(" (the stage reached its Γ target early)");
+        }
         let _ = writeln!(
             md,
             "| {} | {} | {} of {} | {} | {} | {} | {:.1} | {:.1} |",
@@ -240,8 +248,9 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
             o.unknowns.map_or("–".into(), |n| n.to_string()),
             o.iterations.len(),
             o.scheduled,
-            o.status.describe().replace('|', "\\|"),
-            o.mean_iterations().map_or("–".into(), |m| format!("{m:.2}")),
+            status.replace('|', "\\|"),
+            o.mean_iterations()
+                .map_or("–".into(), |m| format!("{m:.2}")),
             o.worst_iterations().map_or("–".into(), |w| w.to_string()),
             o.seconds,
             r.cpu,
@@ -370,12 +379,7 @@ fn main() {
             outcome.seconds
         );
         rows.push(Row { case, outcome, cpu });
-        write(&report(
-            &header,
-            &rows,
-            t0.elapsed().as_secs_f64(),
-            false,
-        ));
+        write(&report(&header, &rows, t0.elapsed().as_secs_f64(), false));
     }
     let text = report(&header, &rows, t0.elapsed().as_secs_f64(), true);
     write(&text);

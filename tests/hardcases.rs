@@ -138,29 +138,37 @@ fn suite_lists_the_issue_cases() {
     }
 }
 
-/// The close-crossings network has what the case promises: the placed filament, and a segment
-/// about `CLOSE_OFFSET` long. The crossing is placed `1e-6` along A from the existing one, so
-/// the shortest segment is that far apart up to round-off of the positions (~1e-15 L) and the
-/// geometry of the third crossing (at most `1e-6/|cos φ| ≤ 2e-6` along B); a merge would instead
-/// remove it, which the lower bound catches.
+/// The close-crossings recipe places the crossing where it says. With a merge distance below
+/// the offset (0.5e-6 L) nothing merges and the shortest segment is the piece of A between the
+/// two crossings, `CLOSE_OFFSET` long: positions are O(4 L), so round-off in the crossing arcs
+/// is O(1e-15 L), far inside the 1e-12 L allowed. The recipe's other two distances,
+/// `1e-6 |tan φ|` along the new filament and `1e-6/|cos φ|` along B, are at most 1.73e-6 and
+/// 2e-6 L for its angles (0.5 ≤ |cos φ| ≤ 0.87); with a merge distance of 2.5e-6 L, above all
+/// three, the crossings near the anchor merge and no segment is shorter than 2.5e-6 L.
 #[test]
-fn close_crossings_network_has_crossings_1e6_apart() {
-    let base = hardcases::close_crossings_network(
-        13.0,
-        hardcases::BOX,
-        1,
-        hardcases::CLOSE_OFFSET,
-        0.5 * hardcases::CLOSE_OFFSET,
-    )
-    .expect("network builds");
-    let (net, note) = base;
-    let shortest = net
-        .segments
-        .iter()
-        .map(|s| s.length)
-        .fold(f64::INFINITY, f64::min);
+fn close_crossings_network_places_the_crossing_1e6_from_another() {
+    let shortest = |merge: f64| {
+        let (net, note) = hardcases::close_crossings_network(
+            13.0,
+            hardcases::BOX,
+            1,
+            hardcases::CLOSE_OFFSET,
+            merge,
+        )
+        .expect("network builds");
+        let s = net
+            .segments
+            .iter()
+            .map(|s| s.length)
+            .fold(f64::INFINITY, f64::min);
+        (s, note)
+    };
+    let (apart, note) = shortest(0.5e-6);
     assert!(
-        (0.5e-6..=2.0e-6 + 1e-12).contains(&shortest),
-        "shortest segment {shortest:e} L; {note}"
+        (apart - hardcases::CLOSE_OFFSET).abs() <= 1e-12,
+        "shortest segment {apart:e} L, expected {:e}; {note}",
+        hardcases::CLOSE_OFFSET
     );
+    let (merged, note) = shortest(2.5e-6);
+    assert!(merged > 2.5e-6, "shortest segment {merged:e} L; {note}");
 }

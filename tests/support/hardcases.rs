@@ -192,14 +192,14 @@ pub fn all() -> Vec<Case> {
                         crosslinks: CrosslinkKind::Rigid,
                         bending_length: lb,
                         stages: shear(0.5, 50),
-                        quick: rho == 13.0 && seed == 1,
+                        quick: rho == 13.0 && seed <= 2,
                     });
                 }
             }
         }
     }
-    let rve = |name: String, kind: Kind, network: NetworkSpec, stages: Vec<Stage>, quick: bool| {
-        Case {
+    let rve =
+        |name: String, kind: Kind, network: NetworkSpec, stages: Vec<Stage>, quick: bool| Case {
             name,
             kind,
             network,
@@ -208,15 +208,14 @@ pub fn all() -> Vec<Case> {
             bending_length: DEFAULT_BENDING_LENGTH,
             stages,
             quick,
-        }
-    };
+        };
     for seed in 1..=2 {
         cases.push(rve(
             format!("free-box/rho13/seed{seed}"),
             Kind::FreeBox,
             generated(13.0, BOX, seed),
             vec![Stage::simple_shear(0.8, 80).bc(BcSet::Free)],
-            seed == 1,
+            true,
         ));
     }
     for rho in [13.0, 20.0] {
@@ -250,7 +249,7 @@ pub fn all() -> Vec<Case> {
                 Stage::uniaxial(Axis::E2, 0.95_f64.ln(), 10).named("precompression"),
                 Stage::simple_shear(0.5, 50),
             ],
-            seed == 1,
+            true,
         ));
     }
     for seed in 1..=2 {
@@ -265,7 +264,7 @@ pub fn all() -> Vec<Case> {
                 merge_distance: CLOSE_MERGE_DISTANCE,
             },
             shear(0.5, 50),
-            seed == 1,
+            true,
         ));
     }
     for side in [8.0, 16.0] {
@@ -345,7 +344,8 @@ pub fn close_crossings_network(
     let q = [p[0] + offset * ta[0], p[1] + offset * ta[1]];
     let theta = ta[1].atan2(ta[0]) + std::f64::consts::FRAC_PI_2;
     let mut list = base.filament_list();
-    list.filaments.push(FilamentSpec::new(q[0], q[1], theta, 1.0));
+    list.filaments
+        .push(FilamentSpec::new(q[0], q[1], theta, 1.0));
     let net = mikado_network::NetworkBuilder::new(list.box_size)
         .filaments(list.filaments)
         .degeneracy(DegeneracyPolicy {
@@ -360,8 +360,13 @@ pub fn close_crossings_network(
         .map(|s| s.length)
         .fold(f64::INFINITY, f64::min);
     let tan = (1.0 - cos * cos).sqrt() / cos;
+    let merged = net
+        .crosslinks
+        .iter()
+        .filter(|c| c.members.len() > 2)
+        .count();
     let note = format!(
-        "filament {} placed across filament {} (A) {offset:e} L from its crossing with {} (B), |tan φ| = {tan:.2}; {} crosslinks, shortest segment {shortest:.2e} L (before pruning)",
+        "filament {} placed across filament {} (A) {offset:e} L from its crossing with {} (B), |tan φ| = {tan:.2}; merge distance {merge_distance:e} L; {} crosslinks, {merged} of them joining 3 or more filaments (merged crossings); shortest segment {shortest:.3e} L (before pruning)",
         net.filaments.len() - 1,
         fa.index(),
         fb.index(),
