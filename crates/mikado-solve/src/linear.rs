@@ -340,7 +340,7 @@ impl FaerLlt {
         self.core.l_values.len()
     }
 
-    /// Sets the relative pivot tolerance \[[`DEFAULT_PIVOT_TOL`] = 1e-12\]: a factorisation in
+    /// Sets the relative pivot tolerance \[[`DEFAULT_PIVOT_TOL`] = 1e-14\]: a factorisation in
     /// which some pivot `L_jj²` is smaller than `tol · A_jj` is rejected as
     /// [`LinearError::Singular`] naming that equation — a mechanism (zero-energy mode) rather
     /// than a stiff-but-regular system, which would give round-off-sized pivots and huge
