@@ -23,7 +23,7 @@
 use crate::CliResult;
 use mikado_network::{
     BoundaryModel, CoincidencePolicy, CrosslinkKind, DegeneracyPolicy, FilamentCount, FilamentList,
-    GeneratorOptions, MeshOptions, Network, NetworkDocument,
+    GeneratorOptions, MeshOptions, Network, NetworkDocument, DEFAULT_MERGE_DISTANCE,
 };
 use std::time::Instant;
 
@@ -88,14 +88,19 @@ pub struct Args {
     /// Maximum element length (e.g. 0.1 for the thesis's 10 elements per filament of length 1).
     #[arg(long, value_name = "H")]
     max_element_length: Option<f64>,
+    /// Shortest element that subdivision may create (absolute length; e.g. the bending length,
+    /// as `mikado run` does): segments shorter than twice it stay one element.
+    #[arg(long, value_name = "H")]
+    min_element_length: Option<f64>,
     /// Do not prune before meshing.
     #[arg(long)]
     no_prune: bool,
     /// What to do with crossings closer than the coincidence tolerance.
     #[arg(long, value_enum, default_value_t = Coincidence::Merge)]
     coincident: Coincidence,
-    /// Arc-length tolerance for coincident crossings.
-    #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
+    /// Arc-length tolerance for coincident crossings: the merge distance (absolute length; the
+    /// default is the network library's DEFAULT_MERGE_DISTANCE, the same 1e-4 L as `mikado run`).
+    #[arg(long, alias = "merge-distance", value_name = "TOL", default_value_t = DEFAULT_MERGE_DISTANCE)]
     coincidence_tolerance: f64,
     /// Sine of the angle below which two filament pieces count as parallel.
     #[arg(long, value_name = "TOL", default_value_t = 1e-9)]
@@ -210,6 +215,7 @@ pub fn run(args: Args) -> CliResult {
         },
         elements_per_segment: args.elements_per_segment,
         max_element_length: args.max_element_length,
+        min_element_length: args.min_element_length,
     };
     let mesh = net.mesh(&mesh_opts)?;
     let macro_dofs = if model == BoundaryModel::Periodic {

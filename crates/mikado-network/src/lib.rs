@@ -59,7 +59,7 @@ pub use filament::{Filament, FilamentList, FilamentSpec};
 pub use mesh::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, NodeKind};
 pub use options::{
     CoincidencePolicy, DegeneracyPolicy, FilamentCount, GeneratorOptions, MeshOptions,
-    ParallelPolicy, MAX_FILAMENTS,
+    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS,
 };
 pub use stats::{NetworkStats, Spanning};
 pub use topology::{Endpoint, Piece, PruneStep, PruneStepReport, Pruning, PruningReport, Segment};
@@ -228,6 +228,22 @@ impl Network {
             generator: None,
             pruning: None,
         })
+    }
+
+    /// The same filaments with their crosslinks built again under `degeneracy`, e.g. a larger
+    /// merge distance ([`DegeneracyPolicy::coincidence_tolerance`]) for a loaded network.
+    ///
+    /// The generator record is kept (with its policy replaced); the pruning record is dropped,
+    /// since the segments change. Fails only on an invalid policy or, with
+    /// [`ParallelPolicy::Error`], on overlapping parallel pieces.
+    pub fn with_degeneracy(&self, degeneracy: DegeneracyPolicy) -> Result<Network, NetworkError> {
+        degeneracy.validate()?;
+        let mut net = Self::assemble(self.box_size, self.filaments.clone(), degeneracy)?;
+        net.generator = self
+            .generator
+            .clone()
+            .map(|g| GeneratorOptions { degeneracy, ..g });
+        Ok(net)
     }
 
     /// The crosslinks on filament `f`, as `(arc, crosslink)` sorted by arc length.

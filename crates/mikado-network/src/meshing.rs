@@ -65,28 +65,48 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         r
     };
 
-    let mut arcs: Vec<f64> = Vec::new();
+    // The floor on subdivided elements (0: none), and the most pieces it lets a length `d` be
+    // cut into (at least one; `as` saturates for a vanishing floor).
+    let floor = opts.min_element_length.unwrap_or(0.0);
+    let most_pieces = |d: f64| -> usize {
+        if floor > 0.0 {
+            (d / floor).floor().max(1.0) as usize
+        } else {
+            usize::MAX
+        }
+    };
+    // Breakpoints as (arc, needed): needed ones are the geometry's (piece ends, chain corners),
+    // the others subdivision points that the floor may drop.
+    let mut arcs: Vec<(f64, bool)> = Vec::new();
     for piece in pieces {
         let f = &net.filaments[piece.filament.index()];
         let [s0, s1] = piece.arcs;
         // Breakpoints: chain corners inside the piece and the equal subdivision points.
         arcs.clear();
-        arcs.push(s0);
+        arcs.push((s0, true));
         for &a in &f.arcs[1..f.arcs.len() - 1] {
             if a > s0 + tol && a < s1 - tol {
-                arcs.push(a);
+                arcs.push((a, true));
             }
         }
-        let m = opts.elements_per_segment;
+        let m = opts.elements_per_segment.min(most_pieces(s1 - s0));
         for k in 1..m {
-            arcs.push(s0 + (s1 - s0) * k as f64 / m as f64);
+            arcs.push((s0 + (s1 - s0) * k as f64 / m as f64, false));
         }
-        arcs.push(s1);
-        arcs.sort_by(|x, y| x.partial_cmp(y).expect("finite arcs"));
+        arcs.push((s1, true));
+        arcs.sort_by(|x, y| x.0.partial_cmp(&y.0).expect("finite arcs"));
+        let gap = tol.max(floor);
         let mut fine: Vec<f64> = Vec::with_capacity(arcs.len());
         fine.push(s0);
-        for &a in &arcs[1..arcs.len() - 1] {
-            if a - fine[fine.len() - 1] >= tol && s1 - a >= tol {
+        for (i, &(a, needed)) in arcs.iter().enumerate().take(arcs.len() - 1).skip(1) {
+            let kept = if needed {
+                a - fine[fine.len() - 1] >= tol && s1 - a >= tol
+            } else {
+                // The next needed breakpoint (s1 at the latest) must stay `floor` away too.
+                let next = arcs[i + 1..].iter().find(|x| x.1).map_or(s1, |x| x.0);
+                a - fine[fine.len() - 1] >= gap && s1 - a >= tol && next - a >= floor
+            };
+            if kept {
                 fine.push(a);
             }
         }
@@ -95,9 +115,10 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
             let mut refined = Vec::with_capacity(fine.len());
             refined.push(fine[0]);
             for w in fine.windows(2) {
-                let n = ((w[1] - w[0]) / h).ceil().max(1.0) as usize;
+                let d = w[1] - w[0];
+                let n = ((d / h).ceil().max(1.0) as usize).min(most_pieces(d));
                 for k in 1..n {
-                    refined.push(w[0] + (w[1] - w[0]) * k as f64 / n as f64);
+                    refined.push(w[0] + d * k as f64 / n as f64);
                 }
                 refined.push(w[1]);
             }

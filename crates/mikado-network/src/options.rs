@@ -44,6 +44,18 @@ pub enum CoincidencePolicy {
     Reject,
 }
 
+/// Default merge distance: [`DegeneracyPolicy::coincidence_tolerance`], `1e-4` in the network's
+/// length unit (`1e-4 L` for the generator's default `L = 1`).
+///
+/// The one default of the network library, `mikado generate` and `mikado run` (scene key
+/// `network.merge_distance`, flag `--merge-distance`, both in units of L). Why `1e-4` and not
+/// the exact geometry's round-off: a segment shorter than this is far below a filament's
+/// diameter and `(l_typ / l)³ > 10⁶` times stiffer in bending than a typical segment
+/// (`l_typ ≈ 0.1 L` at ρ̄ ≈ 13), so it only worsens the conditioning of the tangent (at ρ̄ = 38 a
+/// tolerance of `1e-6` leaves segments of `3e-6 L`, and Newton stalled on step 1); merging moves a
+/// crosslink by less than `1e-4 L`, which changes no network statistic beyond its own noise.
+pub const DEFAULT_MERGE_DISTANCE: f64 = 1e-4;
+
 /// The documented policy for near-degenerate crossings.
 ///
 /// Two pieces count as parallel when `|sin angle| ≤ parallel_tolerance`. Crossings closer than
@@ -57,7 +69,7 @@ pub struct DegeneracyPolicy {
     /// Sine of the angle below which two pieces are parallel. Default `1e-9`; range `[0, 1)`.
     pub parallel_tolerance: f64,
     /// Arc-length distance below which two crossings, or a crossing and an end, coincide.
-    /// Default `1e-6`; must be finite and > 0.
+    /// Default [`DEFAULT_MERGE_DISTANCE`] (`1e-4`); must be finite and > 0.
     pub coincidence_tolerance: f64,
     /// What to do with parallel pieces. Default [`ParallelPolicy::Ignore`].
     pub parallel: ParallelPolicy,
@@ -69,7 +81,7 @@ impl Default for DegeneracyPolicy {
     fn default() -> Self {
         DegeneracyPolicy {
             parallel_tolerance: 1e-9,
-            coincidence_tolerance: 1e-6,
+            coincidence_tolerance: DEFAULT_MERGE_DISTANCE,
             parallel: ParallelPolicy::Ignore,
             coincident: CoincidencePolicy::Merge,
         }
@@ -240,6 +252,16 @@ pub(crate) fn check_length(
 /// at nodes), which gives about `10 + (number of crosslinks on the filament)` elements per
 /// filament. The default, one element per segment, is the coarsest mesh that keeps a node at
 /// every crosslink.
+///
+/// # The floor `min_element_length`
+/// With `min_element_length = Some(h_min)` no subdivision makes an element shorter than `h_min`:
+/// a piece shorter than `2 h_min` stays one element, whatever `elements_per_segment` and
+/// `max_element_length` ask, and a longer one is cut into at most `floor(piece / h_min)` pieces
+/// (fewer pieces instead of shorter ones; the floor wins over `max_element_length`). Nodes that
+/// the geometry needs (crosslinks, plate and free ends, chain corners) are kept even when they
+/// are closer than the floor; only the added subdivision points are dropped. The facade sets the
+/// floor to the bending length `l_b = √(EI/EA)` (see `mikado::MeshOptions`); `None` (the
+/// default) and any floor below the coincidence tolerance mesh exactly as without one.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct MeshOptions {
@@ -251,6 +273,9 @@ pub struct MeshOptions {
     pub elements_per_segment: usize,
     /// Maximum element length (finite, > 0), or `None` (default) for no limit.
     pub max_element_length: Option<f64>,
+    /// Shortest element that subdivision may create (finite, ≥ 0, network length units), or
+    /// `None` (default) for no floor. See [the floor](MeshOptions#the-floor-min_element_length).
+    pub min_element_length: Option<f64>,
 }
 
 impl Default for MeshOptions {
@@ -260,6 +285,7 @@ impl Default for MeshOptions {
             crosslinks: CrosslinkKind::Rigid,
             elements_per_segment: 1,
             max_element_length: None,
+            min_element_length: None,
         }
     }
 }
@@ -276,6 +302,15 @@ impl MeshOptions {
         }
         if let Some(h) = self.max_element_length {
             positive("max_element_length", h)?;
+        }
+        if let Some(h) = self.min_element_length {
+            if !(h.is_finite() && h >= 0.0) {
+                return Err(NetworkError::value(
+                    "min_element_length",
+                    h,
+                    "finite and >= 0 (or None for no floor)",
+                ));
+            }
         }
         Ok(())
     }

@@ -7,7 +7,7 @@
 
 use mikado_network::{
     crossing::find_crossings, CoincidencePolicy, DegeneracyPolicy, Filament, FilamentCount,
-    GeneratorOptions, Network,
+    GeneratorOptions, Network, DEFAULT_MERGE_DISTANCE,
 };
 
 fn brute(box_size: [f64; 2], fs: &[Filament]) -> Vec<(u32, u32, f64, f64)> {
@@ -49,9 +49,19 @@ fn brute(box_size: [f64; 2], fs: &[Filament]) -> Vec<(u32, u32, f64, f64)> {
     out
 }
 
+/// Compares the searches on `opts`'s network, built with the default merge distance in units of
+/// its filament length (the library default is absolute: `1e-4` would merge crossings on the
+/// 0.01-long filaments below).
 fn check(opts: &GeneratorOptions) -> usize {
+    let policy = DegeneracyPolicy {
+        coincidence_tolerance: DEFAULT_MERGE_DISTANCE * opts.length,
+        ..DegeneracyPolicy::default()
+    };
+    let opts = &GeneratorOptions {
+        degeneracy: policy,
+        ..opts.clone()
+    };
     let net = Network::generate(opts).expect("valid options");
-    let policy = DegeneracyPolicy::default();
     let raw = find_crossings(net.box_size, &net.filaments, &policy).unwrap();
     let mut got: Vec<(u32, u32, f64, f64)> = raw
         .iter()

@@ -287,6 +287,7 @@ proptest! {
             crosslinks: if hinged { CrosslinkKind::Hinged } else { CrosslinkKind::Rigid },
             elements_per_segment: eps,
             max_element_length: h,
+            min_element_length: None,
         }).unwrap();
         check_geometry(&mesh);
         if let Some(h) = h {

@@ -56,7 +56,8 @@ pub enum BuildError {
     /// A mesh option is out of range.
     #[error("mesh.{field} = {value} is not allowed: {allowed}")]
     Mesh {
-        /// `elements_per_segment`, `max_element_length` or `max_element_fraction`.
+        /// `elements_per_segment`, `max_element_length`, `max_element_fraction` or
+        /// `min_element_bending_lengths`.
         field: &'static str,
         /// The value given.
         value: f64,
@@ -221,6 +222,14 @@ impl Config {
                     allowed: "finite and > 0 (a fraction of the filament length)",
                 });
             }
+        }
+        let f = self.mesh.min_element_bending_lengths;
+        if !(f.is_finite() && f >= 0.0) {
+            return Err(BuildError::Mesh {
+                field: "min_element_bending_lengths",
+                value: f,
+                allowed: "finite and >= 0 (bending lengths; 0: no floor)",
+            });
         }
         let s = &self.solver;
         if !(s.tolerance.is_finite() && s.tolerance > 0.0 && s.tolerance < 1.0) {

@@ -60,7 +60,7 @@ pub use mikado_core::{MacroDof, Section};
 pub use mikado_network::Network;
 pub use options::{
     CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
-    DEFAULT_MAX_ELEMENT_FRACTION,
+    DEFAULT_MAX_ELEMENT_FRACTION, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
 pub use post::{SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};

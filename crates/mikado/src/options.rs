@@ -94,11 +94,27 @@ impl Material {
 /// thesis's "10 elements per filament" (§3.2).
 pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.1;
 
+/// Default of [`MeshOptions::min_element_bending_lengths`]: subdivision never makes an element
+/// shorter than one bending length `l_b`.
+pub const DEFAULT_MIN_ELEMENT_BENDING_LENGTHS: f64 = 1.0;
+
 /// Meshing of the inter-crosslink segments into beam elements.
 ///
 /// Each segment (the part of a filament between two consecutive crosslinks) gets at least
 /// `elements_per_segment` equal elements, and more if needed so that no element is longer than
-/// `max_element_fraction · L` (with `L` the filament length) nor `max_element_length`.
+/// `max_element_fraction · L` (with `L` the filament length) nor `max_element_length`, but
+/// never elements shorter than `min_element_bending_lengths · l_b`, the floor.
+///
+/// **The floor: no elements shorter than `l_b`.** A segment shorter than twice the floor stays
+/// one element whatever the other options ask, and a longer one is cut into fewer, longer
+/// pieces rather than pieces shorter than the floor (the floor wins over the maximum lengths;
+/// see `mikado_network::MeshOptions`). Such short elements buy no accuracy: a clamped–clamped
+/// segment of length `l` buckles at the axial strain `4π² (l_b/l)²`, which is above 1 for
+/// `l < 2π l_b`, so one cubic element (exact for an end-loaded straight beam) already describes a
+/// segment of a few `l_b`; but they cost conditioning, the bending stiffness of an element
+/// growing as `12 EI / h³` (at `l_b = 1e-2 L`, 4 elements on a `3e-6 L` segment put diagonal
+/// entries of `≈ 5e17 EA/L` beside `EA/L`). The default floor is `1 · l_b`; `0` restores the
+/// unfloored mesh.
 ///
 /// **Why the default is `0.1 L` and not one element per segment.** A single cubic element
 /// cannot buckle between two clamped crosslinks, and at large strain its end rotations relative
@@ -126,6 +142,14 @@ pub struct MeshOptions {
     /// Default `Some(0.1)` ([`DEFAULT_MAX_ELEMENT_FRACTION`]); `None` = no limit.
     #[serde(default = "default_fraction")]
     pub max_element_fraction: Option<f64>,
+    /// Shortest element that subdivision may create, in bending lengths `l_b = √(EI/EA)`
+    /// (finite, ≥ 0; 0: no floor). Default [`DEFAULT_MIN_ELEMENT_BENDING_LENGTHS`] = 1.
+    #[serde(default = "default_min_bending_lengths")]
+    pub min_element_bending_lengths: f64,
+}
+
+fn default_min_bending_lengths() -> f64 {
+    DEFAULT_MIN_ELEMENT_BENDING_LENGTHS
 }
 
 fn default_fraction() -> Option<f64> {
@@ -142,6 +166,13 @@ impl MeshOptions {
             (a, b) => a.or(b),
         }
     }
+
+    /// The floor on element lengths for `material` (network length units):
+    /// `min_element_bending_lengths · l_b`, or `None` without a floor.
+    pub fn min_element_length(&self, material: &Material) -> Option<f64> {
+        let h = self.min_element_bending_lengths * material.bending_length();
+        (h > 0.0).then_some(h)
+    }
 }
 
 impl Default for MeshOptions {
@@ -150,6 +181,7 @@ impl Default for MeshOptions {
             elements_per_segment: 1,
             max_element_length: None,
             max_element_fraction: default_fraction(),
+            min_element_bending_lengths: DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
         }
     }
 }

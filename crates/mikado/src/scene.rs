@@ -16,6 +16,8 @@
 //! box = [4.0, 4.0]           # [lx, ly] in units of L; default [4, 4]
 //! seed = 1                   # default 1
 //! length = 1.0               # filament length L; default 1
+//! # merge_distance = 1e-4    # crossings closer than this (units of L) merge, for every source;
+//! #                          # default 1e-4 (a `file` keeps its crosslinks unless it is given)
 //! # file = "network.json"       a network saved by `mikado generate --out` (path relative to the scene)
 //! # filaments = "fil.json"      {"box":[lx,ly],"filaments":[{"x","y","theta","length"}]}
 //!
@@ -29,6 +31,8 @@
 //! max_element_length = 0.1   # > 0, units of L; default 0.1 (the thesis's 10 elements per
 //!                            # filament); 100 = one element per segment (fast, but τ̄ 64 % high
 //!                            # at Γ = 0.1 on the built-in example: see `MeshOptions`)
+//! min_element_bending_lengths = 1.0  # ≥ 0; default 1: no element shorter than l_b is made by
+//!                            # subdivision (segments under 2 l_b stay one element); 0: no floor
 //!
 //! [[stages]]                 # one or more, run in order
 //! name = "shear"             # default "stage<i>"
@@ -152,12 +156,13 @@ pub struct NetworkSection {
     /// Filament length of a generated network (> 0). Default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length: Option<f64>,
-    /// Merge distance of a generated network (units of L, in (0, 0.01]): crossings closer than
-    /// this along a filament (or to its end) become one crosslink. Default
-    /// [`DEFAULT_MERGE_DISTANCE`] = 1e-4: a segment that short is below the filament diameter
-    /// and `(l_typ/l)³ > 10⁶` times stiffer in bending than a typical one, which ruins the
-    /// conditioning of the tangent (at ρ̄ = 38 the generator's own 1e-6 leaves segments of 3e-6 L
-    /// and Newton stalls on step 1). The generator library keeps its exact-geometry default.
+    /// Merge distance (units of L, in (0, 0.01]): crossings closer than this along a filament
+    /// (or to its end) become one crosslink when the crosslinks are built. It applies to every
+    /// source: a generated network (L = `length`), a filament list (L = the mean filament length)
+    /// and a network file (L = its generator's length, else the mean filament length). Default
+    /// [`DEFAULT_MERGE_DISTANCE`] = 1e-4, the network library's default (which says why), for a
+    /// generated network and a filament list; a network file keeps the crosslinks it stores unless
+    /// this key is given, and then has them built again from its filaments.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub merge_distance: Option<f64>,
     /// A network JSON file (as saved by `mikado generate --out` or `mikado run`).
@@ -185,17 +190,28 @@ pub enum NetworkSource {
         merge_distance: f64,
     },
     /// A network JSON file.
-    File(PathBuf),
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Merge distance in units of L (see [`NetworkSection::merge_distance`]): `Some` builds
+        /// the crosslinks again from the file's filaments; `None` keeps the stored ones.
+        merge_distance: Option<f64>,
+    },
     /// A filament-list JSON file.
-    Filaments(PathBuf),
+    Filaments {
+        /// The file.
+        path: PathBuf,
+        /// Merge distance in units of the list's mean filament length.
+        merge_distance: f64,
+    },
 }
 
 /// Default seed of a generated network.
 pub const DEFAULT_SEED: u64 = 1;
 
-/// Default merge distance of a scene's generated network, units of L (see
-/// [`NetworkSection::merge_distance`]).
-pub const DEFAULT_MERGE_DISTANCE: f64 = 1e-4;
+/// Default merge distance, units of L (see [`NetworkSection::merge_distance`]): the network
+/// library's one default, [`mikado_network::DEFAULT_MERGE_DISTANCE`].
+pub use mikado_network::DEFAULT_MERGE_DISTANCE;
 
 impl NetworkSection {
     /// Validates the section and says where the network comes from. Relative paths are taken
@@ -204,8 +220,7 @@ impl NetworkSection {
         let generated = self.density.is_some()
             || self.box_size.is_some()
             || self.seed.is_some()
-            || self.length.is_some()
-            || self.merge_distance.is_some();
+            || self.length.is_some();
         let n = usize::from(generated)
             + usize::from(self.file.is_some())
             + usize::from(self.filaments.is_some());
@@ -214,11 +229,25 @@ impl NetworkSection {
                 "network: give exactly one of `density` (with `box`, `seed`, `length`), `file`, `filaments`",
             ));
         }
+        let merge = self.merge_distance.unwrap_or(DEFAULT_MERGE_DISTANCE);
+        if !(merge.is_finite() && merge > 0.0 && merge <= 0.01) {
+            return Err(out_of_range(
+                "network.merge_distance",
+                merge,
+                "finite, > 0 and <= 0.01 (units of L)",
+            ));
+        }
         if let Some(f) = &self.file {
-            return Ok(NetworkSource::File(base.join(f)));
+            return Ok(NetworkSource::File {
+                path: base.join(f),
+                merge_distance: self.merge_distance,
+            });
         }
         if let Some(f) = &self.filaments {
-            return Ok(NetworkSource::Filaments(base.join(f)));
+            return Ok(NetworkSource::Filaments {
+                path: base.join(f),
+                merge_distance: merge,
+            });
         }
         let density = self.density.ok_or_else(|| {
             conflict("network: `density` is required for a generated network (or give `file` or `filaments`)")
@@ -239,14 +268,6 @@ impl NetworkSection {
         let length = self.length.unwrap_or(1.0);
         if !(length.is_finite() && length > 0.0) {
             return Err(out_of_range("network.length", length, "finite and > 0"));
-        }
-        let merge = self.merge_distance.unwrap_or(DEFAULT_MERGE_DISTANCE);
-        if !(merge.is_finite() && merge > 0.0 && merge <= 0.01) {
-            return Err(out_of_range(
-                "network.merge_distance",
-                merge,
-                "finite, > 0 and <= 0.01 (units of L)",
-            ));
         }
         Ok(NetworkSource::Generate {
             density,
@@ -316,6 +337,15 @@ pub struct MeshSection {
     /// filament); a value at least the segment length (e.g. 100) gives one element per segment.
     #[serde(default = "default_max_element_length")]
     pub max_element_length: f64,
+    /// Shortest element that subdivision may create, in bending lengths `l_b` (finite, ≥ 0; 0:
+    /// no floor). Default 1: a segment shorter than `2 l_b` stays one element whatever
+    /// `elements_per_segment` and `max_element_length` ask (see [`MeshOptions`]).
+    #[serde(default = "default_min_element_bending_lengths")]
+    pub min_element_bending_lengths: f64,
+}
+
+fn default_min_element_bending_lengths() -> f64 {
+    crate::options::DEFAULT_MIN_ELEMENT_BENDING_LENGTHS
 }
 
 fn default_max_element_length() -> f64 {
@@ -331,6 +361,7 @@ impl Default for MeshSection {
         MeshSection {
             elements_per_segment: 1,
             max_element_length: default_max_element_length(),
+            min_element_bending_lengths: default_min_element_bending_lengths(),
         }
     }
 }
@@ -353,10 +384,19 @@ impl MeshSection {
                 "finite and > 0 (units of L)",
             ));
         }
+        let f = self.min_element_bending_lengths;
+        if !(f.is_finite() && f >= 0.0) {
+            return Err(out_of_range(
+                "mesh.min_element_bending_lengths",
+                f,
+                "finite and >= 0 (bending lengths; 0: no floor)",
+            ));
+        }
         Ok(MeshOptions {
             elements_per_segment: self.elements_per_segment,
             max_element_length: None,
             max_element_fraction: Some(h),
+            min_element_bending_lengths: f,
         })
     }
 }
@@ -689,17 +729,27 @@ pub struct Overrides {
     pub diameter: Option<f64>,
     /// `--bc`: the §4.3 set of the last stage.
     pub bc: Option<BcSet>,
-    /// `--merge-distance` (units of L): replaces `network.merge_distance` of a generated network.
+    /// `--merge-distance` (units of L): replaces `network.merge_distance`, for any network source.
     pub merge_distance: Option<f64>,
 }
 
 impl NetworkSource {
     /// Generates or loads the network. A `file` may hold a network JSON (as written by
     /// [`Network::to_json`](mikado_network::Network::to_json)) or a whole network document
-    /// (`{"network": …, "mesh": …}`, as written by `mikado generate --out`).
+    /// (`{"network": …, "mesh": …}`, as written by `mikado generate --out`). Crossings closer
+    /// than the merge distance are merged when the crosslinks are built, whatever the source.
     pub fn load(&self) -> Result<mikado_network::Network, SceneError> {
         use mikado_network::{
-            FilamentCount, FilamentList, GeneratorOptions, Network, NetworkDocument,
+            DegeneracyPolicy, FilamentCount, FilamentList, GeneratorOptions, Network,
+            NetworkBuilder, NetworkDocument,
+        };
+        let mean = |lengths: &mut dyn Iterator<Item = f64>| {
+            let (sum, n) = lengths.fold((0.0, 0usize), |(s, n), l| (s + l, n + 1));
+            if n > 0 {
+                sum / n as f64
+            } else {
+                1.0
+            }
         };
         let read = |p: &Path| {
             std::fs::read_to_string(p).map_err(|e| SceneError::Network {
@@ -733,22 +783,48 @@ impl NetworkSource {
                 origin: "generated".into(),
                 message: e.to_string(),
             }),
-            NetworkSource::File(p) => {
+            NetworkSource::File {
+                path: p,
+                merge_distance,
+            } => {
                 let text = read(p)?;
-                match Network::from_json(&text) {
-                    Ok(n) => Ok(n),
+                let net = match Network::from_json(&text) {
+                    Ok(n) => n,
                     Err(first) => match serde_json::from_str::<NetworkDocument>(&text) {
                         Ok(doc) => {
                             doc.network.check().map_err(|e| fail(p, &e))?;
-                            Ok(doc.network)
+                            doc.network
                         }
-                        Err(_) => Err(fail(p, &first)),
+                        Err(_) => return Err(fail(p, &first)),
                     },
-                }
+                };
+                let Some(m) = merge_distance else {
+                    return Ok(net);
+                };
+                let length = match &net.generator {
+                    Some(g) => g.length,
+                    None => mean(&mut net.filaments.iter().map(|f| f.length)),
+                };
+                net.with_degeneracy(DegeneracyPolicy {
+                    coincidence_tolerance: m * length,
+                    ..net.degeneracy
+                })
+                .map_err(|e| fail(p, &e))
             }
-            NetworkSource::Filaments(p) => {
+            NetworkSource::Filaments {
+                path: p,
+                merge_distance,
+            } => {
                 let list = FilamentList::from_json(&read(p)?).map_err(|e| fail(p, &e))?;
-                Network::from_filament_list(&list).map_err(|e| fail(p, &e))
+                let length = mean(&mut list.filaments.iter().map(|f| f.length));
+                NetworkBuilder::new(list.box_size)
+                    .filaments(list.filaments)
+                    .degeneracy(DegeneracyPolicy {
+                        coincidence_tolerance: merge_distance * length,
+                        ..DegeneracyPolicy::default()
+                    })
+                    .build()
+                    .map_err(|e| fail(p, &e))
             }
         }
     }
@@ -836,12 +912,20 @@ impl Scene {
                 file: None,
                 filaments: None,
             },
-            NetworkSource::File(p) => NetworkSection {
-                file: Some(p),
+            NetworkSource::File {
+                path,
+                merge_distance,
+            } => NetworkSection {
+                file: Some(path),
+                merge_distance,
                 ..NetworkSection::default()
             },
-            NetworkSource::Filaments(p) => NetworkSection {
-                filaments: Some(p),
+            NetworkSource::Filaments {
+                path,
+                merge_distance,
+            } => NetworkSection {
+                filaments: Some(path),
+                merge_distance: Some(merge_distance),
                 ..NetworkSection::default()
             },
         };
@@ -962,11 +1046,6 @@ impl Scene {
             }
         }
         if let Some(m) = o.merge_distance {
-            if self.network.file.is_some() || self.network.filaments.is_some() {
-                return Err(conflict(
-                    "--merge-distance applies to a generated network, not to a loaded one",
-                ));
-            }
             self.network.merge_distance = Some(m);
         }
         if let Some(m) = o.model {

@@ -222,6 +222,12 @@ impl SimulationBuilder {
         self.config.mesh.max_element_fraction = fraction;
         self
     }
+    /// Shortest element that subdivision may create, in bending lengths (0: no floor). Default
+    /// 1: see [`MeshOptions`](crate::MeshOptions) for why.
+    pub fn min_element_bending_lengths(mut self, lengths: f64) -> Self {
+        self.config.mesh.min_element_bending_lengths = lengths;
+        self
+    }
     /// Appends a stage.
     pub fn stage(mut self, stage: Stage) -> Self {
         self.config.stages.push(stage);
@@ -291,6 +297,7 @@ impl SimulationBuilder {
                 crosslinks: config.crosslinks,
                 elements_per_segment: config.mesh.elements_per_segment,
                 max_element_length: config.mesh.effective_max_length(filament_length),
+                min_element_length: config.mesh.min_element_length(&config.material),
             })
             .map_err(|e| BuildError::Network(e.to_string()))?;
         if mesh.elements.is_empty() {

@@ -30,6 +30,7 @@ fn minimal_scene_takes_the_documented_defaults() {
     assert_eq!(c.mesh.elements_per_segment, 1);
     assert_eq!(c.mesh.max_element_fraction, Some(0.1));
     assert_eq!(c.mesh.max_element_length, None);
+    assert_eq!(c.mesh.min_element_bending_lengths, 1.0);
     assert_eq!(c.liquid, Liquid::None);
     assert_eq!(c.solver.kind, SolverKind::Newton);
     assert_eq!(c.stages.len(), 1);
@@ -323,7 +324,10 @@ fn overrides_replace_what_they_name() {
     .unwrap();
     assert_eq!(
         s.network.source(Path::new("/base")).unwrap(),
-        NetworkSource::Filaments(PathBuf::from("/base/f.json"))
+        NetworkSource::Filaments {
+            path: PathBuf::from("/base/f.json"),
+            merge_distance: mikado::scene::DEFAULT_MERGE_DISTANCE,
+        }
     );
     // A flag value out of range is reported by the scene check, naming the key.
     let mut s = Scene::builtin_example();
@@ -340,8 +344,8 @@ fn overrides_replace_what_they_name() {
 }
 
 /// `network.merge_distance` reaches the generator (crossings closer than it along a filament
-/// become one crosslink, so no element is shorter than it), is range-checked with the key's name,
-/// and `--merge-distance` refuses a loaded network.
+/// become one crosslink, so no element is shorter than it) and is range-checked with the key's
+/// name, for a loaded network too.
 #[test]
 fn merge_distance_reaches_the_generator_and_is_range_checked() {
     use mikado::scene::NetworkSection;
@@ -367,25 +371,100 @@ fn merge_distance_reaches_the_generator_and_is_range_checked() {
     );
 
     for bad in [0.0, -1e-4, 0.5, f64::NAN] {
-        let section = NetworkSection {
-            density: Some(13.0),
-            merge_distance: Some(bad),
-            ..NetworkSection::default()
-        };
-        let err = section.source(Path::new(".")).unwrap_err();
-        assert!(err.to_string().contains("network.merge_distance"), "{err}");
+        for section in [
+            NetworkSection {
+                density: Some(13.0),
+                merge_distance: Some(bad),
+                ..NetworkSection::default()
+            },
+            NetworkSection {
+                filaments: Some(PathBuf::from("f.json")),
+                merge_distance: Some(bad),
+                ..NetworkSection::default()
+            },
+        ] {
+            let err = section.source(Path::new(".")).unwrap_err();
+            assert!(err.to_string().contains("network.merge_distance"), "{err}");
+        }
     }
+}
 
-    let mut loaded = Scene::builtin_example();
-    loaded.network = NetworkSection {
-        file: Some(PathBuf::from("n.json")),
+/// A filament list of length-1 filaments: a horizontal one crossed by two vertical ones
+/// `gap` apart (and a third far away, so that the horizontal one has a real segment too).
+fn close_pair_list(gap: f64) -> mikado_network::FilamentList {
+    use mikado_network::FilamentSpec;
+    use std::f64::consts::FRAC_PI_2;
+    mikado_network::FilamentList {
+        box_size: [3.0, 3.0],
+        filaments: vec![
+            FilamentSpec::new(1.0, 1.0, 0.0, 1.0),
+            FilamentSpec::new(0.8, 1.0, FRAC_PI_2, 1.0),
+            FilamentSpec::new(0.8 + gap, 1.2, FRAC_PI_2, 1.0),
+            FilamentSpec::new(1.3, 1.0, FRAC_PI_2, 1.0),
+        ],
+    }
+}
+
+/// `--merge-distance` and `network.merge_distance` apply to `--filaments` networks and to
+/// network files: crossings 5e-4 L apart stay two crosslinks at the default 1e-4 and merge into
+/// one at 1e-3, given as a flag or as the scene key; a file keeps its stored crosslinks unless
+/// a merge distance is given.
+#[test]
+fn merge_distance_applies_to_loaded_networks() {
+    use mikado::scene::NetworkSection;
+    let dir = std::env::temp_dir().join(format!("mikado-scene-merge-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let list_path = dir.join("list.json");
+    std::fs::write(&list_path, close_pair_list(5e-4).to_json()).unwrap();
+    let crosslinks = |s: &Scene| {
+        s.network
+            .source(Path::new("."))
+            .unwrap()
+            .load()
+            .unwrap()
+            .crosslinks
+            .len()
+    };
+
+    // The flag on a generated scene that --filaments replaces.
+    let mut s = Scene::builtin_example();
+    s.apply(&Overrides {
+        filaments: Some(list_path.clone()),
+        ..Overrides::default()
+    })
+    .unwrap();
+    assert_eq!(
+        crosslinks(&s),
+        3,
+        "default 1e-4 < 5e-4: two close crosslinks"
+    );
+    s.apply(&Overrides {
+        merge_distance: Some(1e-3),
+        ..Overrides::default()
+    })
+    .unwrap();
+    assert_eq!(crosslinks(&s), 2, "1e-3 > 5e-4: merged");
+    let net = s.network.source(Path::new(".")).unwrap().load().unwrap();
+    assert_eq!(net.degeneracy.coincidence_tolerance, 1e-3);
+    assert!(net.crosslinks.iter().any(|c| c.members.len() == 3));
+    // The resolved scene records the value and reads back to the same source.
+    let resolved = s.resolved(Path::new(".")).unwrap();
+    assert_eq!(resolved.network.merge_distance, Some(1e-3));
+    let again = Scene::from_toml_str(&resolved.to_toml().unwrap(), "resolved").unwrap();
+    assert_eq!(crosslinks(&again), 2);
+
+    // The scene key, with a network file: stored crosslinks unless the key is given.
+    let unmerged = mikado_network::Network::from_filament_list(&close_pair_list(5e-4)).unwrap();
+    assert_eq!(unmerged.crosslinks.len(), 3);
+    let file_path = dir.join("network.json");
+    std::fs::write(&file_path, unmerged.to_json()).unwrap();
+    let mut s = Scene::builtin_example();
+    s.network = NetworkSection {
+        file: Some(file_path.clone()),
         ..NetworkSection::default()
     };
-    let err = loaded
-        .apply(&Overrides {
-            merge_distance: Some(1e-4),
-            ..Overrides::default()
-        })
-        .unwrap_err();
-    assert!(err.to_string().contains("--merge-distance"), "{err}");
+    assert_eq!(crosslinks(&s), 3);
+    s.network.merge_distance = Some(1e-3);
+    assert_eq!(crosslinks(&s), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
