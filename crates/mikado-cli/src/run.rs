@@ -25,13 +25,139 @@
 //! non-affinity; see `mikado::post`). They are written at the end of the run, and also when a
 //! step fails, from the converged steps; a Γ that the converged steps did not reach is skipped
 //! with a note on stderr.
+//!
+//! # `status.json` and stale files
+//! Before anything is written, the files that `mikado run` itself writes (`curve.csv`,
+//! `scene.toml`, `network.json`, `status.json`, `orientation_<n>.csv`, `orientation_<n>.json`)
+//! are removed from the output directory, so that no file of an older run survives beside the
+//! new ones; any other file is left alone. Then `DIR/status.json` is written, replaced whole
+//! (written beside and renamed) each time it changes:
+//! `{"status": "running", "steps_total", "steps_done": 0, …}` at the start,
+//! `"finished"` at the end, or `"failed"` with `"error"` (the message) and, for a step that did
+//! not converge, `"failure": {"stage", "stage_index", "stage_step", "step", "reason",
+//! "iterations", "residual"}` as [`mikado::StepFailure`] gives them. A `curve.csv` whose
+//! `status.json` does not say `"finished"` is partial (a killed run stays at `"running"`). Every
+//! status has `command`, `version`, `steps_done`, `steps_total` (`null` before the simulation is
+//! set up) and `seconds`.
 
 use crate::CliResult;
 use mikado::scene::LiquidKind;
 use mikado::{BcSet, CrosslinkKind, CurveWriter, Model, Overrides, Scene, Simulation, SolverKind};
+use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The name of the run marker in the output directory.
+pub(crate) const STATUS_FILE: &str = "status.json";
+
+/// The fixed file names `mikado run` writes into its output directory (the snapshots come on top,
+/// see [`is_own_output`]).
+const OWN_FILES: [&str; 4] = ["curve.csv", "scene.toml", "network.json", STATUS_FILE];
+
+/// Whether `name` is a file that `mikado run` writes: one of [`OWN_FILES`], the marker's
+/// temporary, or a snapshot `orientation_<n>.csv` / `orientation_<n>.json`.
+fn is_own_output(name: &str) -> bool {
+    if OWN_FILES.contains(&name) || name == status_temp_name() {
+        return true;
+    }
+    let snapshot = |ext: &str| {
+        name.strip_prefix("orientation_")
+            .and_then(|rest| rest.strip_suffix(ext))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    };
+    snapshot(".csv") || snapshot(".json")
+}
+
+fn status_temp_name() -> String {
+    format!("{STATUS_FILE}.tmp")
+}
+
+/// Removes the files of an earlier run from `dir` (only [`is_own_output`] names, only files)
+/// and returns their names, sorted.
+pub(crate) fn remove_stale_outputs(dir: &Path) -> Result<Vec<String>, String> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot list the output directory {}: {e}", dir.display()))?;
+    let mut removed = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+        if is_file && is_own_output(&name) {
+            std::fs::remove_file(entry.path()).map_err(|e| {
+                format!(
+                    "cannot remove the stale {} of an earlier run: {e}",
+                    entry.path().display()
+                )
+            })?;
+            removed.push(name);
+        }
+    }
+    removed.sort();
+    Ok(removed)
+}
+
+/// A step that did not converge, as [`mikado::StepFailure`] gives it.
+#[derive(Clone, Debug, Serialize)]
+struct FailureRecord {
+    stage: String,
+    stage_index: usize,
+    stage_step: usize,
+    step: usize,
+    reason: String,
+    iterations: usize,
+    /// `null` when not finite.
+    residual: f64,
+}
+
+impl From<&mikado::StepFailure> for FailureRecord {
+    fn from(f: &mikado::StepFailure) -> Self {
+        FailureRecord {
+            stage: f.stage.clone(),
+            stage_index: f.stage_index,
+            stage_step: f.stage_step,
+            step: f.step,
+            reason: f.reason.clone(),
+            iterations: f.iterations,
+            residual: f.residual,
+        }
+    }
+}
+
+/// The content of `status.json` (see the module docs).
+#[derive(Clone, Debug, Serialize)]
+struct Status {
+    status: &'static str,
+    command: &'static str,
+    version: &'static str,
+    steps_done: usize,
+    steps_total: Option<usize>,
+    seconds: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    failure: Option<FailureRecord>,
+}
+
+/// Writes `status.json` in `dir`: to a temporary beside it, then renamed over it, so that a
+/// reader sees the old or the new marker whole.
+fn write_status(dir: &Path, status: &Status) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(status)
+        .map_err(|e| format!("cannot serialise {STATUS_FILE}: {e}"))?;
+    let tmp = dir.join(status_temp_name());
+    let path = dir.join(STATUS_FILE);
+    std::fs::write(&tmp, text + "\n")
+        .and_then(|()| std::fs::rename(&tmp, &path))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// What the steps of a run left behind, for the marker.
+#[derive(Default)]
+struct Progress {
+    steps_done: usize,
+    steps_total: Option<usize>,
+    failure: Option<FailureRecord>,
+}
 
 /// Arguments of `mikado run`.
 #[derive(clap::Args, Debug)]
@@ -53,8 +179,9 @@ pub struct Args {
     /// Seed of a generated network.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Merge distance of a generated network (units of L, in (0, 0.01], default 1e-4):
-    /// crossings closer than this along a filament become one crosslink.
+    /// Merge distance (units of L, in (0, 0.01], default 1e-4): crossings closer than this along
+    /// a filament become one crosslink, for a generated network, a --filaments list or a network
+    /// file (whose crosslinks are then built again).
     #[arg(long)]
     pub merge_distance: Option<f64>,
     /// Boundary model: `unit-cell` or `rve`.
@@ -247,8 +374,73 @@ pub fn run(args: Args) -> CliResult {
     let network = source.load()?;
     std::fs::create_dir_all(&out)
         .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    let removed = remove_stale_outputs(&out)?;
+    if !removed.is_empty() {
+        eprintln!(
+            "mikado run: removed {} file(s) of an earlier run from {}: {}",
+            removed.len(),
+            out.display(),
+            removed.join(", ")
+        );
+    }
+    let status = |status: &'static str, p: &Progress, error: Option<String>| Status {
+        status,
+        command: "mikado run",
+        version: env!("CARGO_PKG_VERSION"),
+        steps_done: p.steps_done,
+        steps_total: p.steps_total,
+        seconds: t0.elapsed().as_secs_f64(),
+        error,
+        failure: p.failure.clone(),
+    };
+    let mut progress = Progress::default();
+    write_status(&out, &status("running", &progress, None))?;
+    let job = Job {
+        resolved: &resolved,
+        config,
+        out: &out,
+        snapshots: &snapshots,
+        bins,
+        t0,
+    };
+    match execute(job, network, &mut progress) {
+        Ok(()) => {
+            write_status(&out, &status("finished", &progress, None))?;
+            Ok(())
+        }
+        Err(e) => {
+            if let Err(w) = write_status(&out, &status("failed", &progress, Some(e.to_string()))) {
+                eprintln!("mikado run: {w}");
+            }
+            Err(e)
+        }
+    }
+}
+
+/// What [`execute`] needs besides the network.
+struct Job<'a> {
+    resolved: &'a Scene,
+    config: mikado::Config,
+    out: &'a Path,
+    snapshots: &'a [f64],
+    bins: usize,
+    t0: Instant,
+}
+
+/// Sets up the simulation, runs its steps and writes every output but `status.json`, recording
+/// in `progress` how far it got.
+fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> CliResult {
+    let Job {
+        resolved,
+        config,
+        out,
+        snapshots,
+        bins,
+        t0,
+    } = job;
     write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
     let mut sim = Simulation::builder(network).config(config).build()?;
+    progress.steps_total = Some(sim.total_steps());
     write_file(&out.join("network.json"), &sim.network().to_json())?;
     let curve_path = out.join("curve.csv");
     let file = std::fs::File::create(&curve_path)
@@ -288,11 +480,14 @@ pub fn run(args: Args) -> CliResult {
                     r.newton_iterations,
                     r.residual
                 );
+                progress.steps_done = sim.steps_done();
             }
             Err(failure) => {
+                progress.steps_done = sim.steps_done();
+                progress.failure = Some(FailureRecord::from(&failure));
                 // The step failure is the error to report; a snapshot that cannot be written
                 // is noted beside it.
-                if let Err(e) = write_orientation(&sim, &snapshots, bins, &out) {
+                if let Err(e) = write_orientation(&sim, snapshots, bins, out) {
                     eprintln!("mikado run: snapshots not written: {e}");
                 }
                 return Err(format!(
@@ -304,8 +499,9 @@ pub fn run(args: Args) -> CliResult {
             }
         }
     }
-    write_orientation(&sim, &snapshots, bins, &out)?;
+    write_orientation(&sim, snapshots, bins, out)?;
     let steps = sim.steps_done();
+    progress.steps_done = steps;
     let mean = if steps > 0 {
         iterations as f64 / steps as f64
     } else {
@@ -381,6 +577,44 @@ mod tests {
         assert!(parse_snapshots("inf").unwrap_err().contains("not finite"));
     }
 
+    /// The arguments of `mikado run --out OUT` and nothing else.
+    fn bare_args(out: &Path) -> Args {
+        Args {
+            scene: None,
+            out: Some(out.to_path_buf()),
+            filaments: None,
+            density: None,
+            box_size: None,
+            seed: None,
+            merge_distance: None,
+            model: None,
+            crosslinks: None,
+            bending_length: None,
+            elements_per_segment: None,
+            max_element_length: None,
+            gamma_max: None,
+            steps: None,
+            solver: None,
+            liquid: None,
+            bulk_modulus: None,
+            diameter: None,
+            bc: None,
+            snapshots: None,
+        }
+    }
+
+    /// A fresh, empty directory under the system's temporary one.
+    fn temp_out(tag: &str) -> PathBuf {
+        let out = std::env::temp_dir().join(format!("mikado-cli-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(&out).unwrap();
+        out
+    }
+
+    fn read_status(out: &Path) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(STATUS_FILE)).unwrap()).unwrap()
+    }
+
     /// `mikado run --density 13 --box 2.5 --gamma-max 0.1 --steps 2 --snapshots 0,0.1,0.7`
     /// on the built-in example: the snapshots of the reference and of step 2 are written, the
     /// unreached 0.7 is not, and the resolved scene records the flag's list.
@@ -388,26 +622,13 @@ mod tests {
     fn run_writes_orientation_files_for_the_snapshot_strains() {
         let out = std::env::temp_dir().join(format!("mikado-cli-run-{}", std::process::id()));
         let args = Args {
-            scene: None,
-            out: Some(out.clone()),
-            filaments: None,
             density: Some(13.0),
             box_size: Some([2.5, 2.5]),
-            seed: None,
-            merge_distance: None,
-            model: None,
-            crosslinks: None,
             bending_length: Some(1e-2),
-            elements_per_segment: None,
-            max_element_length: None,
             gamma_max: Some(0.1),
             steps: Some(2),
-            solver: None,
-            liquid: None,
-            bulk_modulus: None,
-            diameter: None,
-            bc: None,
             snapshots: Some(vec![0.0, 0.1, 0.7]),
+            ..bare_args(&out)
         };
         run(args).unwrap();
         for step in [0, 2] {
@@ -431,6 +652,158 @@ mod tests {
         assert!(!out.join("orientation.csv").exists());
         let scene = Scene::from_file(&out.join("scene.toml")).unwrap();
         assert_eq!(scene.outputs.snapshot_strains, vec![0.0, 0.1, 0.7]);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
+    fn own_outputs_are_recognised_and_nothing_else() {
+        for own in [
+            "curve.csv",
+            "scene.toml",
+            "network.json",
+            "status.json",
+            "status.json.tmp",
+            "orientation_0.csv",
+            "orientation_12.json",
+        ] {
+            assert!(is_own_output(own), "{own}");
+        }
+        for other in [
+            "notes.txt",
+            "curve.csv.bak",
+            "orientation_.csv",
+            "orientation_1a.csv",
+            "orientation_3.png",
+            "my_scene.toml",
+            "network.json~",
+        ] {
+            assert!(!is_own_output(other), "{other}");
+        }
+    }
+
+    /// A run into a directory holding an older run's files: mikado's own files of the old run
+    /// are gone (a snapshot the new run does not write, the old curve), unknown files stay, and
+    /// the marker ends at "finished" with every step counted.
+    #[test]
+    fn a_finished_run_replaces_the_old_files_and_marks_itself_finished() {
+        let out = temp_out("rerun");
+        let stale = "stale,from,an,older,run\n";
+        for name in [
+            "curve.csv",
+            "network.json",
+            "orientation_7.csv",
+            "orientation_7.json",
+        ] {
+            std::fs::write(out.join(name), stale).unwrap();
+        }
+        std::fs::write(out.join(STATUS_FILE), r#"{"status": "finished"}"#).unwrap();
+        std::fs::write(out.join("notes.txt"), "mine").unwrap();
+        std::fs::create_dir_all(out.join("orientation_9.csv")).unwrap(); // a directory: kept
+        let args = Args {
+            density: Some(13.0),
+            box_size: Some([2.5, 2.5]),
+            bending_length: Some(1e-2),
+            gamma_max: Some(0.02),
+            steps: Some(2),
+            ..bare_args(&out)
+        };
+        run(args).unwrap();
+        assert!(!out.join("orientation_7.csv").exists());
+        assert!(!out.join("orientation_7.json").exists());
+        assert!(out.join("orientation_9.csv").is_dir());
+        assert_eq!(
+            std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+            "mine"
+        );
+        let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+        assert_eq!(curve.lines().next(), Some(mikado::CSV_HEADER));
+        assert_eq!(curve.lines().count(), 1 + 2, "header and two steps");
+        assert!(!std::fs::read_to_string(out.join("network.json"))
+            .unwrap()
+            .contains("stale"));
+        assert!(!out.join(status_temp_name()).exists());
+        let status = read_status(&out);
+        assert_eq!(status["status"], "finished");
+        assert_eq!(status["steps_done"], 2);
+        assert_eq!(status["steps_total"], 2);
+        assert_eq!(status["command"], "mikado run");
+        assert!(status.get("failure").is_none() && status.get("error").is_none());
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// A step that cannot converge (one iteration allowed, no step cuts, Γ = 0.5 in one step)
+    /// leaves the marker at "failed" with the step failure's stage, step, reason, iterations
+    /// and residual, and a curve.csv with the header only.
+    #[test]
+    fn a_failed_step_marks_the_run_failed_with_the_failure() {
+        let out = temp_out("failed-step");
+        let scene_path = out.join("hard.toml");
+        std::fs::write(
+            &scene_path,
+            r#"
+[network]
+density = 13.0
+box = [2.5, 2.5]
+
+[material]
+bending_length = 1e-2
+
+[solver]
+max_iterations = 1
+max_step_cuts = 0
+
+[[stages]]
+name = "one-big-step"
+steps = 1
+gamma = 0.5
+"#,
+        )
+        .unwrap();
+        let args = Args {
+            scene: Some(scene_path.clone()),
+            ..bare_args(&out)
+        };
+        let err = run(args).unwrap_err().to_string();
+        let status = read_status(&out);
+        assert_eq!(status["status"], "failed");
+        assert_eq!(status["steps_done"], 0);
+        assert_eq!(status["steps_total"], 1);
+        let f = &status["failure"];
+        assert_eq!(f["stage"], "one-big-step");
+        assert_eq!(
+            (f["stage_index"].as_u64(), f["step"].as_u64()),
+            (Some(0), Some(1))
+        );
+        assert_eq!(f["stage_step"], 1);
+        assert!(f["iterations"].as_u64().is_some(), "{f}");
+        assert!(!f["reason"].as_str().unwrap().is_empty());
+        assert!(f["residual"].is_null() || f["residual"].as_f64().unwrap() > 0.0);
+        assert_eq!(status["error"].as_str(), Some(err.as_str()));
+        let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+        assert_eq!(curve.lines().collect::<Vec<_>>(), vec![mikado::CSV_HEADER]);
+        // The scene file in the output directory is not one of mikado's names: kept.
+        assert!(scene_path.exists());
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// A run that fails before its first step (nothing load-bearing at ρ̄ = 0.5) is marked
+    /// "failed" with the error and no step failure.
+    #[test]
+    fn a_set_up_failure_marks_the_run_failed() {
+        let out = temp_out("failed-setup");
+        let args = Args {
+            density: Some(0.5),
+            box_size: Some([2.5, 2.5]),
+            ..bare_args(&out)
+        };
+        let err = run(args).unwrap_err().to_string();
+        let status = read_status(&out);
+        assert_eq!(status["status"], "failed");
+        assert_eq!(status["steps_done"], 0);
+        assert!(status["steps_total"].is_null());
+        assert!(status.get("failure").is_none());
+        assert_eq!(status["error"].as_str(), Some(err.as_str()));
+        assert!(err.contains("load-bearing"), "{err}");
         std::fs::remove_dir_all(&out).unwrap();
     }
 
