@@ -178,7 +178,8 @@ fn shear_curves(c: &mut Criterion) {
         Duration::from_secs(5),
         None,
     );
-    // At ρ̄ = 38 (≈ 26k unknowns) the generator's exact-geometry merge distance (1e-6 L) leaves
+    // At ρ̄ = 38 (≈ 26k unknowns) a merge distance of 1e-6 L (the library's default before it
+    // took the scene's, `mikado_network::DEFAULT_MERGE_DISTANCE`) leaves
     // segments of 3e-6 L and Newton stalls on step 1 at the default tolerance; with the scene
     // default 1e-4 L the curve converges all 50 steps at 1e-8 EA. One element per segment fails
     // there (step 34 of seed 2: folded elements), so only the default mesh is benched.

@@ -21,7 +21,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Run a scene file (or the built-in example) and write curve.csv, scene.toml, network.json.
+    /// Run a scene file (or the built-in example) and write curve.csv, scene.toml, network.json
+    /// and the run marker status.json.
     Run(run::Args),
     /// Generate a periodic Mikado network and print its statistics as JSON.
     Generate(generate::Args),

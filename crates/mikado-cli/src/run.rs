@@ -1,5 +1,6 @@
 //! `mikado run [SCENE.toml] [--out DIR] [flags]`: run a scene (or the built-in example) and
-//! write `DIR/curve.csv`, `DIR/scene.toml` (the resolved scene) and `DIR/network.json`.
+//! write `DIR/curve.csv`, `DIR/scene.toml` (the resolved scene), `DIR/network.json` and the
+//! marker `DIR/status.json`.
 //!
 //! Without a scene the built-in example runs: simple shear of an RVE at ρ̄ = 13 in a 4L × 4L box,
 //! `l_b/L = 1e-3`, fixed box (`U1 = U2 = 0`), Γ from 0 to 0.5 in 50 steps, seed 1. Flags override

@@ -74,6 +74,15 @@ fn each_inconsistency_has_its_variant() {
         &|e| matches!(e, BuildError::Mesh { .. }),
         "max_element_length",
     );
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let mut c = shear();
+        c.mesh.min_element_bending_lengths = bad;
+        check(
+            c,
+            &|e| matches!(e, BuildError::Mesh { .. }),
+            "min_element_bending_lengths",
+        );
+    }
     let mut c = shear();
     c.mesh.max_element_fraction = Some(0.0);
     check(

@@ -127,6 +127,10 @@ fn out_of_range_values_are_errors_naming_the_key() {
         &with("[mesh]\nmax_element_length = 0.0"),
         "mesh.max_element_length",
     );
+    assert_out_of_range(
+        &with("[mesh]\nmin_element_bending_lengths = -1.0"),
+        "mesh.min_element_bending_lengths",
+    );
     assert_out_of_range(&with("[solver]\ntolerance = 2.0"), "solver.tolerance");
     assert_out_of_range(
         &with("[solver]\nmax_iterations = 0"),

@@ -216,6 +216,61 @@ fn liquid_at_a_fixed_box_stores_no_energy_and_unit_cell_shears() {
     assert!((rows[1].gamma - 0.05).abs() < 1e-12);
 }
 
+/// The builder passes the floor `min_element_bending_lengths · l_b` to the mesher: at
+/// `l_b = 1e-2` and 4 elements per segment, no subdivided element is shorter than `l_b` and every
+/// segment shorter than `2 l_b` is one element; without the floor (0) the same options make
+/// elements below `l_b` (the network has segments shorter than `4 l_b`) and more of them.
+#[test]
+fn the_mesh_floor_follows_the_bending_length() {
+    let build = |floor: f64| {
+        Simulation::builder(tiny(3))
+            .bending_length(1e-2)
+            .elements_per_segment(4)
+            .min_element_bending_lengths(floor)
+            .simple_shear(0.01, 1)
+            .build()
+            .unwrap()
+    };
+    let floored = build(1.0);
+    let plain = build(0.0);
+    // Per segment, its element lengths (straight filaments: pieces are whole segments in the RVE).
+    let per_segment = |sim: &Simulation| {
+        let mut m: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
+        for e in &sim.mesh().elements {
+            if let Some(s) = e.segment {
+                m.entry(s.index()).or_default().push(e.length);
+            }
+        }
+        m
+    };
+    let lb = 1e-2;
+    // Rounding of lengths recomputed from wrapped positions in a 2.5 box: ~1e-15.
+    let round = 1e-12;
+    let mut short_segments = 0;
+    for (_, lengths) in per_segment(&floored) {
+        let total: f64 = lengths.iter().sum();
+        if lengths.len() > 1 {
+            assert!(lengths.iter().all(|&l| l >= lb - round), "{lengths:?}");
+        }
+        if total < 2.0 * lb - round {
+            assert_eq!(lengths.len(), 1, "{lengths:?}");
+            short_segments += 1;
+        }
+    }
+    assert!(
+        short_segments > 0,
+        "the fixture has segments shorter than 2 l_b"
+    );
+    let shortest = plain
+        .mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(f64::INFINITY, f64::min);
+    assert!(shortest < lb, "without the floor: shortest {shortest}");
+    assert!(floored.n_unknowns() < plain.n_unknowns());
+}
+
 /// The default mesh keeps every element at most 0.1 L long (the thesis's 10 elements per
 /// filament); `max_element_fraction(None)` gives one element per segment, so fewer elements, each
 /// as long as its segment; and a straight reference state has no local rotation.
