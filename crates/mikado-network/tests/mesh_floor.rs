@@ -89,7 +89,7 @@ fn a_segment_shorter_than_the_floor_stays_one_element() {
     assert_eq!(seg.len(), 1 + 4 * 19, "{seg:?}");
     assert!((seg[0] - 3e-3).abs() < ROUND, "{}", seg[0]);
     for &l in &seg[1..] {
-        assert!(l >= 1e-2 - ROUND && l < 2e-2, "{l}");
+        assert!((1e-2 - ROUND..2e-2).contains(&l), "{l}");
     }
 }
 

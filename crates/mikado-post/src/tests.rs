@@ -719,6 +719,13 @@ fn generated(side: f64, seed: u64) -> (Mesh, SegmentChains, OwnedState) {
         box_size: [side, side],
         count: FilamentCount::Density(13.0),
         seed,
+        // Straight sections need crossings kept where they are: a crosslink merged from
+        // crossings up to the default merge distance (1e-4 L) apart sits at the first of them
+        // and kinks the other filaments through it (slack ~ (1e-4 / l_segment)² ≫ 1e-12).
+        degeneracy: mikado_network::DegeneracyPolicy {
+            coincidence_tolerance: 1e-9,
+            ..Default::default()
+        },
         ..Default::default()
     })
     .unwrap();
