@@ -293,3 +293,52 @@ fn bad_mesh_options_and_model_mismatch() {
         .unwrap_err();
     assert!(matches!(e, NetworkError::PruningModelMismatch { .. }));
 }
+
+/// `Network::with_degeneracy` builds the crosslinks again: a merge distance above the gap
+/// between two crossings on a filament makes them one crosslink of three filaments, the same
+/// network as if it had been built with that policy; the generator record follows the new
+/// policy and the pruning record is dropped. An invalid policy is refused.
+#[test]
+fn with_degeneracy_rebuilds_the_crosslinks() {
+    use mikado_network::{DegeneracyPolicy, NetworkBuilder, DEFAULT_MERGE_DISTANCE};
+    use std::f64::consts::FRAC_PI_2;
+    let specs = vec![
+        FilamentSpec::new(1.0, 1.0, 0.0, 1.0),
+        FilamentSpec::new(0.8, 1.0, FRAC_PI_2, 1.0),
+        FilamentSpec::new(0.8005, 1.2, FRAC_PI_2, 1.0),
+        FilamentSpec::new(1.3, 1.0, FRAC_PI_2, 1.0),
+    ];
+    let mut net = Network::from_filaments([3.0, 3.0], specs.clone()).unwrap();
+    assert_eq!(net.degeneracy.coincidence_tolerance, DEFAULT_MERGE_DISTANCE);
+    assert_eq!(
+        net.crosslinks.len(),
+        3,
+        "5e-4 apart, above the default 1e-4"
+    );
+    net.prune(BoundaryModel::Periodic);
+    let policy = DegeneracyPolicy {
+        coincidence_tolerance: 1e-3,
+        ..DegeneracyPolicy::default()
+    };
+    let merged = net.with_degeneracy(policy).unwrap();
+    assert_eq!(merged.crosslinks.len(), 2);
+    assert_eq!(merged.crosslinks[0].members.len(), 3);
+    assert!(merged.pruning.is_none());
+    let direct = NetworkBuilder::new([3.0, 3.0])
+        .filaments(specs)
+        .degeneracy(policy)
+        .build()
+        .unwrap();
+    assert_eq!(merged, direct);
+
+    let generated = Network::generate(&opts(5)).unwrap();
+    let again = generated.with_degeneracy(policy).unwrap();
+    assert_eq!(again.generator.as_ref().unwrap().degeneracy, policy);
+    assert!(again.crosslinks.len() <= generated.crosslinks.len());
+    let bad = DegeneracyPolicy {
+        coincidence_tolerance: -1.0,
+        ..DegeneracyPolicy::default()
+    };
+    let e = generated.with_degeneracy(bad).unwrap_err();
+    assert!(e.to_string().contains("coincidence_tolerance"), "{e}");
+}
