@@ -4,17 +4,25 @@
 //!
 //! Length tolerances: element lengths are recomputed from node positions wrapped into a box of
 //! size ≤ 4.5, so they carry rounding of a few ulps of 4.5 (~1e-15); 1e-12 absolute leaves room
-//! for that and nothing else.
+//! for that and nothing else. The random networks are built with a merge distance of 1e-9: a
+//! crosslink merged or moved onto a filament end sits up to ~2 merge distances from the arc the
+//! mesher cut at, so their element lengths get [`MERGED`] = 4e-9 more room.
 
 use mikado_network::{
-    BoundaryModel, CrosslinkKind, FilamentCount, FilamentSpec, GeneratorOptions, Mesh, MeshOptions,
-    Network, NodeKind,
+    BoundaryModel, CrosslinkKind, DegeneracyPolicy, FilamentCount, FilamentSpec, GeneratorOptions,
+    Mesh, MeshOptions, Network, NodeKind,
 };
 use proptest::prelude::*;
 use std::f64::consts::FRAC_PI_2;
 
 /// Rounding allowance on element lengths (see the module docs).
 const ROUND: f64 = 1e-12;
+
+/// Merge distance of the random networks.
+const MERGE: f64 = 1e-9;
+
+/// Allowance on element lengths of the random networks (see the module docs).
+const MERGED: f64 = ROUND + 4.0 * MERGE;
 
 /// The element lengths of each piece, in mesh order. A piece starts at element 0, wherever an
 /// element does not continue from the previous one's end node, and at every crosslink node
@@ -140,6 +148,10 @@ fn gen(lx: f64, ly: f64, rho: f64, seed: u64, lp: Option<f64>) -> Network {
         seed,
         persistence_length: lp,
         chain_pieces: 5,
+        degeneracy: DegeneracyPolicy {
+            coincidence_tolerance: MERGE,
+            ..DegeneracyPolicy::default()
+        },
         ..Default::default()
     })
     .expect("valid options")
@@ -173,20 +185,20 @@ proptest! {
         for p in pieces(&mesh) {
             let total: f64 = p.iter().sum();
             if p.len() > 1 {
-                prop_assert!(p.iter().all(|&l| l >= floor - ROUND), "{:?} floor {}", p, floor);
+                prop_assert!(p.iter().all(|&l| l >= floor - MERGED), "{:?} floor {}", p, floor);
             }
-            if total < 2.0 * floor - ROUND {
+            if total < 2.0 * floor - MERGED {
                 prop_assert_eq!(p.len(), 1, "piece {} floor {}", total, floor);
             }
             if let Some(h) = h {
-                prop_assert!(p.iter().all(|&l| l <= h + ROUND || l < 2.0 * floor + ROUND));
+                prop_assert!(p.iter().all(|&l| l <= h + MERGED || l < 2.0 * floor + MERGED));
             }
-            let allowed = eps.min(((total + ROUND) / floor).floor().max(1.0) as usize);
+            let allowed = eps.min(((total - MERGED) / floor).floor().max(1.0) as usize);
             prop_assert!(p.len() >= allowed, "{} elements, {} allowed", p.len(), allowed);
         }
     }
 
-    /// A floor below the coincidence tolerance (the facade's l_b = 1e-9) changes nothing: the
+    /// A floor below the coincidence tolerance (1e-12 against the networks' 1e-9) changes nothing: the
     /// mesh is identical, bit for bit, to the mesh without a floor; undulated filaments included.
     #[test]
     fn a_vanishing_floor_meshes_as_no_floor(
@@ -207,7 +219,7 @@ proptest! {
             min_element_length: None,
         };
         let plain = net.mesh(&opts).unwrap();
-        let floored = net.mesh(&MeshOptions { min_element_length: Some(1e-9), ..opts }).unwrap();
+        let floored = net.mesh(&MeshOptions { min_element_length: Some(1e-12), ..opts }).unwrap();
         prop_assert!(plain == floored);
     }
 }

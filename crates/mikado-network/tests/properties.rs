@@ -301,14 +301,22 @@ proptest! {
                 None => mikado_network::topology::pieces_for(&net, model).iter().map(|p| p.length()).sum(),
             };
             // A crosslink merged from several crossings (coincidence policy) sits at the first
-            // of them, up to ~2 tolerances away from the other filaments' own points.
+            // of them, up to ~2 tolerances away from the other filaments' own points; one moved
+            // onto a filament end (arc 0 or L) stays at the crossing, up to one tolerance from
+            // that end's point.
             let tol = net.degeneracy.coincidence_tolerance;
             let merged_ends = mesh
                 .elements
                 .iter()
                 .flat_map(|e| e.nodes)
                 .filter(|n| match mesh.nodes[n.index()].kind {
-                    NodeKind::Crosslink(c) => net.crosslinks[c.index()].members.len() > 2,
+                    NodeKind::Crosslink(c) => {
+                        let x = &net.crosslinks[c.index()];
+                        x.members.len() > 2
+                            || x.members.iter().any(|m| {
+                                m.arc == 0.0 || m.arc == net.filaments[m.filament.index()].length
+                            })
+                    }
                     _ => false,
                 })
                 .count();
