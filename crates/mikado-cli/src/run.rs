@@ -9,11 +9,13 @@
 //! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
 //! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation",
-//! "fraction_beyond_1rad"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
+//! "fraction_beyond_1rad", "solver", "equilibrium_checked"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
 //! computable; `max_local_rotation` is the largest element end rotation from its chord at the last
 //! step, radians, and `fraction_beyond_1rad` the fraction of elements beyond 1 rad, with a warning
 //! on stderr above 5 %, where the mesh no longer resolves the deformation). `curve.csv`
-//! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
+//! gets one flushed row per completed step (converged; for `--solver incremental`, which does not
+//! iterate to equilibrium, taken, with its drift in the `residual` column and a note on each
+//! progress line), so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
 //!
 //! Snapshots (thesis ch. 6): for each Γ of the scene's `outputs.snapshot_strains` (or of
@@ -208,7 +210,7 @@ pub(crate) fn write_orientation(
     }
     if !w.skipped.is_empty() {
         eprintln!(
-            "mikado run: snapshot strains {:?} not reached by the converged steps, not written",
+            "mikado run: snapshot strains {:?} not reached by the completed steps, not written",
             w.skipped
         );
     }
@@ -248,6 +250,7 @@ pub fn run(args: Args) -> CliResult {
     std::fs::create_dir_all(&out)
         .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
     write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
+    let kind = config.solver.kind;
     let mut sim = Simulation::builder(network).config(config).build()?;
     write_file(&out.join("network.json"), &sim.network().to_json())?;
     let curve_path = out.join("curve.csv");
@@ -276,7 +279,7 @@ pub fn run(args: Args) -> CliResult {
                 last_tau = r.tau;
                 let _ = writeln!(
                     stderr.lock(),
-                    "[{}/{}] {} gamma={:.4} eps1={:.4} eps2={:.4} tau={:.4e} sigma2={:.4e} iterations={} residual={:.1e}",
+                    "[{}/{}] {} gamma={:.4} eps1={:.4} eps2={:.4} tau={:.4e} sigma2={:.4e} iterations={} residual={:.1e}{}",
                     r.step,
                     total,
                     r.stage,
@@ -286,7 +289,12 @@ pub fn run(args: Args) -> CliResult {
                     r.tau,
                     r.sigma2,
                     r.newton_iterations,
-                    r.residual
+                    r.residual,
+                    if kind.checks_equilibrium() {
+                        ""
+                    } else {
+                        " (drift: equilibrium not iterated)"
+                    }
                 );
             }
             Err(failure) => {
@@ -296,8 +304,9 @@ pub fn run(args: Args) -> CliResult {
                     eprintln!("mikado run: snapshots not written: {e}");
                 }
                 return Err(format!(
-                    "{failure}; the {} converged steps are in {}",
+                    "{failure}; the {} {} are in {}",
                     sim.steps_done(),
+                    steps_word(kind),
                     curve_path.display()
                 )
                 .into());
@@ -324,7 +333,7 @@ pub fn run(args: Args) -> CliResult {
         );
     }
     println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{}}}",
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{},\"solver\":\"{}\",\"equilibrium_checked\":{}}}",
         json_f64(t0.elapsed().as_secs_f64()),
         steps,
         json_f64(mean),
@@ -334,9 +343,21 @@ pub fn run(args: Args) -> CliResult {
         opt(affine),
         opt(measured),
         json_f64(phi),
-        json_f64(beyond)
+        json_f64(beyond),
+        kind.name(),
+        kind.checks_equilibrium()
     );
     Ok(())
+}
+
+/// What the completed steps of `kind` are called: *converged* only for a solver that iterates
+/// to equilibrium (the incremental scheme's steps are taken and carry their drift).
+fn steps_word(kind: SolverKind) -> &'static str {
+    if kind.checks_equilibrium() {
+        "converged steps"
+    } else {
+        "steps taken (not iterated to equilibrium; their drift is the residual column)"
+    }
 }
 
 /// Fraction of elements more than 1 rad off their chord above which `mikado run` warns that the
@@ -371,6 +392,15 @@ fn shear_moduli(sim: &Simulation) -> (Option<f64>, Option<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The incremental scheme's steps are never called converged in a failure message.
+    #[test]
+    fn only_iterating_solvers_report_converged_steps() {
+        assert_eq!(steps_word(SolverKind::Newton), "converged steps");
+        assert_eq!(steps_word(SolverKind::Fire), "converged steps");
+        let w = steps_word(SolverKind::Incremental);
+        assert!(!w.contains("converged") && w.contains("drift"), "{w}");
+    }
 
     #[test]
     fn snapshot_flag_parses_lists_and_rejects_bad_values() {

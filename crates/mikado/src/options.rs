@@ -211,6 +211,13 @@ impl SolverKind {
             SolverKind::Fire => "fire",
         }
     }
+
+    /// Whether this solver iterates each step to equilibrium (Newton, FIRE), so that a step
+    /// it completes is *converged*. The incremental scheme does not: its steps are taken, not
+    /// converged, and the curve's `residual` column is its drift from equilibrium.
+    pub fn checks_equilibrium(self) -> bool {
+        !matches!(self, SolverKind::Incremental)
+    }
 }
 
 impl std::str::FromStr for SolverKind {

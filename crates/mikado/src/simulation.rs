@@ -27,8 +27,8 @@ use mikado_core::MacroDof;
 use mikado_network::{Mesh, Network};
 use mikado_rve::{MacroSet, MacroSlot, MacroTarget, NetworkProblem};
 use mikado_solve::{
-    FaerLlt, Fire, FireSettings, Incremental, IterationInfo, Newton, NewtonSettings,
-    NonlinearSolver, Problem, Stepper, System,
+    FaerLdlt, FaerLlt, Fire, FireSettings, Incremental, IterationInfo, LinearSolver, Newton,
+    NewtonSettings, NonlinearSolver, Problem, Stepper, System,
 };
 use serde::{Deserialize, Serialize};
 
@@ -396,7 +396,7 @@ impl SimulationBuilder {
             }
         }
         let problem = pb.build().map_err(|e| BuildError::Setup(e.to_string()))?;
-        let system = System::new(&problem, Box::new(FaerLlt::new()))
+        let system = System::new(&problem, linear_solver(config.solver.kind))
             .map_err(|e| BuildError::Setup(e.to_string()))?;
         let x0 = problem.zero_state();
         let (path, schedule, _) = stage_path(&config.stages[0], &problem, [0.0; 3])?;
@@ -446,6 +446,18 @@ fn liquid_error(
         }
     } else {
         BuildError::Setup(format!("liquid: {e}"))
+    }
+}
+
+/// The linear solver of `kind`'s tangent: Cholesky `LLᵀ` for Newton and FIRE (whose Newton
+/// shifts the tangent until it is positive definite, and whose polish is a Newton solve), and
+/// `LDLᵀ` for the incremental scheme, which has no shift: its one solve per step must go through
+/// the indefinite tangent of a network with buckled filaments (with `LLᵀ` the built-in example
+/// stopped at step 3 with a failed pivot).
+fn linear_solver(kind: SolverKind) -> Box<dyn LinearSolver> {
+    match kind {
+        SolverKind::Incremental => Box::new(FaerLdlt::new()),
+        SolverKind::Newton | SolverKind::Fire => Box::new(FaerLlt::new()),
     }
 }
 
@@ -692,6 +704,12 @@ impl Simulation {
         let mut config = self.config.clone();
         config.solver = options;
         config.validate()?;
+        if options.kind != self.config.solver.kind {
+            self.stepper
+                .system_mut()
+                .set_linear_solver(linear_solver(options.kind))
+                .map_err(|e| BuildError::Setup(e.to_string()))?;
+        }
         self.stepper.set_solver(nonlinear_solver(&config));
         self.stepper.settings.max_cuts = options.max_step_cuts;
         self.stepper.settings.predictor = options.predictor.to_solve();

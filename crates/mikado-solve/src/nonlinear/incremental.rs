@@ -16,6 +16,21 @@ use crate::error::LinearError;
 ///   given state (the previous equilibrium with the new prescribed values), so the current
 ///   out-of-balance force is removed linearly as well; the residual reported is the one the step
 ///   started from.
+///
+/// The tangent of a network whose filaments buckle is indefinite, and the drifted states of
+/// this scheme (it never returns to equilibrium) have indefinite tangents well before Newton's
+/// iterates would: give the [`System`] an `LDLᵀ` solver ([`FaerLdlt`](crate::FaerLdlt)), not
+/// the Cholesky one, which stops at the first negative pivot (the facade does; with `LLᵀ` the
+/// built-in example stopped at step 3).
+///
+/// What the drift does to the stress: the increment moves nodes along the tangent, so a
+/// segment that rotates by `θ` is stretched by `≈ θ²/2` and the exact internal force at the new
+/// state carries a spurious axial force `≈ EA θ²/2`. In a bending-dominated network the local
+/// rotations are many times the applied shear, and these forces can outweigh the linear
+/// response by far: on the built-in example (ρ̄ 13, l_b = 1e-3) the first step to Γ = 0.01 gives
+/// τ̄ = −6.3e-4 against Newton's 2.54e-5, with a drift of 4.2e-3 EA. This is the scheme's
+/// first-order error, not a sign error: with 4, 16, 64, 256 steps to Γ = 0.01 the error in τ̄
+/// is 1.2e-4, 3.4e-5, 8.9e-6, 2.2e-6 (÷ ≈ 4 per 4× steps) and the drift 5.2e-4 … 1.3e-5.
 #[derive(Debug, Clone, Default)]
 pub struct Incremental {
     correction: bool,
