@@ -6,10 +6,12 @@
 //! the scene (see `mikado run --help`); `--gamma-max`, `--steps` and `--bc` act on the last stage.
 //! The output directory is `--out`, else the scene's `outputs.directory`, else `out/`.
 //!
-//! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
+//! Progress goes to stderr, one line per step, and during a step that runs longer than 5 s one
+//! heartbeat line every 5 s (iteration, residual; FIRE steps can take thousands of iterations);
+//! at the end one JSON line goes to stdout:
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
 //! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation",
-//! "fraction_beyond_1rad", "solver", "equilibrium_checked"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
+//! "fraction_beyond_1rad", "solver", "equilibrium_checked", "polish_iterations"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
 //! computable; `max_local_rotation` is the largest element end rotation from its chord at the last
 //! step, radians, and `fraction_beyond_1rad` the fraction of elements beyond 1 rad, with a warning
 //! on stderr above 5 %, where the mesh no longer resolves the deformation). `curve.csv`
@@ -81,7 +83,8 @@ pub struct Args {
     /// Number of steps of the last stage.
     #[arg(long)]
     pub steps: Option<usize>,
-    /// Nonlinear solver: `newton`, `incremental` or `fire`.
+    /// Nonlinear solver: `newton`, `incremental`, `fire` or `fire-newton` (FIRE, then a
+    /// Newton polish whose iterations each progress line reports).
     #[arg(long, value_parser = parse_solver)]
     pub solver: Option<SolverKind>,
     /// Liquid cell: `none`, `penalty` or `incompressible`.
@@ -251,7 +254,11 @@ pub fn run(args: Args) -> CliResult {
         .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
     write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
     let kind = config.solver.kind;
-    let mut sim = Simulation::builder(network).config(config).build()?;
+    let ea = config.material.ea;
+    let mut sim = Simulation::builder(network)
+        .config(config)
+        .observer(Box::new(Heartbeat::new(ea)))
+        .build()?;
     write_file(&out.join("network.json"), &sim.network().to_json())?;
     let curve_path = out.join("curve.csv");
     let file = std::fs::File::create(&curve_path)
@@ -267,6 +274,7 @@ pub fn run(args: Args) -> CliResult {
         out.display()
     );
     let mut iterations = 0usize;
+    let mut polish = 0usize;
     let mut last_tau = f64::NAN;
     let stderr = std::io::stderr();
     loop {
@@ -276,6 +284,7 @@ pub fn run(args: Args) -> CliResult {
                 let r = &rec.row;
                 curve.write_row(r)?;
                 iterations += r.newton_iterations;
+                polish += rec.polish_iterations;
                 last_tau = r.tau;
                 let _ = writeln!(
                     stderr.lock(),
@@ -290,10 +299,12 @@ pub fn run(args: Args) -> CliResult {
                     r.sigma2,
                     r.newton_iterations,
                     r.residual,
-                    if kind.checks_equilibrium() {
-                        ""
+                    if !kind.checks_equilibrium() {
+                        " (drift: equilibrium not iterated)".to_string()
+                    } else if kind == SolverKind::FireNewton {
+                        format!(" (of which Newton polish {})", rec.polish_iterations)
                     } else {
-                        " (drift: equilibrium not iterated)"
+                        String::new()
                     }
                 );
             }
@@ -333,7 +344,7 @@ pub fn run(args: Args) -> CliResult {
         );
     }
     println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{},\"solver\":\"{}\",\"equilibrium_checked\":{}}}",
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{},\"solver\":\"{}\",\"equilibrium_checked\":{},\"polish_iterations\":{}}}",
         json_f64(t0.elapsed().as_secs_f64()),
         steps,
         json_f64(mean),
@@ -345,9 +356,57 @@ pub fn run(args: Args) -> CliResult {
         json_f64(phi),
         json_f64(beyond),
         kind.name(),
-        kind.checks_equilibrium()
+        kind.checks_equilibrium(),
+        polish
     );
     Ok(())
+}
+
+/// Seconds between two heartbeat lines of one long step.
+const HEARTBEAT_SECONDS: f64 = 5.0;
+
+/// Shows life during a long step (FIRE takes thousands of iterations per step): a line on
+/// stderr when a step has been iterating for [`HEARTBEAT_SECONDS`] since the step began or
+/// since the last such line, with the iteration count, the residual relative to EA and the
+/// solver's step length (FIRE: its time step; Newton: the line-search step). Quiet for steps
+/// that finish sooner, so a fast Newton run prints only its per-step lines.
+struct Heartbeat {
+    ea: f64,
+    step: Option<(usize, usize)>,
+    last: Instant,
+}
+
+impl Heartbeat {
+    fn new(ea: f64) -> Self {
+        Self {
+            ea,
+            step: None,
+            last: Instant::now(),
+        }
+    }
+}
+
+impl mikado::Observer for Heartbeat {
+    fn on_iteration(&mut self, info: &mikado::IterationInfo<'_>) {
+        let key = (info.context.stage_index, info.context.step);
+        if self.step != Some(key) {
+            self.step = Some(key);
+            self.last = Instant::now();
+            return;
+        }
+        if self.last.elapsed().as_secs_f64() >= HEARTBEAT_SECONDS {
+            self.last = Instant::now();
+            eprintln!(
+                "  ... {} step {} at t = {:.4}: iteration {}, residual {:.2e} EA, step length {:.3e}",
+                info.context.stage,
+                info.context.step,
+                info.context.t,
+                info.iteration,
+                info.residual_norm / self.ea,
+                info.step_length
+            );
+        }
+    }
 }
 
 /// What the completed steps of `kind` are called: *converged* only for a solver that iterates
@@ -398,6 +457,7 @@ mod tests {
     fn only_iterating_solvers_report_converged_steps() {
         assert_eq!(steps_word(SolverKind::Newton), "converged steps");
         assert_eq!(steps_word(SolverKind::Fire), "converged steps");
+        assert_eq!(steps_word(SolverKind::FireNewton), "converged steps");
         let w = steps_word(SolverKind::Incremental);
         assert!(!w.contains("converged") && w.contains("drift"), "{w}");
     }

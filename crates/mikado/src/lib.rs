@@ -58,6 +58,8 @@ pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{MacroDof, Section};
 pub use mikado_network::Network;
+/// What an [`Observer`] sees after each nonlinear iteration (from `mikado-solve`).
+pub use mikado_solve::IterationInfo;
 pub use options::{
     CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
     DEFAULT_MAX_ELEMENT_FRACTION,

@@ -198,8 +198,12 @@ pub enum SolverKind {
     /// The thesis's incremental linear scheme: one linear solve per step, no equilibrium
     /// iterations (thesis §3.2, App. A).
     Incremental,
-    /// FIRE, the fast inertial relaxation engine.
+    /// FIRE, the fast inertial relaxation engine (FIRE 2.0, masses from the factorised tangent;
+    /// see `mikado_solve::Fire`), converged by itself to the same residual tolerance as Newton.
     Fire,
+    /// FIRE until the residual is below 1e-6 EA, then a Newton polish to the tolerance; each
+    /// step's polish iterations are reported ([`StepRecord::polish_iterations`](crate::StepRecord)).
+    FireNewton,
 }
 
 impl SolverKind {
@@ -209,6 +213,7 @@ impl SolverKind {
             SolverKind::Newton => "newton",
             SolverKind::Incremental => "incremental",
             SolverKind::Fire => "fire",
+            SolverKind::FireNewton => "fire-newton",
         }
     }
 
@@ -227,8 +232,9 @@ impl std::str::FromStr for SolverKind {
             "newton" => Ok(SolverKind::Newton),
             "incremental" => Ok(SolverKind::Incremental),
             "fire" => Ok(SolverKind::Fire),
+            "fire-newton" => Ok(SolverKind::FireNewton),
             _ => Err(format!(
-                "solver `{s}` is not one of: newton, incremental, fire"
+                "solver `{s}` is not one of: newton, incremental, fire, fire-newton"
             )),
         }
     }

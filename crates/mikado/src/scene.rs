@@ -46,7 +46,7 @@
 //! # diameter = 7e-4          # penalty/incompressible, units of L, ≥ 0; default 7e-4
 //!
 //! [solver]
-//! kind = "newton"            # "newton" | "incremental" | "fire"; default "newton"
+//! kind = "newton"            # "newton" | "incremental" | "fire" | "fire-newton"; default "newton"
 //! tolerance = 1e-8           # residual relative to EA, in (0, 1); default 1e-8
 //! max_iterations = 200       # ≥ 1; default 200
 //! max_step_cuts = 6          # ≥ 0; default 6

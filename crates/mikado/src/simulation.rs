@@ -55,6 +55,10 @@ pub struct StepRecord {
     pub row: CurveRow,
     /// The state.
     pub state: State,
+    /// Of the row's `newton_iterations`, those of a final Newton polish (`fire-newton`: the
+    /// rest are FIRE's MD steps), in the last attempt of the step; 0 for the other solvers.
+    #[serde(default)]
+    pub polish_iterations: usize,
 }
 
 /// Every converged step so far.
@@ -449,30 +453,35 @@ fn liquid_error(
     }
 }
 
-/// The linear solver of `kind`'s tangent: Cholesky `LLᵀ` for Newton and FIRE (whose Newton
-/// shifts the tangent until it is positive definite, and whose polish is a Newton solve), and
+/// The linear solver of `kind`'s tangent: Cholesky `LLᵀ` for Newton (which shifts the tangent
+/// until it is positive definite) and FIRE (whose mass matrix is the tangent shifted the same
+/// way, and whose polish is a Newton solve), and
 /// `LDLᵀ` for the incremental scheme, which has no shift: its one solve per step must go through
 /// the indefinite tangent of a network with buckled filaments (with `LLᵀ` the built-in example
 /// stopped at step 3 with a failed pivot).
 fn linear_solver(kind: SolverKind) -> Box<dyn LinearSolver> {
     match kind {
         SolverKind::Incremental => Box::new(FaerLdlt::new()),
-        SolverKind::Newton | SolverKind::Fire => Box::new(FaerLlt::new()),
+        SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => {
+            Box::new(FaerLlt::new())
+        }
     }
 }
 
 fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
     let s = &config.solver;
+    let newton = NewtonSettings {
+        max_iterations: s.max_iterations,
+        residual_tol: s.tolerance,
+        ..NewtonSettings::default()
+    };
     match s.kind {
-        SolverKind::Newton => Box::new(Newton::new(NewtonSettings {
-            max_iterations: s.max_iterations,
-            residual_tol: s.tolerance,
-            ..NewtonSettings::default()
-        })),
+        SolverKind::Newton => Box::new(Newton::new(newton)),
         SolverKind::Incremental => Box::new(Incremental::new()),
-        SolverKind::Fire => Box::new(Fire::new(FireSettings {
+        SolverKind::Fire | SolverKind::FireNewton => Box::new(Fire::new(FireSettings {
             max_iterations: s.max_iterations.saturating_mul(2000),
             residual_tol: s.tolerance,
+            polish: (s.kind == SolverKind::FireNewton).then(|| newton.clone()),
             ..FireSettings::default()
         })),
     }
@@ -900,6 +909,7 @@ impl Simulation {
         self.step += 1;
         let row = self.row(report.iterations, residual);
         let record = StepRecord {
+            polish_iterations: report.outcome.polish_iterations,
             row,
             state: State {
                 x: self.stepper.state().to_vec(),

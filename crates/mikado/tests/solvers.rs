@@ -76,5 +76,6 @@ fn incremental_runs_through_buckling_with_ldlt_and_drifts_at_first_order() {
 fn only_iterating_solvers_check_equilibrium() {
     assert!(SolverKind::Newton.checks_equilibrium());
     assert!(SolverKind::Fire.checks_equilibrium());
+    assert!(SolverKind::FireNewton.checks_equilibrium());
     assert!(!SolverKind::Incremental.checks_equilibrium());
 }

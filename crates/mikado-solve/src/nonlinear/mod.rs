@@ -92,6 +92,10 @@ pub struct Outcome {
     pub energy: f64,
     /// Numerical factorisations used (including failed attempts).
     pub factorisations: usize,
+    /// Of `iterations`, those of a final Newton polish (FIRE with
+    /// [`FireSettings::polish`]; 0 for every other solver).
+    #[serde(default)]
+    pub polish_iterations: usize,
 }
 
 impl Outcome {
@@ -104,6 +108,7 @@ impl Outcome {
             increment_norm: 0.0,
             energy: f64::NAN,
             factorisations: 0,
+            polish_iterations: 0,
         }
     }
 
