@@ -462,9 +462,7 @@ fn liquid_error(
 fn linear_solver(kind: SolverKind) -> Box<dyn LinearSolver> {
     match kind {
         SolverKind::Incremental => Box::new(FaerLdlt::new()),
-        SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => {
-            Box::new(FaerLlt::new())
-        }
+        SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => Box::new(FaerLlt::new()),
     }
 }
 

@@ -1,7 +1,7 @@
 //! The solver variants on a tiny network that buckles: the thesis incremental scheme (LDLᵀ,
 //! drift reported, steps not called converged) and FIRE (converged to Newton's tolerance).
 
-use mikado::{NoObserver, Simulation, SolverKind};
+use mikado::{NoObserver, Simulation, SolverKind, SolverOptions};
 mod common;
 
 use common::tiny;
@@ -33,7 +33,14 @@ fn incremental_runs_through_buckling_with_ldlt_and_drifts_at_first_order() {
     newton.run(&mut NoObserver).unwrap();
     // Row 2 of 12 is Γ = 0.05.
     let tau_ref = newton.results().steps[1].row.tau;
-    let mut coarse = shear(SolverKind::Incremental, 0.3, 12);
+    // Built for Newton and switched: `set_solver_options` must swap the linear solver too.
+    let mut coarse = shear(SolverKind::Newton, 0.3, 12);
+    coarse
+        .set_solver_options(SolverOptions {
+            kind: SolverKind::Incremental,
+            ..SolverOptions::default()
+        })
+        .unwrap();
     coarse.run(&mut NoObserver).unwrap();
     assert_eq!(coarse.results().steps.len(), 12);
     assert!(coarse.results().rows().all(|r| r.residual.is_finite()));
@@ -57,7 +64,10 @@ fn incremental_runs_through_buckling_with_ldlt_and_drifts_at_first_order() {
     }
     for k in 0..2 {
         let order = (drift[k] / drift[k + 1]).log2();
-        assert!((0.75..=1.25).contains(&order), "drift {drift:?}: order {order}");
+        assert!(
+            (0.75..=1.25).contains(&order),
+            "drift {drift:?}: order {order}"
+        );
         let ratio = error[k] / error[k + 1];
         assert!(
             (2f64.sqrt()..=2f64.powf(1.5)).contains(&ratio),
@@ -78,4 +88,47 @@ fn only_iterating_solvers_check_equilibrium() {
     assert!(SolverKind::Fire.checks_equilibrium());
     assert!(SolverKind::FireNewton.checks_equilibrium());
     assert!(!SolverKind::Incremental.checks_equilibrium());
+}
+
+/// FIRE, alone and with the Newton polish, on the tiny network at l_b = 1e-2 to Γ = 0.1 in 4
+/// steps: every step converges (the residual at most the 1e-8 EA tolerance, or, for the polish,
+/// which decides by Newton's test, that test's round-off floor bounded as in `simulate.rs`), and
+/// τ̄ agrees with Newton's to 1e-6 relative, the accuracy a converged state must have (issue 10;
+/// measured: within 1e-9 on the built-in example).
+#[test]
+fn fire_converges_every_step_to_newtons_tolerance_with_and_without_the_polish() {
+    let mut newton = shear(SolverKind::Newton, 0.1, 4);
+    newton.run(&mut NoObserver).unwrap();
+    let l_min = newton
+        .mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(f64::INFINITY, f64::min);
+    let floor = 1000.0 * f64::EPSILON * (2.5 + 1.0 + 0.1 * 2.5) * 12.0 * 1e-4 / l_min.powi(3);
+    for kind in [SolverKind::Fire, SolverKind::FireNewton] {
+        let mut sim = shear(kind, 0.1, 4);
+        sim.run(&mut NoObserver).unwrap();
+        assert_eq!(sim.results().steps.len(), 4);
+        for (f, n) in sim.results().steps.iter().zip(&newton.results().steps) {
+            let bound = if kind == SolverKind::Fire {
+                1e-8
+            } else {
+                floor.max(1e-8)
+            };
+            assert!(f.row.residual <= bound, "{kind:?}: {:?}", f.row);
+            assert!(
+                (f.row.tau - n.row.tau).abs() <= 1e-6 * n.row.tau.abs(),
+                "{kind:?}: τ̄ {} against Newton's {}",
+                f.row.tau,
+                n.row.tau
+            );
+            assert!(f.row.newton_iterations > 0);
+            if kind == SolverKind::Fire {
+                assert_eq!(f.polish_iterations, 0);
+            } else {
+                assert!(f.polish_iterations < f.row.newton_iterations, "{f:?}");
+            }
+        }
+    }
 }

@@ -1,5 +1,17 @@
 //! [`Fire`]: the fast inertial relaxation engine (Bitzek et al. 2006) with the FIRE 2.0 details
 //! of Guénolé et al. (2020), masses up to the factorised tangent, and an optional Newton polish.
+//!
+//! What was measured on the built-in example (ρ̄ 13, 4 L box, l_b = 1e-3, 50 steps to Γ = 0.5,
+//! 5525 unknowns, residual tolerance 1e-8 EA), and kept or dropped:
+//! - diagonal masses (the former default, Bitzek's settings): no step converged in 240 s; the
+//!   first step's residual stalls near 1e-5 EA after 50 000 MD steps. Dropped as default.
+//! - tangent masses factorised once per load step: all 50 steps, but single steps through
+//!   buckling events took 30 000–200 000 MD steps (about 10 minutes in all).
+//! - tangent masses refreshed every 10 MD steps, FIRE 2.0's half step back and initial delay,
+//!   `α_start` = 0.25: 5053 MD steps (at most 460 in one step), ≈ 6 s, final τ̄ 0.15052051826
+//!   against Newton's 0.15052051813. Kept (defaults).
+//! - a larger `dt_max` (2): no change. FIRE 2.0's `N_delay` = 20 instead of 5: 45 % more steps.
+//! - with the polish at 1e-6 EA: 3902 iterations of which 1–2 per step are Newton's, ≈ 4.3 s.
 
 use super::*;
 use crate::error::LinearError;
@@ -152,10 +164,12 @@ impl FireSettings {
             && self.increment_tol > 0.0
             && self.polish_below > 0.0;
         if !ok {
-            return Err("FIRE settings: need 0 < dt_min <= dt <= dt_max, f_inc > 1, \
+            return Err(
+                "FIRE settings: need 0 < dt_min <= dt <= dt_max, f_inc > 1, \
                  0 < f_dec < 1, 0 < alpha_start < 1, 0 < f_alpha <= 1, and positive \
                  residual_tol, increment_tol and polish_below"
-                .into());
+                    .into(),
+            );
         }
         if let Some(p) = &self.polish {
             p.validate().map_err(|e| format!("FIRE polish: {e}"))?;
@@ -286,9 +300,10 @@ impl NonlinearSolver for Fire {
                 self.m.resize(n, 1.0);
                 time_unit = 1.0 / kmax.sqrt();
             }
-            FireMass::Diagonal | FireMass::Tangent => self
-                .m
-                .extend(kd.iter().map(|&k| if k > 1e-12 * kmax { k } else { kmax })),
+            FireMass::Diagonal | FireMass::Tangent => {
+                self.m
+                    .extend(kd.iter().map(|&k| if k > 1e-12 * kmax { k } else { kmax }))
+            }
         }
         if tangent {
             match Self::factorise_mass(system) {

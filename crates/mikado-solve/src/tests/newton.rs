@@ -475,3 +475,60 @@ fn newton_stops_at_the_round_off_floor_of_stiff_unknowns() {
     assert_ne!(out.status, Status::Converged, "{out:?}");
     assert!(out.residual_norm > 1e-8, "{out:?}");
 }
+
+/// FIRE from an indefinite start (double wells at x ≈ 0, Hessian −I + κL) with each mass and with
+/// and without the Newton polish: it must converge to the tolerance (1e-8 · force scale 1, checked
+/// on an independent gradient evaluation), to a minimum (the Hessian there passes Cholesky), and
+/// report polish iterations exactly when it polishes.
+#[test]
+fn fire_converges_an_indefinite_start_with_each_mass_and_with_the_polish() {
+    use crate::{FireMass, FireSettings};
+    let p = DoubleWells::new(6, 0.1);
+    let start: Vec<f64> = (0..6).map(|i| 0.05 * ((i + 1) as f64).sin()).collect();
+    for mass in [FireMass::Unit, FireMass::Diagonal, FireMass::Tangent] {
+        for polish in [None, Some(NewtonSettings::default())] {
+            let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+            let mut fire = Fire::new(FireSettings {
+                mass,
+                polish: polish.clone(),
+                ..FireSettings::default()
+            });
+            let mut x = start.clone();
+            let out = run(&p, &mut fire, &mut sys, &mut x);
+            assert_eq!(
+                out.status,
+                Status::Converged,
+                "{mass:?}, polish {polish:?}: {out:?}"
+            );
+            sys.assemble(&p, &x).unwrap();
+            assert!(
+                sys.residual_norm() <= 1e-8,
+                "{mass:?}: {}",
+                sys.residual_norm()
+            );
+            assert!(sys.factorise(0.0).is_ok(), "{mass:?}: not a minimum: {x:?}");
+            if polish.is_some() {
+                assert!(
+                    out.polish_iterations >= 1 && out.polish_iterations < out.iterations,
+                    "{out:?}"
+                );
+            } else {
+                assert_eq!(out.polish_iterations, 0);
+            }
+        }
+    }
+}
+
+/// Tangent masses are a Cholesky factorisation: with an `LDLᵀ` system FIRE refuses with a
+/// message naming what it needs, instead of running on an indefinite metric.
+#[test]
+fn fire_with_tangent_masses_needs_a_cholesky_solver() {
+    let p = DoubleWells::new(4, 0.1);
+    let mut sys = System::new(&p, Box::new(FaerLdlt::new())).unwrap();
+    let mut x = vec![0.1; 4];
+    let out = run(&p, &mut Fire::default(), &mut sys, &mut x);
+    assert!(
+        matches!(&out.status, Status::InvalidInput(m) if m.contains("LLᵀ")),
+        "{out:?}"
+    );
+}
