@@ -94,7 +94,8 @@ fn only_iterating_solvers_check_equilibrium() {
 /// steps: every step converges (the residual at most the 1e-8 EA tolerance, or, for the polish,
 /// which decides by Newton's test, that test's round-off floor bounded as in `simulate.rs`), and
 /// τ̄ agrees with Newton's to 1e-6 relative, the accuracy a converged state must have (issue 10;
-/// measured: within 1e-9 on the built-in example).
+/// on the built-in example the final τ̄ agrees to 1e-9; at Γ = 0.01, where τ̄ ≈ 2.5e-5, the
+/// absolute 1e-8 EA tolerance lets FIRE differ by 8e-5 relative, the polish by 1e-5).
 #[test]
 fn fire_converges_every_step_to_newtons_tolerance_with_and_without_the_polish() {
     let mut newton = shear(SolverKind::Newton, 0.1, 4);
