@@ -7,14 +7,18 @@
 //! the scene (see `mikado run --help`); `--gamma-max`, `--steps` and `--bc` act on the last stage.
 //! The output directory is `--out`, else the scene's `outputs.directory`, else `out/`.
 //!
-//! Progress goes to stderr, one line per step; at the end one JSON line goes to stdout:
+//! Progress goes to stderr, one line per step, and during a step that runs longer than 5 s one
+//! heartbeat line every 5 s (iteration, residual; FIRE steps can take thousands of iterations);
+//! at the end one JSON line goes to stdout:
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
 //! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation",
-//! "fraction_beyond_1rad"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
+//! "fraction_beyond_1rad", "solver", "equilibrium_checked", "polish_iterations"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
 //! computable; `max_local_rotation` is the largest element end rotation from its chord at the last
 //! step, radians, and `fraction_beyond_1rad` the fraction of elements beyond 1 rad, with a warning
 //! on stderr above 5 %, where the mesh no longer resolves the deformation). `curve.csv`
-//! gets one flushed row per converged step, so a failed step leaves every earlier row on disk;
+//! gets one flushed row per completed step (converged; for `--solver incremental`, which does not
+//! iterate to equilibrium, taken, with its drift in the `residual` column and a note on each
+//! progress line), so a failed step leaves every earlier row on disk;
 //! the command then exits with status 1 and a message naming the stage, the step and the reason.
 //!
 //! Snapshots (thesis ch. 6): for each Γ of the scene's `outputs.snapshot_strains` (or of
@@ -207,7 +211,8 @@ pub struct Args {
     /// Number of steps of the last stage.
     #[arg(long)]
     pub steps: Option<usize>,
-    /// Nonlinear solver: `newton`, `incremental` or `fire`.
+    /// Nonlinear solver: `newton`, `incremental`, `fire` or `fire-newton` (FIRE, then a
+    /// Newton polish whose iterations each progress line reports).
     #[arg(long, value_parser = parse_solver)]
     pub solver: Option<SolverKind>,
     /// Liquid cell: `none`, `penalty` or `incompressible`.
@@ -336,7 +341,7 @@ pub(crate) fn write_orientation(
     }
     if !w.skipped.is_empty() {
         eprintln!(
-            "mikado run: snapshot strains {:?} not reached by the converged steps, not written",
+            "mikado run: snapshot strains {:?} not reached by the completed steps, not written",
             w.skipped
         );
     }
@@ -440,7 +445,12 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
         t0,
     } = job;
     write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
-    let mut sim = Simulation::builder(network).config(config).build()?;
+    let kind = config.solver.kind;
+    let ea = config.material.ea;
+    let mut sim = Simulation::builder(network)
+        .config(config)
+        .observer(Box::new(Heartbeat::new(ea)))
+        .build()?;
     progress.steps_total = Some(sim.total_steps());
     write_file(&out.join("network.json"), &sim.network().to_json())?;
     let curve_path = out.join("curve.csv");
@@ -457,6 +467,7 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
         out.display()
     );
     let mut iterations = 0usize;
+    let mut polish = 0usize;
     let mut last_tau = f64::NAN;
     let stderr = std::io::stderr();
     loop {
@@ -466,10 +477,11 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
                 let r = &rec.row;
                 curve.write_row(r)?;
                 iterations += r.newton_iterations;
+                polish += rec.polish_iterations;
                 last_tau = r.tau;
                 let _ = writeln!(
                     stderr.lock(),
-                    "[{}/{}] {} gamma={:.4} eps1={:.4} eps2={:.4} tau={:.4e} sigma2={:.4e} iterations={} residual={:.1e}",
+                    "[{}/{}] {} gamma={:.4} eps1={:.4} eps2={:.4} tau={:.4e} sigma2={:.4e} iterations={} residual={:.1e}{}",
                     r.step,
                     total,
                     r.stage,
@@ -479,7 +491,14 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
                     r.tau,
                     r.sigma2,
                     r.newton_iterations,
-                    r.residual
+                    r.residual,
+                    if !kind.checks_equilibrium() {
+                        " (drift: equilibrium not iterated)".to_string()
+                    } else if kind == SolverKind::FireNewton {
+                        format!(" (of which Newton polish {})", rec.polish_iterations)
+                    } else {
+                        String::new()
+                    }
                 );
                 progress.steps_done = sim.steps_done();
             }
@@ -492,8 +511,9 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
                     eprintln!("mikado run: snapshots not written: {e}");
                 }
                 return Err(format!(
-                    "{failure}; the {} converged steps are in {}",
+                    "{failure}; the {} {} are in {}",
                     sim.steps_done(),
+                    steps_word(kind),
                     curve_path.display()
                 )
                 .into());
@@ -521,7 +541,7 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
         );
     }
     println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{}}}",
+        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{},\"solver\":\"{}\",\"equilibrium_checked\":{},\"polish_iterations\":{}}}",
         json_f64(t0.elapsed().as_secs_f64()),
         steps,
         json_f64(mean),
@@ -531,9 +551,69 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
         opt(affine),
         opt(measured),
         json_f64(phi),
-        json_f64(beyond)
+        json_f64(beyond),
+        kind.name(),
+        kind.checks_equilibrium(),
+        polish
     );
     Ok(())
+}
+
+/// Seconds between two heartbeat lines of one long step.
+const HEARTBEAT_SECONDS: f64 = 5.0;
+
+/// Shows life during a long step (FIRE takes thousands of iterations per step): a line on
+/// stderr when a step has been iterating for [`HEARTBEAT_SECONDS`] since the step began or
+/// since the last such line, with the iteration count, the residual relative to EA and the
+/// solver's step length (FIRE: its time step; Newton: the line-search step). Quiet for steps
+/// that finish sooner, so a fast Newton run prints only its per-step lines.
+struct Heartbeat {
+    ea: f64,
+    step: Option<(usize, usize)>,
+    last: Instant,
+}
+
+impl Heartbeat {
+    fn new(ea: f64) -> Self {
+        Self {
+            ea,
+            step: None,
+            last: Instant::now(),
+        }
+    }
+}
+
+impl mikado::Observer for Heartbeat {
+    fn on_iteration(&mut self, info: &mikado::IterationInfo<'_>) {
+        let key = (info.context.stage_index, info.context.step);
+        if self.step != Some(key) {
+            self.step = Some(key);
+            self.last = Instant::now();
+            return;
+        }
+        if self.last.elapsed().as_secs_f64() >= HEARTBEAT_SECONDS {
+            self.last = Instant::now();
+            eprintln!(
+                "  ... {} step {} at t = {:.4}: iteration {}, residual {:.2e} EA, step length {:.3e}",
+                info.context.stage,
+                info.context.step,
+                info.context.t,
+                info.iteration,
+                info.residual_norm / self.ea,
+                info.step_length
+            );
+        }
+    }
+}
+
+/// What the completed steps of `kind` are called: *converged* only for a solver that iterates
+/// to equilibrium (the incremental scheme's steps are taken and carry their drift).
+fn steps_word(kind: SolverKind) -> &'static str {
+    if kind.checks_equilibrium() {
+        "converged steps"
+    } else {
+        "steps taken (not iterated to equilibrium; their drift is the residual column)"
+    }
 }
 
 /// Fraction of elements more than 1 rad off their chord above which `mikado run` warns that the
@@ -568,6 +648,16 @@ fn shear_moduli(sim: &Simulation) -> (Option<f64>, Option<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The incremental scheme's steps are never called converged in a failure message.
+    #[test]
+    fn only_iterating_solvers_report_converged_steps() {
+        assert_eq!(steps_word(SolverKind::Newton), "converged steps");
+        assert_eq!(steps_word(SolverKind::Fire), "converged steps");
+        assert_eq!(steps_word(SolverKind::FireNewton), "converged steps");
+        let w = steps_word(SolverKind::Incremental);
+        assert!(!w.contains("converged") && w.contains("drift"), "{w}");
+    }
 
     #[test]
     fn snapshot_flag_parses_lists_and_rejects_bad_values() {

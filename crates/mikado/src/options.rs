@@ -230,8 +230,12 @@ pub enum SolverKind {
     /// The thesis's incremental linear scheme: one linear solve per step, no equilibrium
     /// iterations (thesis §3.2, App. A).
     Incremental,
-    /// FIRE, the fast inertial relaxation engine.
+    /// FIRE, the fast inertial relaxation engine (FIRE 2.0, masses from the factorised tangent;
+    /// see `mikado_solve::Fire`), converged by itself to the same residual tolerance as Newton.
     Fire,
+    /// FIRE until the residual is below 1e-6 EA, then a Newton polish to the tolerance; each
+    /// step's polish iterations are reported ([`StepRecord::polish_iterations`](crate::StepRecord)).
+    FireNewton,
 }
 
 impl SolverKind {
@@ -241,7 +245,15 @@ impl SolverKind {
             SolverKind::Newton => "newton",
             SolverKind::Incremental => "incremental",
             SolverKind::Fire => "fire",
+            SolverKind::FireNewton => "fire-newton",
         }
+    }
+
+    /// Whether this solver iterates each step to equilibrium (Newton, FIRE), so that a step
+    /// it completes is *converged*. The incremental scheme does not: its steps are taken, not
+    /// converged, and the curve's `residual` column is its drift from equilibrium.
+    pub fn checks_equilibrium(self) -> bool {
+        !matches!(self, SolverKind::Incremental)
     }
 }
 
@@ -252,8 +264,9 @@ impl std::str::FromStr for SolverKind {
             "newton" => Ok(SolverKind::Newton),
             "incremental" => Ok(SolverKind::Incremental),
             "fire" => Ok(SolverKind::Fire),
+            "fire-newton" => Ok(SolverKind::FireNewton),
             _ => Err(format!(
-                "solver `{s}` is not one of: newton, incremental, fire"
+                "solver `{s}` is not one of: newton, incremental, fire, fire-newton"
             )),
         }
     }
@@ -294,7 +307,8 @@ pub struct SolverOptions {
     pub kind: SolverKind,
     /// Residual tolerance (> 0, < 1). Newton: relative to the load level in Jacobi-scaled units
     /// (`mikado_solve::NewtonSettings::residual_tol`; the stresses are resolved to 1e-7 relative
-    /// by the reaction test whatever this is). FIRE: relative to the force scale `EA`.
+    /// by the reaction test whatever this is). FIRE: its absolute test `‖r‖_∞ ≤ 1e-2 ·
+    /// tolerance · EA` (1e-8 EA for the default); `fire-newton` ends with Newton's test.
     /// Default 1e-6.
     pub tolerance: f64,
     /// Maximum iterations per (sub)step (≥ 1). Default 200: most steps converge in a handful, but

@@ -27,8 +27,8 @@ use mikado_core::MacroDof;
 use mikado_network::{Mesh, Network};
 use mikado_rve::{MacroSet, MacroSlot, MacroTarget, NetworkProblem};
 use mikado_solve::{
-    FaerLlt, Fire, FireSettings, Incremental, IterationInfo, Newton, NewtonSettings,
-    NonlinearSolver, Problem, Stepper, System,
+    FaerLdlt, FaerLlt, Fire, FireSettings, Incremental, IterationInfo, LinearSolver, Newton,
+    NewtonSettings, NonlinearSolver, Problem, Stepper, System,
 };
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +55,10 @@ pub struct StepRecord {
     pub row: CurveRow,
     /// The state.
     pub state: State,
+    /// Of the row's `newton_iterations`, those of a final Newton polish (`fire-newton`: the
+    /// rest are FIRE's MD steps), in the last attempt of the step; 0 for the other solvers.
+    #[serde(default)]
+    pub polish_iterations: usize,
 }
 
 /// Every converged step so far.
@@ -403,7 +407,7 @@ impl SimulationBuilder {
             }
         }
         let problem = pb.build().map_err(|e| BuildError::Setup(e.to_string()))?;
-        let system = System::new(&problem, Box::new(FaerLlt::new()))
+        let system = System::new(&problem, linear_solver(config.solver.kind))
             .map_err(|e| BuildError::Setup(e.to_string()))?;
         let x0 = problem.zero_state();
         let (path, schedule, _) = stage_path(&config.stages[0], &problem, [0.0; 3])?;
@@ -456,18 +460,35 @@ fn liquid_error(
     }
 }
 
+/// The linear solver of `kind`'s tangent: Cholesky `LLᵀ` for Newton (which shifts the tangent
+/// until it is positive definite) and FIRE (whose mass matrix is the tangent shifted the same
+/// way, and whose polish is a Newton solve), and
+/// `LDLᵀ` for the incremental scheme, which has no shift: its one solve per step must go through
+/// the indefinite tangent of a network with buckled filaments (with `LLᵀ` the built-in example
+/// stopped at step 3 with a failed pivot).
+fn linear_solver(kind: SolverKind) -> Box<dyn LinearSolver> {
+    match kind {
+        SolverKind::Incremental => Box::new(FaerLdlt::new()),
+        SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => Box::new(FaerLlt::new()),
+    }
+}
+
 fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
     let s = &config.solver;
+    let newton = NewtonSettings {
+        max_iterations: s.max_iterations,
+        residual_tol: s.tolerance,
+        ..NewtonSettings::default()
+    };
     match s.kind {
-        SolverKind::Newton => Box::new(Newton::new(NewtonSettings {
-            max_iterations: s.max_iterations,
-            residual_tol: s.tolerance,
-            ..NewtonSettings::default()
-        })),
+        SolverKind::Newton => Box::new(Newton::new(newton)),
         SolverKind::Incremental => Box::new(Incremental::new()),
-        SolverKind::Fire => Box::new(Fire::new(FireSettings {
+        SolverKind::Fire | SolverKind::FireNewton => Box::new(Fire::new(FireSettings {
             max_iterations: s.max_iterations.saturating_mul(2000),
-            residual_tol: s.tolerance,
+            // FIRE's own test is absolute (relative to EA): 1e-2 of the tolerance, 1e-8 EA for
+            // the default, where its curve agrees with Newton's to 1e-5 (see SolverOptions).
+            residual_tol: 1e-2 * s.tolerance,
+            polish: (s.kind == SolverKind::FireNewton).then(|| newton.clone()),
             ..FireSettings::default()
         })),
     }
@@ -699,6 +720,12 @@ impl Simulation {
         let mut config = self.config.clone();
         config.solver = options;
         config.validate()?;
+        if options.kind != self.config.solver.kind {
+            self.stepper
+                .system_mut()
+                .set_linear_solver(linear_solver(options.kind))
+                .map_err(|e| BuildError::Setup(e.to_string()))?;
+        }
         self.stepper.set_solver(nonlinear_solver(&config));
         self.stepper.settings.max_cuts = options.max_step_cuts;
         self.stepper.settings.predictor = options.predictor.to_solve();
@@ -889,6 +916,7 @@ impl Simulation {
         self.step += 1;
         let row = self.row(report.iterations, residual);
         let record = StepRecord {
+            polish_iterations: report.outcome.polish_iterations,
             row,
             state: State {
                 x: self.stepper.state().to_vec(),

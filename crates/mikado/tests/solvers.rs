@@ -1,0 +1,135 @@
+//! The solver variants on a tiny network that buckles: the thesis incremental scheme (LDLᵀ,
+//! drift reported, steps not called converged) and FIRE (converged to Newton's tolerance).
+
+use mikado::{NoObserver, Simulation, SolverKind, SolverOptions};
+mod common;
+
+use common::tiny;
+
+fn shear(kind: SolverKind, gamma: f64, steps: usize) -> Simulation {
+    Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .simple_shear(gamma, steps)
+        .solver(kind)
+        .build()
+        .unwrap()
+}
+
+/// The thesis's incremental scheme on a tiny network (ρ̄ 13, 2.5 L box, l_b = 1e-2) sheared to
+/// Γ = 0.3: its drifted states have indefinite tangents (with the Cholesky solver it used before,
+/// the 12-step run stopped at step 7 with a failed pivot), so it runs only with `LDLᵀ`. Every row
+/// reports its drift, the residual at the new state, relative to EA.
+///
+/// First order: the drift at Γ = 0.05 (before the first events, where one step's drift is
+/// `O(h²)` and `1/h` of them accumulate) must halve with the step; the observed order
+/// `log2(d(h)/d(h/2))` must lie within 0.75..1.25 (measured 1.19 and 1.14). The stress error
+/// against Newton's converged τ̄ there must also shrink with the step, by a factor within
+/// `2^0.5 .. 2^1.5` per halving (measured 1.6 and 1.8: first order, with the next term visible),
+/// and so must the largest drift over the whole run, through the buckling events (measured 1.68
+/// and 1.76).
+#[test]
+fn incremental_runs_through_buckling_with_ldlt_and_drifts_at_first_order() {
+    let mut newton = shear(SolverKind::Newton, 0.3, 12);
+    newton.run(&mut NoObserver).unwrap();
+    // Row 2 of 12 is Γ = 0.05.
+    let tau_ref = newton.results().steps[1].row.tau;
+    // Built for Newton and switched: `set_solver_options` must swap the linear solver too.
+    let mut coarse = shear(SolverKind::Newton, 0.3, 12);
+    coarse
+        .set_solver_options(SolverOptions {
+            kind: SolverKind::Incremental,
+            ..SolverOptions::default()
+        })
+        .unwrap();
+    coarse.run(&mut NoObserver).unwrap();
+    assert_eq!(coarse.results().steps.len(), 12);
+    assert!(coarse.results().rows().all(|r| r.residual.is_finite()));
+    let mut worst = Vec::new();
+    let mut drift = Vec::new();
+    let mut error = Vec::new();
+    for n in [24, 48, 96] {
+        let mut sim = shear(SolverKind::Incremental, 0.3, n);
+        sim.run(&mut NoObserver).unwrap();
+        let rows: Vec<_> = sim.results().rows().cloned().collect();
+        assert_eq!(rows.len(), n, "all {n} steps taken");
+        for r in &rows {
+            assert!(r.residual.is_finite() && r.residual > 0.0, "{r:?}");
+            assert_eq!(r.newton_iterations, 0, "{r:?}");
+        }
+        let at = &rows[n / 6 - 1];
+        assert!((at.gamma - 0.05).abs() < 1e-12, "{at:?}");
+        drift.push(at.residual);
+        worst.push(rows.iter().map(|r| r.residual).fold(0.0, f64::max));
+        error.push((at.tau - tau_ref).abs());
+    }
+    for k in 0..2 {
+        let order = (drift[k] / drift[k + 1]).log2();
+        assert!(
+            (0.75..=1.25).contains(&order),
+            "drift {drift:?}: order {order}"
+        );
+        let ratio = error[k] / error[k + 1];
+        assert!(
+            (2f64.sqrt()..=2f64.powf(1.5)).contains(&ratio),
+            "τ errors {error:?} against Newton's {tau_ref}"
+        );
+        let ratio = worst[k] / worst[k + 1];
+        assert!(
+            (2f64.sqrt()..=2f64.powf(1.5)).contains(&ratio),
+            "largest drifts {worst:?}"
+        );
+    }
+}
+
+/// Only solvers that iterate to equilibrium have converged steps.
+#[test]
+fn only_iterating_solvers_check_equilibrium() {
+    assert!(SolverKind::Newton.checks_equilibrium());
+    assert!(SolverKind::Fire.checks_equilibrium());
+    assert!(SolverKind::FireNewton.checks_equilibrium());
+    assert!(!SolverKind::Incremental.checks_equilibrium());
+}
+
+/// FIRE, alone and with the Newton polish, on the tiny network at l_b = 1e-2 to Γ = 0.1 in 4
+/// steps: every step converges (the residual at most the 1e-8 EA tolerance, or, for the polish,
+/// which decides by Newton's test, that test's round-off floor bounded as in `simulate.rs`), and
+/// τ̄ agrees with Newton's to 1e-6 relative, the accuracy a converged state must have (issue 10;
+/// on the built-in example the final τ̄ agrees to 1e-9; at Γ = 0.01, where τ̄ ≈ 2.5e-5, the
+/// absolute 1e-8 EA tolerance lets FIRE differ by 8e-5 relative, the polish by 1e-5).
+#[test]
+fn fire_converges_every_step_to_newtons_tolerance_with_and_without_the_polish() {
+    let mut newton = shear(SolverKind::Newton, 0.1, 4);
+    newton.run(&mut NoObserver).unwrap();
+    let l_min = newton
+        .mesh()
+        .elements
+        .iter()
+        .map(|e| e.length)
+        .fold(f64::INFINITY, f64::min);
+    let floor = 1000.0 * f64::EPSILON * (2.5 + 1.0 + 0.1 * 2.5) * 12.0 * 1e-4 / l_min.powi(3);
+    for kind in [SolverKind::Fire, SolverKind::FireNewton] {
+        let mut sim = shear(kind, 0.1, 4);
+        sim.run(&mut NoObserver).unwrap();
+        assert_eq!(sim.results().steps.len(), 4);
+        for (f, n) in sim.results().steps.iter().zip(&newton.results().steps) {
+            let bound = if kind == SolverKind::Fire {
+                1e-8
+            } else {
+                floor.max(1e-8)
+            };
+            assert!(f.row.residual <= bound, "{kind:?}: {:?}", f.row);
+            assert!(
+                (f.row.tau - n.row.tau).abs() <= 1e-6 * n.row.tau.abs(),
+                "{kind:?}: τ̄ {} against Newton's {}",
+                f.row.tau,
+                n.row.tau
+            );
+            assert!(f.row.newton_iterations > 0);
+            if kind == SolverKind::Fire {
+                assert_eq!(f.polish_iterations, 0);
+            } else {
+                assert!(f.polish_iterations < f.row.newton_iterations, "{f:?}");
+            }
+        }
+    }
+}
