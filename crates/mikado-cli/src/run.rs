@@ -113,6 +113,17 @@ struct FailureRecord {
     iterations: usize,
     /// `null` when not finite.
     residual: f64,
+    /// The node and DOF the failure names (a singular tangent), e.g. `{"node": 12, "dof":
+    /// "Uy"}`; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    at: Option<Location>,
+}
+
+/// A node and one of its DOFs.
+#[derive(Clone, Debug, Serialize)]
+struct Location {
+    node: usize,
+    dof: String,
 }
 
 impl From<&mikado::StepFailure> for FailureRecord {
@@ -125,6 +136,10 @@ impl From<&mikado::StepFailure> for FailureRecord {
             reason: f.reason.clone(),
             iterations: f.iterations,
             residual: f.residual,
+            at: f.at.map(|(n, d)| Location {
+                node: n.index(),
+                dof: format!("{d:?}"),
+            }),
         }
     }
 }

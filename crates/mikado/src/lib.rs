@@ -56,10 +56,11 @@ pub mod stage;
 
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
-pub use mikado_core::{MacroDof, Section};
+pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section};
 pub use mikado_network::Network;
-/// What an [`Observer`] sees after each nonlinear iteration (from `mikado-solve`).
-pub use mikado_solve::IterationInfo;
+/// What an [`Observer`] sees after each nonlinear iteration, and why a solve stopped (from
+/// `mikado-solve`).
+pub use mikado_solve::{IterationInfo, Status};
 pub use options::{
     CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
     DEFAULT_MAX_ELEMENT_FRACTION, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,

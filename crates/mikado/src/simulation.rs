@@ -28,7 +28,7 @@ use mikado_network::{Mesh, Network};
 use mikado_rve::{MacroSet, MacroSlot, MacroTarget, NetworkProblem};
 use mikado_solve::{
     FaerLdlt, FaerLlt, Fire, FireSettings, Incremental, IterationInfo, LinearSolver, Newton,
-    NewtonSettings, NonlinearSolver, Problem, Stepper, System,
+    NewtonSettings, NonlinearSolver, Problem, Status, Stepper, System,
 };
 use serde::{Deserialize, Serialize};
 
@@ -88,7 +88,7 @@ impl Results {
 /// A load step that did not converge. The simulation keeps its state at the last converged
 /// step; [`Simulation::step`] may be called again (e.g. after changing solver settings).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("stage `{stage}` (index {stage_index}), step {stage_step} of the stage (step {step} overall) failed: {reason} after {iterations} iterations, residual {residual:e}")]
+#[error("stage `{stage}` (index {stage_index}), step {stage_step} of the stage (step {step} overall) failed: {reason}{} after {iterations} iterations, residual {residual:e}", at_text(.at))]
 pub struct StepFailure {
     /// Stage name.
     pub stage: String,
@@ -98,12 +98,27 @@ pub struct StepFailure {
     pub stage_step: usize,
     /// Step over the whole simulation (from 1).
     pub step: usize,
-    /// Why (the solver's status).
+    /// Why (the solver's status, as text).
     pub reason: String,
     /// Iterations spent on the step.
     pub iterations: usize,
     /// Last residual norm, relative to EA.
     pub residual: f64,
+    /// The solver's status, typed (`InvalidInput` with the message when a stage could not be
+    /// set up).
+    pub status: Status,
+    /// Where the failure sits, when the status names an equation (a singular tangent: look for
+    /// a mechanism there): the node and its DOF, through the DOF map (a rotation reports the
+    /// node of the element end it belongs to, as `Dof::Rz`). `None` for a macro DOF or when
+    /// the status names no equation.
+    pub at: Option<(mikado_core::NodeId, mikado_core::Dof)>,
+}
+
+fn at_text(at: &Option<(mikado_core::NodeId, mikado_core::Dof)>) -> String {
+    match at {
+        Some((n, d)) => format!(" (at {n} {d:?})"),
+        None => String::new(),
+    }
 }
 
 /// Error of a state change or of reading back a saved state.
@@ -867,6 +882,22 @@ impl Simulation {
         self.step_observed(&mut NoObserver)
     }
 
+    /// The node and DOF of global unknown `equation` (see [`StepFailure::at`]).
+    pub fn locate(&self, equation: usize) -> Option<(mikado_core::NodeId, mikado_core::Dof)> {
+        use mikado_rve::Unknown;
+        match self.problem.dof_map().unknown(equation)? {
+            Unknown::Node(n, d) | Unknown::ImageNode(n, _, d) => Some((n, d)),
+            Unknown::Rotation(r) | Unknown::ImageRotation(r, _) => {
+                self.mesh().elements.iter().find_map(|e| {
+                    (0..2)
+                        .find(|&k| e.rotations[k] == r)
+                        .map(|k| (e.nodes[k], mikado_core::Dof::Rz))
+                })
+            }
+            _ => None,
+        }
+    }
+
     fn step_observed(
         &mut self,
         observer: &mut dyn Observer,
@@ -883,9 +914,11 @@ impl Simulation {
                 stage_index: next,
                 stage_step: 1,
                 step: self.step + 1,
+                status: Status::InvalidInput(reason.clone()),
                 reason,
                 iterations: 0,
                 residual: f64::NAN,
+                at: None,
             };
             let (path, schedule, _) =
                 stage_path(stage, &self.problem, start).map_err(|e| fail(e.to_string()))?;
@@ -903,6 +936,10 @@ impl Simulation {
         let ea = self.config.material.ea;
         let residual = report.outcome.residual_norm / ea;
         if !report.is_success() {
+            let at = match report.status {
+                Status::SingularTangent { equation } => self.locate(equation),
+                _ => None,
+            };
             return Err(StepFailure {
                 stage: report.stage.clone(),
                 stage_index: self.stage,
@@ -911,6 +948,8 @@ impl Simulation {
                 reason: report.status.to_string(),
                 iterations: report.iterations,
                 residual,
+                status: report.status.clone(),
+                at,
             });
         }
         self.step += 1;

@@ -104,6 +104,8 @@ fn a_failing_step_names_stage_and_step_and_keeps_earlier_rows() {
     assert_eq!(err.stage_index, 0);
     assert_eq!((err.stage_step, err.step), (3, 3));
     assert_eq!(err.iterations, 1);
+    assert_eq!(err.status, mikado::Status::MaxIterations);
+    assert_eq!(err.at, None, "an iteration limit names no equation");
     let msg = err.to_string();
     assert!(
         msg.contains("`shear`") && msg.contains("step 3") && msg.contains("iteration limit"),
@@ -292,4 +294,42 @@ fn default_mesh_limits_element_length_to_a_tenth_of_l() {
     let coarse_longest = common::longest_element(&coarse);
     assert!(coarse.mesh().elements.len() < fine.mesh().elements.len());
     assert!(coarse_longest > 0.1, "longest segment {coarse_longest}");
+}
+
+/// A failure that names an equation (a singular tangent) is located through the DOF map: every
+/// node unknown maps back to its node and DOF, every rotation to a node at an end of one of its
+/// elements as `Dof::Rz`, and out-of-range equations to nothing.
+#[test]
+fn equations_are_located_as_node_and_dof() {
+    use mikado::{Dof, NodeId};
+    let sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .simple_shear(0.1, 1)
+        .build()
+        .unwrap();
+    let map = sim.problem().dof_map();
+    let mut nodes = 0;
+    for n in 0..sim.mesh().nodes.len() {
+        for d in [Dof::Ux, Dof::Uy] {
+            if let Some(i) = map.node_unknown(NodeId::new(n), d) {
+                assert_eq!(sim.locate(i), Some((NodeId::new(n), d)));
+                nodes += 1;
+            }
+        }
+    }
+    assert!(nodes > 0);
+    for e in &sim.mesh().elements {
+        for k in 0..2 {
+            if let Some(i) = map.rotation_unknown(e.rotations[k]) {
+                let (n, d) = sim.locate(i).expect("a rotation is located");
+                assert_eq!(d, Dof::Rz);
+                assert!(sim
+                    .mesh()
+                    .elements
+                    .iter()
+                    .any(|f| (0..2).any(|m| f.rotations[m] == e.rotations[k] && f.nodes[m] == n)));
+            }
+        }
+    }
+    assert_eq!(sim.locate(sim.n_unknowns() + 5), None);
 }
