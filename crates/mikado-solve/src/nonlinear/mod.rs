@@ -17,7 +17,12 @@
 //!    scale from [`crate::Problem::roundoff_scales`] — for a beam network the length of the
 //!    shortest element at the node (a chord `d0 + Δu` is only known to `ε l0`), never the box or
 //!    the coordinates. That floor is a displacement change of `roundoff_factor · ε · s_i`.
-//! 2. **Increment**: `‖d‖_∞ ≤ increment_tol · L`, with `L = Problem::length_scale()`.
+//! 2. **Increment**: `‖d‖_∞ ≤ increment_tol · L`, with `L = Problem::length_scale()`, unless
+//!    the energy the correction would release, `|r·d|`, is below the round-off of the energy
+//!    itself (`100 ε Σ_b |E_b|`, the threshold below which the line search cannot tell a step
+//!    from its start either): such a correction runs along a mode so soft that no step can be
+//!    validated along it (at l_b = 1e-4, up to 1e-4 L for 1e-15 EA·L), and the state is only
+//!    determined to that extent there; the reaction test still guards the stresses.
 //! 3. **Reactions**: the first-order change `|K_pf d_f|` that `d` would still make to each
 //!    reaction is below `reaction_tol · max(|g_p|, reaction_floor · max_q |g_q|)`
 //!    ([`System::reaction_change`]). This is what makes the stresses accurate to

@@ -333,8 +333,19 @@ fn correction_resolved(
     fs: f64,
     ls: f64,
 ) -> bool {
-    if !d.iter().all(|v| v.is_finite()) || inf_norm(d) > s.increment_tol * ls {
+    if !d.iter().all(|v| v.is_finite()) {
         return false;
+    }
+    if inf_norm(d) > s.increment_tol * ls {
+        // A correction along a mode so soft that the energy it releases, |r·d|, is below the
+        // energy's own round-off (the line search's threshold, 100 ε Σ|E_b|) can be neither
+        // taken nor refused by any step: the state is determined along it only to that extent
+        // (at l_b = 1e-4 such corrections reach 1e-4 L for 1e-15 EA·L). The reactions below
+        // still decide.
+        let released: f64 = d.iter().zip(system.residual()).map(|(a, b)| a * b).sum();
+        if released.abs() > 100.0 * system.energy_roundoff() {
+            return false;
+        }
     }
     system.reaction_change(d, dg, res);
     let g = system.gradient();

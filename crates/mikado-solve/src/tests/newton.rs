@@ -564,3 +564,30 @@ fn fire_with_tangent_masses_needs_a_cholesky_solver() {
         "{out:?}"
     );
 }
+
+/// `System::reaction_change` is `K_pf d` with the couplings of the last assembly (saved before
+/// the constraints zero them), and `load_level` is `max_p |g_p| / √K_pp`: checked on a
+/// stiffening chain with node 0 held, where `K_01 = −(k + 3c u₀²)` for the first spring's
+/// stretch `u₀` and the reaction is `g_0 = −(k u₀ + c u₀³)`. Exact up to round-off (1e-12).
+#[test]
+fn reaction_change_and_load_level_are_the_constrained_couplings() {
+    let p = SpringChain::new(3, 2.0, 0.5);
+    let mut sys = chain_setup(&p, 0.0);
+    let x = [0.0, 0.3, 0.5, 0.9];
+    sys.assemble(&p, &x).unwrap();
+    let u0: f64 = 0.3;
+    let k01 = -(2.0 + 3.0 * 0.5 * u0 * u0);
+    let d = [0.0, 1e-3, -2e-3, 5e-4];
+    let (mut change, mut res) = (vec![0.0; 4], vec![0.0; 4]);
+    sys.reaction_change(&d, &mut change, &mut res);
+    assert!((change[0] - k01 * d[1]).abs() < 1e-12, "{change:?}");
+    assert!(
+        change[1..].iter().all(|&c| c == 0.0),
+        "free unknowns have no reaction"
+    );
+    assert!(res[0] > 0.0 && res[0] < 1e-12, "resolution {res:?}");
+    let g0 = -(2.0 * u0 + 0.5 * u0 * u0 * u0);
+    assert!((sys.gradient()[0] - g0).abs() < 1e-12);
+    let level = sys.load_level();
+    assert!((level - g0.abs() / (-k01).sqrt()).abs() < 1e-12, "{level}");
+}
