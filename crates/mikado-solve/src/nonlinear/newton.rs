@@ -587,14 +587,15 @@ impl NonlinearSolver for Newton {
                 system.residual_converged(s.residual_tol, s.absolute_tol * fs, s.roundoff_factor);
             // The correction still missing, from a recent unshifted factorisation (the previous
             // iterate's, or the tangent predictor's): one back-substitution.
-            if residual_ok && s.chord_check && system.recent_factorisation() == Some(0.0) {
-                if system.newton_direction(&mut self.kd).is_ok()
-                    && correction_resolved(&s, system, &self.kd, &mut self.dg, &mut self.r0, fs, ls)
-                {
-                    out.status = Status::Converged;
-                    out.increment_norm = inf_norm(&self.kd);
-                    return out;
-                }
+            if residual_ok
+                && s.chord_check
+                && system.recent_factorisation() == Some(0.0)
+                && system.newton_direction(&mut self.kd).is_ok()
+                && correction_resolved(&s, system, &self.kd, &mut self.dg, &mut self.r0, fs, ls)
+            {
+                out.status = Status::Converged;
+                out.increment_norm = inf_norm(&self.kd);
+                return out;
             }
             if it == s.max_iterations {
                 break;
