@@ -1,6 +1,6 @@
 //! Mechanisms told apart from stiffness (issue 10.2): the factorisation of a network tangent
 //! reports a singular pivot only for a real zero-energy mode, and names an unknown of the part
-//! that moves freely; a crosslink pair 1e-6 L apart at l_b = 1e-2 (a scaled pivot ratio near
+//! that moves freely; a crosslink pair 1.2e-6 L apart at l_b = 1e-2 (a scaled pivot ratio near
 //! 1e-13, regular but stiff) factorises.
 
 mod common;
@@ -25,7 +25,15 @@ fn factorise_tol(fils: &[Fil], lb: f64, tol: f64) -> (NetworkProblem, Result<(),
             points: None,
         })
         .collect();
-    let net = Network::from_filaments([2.0, 2.0], specs).unwrap();
+    // A merge distance of 1e-9 L, far below the micro segments of the stiff case (the library
+    // default, 1e-4 L, would merge it away).
+    let loose = Network::from_filaments([2.0, 2.0], specs).unwrap();
+    let net = loose
+        .with_degeneracy(mikado_network::DegeneracyPolicy {
+            coincidence_tolerance: 1e-9,
+            ..loose.degeneracy
+        })
+        .unwrap();
     let mesh = net
         .mesh(&MeshOptions {
             model: BoundaryModel::Periodic,
@@ -136,22 +144,15 @@ fn a_floating_cluster_is_a_mechanism_named_by_its_unknown() {
     }
 }
 
-#[test]
-fn a_crosslink_pair_a_micro_length_apart_is_stiff_not_singular() {
+/// A network with an extra filament crossing filament 0 `sep` from one of its crossings.
+fn with_micro_segment(sep: f64) -> Vec<Fil> {
     let mut fils = network();
-    let (base, r) = factorise(&fils, 1e-2);
-    assert_eq!(r, Ok(()), "the network itself must factorise");
-    drop(base);
-    // A new filament crossing filament 0 1e-6 L from one of its crossings: a 1e-6 L segment, whose
-    // transverse stiffness 12 EI / h³ ≈ 1e14 EA/L at l_b = 1e-2 is about 1e13 times that of its
-    // neighbours (a scaled pivot ratio near 1e-13, which the old tolerance of 1e-12 called
-    // singular).
     let a = fils[0];
     let t = (1..fils.len())
         .filter_map(|j| crossing(&a, &fils[j]).map(|(t, _)| t))
         .find(|t| (0.05..0.95).contains(t))
         .expect("filament 0 has an inner crossing");
-    let t_new = t + 1e-6 / a.length;
+    let t_new = t + sep / a.length;
     let p = [
         a.start[0] + t_new * a.length * a.angle.cos(),
         a.start[1] + t_new * a.length * a.angle.sin(),
@@ -162,9 +163,28 @@ fn a_crosslink_pair_a_micro_length_apart_is_stiff_not_singular() {
         angle,
         length: 1.0,
     });
-    let (_, r) = factorise(&fils, 1e-2);
-    assert_eq!(r, Ok(()), "a stiff but regular tangent must factorise");
-    let (_, old) = factorise_tol(&fils, 1e-2, 1e-12);
+    fils
+}
+
+/// A segment of 1.2e-6 L or 3e-6 L at l_b = 1e-2 (transverse stiffness 12 EI/h³ ≈ 7e14 and
+/// 4e13 EA/L, some 1e13 times its neighbours') factorises with the default tolerance; at 1.2e-6 L
+/// the old 1e-12 called it singular. This is the edge of `f64`: on this network a segment of
+/// 1.5e-6 L gives a negative pivot under either tolerance (round-off of a ratio near 1e-15), which
+/// is why generated networks merge crossings closer than 1e-4 L and never mesh below l_b.
+#[test]
+fn a_crosslink_pair_a_micro_length_apart_is_stiff_not_singular() {
+    let (_, r) = factorise(&network(), 1e-2);
+    assert_eq!(r, Ok(()), "the network itself must factorise");
+    for sep in [1.2e-6, 3e-6] {
+        let fils = with_micro_segment(sep);
+        let (_, r) = factorise(&fils, 1e-2);
+        assert_eq!(
+            r,
+            Ok(()),
+            "{sep}: a stiff but regular tangent must factorise"
+        );
+    }
+    let (_, old) = factorise_tol(&with_micro_segment(1.2e-6), 1e-2, 1e-12);
     assert!(
         matches!(old, Err(LinearError::Singular { .. })),
         "the old tolerance called it singular: {old:?}"

@@ -31,11 +31,12 @@ use faer::{Conj, MatMut, Par, Side};
 /// 1e-14, about 45 ε. In the Jacobi-scaled matrix (unit diagonal) a pivot is `1 − Σ_k L_jk²`,
 /// computed with an error of a few ε: a zero-energy mode (a floating cluster, a free hinge)
 /// leaves a pivot at that noise level, while a stiff but regular system leaves the ratio of its
-/// softest to its stiffest coupled stiffness — about 1e-13 for a crosslink pair 1e-6 L apart at
-/// l_b = 1e-2 (transverse stiffness 12 EI/h³ ≈ 1e14 EA/L beside O(10) of its neighbours), which the
+/// softest to its stiffest coupled stiffness — a crosslink pair 1.2e-6 L apart at l_b = 1e-2
+/// (transverse stiffness 12 EI/h³ ≈ 7e14 EA/L beside O(10) of its neighbours) gives a ratio the
 /// earlier 1e-12 called singular (Newton then shifted in nearly every iteration and took
-/// thousands of them). Ratios below 1e-14 are no longer resolved in `f64` anyway: the merge
-/// distance and the mesh floor at l_b keep generated networks far above it.
+/// thousands of them). That is the edge of `f64`: at 1.5e-6 L the same network gives a negative
+/// pivot under either tolerance. The merge distance (1e-4 L) and the mesh floor at l_b keep
+/// generated networks far from it.
 pub const DEFAULT_PIVOT_TOL: f64 = 1e-14;
 
 /// Analyse once, factorise values, solve. Object safe; implementations are `Send` so that a
