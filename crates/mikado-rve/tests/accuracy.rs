@@ -28,19 +28,6 @@ fn mesh_of(net: &Network) -> mikado_network::Mesh {
     .unwrap()
 }
 
-fn generated_network(density: f64, b: f64, seed: u64) -> Network {
-    use mikado_network::{FilamentCount, GeneratorOptions};
-    let mut net = Network::generate(&GeneratorOptions {
-        box_size: [b, b],
-        count: FilamentCount::Density(density),
-        seed,
-        ..Default::default()
-    })
-    .unwrap();
-    net.prune(BoundaryModel::Periodic);
-    net
-}
-
 /// The linear-response check: τ(1e-6)/τ(1e-7) = 10 to 1e-4 (the nonlinearity is O(Γ) ≈ 1e-6;
 /// the rest is the solver's error at both loads, which the reaction test bounds by 1e-7).
 fn assert_linear(mesh: &mikado_network::Mesh, lb: f64) {
@@ -53,13 +40,13 @@ fn assert_linear(mesh: &mikado_network::Mesh, lb: f64) {
 
 #[test]
 fn small_strain_response_is_linear_on_a_generated_network() {
-    let net = generated_network(13.0, 3.0, 5);
+    let net = generated_network(13.0, 3.0, 5, BoundaryModel::Periodic);
     assert_linear(&mesh_of(&net), 1e-3);
 }
 
 #[test]
 fn small_strain_response_is_linear_on_a_dense_network() {
-    let net = generated_network(38.0, 2.0, 1);
+    let net = generated_network(38.0, 2.0, 1, BoundaryModel::Periodic);
     assert_linear(&mesh_of(&net), 1e-3);
 }
 
@@ -67,7 +54,7 @@ fn small_strain_response_is_linear_on_a_dense_network() {
 fn small_strain_response_is_linear_with_a_micro_segment_at_large_bending_length() {
     // A generated network plus a filament crossing one of its filaments 3e-6 L from an existing
     // crossing (merge distance 1e-6 L, so it stays a 3e-6 L segment), at l_b = 1e-2.
-    let base = generated_network(13.0, 3.0, 2);
+    let base = generated_network(13.0, 3.0, 2, BoundaryModel::Periodic);
     let mut list = base.filament_list();
     let a = list.filaments[0].clone();
     let (ca, sa) = (a.theta.cos(), a.theta.sin());
@@ -120,7 +107,7 @@ fn small_strain_response_is_linear_with_a_micro_segment_at_large_bending_length(
 #[test]
 fn linear_modulus_is_invariant_under_a_quarter_turn() {
     let b = 3.0;
-    let net = generated_network(13.0, b, 5);
+    let net = generated_network(13.0, b, 5, BoundaryModel::Periodic);
     let mut list = Network::generate(&mikado_network::GeneratorOptions {
         box_size: [b, b],
         count: mikado_network::FilamentCount::Density(13.0),
@@ -166,7 +153,7 @@ fn old_rule() -> NewtonSettings {
 /// the default criterion iterates to within its 1e-7 of a solve with a 1e-10 reaction tolerance.
 #[test]
 fn the_old_rule_accepted_a_wrong_state_the_new_one_iterates() {
-    let mesh = mesh_of(&generated_network(13.0, 3.0, 5));
+    let mesh = mesh_of(&generated_network(13.0, 3.0, 5, BoundaryModel::Periodic));
     let tight = NewtonSettings {
         reaction_tol: 1e-10,
         ..NewtonSettings::default()

@@ -513,6 +513,25 @@ pub fn scaled(mesh: &Mesh, s: f64) -> Mesh {
     m
 }
 
+/// A generated and pruned network from mikado-network (default generator options otherwise).
+pub fn generated_network(
+    density: f64,
+    b: f64,
+    seed: u64,
+    model: BoundaryModel,
+) -> mikado_network::Network {
+    use mikado_network::{FilamentCount, GeneratorOptions, Network};
+    let mut net = Network::generate(&GeneratorOptions {
+        box_size: [b, b],
+        count: FilamentCount::Density(density),
+        seed,
+        ..Default::default()
+    })
+    .unwrap();
+    net.prune(model);
+    net
+}
+
 /// A generated, pruned and meshed network from mikado-network.
 pub fn generated(
     density: f64,
@@ -522,20 +541,13 @@ pub fn generated(
     kind: CrosslinkKind,
     eps: usize,
 ) -> Mesh {
-    use mikado_network::{FilamentCount, GeneratorOptions, MeshOptions, Network};
-    let mut net = Network::generate(&GeneratorOptions {
-        box_size: [b, b],
-        count: FilamentCount::Density(density),
-        seed,
-        ..Default::default()
-    })
-    .unwrap();
-    net.prune(model);
-    net.mesh(&MeshOptions {
-        model,
-        crosslinks: kind,
-        elements_per_segment: eps,
-        ..MeshOptions::default()
-    })
-    .unwrap()
+    use mikado_network::MeshOptions;
+    generated_network(density, b, seed, model)
+        .mesh(&MeshOptions {
+            model,
+            crosslinks: kind,
+            elements_per_segment: eps,
+            ..MeshOptions::default()
+        })
+        .unwrap()
 }
