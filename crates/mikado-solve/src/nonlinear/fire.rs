@@ -281,8 +281,8 @@ impl NonlinearSolver for Fire {
         let n = x.len();
         let (fs, ls) = scales(problem);
         // Masses from the tangent at the start.
-        if let Err(e) = system.assemble(problem, x) {
-            out.status = status_of(&e);
+        if let Err(st) = evaluate(problem, system, x, true) {
+            out.status = st;
             return out;
         }
         let diag = system.pattern().diag().to_vec();
@@ -328,15 +328,10 @@ impl NonlinearSolver for Fire {
         let mut last_inc = f64::INFINITY;
         for it in 0..=s.max_iterations {
             let refresh = tangent && s.refresh > 0 && it > 0 && it % s.refresh == 0;
-            let evaluated = if refresh {
-                system.assemble(problem, x)
-            } else {
-                system.assemble_gradient(problem, x)
-            };
-            let pi = match evaluated {
+            let pi = match evaluate(problem, system, x, refresh) {
                 Ok(pi) => pi,
-                Err(e) => {
-                    out.status = status_of(&e);
+                Err(st) => {
+                    out.status = st;
                     return out;
                 }
             };

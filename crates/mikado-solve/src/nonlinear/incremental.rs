@@ -67,15 +67,10 @@ impl NonlinearSolver for Incremental {
             return out;
         }
         self.d.resize(x.len(), 0.0);
-        let evaluated = if self.correction {
-            system.assemble(problem, x)
-        } else {
-            system.assemble_gradient(problem, x)
-        };
-        let pi = match evaluated {
+        let pi = match evaluate(problem, system, x, self.correction) {
             Ok(pi) => pi,
-            Err(e) => {
-                out.status = status_of(&e);
+            Err(st) => {
+                out.status = st;
                 return out;
             }
         };

@@ -261,6 +261,22 @@ fn scales(problem: &dyn Problem) -> (f64, f64) {
     (f, l)
 }
 
+/// Evaluates `Π` and the residual at `x` — with the matrix when `with_matrix` — mapping a failed
+/// evaluation to its status (the first thing every solver does in an iteration).
+fn evaluate(
+    problem: &dyn Problem,
+    system: &mut System,
+    x: &[f64],
+    with_matrix: bool,
+) -> Result<f64, Status> {
+    let r = if with_matrix {
+        system.assemble(problem, x)
+    } else {
+        system.assemble_gradient(problem, x)
+    };
+    r.map_err(|e| status_of(&e))
+}
+
 fn status_of(e: &SolveError) -> Status {
     match e {
         SolveError::NonFinite { .. } => Status::Diverged,

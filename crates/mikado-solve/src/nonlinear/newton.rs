@@ -558,10 +558,10 @@ impl NonlinearSolver for Newton {
         let mut mu = 0.0;
         self.kd.resize(n, 0.0);
         for it in 0..=s.max_iterations {
-            let pi = match system.assemble(problem, x) {
+            let pi = match evaluate(problem, system, x, true) {
                 Ok(pi) => pi,
-                Err(e) => {
-                    out.status = status_of(&e);
+                Err(st) => {
+                    out.status = st;
                     return out;
                 }
             };
