@@ -46,6 +46,19 @@ pub struct StepperSettings {
     pub growth: f64,
     /// Predictor \[Auto\].
     pub predictor: Predictor,
+    /// Continuations of a solve that reached its iteration limit while still making progress
+    /// \[10\]: the solve goes on from its last iterate, at the same load, with a fresh iteration
+    /// budget, instead of the sub-step being cut. A solver whose energy fell by more than
+    /// `100 ε Σ|E_b|` (the energy's own round-off) during the attempt is minimising, not
+    /// stagnating; cutting the load step would throw that progress away and, past an
+    /// instability (a cluster that slides to its new equilibrium), meet the same slide again
+    /// from the start. Each continuation is one more attempt of `max_iterations`.
+    #[serde(default = "default_continuations")]
+    pub max_continuations: usize,
+}
+
+fn default_continuations() -> usize {
+    10
 }
 
 impl Default for StepperSettings {
@@ -55,6 +68,7 @@ impl Default for StepperSettings {
             min_step_fraction: 1e-4,
             growth: 2.0,
             predictor: Predictor::Auto,
+            max_continuations: default_continuations(),
         }
     }
 }
@@ -104,6 +118,9 @@ pub struct StepReport {
     pub substeps: usize,
     /// Step halvings.
     pub cuts: usize,
+    /// Continuations of solves that reached their iteration limit while making progress
+    /// ([`StepperSettings::max_continuations`]).
+    pub continuations: usize,
     /// Factorisations over all attempts (including predictors and failed pivots).
     pub factorisations: usize,
     /// The last solver outcome.
@@ -442,6 +459,7 @@ impl Stepper {
             iterations: 0,
             substeps: 0,
             cuts: 0,
+            continuations: 0,
             factorisations: 0,
             outcome: Outcome::failed(Status::ScheduleFinished),
             control: Control::Continue,
@@ -494,6 +512,26 @@ impl Stepper {
                 }
                 (Err(e), None) => Outcome::failed(Status::InvalidInput(e.to_string())),
             };
+            let mut outcome = outcome;
+            let mut continued = 0;
+            while outcome.status == Status::MaxIterations
+                && continued < self.settings.max_continuations
+                && outcome.initial_energy - outcome.energy > 100.0 * self.system.energy_roundoff()
+            {
+                continued += 1;
+                report.continuations += 1;
+                report.iterations += outcome.iterations;
+                report.factorisations += outcome.factorisations;
+                let ctx = Context {
+                    stage: &self.stage,
+                    stage_index: self.stage_index,
+                    step: self.next,
+                    t: t_new,
+                };
+                outcome =
+                    self.solver
+                        .solve(problem, &mut self.system, &mut self.trial, observer, ctx);
+            }
             report.iterations += outcome.iterations;
             report.factorisations += outcome.factorisations;
             let ok = outcome.status.is_success();

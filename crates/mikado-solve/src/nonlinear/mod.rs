@@ -115,12 +115,20 @@ pub struct Outcome {
     pub increment_norm: f64,
     /// Final total energy `Π`.
     pub energy: f64,
+    /// Total energy `Π` at the starting point (NaN when the solver did not evaluate it); with
+    /// `energy` it tells a solve that was still minimising from one that stagnated.
+    #[serde(default = "nan")]
+    pub initial_energy: f64,
     /// Numerical factorisations used (including failed attempts).
     pub factorisations: usize,
     /// Of `iterations`, those of a final Newton polish (FIRE with
     /// [`FireSettings::polish`]; 0 for every other solver).
     #[serde(default)]
     pub polish_iterations: usize,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl Outcome {
@@ -132,6 +140,7 @@ impl Outcome {
             residual_norm: f64::NAN,
             increment_norm: 0.0,
             energy: f64::NAN,
+            initial_energy: f64::NAN,
             factorisations: 0,
             polish_iterations: 0,
         }

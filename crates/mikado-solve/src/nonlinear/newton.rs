@@ -569,6 +569,9 @@ impl NonlinearSolver for Newton {
             out.residual_history.push(rn);
             out.residual_norm = rn;
             out.energy = pi;
+            if it == 0 {
+                out.initial_energy = pi;
+            }
             out.iterations = it;
             observer.on_iteration(&IterationInfo {
                 context,

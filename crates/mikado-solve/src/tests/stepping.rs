@@ -405,3 +405,38 @@ fn pure_incremental_reports_a_singular_tangent_instead_of_a_silent_zero_step() {
     assert_eq!(s.state(), &[0.0; 5]);
     assert_eq!(s.load_parameter(), 0.0);
 }
+
+#[test]
+fn a_solve_still_minimising_at_its_iteration_limit_is_continued_not_cut() {
+    // A stiffening chain pulled to a large load from no prediction: Newton with a line search
+    // needs more than 2 iterations. Each attempt lowers the energy, so the stepper continues
+    // it at the same load instead of halving the step.
+    let p = SpringChain::new(4, 1.0, 5.0);
+    let newton = || {
+        Box::new(Newton::new(NewtonSettings {
+            max_iterations: 2,
+            ..Default::default()
+        }))
+    };
+    let mut s = chain_force_stepper(&p, 200.0, 1);
+    s.settings.predictor = Predictor::None;
+    s.set_solver(newton());
+    let r = s.step(&p, &mut NoObserver);
+    assert_eq!(r.status, Status::Converged, "{r:?}");
+    assert_eq!(r.cuts, 0, "{r:?}");
+    assert!(r.continuations >= 1, "{r:?}");
+    assert!(r.iterations > 2, "{r:?}");
+    let u = cubic_root(1.0, 5.0, 200.0);
+    // Newton's residual tolerance 1e-6 relative to the load on a well-conditioned chain.
+    assert!((s.state()[4] - 4.0 * u).abs() < 1e-6 * 4.0 * u);
+
+    // Without continuations the same attempt is cut (and the step may still converge in
+    // halves, but it is no longer one solve at the target load).
+    let mut s = chain_force_stepper(&p, 200.0, 1);
+    s.settings.predictor = Predictor::None;
+    s.settings.max_continuations = 0;
+    s.set_solver(newton());
+    let r = s.step(&p, &mut NoObserver);
+    assert!(r.cuts >= 1, "{r:?}");
+    assert_eq!(r.continuations, 0);
+}
