@@ -111,12 +111,37 @@ fn report(density: f64, network: &Network, mesh: Mesh, tolerance: Option<f64>) {
         );
     }
     let last_tau = sim.results().last().map(|r| r.row.tau).unwrap_or(f64::NAN);
+    // One bare factorisation of the same pattern (the tangent at the undeformed state), timed
+    // in this run so that the ratio below compares like with like on a shared machine.
+    let bare = {
+        let problem = sim.problem();
+        let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
+        system
+            .assemble(problem, &problem.zero_state())
+            .expect("assembles");
+        let reps = 20;
+        let t = Instant::now();
+        for _ in 0..reps {
+            system.factorise(black_box(0.0)).expect("factorises");
+        }
+        t.elapsed().as_secs_f64() / reps as f64
+    };
+    let per_iteration = secs / newton.max(1) as f64;
+    println!(
+        "rho = {density}{}: one bare factorisation {:.3} ms; the curve costs {:.3} ms per Newton \
+         iteration (everything included: predictors, line searches, assembly, post-processing), \
+         {:.2}x a bare factorisation",
+        mesh.label(),
+        bare * 1e3,
+        per_iteration * 1e3,
+        per_iteration / bare
+    );
     println!(
         "rho = {density}{} (residual tolerance {}): {} filaments, {n} unknowns, {steps} steps, {:.2} Newton iterations/step \
          ({newton} total), ~{} factorisations (observer count), tau(last) = {last_tau:.6e}, \
          one untimed run {secs:.3} s wall",
         mesh.label(),
-        tolerance.map_or("default 1e-8".to_string(), |t| t.to_string()),
+        tolerance.map_or("the facade default, 1e-6 relative".to_string(), |t| t.to_string()),
         network.filaments.len(),
         newton as f64 / steps.max(1) as f64,
         counter.factorisations,
