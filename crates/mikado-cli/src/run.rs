@@ -133,7 +133,7 @@ impl From<&mikado::StepFailure> for FailureRecord {
             stage_index: f.stage_index,
             stage_step: f.stage_step,
             step: f.step,
-            reason: f.reason.clone(),
+            reason: f.reason(),
             iterations: f.iterations,
             residual: f.residual,
             at: f.at.map(|(n, d)| Location {

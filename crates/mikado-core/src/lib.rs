@@ -27,13 +27,19 @@ macro_rules! index_newtype {
         pub struct $name(pub u32);
 
         impl $name {
-            /// Creates the id from a `usize` index.
-            ///
-            /// # Panics
-            /// If `index` does not fit in a `u32` (more than 4·10⁹ items are never built).
+            /// Creates the id from a `usize` index. Never panics: an index beyond `u32::MAX`
+            /// gives the id `u32::MAX`, which lies past every table (no table of 4·10⁹ items is
+            /// ever built), so a bounds-checked lookup with it finds nothing, as it should for
+            /// the index given. [`try_new`](Self::try_new) reports the overflow instead.
             #[inline]
             pub fn new(index: usize) -> Self {
-                Self(u32::try_from(index).expect(concat!(stringify!($name), " index overflows u32")))
+                Self(u32::try_from(index).unwrap_or(u32::MAX))
+            }
+
+            /// The id of `index`, `None` if it does not fit in a `u32`.
+            #[inline]
+            pub fn try_new(index: usize) -> Option<Self> {
+                u32::try_from(index).ok().map(Self)
             }
 
             /// The id as a `usize` index into the table it belongs to.
@@ -217,6 +223,17 @@ mod tests {
         assert_eq!(n.index(), 7);
         assert_eq!(n.to_string(), "node 7");
         assert_eq!(serde_json::to_string(&n).unwrap(), "7");
+    }
+
+    /// A caller-passable index too large for a `u32` does not panic (issue 12): it maps to
+    /// the id past every table, and `try_new` says it does not fit.
+    #[test]
+    fn an_oversized_index_saturates_instead_of_panicking() {
+        let big = usize::MAX / 2;
+        assert_eq!(NodeId::new(big), NodeId(u32::MAX));
+        assert_eq!(NodeId::try_new(big), None);
+        assert_eq!(ElementId::try_new(3), Some(ElementId(3)));
+        assert_eq!(NodeId::new(u32::MAX as usize).index(), u32::MAX as usize);
     }
 
     #[test]

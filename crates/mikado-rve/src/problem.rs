@@ -574,6 +574,14 @@ impl NetworkProblem {
         [g.length * c + u[3] - u[0], g.length * s + u[4] - u[1]]
     }
 
+    /// One element's local (corotated) quantities: chord, axial strain and force `N` (tension
+    /// positive), end rotations from the chord and end moments (counter-clockwise positive,
+    /// exerted on the element by its nodes); conventions in [`mikado_beam::BeamLocal`].
+    pub fn element_local(&self, x: &[f64], e: ElementId) -> mikado_beam::BeamLocal {
+        let u = self.element_local_dofs(x, e);
+        mikado_beam::local_state(&self.geometry[e.index()], &self.section, &u)
+    }
+
     /// One element's energy split.
     pub fn element_energy(&self, x: &[f64], e: ElementId) -> BeamEnergy {
         let u = self.element_local_dofs(x, e);

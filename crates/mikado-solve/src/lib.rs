@@ -100,7 +100,9 @@ pub use nonlinear::{
     Context, Control, Fire, FireMass, FireSettings, Globalisation, Incremental, IterationInfo,
     Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status,
 };
-pub use stepping::{Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperSettings};
+pub use stepping::{
+    Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperMemory, StepperSettings,
+};
 pub use system::{System, TangentError};
 
 /// What [`Observer::on_step`] sees (the same as a [`StepReport`]).

@@ -175,6 +175,28 @@ pub struct RunSummary {
     pub stopped: bool,
 }
 
+/// Everything a [`Stepper`] remembers between steps besides the state `x`, the load path and the
+/// schedule: with it, [`Stepper::restore`] puts a stepper back at a converged state so that the
+/// next [`Stepper::step`] repeats bit for bit what followed that state (given the same load
+/// path and schedule, which the host re-installs with [`Stepper::set_stage`] first).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepperMemory {
+    /// [`Stepper::stage_index`].
+    pub stage_index: usize,
+    /// [`Stepper::next_step`] (1-based).
+    pub next: usize,
+    /// Load parameter of the state.
+    pub t: f64,
+    /// Sub-step fraction the next step starts with (in `(0, 1]`; below 1 after step cuts).
+    pub fraction: f64,
+    /// The previous converged state and its load parameter, the secant predictor's history;
+    /// `None` when there is none or when no predictor that may use it is selected (the tangent
+    /// and no-prediction predictors never read it, so it is not stored for them).
+    pub previous: Option<(f64, Vec<f64>)>,
+    /// [`NonlinearSolver::memory`].
+    pub solver: Vec<f64>,
+}
+
 /// Load stepping over stages; see the module docs.
 pub struct Stepper {
     system: System,
@@ -288,6 +310,78 @@ impl Stepper {
     /// The converged state.
     pub fn state(&self) -> &[f64] {
         &self.x
+    }
+
+    /// The stepper's memory at the current state (see [`StepperMemory`]).
+    pub fn memory(&self) -> StepperMemory {
+        let chosen = self.solver.predictor().unwrap_or(self.settings.predictor);
+        let secant = matches!(chosen, Predictor::Secant | Predictor::Auto);
+        StepperMemory {
+            stage_index: self.stage_index,
+            next: self.next,
+            t: self.t,
+            fraction: self.fraction,
+            previous: self
+                .prev_t
+                .filter(|_| secant)
+                .map(|tp| (tp, self.prev.clone())),
+            solver: self.solver.memory(),
+        }
+    }
+
+    /// Puts the stepper back at state `x` with `memory` (from [`Stepper::memory`]) within the
+    /// current stage: the host installs that state's load path and schedule first
+    /// ([`Stepper::set_stage`]). Errors (the stepper is unchanged): `x` or the previous state
+    /// of the wrong length or not finite, `next` outside `1..=n_steps + 1`, a fraction outside
+    /// `(0, 1]`, a non-finite load parameter, or a solver memory the solver rejects.
+    pub fn restore(&mut self, x: &[f64], memory: &StepperMemory) -> Result<(), SolveError> {
+        let n = self.x.len();
+        crate::assembly::check_len("x", n, x.len())?;
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite { what: "x" });
+        }
+        if let Some((tp, prev)) = &memory.previous {
+            crate::assembly::check_len("previous state", n, prev.len())?;
+            if !tp.is_finite() || prev.iter().any(|v| !v.is_finite()) {
+                return Err(SolveError::NonFinite {
+                    what: "previous state",
+                });
+            }
+        }
+        let steps = self.schedule.values().len();
+        if !(1..=steps).contains(&memory.next) {
+            return Err(SolveError::BadSetting {
+                name: "next",
+                value: memory.next as f64,
+                allowed: "a step in 1..=n_steps + 1 of the current schedule",
+            });
+        }
+        if !memory.t.is_finite() {
+            return Err(SolveError::NonFinite {
+                what: "load parameter",
+            });
+        }
+        if !(memory.fraction > 0.0 && memory.fraction <= 1.0) {
+            return Err(SolveError::BadSetting {
+                name: "fraction",
+                value: memory.fraction,
+                allowed: "in (0, 1]",
+            });
+        }
+        self.solver.set_memory(&memory.solver)?;
+        self.x.copy_from_slice(x);
+        self.stage_index = memory.stage_index;
+        self.next = memory.next;
+        self.t = memory.t;
+        self.fraction = memory.fraction;
+        match &memory.previous {
+            Some((tp, prev)) => {
+                self.prev_t = Some(*tp);
+                self.prev.copy_from_slice(prev);
+            }
+            None => self.prev_t = None,
+        }
+        self.install_load()
     }
 
     /// Mutable access to the state (between steps). Clears the secant history.

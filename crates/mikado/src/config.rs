@@ -1,7 +1,9 @@
 //! The validated configuration of a simulation, and the errors of
 //! `SimulationBuilder::build`.
 
-use crate::options::{CrosslinkKind, Liquid, Material, MeshOptions, Model, SolverOptions};
+use crate::options::{
+    CrosslinkKind, Liquid, Material, MeshOptions, Model, SolverKind, SolverOptions,
+};
 use crate::stage::Stage;
 use mikado_core::MacroDof;
 use serde::{Deserialize, Serialize};
@@ -179,12 +181,67 @@ pub enum BuildError {
         /// The allowed range.
         allowed: &'static str,
     },
-    /// The network is empty or not compatible with the options.
+    /// A linear solver the nonlinear solver cannot work with: FIRE's tangent masses need the
+    /// Cholesky factorisation.
+    #[error("solver.linear_solver = {} is not allowed with solver.kind = {}: FIRE needs llt", .linear.name(), .solver.name())]
+    LinearSolver {
+        /// The nonlinear solver.
+        solver: SolverKind,
+        /// The linear solver given.
+        linear: crate::options::LinearSolverKind,
+    },
+    /// The network is invalid (its own check, `Network::check`) or could not be meshed.
     #[error("network: {0}")]
-    Network(String),
-    /// Setting up the DOF map or the problem failed.
+    Network(#[from] mikado_network::NetworkError),
+    /// The network has no filaments.
+    #[error("network: it has no filaments (at least one is needed)")]
+    NoFilaments,
+    /// Pruning left no load-bearing part: no filament cluster connects the boundaries
+    /// (percolates) for the boundary model. The report says what each pruning step removed.
+    #[error(
+        "network: no load-bearing part is left after pruning for the {:?} model ({:.4} of {:.4} filament length kept; density too low or box too small)",
+        .report.model,
+        .report.kept_length,
+        .report.total_length
+    )]
+    NotLoadBearing {
+        /// The pruning report of the pass that left nothing.
+        report: mikado_network::PruningReport,
+    },
+    /// The DOF map, the problem or a stage's load path could not be set up (`mikado-rve`).
     #[error("setup: {0}")]
-    Setup(String),
+    Rve(#[from] mikado_rve::RveError),
+    /// The liquid could not be set up (`mikado-liquid`).
+    #[error("liquid: {0}")]
+    LiquidSetup(#[from] mikado_liquid::LiquidError),
+    /// The solver could not be set up (`mikado-solve`: pattern, analysis, load path).
+    #[error("solver setup: {0}")]
+    Solve(#[from] mikado_solve::SolveError),
+    /// The incompressible liquid eliminates one box DOF for the whole simulation: the stages
+    /// must free the same one.
+    #[error("stage {stage} (`{name}`): the incompressible liquid eliminates {eliminated} (chosen by an earlier stage, or as U2 for a stage freeing both) and cannot eliminate {wanted} here; keep the same box DOF free in every stage")]
+    IncompressibleDependent {
+        /// Stage index (from 0).
+        stage: usize,
+        /// Stage name.
+        name: String,
+        /// The DOF eliminated.
+        eliminated: MacroDof,
+        /// The DOF this stage frees alone.
+        wanted: MacroDof,
+    },
+    /// A stage added with `Simulation::push_stage` drives or frees a macroscopic DOF that is
+    /// not an unknown of the built simulation (the unknowns are chosen at `build` from the
+    /// stages given then).
+    #[error("stage {stage} (`{name}`): {dof} is not an unknown of this simulation (no stage given to the builder frees it or drives it to a non-zero target); add such a stage before build")]
+    StageNeedsUnknown {
+        /// Stage index (from 0).
+        stage: usize,
+        /// Stage name.
+        name: String,
+        /// The macroscopic DOF.
+        dof: MacroDof,
+    },
 }
 
 impl Config {
@@ -244,6 +301,14 @@ impl Config {
                 field: "max_iterations",
                 value: 0.0,
                 allowed: "an integer >= 1",
+            });
+        }
+        if s.effective_linear_solver() == crate::options::LinearSolverKind::Ldlt
+            && matches!(s.kind, SolverKind::Fire | SolverKind::FireNewton)
+        {
+            return Err(BuildError::LinearSolver {
+                solver: s.kind,
+                linear: crate::options::LinearSolverKind::Ldlt,
             });
         }
         if s.max_step_cuts > 60 {

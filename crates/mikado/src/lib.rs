@@ -57,18 +57,21 @@ pub mod stage;
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section};
-pub use mikado_network::Network;
+pub use mikado_network::{FilamentCount, FilamentList, FilamentSpec, GeneratorOptions, Network};
+/// The stepper's part of a [`StateMemory`] (from `mikado-solve`).
+pub use mikado_solve::StepperMemory;
 /// What an [`Observer`] sees after each nonlinear iteration, and why a solve stopped (from
 /// `mikado-solve`).
 pub use mikado_solve::{IterationInfo, Status};
 pub use options::{
-    CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
-    DEFAULT_MAX_ELEMENT_FRACTION, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
+    CrosslinkKind, Globalisation, LinearSolverKind, Liquid, Material, MeshOptions, Model,
+    PredictorKind, SolverKind, SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION,
+    DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
 pub use post::{SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};
 pub use simulation::{
-    NoObserver, Observer, Results, Simulation, SimulationBuilder, State, StateError, StepFailure,
-    StepRecord,
+    ElementForces, EnergySplit, NoObserver, Observer, Results, Simulation, SimulationBuilder,
+    State, StateError, StateMemory, StepFailure, StepRecord,
 };
 pub use stage::{Axis, BcSet, MacroSpec, Stage};

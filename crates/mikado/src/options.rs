@@ -300,6 +300,40 @@ impl PredictorKind {
     }
 }
 
+/// The sparse factorisation of the tangent (faer's, analysed once per network).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LinearSolverKind {
+    /// Cholesky `LLᵀ` (`mikado_solve::FaerLlt`): needs a positive definite matrix, which Newton
+    /// ensures by shifting the tangent; FIRE's tangent masses need it. Default of Newton and FIRE.
+    Llt,
+    /// `LDLᵀ` with pivot checks (`mikado_solve::FaerLdlt`): factorises indefinite tangents too.
+    /// Default of the incremental scheme, whose one solve per step must go through the
+    /// indefinite tangent of a network with buckled filaments.
+    Ldlt,
+}
+
+impl LinearSolverKind {
+    /// The name used in scene files (`llt`, `ldlt`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LinearSolverKind::Llt => "llt",
+            LinearSolverKind::Ldlt => "ldlt",
+        }
+    }
+
+    /// The default of a nonlinear solver: `Ldlt` for the incremental scheme, `Llt` otherwise.
+    pub fn default_for(kind: SolverKind) -> Self {
+        match kind {
+            SolverKind::Incremental => LinearSolverKind::Ldlt,
+            SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => LinearSolverKind::Llt,
+        }
+    }
+}
+
+/// Newton's globalisation (from `mikado-solve`): line search (default) or trust region.
+pub use mikado_solve::Globalisation;
+
 /// Solver choice and tolerances.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolverOptions {
@@ -321,6 +355,26 @@ pub struct SolverOptions {
     /// Predictor of each step. Default tangent.
     #[serde(default)]
     pub predictor: PredictorKind,
+    /// The linear solver; `None` (the default) takes [`LinearSolverKind::default_for`] the
+    /// nonlinear solver. FIRE needs `Llt`.
+    #[serde(default)]
+    pub linear_solver: Option<LinearSolverKind>,
+    /// Newton's globalisation (also the polish of `fire-newton`). Default line search.
+    #[serde(default)]
+    pub globalisation: Globalisation,
+    /// Evaluates the element blocks on the rayon pool (bit-identical to the serial assembly).
+    /// Default false.
+    #[serde(default)]
+    pub parallel_assembly: bool,
+}
+
+impl SolverOptions {
+    /// The linear solver in effect: [`linear_solver`](Self::linear_solver), or the default of
+    /// [`kind`](Self::kind).
+    pub fn effective_linear_solver(&self) -> LinearSolverKind {
+        self.linear_solver
+            .unwrap_or(LinearSolverKind::default_for(self.kind))
+    }
 }
 
 impl Default for SolverOptions {
@@ -331,6 +385,9 @@ impl Default for SolverOptions {
             max_iterations: 200,
             max_step_cuts: 6,
             predictor: PredictorKind::Tangent,
+            linear_solver: None,
+            globalisation: Globalisation::LineSearch,
+            parallel_assembly: false,
         }
     }
 }

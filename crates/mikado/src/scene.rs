@@ -584,6 +584,12 @@ pub struct SolverSection {
     pub max_step_cuts: usize,
     /// Predictor: `tangent` (default), `secant`, `auto` or `none`.
     pub predictor: crate::options::PredictorKind,
+    /// Linear solver: `llt` or `ldlt`; absent: the nonlinear solver's default.
+    pub linear_solver: Option<crate::options::LinearSolverKind>,
+    /// Newton's globalisation: `LineSearch` (default) or `TrustRegion`.
+    pub globalisation: crate::options::Globalisation,
+    /// Parallel assembly (bit-identical results). Default false.
+    pub parallel_assembly: bool,
 }
 
 impl Default for SolverSection {
@@ -595,6 +601,9 @@ impl Default for SolverSection {
             max_iterations: d.max_iterations,
             max_step_cuts: d.max_step_cuts,
             predictor: d.predictor,
+            linear_solver: d.linear_solver,
+            globalisation: d.globalisation,
+            parallel_assembly: d.parallel_assembly,
         }
     }
 }
@@ -629,6 +638,9 @@ impl SolverSection {
             max_iterations: self.max_iterations,
             max_step_cuts: self.max_step_cuts,
             predictor: self.predictor,
+            linear_solver: self.linear_solver,
+            globalisation: self.globalisation,
+            parallel_assembly: self.parallel_assembly,
         })
     }
 }

@@ -21,14 +21,14 @@
 
 use crate::config::{BuildError, Config};
 use crate::curve::CurveRow;
-use crate::options::{Liquid, Model, SolverKind};
+use crate::options::{LinearSolverKind, Liquid, Model, SolverKind};
 use crate::stage::Stage;
-use mikado_core::MacroDof;
+use mikado_core::{Dof, ElementId, MacroDof, NodeId};
 use mikado_network::{Mesh, Network};
-use mikado_rve::{MacroSet, MacroSlot, MacroTarget, NetworkProblem};
+use mikado_rve::{MacroSet, MacroSlot, MacroTarget, NetworkProblem, NodeSlot};
 use mikado_solve::{
     FaerLdlt, FaerLlt, Fire, FireSettings, Incremental, IterationInfo, LinearSolver, Newton,
-    NewtonSettings, NonlinearSolver, Problem, Status, Stepper, System,
+    NewtonSettings, NonlinearSolver, Problem, Status, Stepper, StepperMemory, System,
 };
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +46,61 @@ pub struct State {
     pub stage_step: usize,
     /// Steps done over the whole simulation.
     pub step: usize,
+    /// What [`Simulation::restore`] needs besides `x` to continue bit for bit (`None` in the
+    /// records of a simulation that keeps only curve rows, and in states saved before it
+    /// existed).
+    #[serde(default)]
+    pub memory: Option<StateMemory>,
+}
+
+/// The part of a [`State`] that is not the unknowns: the stage's start, the nodal forces in
+/// effect and the stepper's and solver's memory ([`StepperMemory`]: load parameter, sub-step
+/// fraction, secant history, Newton's last shift).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateMemory {
+    /// `[U1, U2, U12]` at the start of the state's stage (network length units): the stage's
+    /// load path starts there.
+    pub stage_start: [f64; 3],
+    /// Whether the stage had reached its `Γ` target early (see [`Stage::target`]).
+    pub stage_reached: bool,
+    /// The nodal forces in effect ([`Simulation::set_nodal_force`], units of EA).
+    pub nodal_forces: Vec<(NodeId, [f64; 2])>,
+    /// The stepper's memory.
+    pub stepper: StepperMemory,
+}
+
+/// The forces in one beam element (thesis §2.2: the corotational Euler–Bernoulli element),
+/// dimensionless like the curve.
+///
+/// Sign conventions: `axial` is the axial force `N = EA ε` (the element's axial strain measure),
+/// positive in tension; `moment_a`, `moment_b` are the bending moments at the element's ends `a`
+/// (`nodes[0]`) and `b` (`nodes[1]`), counter-clockwise positive, exerted on the element by its
+/// nodes: `M_a = (EI/l0)(4φ_a + 2φ_b)`, `M_b = (EI/l0)(2φ_a + 4φ_b)` with `φ` the end rotations
+/// from the current chord (`mikado_beam::BeamLocal`). A straight element bent into a
+/// counter-clockwise arc has `M_a < 0 < M_b`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ElementForces {
+    /// The element (index into [`Mesh::elements`]).
+    pub element: ElementId,
+    /// Axial force `N/EA` (tension positive).
+    pub axial: f64,
+    /// End moment at `a`, `M_a/(EA·L)` (counter-clockwise positive).
+    pub moment_a: f64,
+    /// End moment at `b`, `M_b/(EA·L)` (counter-clockwise positive).
+    pub moment_b: f64,
+}
+
+/// The energy of the state split by kind, in units of `EA·L` (the curve's `energy_stretch`,
+/// `energy_bend`, `energy_liquid`; all ≥ 0).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergySplit {
+    /// Stretching energy `Σ ½ EA ε² l0` of the elements.
+    pub stretch: f64,
+    /// Bending energy of the elements.
+    pub bend: f64,
+    /// The penalty liquid's volume energy (eq. 5.4); 0 without a liquid and for the
+    /// incompressible liquid, which stores none.
+    pub liquid: f64,
 }
 
 /// One converged step: its curve row and state.
@@ -61,7 +116,8 @@ pub struct StepRecord {
     pub polish_iterations: usize,
 }
 
-/// Every converged step so far.
+/// Every converged step so far. With [`SimulationBuilder::keep_states`]`(false)` each record
+/// keeps its curve row only: its `state.x` is empty and its `state.memory` is `None`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Results {
     /// Records in step order.
@@ -88,8 +144,11 @@ impl Results {
 /// A load step that did not converge. The simulation keeps its state at the last converged
 /// step; [`Simulation::step`] may be called again (e.g. after changing solver settings).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("stage `{stage}` (index {stage_index}), step {stage_step} of the stage (step {step} overall) failed: {reason}{} after {iterations} iterations, residual {residual:e}", at_text(.at))]
+#[error("stage `{stage}` (index {stage_index}), step {stage_step} of the stage (step {step} overall) failed: {status}{} after {iterations} iterations, residual {residual:e}", at_text(.at))]
 pub struct StepFailure {
+    /// Why: the solver's status, typed (`MaxIterations`, `LineSearchFailed`,
+    /// `SingularTangent`, …; `InvalidInput` with the message when a stage could not be set up).
+    pub status: Status,
     /// Stage name.
     pub stage: String,
     /// Stage index (from 0).
@@ -98,23 +157,26 @@ pub struct StepFailure {
     pub stage_step: usize,
     /// Step over the whole simulation (from 1).
     pub step: usize,
-    /// Why (the solver's status, as text).
-    pub reason: String,
     /// Iterations spent on the step.
     pub iterations: usize,
-    /// Last residual norm, relative to EA.
+    /// Last residual norm, relative to EA (NaN when no iteration ran).
     pub residual: f64,
-    /// The solver's status, typed (`InvalidInput` with the message when a stage could not be
-    /// set up).
-    pub status: Status,
     /// Where the failure sits, when the status names an equation (a singular tangent: look for
     /// a mechanism there): the node and its DOF, through the DOF map (a rotation reports the
     /// node of the element end it belongs to, as `Dof::Rz`). `None` for a macro DOF or when
     /// the status names no equation.
-    pub at: Option<(mikado_core::NodeId, mikado_core::Dof)>,
+    pub at: Option<(NodeId, Dof)>,
 }
 
-fn at_text(at: &Option<(mikado_core::NodeId, mikado_core::Dof)>) -> String {
+impl StepFailure {
+    /// The status as text (what the `reason` field held before the status became the typed
+    /// field; `mikado run` writes it as `reason` in `failure.json`).
+    pub fn reason(&self) -> String {
+        self.status.to_string()
+    }
+}
+
+fn at_text(at: &Option<(NodeId, Dof)>) -> String {
     match at {
         Some((n, d)) => format!(" (at {n} {d:?})"),
         None => String::new(),
@@ -145,6 +207,56 @@ pub enum StateError {
     /// by the incompressible liquid).
     #[error("{0} is not an unknown of this simulation")]
     NotAnUnknown(MacroDof),
+    /// A prescribed macro DOF: its value is set by the stage's load path (change the load with
+    /// [`Simulation::push_stage`]).
+    #[error("{0} is prescribed in the current stage: its value is set by the load path; push a stage to change it")]
+    Prescribed(MacroDof),
+    /// A node id beyond the mesh.
+    #[error("{node} is out of range: the mesh has {n_nodes} nodes")]
+    NodeOutOfRange {
+        /// The node given.
+        node: NodeId,
+        /// Nodes of the mesh.
+        n_nodes: usize,
+    },
+    /// A node whose displacement is not an unknown (pinned, clamped to a plate, on no element):
+    /// no force can act on it.
+    #[error("{0} is not a free node (pinned, on a plate, or on no element): a nodal force needs both Ux and Uy free")]
+    NotFree(NodeId),
+    /// A force component is NaN or infinite.
+    #[error("nodal force {force:?} on {node} is not finite")]
+    NonFiniteForce {
+        /// The node.
+        node: NodeId,
+        /// The force given (units of EA).
+        force: [f64; 2],
+    },
+    /// A histogram with no bins.
+    #[error("bins = 0 is not allowed: at least 1")]
+    ZeroBins,
+    /// The state carries no [`StateMemory`] (a record of a simulation that keeps only curve
+    /// rows, or a state saved before the memory existed): it cannot be restored bit for bit;
+    /// [`Simulation::set_unknowns`] puts back its `x` alone.
+    #[error("the state carries no memory (stage start, stepper and solver memory): it cannot be restored; set_unknowns puts back x alone")]
+    NoMemory,
+    /// The state's stage or step does not exist in this simulation.
+    #[error("the state's stage {stage}, step {stage_step} does not exist here: this simulation has {n_stages} stages{}", .stage_steps.map(|n| format!(", that one of {n} steps")).unwrap_or_default())]
+    NoSuchStep {
+        /// The state's stage index.
+        stage: usize,
+        /// The state's step within the stage.
+        stage_step: usize,
+        /// Stages of this simulation.
+        n_stages: usize,
+        /// Steps of the state's stage here, when it exists.
+        stage_steps: Option<usize>,
+    },
+    /// The stepper rejected the state's memory, or the stage could not be re-installed.
+    #[error("restore: {0}")]
+    Solve(#[from] mikado_solve::SolveError),
+    /// The stage's load path could not be rebuilt.
+    #[error("restore: {0}")]
+    Rve(#[from] mikado_rve::RveError),
 }
 
 /// Sees every step of [`Simulation::run`] (and of [`Simulation::step`] for observers given to the
@@ -188,6 +300,7 @@ pub struct SimulationBuilder {
     network: Network,
     config: Config,
     observers: Vec<Box<dyn Observer + Send>>,
+    keep_states: bool,
 }
 
 impl std::fmt::Debug for SimulationBuilder {
@@ -281,6 +394,29 @@ impl SimulationBuilder {
         self.config.solver.max_step_cuts = n;
         self
     }
+    /// The linear solver (`Llt` or `Ldlt`; default: `Ldlt` for the incremental scheme, `Llt`
+    /// otherwise, see [`LinearSolverKind`]).
+    pub fn linear_solver(mut self, kind: LinearSolverKind) -> Self {
+        self.config.solver.linear_solver = Some(kind);
+        self
+    }
+    /// Newton's globalisation (line search, the default, or trust region).
+    pub fn globalisation(mut self, g: crate::options::Globalisation) -> Self {
+        self.config.solver.globalisation = g;
+        self
+    }
+    /// Parallel assembly on the rayon pool (bit-identical results). Default off.
+    pub fn parallel_assembly(mut self, on: bool) -> Self {
+        self.config.solver.parallel_assembly = on;
+        self
+    }
+    /// Whether each [`StepRecord`] keeps its state (`x` and the restore memory) besides its
+    /// curve row. Default true; `false` keeps memory flat in long embedded runs (the records'
+    /// `state.x` are empty then; [`Simulation::state`] still gives the current state in full).
+    pub fn keep_states(mut self, keep: bool) -> Self {
+        self.keep_states = keep;
+        self
+    }
     /// Adds an observer called on every step and iteration.
     pub fn observer(mut self, o: Box<dyn Observer + Send>) -> Self {
         self.observers.push(o);
@@ -293,11 +429,9 @@ impl SimulationBuilder {
         let config = self.config;
         config.validate()?;
         let mut network = self.network;
-        network
-            .check()
-            .map_err(|e| BuildError::Network(e.to_string()))?;
+        network.check()?;
         if network.filaments.is_empty() {
-            return Err(BuildError::Network("the network has no filaments".into()));
+            return Err(BuildError::NoFilaments);
         }
         let filament_length = network
             .generator
@@ -309,25 +443,19 @@ impl SimulationBuilder {
             });
         let total_length: f64 = network.filaments.iter().map(|f| f.length).sum();
         let bm = config.model.boundary_model();
-        network.prune(bm);
-        let mesh = network
-            .mesh(&mikado_network::MeshOptions {
-                model: bm,
-                crosslinks: config.crosslinks,
-                elements_per_segment: config.mesh.elements_per_segment,
-                max_element_length: config.mesh.effective_max_length(filament_length),
-                min_element_length: config.mesh.min_element_length(&config.material),
-            })
-            .map_err(|e| BuildError::Network(e.to_string()))?;
+        let report = network.prune(bm).clone();
+        let mesh = network.mesh(&mikado_network::MeshOptions {
+            model: bm,
+            crosslinks: config.crosslinks,
+            elements_per_segment: config.mesh.elements_per_segment,
+            max_element_length: config.mesh.effective_max_length(filament_length),
+            min_element_length: config.mesh.min_element_length(&config.material),
+        })?;
         if mesh.elements.is_empty() {
-            return Err(BuildError::Network(
-                "no load-bearing part is left after pruning (density too low or box too small)"
-                    .into(),
-            ));
+            return Err(BuildError::NotLoadBearing { report });
         }
         let [lx0, ly0] = mesh.box_size;
-        let reference = mikado_liquid::ReferenceBox::new(lx0, ly0)
-            .map_err(|e| BuildError::Network(e.to_string()))?;
+        let reference = mikado_liquid::ReferenceBox::new(lx0, ly0)?;
 
         // Which macro DOFs are unknowns, and which is eliminated by incompressibility.
         let mut macros = MacroSet::default();
@@ -350,10 +478,12 @@ impl SimulationBuilder {
                 if let Some(d) = d {
                     match dependent {
                         Some(prev) if prev != d => {
-                            return Err(BuildError::Setup(format!(
-                                "stage {i} (`{}`): the incompressible liquid eliminates {prev} in an earlier stage and cannot eliminate {d} here; keep the same box DOF free in every stage",
-                                st.name
-                            )))
+                            return Err(BuildError::IncompressibleDependent {
+                                stage: i,
+                                name: st.name.clone(),
+                                eliminated: prev,
+                                wanted: d,
+                            })
                         }
                         _ => dependent = Some(d),
                     }
@@ -421,11 +551,15 @@ impl SimulationBuilder {
                 }
             }
         }
-        let problem = pb.build().map_err(|e| BuildError::Setup(e.to_string()))?;
-        let system = System::new(&problem, linear_solver(config.solver.kind))
-            .map_err(|e| BuildError::Setup(e.to_string()))?;
+        let problem = pb.build()?;
+        let mut system = System::new(
+            &problem,
+            linear_solver(config.solver.effective_linear_solver()),
+        )?;
+        system.set_parallel(config.solver.parallel_assembly);
         let x0 = problem.zero_state();
-        let (path, schedule, _) = stage_path(&config.stages[0], &problem, [0.0; 3])?;
+        let force = vec![0.0; problem.n_dofs()];
+        let (path, schedule) = stage_path(&config.stages[0], &problem, [0.0; 3], &force)?;
         let mut stepper = Stepper::new(
             system,
             nonlinear_solver(&config),
@@ -433,8 +567,7 @@ impl SimulationBuilder {
             config.stages[0].name.clone(),
             Box::new(path),
             schedule,
-        )
-        .map_err(|e| BuildError::Setup(e.to_string()))?;
+        )?;
         stepper.settings.max_cuts = config.solver.max_step_cuts;
         stepper.settings.predictor = config.solver.predictor.to_solve();
         if config.solver.max_step_cuts == 0 {
@@ -454,6 +587,10 @@ impl SimulationBuilder {
             area_fraction,
             dependent,
             observers: self.observers,
+            stage_start: [0.0; 3],
+            nodal_forces: Vec::new(),
+            force,
+            keep_states: self.keep_states,
         })
     }
 }
@@ -471,20 +608,20 @@ fn liquid_error(
             fraction: f,
         }
     } else {
-        BuildError::Setup(format!("liquid: {e}"))
+        BuildError::LiquidSetup(e)
     }
 }
 
-/// The linear solver of `kind`'s tangent: Cholesky `LLᵀ` for Newton (which shifts the tangent
-/// until it is positive definite) and FIRE (whose mass matrix is the tangent shifted the same
-/// way, and whose polish is a Newton solve), and
-/// `LDLᵀ` for the incremental scheme, which has no shift: its one solve per step must go through
-/// the indefinite tangent of a network with buckled filaments (with `LLᵀ` the built-in example
+/// The linear solver of `kind`. The defaults ([`LinearSolverKind::default_for`]): Cholesky
+/// `LLᵀ` for Newton (which shifts the tangent until it is positive definite) and FIRE (whose mass
+/// matrix is the tangent shifted the same way, and whose polish is a Newton solve), and `LDLᵀ`
+/// for the incremental scheme, which has no shift: its one solve per step must go through the
+/// indefinite tangent of a network with buckled filaments (with `LLᵀ` the built-in example
 /// stopped at step 3 with a failed pivot).
-fn linear_solver(kind: SolverKind) -> Box<dyn LinearSolver> {
+fn linear_solver(kind: LinearSolverKind) -> Box<dyn LinearSolver> {
     match kind {
-        SolverKind::Incremental => Box::new(FaerLdlt::new()),
-        SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => Box::new(FaerLlt::new()),
+        LinearSolverKind::Ldlt => Box::new(FaerLdlt::new()),
+        LinearSolverKind::Llt => Box::new(FaerLlt::new()),
     }
 }
 
@@ -493,6 +630,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
     let newton = NewtonSettings {
         max_iterations: s.max_iterations,
         residual_tol: s.tolerance,
+        globalisation: s.globalisation,
         ..NewtonSettings::default()
     };
     match s.kind {
@@ -509,19 +647,14 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
     }
 }
 
-/// The rve stage for `stage` started at macro values `start`, as a load path.
+/// The rve stage for `stage` started at macro values `start`, as a load path, with the dead
+/// external force `force` (per unknown, force units) throughout.
 fn stage_path(
     stage: &Stage,
     problem: &NetworkProblem,
     start: [f64; 3],
-) -> Result<
-    (
-        mikado_solve::LinearLoadPath,
-        mikado_solve::Schedule,
-        [f64; 3],
-    ),
-    BuildError,
-> {
+    force: &[f64],
+) -> Result<(mikado_solve::LinearLoadPath, mikado_solve::Schedule), mikado_rve::RveError> {
     let map = problem.dof_map();
     let [lx0, ly0] = map.reference_box();
     let mut targets = [MacroTarget::Hold; 3];
@@ -553,10 +686,17 @@ fn stage_path(
     let loading = mikado_rve::Loading {
         stages: vec![rve_stage],
     };
-    let (path, schedule) = loading
-        .load_path(0, map, start)
-        .map_err(|e| BuildError::Setup(e.to_string()))?;
-    Ok((path, schedule, end))
+    let (path, schedule) = loading.load_path(0, map, start)?;
+    let path = if force.iter().any(|&f| f != 0.0) {
+        path.with_force(force.to_vec(), force.to_vec())
+            .map_err(|e| mikado_rve::RveError::InvalidStage {
+                stage: 0,
+                reason: format!("stage '{}': nodal forces: {e}", stage.name),
+            })?
+    } else {
+        path
+    };
+    Ok((path, schedule))
 }
 
 /// A simulation in progress. See the [module docs](self).
@@ -576,6 +716,14 @@ pub struct Simulation {
     /// The current stage reached its shear target `Γ = U12/ly` before its last scheduled step
     /// (a stage in which `ly` is not prescribed; see [`Stage::target`]).
     stage_reached: bool,
+    /// `[U1, U2, U12]` at the start of the current stage.
+    stage_start: [f64; 3],
+    /// The nodal forces set by the host (units of EA), sorted by node.
+    nodal_forces: Vec<(NodeId, [f64; 2])>,
+    /// The same as a dead external force per unknown (force units).
+    force: Vec<f64>,
+    /// Whether records keep their state.
+    keep_states: bool,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -597,6 +745,7 @@ impl Simulation {
             network,
             config: Config::default(),
             observers: Vec::new(),
+            keep_states: true,
         }
     }
 
@@ -693,18 +842,291 @@ impl Simulation {
         self.problem.macro_values(self.stepper.state())
     }
 
-    /// Current displacement of a node.
-    pub fn node_displacement(&self, node: mikado_core::NodeId) -> [f64; 2] {
-        self.problem.node_displacement(self.stepper.state(), node)
+    /// Current displacement `u` of a mesh node (network length units, `L` for a generated
+    /// network; the total displacement, the affine part of the macroscopic strain included),
+    /// `None` for an id beyond the mesh. A fixed node (pinned, clamped) has `u = 0`; a node on
+    /// the unit cell's top plate moves with the plate.
+    pub fn node_displacement(&self, node: NodeId) -> Option<[f64; 2]> {
+        (node.index() < self.mesh.nodes.len())
+            .then(|| self.problem.node_displacement(self.stepper.state(), node))
     }
 
-    /// Sets one macro DOF between steps. A prescribed one is overwritten by its load path at the
-    /// next step; a free one starts the next step from this value.
+    /// Current position `X + u` of a mesh node (network length units, not wrapped into the
+    /// periodic box), `None` for an id beyond the mesh.
+    pub fn node_position(&self, node: NodeId) -> Option<[f64; 2]> {
+        (node.index() < self.mesh.nodes.len())
+            .then(|| self.problem.node_position(self.stepper.state(), node))
+    }
+
+    /// Whether both displacement components of `node` are unknowns of the system (so that a
+    /// nodal force can act on it): false for a node beyond the mesh, the pinned node of the
+    /// periodic RVE, the unit cell's plate nodes and nodes on no element.
+    pub fn is_free_node(&self, node: NodeId) -> bool {
+        node.index() < self.mesh.nodes.len()
+            && [Dof::Ux, Dof::Uy].into_iter().all(|d| {
+                matches!(
+                    self.problem.dof_map().node_slot(node, d),
+                    NodeSlot::Unknown(_)
+                )
+            })
+    }
+
+    /// The forces in every element now, in mesh element order (see [`ElementForces`] for units
+    /// and signs).
+    pub fn element_forces(&self) -> Vec<ElementForces> {
+        let x = self.stepper.state();
+        let ea = self.config.material.ea;
+        let l = self.filament_length;
+        (0..self.mesh.elements.len())
+            .map(|e| {
+                let id = ElementId::new(e);
+                let b = self.problem.element_local(x, id);
+                ElementForces {
+                    element: id,
+                    axial: b.axial_force / ea,
+                    moment_a: b.moment_a / (ea * l),
+                    moment_b: b.moment_b / (ea * l),
+                }
+            })
+            .collect()
+    }
+
+    /// The energies now, in units of `EA·L` (the curve's `energy_*` columns).
+    pub fn energy_split(&self) -> EnergySplit {
+        let en = self.problem.energies(self.stepper.state());
+        let scale = 1.0 / (self.config.material.ea * self.filament_length);
+        EnergySplit {
+            stretch: en.stretch * scale,
+            bend: en.bend * scale,
+            liquid: en.macro_term * scale,
+        }
+    }
+
+    /// Sets a dead nodal force `[Fx, Fy]` on a free node, in units of `EA`, acting from the
+    /// next step on (in every later stage too, until changed; `[0, 0]` removes it). Its
+    /// potential is `−F·u`: a positive component pushes the node along the positive axis. In
+    /// the periodic RVE the force acts on the node and all its periodic images alike (they
+    /// share its unknowns). The curve's stresses stay those of the network (and the liquid);
+    /// the reactions of the box balance the force.
+    ///
+    /// Errors: a node beyond the mesh or not free ([`Simulation::is_free_node`]), a non-finite
+    /// component.
+    pub fn set_nodal_force(&mut self, node: NodeId, force: [f64; 2]) -> Result<(), StateError> {
+        let n_nodes = self.mesh.nodes.len();
+        if node.index() >= n_nodes {
+            return Err(StateError::NodeOutOfRange { node, n_nodes });
+        }
+        if !self.is_free_node(node) {
+            return Err(StateError::NotFree(node));
+        }
+        if !force.iter().all(|f| f.is_finite()) {
+            return Err(StateError::NonFiniteForce { node, force });
+        }
+        let mut forces = self.nodal_forces.clone();
+        match forces.binary_search_by_key(&node, |&(n, _)| n) {
+            Ok(k) if force == [0.0, 0.0] => {
+                forces.remove(k);
+            }
+            Ok(k) => forces[k].1 = force,
+            Err(_) if force == [0.0, 0.0] => {}
+            Err(k) => forces.insert(k, (node, force)),
+        }
+        self.install_forces(forces)?;
+        let memory = self.stepper.memory();
+        let x = self.stepper.state().to_vec();
+        self.reinstall_stage(&x, &memory)
+    }
+
+    /// The nodal forces in effect (units of EA), sorted by node.
+    pub fn nodal_forces(&self) -> &[(NodeId, [f64; 2])] {
+        &self.nodal_forces
+    }
+
+    /// Sets the nodal forces and their vector per unknown (forces checked by the caller).
+    fn install_forces(&mut self, forces: Vec<(NodeId, [f64; 2])>) -> Result<(), StateError> {
+        let ea = self.config.material.ea;
+        let mut f = vec![0.0; self.problem.n_dofs()];
+        for &(node, v) in &forces {
+            for (d, value) in [Dof::Ux, Dof::Uy].into_iter().zip(v) {
+                let i = self
+                    .problem
+                    .dof_map()
+                    .node_unknown(node, d)
+                    .ok_or(StateError::NotFree(node))?;
+                f[i] += value * ea;
+            }
+        }
+        self.nodal_forces = forces;
+        self.force = f;
+        Ok(())
+    }
+
+    /// Re-installs the current stage's load path (from its start, with the current forces) and
+    /// puts the stepper back at `x` with `memory`.
+    fn reinstall_stage(&mut self, x: &[f64], memory: &StepperMemory) -> Result<(), StateError> {
+        let stage = &self.config.stages[self.stage];
+        let (path, schedule) = stage_path(stage, &self.problem, self.stage_start, &self.force)?;
+        self.stepper
+            .set_stage(stage.name.clone(), Box::new(path), schedule)?;
+        self.stepper.restore(x, memory)?;
+        Ok(())
+    }
+
+    /// Appends a stage that starts from wherever the simulation stands when it is reached: at
+    /// once if every earlier stage is done, also after the last stage has finished (the next
+    /// [`Simulation::step`] then begins it). Validated like the builder's stages, and against the
+    /// built problem: a stage may only free or drive to a non-zero target a macroscopic DOF that
+    /// is an unknown here ([`BuildError::StageNeedsUnknown`]), and with an incompressible liquid it
+    /// must free the box DOF already eliminated ([`BuildError::IncompressibleDependent`]).
+    pub fn push_stage(&mut self, stage: Stage) -> Result<(), BuildError> {
+        let mut config = self.config.clone();
+        config.stages.push(stage);
+        config.validate()?;
+        let index = config.stages.len() - 1;
+        let stage = &config.stages[index];
+        for q in MacroDof::ALL {
+            let spec = stage.spec(q);
+            let needs = spec.free || spec.target.is_some_and(|t| t != 0.0);
+            let modelled = self.problem.dof_map().macro_slot(q) != MacroSlot::Zero;
+            if needs && !modelled {
+                return Err(BuildError::StageNeedsUnknown {
+                    stage: index,
+                    name: stage.name.clone(),
+                    dof: q,
+                });
+            }
+        }
+        if let Liquid::Incompressible { .. } = self.config.liquid {
+            let wanted = match (stage.macro_dofs[0].free, stage.macro_dofs[1].free) {
+                (true, false) => Some(MacroDof::U1),
+                (false, true) => Some(MacroDof::U2),
+                _ => None,
+            };
+            if let Some(wanted) = wanted {
+                if self.dependent != Some(wanted) {
+                    return Err(match self.dependent {
+                        Some(eliminated) => BuildError::IncompressibleDependent {
+                            stage: index,
+                            name: stage.name.clone(),
+                            eliminated,
+                            wanted,
+                        },
+                        // No box DOF is eliminated: the area constraint was not built.
+                        None => BuildError::StageNeedsUnknown {
+                            stage: index,
+                            name: stage.name.clone(),
+                            dof: wanted,
+                        },
+                    });
+                }
+            }
+        }
+        // A dry run of the load path catches what the rve loading rejects.
+        stage_path(stage, &self.problem, self.macro_dofs(), &self.force)?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// Puts the simulation back at a saved `state` (from [`Simulation::state`] or a
+    /// [`StepRecord`] of this simulation): the unknowns, the stage, the step counters, the load
+    /// parameter, the nodal forces in effect then, the stepper's sub-step size and secant
+    /// history and the solver's memory; the results are cut back to the records up to
+    /// `state.step`. The next [`Simulation::step`] then does bit for bit what followed the state
+    /// (same solver options assumed). Stages pushed since stay.
+    ///
+    /// Errors (the simulation is unchanged): a state without memory
+    /// ([`StateError::NoMemory`]), of the wrong length or not finite, of a stage or step that
+    /// does not exist here, or with forces on nodes that are not free.
+    pub fn restore(&mut self, state: &State) -> Result<(), StateError> {
+        let memory = state.memory.as_ref().ok_or(StateError::NoMemory)?;
+        let n = self.problem.n_dofs();
+        if state.x.len() != n {
+            return Err(StateError::Length {
+                got: state.x.len(),
+                expected: n,
+            });
+        }
+        if let Some((index, &value)) = state.x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(StateError::NonFinite { index, value });
+        }
+        let stage_steps = self.config.stages.get(state.stage).map(|s| s.steps);
+        if stage_steps.is_none_or(|steps| state.stage_step > steps) {
+            return Err(StateError::NoSuchStep {
+                stage: state.stage,
+                stage_step: state.stage_step,
+                n_stages: self.config.stages.len(),
+                stage_steps,
+            });
+        }
+        for &(node, force) in &memory.nodal_forces {
+            if !self.is_free_node(node) {
+                return Err(if node.index() >= self.mesh.nodes.len() {
+                    StateError::NodeOutOfRange {
+                        node,
+                        n_nodes: self.mesh.nodes.len(),
+                    }
+                } else {
+                    StateError::NotFree(node)
+                });
+            }
+            if !force.iter().all(|f| f.is_finite()) {
+                return Err(StateError::NonFiniteForce { node, force });
+            }
+        }
+        if let Some((index, &value)) = memory
+            .stage_start
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(StateError::NonFinite { index, value });
+        }
+        // Checked: from here on nothing fails but the stepper's own checks, which leave the
+        // stepper's state unchanged; the previous stage is re-installed if they fail.
+        let saved = (
+            self.stage,
+            self.stage_start,
+            self.nodal_forces.clone(),
+            self.force.clone(),
+            self.stepper.memory(),
+            self.stepper.state().to_vec(),
+        );
+        self.install_forces(memory.nodal_forces.clone())?;
+        self.stage = state.stage;
+        self.stage_start = memory.stage_start;
+        if let Err(e) = self.reinstall_stage(&state.x, &memory.stepper) {
+            let (stage, start, forces, force, mem, x) = saved;
+            self.stage = stage;
+            self.stage_start = start;
+            self.nodal_forces = forces;
+            self.force = force;
+            let _ = self.reinstall_stage(&x, &mem);
+            return Err(e);
+        }
+        self.step = state.step;
+        self.stage_reached = memory.stage_reached;
+        let keep = self
+            .results
+            .steps
+            .iter()
+            .take_while(|r| r.row.step <= state.step)
+            .count();
+        self.results.steps.truncate(keep);
+        Ok(())
+    }
+
+    /// Sets one macro DOF between steps: a force-free one starts the next step from this value.
+    /// Errors: the DOF is not an unknown ([`StateError::NotAnUnknown`]), or it is prescribed in
+    /// the current stage ([`StateError::Prescribed`]: its load path sets it; change the load
+    /// with [`Simulation::push_stage`]); a non-finite value.
     pub fn set_macro_dof(&mut self, dof: MacroDof, value: f64) -> Result<(), StateError> {
         let i = self
             .problem
             .macro_unknown(dof)
             .ok_or(StateError::NotAnUnknown(dof))?;
+        if self.stepper.load_path().prescribed().contains(&i) {
+            return Err(StateError::Prescribed(dof));
+        }
         if !value.is_finite() {
             return Err(StateError::NonFinite { index: i, value });
         }
@@ -735,12 +1157,15 @@ impl Simulation {
         let mut config = self.config.clone();
         config.solver = options;
         config.validate()?;
-        if options.kind != self.config.solver.kind {
+        let linear = options.effective_linear_solver();
+        if linear != self.config.solver.effective_linear_solver() {
             self.stepper
                 .system_mut()
-                .set_linear_solver(linear_solver(options.kind))
-                .map_err(|e| BuildError::Setup(e.to_string()))?;
+                .set_linear_solver(linear_solver(linear))?;
         }
+        self.stepper
+            .system_mut()
+            .set_parallel(options.parallel_assembly);
         self.stepper.set_solver(nonlinear_solver(&config));
         self.stepper.settings.max_cuts = options.max_step_cuts;
         self.stepper.settings.predictor = options.predictor.to_solve();
@@ -753,7 +1178,8 @@ impl Simulation {
         Ok(())
     }
 
-    /// The current state, to save (serde) and later [`Simulation::set_unknowns`] from.
+    /// The current state, to save (serde) and later [`Simulation::restore`] (or
+    /// [`Simulation::set_unknowns`]) from.
     pub fn state(&self) -> State {
         State {
             x: self.stepper.state().to_vec(),
@@ -761,6 +1187,16 @@ impl Simulation {
             stage: self.stage,
             stage_step: self.stepper.next_step() - 1,
             step: self.step,
+            memory: Some(self.memory()),
+        }
+    }
+
+    fn memory(&self) -> StateMemory {
+        StateMemory {
+            stage_start: self.stage_start,
+            stage_reached: self.stage_reached,
+            nodal_forces: self.nodal_forces.clone(),
+            stepper: self.stepper.memory(),
         }
     }
 
@@ -804,10 +1240,7 @@ impl Simulation {
             });
         }
         if bins == 0 {
-            return Err(StateError::Length {
-                got: 0,
-                expected: 1,
-            });
+            return Err(StateError::ZeroBins);
         }
         let pi = std::f64::consts::PI;
         let mut h = vec![0.0; bins];
@@ -914,18 +1347,18 @@ impl Simulation {
                 stage_index: next,
                 stage_step: 1,
                 step: self.step + 1,
-                status: Status::InvalidInput(reason.clone()),
-                reason,
+                status: Status::InvalidInput(reason),
                 iterations: 0,
                 residual: f64::NAN,
                 at: None,
             };
-            let (path, schedule, _) =
-                stage_path(stage, &self.problem, start).map_err(|e| fail(e.to_string()))?;
+            let (path, schedule) = stage_path(stage, &self.problem, start, &self.force)
+                .map_err(|e| fail(e.to_string()))?;
             self.stepper
                 .set_stage(stage.name.clone(), Box::new(path), schedule)
                 .map_err(|e| fail(e.to_string()))?;
             self.stage = next;
+            self.stage_start = start;
             self.stage_reached = false;
         }
         let mut adapter = IterAdapter {
@@ -945,7 +1378,6 @@ impl Simulation {
                 stage_index: self.stage,
                 stage_step: report.step,
                 step: self.step + 1,
-                reason: report.status.to_string(),
                 iterations: report.iterations,
                 residual,
                 status: report.status.clone(),
@@ -954,18 +1386,24 @@ impl Simulation {
         }
         self.step += 1;
         let row = self.row(report.iterations, residual);
+        self.stage_reached = self.gamma_reached(row.gamma);
+        let (x, memory) = if self.keep_states {
+            (self.stepper.state().to_vec(), Some(self.memory()))
+        } else {
+            (Vec::new(), None)
+        };
         let record = StepRecord {
             polish_iterations: report.outcome.polish_iterations,
             row,
             state: State {
-                x: self.stepper.state().to_vec(),
+                x,
                 macro_dofs: self.macro_dofs(),
                 stage: self.stage,
                 stage_step: report.step,
                 step: self.step,
+                memory,
             },
         };
-        self.stage_reached = self.gamma_reached(record.row.gamma);
         for o in &mut self.observers {
             o.on_step(&record);
         }

@@ -239,6 +239,20 @@ pub trait NonlinearSolver: Send {
     fn predictor(&self) -> Option<crate::stepping::Predictor> {
         None
     }
+
+    /// What the solver carries from one solve to the next (Newton: the Levenberg shift of its
+    /// last direction, which seeds the next solve's first shift), so that a checkpoint
+    /// ([`Stepper::memory`](crate::Stepper::memory)) can continue bit for bit. Default: nothing.
+    fn memory(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    /// Puts back what [`memory`](Self::memory) returned. Errors: a memory of the wrong length or
+    /// with a value out of range (the solver is unchanged then). Default: accepts only the empty
+    /// memory.
+    fn set_memory(&mut self, memory: &[f64]) -> Result<(), crate::SolveError> {
+        crate::assembly::check_len("solver memory", 0, memory.len())
+    }
 }
 
 fn check_problem(problem: &dyn Problem, system: &System, x: &[f64]) -> Result<(), Status> {

@@ -735,4 +735,24 @@ impl NonlinearSolver for Newton {
     fn name(&self) -> &'static str {
         "newton"
     }
+
+    /// `[last_shift]`: the Levenberg shift of the last accepted direction (≥ 0, scaled units),
+    /// from which the next solve starts its shift search.
+    fn memory(&self) -> Vec<f64> {
+        vec![self.last_shift]
+    }
+
+    fn set_memory(&mut self, memory: &[f64]) -> Result<(), crate::SolveError> {
+        crate::assembly::check_len("Newton memory", 1, memory.len())?;
+        let shift = memory[0];
+        if !(shift.is_finite() && shift >= 0.0) {
+            return Err(crate::SolveError::BadSetting {
+                name: "last_shift",
+                value: shift,
+                allowed: "finite and >= 0",
+            });
+        }
+        self.last_shift = shift;
+        Ok(())
+    }
 }
