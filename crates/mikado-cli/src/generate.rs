@@ -205,7 +205,7 @@ pub fn run(args: Args) -> CliResult {
     let report = if args.no_prune {
         None
     } else {
-        Some(net.prune(model).clone())
+        Some(net.prune(model)?.clone())
     };
     let mesh_opts = MeshOptions {
         model,

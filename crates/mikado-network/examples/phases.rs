@@ -39,7 +39,9 @@ fn main() {
     let policy = cpu() - c0;
     let mut pruned = net.clone();
     let c0 = cpu();
-    pruned.prune(mikado_network::BoundaryModel::Periodic);
+    pruned
+        .prune(mikado_network::BoundaryModel::Periodic)
+        .unwrap();
     let prune = cpu() - c0;
     let c0 = cpu();
     let mesh = pruned.mesh(&Default::default()).expect("mesh");

@@ -10,7 +10,7 @@ fn main() {
     })
     .expect("valid options");
     println!("{}", serde_json::to_string(&net.stats()).expect("json"));
-    let r = net.prune(BoundaryModel::Periodic).clone();
+    let r = net.prune(BoundaryModel::Periodic).unwrap().clone();
     println!("{}", serde_json::to_string(&r).expect("json"));
     let mesh = net.mesh(&MeshOptions::default()).expect("mesh");
     println!(

@@ -194,9 +194,12 @@ pub fn find_crossings(
         }
     }
     out.sort_by(|p, q| {
-        (p.filaments[0], p.arcs[0], p.filaments[1], p.arcs[1])
-            .partial_cmp(&(q.filaments[0], q.arcs[0], q.filaments[1], q.arcs[1]))
-            .expect("finite arcs")
+        use crate::topology::cmp_arc;
+        p.filaments[0]
+            .cmp(&q.filaments[0])
+            .then(cmp_arc(p.arcs[0], q.arcs[0]))
+            .then(p.filaments[1].cmp(&q.filaments[1]))
+            .then(cmp_arc(p.arcs[1], q.arcs[1]))
     });
     Ok(out)
 }
@@ -305,7 +308,7 @@ pub fn crosslinks_from_crossings(
         }
     }
     for v in on.iter_mut() {
-        v.sort_by(|a, b| a.partial_cmp(b).expect("finite arcs"));
+        v.sort_by(|a, b| crate::topology::cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
     }
     let mut keep = vec![true; raw.len()];
     let mut groups: Vec<usize> = (0..raw.len()).collect();

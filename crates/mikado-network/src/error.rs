@@ -29,6 +29,20 @@ pub enum NetworkError {
         /// The allowed range, in words.
         allowed: &'static str,
     },
+    /// Two filaments of a list are the same filament (the same length and the same points,
+    /// bit for bit, in either direction). A duplicate would double the stiffness of its
+    /// crosslinks silently (a list of every filament twice gives exactly twice τ̄); set
+    /// `NetworkBuilder::allow_duplicate_filaments` to accept it.
+    #[error(
+        "filaments[{first}] and filaments[{second}] are the same filament (same length and \
+         points); remove one, or set allow_duplicate_filaments to accept duplicates"
+    )]
+    DuplicateFilament {
+        /// Index of the first occurrence.
+        first: usize,
+        /// Index of the repeat.
+        second: usize,
+    },
     /// A filament longer than half the smaller box edge, without `allow_long_filaments`.
     #[error(
         "{field} = {length} is not allowed: it must be <= min(lx, ly)/2 = {limit} (a pair could \

@@ -35,7 +35,7 @@
 //!     seed: 7,
 //!     ..Default::default()
 //! })?;
-//! net.prune(BoundaryModel::Periodic);
+//! net.prune(BoundaryModel::Periodic)?;
 //! let mesh = net.mesh(&MeshOptions::default())?;
 //! for e in &mesh.elements {
 //!     let d = mesh.reference_chord(e);
@@ -259,14 +259,18 @@ impl Network {
     /// Pruning again for the same model continues from the kept part (and, because pruning is
     /// idempotent, removes nothing more); pruning for another model starts afresh from the whole
     /// network. The removed pieces stay in [`Pruning::pieces`] with the step that removed them.
-    pub fn prune(&mut self, model: BoundaryModel) -> &PruningReport {
+    ///
+    /// Errors: the network fails [`Network::check`] (its fields are public, so a caller may have
+    /// edited it into an inconsistent state); it is left unchanged then.
+    pub fn prune(&mut self, model: BoundaryModel) -> Result<&PruningReport, NetworkError> {
+        self.check()?;
         let mut record = match self.pruning.take() {
             Some(p) if p.model == model => p,
             _ => Pruning::new(self, model),
         };
         record.run(self);
         let record = self.pruning.insert(record);
-        record.reports.last().expect("run() pushes a report")
+        Ok(record.reports.last().expect("run() pushes a report"))
     }
 
     /// Meshes the network into beam elements (see [`MeshOptions`] for element sizes).
@@ -274,6 +278,7 @@ impl Network {
     /// If the network was pruned, only the kept pieces are meshed and `opts.model` must equal the
     /// pruning model; otherwise every piece, dangling ends included, is meshed.
     pub fn mesh(&self, opts: &MeshOptions) -> Result<Mesh, NetworkError> {
+        self.check()?;
         meshing::mesh(self, opts)
     }
 
@@ -394,6 +399,7 @@ pub struct NetworkBuilder {
     filaments: Vec<FilamentSpec>,
     degeneracy: DegeneracyPolicy,
     allow_long_filaments: bool,
+    allow_duplicates: bool,
 }
 
 impl NetworkBuilder {
@@ -404,6 +410,7 @@ impl NetworkBuilder {
             filaments: Vec::new(),
             degeneracy: DegeneracyPolicy::default(),
             allow_long_filaments: false,
+            allow_duplicates: false,
         }
     }
 
@@ -431,7 +438,21 @@ impl NetworkBuilder {
         self
     }
 
+    /// Accepts filaments that appear more than once (default: a
+    /// [`NetworkError::DuplicateFilament`] naming both indices). Each copy is a filament of its
+    /// own: crosslinked to every filament it crosses, it adds its stiffness again.
+    pub fn allow_duplicate_filaments(mut self, allow: bool) -> Self {
+        self.allow_duplicates = allow;
+        self
+    }
+
     /// Validates everything and builds the network (crosslinks, segments).
+    ///
+    /// Errors: a box or policy out of range, a filament spec out of range (non-finite
+    /// position or angle, a length that is not finite and > 0, a polyline that does not match
+    /// its length), a filament longer than `min(lx, ly)/2` without
+    /// [`allow_long_filaments`](Self::allow_long_filaments), a filament given twice without
+    /// [`allow_duplicate_filaments`](Self::allow_duplicate_filaments).
     pub fn build(self) -> Result<Network, NetworkError> {
         error::positive("box[0]", self.box_size[0])?;
         error::positive("box[1]", self.box_size[1])?;
@@ -454,6 +475,27 @@ impl NetworkBuilder {
             )?;
             fs.push(f);
         }
+        if !self.allow_duplicates {
+            check_duplicates(&fs)?;
+        }
         Network::assemble(self.box_size, fs, self.degeneracy)
     }
+}
+
+/// The first pair of filaments that are the same (length and points bit for bit, in either
+/// direction), as [`NetworkError::DuplicateFilament`].
+fn check_duplicates(filaments: &[Filament]) -> Result<(), NetworkError> {
+    let mut seen: std::collections::HashMap<(u64, Vec<[u64; 2]>), usize> =
+        std::collections::HashMap::with_capacity(filaments.len());
+    for (i, f) in filaments.iter().enumerate() {
+        let bits = |p: &[f64; 2]| [p[0].to_bits(), p[1].to_bits()];
+        let forward: Vec<[u64; 2]> = f.points.iter().map(bits).collect();
+        let backward: Vec<[u64; 2]> = f.points.iter().rev().map(bits).collect();
+        let key = (f.length.to_bits(), forward.min(backward));
+        if let Some(&first) = seen.get(&key) {
+            return Err(NetworkError::DuplicateFilament { first, second: i });
+        }
+        seen.insert(key, i);
+    }
+    Ok(())
 }

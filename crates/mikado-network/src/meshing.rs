@@ -94,7 +94,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
             arcs.push((s0 + (s1 - s0) * k as f64 / m as f64, false));
         }
         arcs.push((s1, true));
-        arcs.sort_by(|x, y| x.0.partial_cmp(&y.0).expect("finite arcs"));
+        arcs.sort_by(|x, y| crate::topology::cmp_arc(x.0, y.0));
         let gap = tol.max(floor);
         let mut fine: Vec<f64> = Vec::with_capacity(arcs.len());
         fine.push(s0);

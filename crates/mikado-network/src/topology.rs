@@ -157,7 +157,7 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Vec<Vec<(f64, Cro
         }
     }
     for v in on.iter_mut() {
-        v.sort_by(|a, b| a.partial_cmp(b).expect("finite arcs"));
+        v.sort_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
     }
     on
 }
@@ -454,7 +454,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
                 });
             }
             // Stable sort: a cut at the same arc as a crosslink comes after it.
-            st[1..].sort_by(|x, y| x.arc.partial_cmp(&y.arc).expect("finite arcs"));
+            st[1..].sort_by(|x, y| cmp_arc(x.arc, y.arc));
         }
         st.push(Station {
             arc: f.length,
@@ -834,4 +834,11 @@ fn edges_wrap(
         local[v] = usize::MAX;
     }
     wrap
+}
+
+/// The order of two arc lengths: `partial_cmp` (so `-0.0 == 0.0`, as before), and for a NaN,
+/// which a checked network never has, `total_cmp` instead of a panic. A total preorder, as
+/// `sort_by` needs.
+pub(crate) fn cmp_arc(a: f64, b: f64) -> std::cmp::Ordering {
+    a.partial_cmp(&b).unwrap_or_else(|| a.total_cmp(&b))
 }

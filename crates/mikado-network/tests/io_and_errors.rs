@@ -56,7 +56,7 @@ fn network_json_round_trip_is_exact() {
             o.persistence_length = Some(3.0);
         }
         let mut net = Network::generate(&o).unwrap();
-        net.prune(BoundaryModel::Periodic);
+        net.prune(BoundaryModel::Periodic).unwrap();
         let text = net.to_json();
         let back = Network::from_json(&text).unwrap();
         assert_eq!(back, net);
@@ -283,7 +283,7 @@ fn bad_mesh_options_and_model_mismatch() {
         })
         .unwrap_err();
     assert_eq!(field_of(&e), "max_element_length");
-    net.prune(BoundaryModel::Periodic);
+    net.prune(BoundaryModel::Periodic).unwrap();
     let e = net
         .mesh(&MeshOptions {
             model: BoundaryModel::UnitCell,
@@ -315,7 +315,7 @@ fn with_degeneracy_rebuilds_the_crosslinks() {
         3,
         "5e-4 apart, above the default 1e-4"
     );
-    net.prune(BoundaryModel::Periodic);
+    net.prune(BoundaryModel::Periodic).unwrap();
     let policy = DegeneracyPolicy {
         coincidence_tolerance: 1e-3,
         ..DegeneracyPolicy::default()

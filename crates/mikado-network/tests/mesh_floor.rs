@@ -173,7 +173,7 @@ proptest! {
         let model = if unit { BoundaryModel::UnitCell } else { BoundaryModel::Periodic };
         let mut net = gen(lx, ly, rho, seed, None);
         if prune {
-            net.prune(model);
+            net.prune(model).unwrap();
         }
         let mesh = net.mesh(&MeshOptions {
             model,
@@ -209,7 +209,7 @@ proptest! {
         let model = if unit { BoundaryModel::UnitCell } else { BoundaryModel::Periodic };
         let mut net = gen(lx, ly, rho, seed, undulated.then_some(1.0));
         if prune {
-            net.prune(model);
+            net.prune(model).unwrap();
         }
         let opts = MeshOptions {
             model,

@@ -236,8 +236,8 @@ proptest! {
         }
         prop_assert_eq!(net.segments.len(), moved.segments.len());
         prop_assert_eq!(net.stats().spanning, moved.stats().spanning);
-        let r1 = net.prune(BoundaryModel::Periodic).clone();
-        let r2 = moved.prune(BoundaryModel::Periodic).clone();
+        let r1 = net.prune(BoundaryModel::Periodic).unwrap().clone();
+        let r2 = moved.prune(BoundaryModel::Periodic).unwrap().clone();
         prop_assert_eq!(r1.kept_pieces, r2.kept_pieces);
         prop_assert_eq!(r1.kept_crosslinks, r2.kept_crosslinks);
         prop_assert!((r1.kept_length - r2.kept_length).abs() < 1e-9);
@@ -250,9 +250,9 @@ proptest! {
     ) {
         let model = if unit { BoundaryModel::UnitCell } else { BoundaryModel::Periodic };
         let mut net = gen(lx, ly, rho, seed, undulated.then_some(2.0));
-        net.prune(model);
+        net.prune(model).unwrap();
         let first = net.pruning.clone().unwrap();
-        let again = net.prune(model).clone();
+        let again = net.prune(model).unwrap().clone();
         for s in &again.steps {
             prop_assert_eq!(s.pieces, 0);
             prop_assert_eq!(s.crosslinks, 0);
@@ -280,7 +280,7 @@ proptest! {
         let model = if unit { BoundaryModel::UnitCell } else { BoundaryModel::Periodic };
         let mut net = gen(lx, ly, rho, seed, undulated.then_some(1.0));
         if prune {
-            net.prune(model);
+            net.prune(model).unwrap();
         }
         let mesh = net.mesh(&MeshOptions {
             model,

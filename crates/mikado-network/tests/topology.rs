@@ -37,7 +37,7 @@ fn square_segments_and_dangling_length() {
 fn square_is_pruned_as_a_cluster_that_cannot_carry_load() {
     for model in [BoundaryModel::Periodic, BoundaryModel::UnitCell] {
         let mut net = square();
-        let r = net.prune(model).clone();
+        let r = net.prune(model).unwrap().clone();
         assert_eq!(r.steps[0].step, PruneStep::DanglingEnds);
         assert_eq!((r.steps[0].pieces, r.steps[0].crosslinks), (8, 0));
         assert!((r.steps[0].length - 2.4).abs() < 1e-12);
@@ -69,7 +69,7 @@ fn a_tail_hanging_on_the_square_is_removed_in_step_two() {
     specs.push(FilamentSpec::new(1.1, 1.9, 0.0, 1.0));
     let mut net = Network::from_filaments([3.0, 3.0], specs).unwrap();
     assert_eq!(net.crosslinks.len(), 6);
-    let r = net.prune(BoundaryModel::Periodic).clone();
+    let r = net.prune(BoundaryModel::Periodic).unwrap().clone();
     assert_eq!(r.steps[1].step, PruneStep::Hanging);
     assert_eq!((r.steps[1].pieces, r.steps[1].crosslinks), (1, 1));
     assert!((r.steps[1].length - 0.5).abs() < 1e-12);
@@ -89,7 +89,7 @@ fn two_loops_joined_by_a_bridge_hang_on_single_nodes() {
     specs.push(FilamentSpec::new(1.3, 2.2, 0.0, 1.0));
     let mut net = Network::from_filaments([3.0, 3.0], specs).unwrap();
     assert_eq!(net.crosslinks.len(), 9);
-    let r = net.prune(BoundaryModel::Periodic).clone();
+    let r = net.prune(BoundaryModel::Periodic).unwrap().clone();
     assert_eq!((r.steps[1].pieces, r.steps[1].crosslinks), (9, 7), "{r:?}");
     assert_eq!((r.steps[2].pieces, r.steps[2].crosslinks), (1, 2), "{r:?}");
     assert!((r.steps[2].length - 0.6).abs() < 1e-12);

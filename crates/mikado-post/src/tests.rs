@@ -729,7 +729,7 @@ fn generated(side: f64, seed: u64) -> (Mesh, SegmentChains, OwnedState) {
         ..Default::default()
     })
     .unwrap();
-    net.prune(BoundaryModel::Periodic);
+    net.prune(BoundaryModel::Periodic).unwrap();
     let mesh = net
         .mesh(&MeshOptions {
             crosslinks: CrosslinkKind::Hinged,

@@ -15,7 +15,7 @@ fn main() {
         ..Default::default()
     })
     .expect("network");
-    net.prune(BoundaryModel::Periodic);
+    net.prune(BoundaryModel::Periodic).unwrap();
     let mesh = net.mesh(&MeshOptions::default()).expect("mesh");
     let section = Section::from_bending_length(1.0, 1e-3).expect("section");
     let p = NetworkProblem::new(&mesh, section, MacroSet::ALL).expect("problem");

@@ -90,7 +90,7 @@ fn small_strain_response_is_linear_with_a_micro_segment_at_large_bending_length(
             ..loose.degeneracy
         })
         .unwrap();
-    net.prune(BoundaryModel::Periodic);
+    net.prune(BoundaryModel::Periodic).unwrap();
     let mesh = mesh_of(&net);
     let shortest = mesh
         .elements
@@ -124,7 +124,7 @@ fn linear_modulus_is_invariant_under_a_quarter_turn() {
         f.theta += std::f64::consts::FRAC_PI_2;
     }
     let mut turned = Network::from_filament_list(&list).unwrap();
-    turned.prune(BoundaryModel::Periodic);
+    turned.prune(BoundaryModel::Periodic).unwrap();
     let g = 1e-7;
     let m0 = tau(&mesh_of(&net), 1e-3, g, NewtonSettings::default()) / g;
     let m1 = tau(&mesh_of(&turned), 1e-3, g, NewtonSettings::default()) / g;

@@ -443,7 +443,7 @@ impl SimulationBuilder {
             });
         let total_length: f64 = network.filaments.iter().map(|f| f.length).sum();
         let bm = config.model.boundary_model();
-        let report = network.prune(bm).clone();
+        let report = network.prune(bm)?.clone();
         let mesh = network.mesh(&mikado_network::MeshOptions {
             model: bm,
             crosslinks: config.crosslinks,

@@ -528,7 +528,7 @@ pub fn generated_network(
         ..Default::default()
     })
     .unwrap();
-    net.prune(model);
+    net.prune(model).unwrap();
     net
 }
 

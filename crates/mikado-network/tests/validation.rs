@@ -1,0 +1,106 @@
+//! Issue 12: `prune` and `mesh` validate the network they are given (its fields are public),
+//! and a filament given twice is an error naming both indices unless allowed.
+
+use mikado_network::{
+    BoundaryModel, FilamentCount, FilamentSpec, GeneratorOptions, MeshOptions, Network,
+    NetworkBuilder, NetworkError,
+};
+
+fn generated() -> Network {
+    Network::generate(&GeneratorOptions {
+        box_size: [3.0, 3.0],
+        count: FilamentCount::Density(13.0),
+        seed: 4,
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+/// A NaN arc once reached `partial_cmp().expect("finite arcs")` in the pruning and meshing
+/// sorts; now both refuse the network with the check's error and leave it unchanged.
+#[test]
+fn prune_and_mesh_refuse_an_edited_network_instead_of_panicking() {
+    for edit in [
+        |n: &mut Network| n.crosslinks[0].members[0].arc = f64::NAN,
+        |n: &mut Network| n.filaments[1].arcs[1] = f64::NAN,
+        |n: &mut Network| n.filaments[0].length = -1.0,
+        |n: &mut Network| n.crosslinks[2].members[1].filament = mikado_core::FilamentId(1 << 30),
+    ] {
+        let mut net = generated();
+        edit(&mut net);
+        let before = net.clone();
+        for model in [BoundaryModel::Periodic, BoundaryModel::UnitCell] {
+            let e = net.prune(model).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    NetworkError::InvalidValue { .. } | NetworkError::Inconsistent { .. }
+                ),
+                "{e}"
+            );
+            // (Compared as JSON: the edit may be a NaN, which is not equal to itself.)
+            assert_eq!(
+                net.to_json(),
+                before.to_json(),
+                "a refused prune leaves it unchanged"
+            );
+            assert!(net.mesh(&MeshOptions::default()).is_err());
+        }
+    }
+}
+
+#[test]
+fn a_filament_given_twice_is_an_error_naming_both() {
+    let a = FilamentSpec::new(1.0, 1.0, 0.3, 1.0);
+    let b = FilamentSpec::new(1.5, 0.7, 1.9, 1.0);
+    let c = FilamentSpec::new(0.6, 1.4, 2.6, 1.0);
+    let e =
+        Network::from_filaments([3.0, 3.0], vec![a.clone(), b.clone(), c, b.clone()]).unwrap_err();
+    assert_eq!(
+        e,
+        NetworkError::DuplicateFilament {
+            first: 1,
+            second: 3
+        }
+    );
+    assert!(
+        e.to_string().contains("filaments[1] and filaments[3]"),
+        "{e}"
+    );
+    // The same filament given as a polyline run backwards is the same filament.
+    let pts = vec![[0.5, 0.5], [1.0, 0.9], [1.4, 0.7]];
+    let len = (0.5f64).hypot(0.4) + (0.4f64).hypot(0.2);
+    let fwd = FilamentSpec {
+        points: Some(pts.clone()),
+        ..FilamentSpec::new(1.0, 0.9, 0.0, len)
+    };
+    let back = FilamentSpec {
+        points: Some(pts.into_iter().rev().collect()),
+        ..fwd.clone()
+    };
+    let e = Network::from_filaments([3.0, 3.0], vec![fwd.clone(), a.clone(), back.clone()])
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            NetworkError::DuplicateFilament {
+                first: 0,
+                second: 2
+            }
+        ),
+        "{e}"
+    );
+    // The documented opt-in accepts them, each copy a filament of its own.
+    let net = NetworkBuilder::new([3.0, 3.0])
+        .filaments([a.clone(), b.clone(), b])
+        .allow_duplicate_filaments(true)
+        .build()
+        .unwrap();
+    assert_eq!(net.filaments.len(), 3);
+    // Distinct filaments are never taken for duplicates.
+    assert!(Network::from_filaments(
+        [3.0, 3.0],
+        vec![a.clone(), FilamentSpec::new(1.0, 1.0, 0.3, 0.9)]
+    )
+    .is_ok());
+}
