@@ -101,14 +101,14 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// The element with id `e`.
-    pub fn element(&self, e: ElementId) -> &MeshElement {
-        &self.elements[e.index()]
+    /// The element with id `e`, `None` beyond the mesh.
+    pub fn element(&self, e: ElementId) -> Option<&MeshElement> {
+        self.elements.get(e.index())
     }
 
-    /// The node with id `n`.
-    pub fn node(&self, n: NodeId) -> &MeshNode {
-        &self.nodes[n.index()]
+    /// The node with id `n`, `None` beyond the mesh.
+    pub fn node(&self, n: NodeId) -> Option<&MeshNode> {
+        self.nodes.get(n.index())
     }
 
     /// Reference chord `d0` of an element, from its end nodes and image shift.

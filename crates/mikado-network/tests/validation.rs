@@ -104,3 +104,25 @@ fn a_filament_given_twice_is_an_error_naming_both() {
     )
     .is_ok());
 }
+
+/// `Mesh::node` and `Mesh::element` are bounds-checked (issue 12: they indexed out of bounds).
+#[test]
+fn mesh_lookups_are_bounds_checked() {
+    let mut net = generated();
+    net.prune(BoundaryModel::Periodic).unwrap();
+    let mesh = net.mesh(&MeshOptions::default()).unwrap();
+    let last = mikado_core::NodeId::new(mesh.nodes.len() - 1);
+    assert_eq!(mesh.node(last), mesh.nodes.last());
+    assert!(mesh
+        .node(mikado_core::NodeId::new(mesh.nodes.len()))
+        .is_none());
+    assert!(mesh
+        .node(mikado_core::NodeId::new(usize::MAX / 2))
+        .is_none());
+    let e = mikado_core::ElementId::new(mesh.elements.len());
+    assert!(mesh.element(e).is_none());
+    assert_eq!(
+        mesh.element(mikado_core::ElementId::new(0)),
+        mesh.elements.first()
+    );
+}

@@ -135,7 +135,7 @@ pub fn sections(
             if e.index() >= state.mesh.elements.len() {
                 return Err(PostError::BrokenSegment { segment: c.segment });
             }
-            let el = state.mesh.element(e);
+            let el = &state.mesh.elements[e.index()];
             let d = state.current_chord(e);
             let d0 = state.mesh.reference_chord(el);
             let len = d[0].hypot(d[1]);

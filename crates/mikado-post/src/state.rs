@@ -129,7 +129,7 @@ impl<'a> DeformedState<'a> {
 
     /// Current chord of element `e` (module docs). Panics if `e` is out of range.
     pub fn current_chord(&self, e: ElementId) -> [f64; 2] {
-        let el = self.mesh.element(e);
+        let el = &self.mesh.elements[e.index()];
         let d0 = self.mesh.reference_chord(el);
         let ua = self.node_displacements[el.nodes[0].index()];
         let ub = self.node_displacements[el.nodes[1].index()];
@@ -143,7 +143,7 @@ impl<'a> DeformedState<'a> {
 
     /// Local end rotations `(φa, φb)` of element `e` relative to its current chord (module docs).
     pub fn local_end_rotations(&self, e: ElementId) -> (f64, f64) {
-        let el = self.mesh.element(e);
+        let el = &self.mesh.elements[e.index()];
         let d = self.current_chord(e);
         let psi = wrap_angle(d[1].atan2(d[0]) - el.angle);
         let ta = self.rotations[el.rotations[0].index()];
@@ -311,7 +311,7 @@ fn order_chain(
     let broken = PostError::BrokenSegment { segment };
     let mut degree: BTreeMap<NodeId, usize> = BTreeMap::new();
     for &e in elems {
-        for n in mesh.element(e).nodes {
+        for n in mesh.elements[e.index()].nodes {
             if n.index() >= mesh.nodes.len() {
                 return Err(broken);
             }
@@ -327,7 +327,7 @@ fn order_chain(
         2 => {
             // Prefer the end that the first element starts from, so that a chain meshed a → b
             // keeps its orientation.
-            let first_a = mesh.element(elems[0]).nodes[0];
+            let first_a = mesh.elements[elems[0].index()].nodes[0];
             if ends.contains(&first_a) && first_a == ends[1] {
                 ends[1]
             } else {
@@ -338,8 +338,8 @@ fn order_chain(
             // A closed section: start at a crosslink node.
             *degree
                 .keys()
-                .find(|n| matches!(mesh.node(**n).kind, NodeKind::Crosslink(_)))
-                .unwrap_or(&mesh.element(elems[0]).nodes[0])
+                .find(|n| matches!(mesh.nodes[n.index()].kind, NodeKind::Crosslink(_)))
+                .unwrap_or(&mesh.elements[elems[0].index()].nodes[0])
         }
         _ => return Err(broken),
     };
@@ -350,12 +350,12 @@ fn order_chain(
         let next = elems
             .iter()
             .enumerate()
-            .find(|(i, &e)| !used[*i] && mesh.element(e).nodes.contains(&current));
+            .find(|(i, &e)| !used[*i] && mesh.elements[e.index()].nodes.contains(&current));
         let Some((i, &e)) = next else {
             return Err(broken);
         };
         used[i] = true;
-        let [a, b] = mesh.element(e).nodes;
+        let [a, b] = mesh.elements[e.index()].nodes;
         if a == current {
             ordered.push((e, 1.0));
             current = b;

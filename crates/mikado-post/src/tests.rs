@@ -420,7 +420,7 @@ fn discrete_affine_stress_matches_continuum() {
     // Per-segment contributions g_i (weights l0): σ̄ = ρ̄ Σ w g / Σ w.
     let mut rows: Vec<(f64, [f64; 3])> = Vec::new();
     for c in &chains.chains {
-        let el = mesh.element(c.elements[0].0);
+        let el = &mesh.elements[c.elements[0].0.index()];
         let d0 = mesh.reference_chord(el);
         let n0 = [d0[0] / el.length, d0[1] / el.length];
         let m = apply(&f, n0);
@@ -799,11 +799,11 @@ fn generated_network_affine_checks() {
             let mut per: std::collections::BTreeMap<FilamentId, (f64, [f64; 3])> =
                 Default::default();
             for c in &chains.chains {
-                let el = mesh.element(c.elements[0].0);
+                let el = &mesh.elements[c.elements[0].0.index()];
                 let (mut l0, mut d0) = (0.0, [0.0; 2]);
                 for &(e, s) in &c.elements {
-                    let r = mesh.reference_chord(mesh.element(e));
-                    l0 += mesh.element(e).length;
+                    let r = mesh.reference_chord(&mesh.elements[e.index()]);
+                    l0 += mesh.elements[e.index()].length;
                     d0 = [d0[0] + s * r[0], d0[1] + s * r[1]];
                 }
                 let n = d0[0].hypot(d0[1]);

@@ -68,11 +68,13 @@ impl Default for Material {
 }
 
 impl Material {
-    /// `EA = ea` and `EI = EA l_b²`.
+    /// `EA = ea` and `EI = EA l_b |l_b|`: `EA l_b²` for the allowed `l_b > 0`, while a
+    /// negative (or NaN) `l_b` gives a negative (NaN) `EI`, which validation rejects, instead of
+    /// the `EI` of `|l_b|` (`bending_length(-1.0)` once gave `EI = 1`).
     pub fn from_bending_length(ea: f64, bending_length: f64) -> Self {
         Material {
             ea,
-            ei: ea * bending_length * bending_length,
+            ei: ea * bending_length * bending_length.abs(),
         }
     }
 

@@ -301,6 +301,9 @@ pub struct SimulationBuilder {
     config: Config,
     observers: Vec<Box<dyn Observer + Send>>,
     keep_states: bool,
+    /// The first out-of-range value given to a setter that cannot keep it in the config
+    /// (`bending_length`), reported by `build`.
+    invalid: Option<BuildError>,
 }
 
 impl std::fmt::Debug for SimulationBuilder {
@@ -332,9 +335,19 @@ impl SimulationBuilder {
         self.config.material = crate::Material { ea, ei };
         self
     }
-    /// Bending length `l_b = √(EI/EA)`, keeping `EA`.
+    /// Bending length `l_b = √(EI/EA)` (finite, > 0, network length units), keeping `EA`. A value
+    /// out of range is reported by `build` as [`BuildError::Stiffness`] with field
+    /// `bending_length`.
     pub fn bending_length(mut self, lb: f64) -> Self {
-        self.config.material = crate::Material::from_bending_length(self.config.material.ea, lb);
+        if lb.is_finite() && lb > 0.0 {
+            self.config.material =
+                crate::Material::from_bending_length(self.config.material.ea, lb);
+        } else if self.invalid.is_none() {
+            self.invalid = Some(BuildError::Stiffness {
+                field: "bending_length",
+                value: lb,
+            });
+        }
         self
     }
     /// Minimum elements per segment.
@@ -426,6 +439,9 @@ impl SimulationBuilder {
     /// Validates the options, prunes and meshes the network, and sets up the problem and the
     /// solver. Every inconsistency is a [`BuildError`] naming the field.
     pub fn build(self) -> Result<Simulation, BuildError> {
+        if let Some(e) = self.invalid {
+            return Err(e);
+        }
         let config = self.config;
         config.validate()?;
         let mut network = self.network;
@@ -746,6 +762,7 @@ impl Simulation {
             config: Config::default(),
             observers: Vec::new(),
             keep_states: true,
+            invalid: None,
         }
     }
 
