@@ -7,7 +7,11 @@
 //! * [`Simulation::builder`]: a typed builder whose [`build`](SimulationBuilder::build)
 //!   validates every option ([`BuildError`] names the field);
 //! * [`Simulation`]: advanced one load step at a time ([`Simulation::step`]) or to the end
-//!   ([`Simulation::run`]), with the state readable and changeable between steps;
+//!   ([`Simulation::run`]), with the state readable and changeable between steps: the embedding
+//!   API ([`Simulation::state`] / [`Simulation::restore`] bit for bit,
+//!   [`Simulation::push_stage`], [`Simulation::set_nodal_force`], [`Simulation::node_position`],
+//!   [`Simulation::element_forces`], [`Simulation::energy_split`]; the contract program is
+//!   `examples/embedding.rs`), failures typed ([`StepFailure`], [`BuildError`], [`StateError`]);
 //! * [`Results`]: per converged step the state and its [`CurveRow`] (the columns of
 //!   `curve.csv`, [`CSV_HEADER`]);
 //! * [`Scene`]: TOML scene files, the input of `mikado run`.
@@ -24,8 +28,7 @@
 //!
 //! # Example: a small shear simulation
 //! ```
-//! use mikado::{Network, NoObserver, Simulation};
-//! use mikado_network::{FilamentCount, GeneratorOptions};
+//! use mikado::{FilamentCount, GeneratorOptions, Network, NoObserver, Simulation};
 //!
 //! let network = Network::generate(&GeneratorOptions {
 //!     box_size: [2.5, 2.5],

@@ -55,6 +55,9 @@
 //! max_iterations = 200       # ≥ 1; default 200
 //! max_step_cuts = 6          # ≥ 0; default 6
 //! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
+//! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
+//! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
+//! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)

@@ -7,7 +7,16 @@
 //! [`Simulation::step`] repeatedly, reading and changing the state in between, or
 //! [`Simulation::run`] to the end. Each converged step appends a [`StepRecord`] (the state and
 //! its [`CurveRow`]) to the [`Results`]; a failed step returns a [`StepFailure`] naming the stage,
-//! the step and the reason and keeps every earlier record.
+//! the step and the solver's [`Status`] and keeps every earlier record.
+//!
+//! # Embedding
+//! A host with its own step loop can, between steps, save [`Simulation::state`] and
+//! [`Simulation::restore`] it (the next step then repeats bit for bit what followed the state),
+//! append stages ([`Simulation::push_stage`], also after the last one finished), put dead forces
+//! on free nodes ([`Simulation::set_nodal_force`], units of `EA`), and read back node positions,
+//! element forces ([`ElementForces`]: `N/EA`, `M/(EA·L)`) and the energy split ([`EnergySplit`],
+//! units of `EA·L`). Every id is bounds-checked (`Option`, or [`StateError`]).
+//! [`SimulationBuilder::keep_states`]`(false)` keeps only curve rows in the [`Results`].
 //!
 //! # Stress with a liquid
 //! The curve's stresses are totals, network plus liquid. With the penalty liquid the liquid's
@@ -1049,7 +1058,9 @@ impl Simulation {
     /// parameter, the nodal forces in effect then, the stepper's sub-step size and secant
     /// history and the solver's memory; the results are cut back to the records up to
     /// `state.step`. The next [`Simulation::step`] then does bit for bit what followed the state
-    /// (same solver options assumed). Stages pushed since stay.
+    /// (same solver options assumed; a state saved under another nonlinear solver kind is
+    /// refused when its solver memory does not fit, [`StateError::Solve`]). Stages pushed since
+    /// stay.
     ///
     /// Errors (the simulation is unchanged): a state without memory
     /// ([`StateError::NoMemory`]), of the wrong length or not finite, of a stage or step that

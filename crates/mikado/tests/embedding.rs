@@ -349,3 +349,60 @@ fn a_network_without_a_load_bearing_part_carries_its_pruning_report() {
         e => panic!("{e}"),
     }
 }
+
+/// The new `[solver]` keys of a scene reach the solver options; old scenes stay valid.
+#[test]
+fn scene_solver_keys_reach_the_options() {
+    let text = r#"
+[network]
+density = 13.0
+
+[[stages]]
+steps = 2
+gamma = 0.1
+
+[solver]
+linear_solver = "ldlt"
+globalisation = "TrustRegion"
+parallel_assembly = true
+"#;
+    let c = mikado::Scene::from_toml_str(text, "t.toml")
+        .unwrap()
+        .config()
+        .unwrap();
+    assert_eq!(c.solver.linear_solver, Some(LinearSolverKind::Ldlt));
+    assert_eq!(c.solver.globalisation, mikado::Globalisation::TrustRegion);
+    assert!(c.solver.parallel_assembly);
+    let old = text.split("[solver]").next().unwrap();
+    let c = mikado::Scene::from_toml_str(old, "t.toml")
+        .unwrap()
+        .config()
+        .unwrap();
+    assert_eq!(c.solver, SolverOptions::default());
+    assert_eq!(c.solver.effective_linear_solver(), LinearSolverKind::Llt);
+    let bad = format!("{old}[solver]\nlinear_solver = \"lu\"\n");
+    assert!(mikado::Scene::from_toml_str(&bad, "t.toml").is_err());
+}
+
+/// Parallel assembly and the trust region run the same shear. Parallel: bit-identical (the
+/// blocks are scattered in a fixed order). Trust region: the same equilibrium; each converged τ̄
+/// is resolved to 1e-7 relative by the reaction test (README, "What converged means"), so 1e-6
+/// leaves a margin of 5 for the two solves.
+#[test]
+fn parallel_assembly_and_trust_region_are_solver_options() {
+    let mut serial = shear(tiny(3), 3).build().unwrap();
+    serial.run(&mut NoObserver).unwrap();
+    let mut parallel = shear(tiny(3), 3).parallel_assembly(true).build().unwrap();
+    parallel.run(&mut NoObserver).unwrap();
+    same_bits(&rows(&parallel), &rows(&serial));
+    let mut tr = shear(tiny(3), 3)
+        .globalisation(mikado::Globalisation::TrustRegion)
+        .build()
+        .unwrap();
+    tr.run(&mut NoObserver).unwrap();
+    let (a, b) = (
+        serial.results().last().unwrap().row.tau,
+        tr.results().last().unwrap().row.tau,
+    );
+    assert!(((a - b) / a).abs() < 1e-6, "{a} {b}");
+}
