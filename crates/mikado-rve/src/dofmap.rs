@@ -354,18 +354,20 @@ impl DofMap {
     }
 
     /// How a translational node DOF is represented (`dof` is `Ux` or `Uy`; `Rz` lives on
-    /// rotations, see [`DofMap::rotation_unknown`], and gives `Fixed`).
-    pub fn node_slot(&self, node: NodeId, dof: Dof) -> NodeSlot {
-        match dof {
-            Dof::Ux => self.node_slots[node.index()][0],
-            Dof::Uy => self.node_slots[node.index()][1],
+    /// rotations, see [`DofMap::rotation_unknown`], and gives `Fixed`); `None` for a node beyond
+    /// the mesh.
+    pub fn node_slot(&self, node: NodeId, dof: Dof) -> Option<NodeSlot> {
+        let slots = self.node_slots.get(node.index())?;
+        Some(match dof {
+            Dof::Ux => slots[0],
+            Dof::Uy => slots[1],
             Dof::Rz => NodeSlot::Fixed,
-        }
+        })
     }
 
-    /// The unknown of a translational node DOF, if it is one.
+    /// The unknown of a translational node DOF, if it is one (`None` also beyond the mesh).
     pub fn node_unknown(&self, node: NodeId, dof: Dof) -> Option<usize> {
-        match self.node_slot(node, dof) {
+        match self.node_slot(node, dof)? {
             NodeSlot::Unknown(i) => Some(i),
             _ => None,
         }

@@ -522,25 +522,29 @@ impl NetworkProblem {
     }
 
     /// Displacement `[ux, uy]` of a node (0 for fixed DOFs, `[U12, U2]` on the unit cell's top
-    /// plate).
-    pub fn node_displacement(&self, x: &[f64], node: NodeId) -> [f64; 2] {
+    /// plate); `None` for a node beyond the mesh or a state `x` of the wrong length.
+    pub fn node_displacement(&self, x: &[f64], node: NodeId) -> Option<[f64; 2]> {
+        if x.len() != self.map.n_unknowns() || node.index() >= self.map.n_nodes() {
+            return None;
+        }
         let q = self.macro_values(x);
         let mut u = [0.0; 2];
         for (axis, dof) in [(0, Dof::Ux), (1, Dof::Uy)] {
-            u[axis] = match self.map.node_slot(node, dof) {
+            u[axis] = match self.map.node_slot(node, dof)? {
                 NodeSlot::Fixed => 0.0,
                 NodeSlot::Unknown(i) => x[i],
                 NodeSlot::Macro(m) => q[m.index()],
             };
         }
-        u
+        Some(u)
     }
 
-    /// Current position `X + u` of a node (not wrapped into the box).
-    pub fn node_position(&self, x: &[f64], node: NodeId) -> [f64; 2] {
-        let u = self.node_displacement(x, node);
-        let p = self.reference_positions[node.index()];
-        [p[0] + u[0], p[1] + u[1]]
+    /// Current position `X + u` of a node (not wrapped into the box); `None` as for
+    /// [`node_displacement`](Self::node_displacement).
+    pub fn node_position(&self, x: &[f64], node: NodeId) -> Option<[f64; 2]> {
+        let u = self.node_displacement(x, node)?;
+        let p = self.reference_positions.get(node.index())?;
+        Some([p[0] + u[0], p[1] + u[1]])
     }
 
     /// A rotation (radians, counter-clockwise positive; 0 when fixed).

@@ -25,7 +25,7 @@ fn residual_bound(p: &NetworkProblem, x: &[f64]) -> f64 {
     let [lx, ly] = p.box_size(x);
     let mut s = 0.0;
     for (n, r) in f.iter().enumerate() {
-        let pos = p.node_position(x, NodeId::new(n));
+        let pos = p.node_position(x, NodeId::new(n)).unwrap();
         s += pos[0].hypot(pos[1]) * r[0].hypot(r[1]);
     }
     s / (lx * ly)

@@ -257,16 +257,23 @@ fn dof_layout_of_the_unit_cell() {
         match n.kind {
             mikado_network::NodeKind::Top => {
                 n_top += 1;
-                assert_eq!(p.node_displacement(&x, id), [0.3, 0.0]);
+                assert_eq!(p.node_displacement(&x, id), Some([0.3, 0.0]));
                 assert!(m.node_unknown(id, mikado_core::Dof::Ux).is_none());
             }
             mikado_network::NodeKind::Bottom => {
                 n_bottom += 1;
-                assert_eq!(p.node_displacement(&x, id), [0.0, 0.0]);
+                assert_eq!(p.node_displacement(&x, id), Some([0.0, 0.0]));
             }
             _ => assert!(m.node_unknown(id, mikado_core::Dof::Ux).is_some()),
         }
     }
+    // Bounds-checked (issue 12): a node beyond the mesh or a state of the wrong length.
+    let beyond = NodeId::new(uc.nodes.len());
+    assert_eq!(m.node_slot(beyond, mikado_core::Dof::Ux), None);
+    assert_eq!(m.node_unknown(beyond, mikado_core::Dof::Uy), None);
+    assert_eq!(p.node_displacement(&x, beyond), None);
+    assert_eq!(p.node_position(&x, beyond), None);
+    assert_eq!(p.node_displacement(&x[1..], NodeId::new(0)), None);
     assert!(n_top > 0 && n_bottom > 0);
     // Fixed plate rotations: no unknown for a rotation used at a plate node.
     for e in &uc.elements {

@@ -135,7 +135,7 @@ fn a_floating_cluster_is_a_mechanism_named_by_its_unknown() {
     let x0 = p.zero_state();
     match p.dof_map().unknown(equation) {
         Some(Unknown::Node(n, _)) => {
-            let y = p.node_position(&x0, n);
+            let y = p.node_position(&x0, n).unwrap();
             let d = (y[0] - c[0]).hypot(y[1] - c[1]);
             assert!(d < 0.03, "node {n} at {y:?} is not on the cluster at {c:?}");
         }

@@ -119,7 +119,10 @@ fn owned_state(sim: &Simulation, x: &[f64]) -> OwnedState {
     let mesh = sim.mesh();
     OwnedState {
         node_displacements: (0..mesh.nodes.len())
-            .map(|i| p.node_displacement(x, NodeId::new(i)))
+            .map(|i| {
+                p.node_displacement(x, NodeId::new(i))
+                    .expect("x is checked by the caller and i is a node of the mesh")
+            })
             .collect(),
         rotations: (0..mesh.n_rotations)
             .map(|r| p.rotation(x, RotationId::new(r)))

@@ -873,28 +873,25 @@ impl Simulation {
     /// `None` for an id beyond the mesh. A fixed node (pinned, clamped) has `u = 0`; a node on
     /// the unit cell's top plate moves with the plate.
     pub fn node_displacement(&self, node: NodeId) -> Option<[f64; 2]> {
-        (node.index() < self.mesh.nodes.len())
-            .then(|| self.problem.node_displacement(self.stepper.state(), node))
+        self.problem.node_displacement(self.stepper.state(), node)
     }
 
     /// Current position `X + u` of a mesh node (network length units, not wrapped into the
     /// periodic box), `None` for an id beyond the mesh.
     pub fn node_position(&self, node: NodeId) -> Option<[f64; 2]> {
-        (node.index() < self.mesh.nodes.len())
-            .then(|| self.problem.node_position(self.stepper.state(), node))
+        self.problem.node_position(self.stepper.state(), node)
     }
 
     /// Whether both displacement components of `node` are unknowns of the system (so that a
     /// nodal force can act on it): false for a node beyond the mesh, the pinned node of the
     /// periodic RVE, the unit cell's plate nodes and nodes on no element.
     pub fn is_free_node(&self, node: NodeId) -> bool {
-        node.index() < self.mesh.nodes.len()
-            && [Dof::Ux, Dof::Uy].into_iter().all(|d| {
-                matches!(
-                    self.problem.dof_map().node_slot(node, d),
-                    NodeSlot::Unknown(_)
-                )
-            })
+        [Dof::Ux, Dof::Uy].into_iter().all(|d| {
+            matches!(
+                self.problem.dof_map().node_slot(node, d),
+                Some(NodeSlot::Unknown(_))
+            )
+        })
     }
 
     /// The forces in every element now, in mesh element order (see [`ElementForces`] for units
