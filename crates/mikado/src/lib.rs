@@ -60,7 +60,15 @@ pub mod stage;
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section};
-pub use mikado_network::{FilamentCount, FilamentList, FilamentSpec, GeneratorOptions, Network};
+/// The lower crates' errors that [`BuildError`] and [`StateError`] wrap, so that a host can match
+/// them with `mikado` as its only dependency.
+pub use mikado_liquid::LiquidError;
+pub use mikado_network::{
+    FilamentCount, FilamentList, FilamentSpec, GeneratorOptions, Network, NetworkError,
+    PruningReport,
+};
+pub use mikado_rve::RveError;
+pub use mikado_solve::SolveError;
 /// The stepper's part of a [`StateMemory`] (from `mikado-solve`).
 pub use mikado_solve::StepperMemory;
 /// What an [`Observer`] sees after each nonlinear iteration, and why a solve stopped (from

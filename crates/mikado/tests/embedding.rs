@@ -406,3 +406,24 @@ fn parallel_assembly_and_trust_region_are_solver_options() {
     );
     assert!(((a - b) / a).abs() < 1e-6, "{a} {b}");
 }
+
+/// Build errors wrap the lower crates' typed errors (`#[from]`), reachable through `source()`.
+#[test]
+fn build_errors_wrap_the_crates_errors() {
+    use std::error::Error;
+    let empty = Network::from_filaments([3.0, 3.0], vec![]).unwrap();
+    assert!(matches!(
+        shear(empty, 2).build().unwrap_err(),
+        BuildError::NoFilaments
+    ));
+    let mut edited = tiny(3);
+    edited.filaments[0].length = -1.0;
+    let e = shear(edited, 2).build().unwrap_err();
+    match &e {
+        BuildError::Network(inner) => {
+            assert!(matches!(inner, mikado::NetworkError::InvalidValue { .. }));
+            assert!(e.source().is_some());
+        }
+        e => panic!("{e}"),
+    }
+}
