@@ -405,3 +405,78 @@ fn pure_incremental_reports_a_singular_tangent_instead_of_a_silent_zero_step() {
     assert_eq!(s.state(), &[0.0; 5]);
     assert_eq!(s.load_parameter(), 0.0);
 }
+
+/// `Stepper::memory` / `restore` (issue 12): from a state saved after a cut step (sub-step
+/// fraction below 1) with the secant history in use, the continued steps repeat bit for bit;
+/// a bad memory is refused and leaves the stepper as it was.
+#[test]
+fn restore_repeats_the_steps_after_a_saved_state_bit_for_bit() {
+    let p = SpringChain::new(4, 1.0, 5.0);
+    let make = || {
+        let mut s = chain_force_stepper(&p, 200.0, 3);
+        s.settings.predictor = Predictor::Secant;
+        s.settings.growth = 1.25;
+        s.set_solver(Box::new(Newton::new(NewtonSettings {
+            max_iterations: 6,
+            line_search: false,
+            ..Default::default()
+        })));
+        s
+    };
+    let mut s = make();
+    let first = s.step(&p, &mut NoObserver);
+    assert_eq!(first.status, Status::Converged);
+    assert!(first.cuts >= 1, "{first:?}");
+    let (x1, m1) = (s.state().to_vec(), s.memory());
+    assert!(m1.previous.is_some(), "the secant history is kept");
+    assert!(
+        m1.fraction < 1.0,
+        "slow regrowth leaves the sub-step cut: {m1:?}"
+    );
+    let mut after = Vec::new();
+    while !s.is_finished() {
+        assert!(s.step(&p, &mut NoObserver).is_success());
+        after.push(s.state().to_vec());
+    }
+    // Back to the saved state, then the same steps again.
+    s.restore(&x1, &m1).unwrap();
+    assert_eq!((s.next_step(), s.load_parameter()), (m1.next, m1.t));
+    let mut again = Vec::new();
+    while !s.is_finished() {
+        assert!(s.step(&p, &mut NoObserver).is_success());
+        again.push(s.state().to_vec());
+    }
+    let bits = |v: &[Vec<f64>]| -> Vec<Vec<u64>> {
+        v.iter()
+            .map(|x| x.iter().map(|f| f.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(bits(&again), bits(&after));
+    // A fresh stepper restored to the saved state does the same.
+    let mut fresh = make();
+    fresh.restore(&x1, &m1).unwrap();
+    fresh.step(&p, &mut NoObserver);
+    assert_eq!(bits(&[fresh.state().to_vec()]), bits(&after[..1]));
+    // Refused memories change nothing.
+    let before = (s.state().to_vec(), s.memory());
+    let bad = |f: &dyn Fn(&mut crate::StepperMemory)| {
+        let mut m = m1.clone();
+        f(&mut m);
+        m
+    };
+    for m in [
+        bad(&|m| m.next = 0),
+        bad(&|m| m.next = 9),
+        bad(&|m| m.fraction = 0.0),
+        bad(&|m| m.t = f64::NAN),
+        bad(&|m| m.solver = vec![-1.0]),
+        bad(&|m| m.previous = Some((0.0, vec![0.0; 2]))),
+    ] {
+        assert!(s.restore(&x1, &m).is_err(), "{m:?}");
+        assert_eq!((s.state().to_vec(), s.memory()), before);
+    }
+    assert!(matches!(
+        s.restore(&x1[1..], &m1),
+        Err(SolveError::Length { .. })
+    ));
+}
