@@ -929,8 +929,9 @@ impl Simulation {
     /// next step on (in every later stage too, until changed; `[0, 0]` removes it). Its
     /// potential is `−F·u`: a positive component pushes the node along the positive axis. In
     /// the periodic RVE the force acts on the node and all its periodic images alike (they
-    /// share its unknowns). The curve's stresses stay those of the network (and the liquid);
-    /// the reactions of the box balance the force.
+    /// share its unknowns). The curve's stresses stay those of the network (and the liquid),
+    /// from the conjugate forces of the macroscopic DOFs; the net force is taken up by the fixed
+    /// DOFs (the pinned node of the RVE, the unit cell's plates).
     ///
     /// Errors: a node beyond the mesh or not free ([`Simulation::is_free_node`]), a non-finite
     /// component.
