@@ -427,3 +427,40 @@ fn build_errors_wrap_the_crates_errors() {
         e => panic!("{e}"),
     }
 }
+
+/// With an incompressible liquid a pushed stage must free the box DOF that was eliminated at
+/// build (the area constraint is built once).
+#[test]
+fn a_pushed_stage_keeps_the_incompressible_elimination() {
+    use mikado::{BcSet, Liquid};
+    let mut sim = Simulation::builder(tiny(3))
+        .bending_length(1e-2)
+        .stage(Stage::simple_shear(0.05, 2).bc(BcSet::FreeX))
+        .liquid(Liquid::Incompressible { diameter: 1e-3 })
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let e = sim
+        .push_stage(Stage::simple_shear(0.0, 1).bc(BcSet::FreeY))
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            BuildError::IncompressibleDependent {
+                stage: 1,
+                eliminated: MacroDof::U1,
+                wanted: MacroDof::U2,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    sim.push_stage(Stage::simple_shear(0.0, 2).bc(BcSet::FreeX).named("back"))
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let [u1, u2, _] = sim.macro_dofs();
+    let [lx0, ly0] = sim.mesh().box_size;
+    // The area is kept to round-off through the pushed stage too.
+    assert!(((lx0 + u1) * (ly0 + u2) / (lx0 * ly0) - 1.0).abs() < 1e-12);
+    assert_eq!(sim.results().last().unwrap().row.stage, "back");
+}
