@@ -7,7 +7,11 @@
 //! * [`Simulation::builder`]: a typed builder whose [`build`](SimulationBuilder::build)
 //!   validates every option ([`BuildError`] names the field);
 //! * [`Simulation`]: advanced one load step at a time ([`Simulation::step`]) or to the end
-//!   ([`Simulation::run`]), with the state readable and changeable between steps;
+//!   ([`Simulation::run`]), with the state readable and changeable between steps: the embedding
+//!   API ([`Simulation::state`] / [`Simulation::restore`] bit for bit,
+//!   [`Simulation::push_stage`], [`Simulation::set_nodal_force`], [`Simulation::node_position`],
+//!   [`Simulation::element_forces`], [`Simulation::energy_split`]; the contract program is
+//!   `examples/embedding.rs`), failures typed ([`StepFailure`], [`BuildError`], [`StateError`]);
 //! * [`Results`]: per converged step the state and its [`CurveRow`] (the columns of
 //!   `curve.csv`, [`CSV_HEADER`]);
 //! * [`Scene`]: TOML scene files, the input of `mikado run`.
@@ -24,8 +28,7 @@
 //!
 //! # Example: a small shear simulation
 //! ```
-//! use mikado::{Network, NoObserver, Simulation};
-//! use mikado_network::{FilamentCount, GeneratorOptions};
+//! use mikado::{FilamentCount, GeneratorOptions, Network, NoObserver, Simulation};
 //!
 //! let network = Network::generate(&GeneratorOptions {
 //!     box_size: [2.5, 2.5],
@@ -57,18 +60,29 @@ pub mod stage;
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section};
-pub use mikado_network::Network;
+/// The lower crates' errors that [`BuildError`] and [`StateError`] wrap, so that a host can match
+/// them with `mikado` as its only dependency.
+pub use mikado_liquid::LiquidError;
+pub use mikado_network::{
+    FilamentCount, FilamentList, FilamentSpec, GeneratorOptions, Network, NetworkError,
+    PruningReport,
+};
+pub use mikado_rve::RveError;
+pub use mikado_solve::SolveError;
+/// The stepper's part of a [`StateMemory`] (from `mikado-solve`).
+pub use mikado_solve::StepperMemory;
 /// What an [`Observer`] sees after each nonlinear iteration, and why a solve stopped (from
 /// `mikado-solve`).
 pub use mikado_solve::{IterationInfo, Status};
 pub use options::{
-    CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
-    DEFAULT_MAX_ELEMENT_FRACTION, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
+    CrosslinkKind, Globalisation, LinearSolverKind, Liquid, Material, MeshOptions, Model,
+    PredictorKind, SolverKind, SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION,
+    DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
 pub use post::{SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};
 pub use simulation::{
-    NoObserver, Observer, Results, Simulation, SimulationBuilder, State, StateError, StepFailure,
-    StepRecord,
+    ElementForces, EnergySplit, NoObserver, Observer, Results, Simulation, SimulationBuilder,
+    State, StateError, StateMemory, StepFailure, StepRecord,
 };
 pub use stage::{Axis, BcSet, MacroSpec, Stage};

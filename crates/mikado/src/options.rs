@@ -68,11 +68,13 @@ impl Default for Material {
 }
 
 impl Material {
-    /// `EA = ea` and `EI = EA l_b²`.
+    /// `EA = ea` and `EI = EA l_b |l_b|`: `EA l_b²` for the allowed `l_b > 0`, while a
+    /// negative (or NaN) `l_b` gives a negative (NaN) `EI`, which validation rejects, instead of
+    /// the `EI` of `|l_b|` (`bending_length(-1.0)` once gave `EI = 1`).
     pub fn from_bending_length(ea: f64, bending_length: f64) -> Self {
         Material {
             ea,
-            ei: ea * bending_length * bending_length,
+            ei: ea * bending_length * bending_length.abs(),
         }
     }
 
@@ -300,6 +302,40 @@ impl PredictorKind {
     }
 }
 
+/// The sparse factorisation of the tangent (faer's, analysed once per network).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LinearSolverKind {
+    /// Cholesky `LLᵀ` (`mikado_solve::FaerLlt`): needs a positive definite matrix, which Newton
+    /// ensures by shifting the tangent; FIRE's tangent masses need it. Default of Newton and FIRE.
+    Llt,
+    /// `LDLᵀ` with pivot checks (`mikado_solve::FaerLdlt`): factorises indefinite tangents too.
+    /// Default of the incremental scheme, whose one solve per step must go through the
+    /// indefinite tangent of a network with buckled filaments.
+    Ldlt,
+}
+
+impl LinearSolverKind {
+    /// The name used in scene files (`llt`, `ldlt`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LinearSolverKind::Llt => "llt",
+            LinearSolverKind::Ldlt => "ldlt",
+        }
+    }
+
+    /// The default of a nonlinear solver: `Ldlt` for the incremental scheme, `Llt` otherwise.
+    pub fn default_for(kind: SolverKind) -> Self {
+        match kind {
+            SolverKind::Incremental => LinearSolverKind::Ldlt,
+            SolverKind::Newton | SolverKind::Fire | SolverKind::FireNewton => LinearSolverKind::Llt,
+        }
+    }
+}
+
+/// Newton's globalisation (from `mikado-solve`): line search (default) or trust region.
+pub use mikado_solve::Globalisation;
+
 /// Solver choice and tolerances.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolverOptions {
@@ -318,9 +354,40 @@ pub struct SolverOptions {
     /// How many times a failing step may be halved before the failure is reported. 0 turns step
     /// cutting off. Default 6.
     pub max_step_cuts: usize,
+    /// How many times a solve that reaches `max_iterations` while its energy still falls is
+    /// continued from its last iterate at the same load before the step is cut
+    /// (`mikado_solve::StepperSettings::max_continuations`): past an instability at small l_b a
+    /// loose cluster can slide for hundreds of iterations, and a cut would meet the same slide
+    /// again from the start. 0 turns it off. Default 10.
+    #[serde(default = "default_max_continuations")]
+    pub max_continuations: usize,
     /// Predictor of each step. Default tangent.
     #[serde(default)]
     pub predictor: PredictorKind,
+    /// The linear solver; `None` (the default) takes [`LinearSolverKind::default_for`] the
+    /// nonlinear solver. FIRE needs `Llt`.
+    #[serde(default)]
+    pub linear_solver: Option<LinearSolverKind>,
+    /// Newton's globalisation (also the polish of `fire-newton`). Default line search.
+    #[serde(default)]
+    pub globalisation: Globalisation,
+    /// Evaluates the element blocks on the rayon pool (bit-identical to the serial assembly).
+    /// Default false.
+    #[serde(default)]
+    pub parallel_assembly: bool,
+}
+
+fn default_max_continuations() -> usize {
+    mikado_solve::StepperSettings::default().max_continuations
+}
+
+impl SolverOptions {
+    /// The linear solver in effect: [`linear_solver`](Self::linear_solver), or the default of
+    /// [`kind`](Self::kind).
+    pub fn effective_linear_solver(&self) -> LinearSolverKind {
+        self.linear_solver
+            .unwrap_or(LinearSolverKind::default_for(self.kind))
+    }
 }
 
 impl Default for SolverOptions {
@@ -330,7 +397,11 @@ impl Default for SolverOptions {
             tolerance: 1e-6,
             max_iterations: 200,
             max_step_cuts: 6,
+            max_continuations: default_max_continuations(),
             predictor: PredictorKind::Tangent,
+            linear_solver: None,
+            globalisation: Globalisation::LineSearch,
+            parallel_assembly: false,
         }
     }
 }

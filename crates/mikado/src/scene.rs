@@ -54,7 +54,11 @@
 //! tolerance = 1e-6           # residual relative to the load (Newton), in (0, 1); default 1e-6
 //! max_iterations = 200       # ≥ 1; default 200
 //! max_step_cuts = 6          # ≥ 0; default 6
+//! max_continuations = 10     # 0..=1000; default 10: a solve still minimising at its limit goes on
 //! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
+//! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
+//! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
+//! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -582,8 +586,17 @@ pub struct SolverSection {
     pub max_iterations: usize,
     /// Step halvings before a failure, ≥ 0.
     pub max_step_cuts: usize,
+    /// Continuations of a solve still minimising at its iteration limit, 0..=1000 (see
+    /// `SolverOptions::max_continuations`).
+    pub max_continuations: usize,
     /// Predictor: `tangent` (default), `secant`, `auto` or `none`.
     pub predictor: crate::options::PredictorKind,
+    /// Linear solver: `llt` or `ldlt`; absent: the nonlinear solver's default.
+    pub linear_solver: Option<crate::options::LinearSolverKind>,
+    /// Newton's globalisation: `LineSearch` (default) or `TrustRegion`.
+    pub globalisation: crate::options::Globalisation,
+    /// Parallel assembly (bit-identical results). Default false.
+    pub parallel_assembly: bool,
 }
 
 impl Default for SolverSection {
@@ -594,7 +607,11 @@ impl Default for SolverSection {
             tolerance: d.tolerance,
             max_iterations: d.max_iterations,
             max_step_cuts: d.max_step_cuts,
+            max_continuations: d.max_continuations,
             predictor: d.predictor,
+            linear_solver: d.linear_solver,
+            globalisation: d.globalisation,
+            parallel_assembly: d.parallel_assembly,
         }
     }
 }
@@ -623,12 +640,23 @@ impl SolverSection {
                 "an integer in 0..=60",
             ));
         }
+        if self.max_continuations > 1000 {
+            return Err(out_of_range(
+                "solver.max_continuations",
+                self.max_continuations,
+                "an integer in 0..=1000",
+            ));
+        }
         Ok(SolverOptions {
             kind: self.kind,
             tolerance: self.tolerance,
             max_iterations: self.max_iterations,
             max_step_cuts: self.max_step_cuts,
+            max_continuations: self.max_continuations,
             predictor: self.predictor,
+            linear_solver: self.linear_solver,
+            globalisation: self.globalisation,
+            parallel_assembly: self.parallel_assembly,
         })
     }
 }

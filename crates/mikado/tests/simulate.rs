@@ -90,11 +90,12 @@ fn a_failing_step_names_stage_and_step_and_keeps_earlier_rows() {
     sim.step().unwrap().unwrap();
     sim.step().unwrap().unwrap();
     let before = sim.results().clone();
-    // One Newton iteration, no step cutting and a tolerance below round-off: step 3 cannot
-    // converge.
+    // One Newton iteration, no step cutting or continuation and a tolerance below round-off:
+    // step 3 cannot converge.
     sim.set_solver_options(mikado::SolverOptions {
         max_iterations: 1,
         max_step_cuts: 0,
+        max_continuations: 0,
         tolerance: 1e-15,
         ..mikado::SolverOptions::default()
     })
