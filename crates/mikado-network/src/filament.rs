@@ -146,6 +146,7 @@ impl Filament {
 /// defines the shape; its contour length must equal `length` to 1e-9 relative, and `x`, `y`,
 /// `theta` are then informative only.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FilamentSpec {
     /// Centre x.
     pub x: f64,
@@ -257,7 +258,10 @@ impl FilamentSpec {
 
 /// The plain filament list `{"box": [lx, ly], "filaments": [{"x", "y", "theta", "length"}, …]}`
 /// with which networks from other codes are imported and exported.
+/// Unknown keys (a misspelt `"lenght"`, a top-level `"bogus"`) are errors, at both levels, as
+/// in scene files.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FilamentList {
     /// Box `[lx, ly]`.
     #[serde(rename = "box")]

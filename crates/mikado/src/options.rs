@@ -17,8 +17,10 @@ pub enum Model {
     /// by `U12` (eq. 3.5). It only shears: `U1 = U2 = 0` always.
     UnitCell,
     /// Fully periodic representative volume element with the macroscopic DOFs
-    /// `Q = [U1, U2, U12]` (thesis §4.1, eq. 4.1–4.3).
+    /// `Q = [U1, U2, U12]` (thesis §4.1, eq. 4.1–4.3). Named `rve`; `periodic` (the name
+    /// `mikado generate` used) is accepted as an alias in scene files and on the command line.
     #[default]
+    #[serde(alias = "periodic")]
     Rve,
 }
 
@@ -45,8 +47,10 @@ impl std::str::FromStr for Model {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "unit-cell" => Ok(Model::UnitCell),
-            "rve" => Ok(Model::Rve),
-            _ => Err(format!("model `{s}` is not one of: unit-cell, rve")),
+            "rve" | "periodic" => Ok(Model::Rve),
+            _ => Err(format!(
+                "model `{s}` is not one of: unit-cell, rve (alias: periodic)"
+            )),
         }
     }
 }

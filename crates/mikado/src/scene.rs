@@ -76,6 +76,24 @@ pub const DEFAULT_BULK_MODULUS: f64 = 2.15e9;
 /// 40 µm box is `4L`, Fig. 4.6).
 pub const DEFAULT_DIAMETER: f64 = 7e-4;
 
+/// The bending lengths `l_b/L` inside which [`Scene::warnings`] is silent. Below 1e-5 lie no
+/// biopolymer networks (actin's `l_b ≈ 1 nm` with filaments of 1–100 µm gives 1e-3 to 1e-5) and
+/// the stiffness ratio `EA L²/EI > 1e10` strains the solve; above 2.5e-2 a solid rod
+/// (`l_b = D/4`) would be thicker than `L/10`, beyond the slender Euler–Bernoulli beams of the
+/// model (thesis §3.1).
+pub const BENDING_LENGTH_RANGE: [f64; 2] = [1e-5, 2.5e-2];
+/// The filament diameters `D/L` of a liquid inside which [`Scene::warnings`] is silent (0, no
+/// excluded area, is silent too): actin's 7 nm over filaments of 1–100 µm is 7e-3 to 7e-5;
+/// above 5e-2 the filaments are no longer slender. Separately, the area fraction
+/// `f = ρ̄ D/L` (eq. 5.3) above 0.5 is warned of.
+pub const DIAMETER_RANGE: [f64; 2] = [1e-5, 5e-2];
+/// The bulk moduli `K` of the penalty liquid (units of `EA/L`) inside which [`Scene::warnings`]
+/// is silent: below 1e2 the liquid is not much stiffer than the network's own affine moduli
+/// (ρ̄/8 EA/L ≈ 1.6 at ρ̄ = 13, about 10 at ρ̄ = 80), so it no longer conserves the volume to a
+/// percent; above 1e12 the penalty outweighs the filaments' bending stiffness in the tangent by
+/// more than a 1e-6 residual in f64 can resolve.
+pub const BULK_MODULUS_RANGE: [f64; 2] = [1e2, 1e12];
+
 /// An error in a scene file or in overrides of it.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -147,8 +165,14 @@ pub struct NetworkSection {
     /// Density ρ̄ of a generated network (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<f64>,
-    /// Box `[lx, ly]` of a generated network, units of L (each > 0). Default `[4, 4]`.
-    #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
+    /// Box `[lx, ly]` of a generated network, units of L (each > 0). Default `[4, 4]`. Exactly
+    /// two numbers: `[4.0, 4.0, 4.0]` is an error, not cut to two.
+    #[serde(
+        default,
+        rename = "box",
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "box_of_two"
+    )]
     pub box_size: Option<[f64; 2]>,
     /// Seed of a generated network. Default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -171,6 +195,19 @@ pub struct NetworkSection {
     /// A filament-list JSON file.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub filaments: Option<PathBuf>,
+}
+
+/// Reads `network.box` as exactly two numbers (serde's `[f64; 2]` would silently drop a third).
+fn box_of_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    match v.as_slice() {
+        [lx, ly] => Ok(Some([*lx, *ly])),
+        _ => Err(serde::de::Error::custom(format!(
+            "network.box = {v:?} has {} value(s): allowed [lx, ly], two numbers, each finite and \
+             > 0 (units of L)",
+            v.len()
+        ))),
+    }
 }
 
 /// Where a scene's network comes from, after validation.
@@ -268,6 +305,19 @@ impl NetworkSection {
         let length = self.length.unwrap_or(1.0);
         if !(length.is_finite() && length > 0.0) {
             return Err(out_of_range("network.length", length, "finite and > 0"));
+        }
+        // The generator's count, N = round(ρ̄ lx ly / L²): at least one filament.
+        let count = (density * box_size[0] * box_size[1] / (length * length)).round();
+        if count < 1.0 {
+            return Err(out_of_range(
+                "network.density",
+                format!(
+                    "{density:?} (N = round(density lx ly / L^2) = 0 filaments in the {} x {} \
+                     box)",
+                    box_size[0], box_size[1]
+                ),
+                "large enough for N >= 1: density >= 0.5 L^2/(lx ly)",
+            ));
         }
         Ok(NetworkSource::Generate {
             density,
@@ -781,7 +831,18 @@ impl NetworkSource {
             })
             .map_err(|e| SceneError::Network {
                 origin: "generated".into(),
-                message: e.to_string(),
+                message: match e {
+                    mikado_network::NetworkError::FilamentTooLong { length, .. } => format!(
+                        "network.box = [{}, {}] (--box) is too small for filaments of length \
+                         {length}: min(lx, ly) must be at least 2 L = {}, so that no pair of \
+                         filaments crosses twice through the periodic images; enlarge \
+                         network.box (--box) or shorten network.length",
+                        box_size[0],
+                        box_size[1],
+                        2.0 * length
+                    ),
+                    other => other.to_string(),
+                },
             }),
             NetworkSource::File {
                 path: p,
@@ -817,6 +878,7 @@ impl NetworkSource {
             } => {
                 let list = FilamentList::from_json(&read(p)?).map_err(|e| fail(p, &e))?;
                 let length = mean(&mut list.filaments.iter().map(|f| f.length));
+                let list_box = list.box_size;
                 NetworkBuilder::new(list.box_size)
                     .filaments(list.filaments)
                     .degeneracy(DegeneracyPolicy {
@@ -824,10 +886,106 @@ impl NetworkSource {
                         ..DegeneracyPolicy::default()
                     })
                     .build()
-                    .map_err(|e| fail(p, &e))
+                    .map_err(|e| match e {
+                        mikado_network::NetworkError::FilamentTooLong { field, length, .. } => {
+                            fail(
+                                p,
+                                &format!(
+                                    "{field} = {length} is longer than half the list's box \
+                                     {:?}: the box must be at least 2 L wide and high, so that \
+                                     no pair of filaments crosses twice through the periodic \
+                                     images; enlarge the list's \"box\"",
+                                    list_box
+                                ),
+                            )
+                        }
+                        other => fail(p, &other),
+                    })
             }
         }
     }
+}
+
+/// A TOML error with the key and the parser's message (which carries the allowed values) on the
+/// first line, then the line and column, then the offending source line with carets:
+///
+/// ```text
+/// network.density: invalid type: string "x", expected f64 (line 3, column 11)
+///   |
+/// 3 | density = "x"
+///   |           ^^^
+/// ```
+fn toml_message(e: &toml::de::Error, text: &str) -> String {
+    let msg = e.message().trim_end();
+    let Some(span) = e.span() else {
+        return msg.to_string();
+    };
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let line_no = text[..start].matches('\n').count() + 1;
+    let column = text[line_start..start].chars().count() + 1;
+    let source = text[line_start..line_end].trim_end_matches('\r');
+    let width = text[start..span.end.min(line_end).max(start)]
+        .chars()
+        .count()
+        .max(1);
+    let key = toml_key_at(&text[..line_start], source);
+    let head = match key {
+        Some(k) => format!("{k}: {msg}"),
+        None => msg.to_string(),
+    };
+    let gutter = " ".repeat(line_no.to_string().len());
+    format!(
+        "{head} (line {line_no}, column {column})\n{gutter} |\n{line_no} | {source}\n{gutter} | {}{}",
+        " ".repeat(column - 1),
+        "^".repeat(width)
+    )
+}
+
+/// The dotted key of the TOML line `line` (`network.density`, `stages[1].steps`), from the last
+/// table header in `before` (the text above it); for a header line, the table itself.
+fn toml_key_at(before: &str, line: &str) -> Option<String> {
+    let header = |l: &str| -> Option<(String, bool)> {
+        let l = l.trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
+            Some((name.trim().to_string(), true))
+        } else {
+            l.strip_prefix('[')
+                .and_then(|r| r.split(']').next())
+                .map(|name| (name.trim().to_string(), false))
+        }
+    };
+    // The table around `line`, with the index of an array-of-tables entry.
+    let table = |extra: Option<(String, bool)>| -> Option<String> {
+        let mut current: Option<(String, bool)> = None;
+        let mut counts = std::collections::HashMap::<String, usize>::new();
+        for h in before.lines().filter_map(header).chain(extra) {
+            if h.1 {
+                *counts.entry(h.0.clone()).or_default() += 1;
+            }
+            current = Some(h);
+        }
+        current.map(|(name, array)| {
+            if array {
+                format!("{name}[{}]", counts[&name] - 1)
+            } else {
+                name
+            }
+        })
+    };
+    if let Some(h) = header(line) {
+        return table(Some(h));
+    }
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('#') {
+        return None;
+    }
+    Some(match table(None) {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    })
 }
 
 impl Scene {
@@ -872,7 +1030,7 @@ impl Scene {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scene, SceneError> {
         toml::from_str(text).map_err(|e| SceneError::Parse {
             origin: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message: toml_message(&e, text),
         })
     }
 
@@ -967,6 +1125,96 @@ impl Scene {
         }
         s.config()?;
         Ok(s)
+    }
+
+    /// Warnings about values that are allowed but physically doubtful: a bending length, a
+    /// filament diameter or a bulk modulus outside [`BENDING_LENGTH_RANGE`], [`DIAMETER_RANGE`]
+    /// or [`BULK_MODULUS_RANGE`], a liquid area fraction `ρ̄ D/L` above 0.5, and a stage whose
+    /// prescribed `eps1`/`eps2` shrinks a generated network's box below the filament length.
+    /// Each names its key and value. Values that [`Scene::config`] rejects give no warning.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        let (length, generated) = match self.network.source(Path::new("")) {
+            Ok(NetworkSource::Generate {
+                length,
+                box_size,
+                density,
+                ..
+            }) => (length, Some((box_size, density))),
+            _ => (1.0, None),
+        };
+        if let Ok(m) = self.material.material() {
+            let lb = (m.ei / m.ea).sqrt() / length;
+            let [lo, hi] = BENDING_LENGTH_RANGE;
+            if !(lo..=hi).contains(&lb) {
+                let key = if self.material.ei.is_some() {
+                    "material.ei (l_b = sqrt(ei/ea))"
+                } else {
+                    "material.bending_length"
+                };
+                w.push(format!(
+                    "{key}: l_b = {lb:e} L is outside the physical range [{lo:e}, {hi:e}] L of \
+                     slender biopolymer filaments"
+                ));
+            }
+        }
+        if let Ok(liquid) = self.liquid.liquid() {
+            let d = match liquid {
+                Liquid::None => None,
+                Liquid::Penalty {
+                    bulk_modulus,
+                    diameter,
+                } => {
+                    let [lo, hi] = BULK_MODULUS_RANGE;
+                    if !(lo..=hi).contains(&bulk_modulus) {
+                        w.push(format!(
+                            "liquid.bulk_modulus = {bulk_modulus:e} EA/L is outside [{lo:e}, \
+                             {hi:e}]: softer does not conserve the volume, stiffer cannot be \
+                             resolved in f64"
+                        ));
+                    }
+                    Some(diameter)
+                }
+                Liquid::Incompressible { diameter } => Some(diameter),
+            };
+            if let Some(d) = d.filter(|&d| d > 0.0) {
+                let [lo, hi] = DIAMETER_RANGE;
+                if !(lo..=hi).contains(&d) {
+                    w.push(format!(
+                        "liquid.diameter = {d:e} L is outside the physical range [{lo:e}, \
+                         {hi:e}] L of slender biopolymer filaments"
+                    ));
+                }
+                if let Some((_, density)) = generated {
+                    let f = density * d;
+                    if f > 0.5 {
+                        w.push(format!(
+                            "liquid.diameter = {d:e} L at density {density} covers a fraction \
+                             f = density D/L = {f:.3} of the box (eq. 5.3), more than 0.5"
+                        ));
+                    }
+                }
+            }
+        }
+        if let Some((box_size, _)) = generated {
+            for (i, st) in self.stages.iter().enumerate() {
+                for (axis, eps) in [(0, st.eps1), (1, st.eps2)] {
+                    let Some(eps) = eps.filter(|e| e.is_finite()) else {
+                        continue;
+                    };
+                    let l = box_size[axis] * eps.exp();
+                    if l < length {
+                        w.push(format!(
+                            "stages[{i}].eps{} = {eps} shrinks the box to {} = {l:.4} L, below \
+                             the filament length {length} L",
+                            axis + 1,
+                            ["lx", "ly"][axis]
+                        ));
+                    }
+                }
+            }
+        }
+        w
     }
 
     /// Validates every section and returns the simulation configuration (everything but the

@@ -472,3 +472,88 @@ fn merge_distance_applies_to_loaded_networks() {
     assert_eq!(crosslinks(&s), 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `box = [4, 4, 4]` is an error naming network.box, not cut to [4, 4]; `model = "periodic"`
+/// is the RVE.
+#[test]
+fn a_box_takes_exactly_two_values_and_periodic_is_the_rve() {
+    let e = parse(&MINIMAL.replace("density = 13.0", "density = 13.0\nbox = [4.0, 4.0, 4.0]"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("network.box") && e.contains("3 value"), "{e}");
+    let s = parse(&format!("model = \"periodic\"\n{MINIMAL}")).unwrap();
+    assert_eq!(s.model, Model::Rve);
+    assert_eq!("periodic".parse::<Model>().unwrap(), Model::Rve);
+}
+
+/// The first line of a TOML error names the dotted key (with the stage index) and holds the
+/// parser's expectation.
+#[test]
+fn toml_errors_name_the_key_first() {
+    let text = format!("{MINIMAL}\n[[stages]]\nsteps = \"many\"\n");
+    let e = parse(&text).unwrap_err().to_string();
+    let first = e.lines().next().unwrap();
+    assert!(
+        first.contains("stages[1].steps")
+            && first.contains("expected")
+            && first.contains("line 10"),
+        "{e}"
+    );
+    assert!(e.lines().any(|l| l.contains("steps = \"many\"")), "{e}");
+}
+
+/// A density that rounds to no filament names the density and the value given.
+#[test]
+fn a_density_giving_no_filament_is_out_of_range() {
+    let s = parse(&MINIMAL.replace("13.0", "1e-6")).unwrap();
+    match s.network.source(Path::new("")) {
+        Err(SceneError::OutOfRange { key, value, .. }) => {
+            assert_eq!(key, "network.density");
+            assert!(value.starts_with("1e-6"), "{value}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Warnings at the edges of the physical ranges: inside is silent, outside names the key.
+#[test]
+fn physical_range_warnings() {
+    use mikado::scene::{BENDING_LENGTH_RANGE, BULK_MODULUS_RANGE, DIAMETER_RANGE};
+    assert!(parse(MINIMAL).unwrap().warnings().is_empty());
+    let with = |extra: &str| {
+        parse(&format!("{MINIMAL}\n{extra}"))
+            .unwrap()
+            .warnings()
+            .join("\n")
+    };
+    let lb = |v: f64| with(&format!("[material]\nbending_length = {v:e}\n"));
+    assert!(lb(BENDING_LENGTH_RANGE[1]).is_empty());
+    assert!(lb(BENDING_LENGTH_RANGE[0]).is_empty());
+    assert!(lb(10.0).contains("material.bending_length"));
+    assert!(lb(1e-6).contains("material.bending_length"));
+    let liquid = |k: f64, d: f64| {
+        with(&format!(
+            "[liquid]\nkind = \"penalty\"\nbulk_modulus = {k:e}\ndiameter = {d:e}\n"
+        ))
+    };
+    assert!(liquid(BULK_MODULUS_RANGE[0], 7e-4).is_empty());
+    assert!(liquid(BULK_MODULUS_RANGE[1], DIAMETER_RANGE[0]).is_empty());
+    assert!(liquid(1.0, 7e-4).contains("liquid.bulk_modulus"));
+    assert!(liquid(1e13, 7e-4).contains("liquid.bulk_modulus"));
+    assert!(liquid(1e9, 0.2).contains("liquid.diameter"));
+    // D = 0.04 L is slender, but at ρ̄ = 13 it covers f = 0.52 of the box.
+    assert!(liquid(1e9, 0.04).contains("f = density D/L = 0.520"));
+    // ε1 = −1.94 in a 4 L box: lx = 4 e^−1.94 = 0.5748 L < L.
+    let shrink = parse(&MINIMAL.replace("gamma = 0.2", "eps1 = -1.94\nbc = \"free-y\""))
+        .unwrap()
+        .warnings()
+        .join("\n");
+    assert!(
+        shrink.contains("stages[0].eps1") && shrink.contains("0.5748"),
+        "{shrink}"
+    );
+    let fine = parse(&MINIMAL.replace("gamma = 0.2", "eps1 = -1.0\nbc = \"free-y\""))
+        .unwrap()
+        .warnings();
+    assert!(fine.is_empty(), "{fine:?}");
+}
