@@ -31,34 +31,51 @@ use std::time::Instant;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Box size `LX` or `LX,LY` (in units of the filament length unless --length is given).
-    #[arg(long = "box", value_name = "LX[,LY]", value_parser = parse_box, conflicts_with = "filaments")]
+    #[arg(long = "box", value_name = "LX[,LY]", value_parser = crate::args::parse_box, allow_hyphen_values = true, conflicts_with = "filaments")]
     box_size: Option<[f64; 2]>,
     /// Density ρ̄ = N L² / (lx ly); N = round(ρ̄ lx ly / L²).
-    #[arg(long, value_name = "RHO", conflicts_with_all = ["count", "filaments"])]
+    #[arg(long, value_name = "RHO", allow_hyphen_values = true, conflicts_with_all = ["count", "filaments"])]
     density: Option<f64>,
     /// Number of filaments N (instead of --density).
-    #[arg(long, value_name = "N", conflicts_with = "filaments")]
+    #[arg(
+        long,
+        value_name = "N",
+        conflicts_with = "filaments",
+        allow_hyphen_values = true
+    )]
     count: Option<usize>,
     /// Seed of the random generator (ChaCha8, portable).
-    #[arg(long, value_name = "S", conflicts_with = "filaments")]
+    #[arg(
+        long,
+        value_name = "S",
+        conflicts_with = "filaments",
+        allow_hyphen_values = true
+    )]
     seed: Option<u64>,
     /// Filament length L.
     #[arg(
         long,
         value_name = "L",
         default_value_t = 1.0,
-        conflicts_with = "filaments"
+        conflicts_with = "filaments",
+        allow_hyphen_values = true
     )]
     length: f64,
     /// Persistence length of the initial undulation (default: straight filaments).
-    #[arg(long, value_name = "LP", conflicts_with = "filaments")]
+    #[arg(
+        long,
+        value_name = "LP",
+        allow_hyphen_values = true,
+        conflicts_with = "filaments"
+    )]
     persistence_length: Option<f64>,
     /// Straight pieces per undulated filament.
     #[arg(
         long,
         value_name = "N",
         default_value_t = 10,
-        conflicts_with = "filaments"
+        conflicts_with = "filaments",
+        allow_hyphen_values = true
     )]
     chain_pieces: usize,
     /// Accept filaments longer than min(lx, ly)/2.
@@ -76,21 +93,27 @@ pub struct Args {
     /// Print the statistics as one JSON object on stdout.
     #[arg(long)]
     stats: bool,
-    /// Boundary model used for pruning and meshing.
-    #[arg(long, value_enum, default_value_t = Model::Periodic)]
+    /// Boundary model used for pruning and meshing: `rve` (fully periodic; `periodic` is an
+    /// alias) or `unit-cell`, the names of `mikado run --model`.
+    #[arg(long, value_enum, default_value_t = Model::Rve)]
     model: Model,
     /// Crosslink kind used for meshing.
     #[arg(long, value_enum, default_value_t = Kind::Rigid)]
     crosslinks: Kind,
     /// Minimum number of elements per segment (piece).
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        allow_hyphen_values = true
+    )]
     elements_per_segment: usize,
     /// Maximum element length (e.g. 0.1 for the thesis's 10 elements per filament of length 1).
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_hyphen_values = true)]
     max_element_length: Option<f64>,
     /// Shortest element that subdivision may create (absolute length; e.g. the bending length,
     /// as `mikado run` does): segments shorter than twice it stay one element.
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_hyphen_values = true)]
     min_element_length: Option<f64>,
     /// Do not prune before meshing.
     #[arg(long)]
@@ -100,16 +123,24 @@ pub struct Args {
     coincident: Coincidence,
     /// Arc-length tolerance for coincident crossings: the merge distance (absolute length; the
     /// default is the network library's DEFAULT_MERGE_DISTANCE, the same 1e-4 L as `mikado run`).
-    #[arg(long, alias = "merge-distance", value_name = "TOL", default_value_t = DEFAULT_MERGE_DISTANCE)]
+    #[arg(long, alias = "merge-distance", value_name = "TOL", default_value_t = DEFAULT_MERGE_DISTANCE, allow_hyphen_values = true)]
     coincidence_tolerance: f64,
     /// Sine of the angle below which two filament pieces count as parallel.
-    #[arg(long, value_name = "TOL", default_value_t = 1e-9)]
+    #[arg(
+        long,
+        value_name = "TOL",
+        default_value_t = 1e-9,
+        allow_hyphen_values = true
+    )]
     parallel_tolerance: f64,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 enum Model {
-    Periodic,
+    /// The fully periodic RVE.
+    #[value(alias = "periodic")]
+    Rve,
+    /// The unit cell.
     UnitCell,
 }
 
@@ -123,31 +154,6 @@ enum Kind {
 enum Coincidence {
     Merge,
     Reject,
-}
-
-fn parse_box(s: &str) -> Result<[f64; 2], String> {
-    let parts: Vec<&str> = s.split(',').collect();
-    let num = |t: &str| -> Result<f64, String> {
-        let v: f64 = t
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{t}` is not a number (expected LX or LX,LY)"))?;
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(format!(
-                "box size {v} is not allowed: it must be finite and > 0"
-            ))
-        }
-    };
-    match parts.as_slice() {
-        [a] => {
-            let v = num(a)?;
-            Ok([v, v])
-        }
-        [a, b] => Ok([num(a)?, num(b)?]),
-        _ => Err(format!("`{s}`: expected LX or LX,LY")),
-    }
 }
 
 /// Runs `mikado generate`.
@@ -199,7 +205,7 @@ pub fn run(args: Args) -> CliResult {
     let seconds = t0.elapsed().as_secs_f64();
     let stats = net.stats();
     let model = match args.model {
-        Model::Periodic => BoundaryModel::Periodic,
+        Model::Rve => BoundaryModel::Periodic,
         Model::UnitCell => BoundaryModel::UnitCell,
     };
     let report = if args.no_prune {
@@ -268,20 +274,4 @@ pub fn run(args: Args) -> CliResult {
         );
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::parse_box;
-
-    #[test]
-    fn box_flag_accepts_one_or_two_positive_sizes() {
-        assert_eq!(parse_box("4").unwrap(), [4.0, 4.0]);
-        assert_eq!(parse_box("6, 4.5").unwrap(), [6.0, 4.5]);
-        for bad in ["0", "-1", "nan", "inf", "4,", "a,b", "1,2,3", ""] {
-            let e = parse_box(bad).unwrap_err();
-            assert!(!e.is_empty(), "{bad}");
-        }
-        assert!(parse_box("4,-2").unwrap_err().contains("> 0"));
-    }
 }

@@ -6,9 +6,12 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod args;
 mod cantilever;
+mod ensemble;
 mod generate;
 mod principal;
+mod progress;
 mod run;
 
 /// Mechanics of two-dimensional cross-linked semiflexible biopolymer networks.
@@ -22,8 +25,10 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run a scene file (or the built-in example) and write curve.csv, scene.toml, network.json
-    /// and the run marker status.json.
+    /// and the run marker status.json; with --seeds, an ensemble with ensemble.csv.
     Run(run::Args),
+    /// Combine the seed_<s>/ directories of ensemble shards into ensemble.csv and ensemble.json.
+    Merge(ensemble::MergeArgs),
     /// Generate a periodic Mikado network and print its statistics as JSON.
     Generate(generate::Args),
     /// Large-deflection cantilever under a dead tip load, against which the beam is validated.
@@ -33,12 +38,13 @@ enum Command {
 }
 
 /// The error every subcommand returns: printed as `error: …`, exit code 1.
-pub type CliResult = Result<(), Box<dyn std::error::Error>>;
+pub type CliResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => run::run(a),
+        Command::Merge(a) => ensemble::merge(a),
         Command::Generate(a) => generate::run(a),
         Command::Cantilever(a) => cantilever::run(a),
         Command::Principal(a) => principal::run(a),

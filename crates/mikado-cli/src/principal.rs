@@ -24,32 +24,9 @@ pub struct Args {
     /// Macro DOF U12: shear displacement of the top edge along e1 (Γ = U12 / LY).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub u12: f64,
-    /// Reference box LX,LY (each finite and > 0).
-    #[arg(long = "box", value_name = "LX,LY", default_value = "1,1", value_parser = parse_box)]
+    /// Reference box LX[,LY] (each finite and > 0; one value: a square).
+    #[arg(long = "box", value_name = "LX[,LY]", default_value = "1,1", value_parser = crate::args::parse_box, allow_hyphen_values = true)]
     pub box_size: [f64; 2],
-}
-
-/// Parses `LX,LY` into two positive finite numbers.
-fn parse_box(s: &str) -> Result<[f64; 2], String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    if parts.len() != 2 {
-        return Err(format!(
-            "`{s}` is not a box: expected LX,LY, two numbers separated by a comma"
-        ));
-    }
-    let mut out = [0.0; 2];
-    for (k, (p, name)) in parts.iter().zip(["LX", "LY"]).enumerate() {
-        let v: f64 = p
-            .parse()
-            .map_err(|_| format!("box {name} = `{p}` is not a number"))?;
-        if !(v.is_finite() && v > 0.0) {
-            return Err(format!(
-                "box {name} = {v} is not allowed: it must be finite and > 0"
-            ));
-        }
-        out[k] = v;
-    }
-    Ok(out)
 }
 
 #[derive(Serialize)]
@@ -67,7 +44,7 @@ struct Output {
 }
 
 /// The JSON object `mikado principal` prints.
-fn compute(args: &Args) -> Result<String, Box<dyn std::error::Error>> {
+fn compute(args: &Args) -> Result<String, Box<dyn std::error::Error + Send + Sync>> {
     let f = deformation_gradient(args.box_size, [args.u1, args.u2, args.u12])?;
     let p = principal(&f)?;
     let out = Output {
@@ -119,11 +96,7 @@ mod tests {
     }
 
     #[test]
-    fn box_and_det_are_validated() {
-        assert_eq!(parse_box("2, 3.5").unwrap(), [2.0, 3.5]);
-        assert!(parse_box("2").unwrap_err().contains("LX,LY"));
-        assert!(parse_box("0,1").unwrap_err().contains("> 0"));
-        assert!(parse_box("1,x").unwrap_err().contains("LY"));
+    fn det_is_validated() {
         let e = compute(&args(-2.0, 0.0, 0.0, [1.0, 1.0])).unwrap_err();
         assert!(e.to_string().contains("det F"), "{e}");
         let e = compute(&args(f64::NAN, 0.0, 0.0, [1.0, 1.0])).unwrap_err();

@@ -7,9 +7,16 @@
 //! the scene (see `mikado run --help`); `--gamma-max`, `--steps` and `--bc` act on the last stage.
 //! The output directory is `--out`, else the scene's `outputs.directory`, else `out/`.
 //!
-//! Progress goes to stderr, one line per step, and during a step that runs longer than 5 s one
-//! heartbeat line every 5 s (iteration, residual; FIRE steps can take thousands of iterations);
-//! at the end one JSON line goes to stdout:
+//! Every value flag takes negative numbers (`--gamma-max -0.5`). Warnings about physically
+//! doubtful values (`mikado::Scene::warnings`: l_b, the diameter, the bulk modulus, a box shrunk
+//! below the filament length) go to stderr before the run, and a box that shrinks below the
+//! filament length during a stage is warned of at the step where it does.
+//!
+//! Progress goes to stderr (see [`crate::progress`]): a bar with the steps, Γ, the iterations and
+//! the time left when stderr is a terminal; otherwise one line per step, and during a step that
+//! runs longer than 5 s one heartbeat line every 5 s (iteration, residual; FIRE steps can take
+//! thousands of iterations); nothing with `--quiet`. At the end one JSON line (serde) goes to
+//! stdout:
 //! `{"seconds", "steps", "mean_newton_iterations", "final_tau", "unknowns", "out",
 //! "affine_shear_modulus", "small_strain_shear_modulus", "max_local_rotation",
 //! "fraction_beyond_1rad", "solver", "equilibrium_checked", "polish_iterations"}` (the moduli side by side, see [`shear_moduli`]; `null` when not
@@ -31,11 +38,16 @@
 //! step fails, from the converged steps; a Γ that the converged steps did not reach is skipped
 //! with a note on stderr.
 //!
-//! # `status.json` and stale files
-//! Before anything is written, the files that `mikado run` itself writes (`curve.csv`,
-//! `scene.toml`, `network.json`, `status.json`, `orientation_<n>.csv`, `orientation_<n>.json`)
-//! are removed from the output directory, so that no file of an older run survives beside the
-//! new ones; any other file is left alone. Then `DIR/status.json` is written, replaced whole
+//! With `--seeds` the run is an ensemble, one run per seed in `DIR/seed_<s>/`: see
+//! [`crate::ensemble`].
+//!
+//! # `status.json` and a used output directory
+//! An output directory that holds a file `mikado run` writes (`curve.csv`, `scene.toml`,
+//! `network.json`, `status.json`, `orientation_<n>.csv`, `orientation_<n>.json`, an
+//! ensemble's `ensemble.csv` / `ensemble.json`) or a `seed_<s>/` directory is refused, naming
+//! them, and nothing is touched. With `--force` those files are removed first (inside
+//! `seed_<s>/` too, and a seed directory left empty), so that no file of an older run survives
+//! beside the new ones; any other file is left alone. Then `DIR/status.json` is written, replaced whole
 //! (written beside and renamed) each time it changes:
 //! `{"status": "running", "steps_total", "steps_done": 0, …}` at the start,
 //! `"finished"` at the end, or `"failed"` with `"error"` (the message) and, for a step that did
@@ -45,11 +57,11 @@
 //! status has `command`, `version`, `steps_done`, `steps_total` (`null` before the simulation is
 //! set up) and `seconds`.
 
+use crate::progress::Log;
 use crate::CliResult;
 use mikado::scene::LiquidKind;
 use mikado::{BcSet, CrosslinkKind, CurveWriter, Model, Overrides, Scene, Simulation, SolverKind};
 use serde::Serialize;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -171,6 +183,24 @@ fn write_status(dir: &Path, status: &Status) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// Marks the run in `dir` failed before its simulation was set up (its network could not be
+/// loaded).
+pub(crate) fn mark_failed(dir: &Path, error: &str, t0: Instant) -> Result<(), String> {
+    write_status(
+        dir,
+        &Status {
+            status: "failed",
+            command: "mikado run",
+            version: env!("CARGO_PKG_VERSION"),
+            steps_done: 0,
+            steps_total: None,
+            seconds: t0.elapsed().as_secs_f64(),
+            error: Some(error.to_string()),
+            failure: None,
+        },
+    )
+}
+
 /// What the steps of a run left behind, for the marker.
 #[derive(Default)]
 struct Progress {
@@ -185,83 +215,90 @@ pub struct Args {
     /// Scene file (TOML). Without one, the built-in example runs.
     pub scene: Option<PathBuf>,
     /// Output directory [default: the scene's outputs.directory, else `out`].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
     /// Load the network from a filament list `{"box":[lx,ly],"filaments":[{"x","y","theta","length"}]}`.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", allow_hyphen_values = true)]
     pub filaments: Option<PathBuf>,
     /// Density ρ̄ = N L²/(lx ly) of a generated network.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub density: Option<f64>,
     /// Box `LX[,LY]` in units of L (one value: square).
-    #[arg(long = "box", value_name = "LX[,LY]", value_parser = parse_box)]
+    #[arg(long = "box", value_name = "LX[,LY]", value_parser = crate::args::parse_box, allow_hyphen_values = true)]
     pub box_size: Option<[f64; 2]>,
     /// Seed of a generated network.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "seeds")]
     pub seed: Option<u64>,
+    /// Run an ensemble of generated networks, one per seed: `A..B` (inclusive), `S1,S2,...` or
+    /// a mix (`1..4,9`). Each seed writes `DIR/seed_<s>/` (the files of a single run); `DIR`
+    /// gets `ensemble.csv` (mean and standard error of every curve column per step, with the
+    /// number `n` of seeds that reached it), `ensemble.json` (finished and failed seeds) and
+    /// `status.json`.
+    #[arg(long, value_name = "A..B|S1,S2,...", value_parser = crate::args::parse_seeds, allow_hyphen_values = true)]
+    pub seeds: Option<std::vec::Vec<u64>>,
+    /// Seeds run at once in an ensemble [default: the available cores]. Each seed's files are
+    /// byte-identical whatever the number.
+    #[arg(long, value_name = "N", requires = "seeds", allow_hyphen_values = true)]
+    pub threads: Option<usize>,
+    /// Run shard `k` of `n` of the ensemble (every n-th seed from the k-th), e.g. for a Slurm job
+    /// array; `mikado merge` combines the shards' directories.
+    #[arg(long, value_name = "K/N", requires = "seeds", value_parser = crate::args::parse_shard, allow_hyphen_values = true)]
+    pub shard: Option<crate::args::Shard>,
+    /// No progress bar or per-step lines (warnings and errors are still printed).
+    #[arg(long)]
+    pub quiet: bool,
+    /// Run into an output directory that holds an earlier run's files: they are removed first
+    /// (without it such a directory is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Merge distance (units of L, in (0, 0.01], default 1e-4): crossings closer than this along
     /// a filament become one crosslink, for a generated network, a --filaments list or a network
     /// file (whose crosslinks are then built again).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub merge_distance: Option<f64>,
-    /// Boundary model: `unit-cell` or `rve`.
-    #[arg(long, value_parser = parse_model)]
+    /// Boundary model: `unit-cell` or `rve` (alias `periodic`).
+    #[arg(long, value_parser = parse_model, allow_hyphen_values = true)]
     pub model: Option<Model>,
     /// Crosslinks: `rigid` or `hinged`.
-    #[arg(long, value_parser = parse_crosslinks)]
+    #[arg(long, value_parser = parse_crosslinks, allow_hyphen_values = true)]
     pub crosslinks: Option<CrosslinkKind>,
     /// Bending length l_b = √(EI/EA) in units of L.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub bending_length: Option<f64>,
     /// Minimum number of elements per segment.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub elements_per_segment: Option<usize>,
     /// Maximum element length in units of L (default 0.1, the thesis's 10 elements per
     /// filament; 100 gives one element per segment).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_element_length: Option<f64>,
     /// Target shear strain Γ of the last stage.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub gamma_max: Option<f64>,
     /// Number of steps of the last stage.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub steps: Option<usize>,
     /// Nonlinear solver: `newton`, `incremental`, `fire` or `fire-newton` (FIRE, then a
     /// Newton polish whose iterations each progress line reports).
-    #[arg(long, value_parser = parse_solver)]
+    #[arg(long, value_parser = parse_solver, allow_hyphen_values = true)]
     pub solver: Option<SolverKind>,
     /// Liquid cell: `none`, `penalty` or `incompressible`.
-    #[arg(long, value_parser = parse_liquid)]
+    #[arg(long, value_parser = parse_liquid, allow_hyphen_values = true)]
     pub liquid: Option<LiquidKind>,
     /// Bulk modulus K of the penalty liquid, in units of EA/L.
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
     pub bulk_modulus: Option<f64>,
     /// Filament diameter D in units of L (liquid area fraction).
-    #[arg(long, value_name = "D")]
+    #[arg(long, value_name = "D", allow_hyphen_values = true)]
     pub diameter: Option<f64>,
     /// Boundary conditions of the last stage (thesis §4.3): `fixed`, `free`, `free-x`, `free-y`.
-    #[arg(long, value_parser = parse_bc)]
+    #[arg(long, value_parser = parse_bc, allow_hyphen_values = true)]
     pub bc: Option<BcSet>,
     /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
-    #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots)]
-    pub snapshots: Option<Vec<f64>>,
+    #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots, allow_hyphen_values = true)]
+    pub snapshots: Option<std::vec::Vec<f64>>,
 }
 
-fn parse_box(s: &str) -> Result<[f64; 2], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .map_err(|e| format!("--box: `{p}` is not a number: {e}"))
-        })
-        .collect::<Result<_, _>>()?;
-    match v.as_slice() {
-        [a] => Ok([*a, *a]),
-        [a, b] => Ok([*a, *b]),
-        _ => Err("--box takes LX or LX,LY".into()),
-    }
-}
 fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
     if s.trim().is_empty() {
         return Ok(Vec::new());
@@ -320,15 +357,7 @@ impl Args {
     }
 }
 
-fn json_f64(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        "null".into()
-    }
-}
-
-fn write_file(path: &Path, text: &str) -> CliResult {
+fn write_file(path: &Path, text: &str) -> Result<(), BoxError> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
 
@@ -341,10 +370,11 @@ pub(crate) fn write_orientation(
     snapshots: &[f64],
     bins: usize,
     out: &Path,
-) -> Result<mikado::post::WrittenSnapshots, Box<dyn std::error::Error>> {
+    log: &Log,
+) -> Result<mikado::post::WrittenSnapshots, BoxError> {
     let w = mikado::post::write_snapshots(sim, snapshots, bins, out)?;
     for r in &w.reports {
-        eprintln!(
+        log.note(&format!(
             "mikado run: snapshot Γ = {:?} -> step {} ({}, gamma={:.4}): {}, {}",
             r.requested_gamma,
             r.step,
@@ -352,20 +382,22 @@ pub(crate) fn write_orientation(
             r.gamma,
             mikado::post::orientation_file_name(r.step),
             mikado::post::summary_file_name(r.step)
-        );
+        ));
     }
     if !w.skipped.is_empty() {
-        eprintln!(
+        log.note(&format!(
             "mikado run: snapshot strains {:?} not reached by the completed steps, not written",
             w.skipped
-        );
+        ));
     }
     Ok(w)
 }
 
-/// Runs `mikado run`.
-pub fn run(args: Args) -> CliResult {
-    let t0 = Instant::now();
+/// An error that can cross threads (the seeds of an ensemble run on a rayon pool).
+pub(crate) type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
+/// The scene of `mikado run` with its flags applied and resolved, and the output directory.
+fn resolve(args: &Args) -> Result<Scene, BoxError> {
     let (mut scene, base) = match &args.scene {
         Some(p) => (
             Scene::from_file(p)?,
@@ -380,30 +412,121 @@ pub fn run(args: Args) -> CliResult {
     }
     scene.apply(&o)?;
     let mut resolved = scene.resolved(&base)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| resolved.outputs.directory.clone());
-    resolved.outputs.directory = out.clone();
+    if let Some(out) = &args.out {
+        resolved.outputs.directory = out.clone();
+    }
     if let Some(g) = &args.snapshots {
         resolved.outputs.snapshot_strains = g.clone();
     }
+    resolved.config()?;
+    Ok(resolved)
+}
+
+/// Whether `name` in an output directory belongs to `mikado run`: a file of a single run
+/// ([`is_own_output`]), an ensemble's `ensemble.csv` / `ensemble.json`, or a `seed_<s>`
+/// directory.
+fn is_run_entry(name: &str, is_dir: bool) -> bool {
+    if is_dir {
+        crate::ensemble::seed_of_dir(name).is_some()
+    } else {
+        is_own_output(name) || crate::ensemble::is_ensemble_file(name)
+    }
+}
+
+/// The entries of an earlier run in `dir`, sorted (none if `dir` does not exist).
+fn earlier_run_entries(dir: &Path) -> Result<Vec<String>, String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(Vec::new());
+    };
+    let mut found = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if is_run_entry(&name, is_dir) {
+            found.push(name);
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// Makes `out` ready for a new run: created if missing; if it holds an earlier run's files,
+/// refused, or with `force` cleaned (mikado's own files removed, in `seed_<s>/` too, and a seed
+/// directory left empty removed; any other file is kept).
+pub(crate) fn prepare_output(out: &Path, force: bool, log: &Log) -> Result<(), BoxError> {
+    let found = earlier_run_entries(out)?;
+    if !found.is_empty() {
+        if !force {
+            return Err(format!(
+                "the output directory {} holds the files of an earlier run ({}): choose another \
+                 --out, or pass --force to remove them and start clean",
+                out.display(),
+                found.join(", ")
+            )
+            .into());
+        }
+        for name in &found {
+            let path = out.join(name);
+            if path.is_dir() {
+                remove_stale_outputs(&path)?;
+                let _ = std::fs::remove_dir(&path); // kept if other files remain
+            } else {
+                std::fs::remove_file(&path).map_err(|e| {
+                    format!("cannot remove {} of an earlier run: {e}", path.display())
+                })?;
+            }
+        }
+        log.note(&format!(
+            "mikado run: --force: removed the earlier run's {} from {}",
+            found.join(", "),
+            out.display()
+        ));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    Ok(())
+}
+
+/// Runs `mikado run`.
+pub fn run(args: Args) -> CliResult {
+    let t0 = Instant::now();
+    let resolved = resolve(&args)?;
+    let log = Log::new(args.quiet);
+    for w in resolved.warnings() {
+        log.warn(&format!("mikado run: warning: {w}"));
+    }
+    let out = resolved.outputs.directory.clone();
+    if let Some(seeds) = &args.seeds {
+        let plan = crate::ensemble::Plan {
+            seeds: seeds.clone(),
+            shard: args.shard,
+            threads: args.threads,
+        };
+        return crate::ensemble::run(&resolved, &out, &plan, &log, args.force, t0);
+    }
+    // A single run: the network is loaded before the output directory is touched.
+    let network = resolved.network.source(Path::new(""))?.load()?;
+    prepare_output(&out, args.force, &log)?;
+    let result = run_one(&resolved, network, &out, &log, t0);
+    log.finish();
+    let summary = result?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}
+
+/// Runs one resolved scene into `out` (which [`prepare_output`] made ready) with `status.json`
+/// kept up to date, and returns the summary line's content.
+pub(crate) fn run_one(
+    resolved: &Scene,
+    network: mikado::Network,
+    out: &Path,
+    log: &Log,
+    t0: Instant,
+) -> Result<Summary, BoxError> {
     let snapshots = resolved.outputs.snapshot_strains.clone();
     let bins = resolved.outputs.orientation_bins;
     let config = resolved.config()?;
-    let source = resolved.network.source(Path::new(""))?;
-    let network = source.load()?;
-    std::fs::create_dir_all(&out)
-        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
-    let removed = remove_stale_outputs(&out)?;
-    if !removed.is_empty() {
-        eprintln!(
-            "mikado run: removed {} file(s) of an earlier run from {}: {}",
-            removed.len(),
-            out.display(),
-            removed.join(", ")
-        );
-    }
     let status = |status: &'static str, p: &Progress, error: Option<String>| Status {
         status,
         command: "mikado run",
@@ -415,27 +538,55 @@ pub fn run(args: Args) -> CliResult {
         failure: p.failure.clone(),
     };
     let mut progress = Progress::default();
-    write_status(&out, &status("running", &progress, None))?;
+    write_status(out, &status("running", &progress, None))?;
     let job = Job {
-        resolved: &resolved,
+        resolved,
         config,
-        out: &out,
+        out,
         snapshots: &snapshots,
         bins,
         t0,
+        log,
     };
     match execute(job, network, &mut progress) {
-        Ok(()) => {
-            write_status(&out, &status("finished", &progress, None))?;
-            Ok(())
+        Ok(summary) => {
+            write_status(out, &status("finished", &progress, None))?;
+            Ok(summary)
         }
         Err(e) => {
-            if let Err(w) = write_status(&out, &status("failed", &progress, Some(e.to_string()))) {
-                eprintln!("mikado run: {w}");
+            if let Some(total) = progress.steps_total {
+                log.skip(total.saturating_sub(progress.steps_done) as u64);
+            }
+            if let Err(w) = write_status(out, &status("failed", &progress, Some(e.to_string()))) {
+                log.warn(&format!("mikado run: {w}"));
             }
             Err(e)
         }
     }
+}
+
+/// The one JSON line `mikado run` prints on stdout at the end (module docs); non-finite values
+/// are `null`.
+#[derive(Clone, Debug, Serialize)]
+pub(crate) struct Summary {
+    pub seconds: f64,
+    pub steps: usize,
+    pub mean_newton_iterations: f64,
+    pub final_tau: Option<f64>,
+    pub unknowns: usize,
+    pub out: String,
+    pub affine_shear_modulus: Option<f64>,
+    pub small_strain_shear_modulus: Option<f64>,
+    pub max_local_rotation: Option<f64>,
+    pub fraction_beyond_1rad: Option<f64>,
+    pub solver: &'static str,
+    pub equilibrium_checked: bool,
+    pub polish_iterations: usize,
+}
+
+/// `Some(v)` for a finite `v`.
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
 }
 
 /// What [`execute`] needs besides the network.
@@ -446,11 +597,16 @@ struct Job<'a> {
     snapshots: &'a [f64],
     bins: usize,
     t0: Instant,
+    log: &'a Log,
 }
 
 /// Sets up the simulation, runs its steps and writes every output but `status.json`, recording
 /// in `progress` how far it got.
-fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> CliResult {
+fn execute(
+    job: Job<'_>,
+    network: mikado::Network,
+    progress: &mut Progress,
+) -> Result<Summary, BoxError> {
     let Job {
         resolved,
         config,
@@ -458,33 +614,36 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
         snapshots,
         bins,
         t0,
+        log,
     } = job;
     write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
     let kind = config.solver.kind;
     let ea = config.material.ea;
     let mut sim = Simulation::builder(network)
         .config(config)
-        .observer(Box::new(Heartbeat::new(ea)))
+        .observer(Box::new(Heartbeat::new(ea, log.clone())))
         .build()?;
     progress.steps_total = Some(sim.total_steps());
+    log.add_steps(sim.total_steps() as u64);
     write_file(&out.join("network.json"), &sim.network().to_json())?;
     let curve_path = out.join("curve.csv");
     let file = std::fs::File::create(&curve_path)
         .map_err(|e| format!("cannot create {}: {e}", curve_path.display()))?;
     let mut curve = CurveWriter::new(std::io::BufWriter::new(file))?;
     let total = sim.total_steps();
-    eprintln!(
+    log.note(&format!(
         "mikado run: {} filaments, {} elements, {} unknowns, {} steps -> {}",
         sim.network().filaments.len(),
         sim.mesh().elements.len(),
         sim.n_unknowns(),
         total,
         out.display()
-    );
+    ));
+    let length = sim.filament_length();
+    let mut box_warned = false;
     let mut iterations = 0usize;
     let mut polish = 0usize;
     let mut last_tau = f64::NAN;
-    let stderr = std::io::stderr();
     loop {
         match sim.step() {
             Ok(None) => break,
@@ -494,8 +653,7 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
                 iterations += r.newton_iterations;
                 polish += rec.polish_iterations;
                 last_tau = r.tau;
-                let _ = writeln!(
-                    stderr.lock(),
+                let line = format!(
                     "[{}/{}] {} gamma={:.4} eps1={:.4} eps2={:.4} tau={:.4e} sigma2={:.4e} iterations={} residual={:.1e}{}",
                     r.step,
                     total,
@@ -515,6 +673,20 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
                         String::new()
                     }
                 );
+                let short = format!(
+                    "{} Γ={:.4} τ̄={:.3e} iterations={}",
+                    r.stage, r.gamma, r.tau, r.newton_iterations
+                );
+                log.step(&line, &short);
+                if !box_warned && (r.lx < length || r.ly < length) {
+                    box_warned = true;
+                    log.warn(&format!(
+                        "mikado run: warning: at step {} ({}) the box is {:.4} x {:.4}, smaller \
+                         than the filament length {length} (eps1 = {:.4}, eps2 = {:.4}): \
+                         filaments now span the periodic box",
+                        r.step, r.stage, r.lx, r.ly, r.eps1, r.eps2
+                    ));
+                }
                 progress.steps_done = sim.steps_done();
             }
             Err(failure) => {
@@ -522,8 +694,8 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
                 progress.failure = Some(FailureRecord::from(&failure));
                 // The step failure is the error to report; a snapshot that cannot be written
                 // is noted beside it.
-                if let Err(e) = write_orientation(&sim, snapshots, bins, out) {
-                    eprintln!("mikado run: snapshots not written: {e}");
+                if let Err(e) = write_orientation(&sim, snapshots, bins, out, log) {
+                    log.warn(&format!("mikado run: snapshots not written: {e}"));
                 }
                 return Err(format!(
                     "{failure}; the {} {} are in {}",
@@ -535,7 +707,7 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
             }
         }
     }
-    write_orientation(&sim, snapshots, bins, out)?;
+    write_orientation(&sim, snapshots, bins, out, log)?;
     let steps = sim.steps_done();
     progress.steps_done = steps;
     let mean = if steps > 0 {
@@ -544,34 +716,30 @@ fn execute(job: Job<'_>, network: mikado::Network, progress: &mut Progress) -> C
         0.0
     };
     let (affine, measured) = shear_moduli(&sim);
-    let opt = |v: Option<f64>| v.map_or_else(|| "null".to_string(), json_f64);
-    let phi = sim.max_local_rotation();
     let beyond = sim.fraction_rotated_beyond(1.0);
     if beyond > MESH_WARNING_FRACTION {
-        eprintln!(
+        log.warn(&format!(
             "mikado run: warning: {:.1} % of the elements end more than 1 rad off their chord at \
              the last step; the mesh is coarse for this deformation (refine with \
              --max-element-length)",
             100.0 * beyond
-        );
+        ));
     }
-    println!(
-        "{{\"seconds\":{},\"steps\":{},\"mean_newton_iterations\":{},\"final_tau\":{},\"unknowns\":{},\"out\":{},\"affine_shear_modulus\":{},\"small_strain_shear_modulus\":{},\"max_local_rotation\":{},\"fraction_beyond_1rad\":{},\"solver\":\"{}\",\"equilibrium_checked\":{},\"polish_iterations\":{}}}",
-        json_f64(t0.elapsed().as_secs_f64()),
+    Ok(Summary {
+        seconds: t0.elapsed().as_secs_f64(),
         steps,
-        json_f64(mean),
-        json_f64(last_tau),
-        sim.n_unknowns(),
-        serde_json::to_string(&out.display().to_string())?,
-        opt(affine),
-        opt(measured),
-        json_f64(phi),
-        json_f64(beyond),
-        kind.name(),
-        kind.checks_equilibrium(),
-        polish
-    );
-    Ok(())
+        mean_newton_iterations: mean,
+        final_tau: finite(last_tau),
+        unknowns: sim.n_unknowns(),
+        out: out.display().to_string(),
+        affine_shear_modulus: affine.and_then(finite),
+        small_strain_shear_modulus: measured.and_then(finite),
+        max_local_rotation: finite(sim.max_local_rotation()),
+        fraction_beyond_1rad: finite(beyond),
+        solver: kind.name(),
+        equilibrium_checked: kind.checks_equilibrium(),
+        polish_iterations: polish,
+    })
 }
 
 /// Seconds between two heartbeat lines of one long step.
@@ -586,14 +754,16 @@ struct Heartbeat {
     ea: f64,
     step: Option<(usize, usize)>,
     last: Instant,
+    log: Log,
 }
 
 impl Heartbeat {
-    fn new(ea: f64) -> Self {
+    fn new(ea: f64, log: Log) -> Self {
         Self {
             ea,
             step: None,
             last: Instant::now(),
+            log,
         }
     }
 }
@@ -608,7 +778,7 @@ impl mikado::Observer for Heartbeat {
         }
         if self.last.elapsed().as_secs_f64() >= HEARTBEAT_SECONDS {
             self.last = Instant::now();
-            eprintln!(
+            self.log.heartbeat(&format!(
                 "  ... {} step {} at t = {:.4}: iteration {}, residual {:.2e} EA, step length {:.3e}",
                 info.context.stage,
                 info.context.step,
@@ -616,7 +786,7 @@ impl mikado::Observer for Heartbeat {
                 info.iteration,
                 info.residual_norm / self.ea,
                 info.step_length
-            );
+            ));
         }
     }
 }
@@ -706,6 +876,11 @@ mod tests {
             diameter: None,
             bc: None,
             snapshots: None,
+            seeds: None,
+            threads: None,
+            shard: None,
+            quiet: true,
+            force: false,
         }
     }
 
@@ -787,9 +962,10 @@ mod tests {
         }
     }
 
-    /// A run into a directory holding an older run's files: mikado's own files of the old run
-    /// are gone (a snapshot the new run does not write, the old curve), unknown files stay, and
-    /// the marker ends at "finished" with every step counted.
+    /// A run into a directory holding an older run's files is refused, naming them, and
+    /// touches nothing; with `--force` mikado's own files of the old run are gone (a snapshot
+    /// the new run does not write, the old curve), unknown files stay, and the marker ends at
+    /// "finished" with every step counted.
     #[test]
     fn a_finished_run_replaces_the_old_files_and_marks_itself_finished() {
         let out = temp_out("rerun");
@@ -805,7 +981,7 @@ mod tests {
         std::fs::write(out.join(STATUS_FILE), r#"{"status": "finished"}"#).unwrap();
         std::fs::write(out.join("notes.txt"), "mine").unwrap();
         std::fs::create_dir_all(out.join("orientation_9.csv")).unwrap(); // a directory: kept
-        let args = Args {
+        let args = || Args {
             density: Some(13.0),
             box_size: Some([2.5, 2.5]),
             bending_length: Some(1e-2),
@@ -813,7 +989,20 @@ mod tests {
             steps: Some(2),
             ..bare_args(&out)
         };
-        run(args).unwrap();
+        let refused = run(args()).unwrap_err().to_string();
+        assert!(
+            refused.contains("--force") && refused.contains("curve.csv"),
+            "{refused}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(out.join("curve.csv")).unwrap(),
+            stale
+        );
+        run(Args {
+            force: true,
+            ..args()
+        })
+        .unwrap();
         assert!(!out.join("orientation_7.csv").exists());
         assert!(!out.join("orientation_7.json").exists());
         assert!(out.join("orientation_9.csv").is_dir());

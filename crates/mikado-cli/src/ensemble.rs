@@ -1,0 +1,706 @@
+//! Ensembles of seeds: `mikado run … --seeds 1..R [--threads N] [--shard k/n]` and
+//! `mikado merge DIR… [--out DIR]`.
+//!
+//! # Layout
+//! `DIR/seed_<s>/` holds each seed's files, exactly those of a single `mikado run` (`curve.csv`,
+//! `scene.toml` with `network.seed = s`, `network.json`, `status.json`, snapshots). Seeds run
+//! in parallel on a rayon pool of `--threads` threads; each seed's simulation is serial and its
+//! own, so its files do not depend on the thread count (only the `seconds` of its
+//! `status.json` do). Beside them:
+//!
+//! - `ensemble.csv`: per load step `step` (1 to the longest run's total, the grid that every
+//!   seed of one scene shares: step `k` is the same prescribed strain in each), the `stage`,
+//!   `n` (the seeds whose curve reached the step), then `<column>_mean,<column>_se` for every
+//!   curve.csv column after `stage,step` (`gamma_mean,gamma_se,eps1_mean,…,residual_se`), as
+//!   `mikado_post::stats::ensemble_curve` gives them: the mean over the `n` seeds and the standard
+//!   error `s/√n` (sample deviation, divisor `n − 1`). An empty field is no value (`n = 0`; the
+//!   standard error for `n < 2`). Floats in Rust's shortest round-trip form. The seeds are
+//!   summed in increasing order, so the file is byte-identical however the seeds were run,
+//!   sharded and merged.
+//! - `ensemble.json`: `{"seeds", "finished", "failed": [{"seed", "status", "error",
+//!   "steps_done"}], "missing"}`. A seed that failed (or never finished: `status` `running`)
+//!   keeps its converged steps in the mean up to where it stopped, as `n` shows, and is listed
+//!   here and on stderr; the command then exits with status 1.
+//! - `status.json` (of `mikado run --seeds`): `status` (`running`, `finished`, or `failed` when a
+//!   seed failed), `command`, `version`, `seeds` (the whole ensemble), `shard` (`"k/n"` or
+//!   `null`), `shard_seeds` (the seeds this run took), `finished`, `failed` (seeds), `threads`
+//!   and `seconds`.
+//!
+//! `--shard k/n` runs the seeds at positions `k, k+n, …` (from 1) of the sorted seed list.
+//! `mikado merge` reads the `seed_<s>/` directories of every `DIR` given, checks that no seed is
+//! there twice and that every seed of the ensembles named in their `status.json` is present (a
+//! missing one is listed in `missing` and fails the command), and writes `ensemble.csv` and
+//! `ensemble.json` into `--out` (default: the one `DIR` given).
+//!
+//! One JSON line goes to stdout at the end: `{"seconds", "seeds", "finished", "failed", "out"}`
+//! (and `threads` for a run).
+
+use crate::args::Shard;
+use crate::progress::Log;
+use crate::run::{run_one, BoxError, STATUS_FILE};
+use crate::CliResult;
+use mikado::scene::NetworkSource;
+use mikado::Scene;
+use mikado_post::stats::{ensemble_curve, Curve, PointStat};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The ensemble statistics file.
+pub(crate) const ENSEMBLE_CSV: &str = "ensemble.csv";
+/// The list of finished and failed seeds.
+pub(crate) const ENSEMBLE_JSON: &str = "ensemble.json";
+
+/// The seed of a directory named `seed_<s>`.
+pub(crate) fn seed_of_dir(name: &str) -> Option<u64> {
+    let digits = name.strip_prefix("seed_")?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// The directory name of seed `s`.
+pub(crate) fn seed_dir_name(s: u64) -> String {
+    format!("seed_{s}")
+}
+
+/// Whether `name` is a file that an ensemble writes beside its seed directories.
+pub(crate) fn is_ensemble_file(name: &str) -> bool {
+    name == ENSEMBLE_CSV || name == ENSEMBLE_JSON
+}
+
+/// Which seeds to run, and how.
+#[derive(Clone, Debug)]
+pub(crate) struct Plan {
+    /// The whole ensemble, sorted.
+    pub seeds: Vec<u64>,
+    /// The shard of it this run takes.
+    pub shard: Option<Shard>,
+    /// Seeds at once (`None`: rayon's default, the available cores).
+    pub threads: Option<usize>,
+}
+
+/// `status.json` of an ensemble run.
+#[derive(Serialize)]
+struct EnsembleStatus<'a> {
+    status: &'static str,
+    command: &'static str,
+    version: &'static str,
+    seeds: &'a [u64],
+    shard: Option<String>,
+    shard_seeds: &'a [u64],
+    finished: Vec<u64>,
+    failed: Vec<u64>,
+    threads: usize,
+    seconds: f64,
+}
+
+/// Runs the seeds of `plan` for the resolved scene into `out` (refused if used, unless `force`).
+pub(crate) fn run(
+    resolved: &Scene,
+    out: &Path,
+    plan: &Plan,
+    log: &Log,
+    force: bool,
+    t0: Instant,
+) -> CliResult {
+    match resolved.network.source(Path::new(""))? {
+        NetworkSource::Generate { .. } => {}
+        _ => {
+            return Err(
+                "--seeds needs a generated network (network.density, or --density): \
+                        a network file or a filament list has no seed"
+                    .into(),
+            )
+        }
+    }
+    crate::run::prepare_output(out, force, log)?;
+    let here = match plan.shard {
+        Some(shard) => shard.select(&plan.seeds),
+        None => plan.seeds.clone(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(plan.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| format!("cannot start {:?} threads: {e}", plan.threads))?;
+    let threads = pool.current_num_threads();
+    let status = |status, finished: Vec<u64>, failed: Vec<u64>| EnsembleStatus {
+        status,
+        command: "mikado run",
+        version: env!("CARGO_PKG_VERSION"),
+        seeds: &plan.seeds,
+        shard: plan.shard.map(|s| s.to_string()),
+        shard_seeds: &here,
+        finished,
+        failed,
+        threads,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    write_json(
+        &out.join(STATUS_FILE),
+        &status("running", Vec::new(), Vec::new()),
+    )?;
+    log.note(&format!(
+        "mikado run: {} seed(s) {}on {threads} thread(s) -> {}/seed_<s>/",
+        here.len(),
+        plan.shard
+            .map(|s| format!("(shard {s} of {} seeds) ", plan.seeds.len()))
+            .unwrap_or_default(),
+        out.display()
+    ));
+    let results: Vec<(u64, Result<(), String>)> = pool.install(|| {
+        here.par_iter()
+            .map(|&seed| {
+                (
+                    seed,
+                    run_seed(resolved, out, seed, log).map_err(|e| e.to_string()),
+                )
+            })
+            .collect()
+    });
+    log.finish();
+    let (mut finished, mut failed) = (Vec::new(), Vec::new());
+    for (seed, r) in &results {
+        match r {
+            Ok(()) => finished.push(*seed),
+            Err(e) => {
+                failed.push(*seed);
+                log.warn(&format!("mikado run: seed {seed} failed: {e}"));
+            }
+        }
+    }
+    let merged = write_ensemble(&[out.to_path_buf()], out, Some(&here))?;
+    let state = if failed.is_empty() {
+        "finished"
+    } else {
+        "failed"
+    };
+    write_json(
+        &out.join(STATUS_FILE),
+        &status(state, finished.clone(), failed.clone()),
+    )?;
+    println!(
+        "{}",
+        serde_json::json!({
+            "seconds": t0.elapsed().as_secs_f64(),
+            "seeds": here,
+            "finished": finished,
+            "failed": failed,
+            "out": out.display().to_string(),
+            "threads": threads,
+        })
+    );
+    merged.into_result(out)
+}
+
+/// Runs one seed into `out/seed_<s>/`; a failure to load its network is recorded in its
+/// `status.json` too.
+fn run_seed(resolved: &Scene, out: &Path, seed: u64, log: &Log) -> Result<(), BoxError> {
+    let t0 = Instant::now();
+    let dir = out.join(seed_dir_name(seed));
+    let mut scene = resolved.clone();
+    scene.network.seed = Some(seed);
+    scene.outputs.directory = dir.clone();
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let log = log.with_prefix(format!("seed {seed}: "));
+    let network = match scene.network.source(Path::new("")).and_then(|s| s.load()) {
+        Ok(n) => n,
+        Err(e) => {
+            crate::run::mark_failed(&dir, &e.to_string(), t0)?;
+            return Err(e.into());
+        }
+    };
+    run_one(&scene, network, &dir, &log, t0).map(|_| ())
+}
+
+/// Arguments of `mikado merge`.
+#[derive(clap::Args, Debug)]
+pub struct MergeArgs {
+    /// Directories holding `seed_<s>/` runs (the `--out` of each shard).
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Where `ensemble.csv` and `ensemble.json` go [default: the DIR, when one is given].
+    #[arg(long, value_name = "DIR", allow_hyphen_values = true)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `mikado merge`.
+pub fn merge(args: MergeArgs) -> CliResult {
+    let t0 = Instant::now();
+    let out = match (&args.out, args.dirs.as_slice()) {
+        (Some(o), _) => o.clone(),
+        (None, [one]) => one.clone(),
+        (None, _) => {
+            return Err(
+                "mikado merge with several directories needs --out DIR for the \
+                        ensemble.csv"
+                    .into(),
+            )
+        }
+    };
+    std::fs::create_dir_all(&out)
+        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    let merged = write_ensemble(&args.dirs, &out, None)?;
+    for f in &merged.record.failed {
+        eprintln!(
+            "mikado merge: seed {} {}: {}",
+            f.seed,
+            f.status,
+            f.error.as_deref().unwrap_or("no error recorded")
+        );
+    }
+    println!(
+        "{}",
+        serde_json::json!({
+            "seconds": t0.elapsed().as_secs_f64(),
+            "seeds": merged.record.seeds,
+            "finished": merged.record.finished,
+            "failed": merged.record.failed.iter().map(|f| f.seed).collect::<Vec<_>>(),
+            "out": out.display().to_string(),
+        })
+    );
+    merged.into_result(&out)
+}
+
+/// A seed that did not finish, in `ensemble.json`.
+#[derive(Clone, Debug, Serialize)]
+struct FailedSeed {
+    seed: u64,
+    /// Its `status.json` status (`failed`, `running` for a killed run), or `missing`.
+    status: String,
+    error: Option<String>,
+    steps_done: usize,
+}
+
+/// `ensemble.json`.
+#[derive(Clone, Debug, Serialize)]
+struct EnsembleRecord {
+    seeds: Vec<u64>,
+    finished: Vec<u64>,
+    failed: Vec<FailedSeed>,
+    missing: Vec<u64>,
+}
+
+/// What [`write_ensemble`] found.
+struct Merged {
+    record: EnsembleRecord,
+}
+
+impl Merged {
+    /// `Ok` when every seed finished, else an error naming the failed and missing ones.
+    fn into_result(self, out: &Path) -> CliResult {
+        let r = &self.record;
+        if r.failed.is_empty() {
+            return Ok(());
+        }
+        let list = |f: &dyn Fn(&FailedSeed) -> bool| {
+            r.failed
+                .iter()
+                .filter(|s| f(s))
+                .map(|s| s.seed.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let failed = list(&|s| s.status != "missing");
+        let missing = list(&|s| s.status == "missing");
+        let mut parts = Vec::new();
+        if !failed.is_empty() {
+            parts.push(format!("seed(s) {failed} did not finish"));
+        }
+        if !missing.is_empty() {
+            parts.push(format!("seed(s) {missing} are missing"));
+        }
+        Err(format!(
+            "{} of {} seeds: {}; their converged steps count in {} up to where they stopped \
+             (column n), see {}",
+            r.failed.len(),
+            r.seeds.len(),
+            parts.join("; "),
+            out.join(ENSEMBLE_CSV).display(),
+            out.join(ENSEMBLE_JSON).display()
+        )
+        .into())
+    }
+}
+
+/// One seed's curve.csv: the column names after `stage,step`, and per row the stage, the step
+/// and the values.
+struct SeedCurve {
+    columns: Vec<String>,
+    stages: Vec<String>,
+    steps: Vec<f64>,
+    /// `values[j][i]`: column `j` at row `i`.
+    values: Vec<Vec<f64>>,
+}
+
+/// What a seed directory holds.
+struct SeedRun {
+    seed: u64,
+    status: String,
+    error: Option<String>,
+    steps_done: usize,
+    steps_total: Option<usize>,
+    curve: Option<SeedCurve>,
+}
+
+/// Reads every `seed_<s>/` of `dirs` (only the seeds of `only`, if given), computes the
+/// ensemble and writes `out/ensemble.csv` and `out/ensemble.json`.
+fn write_ensemble(dirs: &[PathBuf], out: &Path, only: Option<&[u64]>) -> Result<Merged, BoxError> {
+    let mut found: BTreeMap<u64, PathBuf> = BTreeMap::new();
+    let mut expected: Vec<u64> = Vec::new();
+    for dir in dirs {
+        let entries =
+            std::fs::read_dir(dir).map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
+        for entry in entries {
+            let entry = entry.map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let Some(seed) = seed_of_dir(&name) else {
+                continue;
+            };
+            if !entry.file_type().is_ok_and(|t| t.is_dir())
+                || only.is_some_and(|o| !o.contains(&seed))
+            {
+                continue;
+            }
+            if let Some(first) = found.insert(seed, entry.path()) {
+                return Err(format!(
+                    "seed {seed} is in two directories: {} and {}",
+                    first.display(),
+                    entry.path().display()
+                )
+                .into());
+            }
+        }
+        if only.is_none() {
+            expected.extend(ensemble_seeds(dir)?);
+        }
+    }
+    if let Some(o) = only {
+        expected.extend_from_slice(o);
+    }
+    expected.extend(found.keys().copied());
+    expected.sort_unstable();
+    expected.dedup();
+    if expected.is_empty() {
+        return Err(format!(
+            "no seed_<s> directory in {}",
+            dirs.iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+        .into());
+    }
+    let mut runs = Vec::new();
+    let mut record = EnsembleRecord {
+        seeds: expected.clone(),
+        finished: Vec::new(),
+        failed: Vec::new(),
+        missing: Vec::new(),
+    };
+    for &seed in &expected {
+        let Some(dir) = found.get(&seed) else {
+            record.missing.push(seed);
+            record.failed.push(FailedSeed {
+                seed,
+                status: "missing".into(),
+                error: Some(format!("no {} directory found", seed_dir_name(seed))),
+                steps_done: 0,
+            });
+            continue;
+        };
+        let run = read_seed(seed, dir)?;
+        if run.status == "finished" {
+            record.finished.push(seed);
+        } else {
+            record.failed.push(FailedSeed {
+                seed,
+                status: run.status.clone(),
+                error: run.error.clone(),
+                steps_done: run.steps_done,
+            });
+        }
+        runs.push(run);
+    }
+    let csv = ensemble_csv(&runs)?;
+    write_text(&out.join(ENSEMBLE_CSV), &csv)?;
+    write_json(&out.join(ENSEMBLE_JSON), &record)?;
+    Ok(Merged { record })
+}
+
+/// The `seeds` an ensemble run's `status.json` in `dir` names (none without one).
+fn ensemble_seeds(dir: &Path) -> Result<Vec<u64>, BoxError> {
+    let path = dir.join(STATUS_FILE);
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(Vec::new());
+    };
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    Ok(v["seeds"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|s| s.as_u64()).collect())
+        .unwrap_or_default())
+}
+
+/// Reads a seed's `status.json` and `curve.csv`.
+fn read_seed(seed: u64, dir: &Path) -> Result<SeedRun, BoxError> {
+    let status_path = dir.join(STATUS_FILE);
+    let (status, error, steps_done, steps_total) = match std::fs::read_to_string(&status_path) {
+        Ok(text) => {
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: not JSON: {e}", status_path.display()))?;
+            (
+                v["status"].as_str().unwrap_or("unknown").to_string(),
+                v["error"].as_str().map(str::to_string),
+                v["steps_done"].as_u64().unwrap_or(0) as usize,
+                v["steps_total"].as_u64().map(|n| n as usize),
+            )
+        }
+        Err(_) => (
+            "unknown".to_string(),
+            Some(format!("no {STATUS_FILE}")),
+            0,
+            None,
+        ),
+    };
+    let curve_path = dir.join("curve.csv");
+    let curve = match std::fs::read_to_string(&curve_path) {
+        Ok(text) => Some(parse_curve(&text).map_err(|e| format!("{}: {e}", curve_path.display()))?),
+        Err(_) => None,
+    };
+    Ok(SeedRun {
+        seed,
+        status,
+        error,
+        steps_done,
+        steps_total,
+        curve,
+    })
+}
+
+/// Splits one CSV line, with `"…"` quoting (`""` inside for a quote), as `CurveRow::to_csv`
+/// writes stage names.
+fn split_csv(line: &str) -> Vec<String> {
+    let mut fields = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                fields.last_mut().expect("non-empty").push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => fields.push(String::new()),
+            (c, _) => fields.last_mut().expect("non-empty").push(c),
+        }
+    }
+    fields
+}
+
+/// A CSV field, quoted when it needs to be.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Parses a curve.csv whose header begins `stage,step`.
+fn parse_curve(text: &str) -> Result<SeedCurve, String> {
+    let mut lines = text.lines();
+    let header = split_csv(lines.next().ok_or("empty file")?);
+    if header.len() < 3 || header[0] != "stage" || header[1] != "step" {
+        return Err(format!(
+            "the header {:?} does not begin with stage,step",
+            header.join(",")
+        ));
+    }
+    let columns = header[2..].to_vec();
+    let mut curve = SeedCurve {
+        values: vec![Vec::new(); columns.len()],
+        columns,
+        stages: Vec::new(),
+        steps: Vec::new(),
+    };
+    for (i, line) in lines.enumerate() {
+        let f = split_csv(line);
+        if f.len() != header.len() {
+            return Err(format!(
+                "row {} has {} fields, the header {}",
+                i + 1,
+                f.len(),
+                header.len()
+            ));
+        }
+        let step: u64 = f[1]
+            .parse()
+            .map_err(|_| format!("row {}: step `{}` is not an integer", i + 1, f[1]))?;
+        curve.stages.push(f[0].clone());
+        curve.steps.push(step as f64);
+        for (j, v) in f[2..].iter().enumerate() {
+            let x: f64 = v.parse().map_err(|_| {
+                format!(
+                    "row {}: {} = `{v}` is not a number",
+                    i + 1,
+                    curve.columns[j]
+                )
+            })?;
+            curve.values[j].push(x);
+        }
+    }
+    Ok(curve)
+}
+
+/// The text of `ensemble.csv` over `runs` (sorted by seed).
+fn ensemble_csv(runs: &[SeedRun]) -> Result<String, BoxError> {
+    let curves: Vec<(&SeedRun, &SeedCurve)> = runs
+        .iter()
+        .filter_map(|r| r.curve.as_ref().map(|c| (r, c)))
+        .collect();
+    let columns: Vec<String> = match curves.first() {
+        Some((_, c)) => c.columns.clone(),
+        None => mikado::CSV_HEADER
+            .split(',')
+            .skip(2)
+            .map(str::to_string)
+            .collect(),
+    };
+    for (r, c) in &curves {
+        if c.columns != columns {
+            return Err(format!(
+                "seed {}'s curve.csv has other columns than seed {}'s: the seeds come from \
+                 different versions of mikado",
+                r.seed, curves[0].0.seed
+            )
+            .into());
+        }
+    }
+    let last = runs
+        .iter()
+        .map(|r| {
+            let reached = r
+                .curve
+                .as_ref()
+                .and_then(|c| c.steps.last())
+                .map_or(0, |&s| s as usize);
+            r.steps_total.unwrap_or(0).max(reached)
+        })
+        .max()
+        .unwrap_or(0);
+    let grid: Vec<f64> = (1..=last).map(|k| k as f64).collect();
+    // Seeds with at least one row; a seed without any reaches no step.
+    let with_rows: Vec<&(&SeedRun, &SeedCurve)> =
+        curves.iter().filter(|(_, c)| !c.steps.is_empty()).collect();
+    let stats: Vec<Vec<PointStat>> = if with_rows.is_empty() || grid.is_empty() {
+        Vec::new()
+    } else {
+        (0..columns.len())
+            .map(|j| {
+                let cs: Vec<Curve<'_>> = with_rows
+                    .iter()
+                    .map(|(_, c)| Curve {
+                        x: &c.steps,
+                        y: &c.values[j],
+                    })
+                    .collect();
+                ensemble_curve(&cs, &grid).map_err(|e| format!("ensemble of {}: {e}", columns[j]))
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let mut text = String::from("step,stage,n");
+    for c in &columns {
+        text.push_str(&format!(",{c}_mean,{c}_se"));
+    }
+    text.push('\n');
+    let opt = |v: Option<f64>| v.map_or_else(String::new, |x| format!("{x}"));
+    for (i, &k) in grid.iter().enumerate() {
+        let stage = with_rows
+            .iter()
+            .find_map(|(_, c)| {
+                c.steps
+                    .iter()
+                    .position(|&s| s == k)
+                    .map(|p| c.stages[p].as_str())
+            })
+            .unwrap_or("");
+        let n = stats.first().map_or(0, |col| col[i].n);
+        text.push_str(&format!("{},{},{n}", i + 1, csv_field(stage)));
+        for j in 0..columns.len() {
+            let p = stats.get(j).map(|col| col[i]);
+            text.push_str(&format!(
+                ",{},{}",
+                opt(p.and_then(|p| p.mean)),
+                opt(p.and_then(|p| p.std_error))
+            ));
+        }
+        text.push('\n');
+    }
+    Ok(text)
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), BoxError> {
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), BoxError> {
+    let text = serde_json::to_string_pretty(value)?;
+    write_text(path, &(text + "\n"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seed_directories_are_recognised() {
+        assert_eq!(seed_of_dir("seed_12"), Some(12));
+        for other in ["seed_", "seed_1a", "seed12", "seeds_1"] {
+            assert_eq!(seed_of_dir(other), None, "{other}");
+        }
+    }
+
+    #[test]
+    fn csv_lines_split_with_quotes() {
+        assert_eq!(split_csv("a,\"b,c\",\"d\"\"e\""), vec!["a", "b,c", "d\"e"]);
+        assert_eq!(split_csv(&csv_field("x,\"y")), vec!["x,\"y"]);
+    }
+
+    /// Two seeds by hand: the second stops after step 1 (failed). Step 1 has n = 2, the mean
+    /// and s/√n of the two values; step 2 has n = 1 and no standard error; step 3 (the total)
+    /// has n = 0.
+    #[test]
+    fn ensemble_rows_count_the_seeds_that_reached_each_step() {
+        let curve = |rows: &[(f64, f64)]| {
+            let mut text = String::from("stage,step,gamma,tau\n");
+            for (k, (g, t)) in rows.iter().enumerate() {
+                text.push_str(&format!("\"sh,ear\",{},{g},{t}\n", k + 1));
+            }
+            parse_curve(&text).unwrap()
+        };
+        let run = |seed, status: &str, c| SeedRun {
+            seed,
+            status: status.into(),
+            error: None,
+            steps_done: 0,
+            steps_total: Some(3),
+            curve: Some(c),
+        };
+        let runs = [
+            run(1, "finished", curve(&[(0.1, 1.0), (0.2, 2.0)])),
+            run(2, "failed", curve(&[(0.1, 3.0)])),
+        ];
+        let text = ensemble_csv(&runs).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "step,stage,n,gamma_mean,gamma_se,tau_mean,tau_se");
+        // tau at step 1: mean 2, s = √2, s/√2 = 1.
+        assert_eq!(lines[1], "1,\"sh,ear\",2,0.1,0,2,1");
+        assert_eq!(lines[2], "2,\"sh,ear\",1,0.2,,2,");
+        assert_eq!(lines[3], "3,,0,,,,");
+        assert_eq!(lines.len(), 4);
+    }
+}
