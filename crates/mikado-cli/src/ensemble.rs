@@ -26,7 +26,10 @@
 //!   `null`), `shard_seeds` (the seeds this run took), `finished`, `failed` (seeds), `threads`
 //!   and `seconds`.
 //!
-//! `--shard k/n` runs the seeds at positions `k, k+n, …` (from 1) of the sorted seed list.
+//! `--shard k/n` runs the seeds at positions `k, k+n, …` (from 1) of the sorted seed list; give
+//! each shard its own `--out` (a used directory is refused), e.g.
+//! `mikado run scene.toml --seeds 1..64 --shard $SLURM_ARRAY_TASK_ID/16 --out runs/$SLURM_ARRAY_TASK_ID`
+//! and then `mikado merge runs/* --out runs`.
 //! `mikado merge` reads the `seed_<s>/` directories of every `DIR` given, checks that no seed is
 //! there twice and that every seed of the ensembles named in their `status.json` is present (a
 //! missing one is listed in `missing` and fails the command), and writes `ensemble.csv` and
@@ -172,7 +175,19 @@ pub(crate) fn run(
             }
         }
     }
-    let merged = write_ensemble(&[out.to_path_buf()], out, Some(&here))?;
+    let merged = match write_ensemble(&[out.to_path_buf()], out, Some(&here)) {
+        Ok(m) => m,
+        Err(e) => {
+            let mut all_failed = failed.clone();
+            all_failed.extend(finished.iter().copied());
+            all_failed.sort_unstable();
+            write_json(
+                &out.join(STATUS_FILE),
+                &status("failed", Vec::new(), all_failed),
+            )?;
+            return Err(e);
+        }
+    };
     let state = if failed.is_empty() {
         "finished"
     } else {

@@ -37,10 +37,8 @@ impl Log {
         } else if std::io::stderr().is_terminal() {
             let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
             bar.set_style(
-                ProgressStyle::with_template(
-                    "{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise}, ETA {eta}]",
-                )
-                .expect("a valid template"),
+                ProgressStyle::with_template("{bar:20} {pos}/{len} steps, ETA {eta}  {wide_msg}")
+                    .expect("a valid template"),
             );
             Log::Bar {
                 bar,

@@ -531,3 +531,26 @@ fn a_failed_seed_is_listed_and_never_silently_dropped() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("generated network"), "{}", stderr(&o));
 }
+
+/// A free-x compression to ε2 = −0.95 of a 2.5 L box (ly = 0.967 L at step 2): warned of
+/// before the run (the prescribed target) and at the step where the box gets smaller than L.
+#[test]
+fn a_box_shrinking_during_a_stage_warns_at_the_step() {
+    let dir = temp_dir("shrinkrun");
+    std::fs::write(
+        dir.join("s.toml"),
+        "[network]\ndensity = 13.0\nbox = [2.5, 2.5]\n\n[material]\nbending_length = 1e-2\n\n\
+         [[stages]]\nsteps = 2\neps2 = -0.95\nbc = \"free-x\"\n",
+    )
+    .unwrap();
+    let o = mikado(&dir, &["run", "s.toml", "--out", "o", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("warning: stages[0].eps2 = -0.95"), "{e}");
+    let at_step: Vec<&str> = e.lines().filter(|l| l.contains("at step")).collect();
+    assert_eq!(at_step.len(), 1, "warned once: {e}");
+    assert!(
+        at_step[0].contains("at step 2") && at_step[0].contains("x 0.96"),
+        "{e}"
+    );
+}
