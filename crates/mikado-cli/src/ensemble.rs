@@ -14,7 +14,8 @@
 //!   curve.csv column after `stage,step` (`gamma_mean,gamma_se,eps1_mean,…,residual_se`), as
 //!   `mikado_post::stats::ensemble_curve` gives them: the mean over the `n` seeds and the standard
 //!   error `s/√n` (sample deviation, divisor `n − 1`). An empty field is no value (`n = 0`; the
-//!   standard error for `n < 2`). Floats in Rust's shortest round-trip form. The seeds are
+//!   standard error for `n < 2`). Floats in Rust's shortest round-trip form (with an exponent
+//!   outside [1e-5, 1e16): `2.6e-18`). The seeds are
 //!   summed in increasing order, so the file is byte-identical however the seeds were run,
 //!   sharded and merged.
 //! - `ensemble.json`: `{"seeds", "finished", "failed": [{"seed", "status", "error",
@@ -632,7 +633,7 @@ fn ensemble_csv(runs: &[SeedRun]) -> Result<String, BoxError> {
         text.push_str(&format!(",{c}_mean,{c}_se"));
     }
     text.push('\n');
-    let opt = |v: Option<f64>| v.map_or_else(String::new, |x| format!("{x}"));
+    let opt = |v: Option<f64>| v.map_or_else(String::new, number);
     for (i, &k) in grid.iter().enumerate() {
         let stage = with_rows
             .iter()
@@ -658,6 +659,16 @@ fn ensemble_csv(runs: &[SeedRun]) -> Result<String, BoxError> {
     Ok(text)
 }
 
+/// A float in its shortest round-trip form: plain for magnitudes in [1e-5, 1e16) and zero,
+/// else with an exponent (`2.6e-18`, where plain notation would print eighteen zeros).
+fn number(x: f64) -> String {
+    if x == 0.0 || (1e-5..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 fn write_text(path: &Path, text: &str) -> Result<(), BoxError> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
@@ -677,6 +688,26 @@ mod tests {
         for other in ["seed_", "seed_1a", "seed12", "seeds_1"] {
             assert_eq!(seed_of_dir(other), None, "{other}");
         }
+    }
+
+    #[test]
+    fn numbers_round_trip_and_stay_short() {
+        for x in [
+            0.0,
+            1.0,
+            0.05,
+            -3.5e-3,
+            2.6226553776572348e-18,
+            1e300,
+            -1e-5,
+            1e16,
+        ] {
+            let s = number(x);
+            assert_eq!(s.parse::<f64>().unwrap(), x, "{s}");
+            assert!(s.len() <= 24, "{s}");
+        }
+        assert_eq!(number(2.6226553776572348e-18), "2.6226553776572348e-18");
+        assert_eq!(number(0.05), "0.05");
     }
 
     #[test]

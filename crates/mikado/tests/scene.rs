@@ -557,3 +557,72 @@ fn physical_range_warnings() {
         .warnings();
     assert!(fine.is_empty(), "{fine:?}");
 }
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A valid scene with every section, to be cut and spliced.
+    const FULL: &str = r#"model = "rve"
+crosslinks = "rigid"
+
+[network]
+density = 13.0
+box = [4.0, 4.0]
+seed = 1
+
+[material]
+bending_length = 1e-3
+
+[liquid]
+kind = "penalty"
+bulk_modulus = 2.15e9
+diameter = 7e-4
+
+[[stages]]
+name = "shear"
+steps = 10
+gamma = 0.2
+bc = "free-x"
+"#;
+
+    /// Parsing, validating, resolving and warning about a scene never panics, whatever the
+    /// text; every error displays (the TOML message's key and snippet are cut from the text by
+    /// byte spans, so multi-byte characters are in the alphabet).
+    fn never_panics(text: &str) {
+        if let Ok(s) = Scene::from_toml_str(text, "fuzz.toml") {
+            let _ = s.config();
+            let _ = s.warnings();
+            let _ = s.resolved(Path::new(""));
+        } else if let Err(e) = Scene::from_toml_str(text, "fuzz.toml") {
+            assert!(!e.to_string().is_empty());
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// The full scene with a piece of it replaced by arbitrary text.
+        #[test]
+        fn spliced_scenes(at in 0usize..FULL.len(), cut in 0usize..12, insert in "[ -~é√Γ\n\"\\[\\]=,.]{0,12}") {
+            let at = (0..=at).rev().find(|&i| FULL.is_char_boundary(i)).unwrap_or(0);
+            let end = (at + cut..=FULL.len()).find(|&i| FULL.is_char_boundary(i)).unwrap_or(FULL.len());
+            let text = format!("{}{insert}{}", &FULL[..at], &FULL[end..]);
+            never_panics(&text);
+        }
+
+        /// Arbitrary numbers in every numeric key.
+        #[test]
+        fn arbitrary_values(d in any::<f64>(), lx in any::<f64>(), lb in any::<f64>(), k in any::<f64>(), g in -1e3f64..1e3, steps in 0usize..4) {
+            let fmt = |v: f64| if v.is_finite() { format!("{v:e}") } else if v.is_nan() { "nan".into() } else if v > 0.0 { "inf".into() } else { "-inf".into() };
+            let text = FULL
+                .replace("13.0", &fmt(d))
+                .replace("[4.0, 4.0]", &format!("[{}, 4.0]", fmt(lx)))
+                .replace("1e-3", &fmt(lb))
+                .replace("2.15e9", &fmt(k))
+                .replace("gamma = 0.2", &format!("gamma = {}", fmt(g)))
+                .replace("steps = 10", &format!("steps = {steps}"));
+            never_panics(&text);
+        }
+    }
+}
