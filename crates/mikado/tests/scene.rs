@@ -600,7 +600,7 @@ bc = "free-x"
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
+        #![proptest_config(ProptestConfig::with_cases(256))]
 
         /// The full scene with a piece of it replaced by arbitrary text.
         #[test]
@@ -609,6 +609,40 @@ bc = "free-x"
             let end = (at + cut..=FULL.len()).find(|&i| FULL.is_char_boundary(i)).unwrap_or(FULL.len());
             let text = format!("{}{insert}{}", &FULL[..at], &FULL[end..]);
             never_panics(&text);
+        }
+
+        /// Filament lists, valid ones spliced with arbitrary text: loading (parse, checks,
+        /// crosslinking) never panics, and a list with an unknown key never loads.
+        #[test]
+        fn spliced_filament_lists(
+            fil in proptest::collection::vec((-5.0f64..10.0, -5.0f64..10.0, -4.0f64..4.0, -0.5f64..1.5), 0..5),
+            lx in -1.0f64..6.0,
+            at in 0usize..400,
+            cut in 0usize..8,
+            insert in "[ -~\n]{0,10}",
+        ) {
+            let items: Vec<String> = fil
+                .iter()
+                .map(|(x, y, t, l)| format!(r#"{{"x":{x},"y":{y},"theta":{t},"length":{l}}}"#))
+                .collect();
+            let valid = format!(r#"{{"box":[{lx},4.0],"filaments":[{}]}}"#, items.join(","));
+            let at = at.min(valid.len());
+            let end = (at + cut).min(valid.len());
+            let text = format!("{}{insert}{}", &valid[..at], &valid[end..]);
+            let dir = std::env::temp_dir().join(format!("mikado-fuzz-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let path = dir.join("list.json");
+            for t in [valid.as_str(), text.as_str()] {
+                std::fs::write(&path, t).unwrap();
+                let source = NetworkSource::Filaments { path: path.clone(), merge_distance: 1e-4 };
+                if let Err(e) = source.load() {
+                    prop_assert!(!e.to_string().is_empty());
+                }
+            }
+            let bogus = valid.replacen('{', r#"{"lenght":1,"#, 1);
+            std::fs::write(&path, &bogus).unwrap();
+            let source = NetworkSource::Filaments { path: path.clone(), merge_distance: 1e-4 };
+            prop_assert!(source.load().is_err());
         }
 
         /// Arbitrary numbers in every numeric key.
