@@ -472,3 +472,191 @@ fn merge_distance_applies_to_loaded_networks() {
     assert_eq!(crosslinks(&s), 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `box = [4, 4, 4]` is an error naming network.box, not cut to [4, 4]; `model = "periodic"`
+/// is the RVE.
+#[test]
+fn a_box_takes_exactly_two_values_and_periodic_is_the_rve() {
+    let e = parse(&MINIMAL.replace("density = 13.0", "density = 13.0\nbox = [4.0, 4.0, 4.0]"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("network.box") && e.contains("3 value"), "{e}");
+    let s = parse(&format!("model = \"periodic\"\n{MINIMAL}")).unwrap();
+    assert_eq!(s.model, Model::Rve);
+    assert_eq!("periodic".parse::<Model>().unwrap(), Model::Rve);
+}
+
+/// The first line of a TOML error names the dotted key (with the stage index) and holds the
+/// parser's expectation.
+#[test]
+fn toml_errors_name_the_key_first() {
+    let text = format!("{MINIMAL}\n[[stages]]\nsteps = \"many\"\n");
+    let e = parse(&text).unwrap_err().to_string();
+    let first = e.lines().next().unwrap();
+    assert!(
+        first.contains("stages[1].steps")
+            && first.contains("expected")
+            && first.contains("line 10"),
+        "{e}"
+    );
+    assert!(e.lines().any(|l| l.contains("steps = \"many\"")), "{e}");
+}
+
+/// A density that rounds to no filament names the density and the value given.
+#[test]
+fn a_density_giving_no_filament_is_out_of_range() {
+    let s = parse(&MINIMAL.replace("13.0", "1e-6")).unwrap();
+    match s.network.source(Path::new("")) {
+        Err(SceneError::OutOfRange { key, value, .. }) => {
+            assert_eq!(key, "network.density");
+            assert!(value.starts_with("1e-6"), "{value}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Warnings at the edges of the physical ranges: inside is silent, outside names the key.
+#[test]
+fn physical_range_warnings() {
+    use mikado::scene::{BENDING_LENGTH_RANGE, BULK_MODULUS_RANGE, DIAMETER_RANGE};
+    assert!(parse(MINIMAL).unwrap().warnings().is_empty());
+    let with = |extra: &str| {
+        parse(&format!("{MINIMAL}\n{extra}"))
+            .unwrap()
+            .warnings()
+            .join("\n")
+    };
+    let lb = |v: f64| with(&format!("[material]\nbending_length = {v:e}\n"));
+    assert!(lb(BENDING_LENGTH_RANGE[1]).is_empty());
+    assert!(lb(BENDING_LENGTH_RANGE[0]).is_empty());
+    assert!(lb(10.0).contains("material.bending_length"));
+    assert!(lb(1e-6).contains("material.bending_length"));
+    let liquid = |k: f64, d: f64| {
+        with(&format!(
+            "[liquid]\nkind = \"penalty\"\nbulk_modulus = {k:e}\ndiameter = {d:e}\n"
+        ))
+    };
+    assert!(liquid(BULK_MODULUS_RANGE[0], 7e-4).is_empty());
+    assert!(liquid(BULK_MODULUS_RANGE[1], DIAMETER_RANGE[0]).is_empty());
+    assert!(liquid(1.0, 7e-4).contains("liquid.bulk_modulus"));
+    assert!(liquid(1e13, 7e-4).contains("liquid.bulk_modulus"));
+    assert!(liquid(1e9, 0.2).contains("liquid.diameter"));
+    // D = 0.04 L is slender, but at ρ̄ = 13 it covers f = 0.52 of the box.
+    assert!(liquid(1e9, 0.04).contains("f = density D/L = 0.520"));
+    // ε1 = −1.94 in a 4 L box: lx = 4 e^−1.94 = 0.5748 L < L.
+    let shrink = parse(&MINIMAL.replace("gamma = 0.2", "eps1 = -1.94\nbc = \"free-y\""))
+        .unwrap()
+        .warnings()
+        .join("\n");
+    assert!(
+        shrink.contains("stages[0].eps1") && shrink.contains("0.5748"),
+        "{shrink}"
+    );
+    let fine = parse(&MINIMAL.replace("gamma = 0.2", "eps1 = -1.0\nbc = \"free-y\""))
+        .unwrap()
+        .warnings();
+    assert!(fine.is_empty(), "{fine:?}");
+}
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A valid scene with every section, to be cut and spliced.
+    const FULL: &str = r#"model = "rve"
+crosslinks = "rigid"
+
+[network]
+density = 13.0
+box = [4.0, 4.0]
+seed = 1
+
+[material]
+bending_length = 1e-3
+
+[liquid]
+kind = "penalty"
+bulk_modulus = 2.15e9
+diameter = 7e-4
+
+[[stages]]
+name = "shear"
+steps = 10
+gamma = 0.2
+bc = "free-x"
+"#;
+
+    /// Parsing, validating, resolving and warning about a scene never panics, whatever the
+    /// text; every error displays (the TOML message's key and snippet are cut from the text by
+    /// byte spans, so multi-byte characters are in the alphabet).
+    fn never_panics(text: &str) {
+        if let Ok(s) = Scene::from_toml_str(text, "fuzz.toml") {
+            let _ = s.config();
+            let _ = s.warnings();
+            let _ = s.resolved(Path::new(""));
+        } else if let Err(e) = Scene::from_toml_str(text, "fuzz.toml") {
+            assert!(!e.to_string().is_empty());
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// The full scene with a piece of it replaced by arbitrary text.
+        #[test]
+        fn spliced_scenes(at in 0usize..FULL.len(), cut in 0usize..12, insert in "[ -~é√Γ\n\"\\[\\]=,.]{0,12}") {
+            let at = (0..=at).rev().find(|&i| FULL.is_char_boundary(i)).unwrap_or(0);
+            let end = (at + cut..=FULL.len()).find(|&i| FULL.is_char_boundary(i)).unwrap_or(FULL.len());
+            let text = format!("{}{insert}{}", &FULL[..at], &FULL[end..]);
+            never_panics(&text);
+        }
+
+        /// Filament lists, valid ones spliced with arbitrary text: loading (parse, checks,
+        /// crosslinking) never panics, and a list with an unknown key never loads.
+        #[test]
+        fn spliced_filament_lists(
+            fil in proptest::collection::vec((-5.0f64..10.0, -5.0f64..10.0, -4.0f64..4.0, -0.5f64..1.5), 0..5),
+            lx in -1.0f64..6.0,
+            at in 0usize..400,
+            cut in 0usize..8,
+            insert in "[ -~\n]{0,10}",
+        ) {
+            let items: Vec<String> = fil
+                .iter()
+                .map(|(x, y, t, l)| format!(r#"{{"x":{x},"y":{y},"theta":{t},"length":{l}}}"#))
+                .collect();
+            let valid = format!(r#"{{"box":[{lx},4.0],"filaments":[{}]}}"#, items.join(","));
+            let at = at.min(valid.len());
+            let end = (at + cut).min(valid.len());
+            let text = format!("{}{insert}{}", &valid[..at], &valid[end..]);
+            let dir = std::env::temp_dir().join(format!("mikado-fuzz-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let path = dir.join("list.json");
+            for t in [valid.as_str(), text.as_str()] {
+                std::fs::write(&path, t).unwrap();
+                let source = NetworkSource::Filaments { path: path.clone(), merge_distance: 1e-4 };
+                if let Err(e) = source.load() {
+                    prop_assert!(!e.to_string().is_empty());
+                }
+            }
+            let bogus = valid.replacen('{', r#"{"lenght":1,"#, 1);
+            std::fs::write(&path, &bogus).unwrap();
+            let source = NetworkSource::Filaments { path: path.clone(), merge_distance: 1e-4 };
+            prop_assert!(source.load().is_err());
+        }
+
+        /// Arbitrary numbers in every numeric key.
+        #[test]
+        fn arbitrary_values(d in any::<f64>(), lx in any::<f64>(), lb in any::<f64>(), k in any::<f64>(), g in -1e3f64..1e3, steps in 0usize..4) {
+            let fmt = |v: f64| if v.is_finite() { format!("{v:e}") } else if v.is_nan() { "nan".into() } else if v > 0.0 { "inf".into() } else { "-inf".into() };
+            let text = FULL
+                .replace("13.0", &fmt(d))
+                .replace("[4.0, 4.0]", &format!("[{}, 4.0]", fmt(lx)))
+                .replace("1e-3", &fmt(lb))
+                .replace("2.15e9", &fmt(k))
+                .replace("gamma = 0.2", &format!("gamma = {}", fmt(g)))
+                .replace("steps = 10", &format!("steps = {steps}"));
+            never_panics(&text);
+        }
+    }
+}
