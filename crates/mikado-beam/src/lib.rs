@@ -207,14 +207,22 @@ impl BeamEnergy {
 }
 
 /// The axial strain measure of the element (see the crate docs, "Energy").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+///
+/// Names in scene files and on the command line (serde, [`AxialStrain::name`],
+/// [`FromStr`](std::str::FromStr)): `chord`, `bowing` ([`AxialStrain::ChordWithBowing`]) and
+/// `arc-length`.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
 pub enum AxialStrain {
     /// `ε = (l − l0)/l0 + (2φ_a² − φ_a φ_b + 2φ_b²)/30`: the chord strain plus the bowing term
-    /// (the mean of `½ w'²` over the cubic local deflection). The default: its geometric
+    /// (the mean of `½ w'²` over the cubic local deflection), named `bowing`. Its geometric
     /// stiffness is the consistent one of the cubic element, so buckling loads and post-buckling
     /// paths are accurate with few elements, and a bent inextensible element carries no spurious
     /// axial force.
+    #[serde(rename = "bowing")]
     ChordWithBowing,
     /// `ε = (l − l0)/l0`, the strain of the chord alone, so `E_s = EA/(2 l0)(l − l0)²`. Its
     /// geometric stiffness is the string term `N/l` only, which overestimates buckling loads
@@ -232,12 +240,38 @@ pub enum AxialStrain {
 }
 
 impl AxialStrain {
+    /// Every measure, in the order of the docs.
+    pub const ALL: [AxialStrain; 3] = [
+        AxialStrain::ChordWithBowing,
+        AxialStrain::Chord,
+        AxialStrain::ArcLength,
+    ];
+
+    /// The name used in scene files and on the command line: `bowing`, `chord`, `arc-length`.
+    pub fn name(self) -> &'static str {
+        match self {
+            AxialStrain::ChordWithBowing => "bowing",
+            AxialStrain::Chord => "chord",
+            AxialStrain::ArcLength => "arc-length",
+        }
+    }
+
     #[inline]
     fn bowing(self) -> f64 {
         match self {
             AxialStrain::ChordWithBowing => 1.0,
             AxialStrain::Chord | AxialStrain::ArcLength => 0.0,
         }
+    }
+}
+
+impl std::str::FromStr for AxialStrain {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        AxialStrain::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("axial strain `{s}` is not one of: chord, bowing, arc-length"))
     }
 }
 
@@ -563,7 +597,7 @@ fn energy_from_frame(
     }
 }
 
-/// Corotational element with the default strain measure ([`AxialStrain::ChordWithBowing`]):
+/// Corotational element with the default strain measure ([`AxialStrain::ArcLength`]):
 /// energy split, internal force `∂E/∂u` and consistent tangent `∂²E/∂u²` at the local DOFs `u`
 /// (layout and formulas in the crate docs; derivation in [`corotational_with`]).
 ///

@@ -245,6 +245,11 @@ pub struct Args {
     /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
     #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots)]
     pub snapshots: Option<Vec<f64>>,
+    /// Axial strain measure of the elements: `chord`, `bowing` or `arc-length` (default).
+    /// `--axial-strain chord --elements-per-segment 1 --max-element-length 100` is the
+    /// discretisation of a corotational elasticBeamColumn with one element per segment.
+    #[arg(long, value_parser = parse_axial_strain)]
+    pub axial_strain: Option<mikado::AxialStrain>,
 }
 
 fn parse_box(s: &str) -> Result<[f64; 2], String> {
@@ -276,6 +281,9 @@ fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
         })
         .collect()
 }
+fn parse_axial_strain(s: &str) -> Result<mikado::AxialStrain, String> {
+    s.parse()
+}
 fn parse_model(s: &str) -> Result<Model, String> {
     s.parse()
 }
@@ -297,7 +305,7 @@ fn parse_crosslinks(s: &str) -> Result<CrosslinkKind, String> {
 }
 
 impl Args {
-    fn overrides(&self) -> Overrides {
+    pub(crate) fn overrides(&self) -> Overrides {
         Overrides {
             filaments: self.filaments.clone(),
             density: self.density,
@@ -316,6 +324,7 @@ impl Args {
             bulk_modulus: self.bulk_modulus,
             diameter: self.diameter,
             bc: self.bc,
+            axial_strain: self.axial_strain,
         }
     }
 }
@@ -706,6 +715,7 @@ mod tests {
             diameter: None,
             bc: None,
             snapshots: None,
+            axial_strain: None,
         }
     }
 

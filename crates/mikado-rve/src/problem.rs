@@ -7,7 +7,7 @@ use crate::error::RveError;
 use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
 use crate::MacroSet;
-use mikado_beam::{corotational, BeamEnergy, BeamGeometry, Vector6};
+use mikado_beam::{corotational_with, AxialStrain, BeamEnergy, BeamGeometry, Vector6};
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
 use mikado_network::{BoundaryModel, Mesh, NodeKind};
 
@@ -88,6 +88,7 @@ pub struct NetworkProblemBuilder<'a> {
     term: Option<Box<dyn MacroTerm>>,
     constraint: Option<Box<dyn MacroConstraint>>,
     periodicity: Periodicity,
+    axial_strain: AxialStrain,
 }
 
 /// How periodic images are joined.
@@ -128,6 +129,13 @@ impl<'a> NetworkProblemBuilder<'a> {
     /// Exact periodicity (default) or the penalty-tie variant.
     pub fn periodicity(mut self, periodicity: Periodicity) -> Self {
         self.periodicity = periodicity;
+        self
+    }
+
+    /// The axial strain measure of every element (default [`AxialStrain::ArcLength`]; see
+    /// [`mikado_beam::AxialStrain`]).
+    pub fn axial_strain(mut self, measure: AxialStrain) -> Self {
+        self.axial_strain = measure;
         self
     }
 
@@ -315,6 +323,7 @@ impl<'a> NetworkProblemBuilder<'a> {
             constraint: self.constraint,
             ties: tie_blocks,
             tie_k: tie_k.unwrap_or(0.0),
+            axial_strain: self.axial_strain,
         };
         if let Some(t) = self.term {
             problem = problem.with_macro_term(t);
@@ -330,7 +339,7 @@ impl<'a> NetworkProblemBuilder<'a> {
 /// over the macro unknowns. Each element block's local DOFs are `u = B y` with `B` a 6 × k
 /// matrix of 0/±1/shift entries fixed at setup (`y` = the block's unknowns, and the dependent
 /// macro DOF of a constraint when present); its gradient is `Bᵀ f`, its Hessian `Bᵀ K B`, with
-/// `f`, `K` from [`mikado_beam::corotational`].
+/// `f`, `K` from [`mikado_beam::corotational_with`] with the problem's [`AxialStrain`].
 ///
 /// Every accessor taking a state `x` panics if `x.len() != n_dofs()`, like slice indexing.
 pub struct NetworkProblem {
@@ -351,6 +360,7 @@ pub struct NetworkProblem {
     constraint: Option<Box<dyn MacroConstraint>>,
     ties: Vec<Tie>,
     tie_k: f64,
+    axial_strain: AxialStrain,
 }
 
 impl std::fmt::Debug for NetworkProblem {
@@ -359,6 +369,7 @@ impl std::fmt::Debug for NetworkProblem {
             .field("model", &self.map.model())
             .field("n_unknowns", &self.map.n_unknowns())
             .field("n_elements", &self.geometry.len())
+            .field("axial_strain", &self.axial_strain)
             .field("macro_term", &self.macro_term.as_ref().map(|t| t.name()))
             .field("constraint", &self.constraint.as_ref().map(|c| c.name()))
             .finish()
@@ -381,6 +392,7 @@ impl NetworkProblem {
             term: None,
             constraint: None,
             periodicity: Periodicity::Exact,
+            axial_strain: AxialStrain::default(),
         }
     }
 
@@ -420,6 +432,11 @@ impl NetworkProblem {
     /// The section (EA, EI) of every element.
     pub fn section(&self) -> Section {
         self.section
+    }
+
+    /// The axial strain measure of the elements.
+    pub fn axial_strain(&self) -> AxialStrain {
+        self.axial_strain
     }
 
     /// The filament length `L` used for dimensionless stresses.
@@ -577,7 +594,12 @@ impl NetworkProblem {
     /// One element's energy split.
     pub fn element_energy(&self, x: &[f64], e: ElementId) -> BeamEnergy {
         let u = self.element_local_dofs(x, e);
-        mikado_beam::energy(&self.geometry[e.index()], &self.section, &u)
+        mikado_beam::energy_with(
+            &self.geometry[e.index()],
+            &self.section,
+            &u,
+            self.axial_strain,
+        )
     }
 
     /// The largest local end rotation `max(|φ_a|, |φ_b|)` over all elements (radians, the end
@@ -590,7 +612,12 @@ impl NetworkProblem {
         for e in 0..self.geometry.len() {
             let id = ElementId::new(e);
             let u = self.element_local_dofs(x, id);
-            let l = mikado_beam::local_state(&self.geometry[e], &self.section, &u);
+            let l = mikado_beam::local_state_with(
+                &self.geometry[e],
+                &self.section,
+                &u,
+                self.axial_strain,
+            );
             let m = l.phi_a.abs().max(l.phi_b.abs());
             if best.1.is_none() || m > best.0 {
                 best = (m, Some(id));
@@ -609,7 +636,12 @@ impl NetworkProblem {
         let count = (0..n)
             .filter(|&e| {
                 let u = self.element_local_dofs(x, ElementId::new(e));
-                let l = mikado_beam::local_state(&self.geometry[e], &self.section, &u);
+                let l = mikado_beam::local_state_with(
+                    &self.geometry[e],
+                    &self.section,
+                    &u,
+                    self.axial_strain,
+                );
                 l.phi_a.abs().max(l.phi_b.abs()) > threshold
             })
             .count();
@@ -726,7 +758,7 @@ impl NetworkProblem {
 
     fn element_force(&self, x: &[f64], e: usize) -> Vector6 {
         let u = self.element_local_dofs(x, ElementId::new(e));
-        corotational(&self.geometry[e], &self.section, &u).force
+        corotational_with(&self.geometry[e], &self.section, &u, self.axial_strain).force
     }
 
     /// Conjugate forces of the beams alone, `F = ∂E_beams/∂Q` with all node DOFs held fixed, for
@@ -851,7 +883,7 @@ impl NetworkProblem {
             let id = ElementId::new(e);
             let u = self.element_local_dofs(x, id);
             let g = &self.geometry[e];
-            let f = corotational(g, &self.section, &u).force;
+            let f = corotational_with(g, &self.section, &u, self.axial_strain).force;
             let d = self.element_chord(x, id);
             for i in 0..2 {
                 for j in 0..2 {
@@ -1024,15 +1056,16 @@ impl mikado_solve::Problem for NetworkProblem {
             let u = Vector6::from(m.gather(dofs, x, g.value));
             let geom = &self.geometry[b];
             if grad.is_none() && hess.is_none() {
-                return mikado_beam::energy(geom, &self.section, &u).total();
+                return mikado_beam::energy_with(geom, &self.section, &u, self.axial_strain)
+                    .total();
             }
             if hess.is_none() {
                 // Gradient only (line-search trials, corrections): no tangent.
-                let ev = mikado_beam::force(geom, &self.section, &u);
+                let ev = mikado_beam::force_with(geom, &self.section, &u, self.axial_strain);
                 m.scatter(ev.force.as_slice(), &[], g, grad, None);
                 return ev.energy();
             }
-            let ev = corotational(geom, &self.section, &u);
+            let ev = corotational_with(geom, &self.section, &u, self.axial_strain);
             m.scatter(ev.force.as_slice(), ev.tangent.as_slice(), g, grad, hess);
             ev.energy()
         } else if b < self.geometry.len() + self.ties.len() {

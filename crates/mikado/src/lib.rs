@@ -62,8 +62,8 @@ pub use mikado_network::Network;
 /// `mikado-solve`).
 pub use mikado_solve::{IterationInfo, Status};
 pub use options::{
-    CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind, SolverOptions,
-    DEFAULT_MAX_ELEMENT_FRACTION, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
+    AxialStrain, CrosslinkKind, Liquid, Material, MeshOptions, Model, PredictorKind, SolverKind,
+    SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
 pub use post::{SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};

@@ -7,6 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use mikado_beam::AxialStrain;
 pub use mikado_network::CrosslinkKind;
 
 /// The boundary model (thesis ch. 3 and ch. 4).
@@ -146,6 +147,13 @@ pub struct MeshOptions {
     /// (finite, ≥ 0; 0: no floor). Default [`DEFAULT_MIN_ELEMENT_BENDING_LENGTHS`] = 1.
     #[serde(default = "default_min_bending_lengths")]
     pub min_element_bending_lengths: f64,
+    /// The axial strain measure of the elements (`chord`, `bowing`, `arc-length`; see
+    /// [`AxialStrain`]). Default [`AxialStrain::ArcLength`]. With `Chord`, one element per
+    /// segment and no length limit (`elements_per_segment: 1`, `max_element_fraction: None`)
+    /// the mesh is the discretisation of a corotational `elasticBeamColumn` code with one
+    /// element per segment.
+    #[serde(default)]
+    pub axial_strain: AxialStrain,
 }
 
 fn default_min_bending_lengths() -> f64 {
@@ -182,6 +190,7 @@ impl Default for MeshOptions {
             max_element_length: None,
             max_element_fraction: default_fraction(),
             min_element_bending_lengths: DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
+            axial_strain: AxialStrain::ArcLength,
         }
     }
 }

@@ -33,6 +33,7 @@
 //!                            # at Γ = 0.1 on the built-in example: see `MeshOptions`)
 //! min_element_bending_lengths = 1.0  # ≥ 0; default 1: no element shorter than l_b is made by
 //!                            # subdivision (segments under 2 l_b stay one element); 0: no floor
+//! axial_strain = "arc-length" # "chord" | "bowing" | "arc-length"; default "arc-length"
 //!
 //! [[stages]]                 # one or more, run in order
 //! name = "shear"             # default "stage<i>"
@@ -342,6 +343,10 @@ pub struct MeshSection {
     /// `elements_per_segment` and `max_element_length` ask (see [`MeshOptions`]).
     #[serde(default = "default_min_element_bending_lengths")]
     pub min_element_bending_lengths: f64,
+    /// Axial strain measure of the elements: `"chord"`, `"bowing"` or `"arc-length"`. Default
+    /// `"arc-length"` (see [`AxialStrain`](crate::AxialStrain)).
+    #[serde(default)]
+    pub axial_strain: crate::AxialStrain,
 }
 
 fn default_min_element_bending_lengths() -> f64 {
@@ -362,6 +367,7 @@ impl Default for MeshSection {
             elements_per_segment: 1,
             max_element_length: default_max_element_length(),
             min_element_bending_lengths: default_min_element_bending_lengths(),
+            axial_strain: crate::AxialStrain::default(),
         }
     }
 }
@@ -397,6 +403,7 @@ impl MeshSection {
             max_element_length: None,
             max_element_fraction: Some(h),
             min_element_bending_lengths: f,
+            axial_strain: self.axial_strain,
         })
     }
 }
@@ -731,6 +738,8 @@ pub struct Overrides {
     pub bc: Option<BcSet>,
     /// `--merge-distance` (units of L): replaces `network.merge_distance`, for any network source.
     pub merge_distance: Option<f64>,
+    /// `--axial-strain`: replaces `mesh.axial_strain`.
+    pub axial_strain: Option<crate::AxialStrain>,
 }
 
 impl NetworkSource {
@@ -1063,6 +1072,9 @@ impl Scene {
         }
         if let Some(h) = o.max_element_length {
             self.mesh.max_element_length = h;
+        }
+        if let Some(a) = o.axial_strain {
+            self.mesh.axial_strain = a;
         }
         if let Some(k) = o.solver {
             self.solver.kind = k;

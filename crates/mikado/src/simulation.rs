@@ -247,6 +247,12 @@ impl SimulationBuilder {
         self.config.mesh.min_element_bending_lengths = lengths;
         self
     }
+    /// The axial strain measure of the elements (default
+    /// [`AxialStrain::ArcLength`](crate::AxialStrain)); see [`MeshOptions`](crate::MeshOptions).
+    pub fn axial_strain(mut self, measure: crate::AxialStrain) -> Self {
+        self.config.mesh.axial_strain = measure;
+        self
+    }
     /// Appends a stage.
     pub fn stage(mut self, stage: Stage) -> Self {
         self.config.stages.push(stage);
@@ -380,7 +386,8 @@ impl SimulationBuilder {
         }
         let mut pb = NetworkProblem::builder(&mesh, config.material.section())
             .macros(macros)
-            .filament_length(filament_length);
+            .filament_length(filament_length)
+            .axial_strain(config.mesh.axial_strain);
         let mut area_fraction = 0.0;
         match config.liquid {
             Liquid::None => {}
