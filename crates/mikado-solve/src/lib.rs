@@ -101,7 +101,7 @@ pub use nonlinear::{
     Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status,
 };
 pub use stepping::{Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperSettings};
-pub use system::{System, TangentError};
+pub use system::{Condensed, System, TangentError};
 
 /// What [`Observer::on_step`] sees (the same as a [`StepReport`]).
 pub type StepInfo = StepReport;

@@ -41,8 +41,16 @@ pub struct System {
     bc_rc: Vec<(usize, usize)>,
     /// The values `bc_zero` held before the constraints zeroed them (the couplings `K_pf`).
     bc_saved: Vec<f64>,
-    /// The unconstrained diagonal of each prescribed unknown (aligned with `prescribed`).
+    /// The unconstrained diagonal of each prescribed unknown (aligned with `prescribed`),
+    /// magnitude and signed value.
     prescribed_diag: Vec<f64>,
+    prescribed_diag_signed: Vec<f64>,
+    /// The state of the last full assembly (matrix included) and whether `values` still belong
+    /// to it under the current constraints.
+    assembled_x: Vec<f64>,
+    assembled_valid: bool,
+    /// Whether the factorisation the linear solver holds is of the current `values`.
+    factor_current: bool,
     /// Round-off resolution scale of each unknown ([`Problem::roundoff_scales`]).
     roundoff: Vec<f64>,
     /// Shift of the factorisation the linear solver holds for the current constraints.
@@ -100,6 +108,10 @@ impl System {
             bc_rc: Vec::new(),
             bc_saved: Vec::new(),
             prescribed_diag: Vec::new(),
+            prescribed_diag_signed: Vec::new(),
+            assembled_x: vec![0.0; n],
+            assembled_valid: false,
+            factor_current: false,
             roundoff,
             held: None,
             stamp: 0,
@@ -149,6 +161,7 @@ impl System {
         linear.analyse(self.assembler.pattern())?;
         self.linear = linear;
         self.held = None;
+        self.factor_current = false;
         Ok(())
     }
 
@@ -185,7 +198,10 @@ impl System {
         self.bc_zero = bc_zero;
         self.bc_rc = bc_rc;
         self.prescribed_diag = vec![0.0; self.prescribed.len()];
+        self.prescribed_diag_signed = vec![0.0; self.prescribed.len()];
         self.held = None;
+        self.assembled_valid = false;
+        self.factor_current = false;
         Ok(())
     }
 
@@ -275,15 +291,43 @@ impl System {
 
     /// Like [`assemble`](Self::assemble) but leaves the matrix unconstrained (the full Hessian).
     fn assemble_raw(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<f64, SolveError> {
-        let s = self
+        // The assembly is deterministic: at the same state (bit for bit) and constraints the
+        // matrix comes out the same, and a factorisation of it stays current.
+        let same = self.assembled_valid && self.assembled_at(x);
+        self.assembled_valid = false;
+        if !same {
+            self.factor_current = false;
+        }
+        let s = match self
             .assembler
-            .assemble(problem, x, &mut self.gradient, &mut self.values)?;
+            .assemble(problem, x, &mut self.gradient, &mut self.values)
+        {
+            Ok(s) => s,
+            Err(e) => {
+                self.factor_current = false;
+                return Err(e);
+            }
+        };
         self.energy_magnitude = s.magnitude;
-        let pi = self.finish_gradient(x, s.total)?;
-        if self.values.iter().any(|v| !v.is_finite()) {
+        let pi = self.finish_gradient(x, s.total);
+        if pi.is_err() || self.values.iter().any(|v| !v.is_finite()) {
+            self.factor_current = false;
+            pi?;
             return Err(SolveError::NonFinite { what: "Hessian" });
         }
-        Ok(pi)
+        if x.len() == self.assembled_x.len() {
+            self.assembled_x.copy_from_slice(x);
+            self.assembled_valid = true;
+        }
+        pi
+    }
+
+    /// Whether `x` is, bit for bit, the state of the last full assembly.
+    fn assembled_at(&self, x: &[f64]) -> bool {
+        x.len() == self.assembled_x.len()
+            && x.iter()
+                .zip(&self.assembled_x)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
     }
 
     fn apply_constraints(&mut self) {
@@ -296,6 +340,7 @@ impl System {
         }
         let diag = self.assembler.pattern().diag();
         for (k, &i) in self.prescribed.iter().enumerate() {
+            self.prescribed_diag_signed[k] = self.values[diag[i]];
             self.prescribed_diag[k] = self.values[diag[i]].abs();
         }
         let (mut sum, mut count) = (0.0, 0usize);
@@ -386,6 +431,7 @@ impl System {
         self.factorisations += 1;
         let result = self.linear.factorise(&self.factor_values);
         self.held = result.as_ref().ok().map(|_| shift);
+        self.factor_current = result.is_ok() && self.assembled_valid;
         self.factor_stamp = self.stamp;
         result
     }
@@ -516,6 +562,118 @@ impl System {
         self.solve(d)
     }
 
+    /// The tangent stiffness condensed on the prescribed unknowns at state `x`: the Schur
+    /// complement `S = K_pp − K_pf K_ff⁻¹ K_fp` of the Hessian `K = ∂²E/∂x²` (the external
+    /// forces are dead and add nothing), i.e. `S_ij = ∂g_i/∂x_j` for prescribed unknowns `i`,
+    /// `j` when every free unknown relaxes to stay in equilibrium (`∂g_f = 0`). For a network
+    /// whose prescribed unknowns are macro DOFs, `S` is the derivative of the conjugate forces
+    /// (the stresses) with respect to the macro DOFs: the incremental moduli.
+    ///
+    /// One factorisation of `K_ff` and `m` solves (`m` prescribed unknowns): a factorisation
+    /// of this very matrix (unshifted, made since the last full assembly at `x` bit for bit,
+    /// e.g. Newton's last one at a converged state) is reused, otherwise the matrix is assembled
+    /// at `x` if needed and factorised once. Afterwards the system holds the assembly and the
+    /// unshifted factorisation at `x` (a tangent predictor from `x` reuses it).
+    ///
+    /// `watch` lists unknowns whose response is wanted: [`Condensed::response`] gives
+    /// `∂x_w/∂x_pj` (1 or 0 for a prescribed `w`).
+    ///
+    /// Fails with [`LinearError::NotPositiveDefinite`] (for `LLᵀ`) or [`LinearError::Singular`]
+    /// naming an equation when `K_ff` cannot be factorised: the state is not a stable
+    /// equilibrium, or it has a zero-energy mode (a mechanism) among the free unknowns.
+    pub fn condensed_stiffness(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        watch: &[usize],
+    ) -> Result<Condensed, TangentError> {
+        check_len("x", self.n(), x.len())?;
+        let n = self.n();
+        if let Some(&w) = watch.iter().find(|&&w| w >= n) {
+            return Err(TangentError::Solve(SolveError::BadPrescribed {
+                dof: w,
+                n_dofs: n,
+            }));
+        }
+        if !(self.assembled_valid && self.assembled_at(x)) {
+            self.assemble(problem, x)?;
+        }
+        let mut refactorised = false;
+        if !(self.factor_current && self.held == Some(0.0)) {
+            self.factorise(0.0)?;
+            refactorised = true;
+        }
+        let m = self.prescribed.len();
+        let mut position = vec![usize::MAX; n];
+        for (k, &p) in self.prescribed.iter().enumerate() {
+            position[p] = k;
+        }
+        // K_pp: the signed diagonal and the prescribed–prescribed couplings.
+        let mut stiffness = vec![0.0; m * m];
+        for k in 0..m {
+            stiffness[k * m + k] = self.prescribed_diag_signed[k];
+        }
+        for (k, &(i, j)) in self.bc_rc.iter().enumerate() {
+            if self.fixed[i] && self.fixed[j] {
+                let (a, b) = (position[i], position[j]);
+                stiffness[a * m + b] += self.bc_saved[k];
+                stiffness[b * m + a] += self.bc_saved[k];
+            }
+        }
+        let mut response = vec![0.0; watch.len() * m];
+        let mut y = vec![0.0; n];
+        for (col, &pj) in self.prescribed.clone().iter().enumerate() {
+            y.iter_mut().for_each(|v| *v = 0.0);
+            for (k, &(i, j)) in self.bc_rc.iter().enumerate() {
+                if i == pj && !self.fixed[j] {
+                    y[j] -= self.bc_saved[k];
+                } else if j == pj && !self.fixed[i] {
+                    y[i] -= self.bc_saved[k];
+                }
+            }
+            self.solve(&mut y)?;
+            for (k, &(i, j)) in self.bc_rc.iter().enumerate() {
+                let (p, f) = match (self.fixed[i], self.fixed[j]) {
+                    (true, false) => (i, j),
+                    (false, true) => (j, i),
+                    _ => continue,
+                };
+                stiffness[position[p] * m + col] += self.bc_saved[k] * y[f];
+            }
+            for (r, &w) in watch.iter().enumerate() {
+                response[r * m + col] = if self.fixed[w] {
+                    if w == pj {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                } else {
+                    y[w]
+                };
+            }
+        }
+        if y.iter().any(|v| !v.is_finite()) || stiffness.iter().any(|v| !v.is_finite()) {
+            return Err(TangentError::Solve(SolveError::NonFinite {
+                what: "condensed stiffness",
+            }));
+        }
+        // Symmetric up to round-off of the solves: report the symmetric part.
+        for a in 0..m {
+            for b in a + 1..m {
+                let v = 0.5 * (stiffness[a * m + b] + stiffness[b * m + a]);
+                stiffness[a * m + b] = v;
+                stiffness[b * m + a] = v;
+            }
+        }
+        Ok(Condensed {
+            dofs: self.prescribed.clone(),
+            stiffness,
+            watch: watch.to_vec(),
+            response,
+            refactorised,
+        })
+    }
+
     /// Tangent (first-order) increment at the equilibrium state `x` for a load change: the
     /// prescribed unknowns move by `delta[i]` (entries of `delta` on prescribed unknowns, input)
     /// and the external force changes by `delta_f`. Solves `K_ff Δx_f = Δf_f − K_fp Δa_p`
@@ -550,7 +708,13 @@ impl System {
                     delta_f[i] - kd[i]
                 };
             }
-            self.factorise(0.0)?;
+            // A factorisation of this very matrix (unshifted) may be held already, e.g. from
+            // the condensed stiffness of the converged state: reuse it (same values bit for bit).
+            if self.factor_current && self.held == Some(0.0) {
+                self.factor_stamp = self.stamp;
+            } else {
+                self.factorise(0.0)?;
+            }
             self.solve(&mut kd)?;
             Ok(())
         });
@@ -566,7 +730,51 @@ impl System {
     }
 }
 
-/// Failure of [`System::tangent_increment`].
+/// The tangent stiffness condensed on the prescribed unknowns ([`System::condensed_stiffness`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Condensed {
+    /// The prescribed unknowns, in the order of [`System::prescribed`] (`m` of them).
+    pub dofs: Vec<usize>,
+    /// `S`, row-major `m × m`: `stiffness[i * m + j] = ∂g_{dofs[i]}/∂x_{dofs[j]}` with the free
+    /// unknowns relaxed (units: generalised force per unit of the prescribed unknown).
+    /// Symmetrised, `(S + Sᵀ)/2`.
+    pub stiffness: Vec<f64>,
+    /// The watched unknowns, as given.
+    pub watch: Vec<usize>,
+    /// Row-major `watch.len() × m`: `response[r * m + j] = ∂x_{watch[r]}/∂x_{dofs[j]}`.
+    pub response: Vec<f64>,
+    /// Whether a factorisation had to be made (false: the one held was of this matrix).
+    pub refactorised: bool,
+}
+
+impl Condensed {
+    /// Number of prescribed unknowns `m`.
+    pub fn len(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// Whether there is no prescribed unknown.
+    pub fn is_empty(&self) -> bool {
+        self.dofs.is_empty()
+    }
+
+    /// `S` between prescribed unknowns `i` and `j` (global indices), `None` if either is not
+    /// prescribed.
+    pub fn get(&self, i: usize, j: usize) -> Option<f64> {
+        let a = self.dofs.iter().position(|&d| d == i)?;
+        let b = self.dofs.iter().position(|&d| d == j)?;
+        Some(self.stiffness[a * self.len() + b])
+    }
+
+    /// `∂x_w/∂x_p` for a watched `w` and prescribed `p` (global indices).
+    pub fn response_of(&self, w: usize, p: usize) -> Option<f64> {
+        let r = self.watch.iter().position(|&d| d == w)?;
+        let b = self.dofs.iter().position(|&d| d == p)?;
+        Some(self.response[r * self.len() + b])
+    }
+}
+
+/// Failure of [`System::tangent_increment`] and [`System::condensed_stiffness`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum TangentError {
