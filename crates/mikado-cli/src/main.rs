@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 mod cantilever;
 mod generate;
+mod moduli;
 mod principal;
 mod run;
 
@@ -30,6 +31,8 @@ enum Command {
     Cantilever(cantilever::Args),
     /// Principal stretches and directions of the macroscopic deformation (U1, U2, U12).
     Principal(principal::Args),
+    /// Linear moduli (shear, c11 … c26, bulk) from the Hessian, with no load stepping, as JSON.
+    Moduli(moduli::ModuliArgs),
 }
 
 /// The error every subcommand returns: printed as `error: …`, exit code 1.
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
         Command::Generate(a) => generate::run(a),
         Command::Cantilever(a) => cantilever::run(a),
         Command::Principal(a) => principal::run(a),
+        Command::Moduli(a) => moduli::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -122,12 +122,14 @@ pub mod error;
 pub mod hooks;
 pub mod loading;
 mod local;
+pub mod moduli;
 pub mod problem;
 
 pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
 pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
+pub use moduli::{linear_moduli, Moduli, ModuliError};
 pub use problem::{
     BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Strains, Stress,
     TIE_DRIFT_LIMIT,

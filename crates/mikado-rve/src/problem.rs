@@ -523,6 +523,28 @@ impl NetworkProblem {
         q
     }
 
+    /// The first-order change of `Q = [U1, U2, U12]` for an increment of the unknowns, given
+    /// as the increment `rate(i)` of each macro unknown `i` (node DOFs do not enter `Q`): a
+    /// macro unknown changes by its own increment, the dependent DOF of a constraint by
+    /// `g'(Q_ind) · rate(ind)`, a DOF not modelled not at all.
+    pub fn macro_rate(&self, x: &[f64], rate: &dyn Fn(usize) -> f64) -> [f64; 3] {
+        let mut dq = [0.0; 3];
+        for d in MacroDof::ALL {
+            dq[d.index()] = match self.map.macro_slot(d) {
+                MacroSlot::Zero => 0.0,
+                MacroSlot::Unknown(i) => rate(i),
+                MacroSlot::Dependent => match self.map.constraint_independent() {
+                    Some(ind) => {
+                        let i = self.map.macro_unknown(ind).expect("validated at setup");
+                        self.dep_value(x).d1 * rate(i)
+                    }
+                    None => 0.0,
+                },
+            };
+        }
+        dq
+    }
+
     /// Current box `[lx, ly] = [lx0 + U1, ly0 + U2]` (eq. 4.3).
     pub fn box_size(&self, x: &[f64]) -> [f64; 2] {
         let q = self.macro_values(x);

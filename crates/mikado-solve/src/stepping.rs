@@ -353,6 +353,18 @@ impl Stepper {
         Ok(self.system.gradient())
     }
 
+    /// The tangent condensed on the prescribed unknowns at the current (last converged) state,
+    /// [`System::condensed_stiffness`]: after a converged Newton step it reuses the last
+    /// factorisation when that was made at this state unshifted, and a tangent predictor of the
+    /// next step reuses the one it makes otherwise.
+    pub fn condensed_stiffness(
+        &mut self,
+        problem: &dyn Problem,
+        watch: &[usize],
+    ) -> Result<crate::Condensed, crate::TangentError> {
+        self.system.condensed_stiffness(problem, &self.x, watch)
+    }
+
     /// Builds the trial state at load `t_new` into `self.trial`; returns factorisations used,
     /// or the failure when a tangent predictor the solver depends on cannot be computed.
     fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> (usize, Option<Status>) {

@@ -1,7 +1,10 @@
 //! The stress–strain curve: one [`CurveRow`] per converged step, and its CSV form.
 //!
 //! Columns, in this order (a contract of `mikado run`'s `curve.csv`):
-//! `stage,step,gamma,eps1,eps2,U1,U2,U12,lx,ly,sigma1,sigma2,tau,energy_stretch,energy_bend,energy_liquid,newton_iterations,residual`.
+//! `stage,step,gamma,eps1,eps2,U1,U2,U12,lx,ly,sigma1,sigma2,tau,energy_stretch,energy_bend,energy_liquid,newton_iterations,residual,differential_modulus`.
+//!
+//! `differential_modulus` is the differential shear modulus `K̄ = dτ̄/dΓ` at the step's state
+//! ([`CurveRow::differential_modulus`]); the field is empty where it is not defined.
 //!
 //! Units: lengths (`U1`, `U2`, `U12`, `lx`, `ly`) in units of the filament length `L`; stresses
 //! dimensionless, `σ̄ = σ L/EA` (eq. 4.12), with `σ1 = F1/ly`, `σ2 = F2/lx`, `τ = F12/lx`
@@ -14,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use std::io::{self, Write};
 
 /// The CSV header of `curve.csv`, exactly.
-pub const CSV_HEADER: &str = "stage,step,gamma,eps1,eps2,U1,U2,U12,lx,ly,sigma1,sigma2,tau,energy_stretch,energy_bend,energy_liquid,newton_iterations,residual";
+pub const CSV_HEADER: &str = "stage,step,gamma,eps1,eps2,U1,U2,U12,lx,ly,sigma1,sigma2,tau,energy_stretch,energy_bend,energy_liquid,newton_iterations,residual,differential_modulus";
 
 /// One converged step of the curve. Units and sign conventions in the [module docs](self).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -55,6 +58,17 @@ pub struct CurveRow {
     pub newton_iterations: usize,
     /// Final residual norm, relative to the force scale EA.
     pub residual: f64,
+    /// The differential shear modulus `K̄ = dτ̄/dΓ` (dimensionless like τ̄) at this state,
+    /// under the stage's boundary conditions: the response to an increment of `U12` with the
+    /// other prescribed macro DOFs held and every free unknown (free box DOFs included)
+    /// relaxed, from the tangent condensed on the prescribed unknowns
+    /// (`mikado_solve::System::condensed_stiffness`: the step's last factorisation and one solve
+    /// per prescribed unknown). With a free box it includes the change of `lx` and `ly`:
+    /// `K = (dF12/lx − F12 dlx/lx²) / (dU12/ly − U12 dly/ly²)`. `None` (an empty CSV field) when
+    /// the stage does not prescribe `U12` (free shear, or no shear DOF) or when the tangent at
+    /// the state is not positive definite (a mechanism, or an unstable state).
+    #[serde(default)]
+    pub differential_modulus: Option<f64>,
 }
 
 impl CurveRow {
@@ -83,6 +97,10 @@ impl CurveRow {
             s.push_str(&v.to_string());
         }
         s.push_str(&format!(",{},{}", self.newton_iterations, self.residual));
+        s.push(',');
+        if let Some(k) = self.differential_modulus {
+            s.push_str(&k.to_string());
+        }
         s
     }
 }

@@ -58,6 +58,8 @@ pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
 pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section};
 pub use mikado_network::Network;
+/// Linear moduli of a state from the Hessian ([`Simulation::moduli`], from `mikado-rve`).
+pub use mikado_rve::{Moduli, ModuliError};
 /// What an [`Observer`] sees after each nonlinear iteration, and why a solve stopped (from
 /// `mikado-solve`).
 pub use mikado_solve::{IterationInfo, Status};

@@ -879,7 +879,86 @@ impl Simulation {
             energy_liquid: en.macro_term * e_scale,
             newton_iterations: iterations,
             residual,
+            differential_modulus: None,
         }
+    }
+
+    /// The differential shear modulus `dτ̄/dΓ` at the current (converged) state under the
+    /// current stage's boundary conditions (see [`CurveRow::differential_modulus`]), from the
+    /// tangent condensed on the prescribed unknowns. `None` when the stage does not prescribe
+    /// `U12` or the tangent cannot be factorised there.
+    fn differential_modulus(&mut self) -> Option<f64> {
+        let p = &self.problem;
+        let i12 = p.macro_unknown(MacroDof::U12)?;
+        if !self.stepper.system().is_prescribed(i12) {
+            return None;
+        }
+        let watch: Vec<usize> = MacroDof::ALL
+            .iter()
+            .filter_map(|&q| p.macro_unknown(q))
+            .collect();
+        let c = self.stepper.condensed_stiffness(p, &watch).ok()?;
+        let x = self.stepper.state();
+        let s = c.get(i12, i12)?;
+        let dq = p.macro_rate(x, &|i| c.response_of(i, i12).unwrap_or(0.0));
+        let q = p.macro_values(x);
+        let f12 = p.conjugate_forces(x)[2];
+        let [lx, ly] = p.box_size(x);
+        let dtau = s / lx - f12 * dq[0] / (lx * lx);
+        let dgamma = dq[2] / ly - q[2] * dq[1] / (ly * ly);
+        let k = dtau / dgamma * self.filament_length / self.config.material.ea;
+        (dgamma != 0.0 && k.is_finite()).then_some(k)
+    }
+
+    /// The linear moduli `shear_modulus`, `c11`, `c22`, `c12`, `c16`, `c26` and `bulk_modulus`
+    /// of the network at the current state (the reference state before the first step, or the
+    /// last converged one), dimensionless (units of `EA/L`), straight from the Hessian: the
+    /// tangent condensed on the macro DOFs `U1, U2, U12` (one factorisation, three solves; the
+    /// formulas in [`mikado_rve::moduli`]). The shear modulus is `c66 = dτ̄/dΓ` at a fixed box.
+    ///
+    /// The network alone: a liquid cell is not included. The RVE gets all of `U1, U2, U12` as
+    /// unknowns whatever the stages model; the unit cell shears only, so only
+    /// `shear_modulus` (from the top plate's conjugate force, eq. 4.13) is defined and the
+    /// other entries are `None`. A floppy network (a zero-energy mode among the node DOFs and
+    /// rotations) is [`ModuliError::Mechanism`](mikado_rve::ModuliError::Mechanism), naming
+    /// the unknown; [`Simulation::locate`] gives its node.
+    pub fn moduli(&self) -> Result<mikado_rve::Moduli, mikado_rve::ModuliError> {
+        let mut macros = MacroSet::default();
+        macros.set(MacroDof::U12, true);
+        if self.config.model == Model::Rve {
+            macros.set(MacroDof::U1, true);
+            macros.set(MacroDof::U2, true);
+        }
+        let full = NetworkProblem::builder(&self.mesh, self.config.material.section())
+            .macros(macros)
+            .filament_length(self.filament_length)
+            .axial_strain(self.config.mesh.axial_strain)
+            .build()?;
+        // Same node and rotation numbering (the macro unknowns come last in both maps).
+        let x = self.stepper.state();
+        let q = self.problem.macro_values(x);
+        let mut y = full.zero_state();
+        let (old, new) = (self.problem.dof_map(), full.dof_map());
+        let mut k = 0;
+        for (i, u) in new.unknowns().iter().enumerate() {
+            match u {
+                mikado_rve::Unknown::Macro(d) => y[i] = q[d.index()],
+                _ => {
+                    while matches!(old.unknown(k), Some(mikado_rve::Unknown::Macro(_))) {
+                        k += 1;
+                    }
+                    if old.unknown(k) != Some(*u) {
+                        return Err(mikado_rve::ModuliError::Solve(format!(
+                            "the state does not map onto the moduli problem at unknown {i} ({u})"
+                        )));
+                    }
+                    y[i] = x[k];
+                    k += 1;
+                }
+            }
+        }
+        let m = mikado_rve::linear_moduli(&full, &y, Box::new(FaerLlt::new()))?;
+        Ok(m.dimensionless(self.filament_length, self.config.material.ea))
     }
 
     /// Advances one load step. `Ok(None)` when every stage is done; `Ok(Some(record))` after a
@@ -960,7 +1039,8 @@ impl Simulation {
             });
         }
         self.step += 1;
-        let row = self.row(report.iterations, residual);
+        let mut row = self.row(report.iterations, residual);
+        row.differential_modulus = self.differential_modulus();
         let record = StepRecord {
             polish_iterations: report.outcome.polish_iterations,
             row,

@@ -6,7 +6,7 @@ use mikado::{curve, CurveRow, CurveWriter, CSV_HEADER};
 fn header_is_exactly_the_contract() {
     assert_eq!(
         CSV_HEADER,
-        "stage,step,gamma,eps1,eps2,U1,U2,U12,lx,ly,sigma1,sigma2,tau,energy_stretch,energy_bend,energy_liquid,newton_iterations,residual"
+        "stage,step,gamma,eps1,eps2,U1,U2,U12,lx,ly,sigma1,sigma2,tau,energy_stretch,energy_bend,energy_liquid,newton_iterations,residual,differential_modulus"
     );
     let w = CurveWriter::new(Vec::new()).unwrap();
     assert_eq!(
@@ -36,6 +36,7 @@ fn a_row_has_its_fields_in_column_order_and_reads_back_exactly() {
         energy_liquid: 0.0,
         newton_iterations: 14,
         residual: 1.5e-12,
+        differential_modulus: Some(0.25),
     };
     let mut w = CurveWriter::new(Vec::new()).unwrap();
     w.write_row(&row).unwrap();
@@ -55,4 +56,13 @@ fn a_row_has_its_fields_in_column_order_and_reads_back_exactly() {
     );
     assert_eq!(fields[16], "14");
     assert_eq!(fields[17].parse::<f64>().unwrap(), 1.5e-12);
+    assert_eq!(fields[18].parse::<f64>().unwrap(), 0.25);
+    // An undefined differential modulus is an empty last field, never `NaN`.
+    let none = CurveRow {
+        differential_modulus: None,
+        ..row
+    };
+    let line = none.to_csv();
+    assert!(line.ends_with(",1.5e-12,"), "{line}");
+    assert_eq!(line.split(',').count(), CSV_HEADER.split(',').count());
 }

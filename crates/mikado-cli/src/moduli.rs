@@ -1,0 +1,95 @@
+//! `mikado moduli [SCENE.toml] [flags of run] [--at-end]`: the linear moduli of a network
+//! straight from the Hessian, with no load stepping, printed as one JSON object on stdout:
+//!
+//! `{"shear_modulus", "c11", "c22", "c12", "c16", "c26", "bulk_modulus", "unknowns", "seconds"}`
+//!
+//! dimensionless (units of `EA/L`, like σ̄ = σL/EA), in Voigt order (1 = xx, 2 = yy, 6 = shear):
+//! `shear_modulus = c66 = dτ̄/dΓ` at a fixed box, `c11 = ∂σ̄1/∂ε1`, …, and the 2D bulk modulus
+//! `(c11 + c22 + 2 c12)/4` (formulas in `mikado_rve::moduli`). They come from the Schur
+//! complement of the tangent on the macro DOFs `U1, U2, U12`: one factorisation and three
+//! solves ([`mikado::Simulation::moduli`]). The network alone: a liquid cell is not included.
+//! With `--model unit-cell` the box only shears: `shear_modulus` comes from the top plate's
+//! conjugate force and the other entries are `null`. `unknowns` counts the unknowns of the
+//! factorised system, `seconds` the wall time of the whole command (network, mesh, moduli).
+//!
+//! The state is the unstrained one, or with `--at-end` the end state of the scene's stages (which
+//! are run first, as `mikado run` would, without writing files). A network with a zero-energy
+//! mode (floppy) is an error naming the node and DOF.
+
+use crate::CliResult;
+use mikado::{NoObserver, Scene, Simulation};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `mikado moduli`: those of `mikado run` (the scene and its overrides; the output
+/// flags are accepted and unused), and `--at-end`.
+#[derive(clap::Args, Debug)]
+pub struct ModuliArgs {
+    /// Scene and overrides, as for `mikado run`.
+    #[command(flatten)]
+    pub run: crate::run::Args,
+    /// Compute the moduli at the end state of the scene's stages (run first) instead of the
+    /// unstrained state.
+    #[arg(long)]
+    pub at_end: bool,
+}
+
+/// The printed object.
+#[derive(Serialize)]
+struct Output {
+    #[serde(flatten)]
+    moduli: mikado::Moduli,
+    seconds: f64,
+}
+
+/// Runs `mikado moduli`.
+pub fn run(args: ModuliArgs) -> CliResult {
+    let t0 = Instant::now();
+    let sim = simulation(&args.run)?;
+    let sim = if args.at_end {
+        let mut sim = sim;
+        sim.run(&mut NoObserver)?;
+        eprintln!(
+            "mikado moduli: at the end of the stages, step {} (gamma = {})",
+            sim.steps_done(),
+            sim.results().last().map_or(0.0, |r| r.row.gamma)
+        );
+        sim
+    } else {
+        sim
+    };
+    let moduli = sim.moduli().map_err(|e| match e {
+        mikado::ModuliError::Mechanism { equation, .. } => match sim.locate(equation) {
+            Some((n, d)) => format!("{e} (at {n} {d:?})"),
+            None => e.to_string(),
+        },
+        e => e.to_string(),
+    })?;
+    let out = Output {
+        moduli,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    println!("{}", serde_json::to_string(&out)?);
+    Ok(())
+}
+
+/// The simulation of a scene with the flags of `mikado run` applied (as `mikado run` sets it up).
+fn simulation(args: &crate::run::Args) -> Result<Simulation, Box<dyn std::error::Error>> {
+    let (mut scene, base) = match &args.scene {
+        Some(p) => (
+            Scene::from_file(p)?,
+            p.parent().map(Path::to_path_buf).unwrap_or_default(),
+        ),
+        None => (Scene::builtin_example(), PathBuf::new()),
+    };
+    let mut o = args.overrides();
+    if let Some(f) = o.filaments.take() {
+        o.filaments = Some(std::path::absolute(&f).unwrap_or(f));
+    }
+    scene.apply(&o)?;
+    let resolved = scene.resolved(&base)?;
+    let config = resolved.config()?;
+    let network = resolved.network.source(Path::new(""))?.load()?;
+    Ok(Simulation::builder(network).config(config).build()?)
+}
