@@ -226,7 +226,9 @@ pub enum AxialStrain {
     ChordWithBowing,
     /// `ε = (l − l0)/l0`, the strain of the chord alone, so `E_s = EA/(2 l0)(l − l0)²`. Its
     /// geometric stiffness is the string term `N/l` only, which overestimates buckling loads
-    /// (5% for a pinned column with 4 elements, 22% for a clamped one). Kept for comparison.
+    /// (5% for a pinned column with 4 elements, 22% for a clamped one). The measure of
+    /// corotational frame codes (a corotational `elasticBeamColumn`: with one element per
+    /// segment mikado is then the same discretisation), named `chord`.
     Chord,
     /// `ε = (l/l0) A(φ_a, φ_b) − 1` with `A = ∫₀¹ √(1 + w'²) dξ` the arc length of the cubic
     /// local deflection per unit chord (6-point Gauss–Legendre quadrature; `w'` as in the bowing

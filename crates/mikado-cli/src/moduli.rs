@@ -66,12 +66,13 @@ pub fn run(args: ModuliArgs) -> CliResult {
         },
         e => e.to_string(),
     })?;
-    let out = Output {
-        moduli,
-        seconds: t0.elapsed().as_secs_f64(),
-    };
-    println!("{}", serde_json::to_string(&out)?);
+    println!("{}", output_json(moduli, t0.elapsed().as_secs_f64())?);
     Ok(())
+}
+
+/// The printed JSON object.
+fn output_json(moduli: mikado::Moduli, seconds: f64) -> Result<String, serde_json::Error> {
+    serde_json::to_string(&Output { moduli, seconds })
 }
 
 /// The simulation of a scene with the flags of `mikado run` applied (as `mikado run` sets it up).
@@ -92,4 +93,57 @@ fn simulation(args: &crate::run::Args) -> Result<Simulation, Box<dyn std::error:
     let config = resolved.config()?;
     let network = resolved.network.source(Path::new(""))?.load()?;
     Ok(Simulation::builder(network).config(config).build()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn args(extra: &[&str]) -> ModuliArgs {
+        let mut v = vec!["mikado", "moduli", "--box", "2.5"];
+        v.extend_from_slice(extra);
+        match crate::Cli::try_parse_from(v).unwrap().command {
+            crate::Command::Moduli(a) => a,
+            other => panic!("parsed as {other:?}"),
+        }
+    }
+
+    /// The contract: exactly these keys in this order, numbers for the RVE, `null` for what the
+    /// unit cell does not define.
+    #[test]
+    fn prints_the_contracted_keys() {
+        let keys = [
+            "shear_modulus",
+            "c11",
+            "c22",
+            "c12",
+            "c16",
+            "c26",
+            "bulk_modulus",
+            "unknowns",
+            "seconds",
+        ];
+        for (model, defined) in [("rve", true), ("unit-cell", false)] {
+            let a = args(&["--model", model, "--axial-strain", "chord"]);
+            assert_eq!(a.run.axial_strain, Some(mikado::AxialStrain::Chord));
+            assert!(!a.at_end);
+            let sim = simulation(&a.run).unwrap();
+            assert_eq!(sim.config().mesh.axial_strain, mikado::AxialStrain::Chord);
+            let text = output_json(sim.moduli().unwrap(), 0.5).unwrap();
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let obj = v.as_object().unwrap();
+            assert_eq!(obj.keys().map(String::as_str).collect::<Vec<_>>(), keys);
+            assert!(obj["shear_modulus"].as_f64().unwrap() > 0.0);
+            assert_eq!(
+                obj["unknowns"].as_u64(),
+                Some(sim.moduli().unwrap().unknowns as u64)
+            );
+            for k in ["c11", "c22", "c12", "c16", "c26", "bulk_modulus"] {
+                assert_eq!(obj[k].is_f64(), defined, "{model} {k}: {text}");
+                assert_eq!(obj[k].is_null(), !defined, "{model} {k}: {text}");
+            }
+        }
+        assert!(args(&["--at-end"]).at_end);
+    }
 }

@@ -472,3 +472,47 @@ fn merge_distance_applies_to_loaded_networks() {
     assert_eq!(crosslinks(&s), 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `mesh.axial_strain` takes the kebab-case names of `AxialStrain`, defaults to `arc-length`,
+/// survives the TOML round trip, is replaced by `--axial-strain`, and a misspelt name is a parse
+/// error that lists the allowed ones.
+#[test]
+fn axial_strain_is_a_mesh_key_and_an_override() {
+    use mikado::AxialStrain;
+    assert_eq!(
+        parse(MINIMAL).unwrap().config().unwrap().mesh.axial_strain,
+        AxialStrain::ArcLength
+    );
+    for (name, a) in [
+        ("chord", AxialStrain::Chord),
+        ("bowing", AxialStrain::ChordWithBowing),
+        ("arc-length", AxialStrain::ArcLength),
+    ] {
+        let s = parse(&format!("{MINIMAL}\n[mesh]\naxial_strain = \"{name}\"\n")).unwrap();
+        assert_eq!(s.config().unwrap().mesh.axial_strain, a);
+        let again = parse(&s.to_toml().unwrap()).unwrap();
+        assert_eq!(again.config().unwrap().mesh.axial_strain, a);
+        assert_eq!(name.parse::<AxialStrain>(), Ok(a));
+        assert_eq!(a.name(), name);
+    }
+    match parse(&format!("{MINIMAL}\n[mesh]\naxial_strain = \"chrod\"\n")) {
+        Err(SceneError::Parse { message, .. }) => {
+            assert!(
+                message.contains("chrod") && message.contains("arc-length"),
+                "{message}"
+            )
+        }
+        other => panic!("expected a parse error, got {other:?}"),
+    }
+    assert!("chrod"
+        .parse::<AxialStrain>()
+        .unwrap_err()
+        .contains("chord, bowing, arc-length"));
+    let mut s = parse(MINIMAL).unwrap();
+    s.apply(&Overrides {
+        axial_strain: Some(AxialStrain::Chord),
+        ..Overrides::default()
+    })
+    .unwrap();
+    assert_eq!(s.config().unwrap().mesh.axial_strain, AxialStrain::Chord);
+}
