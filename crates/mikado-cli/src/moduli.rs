@@ -133,7 +133,13 @@ mod tests {
             let text = output_json(sim.moduli().unwrap(), 0.5).unwrap();
             let v: serde_json::Value = serde_json::from_str(&text).unwrap();
             let obj = v.as_object().unwrap();
-            assert_eq!(obj.keys().map(String::as_str).collect::<Vec<_>>(), keys);
+            assert_eq!(obj.len(), keys.len(), "{text}");
+            // In this order in the printed text (serde_json's Value sorts its keys).
+            let at: Vec<usize> = keys
+                .iter()
+                .map(|k| text.find(&format!("\"{k}\":")).expect(k))
+                .collect();
+            assert!(at.windows(2).all(|w| w[0] < w[1]), "{text}");
             assert!(obj["shear_modulus"].as_f64().unwrap() > 0.0);
             assert_eq!(
                 obj["unknowns"].as_u64(),

@@ -63,6 +63,8 @@ fn a_row_has_its_fields_in_column_order_and_reads_back_exactly() {
         ..row
     };
     let line = none.to_csv();
-    assert!(line.ends_with(",1.5e-12,"), "{line}");
-    assert_eq!(line.split(',').count(), CSV_HEADER.split(',').count());
+    let fields: Vec<&str> = line.split(',').collect();
+    assert_eq!(fields.len(), CSV_HEADER.split(',').count());
+    assert_eq!(fields[17].parse::<f64>().unwrap(), 1.5e-12);
+    assert_eq!(fields[18], "", "{line}");
 }
