@@ -1,7 +1,8 @@
 //! `mikado moduli [SCENE.toml] [flags of run] [--at-end]`: the linear moduli of a network
 //! straight from the Hessian, with no load stepping, printed as one JSON object on stdout:
 //!
-//! `{"shear_modulus", "c11", "c22", "c12", "c16", "c26", "bulk_modulus", "unknowns", "seconds"}`
+//! `{"shear_modulus", "c11", "c22", "c12", "c16", "c26", "bulk_modulus", "unknowns", "zero_modes",
+//! "seconds"}`
 //!
 //! dimensionless (units of `EA/L`, like σ̄ = σL/EA), in Voigt order (1 = xx, 2 = yy, 6 = shear):
 //! `shear_modulus = c66 = dτ̄/dΓ` at a fixed box, `c11 = ∂σ̄1/∂ε1`, …, and the 2D bulk modulus
@@ -13,8 +14,11 @@
 //! factorised system, `seconds` the wall time of the whole command (network, mesh, moduli).
 //!
 //! The state is the unstrained one, or with `--at-end` the end state of the scene's stages (which
-//! are run first, as `mikado run` would, without writing files). A network with a zero-energy
-//! mode (floppy) is an error naming the node and DOF.
+//! are run first, as `mikado run` would, without writing files). A part of the network that can
+//! move freely (a zero-energy mode among the node DOFs) is an error naming the node and DOF; a
+//! network that is floppy macroscopically gets `zero_modes` > 0 (the number of directions of
+//! `U1, U2, U12` that cost no energy) and modulus 0 in those directions (exactly 0 when it is
+//! floppy in all of them).
 
 use crate::CliResult;
 use mikado::{NoObserver, Scene, Simulation};
@@ -122,6 +126,7 @@ mod tests {
             "c26",
             "bulk_modulus",
             "unknowns",
+            "zero_modes",
             "seconds",
         ];
         for (model, defined) in [("rve", true), ("unit-cell", false)] {

@@ -129,7 +129,7 @@ pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
 pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
-pub use moduli::{linear_moduli, Moduli, ModuliError};
+pub use moduli::{linear_moduli, Moduli, ModuliError, ZERO_MODE_TOL};
 pub use problem::{
     BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Strains, Stress,
     TIE_DRIFT_LIMIT,

@@ -28,12 +28,33 @@
 //! plate's conjugate force `F12 = Σ_top F1^(i)` (eq. 4.13) and `c22`, `c26` only with `U2`.
 //! The others are `None`.
 //!
+//! **Floppy networks.** A zero-energy mode among the node DOFs and rotations (a part that can
+//! move freely) leaves the tangent singular: [`ModuliError::Mechanism`] names the unknown. A
+//! network that is floppy *macroscopically* (a hinged square lattice in shear; a hinged network
+//! just above percolation in every direction) has a regular tangent but a condensed stiffness
+//! `S` that vanishes in some directions of `Q`: the eigenvalues of `S` scaled by its unrelaxed
+//! diagonal, `Ŝ = Δ^{-1/2} S Δ^{-1/2}` (`Δ = K_pp` with every node held), are compared with
+//! [`ZERO_MODE_TOL`]; each below it is a zero mode, counted in [`Moduli::zero_modes`] and
+//! removed from `S`: a network floppy in every direction gets moduli of exactly 0, one floppy
+//! in some gets 0 there up to the round-off of the others (1e-16 of them) instead of the
+//! round-off of the Schur complement (≈ 1e-13 of the unrelaxed stiffness).
+//!
 //! Units: `C` in force per length (divide by `EA/L` with [`Moduli::dimensionless`]).
 
 use crate::problem::NetworkProblem;
 use mikado_core::MacroDof;
 use mikado_solve::{LinearError, LinearSolver, Problem, System, TangentError};
 use serde::{Deserialize, Serialize};
+
+/// Relative size below which an eigenvalue of the scaled condensed stiffness
+/// `Ŝ = Δ^{-1/2} S Δ^{-1/2}` is a zero mode (see the [module docs](self)): 1e-11. `S` is the
+/// difference `K_pp − K_pf K_ff⁻¹ K_fp` of terms of size `Δ` (the stiffness with every node
+/// held, hundreds of `EA/L` for these networks), so it is known to about `ε · cond(K_ff)` of
+/// `Δ`. Measured: a hinged network floppy in every direction (ρ̄ = 7, 3 L box) gives eigenvalues
+/// of at most 2.4e-13; the softest rigid networks give at least 4e-7 at `l_b = 1e-4 L` (the
+/// built-in example) and 1e-9 at `l_b = 1e-5 L` with 0.02 L elements (the bending stiffness
+/// goes as `l_b²`). The threshold sits 40× above the first and 100× below the last.
+pub const ZERO_MODE_TOL: f64 = 1e-11;
 
 /// The linear moduli of a state (see the [module docs](self) for the formulas). Voigt order:
 /// 1 = xx, 2 = yy, 6 = shear. `None`: not defined for the macro DOFs of the problem.
@@ -55,6 +76,11 @@ pub struct Moduli {
     pub bulk_modulus: Option<f64>,
     /// Unknowns of the system that was factorised.
     pub unknowns: usize,
+    /// Macroscopic zero modes: combinations of the modelled macro DOFs that cost no energy once
+    /// the nodes relax (0 for a rigid network, 1 for a hinged square lattice, as many as there
+    /// are modelled macro DOFs for a network floppy in every direction). Their part of the
+    /// moduli is removed (see the [module docs](self)).
+    pub zero_modes: usize,
 }
 
 impl Moduli {
@@ -71,6 +97,7 @@ impl Moduli {
             c26: f(self.c26),
             bulk_modulus: f(self.bulk_modulus),
             unknowns: self.unknowns,
+            zero_modes: self.zero_modes,
         }
     }
 }
@@ -143,7 +170,14 @@ pub fn linear_moduli(
         .set_prescribed(&prescribed)
         .map_err(|e| ModuliError::Solve(e.to_string()))?;
     let cond = system.condensed_stiffness(problem, x, &[]).map_err(fail)?;
-    let s = |a: usize, b: usize| -> Option<f64> { cond.get(idx[a]?, idx[b]?) };
+    let (stiffness, zero_modes) = without_zero_modes(&cond.stiffness, &cond.unrelaxed_diagonal);
+    let m = cond.len();
+    let s = |a: usize, b: usize| -> Option<f64> {
+        let (ia, ib) = (idx[a]?, idx[b]?);
+        let i = cond.dofs.iter().position(|&d| d == ia)?;
+        let j = cond.dofs.iter().position(|&d| d == ib)?;
+        Some(stiffness[i * m + j])
+    };
     let [lx, ly] = problem.box_size(x);
     let d = [lx, ly, ly];
     let area = lx * ly;
@@ -163,5 +197,40 @@ pub fn linear_moduli(
         c26: c(1, 2),
         bulk_modulus,
         unknowns: problem.n_dofs(),
+        zero_modes,
     })
+}
+
+/// The symmetric `m × m` stiffness `s` (row-major) with its zero modes removed, and their count:
+/// the eigenpairs of `Ŝ = Δ^{-1/2} S Δ^{-1/2}` (`Δ = |diag|`, 1 where it is 0) with
+/// `|λ| ≤ ZERO_MODE_TOL` are dropped. Without a zero mode `s` is returned unchanged.
+fn without_zero_modes(s: &[f64], diag: &[f64]) -> (Vec<f64>, usize) {
+    let m = diag.len();
+    let root: Vec<f64> = diag
+        .iter()
+        .map(|d| if *d != 0.0 { d.abs().sqrt() } else { 1.0 })
+        .collect();
+    let scaled = nalgebra::DMatrix::from_fn(m, m, |i, j| s[i * m + j] / (root[i] * root[j]));
+    let eig = nalgebra::SymmetricEigen::new(scaled);
+    let zero = eig
+        .eigenvalues
+        .iter()
+        .filter(|l| l.abs() <= ZERO_MODE_TOL)
+        .count();
+    if zero == 0 {
+        return (s.to_vec(), 0);
+    }
+    let mut out = vec![0.0; m * m];
+    for (k, &l) in eig.eigenvalues.iter().enumerate() {
+        if l.abs() <= ZERO_MODE_TOL {
+            continue;
+        }
+        let v = eig.eigenvectors.column(k);
+        for i in 0..m {
+            for j in 0..m {
+                out[i * m + j] += l * v[i] * v[j] * root[i] * root[j];
+            }
+        }
+    }
+    (out, zero)
 }

@@ -13,7 +13,7 @@
 //!   `E = 6 EI Γ²/(ax + ay)`; with `E = ½ G Γ² ax ay`, **`G = 12 EI/(ax ay (ax + ay))`**
 //!   (`6 EI/a³` for a square lattice): shear is carried by bending alone.
 //! * Hinged crosslinks (each filament keeps its own rotation): every beam can take `φ = 0`, so
-//!   `G = 0` while `c11`, `c22` stay.
+//!   `G = 0` while `c11`, `c22` stay: one macroscopic zero mode, reported as such.
 //!
 //! The cubic element is exact for a beam loaded at its ends only, so the discrete moduli equal
 //! the closed form up to round-off: the tolerance 1e-9 relative allows the conditioning of the
@@ -136,6 +136,7 @@ fn rectangular_frame_lattice_has_its_closed_form_moduli() {
         let k = 0.25 * (c11 + c22);
         assert!(close(m.bulk_modulus.unwrap(), k, k));
         assert_eq!(m.unknowns, p.dof_map().n_unknowns());
+        assert_eq!(m.zero_modes, 0);
         // Dimensionless: units of EA/L.
         let d = m.dimensionless(0.5, ea);
         assert!(close(d.c11.unwrap(), c11 * 0.5 / ea, c11));
@@ -151,8 +152,13 @@ fn hinged_lattice_has_zero_shear_modulus_and_its_stretching_moduli() {
     let m = linear_moduli(&p, &p.zero_state(), Box::new(FaerLlt::new())).unwrap();
     let c11 = 1.0 / ay;
     assert!(close(m.c11.unwrap(), c11, c11), "{m:?}");
-    // Zero against the stretching moduli, to round-off (the rigid lattice has 6 EI/a³ = 0.0384).
-    assert!(m.shear_modulus.abs() < 1e-9 * c11, "{m:?}");
+    // Shear is the one macroscopic zero mode: it is removed, leaving the round-off of
+    // rebuilding the other two from their eigenvectors (1e-16 of c11; the rigid lattice has
+    // 6 EI/a³ = 0.0384), and the stretching moduli are kept.
+    assert_eq!(m.zero_modes, 1, "{m:?}");
+    assert!(m.shear_modulus.abs() <= 1e-15 * c11, "{m:?}");
+    assert!(close(m.c22.unwrap(), c11, c11), "{m:?}");
+    assert!(m.c16.unwrap().abs() < 1e-9 * c11 && m.c26.unwrap().abs() < 1e-9 * c11);
 }
 
 #[test]

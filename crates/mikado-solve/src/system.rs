@@ -667,6 +667,7 @@ impl System {
         }
         Ok(Condensed {
             dofs: self.prescribed.clone(),
+            unrelaxed_diagonal: self.prescribed_diag_signed.clone(),
             stiffness,
             watch: watch.to_vec(),
             response,
@@ -739,6 +740,10 @@ pub struct Condensed {
     /// unknowns relaxed (units: generalised force per unit of the prescribed unknown).
     /// Symmetrised, `(S + Sᵀ)/2`.
     pub stiffness: Vec<f64>,
+    /// The diagonal `K_pp` of each prescribed unknown before relaxation (the free unknowns held):
+    /// the stiffness scale `S` is a relaxed fraction of, e.g. to tell a zero of `S` from
+    /// round-off.
+    pub unrelaxed_diagonal: Vec<f64>,
     /// The watched unknowns, as given.
     pub watch: Vec<usize>,
     /// Row-major `watch.len() × m`: `response[r * m + j] = ∂x_{watch[r]}/∂x_{dofs[j]}`.

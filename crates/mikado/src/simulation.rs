@@ -919,9 +919,11 @@ impl Simulation {
     /// The network alone: a liquid cell is not included. The RVE gets all of `U1, U2, U12` as
     /// unknowns whatever the stages model; the unit cell shears only, so only
     /// `shear_modulus` (from the top plate's conjugate force, eq. 4.13) is defined and the
-    /// other entries are `None`. A floppy network (a zero-energy mode among the node DOFs and
-    /// rotations) is [`ModuliError::Mechanism`](mikado_rve::ModuliError::Mechanism), naming
-    /// the unknown; [`Simulation::locate`] gives its node.
+    /// other entries are `None`. A part that can move freely (a zero-energy mode among the node
+    /// DOFs and rotations) is [`ModuliError::Mechanism`](mikado_rve::ModuliError::Mechanism),
+    /// naming the unknown ([`Simulation::locate`] gives its node); a network floppy
+    /// macroscopically has [`Moduli::zero_modes`](mikado_rve::Moduli::zero_modes) > 0 and
+    /// modulus 0 in those directions.
     pub fn moduli(&self) -> Result<mikado_rve::Moduli, mikado_rve::ModuliError> {
         let mut macros = MacroSet::default();
         macros.set(MacroDof::U12, true);

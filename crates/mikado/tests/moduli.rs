@@ -278,3 +278,29 @@ fn dense_stiff_networks_approach_the_affine_modulus() {
     }
     assert!(last > 0.9, "G/G_affine = {last} at l_b = 0.1");
 }
+
+/// A hinged network just above its pruning threshold (ρ̄ = 7 in a 3 L box) is floppy in every
+/// macroscopic direction: its condensed stiffness is round-off (2e-13 of the unrelaxed one), so
+/// all three directions are zero modes and every modulus is exactly 0 — a typed answer, not
+/// round-off. At ρ̄ = 9 the same network type is rigid.
+#[test]
+fn a_floppy_network_has_zero_moduli_and_counts_its_zero_modes() {
+    let moduli = |density: f64| {
+        Simulation::builder(network([3.0, 3.0], density, 1))
+            .crosslinks(CrosslinkKind::Hinged)
+            .simple_shear(0.1, 1)
+            .build()
+            .unwrap()
+            .moduli()
+            .unwrap()
+    };
+    let m = moduli(7.0);
+    assert_eq!(m.zero_modes, 3, "{m:?}");
+    assert_eq!(m.shear_modulus, 0.0);
+    for v in [m.c11, m.c22, m.c12, m.c16, m.c26, m.bulk_modulus] {
+        assert_eq!(v, Some(0.0));
+    }
+    let m = moduli(9.0);
+    assert_eq!(m.zero_modes, 0, "{m:?}");
+    assert!(m.shear_modulus > 1e-5, "{m:?}");
+}
