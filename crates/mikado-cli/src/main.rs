@@ -10,6 +10,7 @@ mod args;
 mod cantilever;
 mod ensemble;
 mod generate;
+mod moduli;
 mod principal;
 mod progress;
 mod run;
@@ -35,6 +36,8 @@ enum Command {
     Cantilever(cantilever::Args),
     /// Principal stretches and directions of the macroscopic deformation (U1, U2, U12).
     Principal(principal::Args),
+    /// Linear moduli (shear, c11 … c26, bulk) from the Hessian, with no load stepping, as JSON.
+    Moduli(moduli::ModuliArgs),
 }
 
 /// The error every subcommand returns: printed as `error: …`, exit code 1.
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
         Command::Generate(a) => generate::run(a),
         Command::Cantilever(a) => cantilever::run(a),
         Command::Principal(a) => principal::run(a),
+        Command::Moduli(a) => moduli::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -55,5 +59,16 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// clap's own consistency checks of every subcommand (unique argument and group names:
+    /// `moduli` flattens the arguments of `run`).
+    #[test]
+    fn the_command_line_is_well_formed() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
     }
 }

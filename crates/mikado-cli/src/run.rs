@@ -297,6 +297,11 @@ pub struct Args {
     /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
     #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots, allow_hyphen_values = true)]
     pub snapshots: Option<std::vec::Vec<f64>>,
+    /// Axial strain measure of the elements: `chord`, `bowing` or `arc-length` (default).
+    /// `--axial-strain chord --elements-per-segment 1 --max-element-length 100` is the
+    /// discretisation of a corotational elasticBeamColumn with one element per segment.
+    #[arg(long, value_parser = parse_axial_strain)]
+    pub axial_strain: Option<mikado::AxialStrain>,
 }
 
 fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
@@ -312,6 +317,9 @@ fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
             Err(e) => Err(format!("--snapshots: `{p}` is not a number: {e}")),
         })
         .collect()
+}
+fn parse_axial_strain(s: &str) -> Result<mikado::AxialStrain, String> {
+    s.parse()
 }
 fn parse_model(s: &str) -> Result<Model, String> {
     s.parse()
@@ -334,7 +342,7 @@ fn parse_crosslinks(s: &str) -> Result<CrosslinkKind, String> {
 }
 
 impl Args {
-    fn overrides(&self) -> Overrides {
+    pub(crate) fn overrides(&self) -> Overrides {
         Overrides {
             filaments: self.filaments.clone(),
             density: self.density,
@@ -353,6 +361,7 @@ impl Args {
             bulk_modulus: self.bulk_modulus,
             diameter: self.diameter,
             bc: self.bc,
+            axial_strain: self.axial_strain,
         }
     }
 }
@@ -397,7 +406,7 @@ pub(crate) fn write_orientation(
 pub(crate) type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The scene of `mikado run` with its flags applied and resolved, and the output directory.
-fn resolve(args: &Args) -> Result<Scene, BoxError> {
+pub(crate) fn resolve(args: &Args) -> Result<Scene, BoxError> {
     let (mut scene, base) = match &args.scene {
         Some(p) => (
             Scene::from_file(p)?,
@@ -881,6 +890,7 @@ mod tests {
             shard: None,
             quiet: true,
             force: false,
+            axial_strain: None,
         }
     }
 

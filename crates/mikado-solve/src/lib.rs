@@ -103,7 +103,7 @@ pub use nonlinear::{
 pub use stepping::{
     Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperMemory, StepperSettings,
 };
-pub use system::{System, TangentError};
+pub use system::{Condensed, System, TangentError};
 
 /// What [`Observer::on_step`] sees (the same as a [`StepReport`]).
 pub type StepInfo = StepReport;

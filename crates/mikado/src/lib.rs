@@ -68,6 +68,8 @@ pub use mikado_network::{
     PruningReport,
 };
 pub use mikado_rve::RveError;
+/// Linear moduli of a state from the Hessian ([`Simulation::moduli`], from `mikado-rve`).
+pub use mikado_rve::{Moduli, ModuliError};
 pub use mikado_solve::SolveError;
 /// The stepper's part of a [`StateMemory`] (from `mikado-solve`).
 pub use mikado_solve::StepperMemory;
@@ -75,8 +77,8 @@ pub use mikado_solve::StepperMemory;
 /// `mikado-solve`).
 pub use mikado_solve::{IterationInfo, Status};
 pub use options::{
-    CrosslinkKind, Globalisation, LinearSolverKind, Liquid, Material, MeshOptions, Model,
-    PredictorKind, SolverKind, SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION,
+    AxialStrain, CrosslinkKind, Globalisation, LinearSolverKind, Liquid, Material, MeshOptions,
+    Model, PredictorKind, SolverKind, SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION,
     DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
 pub use post::{SnapshotError, SnapshotReport, Snapshotter};
