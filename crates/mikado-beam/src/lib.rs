@@ -69,7 +69,7 @@
 //! use mikado_beam::{corotational, BeamGeometry, Vector6};
 //! use mikado_core::Section;
 //!
-//! let geometry = BeamGeometry { length: 1.0, angle: 0.0 };
+//! let geometry = BeamGeometry { length: 1.0, angle: 0.0, branch: None };
 //! let section = Section::new(1.0, 1e-4).unwrap();
 //! // Bend node b by a small rotation φ_b = 1e-3: bending energy 2 (EI/l0) φ_b², end moments
 //! // M_b = 4 (EI/l0) φ_b and M_a = 2 (EI/l0) φ_b; the stretching energy is of order φ⁴.
@@ -102,12 +102,25 @@ pub struct BeamGeometry {
     pub length: f64,
     /// Reference angle α0 of the chord from e1, radians.
     pub angle: f64,
+    /// Where the branch of the chord rotation ψ (defined modulo 2π) is taken: the branch nearest
+    /// this value, radians; `None` (the default): nearest the mean nodal rotation
+    /// `(θ_a + θ_b)/2`. The energy is smooth in `u` except where the chosen branch jumps, i.e.
+    /// where ψ is π from the value it is chosen near: with `None` that is an element whose ends
+    /// both turn π from its chord (a half-circle), which the networks at l_b = 1e-4 reach; with
+    /// the chord rotation of the last converged state (`NetworkProblem::update_branches`) it
+    /// would take a chord that turns by π within one load step. Not part of the reference
+    /// state: the energy of a state is the same for any hint that selects the same branch.
+    pub branch: Option<f64>,
 }
 
 impl BeamGeometry {
     /// A validated geometry: `length` finite and > 0, `angle` finite.
     pub fn new(length: f64, angle: f64) -> Result<Self, BeamError> {
-        let g = BeamGeometry { length, angle };
+        let g = BeamGeometry {
+            length,
+            angle,
+            branch: None,
+        };
         g.validate()?;
         Ok(g)
     }
@@ -328,7 +341,8 @@ pub struct BeamLocal {
     pub length: f64,
     /// Current chord angle from e1, `α0 + ψ`, radians (on the branch chosen for ψ).
     pub angle: f64,
-    /// Chord rotation ψ from the reference chord, radians, on the branch nearest `(θ_a+θ_b)/2`.
+    /// Chord rotation ψ from the reference chord, radians, on the branch nearest
+    /// [`BeamGeometry::branch`] (default: nearest `(θ_a+θ_b)/2`).
     pub chord_rotation: f64,
     /// Axial strain ε of the chosen [`AxialStrain`] measure.
     pub strain: f64,
@@ -377,9 +391,9 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
     let chord_strain = (ddx * (2.0 * d0x + ddx) + ddy * (2.0 * d0y + ddy)) / (l0 * (l + l0));
     // Angle from d0 to d in (−π, π], robust for any α0 (no difference of two atan2's).
     let psi0 = (d0x * dy - d0y * dx).atan2(d0x * dx + d0y * dy);
-    // Branch nearest to the mean nodal rotation.
-    let mean = 0.5 * (u[2] + u[5]);
-    let k = ((mean - psi0) / (2.0 * PI)).round();
+    // Branch nearest to the hint, or to the mean nodal rotation.
+    let centre = geometry.branch.unwrap_or(0.5 * (u[2] + u[5]));
+    let k = ((centre - psi0) / (2.0 * PI)).round();
     let psi = psi0 + 2.0 * PI * k;
     Frame {
         dx,
@@ -919,5 +933,35 @@ mod tests {
         let loc = local_state(&g, &s, &u);
         assert!((loc.chord_rotation - 2.0 * PI).abs() < 1e-14);
         assert!((loc.phi_a + 0.01).abs() < 1e-13 && (loc.phi_b - 0.01).abs() < 1e-13);
+    }
+
+    /// Both ends turned about π from a straight chord, one slightly more than the other: the
+    /// mean-rotation branch rule puts ψ's branch cut exactly there, so the internal force jumps
+    /// (a kink of the energy where no Newton step can lower it); with a branch hint at the
+    /// chord's own rotation the force is continuous across.
+    #[test]
+    fn a_branch_hint_removes_the_kink_at_half_a_turn() {
+        let g = BeamGeometry::new(1.0, 0.0).unwrap();
+        let s = Section::new(1.0, 1e-2).unwrap();
+        let at = |g: &BeamGeometry, t: f64| {
+            let u = Vector6::new(0.0, 0.0, PI + 0.3 + t, 0.0, 0.0, PI - 0.3 + t);
+            corotational_with(g, &s, &u, AxialStrain::ArcLength).force
+        };
+        let h = 1e-7;
+        let jump = |g: &BeamGeometry| (at(g, h) - at(g, -h)).amax();
+        // The moments are EI(4φ_a + 2φ_b)/l0 ~ 0.2 here: across the cut they change sign.
+        assert!(jump(&g) > 0.1, "{}", jump(&g));
+        let hinted = BeamGeometry {
+            branch: Some(0.0),
+            ..g
+        };
+        // Continuous: the change is the tangent times 2h (|K| ~ 1 for EA = 1, l0 = 1).
+        assert!(jump(&hinted) < 1e-5, "{}", jump(&hinted));
+        // Away from the cut both rules pick the same branch: bit-identical forces.
+        let u = Vector6::new(0.0, 0.0, 0.4, 1e-3, 0.0, -0.2);
+        assert_eq!(
+            corotational_with(&g, &s, &u, AxialStrain::ArcLength).force,
+            corotational_with(&hinted, &s, &u, AxialStrain::ArcLength).force
+        );
     }
 }

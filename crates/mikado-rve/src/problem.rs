@@ -217,6 +217,7 @@ impl<'a> NetworkProblemBuilder<'a> {
             geometry.push(BeamGeometry {
                 length: e.length,
                 angle: e.angle,
+                branch: None,
             });
             shifts.push(e.shift);
             ends.push((e.nodes, e.rotations));
@@ -602,6 +603,53 @@ impl NetworkProblem {
         };
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         Vector6::from(self.maps[b].gather(dofs, x, dep))
+    }
+
+    /// From now on, takes the branch of every element's chord rotation ψ (defined modulo 2π)
+    /// nearest its value at `x` ([`BeamGeometry::branch`]); call it with each converged state.
+    /// The energy is then smooth along a load path unless a chord turns by π within one step,
+    /// whereas the default choice (nearest the mean nodal rotation) jumps where an element's
+    /// ends both turn π from its chord, which stalled the line search at l_b = 1e-4 (ρ̄ 13,
+    /// seed 4, step 50: an element at 3.1408 rad). Energies and forces of a state are unchanged
+    /// wherever both choices pick the same branch. Returns false (and changes nothing) when `x`
+    /// has the wrong length or a non-finite chord rotation.
+    pub fn update_branches(&mut self, x: &[f64]) -> bool {
+        if x.len() != mikado_solve::Problem::n_dofs(self) {
+            return false;
+        }
+        let mut psi = Vec::with_capacity(self.geometry.len());
+        for e in 0..self.geometry.len() {
+            let u = self.element_local_dofs(x, ElementId::new(e));
+            let p = mikado_beam::local_state(&self.geometry[e], &self.section, &u).chord_rotation;
+            if !p.is_finite() {
+                return false;
+            }
+            psi.push(p);
+        }
+        for (g, p) in self.geometry.iter_mut().zip(psi) {
+            g.branch = Some(p);
+        }
+        true
+    }
+
+    /// The branch hints of the elements (see [`NetworkProblem::update_branches`]), in element
+    /// order; `None` until the first update.
+    pub fn branches(&self) -> Vec<Option<f64>> {
+        self.geometry.iter().map(|g| g.branch).collect()
+    }
+
+    /// Puts back branch hints saved with [`NetworkProblem::branches`]; false (and nothing
+    /// changed) when their number is not the number of elements or one is not finite.
+    pub fn set_branches(&mut self, branches: &[Option<f64>]) -> bool {
+        if branches.len() != self.geometry.len()
+            || branches.iter().any(|b| b.is_some_and(|v| !v.is_finite()))
+        {
+            return false;
+        }
+        for (g, &b) in self.geometry.iter_mut().zip(branches) {
+            g.branch = b;
+        }
+        true
     }
 
     /// The element's reference geometry.

@@ -76,6 +76,11 @@ pub struct StateMemory {
     pub nodal_forces: Vec<(NodeId, [f64; 2])>,
     /// The stepper's memory.
     pub stepper: StepperMemory,
+    /// The branch hints of the elements' chord rotations
+    /// (`mikado_rve::NetworkProblem::branches`); empty in states saved before they existed,
+    /// which take them from `x`.
+    #[serde(default)]
+    pub branches: Vec<Option<f64>>,
 }
 
 /// The forces in one beam element (thesis §2.2: the corotational Euler–Bernoulli element),
@@ -590,7 +595,10 @@ impl SimulationBuilder {
                 }
             }
         }
-        let problem = pb.build()?;
+        let mut problem = pb.build()?;
+        // The branch of every chord rotation follows the converged states from the start
+        // (`NetworkProblem::update_branches`).
+        problem.update_branches(&problem.zero_state());
         let mut system = System::new(
             &problem,
             linear_solver(config.solver.effective_linear_solver()),
@@ -1146,6 +1154,9 @@ impl Simulation {
         }
         self.step = state.step;
         self.stage_reached = memory.stage_reached;
+        if memory.branches.is_empty() || !self.problem.set_branches(&memory.branches) {
+            self.problem.update_branches(&state.x);
+        }
         let keep = self
             .results
             .steps
@@ -1189,6 +1200,7 @@ impl Simulation {
             return Err(StateError::NonFinite { index, value });
         }
         self.stepper.state_mut().copy_from_slice(x);
+        self.problem.update_branches(x);
         Ok(())
     }
 
@@ -1239,6 +1251,7 @@ impl Simulation {
             stage_reached: self.stage_reached,
             nodal_forces: self.nodal_forces.clone(),
             stepper: self.stepper.memory(),
+            branches: self.problem.branches(),
         }
     }
 
@@ -1508,6 +1521,8 @@ impl Simulation {
             });
         }
         self.step += 1;
+        // Chord rotations are taken near their converged values from now on.
+        self.problem.update_branches(self.stepper.state());
         let mut row = self.row(report.iterations, residual);
         row.differential_modulus = self.differential_modulus();
         self.stage_reached = self.gamma_reached(row.gamma);
