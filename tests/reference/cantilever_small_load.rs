@@ -13,8 +13,8 @@
 //!
 //! Hence the relative tolerance 1e-6 (the sum of the above, with margin).
 
-use mikado::frame::{Frame, FrameLoads, FrameTangent};
 use mikado_core::{Dof, NodeId, Section};
+use mikado_frame::{Frame, FrameLoads, FrameTangent};
 use mikado_solve::{
     FaerLlt, Incremental, LinearLoadPath, NewtonSettings, NoObserver, Schedule, Stepper, System,
 };

@@ -18,8 +18,8 @@
 //! its centre at `(0, R_n)`; a node's distance from `(0, R)` is then within `2|R_n − R| ≈ R x⁴/60`
 //! of `R`. The bound used, `R x⁴/10`, leaves room for the next terms.
 
-use mikado::frame::{Frame, FrameLoads};
 use mikado_core::{Dof, NodeId, Section};
+use mikado_frame::{Frame, FrameLoads};
 use mikado_solve::{NewtonSettings, NoObserver, Schedule};
 use std::f64::consts::PI;
 

@@ -2,8 +2,8 @@
 //! of the discrete column by bisection on the loss of positive definiteness of the tangent at the
 //! straight equilibrium (`LLᵀ` pivot failure).
 
-use mikado::frame::{Frame, FrameLoads};
 use mikado_core::{Dof, NodeId, Section};
+use mikado_frame::{Frame, FrameLoads};
 use mikado_solve::{FaerLlt, LinearError, System};
 
 /// `EA` of the columns (`EI = 1`, length 1).

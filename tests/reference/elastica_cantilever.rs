@@ -27,8 +27,8 @@
 //! `cargo test --release -p mikado-workspace --test reference -- --ignored elastica_cantilever`.
 
 use crate::elastica::{cantilever_tip_load, cantilever_tip_load_extensible, CantileverTip};
-use mikado::frame::{Cantilever, CantileverSolution};
 use mikado_beam::AxialStrain;
+use mikado_frame::{Cantilever, CantileverSolution};
 
 fn fe(alpha: f64, n: usize) -> CantileverSolution {
     fe_with(alpha, n, AxialStrain::ChordWithBowing)

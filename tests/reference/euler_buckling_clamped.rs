@@ -13,8 +13,8 @@
 //! `1.0075 P_cr` (an `O(h⁴)` error with `h = L/4`), within the 1%.
 
 use crate::elastica::buckled_column;
-use mikado::frame::{Frame, FrameLoads};
 use mikado_core::{Dof, NodeId};
+use mikado_frame::{Frame, FrameLoads};
 use mikado_solve::{NewtonSettings, NoObserver, Schedule};
 use std::f64::consts::PI;
 

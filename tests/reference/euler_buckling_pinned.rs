@@ -13,8 +13,8 @@
 //! Extensibility shifts the estimate by `O(P/EA) = O(1e-6)`.
 
 use crate::elastica::buckled_column;
-use mikado::frame::{Frame, FrameLoads};
 use mikado_core::{Dof, NodeId};
+use mikado_frame::{Frame, FrameLoads};
 use mikado_solve::{NewtonSettings, NoObserver, Schedule};
 use std::f64::consts::PI;
 

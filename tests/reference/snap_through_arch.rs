@@ -15,8 +15,8 @@
 //! the beam model reproduces the truss exactly. Tolerances are the solver's: residual
 //! `1e-12 EA`, so loads agree to `1e-10 EA`, i.e. `≲ 1e-6 P_max` with `P_max ≈ 2·10⁻⁴ EA`.
 
-use mikado::frame::{Frame, FrameLoads};
 use mikado_core::{Dof, NodeId, Section};
+use mikado_frame::{Frame, FrameLoads};
 use mikado_solve::{NewtonSettings, NoObserver, Schedule, Status};
 
 const H: f64 = 0.1;

@@ -19,8 +19,8 @@
 //! falls below 1e-3 at 160 steps (measured 1.7e-5: it is second order once the steps are small
 //! enough to keep the axial drift `EA Δψ²` below the load).
 
-use mikado::frame::{Cantilever, Frame, FrameLoads, FrameTangent};
 use mikado_core::{Dof, NodeId, Section};
+use mikado_frame::{Cantilever, Frame, FrameLoads, FrameTangent};
 use mikado_solve::{FaerLlt, Incremental, NoObserver, NonlinearSolver, Schedule, Stepper, System};
 
 const N: usize = 8;

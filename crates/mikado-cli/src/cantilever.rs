@@ -18,7 +18,7 @@
 //! fourth order at the nodes; 16 elements are within ~2e-6 of the elastica up to α = 10.
 
 use crate::CliResult;
-use mikado::frame::Cantilever;
+use mikado_frame::Cantilever;
 use std::time::Instant;
 
 /// Arguments of `mikado cantilever`.

@@ -47,7 +47,6 @@
 
 pub mod config;
 pub mod curve;
-pub mod frame;
 pub mod options;
 pub mod post;
 pub mod scene;

@@ -15,7 +15,7 @@
 //!
 //! # Example: a cantilever under a small tip load
 //! ```
-//! use mikado::frame::{Frame, FrameLoads};
+//! use mikado_frame::{Frame, FrameLoads};
 //! use mikado_core::{Dof, NodeId, Section};
 //!
 //! let section = Section::new(1e6, 1.0).unwrap();
