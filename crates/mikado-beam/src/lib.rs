@@ -707,6 +707,80 @@ pub fn energy_with(
     energy_from_frame(geometry, section, &frame(geometry, u), measure)
 }
 
+/// What a caller of [`evaluate`] needs of an element: the energy alone (line-search trials),
+/// also the force (gradient assemblies), or also the tangent (Newton matrices).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Need {
+    /// The strain energy only ([`energy_with`]).
+    Energy,
+    /// Energy and internal force ([`force_with`]).
+    Force,
+    /// Energy, internal force and consistent tangent ([`corotational_with`]).
+    Tangent,
+}
+
+impl Need {
+    /// What a `mikado_solve::Problem::eval_block` call asks for, from whether it passed a
+    /// gradient and a Hessian buffer: a Hessian needs the tangent (its kernel gives the force
+    /// too), a gradient alone the force, neither the energy.
+    #[inline]
+    pub fn of(gradient: bool, hessian: bool) -> Self {
+        match (gradient, hessian) {
+            (_, true) => Need::Tangent,
+            (true, false) => Need::Force,
+            (false, false) => Need::Energy,
+        }
+    }
+}
+
+/// The parts of one element evaluation a [`Need`] asked for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Total strain energy (units of the section's EA times length).
+    pub energy: f64,
+    /// Internal force `∂E/∂u` (for [`Need::Force`] and [`Need::Tangent`]).
+    pub force: Option<Vector6>,
+    /// Consistent tangent `∂²E/∂u²` (for [`Need::Tangent`]).
+    pub tangent: Option<Matrix6>,
+}
+
+/// The one dispatch from a [`Need`] to the cheapest kernel that meets it ([`energy_with`],
+/// [`force_with`] or [`corotational_with`]); each part is bit-identical to that kernel's. This
+/// is the block evaluation of every `Problem` built from these elements (the network RVE, plane
+/// frames), written once.
+#[inline]
+pub fn evaluate(
+    geometry: &BeamGeometry,
+    section: &Section,
+    u: &Vector6,
+    measure: AxialStrain,
+    need: Need,
+) -> Evaluation {
+    match need {
+        Need::Energy => Evaluation {
+            energy: energy_with(geometry, section, u, measure).total(),
+            force: None,
+            tangent: None,
+        },
+        Need::Force => {
+            let ev = force_with(geometry, section, u, measure);
+            Evaluation {
+                energy: ev.energy(),
+                force: Some(ev.force),
+                tangent: None,
+            }
+        }
+        Need::Tangent => {
+            let ev = corotational_with(geometry, section, u, measure);
+            Evaluation {
+                energy: ev.energy(),
+                force: Some(ev.force),
+                tangent: Some(ev.tangent),
+            }
+        }
+    }
+}
+
 /// Local quantities (length, strain, axial force, chord rotation, end rotations and moments) for
 /// post-processing. Conventions in [`BeamLocal`].
 pub fn local_state(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamLocal {

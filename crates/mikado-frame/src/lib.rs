@@ -29,8 +29,8 @@
 //! ```
 
 use mikado_beam::{
-    corotational_with, energy_with, force_with, linear_rotated, local_state_with, AxialStrain,
-    BeamEnergy, BeamGeometry, BeamLocal, Vector6,
+    energy_with, evaluate, linear_rotated, local_state_with, AxialStrain, BeamEnergy, BeamGeometry,
+    BeamLocal, Need, Vector6,
 };
 use mikado_core::{Dof, ElementId, NodeId, Section};
 use mikado_solve::{
@@ -395,30 +395,20 @@ impl Problem for Frame {
     ) -> f64 {
         let el = &self.elements[b];
         let u = self.element_dofs(ElementId::new(b), x);
-        if grad.is_none() && hess.is_none() {
-            return energy_with(&el.geometry, &el.section, &u, self.axial_strain).total();
+        let need = Need::of(grad.is_some(), hess.is_some());
+        let ev = evaluate(&el.geometry, &el.section, &u, self.axial_strain, need);
+        if let (Some(g), Some(f)) = (grad, &ev.force) {
+            g.copy_from_slice(f.as_slice());
         }
-        if hess.is_none() {
-            // Gradient only (line-search trials, corrections): no tangent.
-            let ev = force_with(&el.geometry, &el.section, &u, self.axial_strain);
-            if let Some(g) = grad {
-                g.copy_from_slice(ev.force.as_slice());
-            }
-            return ev.energy();
-        }
-        let ev = corotational_with(&el.geometry, &el.section, &u, self.axial_strain);
-        if let Some(g) = grad {
-            g.copy_from_slice(ev.force.as_slice());
-        }
-        if let Some(h) = hess {
+        if let (Some(h), Some(k)) = (hess, &ev.tangent) {
             match self.tangent {
-                FrameTangent::Consistent => h.copy_from_slice(ev.tangent.as_slice()),
+                FrameTangent::Consistent => h.copy_from_slice(k.as_slice()),
                 FrameTangent::ThesisLinear => {
                     h.copy_from_slice(linear_rotated(&el.geometry, &el.section, &u).as_slice())
                 }
             }
         }
-        ev.energy()
+        ev.energy
     }
 
     fn force_scale(&self) -> f64 {

@@ -7,7 +7,7 @@ use crate::error::RveError;
 use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
 use crate::MacroSet;
-use mikado_beam::{corotational, BeamEnergy, BeamGeometry, Vector6};
+use mikado_beam::{evaluate, AxialStrain, BeamEnergy, BeamGeometry, Need, Vector6};
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
 use mikado_network::{BoundaryModel, Mesh, NodeKind};
 
@@ -726,7 +726,7 @@ impl NetworkProblem {
 
     fn element_force(&self, x: &[f64], e: usize) -> Vector6 {
         let u = self.element_local_dofs(x, ElementId::new(e));
-        corotational(&self.geometry[e], &self.section, &u).force
+        mikado_beam::force(&self.geometry[e], &self.section, &u).force
     }
 
     /// Conjugate forces of the beams alone, `F = ∂E_beams/∂Q` with all node DOFs held fixed, for
@@ -851,7 +851,7 @@ impl NetworkProblem {
             let id = ElementId::new(e);
             let u = self.element_local_dofs(x, id);
             let g = &self.geometry[e];
-            let f = corotational(g, &self.section, &u).force;
+            let f = mikado_beam::force(g, &self.section, &u).force;
             let d = self.element_chord(x, id);
             for i in 0..2 {
                 for j in 0..2 {
@@ -1022,19 +1022,19 @@ impl mikado_solve::Problem for NetworkProblem {
                 }
             };
             let u = Vector6::from(m.gather(dofs, x, g.value));
-            let geom = &self.geometry[b];
-            if grad.is_none() && hess.is_none() {
-                return mikado_beam::energy(geom, &self.section, &u).total();
+            let need = Need::of(grad.is_some(), hess.is_some());
+            let ev = evaluate(
+                &self.geometry[b],
+                &self.section,
+                &u,
+                AxialStrain::default(),
+                need,
+            );
+            if let Some(f) = &ev.force {
+                let k = ev.tangent.as_ref().map_or(&[][..], |k| k.as_slice());
+                m.scatter(f.as_slice(), k, g, grad, hess);
             }
-            if hess.is_none() {
-                // Gradient only (line-search trials, corrections): no tangent.
-                let ev = mikado_beam::force(geom, &self.section, &u);
-                m.scatter(ev.force.as_slice(), &[], g, grad, None);
-                return ev.energy();
-            }
-            let ev = corotational(geom, &self.section, &u);
-            m.scatter(ev.force.as_slice(), ev.tangent.as_slice(), g, grad, hess);
-            ev.energy()
+            ev.energy
         } else if b < self.geometry.len() + self.ties.len() {
             self.tie_eval(b - self.geometry.len(), x, grad, hess)
         } else {
