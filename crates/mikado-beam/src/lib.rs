@@ -211,10 +211,10 @@ impl BeamEnergy {
 #[non_exhaustive]
 pub enum AxialStrain {
     /// `ε = (l − l0)/l0 + (2φ_a² − φ_a φ_b + 2φ_b²)/30`: the chord strain plus the bowing term
-    /// (the mean of `½ w'²` over the cubic local deflection). The default: its geometric
-    /// stiffness is the consistent one of the cubic element, so buckling loads and post-buckling
-    /// paths are accurate with few elements, and a bent inextensible element carries no spurious
-    /// axial force.
+    /// (the mean of `½ w'²` over the cubic local deflection). Its geometric stiffness is the
+    /// consistent one of the cubic element, so buckling loads and post-buckling paths are
+    /// accurate with few elements, and a bent inextensible element carries no spurious axial
+    /// force; but see [`AxialStrain::ArcLength`] (the default) for why it is not the default.
     ChordWithBowing,
     /// `ε = (l − l0)/l0`, the strain of the chord alone, so `E_s = EA/(2 l0)(l − l0)²`. Its
     /// geometric stiffness is the string term `N/l` only, which overestimates buckling loads
@@ -563,7 +563,7 @@ fn energy_from_frame(
     }
 }
 
-/// Corotational element with the default strain measure ([`AxialStrain::ChordWithBowing`]):
+/// Corotational element with the default strain measure ([`AxialStrain::ArcLength`]):
 /// energy split, internal force `∂E/∂u` and consistent tangent `∂²E/∂u²` at the local DOFs `u`
 /// (layout and formulas in the crate docs; derivation in [`corotational_with`]).
 ///

@@ -250,8 +250,8 @@ pub(crate) fn check_length(
 /// filament (length `L`) into 10 equal elements; the same resolution is obtained here with
 /// `max_element_length = Some(L / 10)` (every element at most `L/10`, crosslinks still exactly
 /// at nodes), which gives about `10 + (number of crosslinks on the filament)` elements per
-/// filament. The default, one element per segment, is the coarsest mesh that keeps a node at
-/// every crosslink.
+/// filament. This crate's default, one element per segment, is the coarsest mesh that keeps a node
+/// at every crosslink; the facade (`mikado::MeshOptions`) defaults to `L/10` with the floor `l_b`.
 ///
 /// # The floor `min_element_length`
 /// With `min_element_length = Some(h_min)` no subdivision makes an element shorter than `h_min`:

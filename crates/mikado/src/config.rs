@@ -16,7 +16,9 @@ pub struct Config {
     pub crosslinks: CrosslinkKind,
     /// Filament material. Default `EA = 1`, `l_b = 1e-3`.
     pub material: Material,
-    /// Meshing. Default one element per segment.
+    /// Meshing. Default: elements no longer than 0.1 L
+    /// ([`DEFAULT_MAX_ELEMENT_FRACTION`](crate::DEFAULT_MAX_ELEMENT_FRACTION)), subdivision
+    /// never below l_b (README "Accuracy of the mesh", [`MeshOptions`]).
     pub mesh: MeshOptions,
     /// Loading stages, run in order. Default none (a build without stages is an error).
     pub stages: Vec<Stage>,

@@ -182,8 +182,9 @@ impl mikado_solve::Observer for IterAdapter<'_> {
 }
 
 /// Builder of a [`Simulation`] (takes `self` by value). Defaults: RVE, rigid crosslinks,
-/// `EA = 1`, `l_b = 1e-3`, one element per segment, no liquid, Newton with tolerance 1e-8,
-/// no stages (add at least one).
+/// `EA = 1`, `l_b = 1e-3`, elements no longer than 0.1 L but not shorter than l_b (see
+/// [`MeshOptions`](crate::MeshOptions)), no liquid, Newton with tolerance 1e-8, no stages (add at
+/// least one).
 pub struct SimulationBuilder {
     network: Network,
     config: Config,
