@@ -5,11 +5,10 @@
 //! the network in its square box (C_1212 → C_1212); and against the bare tangent predictor,
 //! which earlier convergence tests accepted with zero iterations.
 
-mod common;
-use common::*;
 use mikado_network::{BoundaryModel, CrosslinkKind, FilamentSpec, MeshOptions, Network};
 use mikado_rve::{Loading, NetworkProblem, ShearBc};
 use mikado_solve::NewtonSettings;
+use mikado_testkit::*;
 
 /// τ after one step to `gamma` (fixed box RVE), with the given Newton settings.
 fn tau(mesh: &mikado_network::Mesh, lb: f64, gamma: f64, settings: NewtonSettings) -> f64 {

@@ -11,12 +11,10 @@
 //! observed ~1e-11 relative, accepted 1e-9 relative. The total derivative by
 //! central differences with h = 1e-6 along a path whose energy has third derivative
 //! ≲ EA·Σ l0 ≲ 1e3 has error ≲ 1e-10, compared at 1e-6 relative.
-mod common;
-
-use common::*;
 use mikado_core::ElementId;
 use mikado_network::CrosslinkKind;
 use mikado_rve::{MacroSet, NetworkProblem};
+use mikado_testkit::*;
 use proptest::prelude::*;
 
 fn analytic(p: &NetworkProblem, q: [f64; 3]) -> ([f64; 3], [[f64; 2]; 2]) {

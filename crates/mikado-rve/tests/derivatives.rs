@@ -7,15 +7,13 @@
 //! ≲ 2e-7 against gradients of order EA·strain/… ≥ 1e-2; rounding is ~1e-16·|g|/h ≲ 1e-7.
 //! We accept 1e-5 relative to the largest entry of the block plus 1e-7. For an element block
 //! the step is h·min(1, l0), since random crossings can make an element as short as 1e-8.
-mod common;
-
-use common::*;
 use mikado_core::MacroDof;
 use mikado_network::{CrosslinkKind, Mesh};
 use mikado_rve::{
     MacroConstraint, MacroEval, MacroMapValue, MacroSet, MacroState, MacroTerm, NetworkProblem,
 };
 use mikado_solve::Problem;
+use mikado_testkit::*;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -37,56 +35,16 @@ fn random_state(p: &NetworkProblem, seed: u64, amp: f64) -> Vec<f64> {
 }
 
 fn check_blocks(p: &NetworkProblem, x: &[f64]) -> Result<(), TestCaseError> {
-    let mut xp = x.to_vec();
     for b in 0..p.n_blocks() {
-        let dofs = p.block_dofs(b).to_vec();
-        let k = dofs.len();
+        let k = p.block_dofs(b).len();
         prop_assert!(k <= 9, "block {b} has {k} unknowns");
-        let mut sorted = dofs.clone();
-        sorted.sort();
-        sorted.dedup();
-        prop_assert_eq!(sorted.len(), k, "block {} lists an unknown twice", b);
-        let mut g = vec![0.0; k];
-        let mut hm = vec![0.0; k * k];
-        let e = p.eval_block(b, x, Some(&mut g), Some(&mut hm));
-        let e_only = p.eval_block(b, x, None, None);
-        prop_assert!((e - e_only).abs() <= 1e-12 * (1.0 + e.abs()));
-        // Step relative to the element length (random crossings can be 1e-8 apart).
-        let h = match p.block_kind(b) {
-            mikado_rve::BlockKind::Element(e) => H * p.element_geometry(e).length.min(1.0),
-            _ => H,
-        };
-        let gscale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hscale = hm.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for i in 0..k {
-            let d = dofs[i];
-            xp[d] = x[d] + h;
-            let ep = p.eval_block(b, &xp, None, None);
-            let mut gp = vec![0.0; k];
-            p.eval_block(b, &xp, Some(&mut gp), None);
-            xp[d] = x[d] - h;
-            let em = p.eval_block(b, &xp, None, None);
-            let mut gm = vec![0.0; k];
-            p.eval_block(b, &xp, Some(&mut gm), None);
-            xp[d] = x[d];
-            let fd = (ep - em) / (2.0 * h);
-            prop_assert!(
-                (fd - g[i]).abs() <= 1e-5 * gscale + 1e-7,
-                "block {b} grad[{i}] = {} vs FD {fd}",
-                g[i]
-            );
-            for j in 0..k {
-                let fdh = (gp[j] - gm[j]) / (2.0 * h);
-                prop_assert!(
-                    (fdh - hm[j + i * k]).abs() <= 1e-5 * hscale + 1e-7,
-                    "block {b} hess[{j},{i}] = {} vs FD {fdh}",
-                    hm[j + i * k]
-                );
-                prop_assert!((hm[j + i * k] - hm[i + j * k]).abs() <= 1e-12 * hscale + 1e-14);
-            }
-        }
     }
-    Ok(())
+    // Step relative to the element length (random crossings can be 1e-8 apart).
+    let step = |b| match p.block_kind(b) {
+        mikado_rve::BlockKind::Element(e) => H * p.element_geometry(e).length.min(1.0),
+        _ => H,
+    };
+    mikado_testkit::check_blocks(p, x, step, 1e-5, 1e-7).map_err(TestCaseError::fail)
 }
 
 /// A smooth test energy on the macro state (not the liquid: any C² function will do).

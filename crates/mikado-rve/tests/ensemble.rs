@@ -3,12 +3,10 @@
 //!
 //! Run with
 //! `cargo test --release -p mikado-rve --test ensemble -- --ignored --nocapture unit_cell_vs_rve_ensemble`
-mod common;
-
-use common::*;
 use mikado_network::{BoundaryModel, CrosslinkKind};
 use mikado_rve::{Loading, NetworkProblem, ShearBc};
 use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
+use mikado_testkit::*;
 
 /// Shear curve τ̄(Γ) at Γ = 0.1, 0.3, 0.5 and the mean Newton iterations per step.
 fn curve(model: BoundaryModel, density: f64, seed: u64) -> Result<([f64; 3], f64, f64), String> {

@@ -9,12 +9,10 @@
 //! shortest elements). The virial identities hold up to exactly (1/A) Σ_n x_n ⊗ r_n, with r_n
 //! the residual force on node n; the tests compute that bound from the state
 //! ([`residual_bound`]) and accept twice it plus 1e-12 relative.
-mod common;
-
-use common::*;
 use mikado_core::{MacroDof, NodeId};
 use mikado_network::{BoundaryModel, CrosslinkKind};
 use mikado_rve::{Axis, Lateral, Loading, MacroSet, NetworkProblem, ShearBc};
+use mikado_testkit::*;
 
 const TOL: f64 = 1e-7;
 

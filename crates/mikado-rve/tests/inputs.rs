@@ -1,8 +1,5 @@
 //! Loading stages (macro sets of the four §4.3 BC sets, log-strain targets, load paths) and the
 //! typed errors for bad input.
-mod common;
-
-use common::*;
 use mikado_core::{MacroDof, NodeId, Section};
 use mikado_network::{BoundaryModel, CrosslinkKind};
 use mikado_rve::{
@@ -10,6 +7,7 @@ use mikado_rve::{
     RveError, ShearBc, Stage,
 };
 use mikado_solve::LoadPath;
+use mikado_testkit::*;
 
 #[test]
 fn shear_bc_sets_model_only_what_they_need() {

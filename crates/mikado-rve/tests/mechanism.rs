@@ -3,12 +3,11 @@
 //! that moves freely; a crosslink pair 1.2e-6 L apart at l_b = 1e-2 (a scaled pivot ratio near
 //! 1e-13, regular but stiff) factorises.
 
-mod common;
-use common::*;
 use mikado_core::MacroDof;
 use mikado_network::{BoundaryModel, CrosslinkKind};
 use mikado_rve::{MacroSet, NetworkProblem, Unknown};
 use mikado_solve::{FaerLlt, LinearError, System, DEFAULT_PIVOT_TOL};
+use mikado_testkit::*;
 
 /// Factorises the tangent of `fils` (periodic RVE of the unpruned network, so that nothing is
 /// removed; macro DOFs prescribed, one node pinned by the DOF map) at the unstrained state, with

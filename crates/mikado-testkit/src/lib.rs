@@ -1,3 +1,26 @@
-//! Shared test fixtures for mikado (not published): tiny networks, analytic references and
-//! finite-difference checkers.
+//! Shared test fixtures for mikado (not published), so that the crates' tests use one copy:
+//!
+//! * [`mesh`]: the test mesh builder (random straight filaments, crosslinks at every crossing,
+//!   in a periodic RVE or a unit cell, independent of `mikado-network`'s generator) and networks
+//!   from that generator;
+//! * [`tiny`]: hand-built networks small enough to check by hand;
+//! * [`fd`]: dense assembly of a `mikado_solve::Problem` and the central-difference check of
+//!   its gradient and Hessian;
+//! * [`stepping`]: running an rve `Loading` to equilibrium with Newton.
+//!
+//! Everything is re-exported at the top, so `use mikado_testkit::*;` brings in the lot.
+//! Fixtures panic on bad input (they are test code): a failing fixture is a failing test.
 #![warn(missing_docs)]
+
+pub mod fd;
+pub mod mesh;
+pub mod stepping;
+pub mod tiny;
+
+pub use fd::{assert_fd_dense, check_blocks, dense, total_energy};
+pub use mesh::{
+    build_mesh, generated, generated_network, network, random_filaments, rve_mesh, scaled, section,
+    unit_cell_mesh, Fil,
+};
+pub use stepping::{solve, solve_counting, solve_with, Run};
+pub use tiny::three_filament_crossing;

@@ -1,83 +1,16 @@
 //! The liquid inside `mikado-rve`'s network problem, on a hand-built periodic mesh of three
-//! filaments (horizontal, vertical, diagonal) crossing at one rigid crosslink in a 1 × 1 box:
+//! filaments (horizontal, vertical, diagonal) crossing at one rigid crosslink in a 1 × 1 box
+//! (`mikado_testkit::three_filament_crossing`):
 //! finite-difference checks of the total problem's gradient and Hessian including the liquid
 //! block (penalty) or the chain rule through the constraint map (incompressible).
 
 use crate::{AreaConstraint, PenaltyLiquid, ReferenceBox};
-use mikado_core::{FilamentId, MacroDof, NodeId, RotationId, Section};
-use mikado_network::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, NodeKind};
+use mikado_core::{MacroDof, Section};
 use mikado_rve::{BlockKind, MacroSet, NetworkProblem};
 use mikado_solve::Problem;
 
-fn mesh() -> Mesh {
-    let s2 = std::f64::consts::SQRT_2;
-    let node = |x: f64, y: f64| MeshNode {
-        position: [x, y],
-        kind: NodeKind::Interior,
-    };
-    let el = |a: usize, b: usize, f: usize, length: f64, angle: f64, shift: [i32; 2]| MeshElement {
-        nodes: [NodeId::new(a), NodeId::new(b)],
-        rotations: [RotationId::new(a), RotationId::new(b)],
-        filament: FilamentId::new(f),
-        segment: None,
-        length,
-        angle,
-        shift,
-    };
-    let q = std::f64::consts::FRAC_PI_4;
-    Mesh {
-        box_size: [1.0, 1.0],
-        model: BoundaryModel::Periodic,
-        crosslinks: CrosslinkKind::Rigid,
-        // 0: the crossing; 1, 2, 3: interior nodes of the three filaments.
-        nodes: vec![
-            node(0.5, 0.5),
-            node(0.9, 0.5),
-            node(0.5, 0.8),
-            node(0.8, 0.8),
-        ],
-        elements: vec![
-            el(0, 1, 0, 0.4, 0.0, [0, 0]),
-            el(1, 0, 0, 0.6, 0.0, [1, 0]),
-            el(0, 2, 1, 0.3, 2.0 * q, [0, 0]),
-            el(2, 0, 1, 0.7, 2.0 * q, [0, 1]),
-            el(0, 3, 2, 0.3 * s2, q, [0, 0]),
-            el(3, 0, 2, 0.7 * s2, q, [1, 1]),
-        ],
-        n_rotations: 4,
-    }
-}
-
 fn section() -> Section {
     Section::new(1.0, 1e-3).unwrap()
-}
-
-/// Total energy, gradient and dense Hessian assembled from the blocks.
-fn assemble(p: &NetworkProblem, x: &[f64]) -> (f64, Vec<f64>, Vec<Vec<f64>>) {
-    let n = p.n_dofs();
-    let mut e = 0.0;
-    let mut g = vec![0.0; n];
-    let mut h = vec![vec![0.0; n]; n];
-    for b in 0..p.n_blocks() {
-        let dofs = p.block_dofs(b).to_vec();
-        let k = dofs.len();
-        let mut gl = vec![0.0; k];
-        let mut hl = vec![0.0; k * k];
-        e += p.eval_block(b, x, Some(&mut gl), Some(&mut hl));
-        for (a, &i) in dofs.iter().enumerate() {
-            g[i] += gl[a];
-            for (c, &j) in dofs.iter().enumerate() {
-                h[i][j] += hl[a + k * c];
-            }
-        }
-    }
-    (e, g, h)
-}
-
-fn energy(p: &NetworkProblem, x: &[f64]) -> f64 {
-    (0..p.n_blocks())
-        .map(|b| p.eval_block(b, x, None, None))
-        .sum()
 }
 
 /// A deformed state: small nodal displacements and rotations (deterministic pseudo-random) and
@@ -100,27 +33,7 @@ fn state(p: &NetworkProblem, q: [f64; 3]) -> Vec<f64> {
 /// tolerances 1e-7 (gradient) and 1e-6 (Hessian, in units of EA/L with entries up to ≈ 30) keep
 /// a margin of ≥ 100.
 fn check_fd(p: &NetworkProblem, x: &[f64]) {
-    let (_, g, h) = assemble(p, x);
-    let hstep = 1e-6;
-    for i in 0..x.len() {
-        let mut xp = x.to_vec();
-        let mut xm = x.to_vec();
-        xp[i] += hstep;
-        xm[i] -= hstep;
-        let fd = (energy(p, &xp) - energy(p, &xm)) / (2.0 * hstep);
-        assert!((fd - g[i]).abs() <= 1e-7, "dE/dx{i}: fd {fd} vs {}", g[i]);
-        let (_, gp, _) = assemble(p, &xp);
-        let (_, gm, _) = assemble(p, &xm);
-        for j in 0..x.len() {
-            let fd = (gp[j] - gm[j]) / (2.0 * hstep);
-            assert!(
-                (fd - h[j][i]).abs() <= 1e-6,
-                "H[{j}][{i}]: fd {fd} vs {}",
-                h[j][i]
-            );
-            assert_eq!(h[i][j], h[j][i]);
-        }
-    }
+    mikado_testkit::assert_fd_dense(p, x, 1e-6, 1e-7, 1e-6);
 }
 
 #[test]
@@ -132,7 +45,7 @@ fn penalty_liquid_block_in_the_network_problem() {
         u2: true,
         u12: true,
     };
-    let p = NetworkProblem::builder(&mesh(), section())
+    let p = NetworkProblem::builder(&mikado_testkit::three_filament_crossing(), section())
         .macros(all)
         .macro_term(Box::new(liq))
         .build()
@@ -178,7 +91,7 @@ fn incompressible_constraint_in_the_network_problem() {
             u12: true,
         };
         macros.set(c.dependent(), false);
-        let p = NetworkProblem::builder(&mesh(), section())
+        let p = NetworkProblem::builder(&mikado_testkit::three_filament_crossing(), section())
             .macros(macros)
             .macro_constraint(c.boxed())
             .build()
@@ -195,10 +108,10 @@ fn incompressible_constraint_in_the_network_problem() {
     }
 }
 
-/// Runs a loading with mikado-solve's Newton (LDLᵀ) from the zero state; the state after every
-/// step.
+/// Runs a loading with mikado-solve's Newton (LDLᵀ, residual tolerance `tol`) from the zero
+/// state; the state after every step.
 fn solve(p: &NetworkProblem, loading: &mikado_rve::Loading, tol: f64) -> Vec<Vec<f64>> {
-    solve_counting(p, loading, tol).0
+    mikado_testkit::solve(p, loading, tol)
 }
 
 /// [`solve`], also returning the mean Newton iterations per step and the number of step cuts.
@@ -207,45 +120,9 @@ fn solve_counting(
     loading: &mikado_rve::Loading,
     tol: f64,
 ) -> (Vec<Vec<f64>>, f64, usize) {
-    use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
-    let system = System::new(p, Box::new(FaerLdlt::new())).unwrap();
-    let newton = Newton::new(NewtonSettings {
-        residual_tol: tol,
-        increment_tol: 1e-6,
-        ..NewtonSettings::default()
-    });
-    let x0 = p.zero_state();
-    let (path, sched) = loading
-        .load_path(0, p.dof_map(), p.macro_values(&x0))
-        .unwrap();
-    let mut st = Stepper::new(
-        system,
-        Box::new(newton),
-        x0,
-        loading.stages[0].label.clone(),
-        Box::new(path),
-        sched,
-    )
-    .unwrap();
-    let mut out = Vec::new();
-    let (mut iterations, mut cuts) = (0, 0);
-    for s in 0..loading.stages.len() {
-        if s > 0 {
-            let q = p.macro_values(st.state());
-            let (path, sched) = loading.load_path(s, p.dof_map(), q).unwrap();
-            st.set_stage(loading.stages[s].label.clone(), Box::new(path), sched)
-                .unwrap();
-        }
-        while !st.is_finished() {
-            let r = st.step(p, &mut NoObserver);
-            assert!(r.is_success(), "step failed: {:?}", r.failure());
-            iterations += r.iterations;
-            cuts += r.cuts;
-            out.push(st.state().to_vec());
-        }
-    }
-    let mean = iterations as f64 / out.len() as f64;
-    (out, mean, cuts)
+    let run = mikado_testkit::solve_counting(p, loading, mikado_testkit::stepping::settings(tol));
+    let mean = run.mean_iterations();
+    (run.states, mean, run.cuts)
 }
 
 /// Shear with F1 = F2 = 0 (thesis §4.3/§5.2) on the tiny network: exact incompressibility keeps
@@ -257,7 +134,7 @@ fn solve_counting(
 #[test]
 fn free_box_shear_incompressible_and_penalty_agree() {
     use mikado_rve::{Loading, ShearBc};
-    let m = mesh();
+    let m = mikado_testkit::three_filament_crossing();
     let r = ReferenceBox::new(1.0, 1.0).unwrap();
     let loading = Loading::simple_shear(m.box_size, 0.3, 6, ShearBc::Free).unwrap();
     let prep = crate::prepare_loading(&loading, r).unwrap();
@@ -320,7 +197,7 @@ fn free_box_shear_incompressible_and_penalty_agree() {
 #[test]
 fn fixed_box_shear_has_zero_liquid_energy() {
     use mikado_rve::{Loading, ShearBc};
-    let m = mesh();
+    let m = mikado_testkit::three_filament_crossing();
     let r = ReferenceBox::new(1.0, 1.0).unwrap();
     let liq = PenaltyLiquid::new(crate::THESIS_BULK_MODULUS, 0.0, r).unwrap();
     let loading = Loading::simple_shear(m.box_size, 0.3, 3, ShearBc::Fixed).unwrap();
@@ -348,7 +225,7 @@ fn fixed_box_shear_has_zero_liquid_energy() {
 #[test]
 fn thesis_bulk_modulus_converges_through_the_solver() {
     use mikado_rve::{Loading, ShearBc};
-    let m = mesh();
+    let m = mikado_testkit::three_filament_crossing();
     let r = ReferenceBox::new(1.0, 1.0).unwrap();
     for bc in [ShearBc::Free, ShearBc::FreeX, ShearBc::FreeY] {
         let loading = Loading::simple_shear(m.box_size, 0.5, 25, bc).unwrap();

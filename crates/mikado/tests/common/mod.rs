@@ -3,17 +3,11 @@
 #![allow(dead_code)]
 
 use mikado::Network;
-use mikado_network::{FilamentCount, GeneratorOptions};
 
-/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few thousand unknowns with the default mesh.
+/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few thousand unknowns with the default mesh
+/// (`mikado_testkit::network`, not pruned: the facade prunes).
 pub fn tiny(seed: u64) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [2.5, 2.5],
-        count: FilamentCount::Density(13.0),
-        seed,
-        ..GeneratorOptions::default()
-    })
-    .unwrap()
+    mikado_testkit::network(13.0, 2.5, seed)
 }
 
 /// The longest element of a simulation's mesh (network length units).

@@ -1,20 +1,24 @@
-//! Test fixtures: hand-built meshes of random straight filaments in a periodic box (RVE) or a
-//! box periodic in e1 with plates at y = 0, ly (unit cell), with crosslinks at every crossing,
-//! dangling ends trimmed and only the largest (RVE) or plate-connected (unit cell) cluster
-//! kept. Independent of `mikado-network`'s generator, so that this crate's tests stand alone.
-#![allow(dead_code)]
+//! Test meshes: hand-built meshes of random straight filaments in a periodic box (RVE) or a box
+//! periodic in e1 with plates at y = 0, ly (unit cell), with crosslinks at every crossing,
+//! dangling ends trimmed and only the largest (RVE) or plate-connected (unit cell) cluster kept
+//! ([`build_mesh`], independent of `mikado-network`'s generator and pruning, so that the tests
+//! of the crates above it do not test the network crate through themselves); and networks from
+//! that generator ([`network`], [`generated_network`], [`generated`]).
 
 use mikado_core::{FilamentId, NodeId, RotationId, Section};
 use mikado_network::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, NodeKind};
-use mikado_solve::Problem;
+use mikado_network::{FilamentCount, GeneratorOptions, MeshOptions, Network};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// A straight filament in unwrapped coordinates.
 #[derive(Clone, Copy, Debug)]
 pub struct Fil {
+    /// Start point (units of L).
     pub start: [f64; 2],
+    /// Direction, radians from e1.
     pub angle: f64,
+    /// Length (units of L).
     pub length: f64,
 }
 
@@ -27,6 +31,8 @@ impl Fil {
     }
 }
 
+/// `n` filaments of `length` with starts uniform in the box `bx` and angles uniform in [0, π),
+/// from a ChaCha8 stream seeded with `seed` (the same filaments for the same seed).
 pub fn random_filaments(n: usize, length: f64, bx: [f64; 2], seed: u64) -> Vec<Fil> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
@@ -71,7 +77,8 @@ fn wrap(v: f64, l: f64) -> f64 {
     }
 }
 
-/// Builds a mesh. `elements_per_segment` ≥ 1 elements between consecutive anchors.
+/// Builds a mesh of `fils` in the box `bx` (see the module docs): a crosslink of `kind` at every
+/// crossing, `elements_per_segment` ≥ 1 equal elements between consecutive anchors.
 pub fn build_mesh(
     fils: &[Fil],
     bx: [f64; 2],
@@ -386,7 +393,8 @@ impl RoundPlate for f64 {
     }
 }
 
-/// A small periodic RVE mesh: `n` filaments of length 1 in a `b × b` box.
+/// A small periodic RVE mesh: `n` filaments of length 1 in a `b × b` box ([`build_mesh`] of
+/// [`random_filaments`]).
 pub fn rve_mesh(n: usize, b: f64, seed: u64, kind: CrosslinkKind, eps: usize) -> Mesh {
     let bx = [b, b];
     build_mesh(
@@ -398,7 +406,7 @@ pub fn rve_mesh(n: usize, b: f64, seed: u64, kind: CrosslinkKind, eps: usize) ->
     )
 }
 
-/// A small unit-cell mesh.
+/// A small unit-cell mesh: as [`rve_mesh`], with plates at `y = 0, b`.
 pub fn unit_cell_mesh(n: usize, b: f64, seed: u64, kind: CrosslinkKind, eps: usize) -> Mesh {
     let bx = [b, b];
     build_mesh(
@@ -408,96 +416,6 @@ pub fn unit_cell_mesh(n: usize, b: f64, seed: u64, kind: CrosslinkKind, eps: usi
         kind,
         eps,
     )
-}
-
-pub fn section(lb: f64) -> Section {
-    Section::from_bending_length(1.0, lb).unwrap()
-}
-
-/// Total energy through the Problem trait.
-pub fn total_energy(p: &dyn Problem, x: &[f64]) -> f64 {
-    (0..p.n_blocks())
-        .map(|b| p.eval_block(b, x, None, None))
-        .sum()
-}
-
-/// Dense gradient and Hessian through the Problem trait.
-pub fn dense(p: &dyn Problem, x: &[f64]) -> (f64, Vec<f64>, Vec<Vec<f64>>) {
-    let n = p.n_dofs();
-    let mut g = vec![0.0; n];
-    let mut h = vec![vec![0.0; n]; n];
-    let mut e = 0.0;
-    for b in 0..p.n_blocks() {
-        let dofs = p.block_dofs(b).to_vec();
-        let k = dofs.len();
-        let mut gb = vec![0.0; k];
-        let mut hb = vec![0.0; k * k];
-        e += p.eval_block(b, x, Some(&mut gb), Some(&mut hb));
-        for i in 0..k {
-            g[dofs[i]] += gb[i];
-            for j in 0..k {
-                h[dofs[i]][dofs[j]] += hb[i + j * k];
-            }
-        }
-    }
-    (e, g, h)
-}
-
-/// Runs a loading with mikado-solve's Newton (LDLᵀ, residual tol `tol`·EA) from the zero state;
-/// returns the state after every step of every stage.
-pub fn solve(
-    p: &mikado_rve::NetworkProblem,
-    loading: &mikado_rve::Loading,
-    tol: f64,
-) -> Vec<Vec<f64>> {
-    solve_with(
-        p,
-        loading,
-        mikado_solve::NewtonSettings {
-            residual_tol: tol,
-            increment_tol: 1e-6,
-            ..mikado_solve::NewtonSettings::default()
-        },
-    )
-}
-
-/// [`solve`] with explicit Newton settings (e.g. a tighter reaction tolerance).
-pub fn solve_with(
-    p: &mikado_rve::NetworkProblem,
-    loading: &mikado_rve::Loading,
-    settings: mikado_solve::NewtonSettings,
-) -> Vec<Vec<f64>> {
-    use mikado_solve::{FaerLdlt, Newton, NoObserver, Stepper, System};
-    let system = System::new(p, Box::new(FaerLdlt::new())).unwrap();
-    let newton = Newton::new(settings);
-    let x0 = p.zero_state();
-    let (path, sched) = loading
-        .load_path(0, p.dof_map(), p.macro_values(&x0))
-        .unwrap();
-    let mut st = Stepper::new(
-        system,
-        Box::new(newton),
-        x0,
-        loading.stages[0].label.clone(),
-        Box::new(path),
-        sched,
-    )
-    .unwrap();
-    let mut out = Vec::new();
-    for s in 0..loading.stages.len() {
-        if s > 0 {
-            let q = p.macro_values(st.state());
-            let (path, sched) = loading.load_path(s, p.dof_map(), q).unwrap();
-            st.set_stage(loading.stages[s].label.clone(), Box::new(path), sched)
-                .unwrap();
-        }
-        while !st.is_finished() {
-            let r = st.step(p, &mut NoObserver);
-            assert!(r.is_success(), "step failed: {:?}", r.failure());
-            out.push(st.state().to_vec());
-        }
-    }
-    out
 }
 
 /// The same mesh scaled by `s` (positions, lengths, box).
@@ -513,26 +431,26 @@ pub fn scaled(mesh: &Mesh, s: f64) -> Mesh {
     m
 }
 
-/// A generated and pruned network from mikado-network (default generator options otherwise).
-pub fn generated_network(
-    density: f64,
-    b: f64,
-    seed: u64,
-    model: BoundaryModel,
-) -> mikado_network::Network {
-    use mikado_network::{FilamentCount, GeneratorOptions, Network};
-    let mut net = Network::generate(&GeneratorOptions {
+/// A network from mikado-network's generator at density `density` (ρ̄ = N L²/A) in a `b × b`
+/// box, seeded with `seed`, default generator options otherwise; not pruned.
+pub fn network(density: f64, b: f64, seed: u64) -> Network {
+    Network::generate(&GeneratorOptions {
         box_size: [b, b],
         count: FilamentCount::Density(density),
         seed,
-        ..Default::default()
+        ..GeneratorOptions::default()
     })
-    .unwrap();
+    .expect("the generator accepts a finite positive density and box")
+}
+
+/// [`network`], pruned for `model`.
+pub fn generated_network(density: f64, b: f64, seed: u64, model: BoundaryModel) -> Network {
+    let mut net = network(density, b, seed);
     net.prune(model);
     net
 }
 
-/// A generated, pruned and meshed network from mikado-network.
+/// [`generated_network`], meshed with `eps` elements per segment and crosslinks of `kind`.
 pub fn generated(
     density: f64,
     b: f64,
@@ -541,7 +459,6 @@ pub fn generated(
     kind: CrosslinkKind,
     eps: usize,
 ) -> Mesh {
-    use mikado_network::MeshOptions;
     generated_network(density, b, seed, model)
         .mesh(&MeshOptions {
             model,
@@ -550,4 +467,9 @@ pub fn generated(
             ..MeshOptions::default()
         })
         .unwrap()
+}
+
+/// The section of a filament with `EA = 1` and bending length `l_b = √(EI/EA)` (units of L).
+pub fn section(lb: f64) -> Section {
+    Section::from_bending_length(1.0, lb).expect("a finite positive bending length")
 }
