@@ -244,8 +244,13 @@ pub struct Args {
     pub bc: Option<BcSet>,
     /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
     #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots)]
-    pub snapshots: Option<Vec<f64>>,
+    pub snapshots: Option<SnapshotStrains>,
 }
+
+/// The Γ values of `--snapshots`, one argument (clap would read a bare `Vec<f64>` field as
+/// repeated single values and panic on the list the parser returns).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SnapshotStrains(pub Vec<f64>);
 
 fn parse_box(s: &str) -> Result<[f64; 2], String> {
     let v: Vec<f64> = s
@@ -262,9 +267,9 @@ fn parse_box(s: &str) -> Result<[f64; 2], String> {
         _ => Err("--box takes LX or LX,LY".into()),
     }
 }
-fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
+fn parse_snapshots(s: &str) -> Result<SnapshotStrains, String> {
     if s.trim().is_empty() {
-        return Ok(Vec::new());
+        return Ok(SnapshotStrains(Vec::new()));
     }
     s.split(',')
         .map(|p| match p.trim().parse::<f64>() {
@@ -274,7 +279,8 @@ fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
             )),
             Err(e) => Err(format!("--snapshots: `{p}` is not a number: {e}")),
         })
-        .collect()
+        .collect::<Result<_, _>>()
+        .map(SnapshotStrains)
 }
 fn parse_model(s: &str) -> Result<Model, String> {
     s.parse()
@@ -386,7 +392,7 @@ pub fn run(args: Args) -> CliResult {
         .unwrap_or_else(|| resolved.outputs.directory.clone());
     resolved.outputs.directory = out.clone();
     if let Some(g) = &args.snapshots {
-        resolved.outputs.snapshot_strains = g.clone();
+        resolved.outputs.snapshot_strains = g.0.clone();
     }
     let snapshots = resolved.outputs.snapshot_strains.clone();
     let bins = resolved.outputs.orientation_bins;
