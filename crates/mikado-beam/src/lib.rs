@@ -707,6 +707,60 @@ pub fn energy_with(
     energy_from_frame(geometry, section, &frame(geometry, u), measure)
 }
 
+/// The corotational kinematics of one element at its local DOFs `u`: exactly the quantities the
+/// energy, force and tangent are built from, for every reader of a state (the RVE's chords,
+/// the post-processing's chords, local rotations and slack), so that they are derived once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kinematics {
+    /// Current chord `d = d0 + u_b − u_a`, `d0 = l0 (cos α0, sin α0)` (units of length; with
+    /// `u_b` including the image shift, see the RVE).
+    pub chord: [f64; 2],
+    /// Current chord length `l = |d|`.
+    pub length: f64,
+    /// Chord rotation ψ from the reference chord, radians, on the branch nearest
+    /// `(θ_a + θ_b)/2`.
+    pub chord_rotation: f64,
+    /// Local rotation of end `a` from the chord, `φ_a = θ_a − ψ`, radians.
+    pub phi_a: f64,
+    /// Local rotation of end `b` from the chord, `φ_b = θ_b − ψ`, radians.
+    pub phi_b: f64,
+}
+
+/// The element's [`Kinematics`] at the local DOFs `u` (bit-identical to the kernels' own).
+#[inline]
+pub fn kinematics(geometry: &BeamGeometry, u: &Vector6) -> Kinematics {
+    let f = frame(geometry, u);
+    Kinematics {
+        chord: [f.dx, f.dy],
+        length: f.l,
+        chord_rotation: f.psi,
+        phi_a: f.phi_a,
+        phi_b: f.phi_b,
+    }
+}
+
+/// The virial `W = (1/A) Σ_e d_e ⊗ f_e`, `W[i][j] = (1/A) Σ_e d_i f_j`, of element chords `d_e`
+/// and the forces `f_e` each element transmits from its end `a` to its end `b` (its internal
+/// force at `b`), over the area `A`. At equilibrium of a periodic cell this is the macroscopic
+/// Cauchy stress (force per length; the RVE's derivation in `mikado_rve`). One sum for the RVE
+/// and the post-processing.
+pub fn virial(pairs: impl IntoIterator<Item = ([f64; 2], [f64; 2])>, area: f64) -> [[f64; 2]; 2] {
+    let mut w = [[0.0; 2]; 2];
+    for (d, f) in pairs {
+        for i in 0..2 {
+            for j in 0..2 {
+                w[i][j] += d[i] * f[j];
+            }
+        }
+    }
+    for row in &mut w {
+        for v in row {
+            *v /= area;
+        }
+    }
+    w
+}
+
 /// What a caller of [`evaluate`] needs of an element: the energy alone (line-search trials),
 /// also the force (gradient assemblies), or also the tangent (Newton matrices).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

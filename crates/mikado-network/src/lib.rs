@@ -56,7 +56,10 @@ pub mod topology;
 
 pub use error::NetworkError;
 pub use filament::{Filament, FilamentList, FilamentSpec};
-pub use mesh::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, NodeKind};
+pub use mesh::{
+    affine_chord_rotation, affine_displacement, BoundaryModel, CrosslinkKind, Mesh, MeshElement,
+    MeshNode, NodeKind,
+};
 pub use options::{
     CoincidencePolicy, DegeneracyPolicy, FilamentCount, GeneratorOptions, MeshOptions,
     ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS,

@@ -111,6 +111,29 @@ impl Mesh {
         &self.nodes[n.index()]
     }
 
+    /// The node the periodic RVE pins against rigid translation, which is also the fixed point of
+    /// its affine states ([`affine_displacement`]): the lowest-numbered node an element uses.
+    /// `None` in the unit cell (its bottom plate is held; affine states fix the coordinate
+    /// origin, on the plate's line) and for a mesh without elements.
+    pub fn pinned_node(&self) -> Option<NodeId> {
+        match self.model {
+            BoundaryModel::Periodic => self
+                .elements
+                .iter()
+                .flat_map(|e| e.nodes)
+                .min_by_key(|n| n.index()),
+            BoundaryModel::UnitCell => None,
+        }
+    }
+
+    /// The fixed point `X_0` of the affine states: the reference position of
+    /// [`pinned_node`](Self::pinned_node), else the origin. Panics if the pinned node's id is
+    /// out of range (a mesh that fails validation).
+    pub fn affine_origin(&self) -> [f64; 2] {
+        self.pinned_node()
+            .map_or([0.0, 0.0], |n| self.nodes[n.index()].position)
+    }
+
     /// Reference chord `d0` of an element, from its end nodes and image shift.
     pub fn reference_chord(&self, e: &MeshElement) -> [f64; 2] {
         let a = self.nodes[e.nodes[0].index()].position;
@@ -120,4 +143,44 @@ impl Mesh {
             b[1] + f64::from(e.shift[1]) * self.box_size[1] - a[1],
         ]
     }
+}
+
+/// `F − I` of the macro DOFs `q = [U1, U2, U12]` on the reference box `[lx0, ly0]`:
+/// `[[U1/lx0, U12/ly0], [0, U2/ly0]]` (thesis eq. 4.1–4.3; `F d0` is every affine chord).
+fn affine_gradient(reference_box: [f64; 2], q: [f64; 3]) -> [[f64; 2]; 2] {
+    let [lx0, ly0] = reference_box;
+    [[q[0] / lx0, q[2] / ly0], [0.0, q[1] / ly0]]
+}
+
+/// The affine displacement `u = (F − I)(X − X_0)` of the reference point `x` under the macro
+/// DOFs `q = [U1, U2, U12]` (units of length) on the reference box, with `X_0 = origin`
+/// ([`Mesh::affine_origin`]). Because `(F − I)(shift[0] lx0, shift[1] ly0) = shift[0] (U1, 0) +
+/// shift[1] (U12, U2)`, every current chord of the affine state is exactly `F d0`. The one
+/// formula of the RVE's and the post-processing's affine states.
+pub fn affine_displacement(
+    reference_box: [f64; 2],
+    q: [f64; 3],
+    origin: [f64; 2],
+    x: [f64; 2],
+) -> [f64; 2] {
+    let fm = affine_gradient(reference_box, q);
+    let dx = [x[0] - origin[0], x[1] - origin[1]];
+    [
+        fm[0][0] * dx[0] + fm[0][1] * dx[1],
+        fm[1][0] * dx[0] + fm[1][1] * dx[1],
+    ]
+}
+
+/// The rotation ψ ∈ (−π, π] (radians, counter-clockwise) of an element's reference chord
+/// `d0 = length (cos angle, sin angle)` to its affine image `F d0` under the macro DOFs `q` on
+/// the reference box: the rotation an affine state gives the element's rotational DOFs.
+pub fn affine_chord_rotation(reference_box: [f64; 2], q: [f64; 3], length: f64, angle: f64) -> f64 {
+    let fm = affine_gradient(reference_box, q);
+    let (s, c) = angle.sin_cos();
+    let d0 = [length * c, length * s];
+    let d = [
+        d0[0] + fm[0][0] * d0[0] + fm[0][1] * d0[1],
+        d0[1] + fm[1][1] * d0[1],
+    ];
+    (d0[0] * d[1] - d0[1] * d[0]).atan2(d0[0] * d[0] + d0[1] * d[1])
 }

@@ -329,8 +329,6 @@ pub fn virial_stress(
             actual: element_forces.len(),
         });
     }
-    let [lx, ly] = state.current_box();
-    let mut s = StressTensor::default();
     for (i, fe) in element_forces.iter().enumerate() {
         if !(fe[0].is_finite() && fe[1].is_finite()) {
             return Err(PostError::NotFinite {
@@ -339,12 +337,18 @@ pub fn virial_stress(
                 value: if fe[0].is_finite() { fe[1] } else { fe[0] },
             });
         }
-        let d = state.current_chord(ElementId::new(i));
-        s.s11 += fe[0] * d[0];
-        s.s22 += fe[1] * d[1];
-        s.s12 += 0.5 * (fe[0] * d[1] + fe[1] * d[0]);
     }
-    Ok(s.scaled(1.0 / (lx * ly)))
+    let [lx, ly] = state.current_box();
+    let pairs = element_forces
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| (state.current_chord(ElementId::new(i)), f));
+    let w = mikado_beam::virial(pairs, lx * ly);
+    Ok(StressTensor {
+        s11: w[0][0],
+        s22: w[1][1],
+        s12: 0.5 * (w[0][1] + w[1][0]),
+    })
 }
 
 /// [`virial_stress`] for purely axial element forces `N_e` (tension positive).

@@ -4,21 +4,25 @@
 //! In the periodic RVE the current chord of element `e = (a → b)` is (mesh docs, eq. 4.1–4.2)
 //!
 //! ```text
-//! d = d0 + u_b − u_a + shift[0] · (U1, 0) + shift[1] · (U12, U2)
+//! d = d0 + u_b − u_a + shift[0] · (U1, 0) + shift[1] · (U12, U2),   d0 = l0 (cos α0, sin α0)
 //! ```
 //!
-//! and in the unit cell the same formula holds with `shift[1] = 0`.
+//! and in the unit cell the same formula holds with `shift[1] = 0`. It is the element kernel's
+//! own chord ([`mikado_beam::kinematics`] of [`DeformedState::element_dofs`]), so a view of an
+//! RVE state has the RVE's chords.
 //!
 //! # Local end rotations
-//! The chord rotates by `ψ = angle(d) − α0`, reduced to (−π, π] (α0 the reference angle of the
-//! element). The nodes rotate by their total rotations θ (radians, counter-clockwise). The local
-//! end rotations of the corotational element are `φa = θa − ψ`, `φb = θb − ψ`, each reduced to
-//! (−π, π]: they are the slopes of the element's deflection relative to its chord.
+//! The chord rotates by ψ, the angle from `d0` to `d` (α0 the reference angle of the element).
+//! The nodes rotate by their total rotations θ (radians, counter-clockwise). The local end
+//! rotations of the corotational element are `φa = θa − ψ`, `φb = θb − ψ` (the kernel's), here
+//! each reduced to (−π, π]: they are the slopes of the element's deflection relative to its
+//! chord.
 
 use crate::error::{all_finite, PostError};
-use crate::principal::{apply, deformation_gradient, Mat2};
+use crate::principal::{deformation_gradient, Mat2};
+use mikado_beam::{BeamGeometry, Kinematics, Vector6};
 use mikado_core::{ElementId, NodeId, SegmentId};
-use mikado_network::{Mesh, NodeKind};
+use mikado_network::{affine_chord_rotation, affine_displacement, Mesh, NodeKind};
 use std::f64::consts::PI;
 
 /// A deformed state of a meshed network, borrowed from whoever owns it (the facade fills it from
@@ -127,28 +131,48 @@ impl<'a> DeformedState<'a> {
         ]
     }
 
-    /// Current chord of element `e` (module docs). Panics if `e` is out of range.
-    pub fn current_chord(&self, e: ElementId) -> [f64; 2] {
+    /// The local DOFs `[ux_a, uy_a, θ_a, ux_b, uy_b, θ_b]` of element `e`, node `b`'s
+    /// displacement including the image shift `shift[0]·(U1, 0) + shift[1]·(U12, U2)` (module
+    /// docs): the input of the element kernel, as the RVE gathers it. Panics if `e` is out of
+    /// range.
+    pub fn element_dofs(&self, e: ElementId) -> Vector6 {
         let el = self.mesh.element(e);
-        let d0 = self.mesh.reference_chord(el);
         let ua = self.node_displacements[el.nodes[0].index()];
         let ub = self.node_displacements[el.nodes[1].index()];
         let (s0, s1) = (f64::from(el.shift[0]), f64::from(el.shift[1]));
         let [u1, u2, u12] = self.macro_q;
-        [
-            d0[0] + ub[0] - ua[0] + s0 * u1 + s1 * u12,
-            d0[1] + ub[1] - ua[1] + s1 * u2,
-        ]
+        Vector6::new(
+            ua[0],
+            ua[1],
+            self.rotations[el.rotations[0].index()],
+            ub[0] + s0 * u1 + s1 * u12,
+            ub[1] + s1 * u2,
+            self.rotations[el.rotations[1].index()],
+        )
     }
 
-    /// Local end rotations `(φa, φb)` of element `e` relative to its current chord (module docs).
-    pub fn local_end_rotations(&self, e: ElementId) -> (f64, f64) {
+    /// The corotational kinematics of element `e` (chord, chord rotation, local end rotations),
+    /// from the element kernel itself ([`mikado_beam::kinematics`]), so that the analyses read
+    /// the chords the energies were computed with. Panics if `e` is out of range.
+    pub fn kinematics(&self, e: ElementId) -> Kinematics {
         let el = self.mesh.element(e);
-        let d = self.current_chord(e);
-        let psi = wrap_angle(d[1].atan2(d[0]) - el.angle);
-        let ta = self.rotations[el.rotations[0].index()];
-        let tb = self.rotations[el.rotations[1].index()];
-        (wrap_angle(ta - psi), wrap_angle(tb - psi))
+        let geometry = BeamGeometry {
+            length: el.length,
+            angle: el.angle,
+        };
+        mikado_beam::kinematics(&geometry, &self.element_dofs(e))
+    }
+
+    /// Current chord of element `e` (module docs). Panics if `e` is out of range.
+    pub fn current_chord(&self, e: ElementId) -> [f64; 2] {
+        self.kinematics(e).chord
+    }
+
+    /// Local end rotations `(φa, φb)` of element `e` relative to its current chord, each
+    /// reduced to (−π, π] (module docs).
+    pub fn local_end_rotations(&self, e: ElementId) -> (f64, f64) {
+        let k = self.kinematics(e);
+        (wrap_angle(k.phi_a), wrap_angle(k.phi_b))
     }
 }
 
@@ -197,9 +221,11 @@ pub struct OwnedState {
 }
 
 impl OwnedState {
-    /// The affine state of `mesh` under the macro DOFs `macro_q`: every node displaced by
-    /// `u = (F − I) X` and every rotation set to the chord rotation of the first element (in
-    /// element order) that uses it.
+    /// The affine state of `mesh` under the macro DOFs `macro_q`, the same as the RVE's
+    /// (`mikado_rve::NetworkProblem::affine_state`): every node displaced by
+    /// `u = (F − I)(X − X_0)` ([`mikado_network::affine_displacement`], `X_0` the RVE's pinned
+    /// node, [`Mesh::affine_origin`]) and every rotation set to the chord rotation of the first
+    /// element (in element order) that uses it ([`mikado_network::affine_chord_rotation`]).
     ///
     /// Because `(F − I)(shift[0] lx0, shift[1] ly0) = shift[0] (U1, 0) + shift[1] (U12, U2)`,
     /// every current chord is exactly `F d0`. If each rotation DOF belongs to one straight
@@ -208,20 +234,17 @@ impl OwnedState {
     /// chord rotations.
     pub fn affine(mesh: &Mesh, macro_q: [f64; 3]) -> Result<Self, PostError> {
         validate_mesh_ids(mesh)?;
-        let f = deformation_gradient(mesh.box_size, macro_q)?;
+        deformation_gradient(mesh.box_size, macro_q)?;
+        let origin = mesh.affine_origin();
         let node_displacements = mesh
             .nodes
             .iter()
-            .map(|n| {
-                let fx = apply(&f, n.position);
-                [fx[0] - n.position[0], fx[1] - n.position[1]]
-            })
+            .map(|n| affine_displacement(mesh.box_size, macro_q, origin, n.position))
             .collect();
         let mut rotations = vec![0.0; mesh.n_rotations];
         let mut set = vec![false; mesh.n_rotations];
         for el in &mesh.elements {
-            let d = apply(&f, mesh.reference_chord(el));
-            let psi = wrap_angle(d[1].atan2(d[0]) - el.angle);
+            let psi = affine_chord_rotation(mesh.box_size, macro_q, el.length, el.angle);
             for r in el.rotations {
                 let i = r.index();
                 if i < rotations.len() && !set[i] {

@@ -694,10 +694,11 @@ fn bad_states_are_rejected() {
         Err(PostError::NotOrientationPreserving { .. })
     ));
     assert!(AngleBins::new(0).is_err());
-    // A collapsed element has no orientation.
+    // A collapsed element has no orientation: u_b − u_a = −d0, with the element kernel's
+    // reference chord d0 = l0 (cos α0, sin α0) (the one `current_chord` uses).
     let mut st = OwnedState::undeformed(&mesh);
     let el = mesh.elements[0].clone();
-    let d0 = mesh.reference_chord(&el);
+    let d0 = [el.length * el.angle.cos(), el.length * el.angle.sin()];
     st.node_displacements[el.nodes[1].index()] = [-d0[0], -d0[1]];
     let view = st.view(&mesh).unwrap();
     assert!(matches!(

@@ -257,7 +257,8 @@ impl DofMap {
             }
         }
         let pinned = match model {
-            BoundaryModel::Periodic => used.iter().position(|&u| u).map(NodeId::new),
+            // The lowest-numbered node used by an element, the fixed point of affine states.
+            BoundaryModel::Periodic => mesh.pinned_node(),
             BoundaryModel::UnitCell => None,
         };
 

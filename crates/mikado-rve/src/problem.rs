@@ -9,7 +9,7 @@ use crate::local::LocalMap;
 use crate::MacroSet;
 use mikado_beam::{evaluate, AxialStrain, BeamEnergy, BeamGeometry, Need, Vector6};
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
-use mikado_network::{BoundaryModel, Mesh, NodeKind};
+use mikado_network::{affine_chord_rotation, affine_displacement, BoundaryModel, Mesh, NodeKind};
 
 /// Stress components (force per length in 2D), from the conjugate forces (eq. 4.10):
 /// `σ1 = F1/ly`, `σ2 = F2/lx`, `τ = F12/lx`. Tension positive; `τ > 0` resists `U12 > 0`.
@@ -569,9 +569,7 @@ impl NetworkProblem {
     /// The element's current chord `d = d0 + u_b − u_a` (including the image shift).
     pub fn element_chord(&self, x: &[f64], e: ElementId) -> [f64; 2] {
         let u = self.element_local_dofs(x, e);
-        let g = &self.geometry[e.index()];
-        let (s, c) = g.angle.sin_cos();
-        [g.length * c + u[3] - u[0], g.length * s + u[4] - u[1]]
+        mikado_beam::kinematics(&self.geometry[e.index()], &u).chord
     }
 
     /// One element's energy split.
@@ -846,27 +844,14 @@ impl NetworkProblem {
     /// at node `b` and `A = lx ly`. At equilibrium of a periodic RVE, `W_yy = σ2`,
     /// `W_yx = W_xy = τ` and `W_xx = σ1 + U12 τ/ly` (derivation in the crate docs).
     pub fn virial_stress(&self, x: &[f64]) -> [[f64; 2]; 2] {
-        let mut w = [[0.0; 2]; 2];
-        for e in 0..self.geometry.len() {
-            let id = ElementId::new(e);
-            let u = self.element_local_dofs(x, id);
+        let pairs = (0..self.geometry.len()).map(|e| {
+            let u = self.element_local_dofs(x, ElementId::new(e));
             let g = &self.geometry[e];
             let f = mikado_beam::force(g, &self.section, &u).force;
-            let d = self.element_chord(x, id);
-            for i in 0..2 {
-                for j in 0..2 {
-                    w[i][j] += d[i] * f[3 + j];
-                }
-            }
-        }
+            (mikado_beam::kinematics(g, &u).chord, [f[3], f[4]])
+        });
         let [lx, ly] = self.box_size(x);
-        let a = lx * ly;
-        for row in &mut w {
-            for v in row {
-                *v /= a;
-            }
-        }
-        w
+        mikado_beam::virial(pairs, lx * ly)
     }
 
     /// Strains `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8).
@@ -912,30 +897,23 @@ impl NetworkProblem {
         if let Some(c) = &self.constraint {
             q[c.dependent().index()] = c.map(q[c.independent().index()]).value;
         }
-        let [lx0, ly0] = self.map.reference_box();
-        let fm = [[q[0] / lx0, q[2] / ly0], [0.0, q[1] / ly0]]; // F − I
+        let reference_box = self.map.reference_box();
         let origin = self
             .map
             .pinned_node()
             .map_or([0.0, 0.0], |n| self.reference_positions[n.index()]);
-        for (n, p) in self.reference_positions.iter().enumerate() {
-            let dx = [p[0] - origin[0], p[1] - origin[1]];
+        for (n, &p) in self.reference_positions.iter().enumerate() {
+            let u = affine_displacement(reference_box, q, origin, p);
             for (axis, dof) in [(0, Dof::Ux), (1, Dof::Uy)] {
                 if let Some(i) = self.map.node_unknown(NodeId::new(n), dof) {
-                    x[i] = fm[axis][0] * dx[0] + fm[axis][1] * dx[1];
+                    x[i] = u[axis];
                 }
             }
         }
         let mut done = vec![false; self.map.n_rotations()];
         for e in 0..self.geometry.len() {
             let g = &self.geometry[e];
-            let (s, c) = g.angle.sin_cos();
-            let d0 = [g.length * c, g.length * s];
-            let d = [
-                d0[0] + fm[0][0] * d0[0] + fm[0][1] * d0[1],
-                d0[1] + fm[1][1] * d0[1],
-            ];
-            let psi = (d0[0] * d[1] - d0[1] * d[0]).atan2(d0[0] * d[0] + d0[1] * d[1]);
+            let psi = affine_chord_rotation(reference_box, q, g.length, g.angle);
             for r in self.ends[e].1 {
                 if !done[r.index()] {
                     done[r.index()] = true;
