@@ -129,8 +129,8 @@ pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
 pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
 pub use problem::{
-    BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Strains, Stress,
-    TIE_DRIFT_LIMIT,
+    BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Report, Strains,
+    Stress, TIE_DRIFT_LIMIT,
 };
 
 /// Which macroscopic DOFs are solver unknowns ("model only what a scene needs").

@@ -67,6 +67,64 @@ impl Energies {
     }
 }
 
+/// Everything a converged step reports, from one gradient-only pass over the elements
+/// ([`Report::at`]): the same numbers as [`NetworkProblem::stress`],
+/// [`NetworkProblem::network_stress`], [`NetworkProblem::energies`],
+/// [`NetworkProblem::conjugate_forces`] and [`NetworkProblem::strains`] bit for bit, which take
+/// one pass over the elements each.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Total stress (network plus macro term), force per length (eq. 4.10).
+    pub stress: Stress,
+    /// The network's part of the stress (beams and ties, without the macro term).
+    pub network_stress: Stress,
+    /// Total conjugate forces `F = ∂E/∂Q`, `[F1, F2, F12]`.
+    pub conjugate_forces: [f64; 3],
+    /// The network's conjugate forces.
+    pub network_conjugate_forces: [f64; 3],
+    /// The energy split.
+    pub energies: Energies,
+    /// Macroscopic strains.
+    pub strains: Strains,
+}
+
+impl Report {
+    /// The report of `problem` at the state `x`: one energy-and-force evaluation per element
+    /// (no tangent), the ties and the macro term once.
+    pub fn at(problem: &NetworkProblem, x: &[f64]) -> Report {
+        let p = problem;
+        let mut energies = Energies::default();
+        let mut network = [0.0; 3];
+        for e in 0..p.geometry.len() {
+            let u = p.element_local_dofs(x, ElementId::new(e));
+            let ev = mikado_beam::force(&p.geometry[e], &p.section, &u);
+            energies.stretch += ev.energy_stretch;
+            energies.bend += ev.energy_bend;
+            p.add_element_conjugate_forces(e, &ev.force, &mut network);
+        }
+        p.add_tie_conjugate_forces(x, &mut network);
+        for i in 0..p.ties.len() {
+            energies.tie += p.tie_eval(i, x, None, None);
+        }
+        let mut total = network;
+        if let Some(t) = &p.macro_term {
+            let ev = t.eval(&p.macro_state(x));
+            energies.macro_term = t.energy(&p.macro_state(x));
+            for i in 0..3 {
+                total[i] += ev.grad[i];
+            }
+        }
+        Report {
+            stress: p.stress_from(x, total),
+            network_stress: p.stress_from(x, network),
+            conjugate_forces: total,
+            network_conjugate_forces: network,
+            energies,
+            strains: p.strains(x),
+        }
+    }
+}
+
 /// What a block stands for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
@@ -735,26 +793,37 @@ impl NetworkProblem {
     pub fn network_conjugate_forces(&self, x: &[f64]) -> [f64; 3] {
         let mut big_f = [0.0; 3];
         for e in 0..self.geometry.len() {
-            let f = self.element_force(x, e);
-            let [s0, s1] = self.shifts[e];
-            let (s0, s1) = (f64::from(s0), f64::from(s1));
-            let ([a, b], _) = self.ends[e];
-            let tied = !self.ties.is_empty() && self.shifts[e] != [0, 0] && !self.plate[b.index()];
-            if !tied {
-                big_f[0] += s0 * f[3];
-                big_f[1] += s1 * f[4];
-                big_f[2] += s1 * f[3];
-            }
-            if self.top[a.index()] {
-                big_f[2] += f[0];
-                big_f[1] += f[1];
-            }
-            if self.top[b.index()] {
-                big_f[2] += f[3];
-                big_f[1] += f[4];
-            }
+            self.add_element_conjugate_forces(e, &self.element_force(x, e), &mut big_f);
         }
-        // Penalty ties carry the image shifts instead: ∂E_tie/∂Q = −s·(k Δ).
+        self.add_tie_conjugate_forces(x, &mut big_f);
+        big_f
+    }
+
+    /// Element `e`'s part of [`network_conjugate_forces`](Self::network_conjugate_forces), from
+    /// its internal force `f`.
+    fn add_element_conjugate_forces(&self, e: usize, f: &Vector6, big_f: &mut [f64; 3]) {
+        let [s0, s1] = self.shifts[e];
+        let (s0, s1) = (f64::from(s0), f64::from(s1));
+        let ([a, b], _) = self.ends[e];
+        let tied = !self.ties.is_empty() && self.shifts[e] != [0, 0] && !self.plate[b.index()];
+        if !tied {
+            big_f[0] += s0 * f[3];
+            big_f[1] += s1 * f[4];
+            big_f[2] += s1 * f[3];
+        }
+        if self.top[a.index()] {
+            big_f[2] += f[0];
+            big_f[1] += f[1];
+        }
+        if self.top[b.index()] {
+            big_f[2] += f[3];
+            big_f[1] += f[4];
+        }
+    }
+
+    /// The penalty ties' part of [`network_conjugate_forces`](Self::network_conjugate_forces):
+    /// they carry the image shifts instead, `∂E_tie/∂Q = −s·(k Δ)`.
+    fn add_tie_conjugate_forces(&self, x: &[f64], big_f: &mut [f64; 3]) {
         for (i, t) in self.ties.iter().enumerate() {
             let b = self.geometry.len() + i;
             let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
@@ -773,7 +842,6 @@ impl NetworkProblem {
                 big_f[0] -= s0 * self.tie_k * d[0];
             }
         }
-        big_f
     }
 
     /// Total conjugate forces `F = ∂E/∂Q` (beams plus the macro term's gradient), each taken as a
