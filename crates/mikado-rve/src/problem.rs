@@ -550,6 +550,32 @@ impl NetworkProblem {
         }
     }
 
+    /// [`dep_value`](Self::dep_value) for a block whose map uses the dependent macro DOF
+    /// (`has_dep`), zero otherwise.
+    fn dep_if(&self, has_dep: bool, x: &[f64]) -> MacroMapValue {
+        if has_dep {
+            self.dep_value(x)
+        } else {
+            MacroMapValue {
+                value: 0.0,
+                d1: 0.0,
+                d2: 0.0,
+            }
+        }
+    }
+
+    /// Tie `i`'s gap `[Δx, Δy, Δθ]` (image minus node minus image shift) at `x`, and the
+    /// dependent macro value its map used.
+    fn tie_gap(&self, i: usize, x: &[f64]) -> ([f64; 3], MacroMapValue) {
+        let t = &self.ties[i];
+        let b = self.geometry.len() + i;
+        let g = self.dep_if(t.map.has_dep(), x);
+        let d = t
+            .map
+            .gather(&self.dofs[self.offsets[b]..self.offsets[b + 1]], x, g.value);
+        (d, g)
+    }
+
     /// `Q = [U1, U2, U12]` at state `x` (0 for a DOF not modelled, `g(Q_ind)` for a dependent).
     pub fn macro_values(&self, x: &[f64]) -> [f64; 3] {
         let dep = self.dep_value(x).value;
@@ -610,11 +636,7 @@ impl NetworkProblem {
     /// displacement including its image shift (`shift[0]·(U1, 0) + shift[1]·(U12, U2)`).
     pub fn element_local_dofs(&self, x: &[f64], e: ElementId) -> Vector6 {
         let b = e.index();
-        let dep = if self.maps[b].has_dep() {
-            self.dep_value(x).value
-        } else {
-            0.0
-        };
+        let dep = self.dep_if(self.maps[b].has_dep(), x).value;
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         Vector6::from(self.maps[b].gather(dofs, x, dep))
     }
@@ -705,18 +727,7 @@ impl NetworkProblem {
         hess: Option<&mut [f64]>,
     ) -> f64 {
         let t = &self.ties[i];
-        let b = self.geometry.len() + i;
-        let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
-        let g = if t.map.has_dep() {
-            self.dep_value(x)
-        } else {
-            MacroMapValue {
-                value: 0.0,
-                d1: 0.0,
-                d2: 0.0,
-            }
-        };
-        let d = t.map.gather(dofs, x, g.value);
+        let (d, g) = self.tie_gap(i, x);
         let k = self.tie_k;
         let kr = k * self.filament_length * self.filament_length;
         let energy = 0.5 * k * (d[0] * d[0] + d[1] * d[1]) + 0.5 * kr * d[2] * d[2];
@@ -732,15 +743,8 @@ impl NetworkProblem {
     /// and its tied image (0 with exact periodicity).
     pub fn tie_drift(&self, x: &[f64]) -> f64 {
         let mut m = 0.0f64;
-        for (i, t) in self.ties.iter().enumerate() {
-            let b = self.geometry.len() + i;
-            let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
-            let dep = if t.map.has_dep() {
-                self.dep_value(x).value
-            } else {
-                0.0
-            };
-            let d = t.map.gather(dofs, x, dep);
+        for i in 0..self.ties.len() {
+            let (d, _) = self.tie_gap(i, x);
             m = m.max(d[0].hypot(d[1]));
         }
         m
@@ -825,14 +829,7 @@ impl NetworkProblem {
     /// they carry the image shifts instead, `∂E_tie/∂Q = −s·(k Δ)`.
     fn add_tie_conjugate_forces(&self, x: &[f64], big_f: &mut [f64; 3]) {
         for (i, t) in self.ties.iter().enumerate() {
-            let b = self.geometry.len() + i;
-            let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
-            let dep = if t.map.has_dep() {
-                self.dep_value(x).value
-            } else {
-                0.0
-            };
-            let d = t.map.gather(dofs, x, dep);
+            let (d, _) = self.tie_gap(i, x);
             let (s0, s1) = (f64::from(t.shift[0]), f64::from(t.shift[1]));
             if self.map.model() == BoundaryModel::Periodic {
                 big_f[0] -= s0 * self.tie_k * d[0];
@@ -1058,15 +1055,7 @@ impl mikado_solve::Problem for NetworkProblem {
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         if b < self.geometry.len() {
             let m = &self.maps[b];
-            let g = if m.has_dep() {
-                self.dep_value(x)
-            } else {
-                MacroMapValue {
-                    value: 0.0,
-                    d1: 0.0,
-                    d2: 0.0,
-                }
-            };
+            let g = self.dep_if(m.has_dep(), x);
             let u = Vector6::from(m.gather(dofs, x, g.value));
             let need = Need::of(grad.is_some(), hess.is_some());
             let ev = evaluate(
@@ -1087,15 +1076,7 @@ impl mikado_solve::Problem for NetworkProblem {
             let (Some(m), Some(t)) = (&self.macro_map, &self.macro_term) else {
                 return 0.0;
             };
-            let g = if m.has_dep() {
-                self.dep_value(x)
-            } else {
-                MacroMapValue {
-                    value: 0.0,
-                    d1: 0.0,
-                    d2: 0.0,
-                }
-            };
+            let g = self.dep_if(m.has_dep(), x);
             let q = m.gather(dofs, x, g.value);
             let state = MacroState {
                 q,

@@ -364,29 +364,38 @@ impl FaerLlt {
     }
 }
 
-impl Default for FaerLlt {
-    fn default() -> Self {
-        Self::new()
-    }
+/// `Default` and the [`LinearSolver`] impl of a faer wrapper holding a `FaerCore` in `core`:
+/// every call goes to the core; `$pd` says whether a successful factorisation proves the matrix
+/// positive definite.
+macro_rules! faer_linear_solver {
+    ($ty:ident, $name:literal, $pd:literal) => {
+        impl Default for $ty {
+            fn default() -> Self {
+                Self::new()
+            }
+        }
+
+        impl LinearSolver for $ty {
+            fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
+                self.core.analyse(pattern)
+            }
+            fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
+                self.core.factorise(values)
+            }
+            fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
+                self.core.solve(rhs)
+            }
+            fn proves_positive_definite(&self) -> bool {
+                $pd
+            }
+            fn name(&self) -> &'static str {
+                $name
+            }
+        }
+    };
 }
 
-impl LinearSolver for FaerLlt {
-    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
-        self.core.analyse(pattern)
-    }
-    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
-        self.core.factorise(values)
-    }
-    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
-        self.core.solve(rhs)
-    }
-    fn proves_positive_definite(&self) -> bool {
-        true
-    }
-    fn name(&self) -> &'static str {
-        "faer-llt"
-    }
-}
+faer_linear_solver!(FaerLlt, "faer-llt", true);
 
 /// faer sparse `LDLᵀ` (no pivoting) for symmetric indefinite matrices; symbolic factorisation
 /// reused. A zero pivot is reported as [`LinearError::Singular`].
@@ -411,29 +420,7 @@ impl FaerLdlt {
     }
 }
 
-impl Default for FaerLdlt {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl LinearSolver for FaerLdlt {
-    fn analyse(&mut self, pattern: &SparsePattern) -> Result<(), LinearError> {
-        self.core.analyse(pattern)
-    }
-    fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
-        self.core.factorise(values)
-    }
-    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
-        self.core.solve(rhs)
-    }
-    fn proves_positive_definite(&self) -> bool {
-        false
-    }
-    fn name(&self) -> &'static str {
-        "faer-ldlt"
-    }
-}
+faer_linear_solver!(FaerLdlt, "faer-ldlt", false);
 
 /// Which dense factorisation [`DenseReference`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
