@@ -361,21 +361,20 @@ impl NonlinearSolver for Fire {
                 }
             }
             let rn = system.residual_norm();
-            if it % 16 == 0 || out.residual_history.len() < 64 {
-                out.residual_history.push(rn);
-            }
-            out.residual_norm = rn;
-            out.energy = pi;
-            out.iterations = it;
-            observer.on_iteration(&IterationInfo {
-                context,
-                iteration: it,
-                energy: pi,
-                residual_norm: rn,
-                increment_norm: if it == 0 { 0.0 } else { last_inc },
-                step_length: dt / time_unit,
-                shift: 0.0,
-            });
+            let keep = it % 16 == 0 || out.residual_history.len() < 64;
+            out.record(
+                observer,
+                IterationInfo {
+                    context,
+                    iteration: it,
+                    energy: pi,
+                    residual_norm: rn,
+                    increment_norm: if it == 0 { 0.0 } else { last_inc },
+                    step_length: dt / time_unit,
+                    shift: 0.0,
+                },
+                keep,
+            );
             if !rn.is_finite() {
                 out.status = Status::Diverged;
                 return out;

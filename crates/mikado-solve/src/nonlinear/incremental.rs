@@ -75,18 +75,19 @@ impl NonlinearSolver for Incremental {
             }
         };
         let rn = system.residual_norm();
-        out.residual_history.push(rn);
-        out.residual_norm = rn;
-        out.energy = pi;
-        observer.on_iteration(&IterationInfo {
-            context,
-            iteration: 0,
-            energy: pi,
-            residual_norm: rn,
-            increment_norm: 0.0,
-            step_length: 0.0,
-            shift: 0.0,
-        });
+        out.record(
+            observer,
+            IterationInfo {
+                context,
+                iteration: 0,
+                energy: pi,
+                residual_norm: rn,
+                increment_norm: 0.0,
+                step_length: 0.0,
+                shift: 0.0,
+            },
+            true,
+        );
         if !self.correction {
             out.status = Status::NotChecked;
             return out;

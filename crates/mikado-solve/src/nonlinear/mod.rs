@@ -137,6 +137,19 @@ impl Outcome {
         }
     }
 
+    /// Records iterate `info.iteration` (its energy and residual norm; the norm in the history
+    /// only when `keep_history`) and shows it to the observer: the bookkeeping every solver does
+    /// at each iterate, written once.
+    fn record(&mut self, observer: &mut dyn Observer, info: IterationInfo<'_>, keep_history: bool) {
+        if keep_history {
+            self.residual_history.push(info.residual_norm);
+        }
+        self.residual_norm = info.residual_norm;
+        self.energy = info.energy;
+        self.iterations = info.iteration;
+        observer.on_iteration(&info);
+    }
+
     /// An outcome that failed before iterating.
     pub fn failed(status: Status) -> Self {
         let mut o = Self::new(0);

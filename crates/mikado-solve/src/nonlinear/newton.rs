@@ -566,19 +566,19 @@ impl NonlinearSolver for Newton {
                 }
             };
             let rn = system.residual_norm();
-            out.residual_history.push(rn);
-            out.residual_norm = rn;
-            out.energy = pi;
-            out.iterations = it;
-            observer.on_iteration(&IterationInfo {
-                context,
-                iteration: it,
-                energy: pi,
-                residual_norm: rn,
-                increment_norm: last_inc,
-                step_length,
-                shift,
-            });
+            out.record(
+                observer,
+                IterationInfo {
+                    context,
+                    iteration: it,
+                    energy: pi,
+                    residual_norm: rn,
+                    increment_norm: last_inc,
+                    step_length,
+                    shift,
+                },
+                true,
+            );
             if !rn.is_finite() || rn > s.divergence_factor * fs {
                 out.status = Status::Diverged;
                 return out;
