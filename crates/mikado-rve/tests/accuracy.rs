@@ -91,11 +91,7 @@ fn small_strain_response_is_linear_with_a_micro_segment_at_large_bending_length(
         .unwrap();
     net.prune(BoundaryModel::Periodic);
     let mesh = mesh_of(&net);
-    let shortest = mesh
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(f64::INFINITY, f64::min);
+    let shortest = shortest_element(&mesh);
     assert!(
         shortest < 1e-5,
         "the micro segment is meshed: shortest {shortest}"

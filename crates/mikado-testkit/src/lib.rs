@@ -19,8 +19,8 @@ pub mod tiny;
 
 pub use fd::{assert_fd_dense, check_blocks, dense, total_energy};
 pub use mesh::{
-    build_mesh, generated, generated_network, network, random_filaments, rve_mesh, scaled, section,
-    unit_cell_mesh, Fil,
+    build_mesh, generated, generated_network, longest_element, network, random_filaments, rve_mesh,
+    scaled, section, shortest_element, unit_cell_mesh, Fil,
 };
 pub use stepping::{solve, solve_counting, solve_with, Run};
 pub use tiny::three_filament_crossing;

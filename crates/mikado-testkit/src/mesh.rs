@@ -473,3 +473,16 @@ pub fn generated(
 pub fn section(lb: f64) -> Section {
     Section::from_bending_length(1.0, lb).expect("a finite positive bending length")
 }
+
+/// The length of the shortest element of `mesh` (∞ without elements).
+pub fn shortest_element(mesh: &Mesh) -> f64 {
+    mesh.elements
+        .iter()
+        .map(|e| e.length)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The length of the longest element of `mesh` (0 without elements).
+pub fn longest_element(mesh: &Mesh) -> f64 {
+    mesh.elements.iter().map(|e| e.length).fold(0.0, f64::max)
+}

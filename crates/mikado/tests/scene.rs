@@ -364,11 +364,7 @@ fn merge_distance_reaches_the_generator_and_is_range_checked() {
     let mesh = net
         .mesh(&mikado_network::MeshOptions::default())
         .expect("mesh");
-    let shortest = mesh
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(f64::INFINITY, f64::min);
+    let shortest = mikado_testkit::shortest_element(&mesh);
     assert!(
         shortest >= 1e-3 * (1.0 - 1e-9),
         "shortest element {shortest}"

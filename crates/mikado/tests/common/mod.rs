@@ -12,9 +12,5 @@ pub fn tiny(seed: u64) -> Network {
 
 /// The longest element of a simulation's mesh (network length units).
 pub fn longest_element(sim: &mikado::Simulation) -> f64 {
-    sim.mesh()
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(0.0_f64, f64::max)
+    mikado_testkit::longest_element(sim.mesh())
 }
