@@ -682,11 +682,21 @@ mod tests {
 
     #[test]
     fn snapshot_flag_parses_lists_and_rejects_bad_values() {
-        assert_eq!(parse_snapshots("0,0.3").unwrap(), vec![0.0, 0.3]);
-        assert_eq!(parse_snapshots(" 0.1 ").unwrap(), vec![0.1]);
-        assert_eq!(parse_snapshots("").unwrap(), Vec::<f64>::new());
+        assert_eq!(parse_snapshots("0,0.3").unwrap().0, vec![0.0, 0.3]);
+        assert_eq!(parse_snapshots(" 0.1 ").unwrap().0, vec![0.1]);
+        assert_eq!(parse_snapshots("").unwrap().0, Vec::<f64>::new());
         assert!(parse_snapshots("0,x").unwrap_err().contains("--snapshots"));
         assert!(parse_snapshots("inf").unwrap_err().contains("not finite"));
+        // Through clap, as the command line reads it (a list-valued field once panicked here).
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            args: Args,
+        }
+        let w = Wrapper::try_parse_from(["mikado", "--snapshots", "0,0.1,0.7"]).unwrap();
+        assert_eq!(w.args.snapshots, Some(SnapshotStrains(vec![0.0, 0.1, 0.7])));
+        assert!(Wrapper::try_parse_from(["mikado", "--snapshots", "0,x"]).is_err());
     }
 
     /// The arguments of `mikado run --out OUT` and nothing else.
@@ -739,7 +749,7 @@ mod tests {
             bending_length: Some(1e-2),
             gamma_max: Some(0.1),
             steps: Some(2),
-            snapshots: Some(vec![0.0, 0.1, 0.7]),
+            snapshots: Some(SnapshotStrains(vec![0.0, 0.1, 0.7])),
             ..bare_args(&out)
         };
         run(args).unwrap();
