@@ -747,6 +747,22 @@ mod tests {
         }
     }
 
+    /// Central differences with h = 1e-6 on elements of length 2/3 with EA = 1e4, EI = 1:
+    /// truncation h²/6 · |E‴| ≲ 1e-12 · EA/l0² ≈ 2e-8, rounding ε |g|/h ≲ 1e-16 · 1e3/1e-6
+    /// = 1e-7; accepted 1e-6 of the block's largest entry plus 1e-6. The thesis's rotated linear
+    /// stiffness lacks the geometric part, so at this bent, stretched state the checker must
+    /// reject it (the check is not vacuous).
+    #[test]
+    fn blocks_match_finite_differences_with_the_consistent_tangent_only() {
+        let mut frame = Frame::straight([0.5, -0.2], 0.4, 2.0, 3, section()).unwrap();
+        let x: Vec<f64> = (0..frame.n_dofs())
+            .map(|i| 0.05 * (1.3 * i as f64).sin())
+            .collect();
+        mikado_testkit::check_blocks(&frame, &x, |_| 1e-6, 1e-6, 1e-6).unwrap();
+        frame.tangent = FrameTangent::ThesisLinear;
+        assert!(mikado_testkit::check_blocks(&frame, &x, |_| 1e-6, 1e-6, 1e-6).is_err());
+    }
+
     #[test]
     fn rigid_rotation_of_a_frame_is_stress_free() {
         let frame = Frame::straight([0.0, 0.0], 0.3, 1.0, 4, section()).unwrap();
