@@ -8,9 +8,10 @@
 //! crosslink merged or moved onto a filament end sits up to ~2 merge distances from the arc the
 //! mesher cut at, so their element lengths get [`MERGED`] = 4e-9 more room.
 
+mod common;
+
 use mikado_network::{
-    BoundaryModel, CrosslinkKind, DegeneracyPolicy, FilamentCount, FilamentSpec, GeneratorOptions,
-    Mesh, MeshOptions, Network, NodeKind,
+    BoundaryModel, CrosslinkKind, FilamentSpec, Mesh, MeshOptions, Network, NodeKind,
 };
 use proptest::prelude::*;
 use std::f64::consts::FRAC_PI_2;
@@ -142,19 +143,7 @@ fn the_floor_is_validated() {
 }
 
 fn gen(lx: f64, ly: f64, rho: f64, seed: u64, lp: Option<f64>) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [lx, ly],
-        count: FilamentCount::Density(rho),
-        seed,
-        persistence_length: lp,
-        chain_pieces: 5,
-        degeneracy: DegeneracyPolicy {
-            coincidence_tolerance: MERGE,
-            ..DegeneracyPolicy::default()
-        },
-        ..Default::default()
-    })
-    .expect("valid options")
+    common::gen(lx, ly, rho, seed, lp, Some(MERGE))
 }
 
 proptest! {

@@ -5,23 +5,16 @@
 //! recomputed from the same f64 inputs through different sequences of operations (a translated
 //! copy of the network, or node positions wrapped into the box), which differ by rounding only.
 
+mod common;
+
 use mikado_network::{
-    BoundaryModel, CrosslinkKind, FilamentCount, FilamentSpec, GeneratorOptions, Mesh, MeshOptions,
-    Network, NodeKind,
+    BoundaryModel, CrosslinkKind, FilamentSpec, Mesh, MeshOptions, Network, NodeKind,
 };
 use proptest::prelude::*;
 use std::collections::VecDeque;
 
 fn gen(lx: f64, ly: f64, rho: f64, seed: u64, lp: Option<f64>) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [lx, ly],
-        count: FilamentCount::Density(rho),
-        seed,
-        persistence_length: lp,
-        chain_pieces: 5,
-        ..Default::default()
-    })
-    .expect("valid options")
+    common::gen(lx, ly, rho, seed, lp, None)
 }
 
 fn crossing_set(net: &Network) -> Vec<(u32, u32, f64, f64)> {
