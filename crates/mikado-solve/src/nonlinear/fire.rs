@@ -264,26 +264,22 @@ impl NonlinearSolver for Fire {
         let s = self.settings.clone();
         let mut out = Outcome::new(s.max_iterations.min(64));
         if let Err(st) = check_problem(problem, system, x) {
-            out.status = st;
-            return out;
+            return out.stop(st);
         }
         if let Err(m) = s.check() {
-            out.status = Status::InvalidInput(m);
-            return out;
+            return out.stop(Status::InvalidInput(m));
         }
         if s.mass == FireMass::Tangent && !system.proves_positive_definite() {
-            out.status = Status::InvalidInput(format!(
+            return out.stop(Status::InvalidInput(format!(
                 "FIRE with tangent masses needs a Cholesky (LLᵀ) linear solver, not {}",
                 system.linear_solver_name()
-            ));
-            return out;
+            )));
         }
         let n = x.len();
         let (fs, ls) = scales(problem);
         // Masses from the tangent at the start.
         if let Err(st) = evaluate(problem, system, x, true) {
-            out.status = st;
-            return out;
+            return out.stop(st);
         }
         let diag = system.pattern().diag().to_vec();
         let kd: Vec<f64> = diag
@@ -308,10 +304,7 @@ impl NonlinearSolver for Fire {
         if tangent {
             match Self::factorise_mass(system) {
                 Ok((c, _)) => out.factorisations += c,
-                Err(st) => {
-                    out.status = st;
-                    return out;
-                }
+                Err(st) => return out.stop(st),
             }
         }
         self.v.clear();
@@ -330,10 +323,7 @@ impl NonlinearSolver for Fire {
             let refresh = tangent && s.refresh > 0 && it > 0 && it % s.refresh == 0;
             let pi = match evaluate(problem, system, x, refresh) {
                 Ok(pi) => pi,
-                Err(st) => {
-                    out.status = st;
-                    return out;
-                }
+                Err(st) => return out.stop(st),
             };
             if refresh {
                 let mass_shift = match Self::factorise_mass(system) {
@@ -341,10 +331,7 @@ impl NonlinearSolver for Fire {
                         out.factorisations += c;
                         mu
                     }
-                    Err(st) => {
-                        out.status = st;
-                        return out;
-                    }
+                    Err(st) => return out.stop(st),
                 };
                 // p = M v with the new M = K + μ diag|K|.
                 if system
@@ -352,8 +339,7 @@ impl NonlinearSolver for Fire {
                     .sym_matvec(system.matrix_values(), &self.v, &mut self.p)
                     .is_err()
                 {
-                    out.status = Status::InvalidInput("matrix-vector product failed".into());
-                    return out;
+                    return out.stop(Status::InvalidInput("matrix-vector product failed".into()));
                 }
                 let values = system.matrix_values();
                 for (i, &q) in diag.iter().enumerate() {
@@ -376,8 +362,7 @@ impl NonlinearSolver for Fire {
                 keep,
             );
             if !rn.is_finite() {
-                out.status = Status::Diverged;
-                return out;
+                return out.stop(Status::Diverged);
             }
             if let Some(ps) = &s.polish {
                 if rn <= s.polish_below * fs {
@@ -420,12 +405,10 @@ impl NonlinearSolver for Fire {
             }
             if tangent {
                 if let Err(e) = system.solve(&mut self.a) {
-                    out.status = Status::InvalidInput(e.to_string());
-                    return out;
+                    return out.stop(Status::InvalidInput(e.to_string()));
                 }
                 if self.a.iter().any(|v| !v.is_finite()) {
-                    out.status = Status::Diverged;
-                    return out;
+                    return out.stop(Status::Diverged);
                 }
             } else {
                 for i in 0..n {

@@ -63,16 +63,12 @@ impl NonlinearSolver for Incremental {
     ) -> Outcome {
         let mut out = Outcome::new(1);
         if let Err(st) = check_problem(problem, system, x) {
-            out.status = st;
-            return out;
+            return out.stop(st);
         }
         self.d.resize(x.len(), 0.0);
         let pi = match evaluate(problem, system, x, self.correction) {
             Ok(pi) => pi,
-            Err(st) => {
-                out.status = st;
-                return out;
-            }
+            Err(st) => return out.stop(st),
         };
         let rn = system.residual_norm();
         out.record(
@@ -89,33 +85,23 @@ impl NonlinearSolver for Incremental {
             true,
         );
         if !self.correction {
-            out.status = Status::NotChecked;
-            return out;
+            return out.stop(Status::NotChecked);
         }
         out.factorisations = 1;
         match system.factorise(0.0) {
             Ok(()) => {}
             Err(LinearError::NotPositiveDefinite { equation })
             | Err(LinearError::Singular { equation }) => {
-                out.status = Status::SingularTangent { equation };
-                return out;
+                return out.stop(Status::SingularTangent { equation })
             }
-            Err(LinearError::NonFinite { .. }) => {
-                out.status = Status::Diverged;
-                return out;
-            }
-            Err(e) => {
-                out.status = Status::InvalidInput(e.to_string());
-                return out;
-            }
+            Err(LinearError::NonFinite { .. }) => return out.stop(Status::Diverged),
+            Err(e) => return out.stop(Status::InvalidInput(e.to_string())),
         }
         if let Err(e) = system.newton_direction(&mut self.d) {
-            out.status = Status::InvalidInput(e.to_string());
-            return out;
+            return out.stop(Status::InvalidInput(e.to_string()));
         }
         if self.d.iter().any(|v| !v.is_finite()) {
-            out.status = Status::Diverged;
-            return out;
+            return out.stop(Status::Diverged);
         }
         for (xi, di) in x.iter_mut().zip(&self.d) {
             *xi += di;

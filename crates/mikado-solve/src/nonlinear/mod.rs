@@ -150,6 +150,12 @@ impl Outcome {
         observer.on_iteration(&info);
     }
 
+    /// This outcome with its final `status` (the way every solver stops).
+    fn stop(mut self, status: Status) -> Outcome {
+        self.status = status;
+        self
+    }
+
     /// An outcome that failed before iterating.
     pub fn failed(status: Status) -> Self {
         let mut o = Self::new(0);

@@ -537,12 +537,10 @@ impl NonlinearSolver for Newton {
     ) -> Outcome {
         let mut out = Outcome::new(self.settings.max_iterations);
         if let Err(e) = self.settings.validate() {
-            out.status = Status::InvalidInput(e.to_string());
-            return out;
+            return out.stop(Status::InvalidInput(e.to_string()));
         }
         if let Err(st) = check_problem(problem, system, x) {
-            out.status = st;
-            return out;
+            return out.stop(st);
         }
         let n = x.len();
         self.d.resize(n, 0.0);
@@ -560,10 +558,7 @@ impl NonlinearSolver for Newton {
         for it in 0..=s.max_iterations {
             let pi = match evaluate(problem, system, x, true) {
                 Ok(pi) => pi,
-                Err(st) => {
-                    out.status = st;
-                    return out;
-                }
+                Err(st) => return out.stop(st),
             };
             let rn = system.residual_norm();
             out.record(
@@ -580,8 +575,7 @@ impl NonlinearSolver for Newton {
                 true,
             );
             if !rn.is_finite() || rn > s.divergence_factor * fs {
-                out.status = Status::Diverged;
-                return out;
+                return out.stop(Status::Diverged);
             }
             let residual_ok =
                 system.residual_converged(s.residual_tol, s.absolute_tol * fs, s.roundoff_factor);
@@ -621,10 +615,7 @@ impl NonlinearSolver for Newton {
                         shift = m;
                         true
                     }
-                    Direction::Fail(st) => {
-                        out.status = st;
-                        return out;
-                    }
+                    Direction::Fail(st) => return out.stop(st),
                 }
             } else {
                 false
@@ -638,19 +629,13 @@ impl NonlinearSolver for Newton {
                         out.increment_norm = inc;
                         continue;
                     }
-                    Err(st) => {
-                        out.status = st;
-                        return out;
-                    }
+                    Err(st) => return out.stop(st),
                 }
             }
             if !direction_known {
                 match self.direction(system, &mut out) {
                     Direction::Ok { shift: m } => shift = m,
-                    Direction::Fail(st) => {
-                        out.status = st;
-                        return out;
-                    }
+                    Direction::Fail(st) => return out.stop(st),
                 }
             }
             // Line search along d.
@@ -713,8 +698,7 @@ impl NonlinearSolver for Newton {
                 }
                 if !accepted {
                     x.copy_from_slice(&self.x0);
-                    out.status = Status::LineSearchFailed;
-                    return out;
+                    return out.stop(Status::LineSearchFailed);
                 }
                 step_length = alpha;
             }
