@@ -1,10 +1,11 @@
 //! Prints the cost of one full evaluation of all element blocks (energy, gradient, Hessian) of a
-//! ρ̄ = 13, 4L × 4L periodic RVE, and of one energy-only pass.
+//! ρ̄ = 13, 4L × 4L periodic RVE, of one energy-only pass, and of a step's report: `Report::at`
+//! against the separate `stress`, `network_stress` and `energies` calls.
 //!
 //! `cargo run --release -p mikado-rve --example block_speed`
 use mikado_core::Section;
 use mikado_network::{BoundaryModel, FilamentCount, GeneratorOptions, MeshOptions, Network};
-use mikado_rve::{MacroSet, NetworkProblem};
+use mikado_rve::{MacroSet, NetworkProblem, Report};
 use mikado_solve::Problem;
 
 fn main() {
@@ -46,5 +47,21 @@ fn main() {
         full * 1e6,
         full * 1e9 / p.n_blocks() as f64,
         energy * 1e6
+    );
+    let t = std::time::Instant::now();
+    for _ in 0..reps {
+        let r = Report::at(&p, &x);
+        acc += r.stress.tau + r.network_stress.tau + r.energies.total();
+    }
+    let report = t.elapsed().as_secs_f64() / reps as f64;
+    let t = std::time::Instant::now();
+    for _ in 0..reps {
+        acc += p.stress(&x).tau + p.network_stress(&x).tau + p.energies(&x).total();
+    }
+    let separate = t.elapsed().as_secs_f64() / reps as f64;
+    println!(
+        "report: Report::at {:.1} µs, stress + network_stress + energies {:.1} µs (checksum {acc:.3e})",
+        report * 1e6,
+        separate * 1e6
     );
 }
