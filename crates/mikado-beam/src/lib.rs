@@ -231,10 +231,10 @@ impl BeamEnergy {
 #[non_exhaustive]
 pub enum AxialStrain {
     /// `ε = (l − l0)/l0 + (2φ_a² − φ_a φ_b + 2φ_b²)/30`: the chord strain plus the bowing term
-    /// (the mean of `½ w'²` over the cubic local deflection), named `bowing`. Its geometric
-    /// stiffness is the consistent one of the cubic element, so buckling loads and post-buckling
-    /// paths are accurate with few elements, and a bent inextensible element carries no spurious
-    /// axial force.
+    /// (the mean of `½ w'²` over the cubic local deflection). Its geometric stiffness is the
+    /// consistent one of the cubic element, so buckling loads and post-buckling paths are
+    /// accurate with few elements, and a bent inextensible element carries no spurious axial
+    /// force; but see [`AxialStrain::ArcLength`] (the default) for why it is not the default.
     #[serde(rename = "bowing")]
     ChordWithBowing,
     /// `ε = (l − l0)/l0`, the strain of the chord alone, so `E_s = EA/(2 l0)(l − l0)²`. Its
@@ -755,6 +755,134 @@ pub fn energy_with(
     measure: AxialStrain,
 ) -> BeamEnergy {
     energy_from_frame(geometry, section, &frame(geometry, u), measure)
+}
+
+/// The corotational kinematics of one element at its local DOFs `u`: exactly the quantities the
+/// energy, force and tangent are built from, for every reader of a state (the RVE's chords,
+/// the post-processing's chords, local rotations and slack), so that they are derived once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kinematics {
+    /// Current chord `d = d0 + u_b − u_a`, `d0 = l0 (cos α0, sin α0)` (units of length; with
+    /// `u_b` including the image shift, see the RVE).
+    pub chord: [f64; 2],
+    /// Current chord length `l = |d|`.
+    pub length: f64,
+    /// Chord rotation ψ from the reference chord, radians, on the branch nearest
+    /// `(θ_a + θ_b)/2`.
+    pub chord_rotation: f64,
+    /// Local rotation of end `a` from the chord, `φ_a = θ_a − ψ`, radians.
+    pub phi_a: f64,
+    /// Local rotation of end `b` from the chord, `φ_b = θ_b − ψ`, radians.
+    pub phi_b: f64,
+}
+
+/// The element's [`Kinematics`] at the local DOFs `u` (bit-identical to the kernels' own).
+#[inline]
+pub fn kinematics(geometry: &BeamGeometry, u: &Vector6) -> Kinematics {
+    let f = frame(geometry, u);
+    Kinematics {
+        chord: [f.dx, f.dy],
+        length: f.l,
+        chord_rotation: f.psi,
+        phi_a: f.phi_a,
+        phi_b: f.phi_b,
+    }
+}
+
+/// The virial `W = (1/A) Σ_e d_e ⊗ f_e`, `W[i][j] = (1/A) Σ_e d_i f_j`, of element chords `d_e`
+/// and the forces `f_e` each element transmits from its end `a` to its end `b` (its internal
+/// force at `b`), over the area `A`. At equilibrium of a periodic cell this is the macroscopic
+/// Cauchy stress (force per length; the RVE's derivation in `mikado_rve`). One sum for the RVE
+/// and the post-processing.
+pub fn virial(pairs: impl IntoIterator<Item = ([f64; 2], [f64; 2])>, area: f64) -> [[f64; 2]; 2] {
+    let mut w = [[0.0; 2]; 2];
+    for (d, f) in pairs {
+        for i in 0..2 {
+            for j in 0..2 {
+                w[i][j] += d[i] * f[j];
+            }
+        }
+    }
+    for row in &mut w {
+        for v in row {
+            *v /= area;
+        }
+    }
+    w
+}
+
+/// What a caller of [`evaluate`] needs of an element: the energy alone (line-search trials),
+/// also the force (gradient assemblies), or also the tangent (Newton matrices).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Need {
+    /// The strain energy only ([`energy_with`]).
+    Energy,
+    /// Energy and internal force ([`force_with`]).
+    Force,
+    /// Energy, internal force and consistent tangent ([`corotational_with`]).
+    Tangent,
+}
+
+impl Need {
+    /// What a `mikado_solve::Problem::eval_block` call asks for, from whether it passed a
+    /// gradient and a Hessian buffer: a Hessian needs the tangent (its kernel gives the force
+    /// too), a gradient alone the force, neither the energy.
+    #[inline]
+    pub fn of(gradient: bool, hessian: bool) -> Self {
+        match (gradient, hessian) {
+            (_, true) => Need::Tangent,
+            (true, false) => Need::Force,
+            (false, false) => Need::Energy,
+        }
+    }
+}
+
+/// The parts of one element evaluation a [`Need`] asked for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Total strain energy (units of the section's EA times length).
+    pub energy: f64,
+    /// Internal force `∂E/∂u` (for [`Need::Force`] and [`Need::Tangent`]).
+    pub force: Option<Vector6>,
+    /// Consistent tangent `∂²E/∂u²` (for [`Need::Tangent`]).
+    pub tangent: Option<Matrix6>,
+}
+
+/// The one dispatch from a [`Need`] to the cheapest kernel that meets it ([`energy_with`],
+/// [`force_with`] or [`corotational_with`]); each part is bit-identical to that kernel's. This
+/// is the block evaluation of every `Problem` built from these elements (the network RVE, plane
+/// frames), written once.
+#[inline]
+pub fn evaluate(
+    geometry: &BeamGeometry,
+    section: &Section,
+    u: &Vector6,
+    measure: AxialStrain,
+    need: Need,
+) -> Evaluation {
+    match need {
+        Need::Energy => Evaluation {
+            energy: energy_with(geometry, section, u, measure).total(),
+            force: None,
+            tangent: None,
+        },
+        Need::Force => {
+            let ev = force_with(geometry, section, u, measure);
+            Evaluation {
+                energy: ev.energy(),
+                force: Some(ev.force),
+                tangent: None,
+            }
+        }
+        Need::Tangent => {
+            let ev = corotational_with(geometry, section, u, measure);
+            Evaluation {
+                energy: ev.energy(),
+                force: Some(ev.force),
+                tangent: Some(ev.tangent),
+            }
+        }
+    }
 }
 
 /// Local quantities (length, strain, axial force, chord rotation, end rotations and moments) for

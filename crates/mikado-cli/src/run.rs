@@ -296,7 +296,7 @@ pub struct Args {
     pub bc: Option<BcSet>,
     /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
     #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots, allow_hyphen_values = true)]
-    pub snapshots: Option<std::vec::Vec<f64>>,
+    pub snapshots: Option<SnapshotStrains>,
     /// Axial strain measure of the elements: `chord`, `bowing` or `arc-length` (default).
     /// `--axial-strain chord --elements-per-segment 1 --max-element-length 100` is the
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
@@ -304,9 +304,14 @@ pub struct Args {
     pub axial_strain: Option<mikado::AxialStrain>,
 }
 
-fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
+/// The Γ values of `--snapshots`, one argument (clap would read a bare `Vec<f64>` field as
+/// repeated single values and panic on the list the parser returns).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SnapshotStrains(pub Vec<f64>);
+
+fn parse_snapshots(s: &str) -> Result<SnapshotStrains, String> {
     if s.trim().is_empty() {
-        return Ok(Vec::new());
+        return Ok(SnapshotStrains(Vec::new()));
     }
     s.split(',')
         .map(|p| match p.trim().parse::<f64>() {
@@ -316,7 +321,8 @@ fn parse_snapshots(s: &str) -> Result<Vec<f64>, String> {
             )),
             Err(e) => Err(format!("--snapshots: `{p}` is not a number: {e}")),
         })
-        .collect()
+        .collect::<Result<_, _>>()
+        .map(SnapshotStrains)
 }
 fn parse_axial_strain(s: &str) -> Result<mikado::AxialStrain, String> {
     s.parse()
@@ -425,7 +431,7 @@ pub(crate) fn resolve(args: &Args) -> Result<Scene, BoxError> {
         resolved.outputs.directory = out.clone();
     }
     if let Some(g) = &args.snapshots {
-        resolved.outputs.snapshot_strains = g.clone();
+        resolved.outputs.snapshot_strains = g.0.clone();
     }
     resolved.config()?;
     Ok(resolved)
@@ -855,11 +861,21 @@ mod tests {
 
     #[test]
     fn snapshot_flag_parses_lists_and_rejects_bad_values() {
-        assert_eq!(parse_snapshots("0,0.3").unwrap(), vec![0.0, 0.3]);
-        assert_eq!(parse_snapshots(" 0.1 ").unwrap(), vec![0.1]);
-        assert_eq!(parse_snapshots("").unwrap(), Vec::<f64>::new());
+        assert_eq!(parse_snapshots("0,0.3").unwrap().0, vec![0.0, 0.3]);
+        assert_eq!(parse_snapshots(" 0.1 ").unwrap().0, vec![0.1]);
+        assert_eq!(parse_snapshots("").unwrap().0, Vec::<f64>::new());
         assert!(parse_snapshots("0,x").unwrap_err().contains("--snapshots"));
         assert!(parse_snapshots("inf").unwrap_err().contains("not finite"));
+        // Through clap, as the command line reads it (a list-valued field once panicked here).
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            args: Args,
+        }
+        let w = Wrapper::try_parse_from(["mikado", "--snapshots", "0,0.1,0.7"]).unwrap();
+        assert_eq!(w.args.snapshots, Some(SnapshotStrains(vec![0.0, 0.1, 0.7])));
+        assert!(Wrapper::try_parse_from(["mikado", "--snapshots", "0,x"]).is_err());
     }
 
     /// The arguments of `mikado run --out OUT` and nothing else.
@@ -918,7 +934,7 @@ mod tests {
             bending_length: Some(1e-2),
             gamma_max: Some(0.1),
             steps: Some(2),
-            snapshots: Some(vec![0.0, 0.1, 0.7]),
+            snapshots: Some(SnapshotStrains(vec![0.0, 0.1, 0.7])),
             ..bare_args(&out)
         };
         run(args).unwrap();

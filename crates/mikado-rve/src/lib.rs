@@ -129,10 +129,12 @@ pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
 pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
+/// The element's axial strain measure (from `mikado-beam`), a setting of the RVE problem.
+pub use mikado_beam::AxialStrain;
 pub use moduli::{linear_moduli, Moduli, ModuliError, ZERO_MODE_TOL};
 pub use problem::{
-    BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Strains, Stress,
-    TIE_DRIFT_LIMIT,
+    BlockKind, Energies, NetworkProblem, NetworkProblemBuilder, Periodicity, Report, Strains,
+    Stress, TIE_DRIFT_LIMIT,
 };
 
 /// Which macroscopic DOFs are solver unknowns ("model only what a scene needs").

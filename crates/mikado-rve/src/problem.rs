@@ -7,9 +7,9 @@ use crate::error::RveError;
 use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
 use crate::MacroSet;
-use mikado_beam::{corotational_with, AxialStrain, BeamEnergy, BeamGeometry, Vector6};
+use mikado_beam::{evaluate, AxialStrain, BeamEnergy, BeamGeometry, Need, Vector6};
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
-use mikado_network::{BoundaryModel, Mesh, NodeKind};
+use mikado_network::{affine_chord_rotation, affine_displacement, BoundaryModel, Mesh, NodeKind};
 
 /// Stress components (force per length in 2D), from the conjugate forces (eq. 4.10):
 /// `σ1 = F1/ly`, `σ2 = F2/lx`, `τ = F12/lx`. Tension positive; `τ > 0` resists `U12 > 0`.
@@ -64,6 +64,64 @@ impl Energies {
     /// The sum of all parts.
     pub fn total(&self) -> f64 {
         self.stretch + self.bend + self.macro_term + self.tie
+    }
+}
+
+/// Everything a converged step reports, from one gradient-only pass over the elements
+/// ([`Report::at`]): the same numbers as [`NetworkProblem::stress`],
+/// [`NetworkProblem::network_stress`], [`NetworkProblem::energies`],
+/// [`NetworkProblem::conjugate_forces`] and [`NetworkProblem::strains`] bit for bit, which take
+/// one pass over the elements each.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Total stress (network plus macro term), force per length (eq. 4.10).
+    pub stress: Stress,
+    /// The network's part of the stress (beams and ties, without the macro term).
+    pub network_stress: Stress,
+    /// Total conjugate forces `F = ∂E/∂Q`, `[F1, F2, F12]`.
+    pub conjugate_forces: [f64; 3],
+    /// The network's conjugate forces.
+    pub network_conjugate_forces: [f64; 3],
+    /// The energy split.
+    pub energies: Energies,
+    /// Macroscopic strains.
+    pub strains: Strains,
+}
+
+impl Report {
+    /// The report of `problem` at the state `x`: one energy-and-force evaluation per element
+    /// (no tangent), the ties and the macro term once.
+    pub fn at(problem: &NetworkProblem, x: &[f64]) -> Report {
+        let p = problem;
+        let mut energies = Energies::default();
+        let mut network = [0.0; 3];
+        for e in 0..p.geometry.len() {
+            let u = p.element_local_dofs(x, ElementId::new(e));
+            let ev = mikado_beam::force(&p.geometry[e], &p.section, &u);
+            energies.stretch += ev.energy_stretch;
+            energies.bend += ev.energy_bend;
+            p.add_element_conjugate_forces(e, &ev.force, &mut network);
+        }
+        p.add_tie_conjugate_forces(x, &mut network);
+        for i in 0..p.ties.len() {
+            energies.tie += p.tie_eval(i, x, None, None);
+        }
+        let mut total = network;
+        if let Some(t) = &p.macro_term {
+            let ev = t.eval(&p.macro_state(x));
+            energies.macro_term = t.energy(&p.macro_state(x));
+            for i in 0..3 {
+                total[i] += ev.grad[i];
+            }
+        }
+        Report {
+            stress: p.stress_from(x, total),
+            network_stress: p.stress_from(x, network),
+            conjugate_forces: total,
+            network_conjugate_forces: network,
+            energies,
+            strains: p.strains(x),
+        }
     }
 }
 
@@ -510,6 +568,32 @@ impl NetworkProblem {
         }
     }
 
+    /// [`dep_value`](Self::dep_value) for a block whose map uses the dependent macro DOF
+    /// (`has_dep`), zero otherwise.
+    fn dep_if(&self, has_dep: bool, x: &[f64]) -> MacroMapValue {
+        if has_dep {
+            self.dep_value(x)
+        } else {
+            MacroMapValue {
+                value: 0.0,
+                d1: 0.0,
+                d2: 0.0,
+            }
+        }
+    }
+
+    /// Tie `i`'s gap `[Δx, Δy, Δθ]` (image minus node minus image shift) at `x`, and the
+    /// dependent macro value its map used.
+    fn tie_gap(&self, i: usize, x: &[f64]) -> ([f64; 3], MacroMapValue) {
+        let t = &self.ties[i];
+        let b = self.geometry.len() + i;
+        let g = self.dep_if(t.map.has_dep(), x);
+        let d = t
+            .map
+            .gather(&self.dofs[self.offsets[b]..self.offsets[b + 1]], x, g.value);
+        (d, g)
+    }
+
     /// `Q = [U1, U2, U12]` at state `x` (0 for a DOF not modelled, `g(Q_ind)` for a dependent).
     pub fn macro_values(&self, x: &[f64]) -> [f64; 3] {
         let dep = self.dep_value(x).value;
@@ -596,11 +680,7 @@ impl NetworkProblem {
     /// displacement including its image shift (`shift[0]·(U1, 0) + shift[1]·(U12, U2)`).
     pub fn element_local_dofs(&self, x: &[f64], e: ElementId) -> Vector6 {
         let b = e.index();
-        let dep = if self.maps[b].has_dep() {
-            self.dep_value(x).value
-        } else {
-            0.0
-        };
+        let dep = self.dep_if(self.maps[b].has_dep(), x).value;
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         Vector6::from(self.maps[b].gather(dofs, x, dep))
     }
@@ -660,9 +740,7 @@ impl NetworkProblem {
     /// The element's current chord `d = d0 + u_b − u_a` (including the image shift).
     pub fn element_chord(&self, x: &[f64], e: ElementId) -> [f64; 2] {
         let u = self.element_local_dofs(x, e);
-        let g = &self.geometry[e.index()];
-        let (s, c) = g.angle.sin_cos();
-        [g.length * c + u[3] - u[0], g.length * s + u[4] - u[1]]
+        mikado_beam::kinematics(&self.geometry[e.index()], &u).chord
     }
 
     /// One element's local (corotated) quantities: chord, axial strain and force `N` (tension
@@ -763,18 +841,7 @@ impl NetworkProblem {
         hess: Option<&mut [f64]>,
     ) -> f64 {
         let t = &self.ties[i];
-        let b = self.geometry.len() + i;
-        let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
-        let g = if t.map.has_dep() {
-            self.dep_value(x)
-        } else {
-            MacroMapValue {
-                value: 0.0,
-                d1: 0.0,
-                d2: 0.0,
-            }
-        };
-        let d = t.map.gather(dofs, x, g.value);
+        let (d, g) = self.tie_gap(i, x);
         let k = self.tie_k;
         let kr = k * self.filament_length * self.filament_length;
         let energy = 0.5 * k * (d[0] * d[0] + d[1] * d[1]) + 0.5 * kr * d[2] * d[2];
@@ -790,15 +857,8 @@ impl NetworkProblem {
     /// and its tied image (0 with exact periodicity).
     pub fn tie_drift(&self, x: &[f64]) -> f64 {
         let mut m = 0.0f64;
-        for (i, t) in self.ties.iter().enumerate() {
-            let b = self.geometry.len() + i;
-            let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
-            let dep = if t.map.has_dep() {
-                self.dep_value(x).value
-            } else {
-                0.0
-            };
-            let d = t.map.gather(dofs, x, dep);
+        for i in 0..self.ties.len() {
+            let (d, _) = self.tie_gap(i, x);
             m = m.max(d[0].hypot(d[1]));
         }
         m
@@ -840,7 +900,7 @@ impl NetworkProblem {
 
     fn element_force(&self, x: &[f64], e: usize) -> Vector6 {
         let u = self.element_local_dofs(x, ElementId::new(e));
-        corotational_with(&self.geometry[e], &self.section, &u, self.axial_strain).force
+        mikado_beam::force_with(&self.geometry[e], &self.section, &u, self.axial_strain).force
     }
 
     /// Conjugate forces of the beams alone, `F = ∂E_beams/∂Q` with all node DOFs held fixed, for
@@ -851,35 +911,39 @@ impl NetworkProblem {
     pub fn network_conjugate_forces(&self, x: &[f64]) -> [f64; 3] {
         let mut big_f = [0.0; 3];
         for e in 0..self.geometry.len() {
-            let f = self.element_force(x, e);
-            let [s0, s1] = self.shifts[e];
-            let (s0, s1) = (f64::from(s0), f64::from(s1));
-            let ([a, b], _) = self.ends[e];
-            let tied = !self.ties.is_empty() && self.shifts[e] != [0, 0] && !self.plate[b.index()];
-            if !tied {
-                big_f[0] += s0 * f[3];
-                big_f[1] += s1 * f[4];
-                big_f[2] += s1 * f[3];
-            }
-            if self.top[a.index()] {
-                big_f[2] += f[0];
-                big_f[1] += f[1];
-            }
-            if self.top[b.index()] {
-                big_f[2] += f[3];
-                big_f[1] += f[4];
-            }
+            self.add_element_conjugate_forces(e, &self.element_force(x, e), &mut big_f);
         }
-        // Penalty ties carry the image shifts instead: ∂E_tie/∂Q = −s·(k Δ).
+        self.add_tie_conjugate_forces(x, &mut big_f);
+        big_f
+    }
+
+    /// Element `e`'s part of [`network_conjugate_forces`](Self::network_conjugate_forces), from
+    /// its internal force `f`.
+    fn add_element_conjugate_forces(&self, e: usize, f: &Vector6, big_f: &mut [f64; 3]) {
+        let [s0, s1] = self.shifts[e];
+        let (s0, s1) = (f64::from(s0), f64::from(s1));
+        let ([a, b], _) = self.ends[e];
+        let tied = !self.ties.is_empty() && self.shifts[e] != [0, 0] && !self.plate[b.index()];
+        if !tied {
+            big_f[0] += s0 * f[3];
+            big_f[1] += s1 * f[4];
+            big_f[2] += s1 * f[3];
+        }
+        if self.top[a.index()] {
+            big_f[2] += f[0];
+            big_f[1] += f[1];
+        }
+        if self.top[b.index()] {
+            big_f[2] += f[3];
+            big_f[1] += f[4];
+        }
+    }
+
+    /// The penalty ties' part of [`network_conjugate_forces`](Self::network_conjugate_forces):
+    /// they carry the image shifts instead, `∂E_tie/∂Q = −s·(k Δ)`.
+    fn add_tie_conjugate_forces(&self, x: &[f64], big_f: &mut [f64; 3]) {
         for (i, t) in self.ties.iter().enumerate() {
-            let b = self.geometry.len() + i;
-            let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
-            let dep = if t.map.has_dep() {
-                self.dep_value(x).value
-            } else {
-                0.0
-            };
-            let d = t.map.gather(dofs, x, dep);
+            let (d, _) = self.tie_gap(i, x);
             let (s0, s1) = (f64::from(t.shift[0]), f64::from(t.shift[1]));
             if self.map.model() == BoundaryModel::Periodic {
                 big_f[0] -= s0 * self.tie_k * d[0];
@@ -889,7 +953,6 @@ impl NetworkProblem {
                 big_f[0] -= s0 * self.tie_k * d[0];
             }
         }
-        big_f
     }
 
     /// Total conjugate forces `F = ∂E/∂Q` (beams plus the macro term's gradient), each taken as a
@@ -960,27 +1023,14 @@ impl NetworkProblem {
     /// at node `b` and `A = lx ly`. At equilibrium of a periodic RVE, `W_yy = σ2`,
     /// `W_yx = W_xy = τ` and `W_xx = σ1 + U12 τ/ly` (derivation in the crate docs).
     pub fn virial_stress(&self, x: &[f64]) -> [[f64; 2]; 2] {
-        let mut w = [[0.0; 2]; 2];
-        for e in 0..self.geometry.len() {
-            let id = ElementId::new(e);
-            let u = self.element_local_dofs(x, id);
+        let pairs = (0..self.geometry.len()).map(|e| {
+            let u = self.element_local_dofs(x, ElementId::new(e));
             let g = &self.geometry[e];
-            let f = corotational_with(g, &self.section, &u, self.axial_strain).force;
-            let d = self.element_chord(x, id);
-            for i in 0..2 {
-                for j in 0..2 {
-                    w[i][j] += d[i] * f[3 + j];
-                }
-            }
-        }
+            let f = mikado_beam::force_with(g, &self.section, &u, self.axial_strain).force;
+            (mikado_beam::kinematics(g, &u).chord, [f[3], f[4]])
+        });
         let [lx, ly] = self.box_size(x);
-        let a = lx * ly;
-        for row in &mut w {
-            for v in row {
-                *v /= a;
-            }
-        }
-        w
+        mikado_beam::virial(pairs, lx * ly)
     }
 
     /// Strains `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8).
@@ -1026,30 +1076,23 @@ impl NetworkProblem {
         if let Some(c) = &self.constraint {
             q[c.dependent().index()] = c.map(q[c.independent().index()]).value;
         }
-        let [lx0, ly0] = self.map.reference_box();
-        let fm = [[q[0] / lx0, q[2] / ly0], [0.0, q[1] / ly0]]; // F − I
+        let reference_box = self.map.reference_box();
         let origin = self
             .map
             .pinned_node()
             .map_or([0.0, 0.0], |n| self.reference_positions[n.index()]);
-        for (n, p) in self.reference_positions.iter().enumerate() {
-            let dx = [p[0] - origin[0], p[1] - origin[1]];
+        for (n, &p) in self.reference_positions.iter().enumerate() {
+            let u = affine_displacement(reference_box, q, origin, p);
             for (axis, dof) in [(0, Dof::Ux), (1, Dof::Uy)] {
                 if let Some(i) = self.map.node_unknown(NodeId::new(n), dof) {
-                    x[i] = fm[axis][0] * dx[0] + fm[axis][1] * dx[1];
+                    x[i] = u[axis];
                 }
             }
         }
         let mut done = vec![false; self.map.n_rotations()];
         for e in 0..self.geometry.len() {
             let g = &self.geometry[e];
-            let (s, c) = g.angle.sin_cos();
-            let d0 = [g.length * c, g.length * s];
-            let d = [
-                d0[0] + fm[0][0] * d0[0] + fm[0][1] * d0[1],
-                d0[1] + fm[1][1] * d0[1],
-            ];
-            let psi = (d0[0] * d[1] - d0[1] * d[0]).atan2(d0[0] * d[0] + d0[1] * d[1]);
+            let psi = affine_chord_rotation(reference_box, q, g.length, g.angle);
             for r in self.ends[e].1 {
                 if !done[r.index()] {
                     done[r.index()] = true;
@@ -1126,45 +1169,28 @@ impl mikado_solve::Problem for NetworkProblem {
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         if b < self.geometry.len() {
             let m = &self.maps[b];
-            let g = if m.has_dep() {
-                self.dep_value(x)
-            } else {
-                MacroMapValue {
-                    value: 0.0,
-                    d1: 0.0,
-                    d2: 0.0,
-                }
-            };
+            let g = self.dep_if(m.has_dep(), x);
             let u = Vector6::from(m.gather(dofs, x, g.value));
-            let geom = &self.geometry[b];
-            if grad.is_none() && hess.is_none() {
-                return mikado_beam::energy_with(geom, &self.section, &u, self.axial_strain)
-                    .total();
+            let need = Need::of(grad.is_some(), hess.is_some());
+            let ev = evaluate(
+                &self.geometry[b],
+                &self.section,
+                &u,
+                self.axial_strain,
+                need,
+            );
+            if let Some(f) = &ev.force {
+                let k = ev.tangent.as_ref().map_or(&[][..], |k| k.as_slice());
+                m.scatter(f.as_slice(), k, g, grad, hess);
             }
-            if hess.is_none() {
-                // Gradient only (line-search trials, corrections): no tangent.
-                let ev = mikado_beam::force_with(geom, &self.section, &u, self.axial_strain);
-                m.scatter(ev.force.as_slice(), &[], g, grad, None);
-                return ev.energy();
-            }
-            let ev = corotational_with(geom, &self.section, &u, self.axial_strain);
-            m.scatter(ev.force.as_slice(), ev.tangent.as_slice(), g, grad, hess);
-            ev.energy()
+            ev.energy
         } else if b < self.geometry.len() + self.ties.len() {
             self.tie_eval(b - self.geometry.len(), x, grad, hess)
         } else {
             let (Some(m), Some(t)) = (&self.macro_map, &self.macro_term) else {
                 return 0.0;
             };
-            let g = if m.has_dep() {
-                self.dep_value(x)
-            } else {
-                MacroMapValue {
-                    value: 0.0,
-                    d1: 0.0,
-                    d2: 0.0,
-                }
-            };
+            let g = self.dep_if(m.has_dep(), x);
             let q = m.gather(dofs, x, g.value);
             let state = MacroState {
                 q,

@@ -5,11 +5,10 @@
 //! the network in its square box (C_1212 → C_1212); and against the bare tangent predictor,
 //! which earlier convergence tests accepted with zero iterations.
 
-mod common;
-use common::*;
 use mikado_network::{BoundaryModel, CrosslinkKind, FilamentSpec, MeshOptions, Network};
 use mikado_rve::{Loading, NetworkProblem, ShearBc};
 use mikado_solve::NewtonSettings;
+use mikado_testkit::*;
 
 /// τ after one step to `gamma` (fixed box RVE), with the given Newton settings.
 fn tau(mesh: &mikado_network::Mesh, lb: f64, gamma: f64, settings: NewtonSettings) -> f64 {
@@ -92,11 +91,7 @@ fn small_strain_response_is_linear_with_a_micro_segment_at_large_bending_length(
         .unwrap();
     net.prune(BoundaryModel::Periodic).unwrap();
     let mesh = mesh_of(&net);
-    let shortest = mesh
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(f64::INFINITY, f64::min);
+    let shortest = shortest_element(&mesh);
     assert!(
         shortest < 1e-5,
         "the micro segment is meshed: shortest {shortest}"

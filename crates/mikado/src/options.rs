@@ -7,8 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
-pub use mikado_beam::AxialStrain;
 pub use mikado_network::CrosslinkKind;
+pub use mikado_rve::AxialStrain;
 
 /// The boundary model (thesis ch. 3 and ch. 4).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -3,24 +3,14 @@
 #![allow(dead_code)]
 
 use mikado::Network;
-use mikado_network::{FilamentCount, GeneratorOptions};
 
-/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few thousand unknowns with the default mesh.
+/// ρ̄ = 13 in a 2.5 L × 2.5 L box: 81 filaments, a few thousand unknowns with the default mesh
+/// (`mikado_testkit::network`, not pruned: the facade prunes).
 pub fn tiny(seed: u64) -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [2.5, 2.5],
-        count: FilamentCount::Density(13.0),
-        seed,
-        ..GeneratorOptions::default()
-    })
-    .unwrap()
+    mikado_testkit::network(13.0, 2.5, seed)
 }
 
 /// The longest element of a simulation's mesh (network length units).
 pub fn longest_element(sim: &mikado::Simulation) -> f64 {
-    sim.mesh()
-        .elements
-        .iter()
-        .map(|e| e.length)
-        .fold(0.0_f64, f64::max)
+    mikado_testkit::longest_element(sim.mesh())
 }

@@ -15,7 +15,7 @@
 //!
 //! # Example: a cantilever under a small tip load
 //! ```
-//! use mikado::frame::{Frame, FrameLoads};
+//! use mikado_frame::{Frame, FrameLoads};
 //! use mikado_core::{Dof, NodeId, Section};
 //!
 //! let section = Section::new(1e6, 1.0).unwrap();
@@ -29,8 +29,8 @@
 //! ```
 
 use mikado_beam::{
-    corotational_with, energy_with, force_with, linear_rotated, local_state_with, AxialStrain,
-    BeamEnergy, BeamGeometry, BeamLocal, Vector6,
+    energy_with, evaluate, linear_rotated, local_state_with, AxialStrain, BeamEnergy, BeamGeometry,
+    BeamLocal, Need, Vector6,
 };
 use mikado_core::{Dof, ElementId, NodeId, Section};
 use mikado_solve::{
@@ -395,30 +395,20 @@ impl Problem for Frame {
     ) -> f64 {
         let el = &self.elements[b];
         let u = self.element_dofs(ElementId::new(b), x);
-        if grad.is_none() && hess.is_none() {
-            return energy_with(&el.geometry, &el.section, &u, self.axial_strain).total();
+        let need = Need::of(grad.is_some(), hess.is_some());
+        let ev = evaluate(&el.geometry, &el.section, &u, self.axial_strain, need);
+        if let (Some(g), Some(f)) = (grad, &ev.force) {
+            g.copy_from_slice(f.as_slice());
         }
-        if hess.is_none() {
-            // Gradient only (line-search trials, corrections): no tangent.
-            let ev = force_with(&el.geometry, &el.section, &u, self.axial_strain);
-            if let Some(g) = grad {
-                g.copy_from_slice(ev.force.as_slice());
-            }
-            return ev.energy();
-        }
-        let ev = corotational_with(&el.geometry, &el.section, &u, self.axial_strain);
-        if let Some(g) = grad {
-            g.copy_from_slice(ev.force.as_slice());
-        }
-        if let Some(h) = hess {
+        if let (Some(h), Some(k)) = (hess, &ev.tangent) {
             match self.tangent {
-                FrameTangent::Consistent => h.copy_from_slice(ev.tangent.as_slice()),
+                FrameTangent::Consistent => h.copy_from_slice(k.as_slice()),
                 FrameTangent::ThesisLinear => {
                     h.copy_from_slice(linear_rotated(&el.geometry, &el.section, &u).as_slice())
                 }
             }
         }
-        ev.energy()
+        ev.energy
     }
 
     fn force_scale(&self) -> f64 {
@@ -755,6 +745,22 @@ mod tests {
             assert_eq!(&h[..], ev.tangent.as_slice());
             assert_eq!(frame.eval_block(b, &x, None, None), ev.energy());
         }
+    }
+
+    /// Central differences with h = 1e-6 on elements of length 2/3 with EA = 1e4, EI = 1:
+    /// truncation h²/6 · |E‴| ≲ 1e-12 · EA/l0² ≈ 2e-8, rounding ε |g|/h ≲ 1e-16 · 1e3/1e-6
+    /// = 1e-7; accepted 1e-6 of the block's largest entry plus 1e-6. The thesis's rotated linear
+    /// stiffness lacks the geometric part, so at this bent, stretched state the checker must
+    /// reject it (the check is not vacuous).
+    #[test]
+    fn blocks_match_finite_differences_with_the_consistent_tangent_only() {
+        let mut frame = Frame::straight([0.5, -0.2], 0.4, 2.0, 3, section()).unwrap();
+        let x: Vec<f64> = (0..frame.n_dofs())
+            .map(|i| 0.05 * (1.3 * i as f64).sin())
+            .collect();
+        mikado_testkit::check_blocks(&frame, &x, |_| 1e-6, 1e-6, 1e-6).unwrap();
+        frame.tangent = FrameTangent::ThesisLinear;
+        assert!(mikado_testkit::check_blocks(&frame, &x, |_| 1e-6, 1e-6, 1e-6).is_err());
     }
 
     #[test]
