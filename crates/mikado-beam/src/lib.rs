@@ -102,14 +102,16 @@ pub struct BeamGeometry {
     pub length: f64,
     /// Reference angle α0 of the chord from e1, radians.
     pub angle: f64,
-    /// Where the branch of the chord rotation ψ (defined modulo 2π) is taken: the branch nearest
-    /// this value, radians; `None` (the default): nearest the mean nodal rotation
-    /// `(θ_a + θ_b)/2`. The energy is smooth in `u` except where the chosen branch jumps, i.e.
-    /// where ψ is π from the value it is chosen near: with `None` that is an element whose ends
-    /// both turn π from its chord (a half-circle), which the networks at l_b = 1e-4 reach; with
-    /// the chord rotation of the last converged state (`NetworkProblem::update_branches`) it
-    /// would take a chord that turns by π within one load step. Not part of the reference
-    /// state: the energy of a state is the same for any hint that selects the same branch.
+    /// Which branch of the chord rotation ψ (defined modulo 2π) is taken: the one nearest
+    /// `(θ_a + θ_b)/2 − branch`, i.e. the one that makes the mean local end rotation
+    /// `(φ_a + φ_b)/2` nearest this value (radians); `None` is 0. The energy is smooth in `u`
+    /// except where the chosen branch jumps, where `(φ_a + φ_b)/2` is π from this value: with 0,
+    /// an element whose ends both turn π from its chord (a half-circle), which the networks at
+    /// l_b = 1e-4 reach. With the mean local rotation of the last converged state
+    /// (`NetworkProblem::update_branches`) that takes a change of π within one load step, while
+    /// an element that spins as a whole (nodes and chord together) keeps its branch as before.
+    /// Not part of the reference state: a state's energy is the same for any value that
+    /// selects the same branch.
     pub branch: Option<f64>,
 }
 
@@ -341,7 +343,7 @@ pub struct BeamLocal {
     pub length: f64,
     /// Current chord angle from e1, `α0 + ψ`, radians (on the branch chosen for ψ).
     pub angle: f64,
-    /// Chord rotation ψ from the reference chord, radians, on the branch nearest
+    /// Chord rotation ψ from the reference chord, radians, on the branch chosen by
     /// [`BeamGeometry::branch`] (default: nearest `(θ_a+θ_b)/2`).
     pub chord_rotation: f64,
     /// Axial strain ε of the chosen [`AxialStrain`] measure.
@@ -391,8 +393,9 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
     let chord_strain = (ddx * (2.0 * d0x + ddx) + ddy * (2.0 * d0y + ddy)) / (l0 * (l + l0));
     // Angle from d0 to d in (−π, π], robust for any α0 (no difference of two atan2's).
     let psi0 = (d0x * dy - d0y * dx).atan2(d0x * dx + d0y * dy);
-    // Branch nearest to the hint, or to the mean nodal rotation.
-    let centre = geometry.branch.unwrap_or(0.5 * (u[2] + u[5]));
+    // The branch that puts the mean local rotation nearest the hint (0: ψ nearest the mean
+    // nodal rotation).
+    let centre = 0.5 * (u[2] + u[5]) - geometry.branch.unwrap_or(0.0);
     let k = ((centre - psi0) / (2.0 * PI)).round();
     let psi = psi0 + 2.0 * PI * k;
     Frame {
@@ -1066,7 +1069,7 @@ mod tests {
     /// Both ends turned about π from a straight chord, one slightly more than the other: the
     /// mean-rotation branch rule puts ψ's branch cut exactly there, so the internal force jumps
     /// (a kink of the energy where no Newton step can lower it); with a branch hint at the
-    /// chord's own rotation the force is continuous across.
+    /// mean local rotation of a state just before, the force is continuous across.
     #[test]
     fn a_branch_hint_removes_the_kink_at_half_a_turn() {
         let g = BeamGeometry::new(1.0, 0.0).unwrap();
@@ -1079,8 +1082,9 @@ mod tests {
         let jump = |g: &BeamGeometry| (at(g, h) - at(g, -h)).amax();
         // The moments are EI(4φ_a + 2φ_b)/l0 ~ 0.2 here: across the cut they change sign.
         assert!(jump(&g) > 0.1, "{}", jump(&g));
+        // The hint of a converged state just before: mean local rotation π − 0.01.
         let hinted = BeamGeometry {
-            branch: Some(0.0),
+            branch: Some(PI - 0.01),
             ..g
         };
         // Continuous: the change is the tangent times 2h (|K| ~ 1 for EA = 1, l0 = 1).

@@ -686,12 +686,13 @@ impl NetworkProblem {
     }
 
     /// From now on, takes the branch of every element's chord rotation ψ (defined modulo 2π)
-    /// nearest its value at `x` ([`BeamGeometry::branch`]); call it with each converged state.
-    /// The energy is then smooth along a load path unless a chord turns by π within one step,
-    /// whereas the default choice (nearest the mean nodal rotation) jumps where an element's
-    /// ends both turn π from its chord, which stalled the line search at l_b = 1e-4 (ρ̄ 13,
-    /// seed 4, step 50: an element at 3.1408 rad). Energies and forces of a state are unchanged
-    /// wherever both choices pick the same branch. Returns false (and changes nothing) when `x`
+    /// that keeps its mean local end rotation `(φ_a + φ_b)/2` nearest its value at `x`
+    /// ([`BeamGeometry::branch`]); call it with each converged state. The energy is then smooth
+    /// along a load path unless that mean changes by π within one step, whereas the default
+    /// (mean 0) has a kink where an element's ends both turn π from its chord, which stalled
+    /// the line search at l_b = 1e-4 (ρ̄ 13, seed 4, step 50: an element at 3.1408 rad). An
+    /// element that spins as a whole keeps its branch either way. Energies and forces of a
+    /// state are unchanged wherever both choices pick the same branch. Returns false (and changes nothing) when `x`
     /// has the wrong length or a non-finite chord rotation.
     pub fn update_branches(&mut self, x: &[f64]) -> bool {
         if x.len() != mikado_solve::Problem::n_dofs(self) {
@@ -700,7 +701,8 @@ impl NetworkProblem {
         let mut psi = Vec::with_capacity(self.geometry.len());
         for e in 0..self.geometry.len() {
             let u = self.element_local_dofs(x, ElementId::new(e));
-            let p = mikado_beam::local_state(&self.geometry[e], &self.section, &u).chord_rotation;
+            let l = mikado_beam::local_state(&self.geometry[e], &self.section, &u);
+            let p = 0.5 * (l.phi_a + l.phi_b);
             if !p.is_finite() {
                 return false;
             }
