@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 mod args;
 mod cantilever;
+mod checkpoint;
 mod ensemble;
 mod generate;
 mod moduli;

@@ -50,6 +50,9 @@ struct Output {
 /// Runs `mikado moduli`.
 pub fn run(args: ModuliArgs) -> CliResult {
     let t0 = Instant::now();
+    if args.run.resume.is_some() || args.run.stop_after_steps.is_some() {
+        return Err("mikado moduli takes no --resume (a flag of mikado run)".into());
+    }
     let sim = simulation(&args.run)?;
     let sim = if args.at_end {
         let mut sim = sim;

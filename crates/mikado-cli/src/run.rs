@@ -57,6 +57,7 @@
 //! status has `command`, `version`, `steps_done`, `steps_total` (`null` before the simulation is
 //! set up) and `seconds`.
 
+use crate::checkpoint::{Checkpoint, CHECKPOINT_FILE, CHECKPOINT_TEMP, CURVE_TEMP};
 use crate::progress::Log;
 use crate::CliResult;
 use mikado::scene::LiquidKind;
@@ -75,7 +76,10 @@ const OWN_FILES: [&str; 4] = ["curve.csv", "scene.toml", "network.json", STATUS_
 /// Whether `name` is a file that `mikado run` writes: one of [`OWN_FILES`], the marker's
 /// temporary, or a snapshot `orientation_<n>.csv` / `orientation_<n>.json`.
 fn is_own_output(name: &str) -> bool {
-    if OWN_FILES.contains(&name) || name == status_temp_name() {
+    if OWN_FILES.contains(&name)
+        || name == status_temp_name()
+        || [CHECKPOINT_FILE, CHECKPOINT_TEMP, CURVE_TEMP].contains(&name)
+    {
         return true;
     }
     let snapshot = |ext: &str| {
@@ -302,6 +306,15 @@ pub struct Args {
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
     #[arg(long, value_parser = parse_axial_strain)]
     pub axial_strain: Option<mikado::AxialStrain>,
+    /// Continue the killed (or failed) run in DIR from its checkpoint.json, with DIR's own
+    /// scene.toml and network.json: the resumed curve.csv equals an uninterrupted run's. Takes no
+    /// scene and no other flag but --quiet; a finished run is left alone.
+    #[arg(long, value_name = "DIR", allow_hyphen_values = true)]
+    pub resume: Option<PathBuf>,
+    /// For tests: stop after this many converged steps of this invocation, as a kill would
+    /// (status.json stays "running"; the checkpoint of the last step is written).
+    #[arg(long, hide = true, value_name = "K")]
+    pub stop_after_steps: Option<usize>,
 }
 
 /// The Γ values of `--snapshots`, one argument (clap would read a bare `Vec<f64>` field as
@@ -382,12 +395,13 @@ fn write_file(path: &Path, text: &str) -> Result<(), BoxError> {
 /// Γ = 0 without pre-strain; values not reached are skipped with a note on stderr).
 pub(crate) fn write_orientation(
     sim: &Simulation,
+    results: &mikado::Results,
     snapshots: &[f64],
     bins: usize,
     out: &Path,
     log: &Log,
 ) -> Result<mikado::post::WrittenSnapshots, BoxError> {
-    let w = mikado::post::write_snapshots(sim, snapshots, bins, out)?;
+    let w = mikado::post::write_snapshots_of(sim, results, snapshots, bins, out)?;
     for r in &w.reports {
         log.note(&format!(
             "mikado run: snapshot Γ = {:?} -> step {} ({}, gamma={:.4}): {}, {}",
@@ -505,6 +519,9 @@ pub(crate) fn prepare_output(out: &Path, force: bool, log: &Log) -> Result<(), B
 
 /// Runs `mikado run`.
 pub fn run(args: Args) -> CliResult {
+    if let Some(dir) = &args.resume {
+        return crate::checkpoint::resume(dir, &args);
+    }
     let t0 = Instant::now();
     let resolved = resolve(&args)?;
     let log = Log::new(args.quiet);
@@ -523,10 +540,19 @@ pub fn run(args: Args) -> CliResult {
     // A single run: the network is loaded before the output directory is touched.
     let network = resolved.network.source(Path::new(""))?.load()?;
     prepare_output(&out, args.force, &log)?;
-    let result = run_one(&resolved, network, &out, &log, t0);
+    let result = run_one_with(
+        &resolved,
+        network,
+        &out,
+        &log,
+        t0,
+        None,
+        args.stop_after_steps,
+    );
     log.finish();
-    let summary = result?;
-    println!("{}", serde_json::to_string(&summary)?);
+    if let Some(summary) = result? {
+        println!("{}", serde_json::to_string(&summary)?);
+    }
     Ok(())
 }
 
@@ -539,6 +565,21 @@ pub(crate) fn run_one(
     log: &Log,
     t0: Instant,
 ) -> Result<Summary, BoxError> {
+    run_one_with(resolved, network, out, log, t0, None, None)
+        .map(|s| s.expect("runs to the end without --stop-after-steps"))
+}
+
+/// [`run_one`], continued `from` a checkpoint of the run in `out` (`mikado run --resume`), or
+/// stopped after `stop_after` converged steps (then `None`, and the marker stays "running").
+pub(crate) fn run_one_with(
+    resolved: &Scene,
+    network: mikado::Network,
+    out: &Path,
+    log: &Log,
+    t0: Instant,
+    from: Option<&Checkpoint>,
+    stop_after: Option<usize>,
+) -> Result<Option<Summary>, BoxError> {
     let snapshots = resolved.outputs.snapshot_strains.clone();
     let bins = resolved.outputs.orientation_bins;
     let config = resolved.config()?;
@@ -552,7 +593,10 @@ pub(crate) fn run_one(
         error,
         failure: p.failure.clone(),
     };
-    let mut progress = Progress::default();
+    let mut progress = Progress {
+        steps_done: from.map_or(0, |c| c.state().step),
+        ..Progress::default()
+    };
     write_status(out, &status("running", &progress, None))?;
     let job = Job {
         resolved,
@@ -562,11 +606,14 @@ pub(crate) fn run_one(
         bins,
         t0,
         log,
+        from,
+        stop_after,
     };
     match execute(job, network, &mut progress) {
-        Ok(summary) => {
+        Ok(None) => Ok(None),
+        Ok(Some(summary)) => {
             write_status(out, &status("finished", &progress, None))?;
-            Ok(summary)
+            Ok(Some(summary))
         }
         Err(e) => {
             if let Some(total) = progress.steps_total {
@@ -613,6 +660,8 @@ struct Job<'a> {
     bins: usize,
     t0: Instant,
     log: &'a Log,
+    from: Option<&'a Checkpoint>,
+    stop_after: Option<usize>,
 }
 
 /// Sets up the simulation, runs its steps and writes every output but `status.json`, recording
@@ -621,7 +670,7 @@ fn execute(
     job: Job<'_>,
     network: mikado::Network,
     progress: &mut Progress,
-) -> Result<Summary, BoxError> {
+) -> Result<Option<Summary>, BoxError> {
     let Job {
         resolved,
         config,
@@ -630,8 +679,12 @@ fn execute(
         bins,
         t0,
         log,
+        from,
+        stop_after,
     } = job;
-    write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
+    if from.is_none() {
+        write_file(&out.join("scene.toml"), &resolved.to_toml()?)?;
+    }
     let kind = config.solver.kind;
     let ea = config.material.ea;
     let mut sim = Simulation::builder(network)
@@ -639,12 +692,27 @@ fn execute(
         .observer(Box::new(Heartbeat::new(ea, log.clone())))
         .build()?;
     progress.steps_total = Some(sim.total_steps());
-    log.add_steps(sim.total_steps() as u64);
-    write_file(&out.join("network.json"), &sim.network().to_json())?;
+    let prior = from.map_or(&[][..], Checkpoint::records);
+    let mut checkpoints = crate::checkpoint::Writer::new(out, &sim, snapshots, prior);
     let curve_path = out.join("curve.csv");
-    let file = std::fs::File::create(&curve_path)
-        .map_err(|e| format!("cannot create {}: {e}", curve_path.display()))?;
-    let mut curve = CurveWriter::new(std::io::BufWriter::new(file))?;
+    let mut curve = match from {
+        None => {
+            write_file(&out.join("network.json"), &sim.network().to_json())?;
+            let file = std::fs::File::create(&curve_path)
+                .map_err(|e| format!("cannot create {}: {e}", curve_path.display()))?;
+            CurveWriter::new(std::io::BufWriter::new(file))?
+        }
+        Some(c) => {
+            crate::checkpoint::restore(&mut sim, c, checkpoints.fingerprint(), out)?;
+            CurveWriter::append(std::io::BufWriter::new(
+                std::fs::OpenOptions::new()
+                    .append(true)
+                    .open(&curve_path)
+                    .map_err(|e| format!("cannot open {}: {e}", curve_path.display()))?,
+            ))
+        }
+    };
+    log.add_steps((sim.total_steps() - sim.steps_done()) as u64);
     let total = sim.total_steps();
     log.note(&format!(
         "mikado run: {} filaments, {} elements, {} unknowns, {} steps -> {}",
@@ -656,9 +724,10 @@ fn execute(
     ));
     let length = sim.filament_length();
     let mut box_warned = false;
-    let mut iterations = 0usize;
-    let mut polish = 0usize;
-    let mut last_tau = f64::NAN;
+    let mut iterations: usize = prior.iter().map(|r| r.row.newton_iterations).sum();
+    let mut polish: usize = prior.iter().map(|r| r.polish_iterations).sum();
+    let mut last_tau = prior.last().map_or(f64::NAN, |r| r.row.tau);
+    let mut taken = 0usize;
     loop {
         match sim.step() {
             Ok(None) => break,
@@ -703,13 +772,24 @@ fn execute(
                     ));
                 }
                 progress.steps_done = sim.steps_done();
+                checkpoints.write(&sim, log)?;
+                taken += 1;
+                if stop_after.is_some_and(|k| taken >= k) {
+                    log.note(&format!(
+                        "mikado run: stopped after {taken} steps (--stop-after-steps); continue \
+                         with --resume {}",
+                        out.display()
+                    ));
+                    return Ok(None);
+                }
             }
             Err(failure) => {
                 progress.steps_done = sim.steps_done();
                 progress.failure = Some(FailureRecord::from(&failure));
                 // The step failure is the error to report; a snapshot that cannot be written
                 // is noted beside it.
-                if let Err(e) = write_orientation(&sim, snapshots, bins, out, log) {
+                let results = crate::checkpoint::all_results(prior, &sim);
+                if let Err(e) = write_orientation(&sim, &results, snapshots, bins, out, log) {
                     log.warn(&format!("mikado run: snapshots not written: {e}"));
                 }
                 return Err(format!(
@@ -722,7 +802,8 @@ fn execute(
             }
         }
     }
-    write_orientation(&sim, snapshots, bins, out, log)?;
+    let results = crate::checkpoint::all_results(prior, &sim);
+    write_orientation(&sim, &results, snapshots, bins, out, log)?;
     let steps = sim.steps_done();
     progress.steps_done = steps;
     let mean = if steps > 0 {
@@ -730,7 +811,7 @@ fn execute(
     } else {
         0.0
     };
-    let (affine, measured) = shear_moduli(&sim);
+    let (affine, measured) = shear_moduli(&sim, &results);
     let beyond = sim.fraction_rotated_beyond(1.0);
     if beyond > MESH_WARNING_FRACTION {
         log.warn(&format!(
@@ -740,7 +821,7 @@ fn execute(
             100.0 * beyond
         ));
     }
-    Ok(Summary {
+    Ok(Some(Summary {
         seconds: t0.elapsed().as_secs_f64(),
         steps,
         mean_newton_iterations: mean,
@@ -754,7 +835,7 @@ fn execute(
         solver: kind.name(),
         equilibrium_checked: kind.checks_equilibrium(),
         polish_iterations: polish,
-    })
+    }))
 }
 
 /// Seconds between two heartbeat lines of one long step.
@@ -826,7 +907,7 @@ const MESH_WARNING_FRACTION: f64 = 0.05;
 /// all segments carrying load (`Buckling::Linear`: at Γ → 0 nothing has buckled yet,
 /// `mikado_post::affine`), and the least-squares slope of τ̄ against Γ through the reference
 /// state (0, 0) and the first three converged steps. `None` where either cannot be computed.
-fn shear_moduli(sim: &Simulation) -> (Option<f64>, Option<f64>) {
+fn shear_moduli(sim: &Simulation, results: &mikado::Results) -> (Option<f64>, Option<f64>) {
     use mikado_post::affine::{affine_shear_modulus, small_strain_modulus, Buckling};
     let affine = mikado::post::segment_chains(sim.mesh())
         .ok()
@@ -834,7 +915,7 @@ fn shear_moduli(sim: &Simulation) -> (Option<f64>, Option<f64>) {
             affine_shear_modulus(sim.mesh(), &chains, sim.filament_length(), Buckling::Linear).ok()
         });
     let (mut x, mut y) = (vec![0.0], vec![0.0]);
-    for row in sim.results().rows().take(3) {
+    for row in results.rows().take(3) {
         x.push(row.gamma);
         y.push(row.tau);
     }
@@ -907,6 +988,8 @@ mod tests {
             quiet: true,
             force: false,
             axial_strain: None,
+            resume: None,
+            stop_after_steps: None,
         }
     }
 
@@ -1156,7 +1239,7 @@ gamma = 0.5
         while !sim.is_finished() {
             sim.step().unwrap();
         }
-        let (affine, measured) = shear_moduli(&sim);
+        let (affine, measured) = shear_moduli(&sim, sim.results());
         let (affine, measured) = (affine.unwrap(), measured.unwrap());
         assert!(
             affine > 0.0 && affine <= 1.3 * 13.0 / 8.0,

@@ -128,6 +128,12 @@ impl<W: Write> CurveWriter<W> {
         Ok(CurveWriter { out })
     }
 
+    /// Continues `out`, which already holds the header and earlier rows (a resumed run):
+    /// nothing is written now.
+    pub fn append(out: W) -> Self {
+        CurveWriter { out }
+    }
+
     /// Appends one row and flushes.
     pub fn write_row(&mut self, row: &CurveRow) -> io::Result<()> {
         writeln!(self.out, "{}", row.to_csv())?;

@@ -398,7 +398,21 @@ pub fn write_snapshots(
     bins: usize,
     dir: &Path,
 ) -> Result<WrittenSnapshots, SnapshotError> {
-    let (picks, skipped) = pick_snapshots(sim.results(), gammas);
+    write_snapshots_of(sim, sim.results(), gammas, bins, dir)
+}
+
+/// [`write_snapshots`] with the converged records taken from `results` instead of `sim`'s own:
+/// for a simulation restored from a checkpoint (`mikado run --resume`), whose own results hold
+/// only the steps since, `results` is the saved records followed by those. The records that a
+/// snapshot picks must keep their states; the others may be curve rows only.
+pub fn write_snapshots_of(
+    sim: &Simulation,
+    results: &Results,
+    gammas: &[f64],
+    bins: usize,
+    dir: &Path,
+) -> Result<WrittenSnapshots, SnapshotError> {
+    let (picks, skipped) = pick_snapshots(results, gammas);
     let mut out = WrittenSnapshots {
         skipped,
         ..WrittenSnapshots::default()
@@ -412,7 +426,7 @@ pub fn write_snapshots(
         let x: &[f64] = match p.record {
             None => &reference,
             Some(i) => {
-                let steps = &sim.results().steps;
+                let steps = &results.steps;
                 &steps
                     .get(i)
                     .ok_or(SnapshotError::NoRecord {

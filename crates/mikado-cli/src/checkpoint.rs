@@ -1,0 +1,345 @@
+//! `checkpoint.json` and `mikado run --resume DIR` (issue 13, item 2).
+//!
+//! After every converged step `mikado run` replaces `DIR/checkpoint.json` whole (written to
+//! `checkpoint.json.tmp` beside it, then renamed, after `curve.csv` got the step's row):
+//! `{"format": 1, "curve_rows", "mesh_fingerprint", "state", "records"}`, where `state` is
+//! [`mikado::State`] with its `memory` (the stepper's and solver's memory and the branch hints,
+//! so that [`mikado::Simulation::restore`] continues bit for bit), `records` every converged
+//! step's [`mikado::StepRecord`] (the curve row; the state only of the steps that are, so far,
+//! the nearest to a snapshot strain, which the snapshots at the end may need) and
+//! `curve_rows` their number. Floats are written in serde_json's round-trip form; every
+//! checkpoint is read back and compared before it replaces the previous one, and one that
+//! would not read back bit for bit is skipped with a warning (the older checkpoint stays valid).
+//!
+//! `mikado run --resume DIR` (with no scene and no flag but `--quiet`) reads `DIR/scene.toml`
+//! (the resolved scene), `DIR/network.json` and `DIR/checkpoint.json`, builds the simulation
+//! from the network file as the run did (the mesh must give the checkpoint's fingerprint),
+//! restores the state, writes `curve.csv` again from the checkpoint's rows (a kill may have left
+//! a partial line or the row of a step whose checkpoint was not written) and runs the remaining
+//! steps; `status.json` goes back to `running`, then `finished` or `failed`. A kill thus loses
+//! at most the step in progress, and the resumed `curve.csv` equals an uninterrupted run's byte
+//! for byte. A finished run is left alone (exit status 0); a directory without a checkpoint
+//! (a run killed before its first step, or an ensemble's top directory) is an error. Do not
+//! resume a run that is still running.
+
+use crate::progress::Log;
+use crate::run::{Args, BoxError};
+use mikado::{Results, Simulation, State, StepRecord};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// The checkpoint's file name in the run's directory.
+pub(crate) const CHECKPOINT_FILE: &str = "checkpoint.json";
+
+/// The temporary a checkpoint is written to before it is renamed over [`CHECKPOINT_FILE`].
+pub(crate) const CHECKPOINT_TEMP: &str = "checkpoint.json.tmp";
+
+/// The temporary `curve.csv` is written to again on a resume.
+pub(crate) const CURVE_TEMP: &str = "curve.csv.tmp";
+
+/// The version of the checkpoint layout.
+const FORMAT: u32 = 1;
+
+/// The content of `checkpoint.json` (module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Checkpoint {
+    format: u32,
+    /// The rows of `curve.csv` this checkpoint accounts for (= `records.len()`).
+    curve_rows: usize,
+    /// FNV-1a hash of the mesh's JSON: the rebuilt simulation must have the same mesh.
+    mesh_fingerprint: String,
+    /// The state after the last converged step.
+    state: State,
+    /// Every converged step (module docs: states kept for the snapshot candidates only).
+    records: Vec<StepRecord>,
+}
+
+impl Checkpoint {
+    /// The converged records of the run before the resume.
+    pub(crate) fn records(&self) -> &[StepRecord] {
+        &self.records
+    }
+
+    /// The saved state.
+    pub(crate) fn state(&self) -> &State {
+        &self.state
+    }
+}
+
+/// FNV-1a (64 bit) of the mesh's JSON, as 16 hex digits.
+pub(crate) fn mesh_fingerprint(sim: &Simulation) -> String {
+    let text = serde_json::to_string(sim.mesh()).unwrap_or_default();
+    let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    format!("{hash:016x}")
+}
+
+/// `record` with its state cut to the step counters (no unknowns, no memory).
+fn row_only(record: &StepRecord) -> StepRecord {
+    let s = &record.state;
+    StepRecord {
+        row: record.row.clone(),
+        state: State {
+            x: Vec::new(),
+            macro_dofs: s.macro_dofs,
+            stage: s.stage,
+            stage_step: s.stage_step,
+            step: s.step,
+            memory: None,
+        },
+        polish_iterations: record.polish_iterations,
+    }
+}
+
+/// The indices of `records` nearest each of `gammas` in Γ (the last on ties, as
+/// `mikado::post::pick_snapshots` breaks them): the only records whose states a snapshot can
+/// pick once more steps follow, since a later step can only take a pick over.
+fn snapshot_candidates(records: &[StepRecord], gammas: &[f64]) -> Vec<usize> {
+    let mut keep = Vec::new();
+    for &g in gammas {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, r) in records.iter().enumerate() {
+            let d = (r.row.gamma - g).abs();
+            if d.is_finite() && best.is_none_or(|(_, bd)| d <= bd) {
+                best = Some((i, d));
+            }
+        }
+        keep.extend(best.map(|(i, _)| i));
+    }
+    keep
+}
+
+/// The converged records of a resumed run: the checkpoint's, then the simulation's own (all of
+/// `sim`'s results when nothing was resumed).
+pub(crate) fn all_results<'a>(
+    prior: &[StepRecord],
+    sim: &'a Simulation,
+) -> std::borrow::Cow<'a, Results> {
+    if prior.is_empty() {
+        return std::borrow::Cow::Borrowed(sim.results());
+    }
+    let steps = prior.iter().chain(&sim.results().steps).cloned().collect();
+    std::borrow::Cow::Owned(Results { steps })
+}
+
+/// Writes the checkpoints of one run.
+pub(crate) struct Writer<'a> {
+    dir: &'a Path,
+    fingerprint: String,
+    snapshots: &'a [f64],
+    prior: &'a [StepRecord],
+    warned: bool,
+}
+
+impl<'a> Writer<'a> {
+    pub(crate) fn new(
+        dir: &'a Path,
+        sim: &Simulation,
+        snapshots: &'a [f64],
+        prior: &'a [StepRecord],
+    ) -> Self {
+        Writer {
+            dir,
+            fingerprint: mesh_fingerprint(sim),
+            snapshots,
+            prior,
+            warned: false,
+        }
+    }
+
+    /// The fingerprint of the simulation's mesh.
+    pub(crate) fn fingerprint(&self) -> &str {
+        &self.fingerprint
+    }
+
+    /// Replaces `checkpoint.json` with `sim`'s state after its last converged step. A
+    /// checkpoint that would not read back bit for bit is skipped, with one warning per run.
+    pub(crate) fn write(&mut self, sim: &Simulation, log: &Log) -> Result<(), BoxError> {
+        let all: Vec<&StepRecord> = self.prior.iter().chain(&sim.results().steps).collect();
+        let owned: Vec<StepRecord> = all.iter().map(|r| row_only(r)).collect();
+        let mut records = owned;
+        for i in snapshot_candidates(&records, self.snapshots) {
+            records[i] = all[i].clone();
+        }
+        let checkpoint = Checkpoint {
+            format: FORMAT,
+            curve_rows: records.len(),
+            mesh_fingerprint: self.fingerprint.clone(),
+            state: sim.state(),
+            records,
+        };
+        let text = serde_json::to_string(&checkpoint)?;
+        let exact = serde_json::from_str::<Checkpoint>(&text).is_ok_and(|c| c == checkpoint);
+        if !exact {
+            if !self.warned {
+                self.warned = true;
+                log.warn(&format!(
+                    "mikado run: warning: the state after step {} does not read back bit for bit \
+                     from JSON (a value that is not finite?): its checkpoint is not written, an \
+                     older one stays",
+                    checkpoint.state.step
+                ));
+            }
+            return Ok(());
+        }
+        let tmp = self.dir.join(CHECKPOINT_TEMP);
+        let path = self.dir.join(CHECKPOINT_FILE);
+        std::fs::write(&tmp, text)
+            .and_then(|()| std::fs::rename(&tmp, &path))
+            .map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+    }
+}
+
+/// Reads and checks `dir/checkpoint.json`.
+fn read_checkpoint(dir: &Path) -> Result<Checkpoint, BoxError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(format!(
+                "{} holds no {CHECKPOINT_FILE}: nothing to resume (a run writes one after each \
+                 converged step, so a run stopped before its first step has none, and an \
+                 ensemble's directory keeps them in its seed_<s>/ directories); start the run \
+                 again with --force",
+                dir.display()
+            )
+            .into())
+        }
+        Err(e) => return Err(format!("cannot read {}: {e}", path.display()).into()),
+    };
+    let c: Checkpoint = serde_json::from_str(&text)
+        .map_err(|e| format!("{} is not a mikado checkpoint: {e}", path.display()))?;
+    let steps_in_order = c
+        .records
+        .iter()
+        .enumerate()
+        .all(|(i, r)| r.row.step == i + 1);
+    if c.format != FORMAT
+        || c.curve_rows != c.records.len()
+        || c.state.step != c.records.len()
+        || !steps_in_order
+    {
+        return Err(format!(
+            "{} is inconsistent (format {}, {} curve rows, {} records, state at step {}; \
+             expected format {FORMAT}, records numbered 1.. up to the state's step)",
+            path.display(),
+            c.format,
+            c.curve_rows,
+            c.records.len(),
+            c.state.step
+        )
+        .into());
+    }
+    Ok(c)
+}
+
+/// The flags given beside `--resume` that it cannot honour (it runs the directory's own scene).
+fn conflicting_flags(args: &Args) -> Vec<&'static str> {
+    let mut v = Vec::new();
+    if args.scene.is_some() {
+        v.push("a scene file");
+    }
+    if args.out.is_some() {
+        v.push("--out");
+    }
+    if args.overrides() != mikado::Overrides::default() || args.snapshots.is_some() {
+        v.push("a flag that changes the scene");
+    }
+    if args.seeds.is_some() || args.threads.is_some() || args.shard.is_some() {
+        v.push("--seeds/--threads/--shard");
+    }
+    if args.force {
+        v.push("--force");
+    }
+    v
+}
+
+/// `mikado run --resume DIR` (module docs).
+pub(crate) fn resume(dir: &Path, args: &Args) -> crate::CliResult {
+    let t0 = Instant::now();
+    let conflicts = conflicting_flags(args);
+    if !conflicts.is_empty() {
+        return Err(format!(
+            "--resume DIR continues the run in DIR with its own scene.toml, so it takes no {} \
+             (only --quiet)",
+            conflicts.join(", ")
+        )
+        .into());
+    }
+    let log = Log::new(args.quiet);
+    let status_path = dir.join(crate::run::STATUS_FILE);
+    let status: Option<serde_json::Value> = std::fs::read_to_string(&status_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let state = status.as_ref().and_then(|s| s["status"].as_str());
+    if state == Some("finished") {
+        log.warn(&format!(
+            "mikado run --resume: the run in {} is finished ({}): nothing to do",
+            dir.display(),
+            status_path.display()
+        ));
+        return Ok(());
+    }
+    let checkpoint = read_checkpoint(dir)?;
+    let mut scene = mikado::Scene::from_file(&dir.join("scene.toml"))?;
+    scene.outputs.directory = dir.to_path_buf();
+    let network_path = dir.join("network.json");
+    let text = std::fs::read_to_string(&network_path)
+        .map_err(|e| format!("cannot read {}: {e}", network_path.display()))?;
+    let network = mikado::Network::from_json(&text)
+        .map_err(|e| format!("{}: {e}", network_path.display()))?;
+    log.note(&format!(
+        "mikado run --resume: {} from step {} ({})",
+        dir.display(),
+        checkpoint.state.step,
+        state.unwrap_or("no status.json")
+    ));
+    let result = crate::run::run_one_with(
+        &scene,
+        network,
+        dir,
+        &log,
+        t0,
+        Some(&checkpoint),
+        args.stop_after_steps,
+    );
+    log.finish();
+    if let Some(summary) = result? {
+        println!("{}", serde_json::to_string(&summary)?);
+    }
+    Ok(())
+}
+
+/// Puts `sim` (built from the run's network and scene) back at the checkpoint and writes
+/// `dir/curve.csv` again with the checkpoint's rows (replaced whole: written beside, renamed).
+pub(crate) fn restore(
+    sim: &mut Simulation,
+    checkpoint: &Checkpoint,
+    fingerprint: &str,
+    dir: &Path,
+) -> Result<(), BoxError> {
+    if checkpoint.mesh_fingerprint != fingerprint {
+        return Err(format!(
+            "the network and scene in {} give another mesh than the checkpoint's (fingerprint \
+             {fingerprint}, checkpoint {}): cannot resume",
+            dir.display(),
+            checkpoint.mesh_fingerprint
+        )
+        .into());
+    }
+    sim.restore(&checkpoint.state).map_err(|e| {
+        format!(
+            "cannot restore {}: {e}",
+            dir.join(CHECKPOINT_FILE).display()
+        )
+    })?;
+    let rows: Vec<mikado::CurveRow> = checkpoint.records.iter().map(|r| r.row.clone()).collect();
+    let path = dir.join("curve.csv");
+    let tmp = dir.join(CURVE_TEMP);
+    std::fs::write(&tmp, mikado::curve::to_csv(&rows))
+        .and_then(|()| std::fs::rename(&tmp, &path))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+}
