@@ -343,3 +343,92 @@ pub(crate) fn restore(
         .and_then(|()| std::fs::rename(&tmp, &path))
         .map_err(|e| format!("cannot write {}: {e}", path.display()).into())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Six steps to Γ = 0.1 of a 2.5 L box at ρ̄ = 13, l_b = 1e-2 (about 0.2 s in debug).
+    fn six_steps() -> Simulation {
+        let mut scene = mikado::Scene::builtin_example();
+        scene
+            .apply(&mikado::Overrides {
+                box_size: Some([2.5, 2.5]),
+                bending_length: Some(1e-2),
+                gamma_max: Some(0.1),
+                steps: Some(6),
+                ..mikado::Overrides::default()
+            })
+            .unwrap();
+        let network = scene.network.source(Path::new("")).unwrap().load().unwrap();
+        let mut sim = Simulation::builder(network)
+            .config(scene.config().unwrap())
+            .build()
+            .unwrap();
+        while !sim.is_finished() {
+            sim.step().unwrap();
+        }
+        sim
+    }
+
+    /// What makes keeping only the candidates' states enough: every record that
+    /// `pick_snapshots` picks from the whole run is, at every earlier checkpoint that holds it,
+    /// one of that checkpoint's candidates (requests between, on and beyond the steps).
+    #[test]
+    fn every_final_snapshot_pick_was_a_candidate_of_each_checkpoint() {
+        let sim = six_steps();
+        let records = &sim.results().steps;
+        let gammas = [0.0, 0.02, 0.05, 0.06, 0.1, 0.3, -1.0];
+        let (picks, _) = mikado::post::pick_snapshots(sim.results(), &gammas);
+        let picked: Vec<usize> = picks.iter().filter_map(|p| p.record).collect();
+        assert!(picked.len() >= 4, "{picked:?}");
+        for k in 1..=records.len() {
+            let kept = snapshot_candidates(&records[..k], &gammas);
+            for &i in picked.iter().filter(|&&i| i < k) {
+                assert!(kept.contains(&i), "record {i} not kept after {k} steps");
+            }
+        }
+    }
+
+    /// A written checkpoint reads back whole, keeps states for the candidates only, and one
+    /// whose counts disagree or that has a key it does not know is refused.
+    #[test]
+    fn checkpoints_read_back_and_inconsistent_ones_are_refused() {
+        let sim = six_steps();
+        let dir = std::env::temp_dir().join(format!("mikado-checkpoint-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let gammas = [0.05];
+        Writer::new(&dir, &sim, &gammas, &[])
+            .write(&sim, &Log::new(true))
+            .unwrap();
+        assert!(!dir.join(CHECKPOINT_TEMP).exists());
+        let c = read_checkpoint(&dir).unwrap();
+        assert_eq!(c.state, sim.state());
+        assert_eq!(c.curve_rows, 6);
+        let with_states: Vec<usize> = (0..6)
+            .filter(|&i| !c.records[i].state.x.is_empty())
+            .collect();
+        assert_eq!(
+            with_states,
+            vec![2],
+            "only step 3 (Γ = 0.05) keeps its state"
+        );
+        assert_eq!(c.records[2], sim.results().steps[2]);
+        let text = std::fs::read_to_string(dir.join(CHECKPOINT_FILE)).unwrap();
+        let cut = text.replace("\"curve_rows\":6", "\"curve_rows\":5");
+        std::fs::write(dir.join(CHECKPOINT_FILE), cut).unwrap();
+        let e = read_checkpoint(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("inconsistent") && e.contains("5 curve rows"),
+            "{e}"
+        );
+        let extra = text.replacen('{', "{\"bogus\":1,", 1);
+        std::fs::write(dir.join(CHECKPOINT_FILE), extra).unwrap();
+        let e = read_checkpoint(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("not a mikado checkpoint") && e.contains("bogus"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

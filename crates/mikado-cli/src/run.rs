@@ -41,9 +41,13 @@
 //! With `--seeds` the run is an ensemble, one run per seed in `DIR/seed_<s>/`: see
 //! [`crate::ensemble`].
 //!
+//! After every converged step `DIR/checkpoint.json` is replaced (the state with the stepper's
+//! and solver's memory), and `mikado run --resume DIR` continues a killed run from it, bit for
+//! bit: see [`crate::checkpoint`].
+//!
 //! # `status.json` and a used output directory
 //! An output directory that holds a file `mikado run` writes (`curve.csv`, `scene.toml`,
-//! `network.json`, `status.json`, `orientation_<n>.csv`, `orientation_<n>.json`, an
+//! `network.json`, `status.json`, `checkpoint.json`, `orientation_<n>.csv`, `orientation_<n>.json`, an
 //! ensemble's `ensemble.csv` / `ensemble.json`) or a `seed_<s>/` directory is refused, naming
 //! them, and nothing is touched. With `--force` those files are removed first (inside
 //! `seed_<s>/` too, and a seed directory left empty), so that no file of an older run survives
