@@ -19,8 +19,13 @@
 //! steps; `status.json` goes back to `running`, then `finished` or `failed`. A kill thus loses
 //! at most the step in progress, and the resumed `curve.csv` equals an uninterrupted run's byte
 //! for byte. A finished run is left alone (exit status 0); a directory without a checkpoint
-//! (a run killed before its first step, or an ensemble's top directory) is an error. Do not
-//! resume a run that is still running.
+//! (a run killed before its first step) is an error. Do not resume a run that is still running.
+//!
+//! Each seed of an ensemble writes its own checkpoints in `DIR/seed_<s>/`; `--resume DIR` on
+//! the ensemble's directory is an error that names the unfinished seeds: resume each with
+//! `mikado run --resume DIR/seed_<s>`, then `mikado merge DIR` writes `ensemble.csv` (byte for
+//! byte the uninterrupted ensemble's) and `ensemble.json` again. The ensemble's own
+//! `status.json` then still says `running`.
 
 use crate::progress::Log;
 use crate::run::{Args, BoxError};
@@ -199,6 +204,9 @@ fn read_checkpoint(dir: &Path) -> Result<Checkpoint, BoxError> {
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if let Some(advice) = ensemble_advice(dir) {
+                return Err(advice.into());
+            }
             return Err(format!(
                 "{} holds no {CHECKPOINT_FILE}: nothing to resume (a run writes one after each \
                  converged step, so a run stopped before its first step has none, and an \
@@ -206,7 +214,7 @@ fn read_checkpoint(dir: &Path) -> Result<Checkpoint, BoxError> {
                  again with --force",
                 dir.display()
             )
-            .into())
+            .into());
         }
         Err(e) => return Err(format!("cannot read {}: {e}", path.display()).into()),
     };
@@ -234,6 +242,44 @@ fn read_checkpoint(dir: &Path) -> Result<Checkpoint, BoxError> {
         .into());
     }
     Ok(c)
+}
+
+/// For an ensemble's directory (`seed_<s>/` inside): how to resume its unfinished seeds.
+fn ensemble_advice(dir: &Path) -> Option<String> {
+    let mut seeds: Vec<(u64, bool)> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| {
+            let e = e.ok()?;
+            let seed = crate::ensemble::seed_of_dir(&e.file_name().to_string_lossy())?;
+            let status = std::fs::read_to_string(e.path().join(crate::run::STATUS_FILE)).ok();
+            let finished = status
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .is_some_and(|v| v["status"] == "finished");
+            Some((seed, finished))
+        })
+        .collect();
+    if seeds.is_empty() {
+        return None;
+    }
+    seeds.sort_unstable();
+    let open: Vec<String> = seeds
+        .iter()
+        .filter(|(_, finished)| !finished)
+        .map(|(s, _)| crate::ensemble::seed_dir_name(*s))
+        .collect();
+    Some(format!(
+        "{} is an ensemble's directory, which has no {CHECKPOINT_FILE} of its own: resume each \
+         unfinished seed with `mikado run --resume {}/seed_<s>` (unfinished: {}), then \
+         `mikado merge {}` writes ensemble.csv and ensemble.json again",
+        dir.display(),
+        dir.display(),
+        if open.is_empty() {
+            "none".to_string()
+        } else {
+            open.join(", ")
+        },
+        dir.display()
+    ))
 }
 
 /// The flags given beside `--resume` that it cannot honour (it runs the directory's own scene).

@@ -183,16 +183,27 @@ fn a_killed_run_resumes_to_the_uninterrupted_curve() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let checkpoint = dir.join("part/checkpoint.json");
+    kill_after_step_2(&mut child, &[dir.join("part/checkpoint.json")]);
+    let part = dir.join("part");
+    assert_eq!(status(&part)["status"], "running", "the kill came too late");
+    let curve_before = read(part.join("curve.csv"));
+    assert!(curve_before != read(dir.join("ref/curve.csv")));
+    ok(&mikado(&dir, &["run", "--resume", "part", "--quiet"]));
+    assert!(read(part.join("curve.csv")) == read(dir.join("ref/curve.csv")));
+    assert_eq!(status(&part)["status"], "finished");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Kills `child` as soon as each of `checkpoints` holds step 2 or later.
+fn kill_after_step_2(child: &mut std::process::Child, checkpoints: &[PathBuf]) {
     let start = std::time::Instant::now();
-    loop {
-        let rows = std::fs::read(&checkpoint)
+    let rows = |p: &PathBuf| {
+        std::fs::read(p)
             .ok()
             .and_then(|t| serde_json::from_slice::<serde_json::Value>(&t).ok())
-            .and_then(|v| v["curve_rows"].as_u64());
-        if rows.is_some_and(|r| r >= 2) {
-            break;
-        }
+            .and_then(|v| v["curve_rows"].as_u64())
+    };
+    while !checkpoints.iter().all(|p| rows(p).is_some_and(|r| r >= 2)) {
         assert!(start.elapsed().as_secs() < 120, "no checkpoint of step 2");
         assert!(
             child.try_wait().unwrap().is_none(),
@@ -202,13 +213,67 @@ fn a_killed_run_resumes_to_the_uninterrupted_curve() {
     }
     child.kill().unwrap();
     child.wait().unwrap();
-    let part = dir.join("part");
-    assert_eq!(status(&part)["status"], "running", "the kill came too late");
-    let curve_before = read(part.join("curve.csv"));
-    assert!(curve_before != read(dir.join("ref/curve.csv")));
-    ok(&mikado(&dir, &["run", "--resume", "part", "--quiet"]));
-    assert!(read(part.join("curve.csv")) == read(dir.join("ref/curve.csv")));
-    assert_eq!(status(&part)["status"], "finished");
+}
+
+/// An ensemble killed while both seeds run: `--resume` on its directory says how to go on
+/// (naming the unfinished seeds), and resuming each seed then `mikado merge` gives the
+/// uninterrupted ensemble's `ensemble.csv` byte for byte.
+#[test]
+fn a_killed_ensemble_resumes_seed_by_seed() {
+    let dir = temp_dir("ensemble");
+    let args = |out: &str| {
+        let mut v: Vec<String> = SIX[..6].iter().map(|s| s.to_string()).collect();
+        v.extend(
+            [
+                "0.2",
+                "--steps",
+                "40",
+                "--seeds",
+                "1,2",
+                "--threads",
+                "2",
+                "--quiet",
+                "--out",
+                out,
+            ]
+            .map(String::from),
+        );
+        v
+    };
+    let reference = args("ref");
+    ok(&mikado(
+        &dir,
+        &reference.iter().map(String::as_str).collect::<Vec<_>>(),
+    ));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mikado"))
+        .current_dir(&dir)
+        .args(args("part"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let seeds = ["part/seed_1", "part/seed_2"];
+    kill_after_step_2(
+        &mut child,
+        &seeds.map(|s| dir.join(s).join("checkpoint.json")),
+    );
+    let o = mikado(&dir, &["run", "--resume", "part"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("ensemble") && err.contains("seed_1, seed_2") && err.contains("mikado merge"),
+        "{err}"
+    );
+    for s in seeds {
+        assert_eq!(
+            status(&dir.join(s))["status"],
+            "running",
+            "{s}: the kill came too late"
+        );
+        ok(&mikado(&dir, &["run", "--resume", s, "--quiet"]));
+    }
+    ok(&mikado(&dir, &["merge", "part"]));
+    assert!(read(dir.join("part/ensemble.csv")) == read(dir.join("ref/ensemble.csv")));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
