@@ -569,8 +569,8 @@ pub(crate) fn run_one(
     log: &Log,
     t0: Instant,
 ) -> Result<Summary, BoxError> {
-    run_one_with(resolved, network, out, log, t0, None, None)
-        .map(|s| s.expect("runs to the end without --stop-after-steps"))
+    run_one_with(resolved, network, out, log, t0, None, None)?
+        .ok_or_else(|| "the run stopped before its end".into())
 }
 
 /// [`run_one`], continued `from` a checkpoint of the run in `out` (`mikado run --resume`), or
