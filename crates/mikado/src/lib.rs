@@ -14,7 +14,8 @@
 //!   `examples/embedding.rs`), failures typed ([`StepFailure`], [`BuildError`], [`StateError`]);
 //! * [`Results`]: per converged step the state and its [`CurveRow`] (the columns of
 //!   `curve.csv`, [`CSV_HEADER`]);
-//! * [`Scene`]: TOML scene files, the input of `mikado run`.
+//! * [`Scene`]: TOML scene files, the input of `mikado run`;
+//! * [`vtk`]: VTK PolyData snapshots of the deformed network (`snapshot_<step>.vtp`).
 //!
 //! Thesis equations: the unit cell (§3.1, eq. 3.2–3.5) and the periodic RVE (§4.1, eq. 4.1–4.3)
 //! are the [`Model`]s; stresses from the conjugate forces, `σ1 = F1/ly`, `σ2 = F2/lx`,
@@ -55,6 +56,7 @@ pub mod post;
 pub mod scene;
 pub mod simulation;
 pub mod stage;
+pub mod vtk;
 
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
