@@ -14,6 +14,7 @@ mod moduli;
 mod principal;
 mod progress;
 mod run;
+mod vtk;
 
 /// Mechanics of two-dimensional cross-linked semiflexible biopolymer networks.
 #[derive(Parser, Debug)]

@@ -38,12 +38,19 @@
 //! step fails, from the converged steps; a Γ that the converged steps did not reach is skipped
 //! with a note on stderr.
 //!
+//! VTK (`--vtk`, or the scene's `outputs.vtk`): `DIR/snapshot_<step>.vtp`, VTK XML PolyData of
+//! the deformed network (forces, moments, energies, a buckled flag; see `mikado::vtk`), at the
+//! steps of the snapshot strains and at the last converged step, also when a step fails.
+//! `--vtk-periodic unwrap|cut` (default unwrap; implies `--vtk`) draws an element across the
+//! periodic box to its node's image, or cuts it at the box edge.
+//!
 //! With `--seeds` the run is an ensemble, one run per seed in `DIR/seed_<s>/`: see
 //! [`crate::ensemble`].
 //!
 //! # `status.json` and a used output directory
 //! An output directory that holds a file `mikado run` writes (`curve.csv`, `scene.toml`,
-//! `network.json`, `status.json`, `orientation_<n>.csv`, `orientation_<n>.json`, an
+//! `network.json`, `status.json`, `orientation_<n>.csv`, `orientation_<n>.json`,
+//! `snapshot_<n>.vtp`, an
 //! ensemble's `ensemble.csv` / `ensemble.json`) or a `seed_<s>/` directory is refused, naming
 //! them, and nothing is touched. With `--force` those files are removed first (inside
 //! `seed_<s>/` too, and a seed directory left empty), so that no file of an older run survives
@@ -73,17 +80,19 @@ pub(crate) const STATUS_FILE: &str = "status.json";
 const OWN_FILES: [&str; 4] = ["curve.csv", "scene.toml", "network.json", STATUS_FILE];
 
 /// Whether `name` is a file that `mikado run` writes: one of [`OWN_FILES`], the marker's
-/// temporary, or a snapshot `orientation_<n>.csv` / `orientation_<n>.json`.
+/// temporary, or a snapshot `orientation_<n>.csv` / `orientation_<n>.json` / `snapshot_<n>.vtp`.
 fn is_own_output(name: &str) -> bool {
     if OWN_FILES.contains(&name) || name == status_temp_name() {
         return true;
     }
-    let snapshot = |ext: &str| {
-        name.strip_prefix("orientation_")
+    let snapshot = |prefix: &str, ext: &str| {
+        name.strip_prefix(prefix)
             .and_then(|rest| rest.strip_suffix(ext))
             .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
     };
-    snapshot(".csv") || snapshot(".json")
+    snapshot("orientation_", ".csv")
+        || snapshot("orientation_", ".json")
+        || snapshot("snapshot_", ".vtp")
 }
 
 fn status_temp_name() -> String {
@@ -302,6 +311,14 @@ pub struct Args {
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
     #[arg(long, value_parser = parse_axial_strain)]
     pub axial_strain: Option<mikado::AxialStrain>,
+    /// VTK snapshots `snapshot_<step>.vtp` at the snapshot strains and at the end (sets the
+    /// scene's outputs.vtk).
+    #[arg(long)]
+    pub vtk: bool,
+    /// How `--vtk` draws elements across the periodic box: `unwrap` (to the node's periodic
+    /// image, default) or `cut` (at the box edge); implies `--vtk`.
+    #[arg(long, value_name = "MODE")]
+    pub vtk_periodic: Option<mikado::vtk::PeriodicImages>,
 }
 
 /// The Γ values of `--snapshots`, one argument (clap would read a bare `Vec<f64>` field as
@@ -432,6 +449,10 @@ pub(crate) fn resolve(args: &Args) -> Result<Scene, BoxError> {
     }
     if let Some(g) = &args.snapshots {
         resolved.outputs.snapshot_strains = g.0.clone();
+    }
+    if args.vtk || args.vtk_periodic.is_some() {
+        let mode = args.vtk_periodic.or(resolved.outputs.vtk);
+        resolved.outputs.vtk = Some(mode.unwrap_or_default());
     }
     resolved.config()?;
     Ok(resolved)
@@ -709,7 +730,9 @@ fn execute(
                 progress.failure = Some(FailureRecord::from(&failure));
                 // The step failure is the error to report; a snapshot that cannot be written
                 // is noted beside it.
-                if let Err(e) = write_orientation(&sim, snapshots, bins, out, log) {
+                if let Err(e) = write_orientation(&sim, snapshots, bins, out, log).and_then(|_| {
+                    crate::vtk::write_vtk(&sim, snapshots, resolved.outputs.vtk, out, log)
+                }) {
                     log.warn(&format!("mikado run: snapshots not written: {e}"));
                 }
                 return Err(format!(
@@ -723,6 +746,7 @@ fn execute(
         }
     }
     write_orientation(&sim, snapshots, bins, out, log)?;
+    crate::vtk::write_vtk(&sim, snapshots, resolved.outputs.vtk, out, log)?;
     let steps = sim.steps_done();
     progress.steps_done = steps;
     let mean = if steps > 0 {
@@ -907,6 +931,8 @@ mod tests {
             quiet: true,
             force: false,
             axial_strain: None,
+            vtk: false,
+            vtk_periodic: None,
         }
     }
 
@@ -972,6 +998,7 @@ mod tests {
             "status.json.tmp",
             "orientation_0.csv",
             "orientation_12.json",
+            "snapshot_3.vtp",
         ] {
             assert!(is_own_output(own), "{own}");
         }
@@ -981,6 +1008,8 @@ mod tests {
             "orientation_.csv",
             "orientation_1a.csv",
             "orientation_3.png",
+            "snapshot_3.vtk",
+            "snapshot_.vtp",
             "my_scene.toml",
             "network.json~",
         ] {

@@ -65,6 +65,7 @@
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
 //! snapshot_strains = []      # Γ values of the snapshots orientation_<step>.csv/.json (nearest converged step)
 //! orientation_bins = 18      # orientation bins over [0, π) of the snapshots, 1..=100000; default 18
+//! # vtk = "unwrap"           # VTK snapshot_<step>.vtp at the snapshot strains and the end: "unwrap" | "cut"; default none
 //! ```
 
 use crate::options::{
@@ -732,6 +733,11 @@ pub struct OutputsSection {
     /// Number of orientation bins over [0, π) of the snapshots, 1 to 100 000. Default 18
     /// (10° each).
     pub orientation_bins: usize,
+    /// VTK snapshots `snapshot_<step>.vtp` at the snapshot strains' steps and at the end, with
+    /// periodic images unwrapped or cut at the box edge ([`crate::vtk`]); absent (the default):
+    /// none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vtk: Option<crate::vtk::PeriodicImages>,
 }
 
 /// Default of `outputs.orientation_bins` (10° bins).
@@ -743,6 +749,7 @@ impl Default for OutputsSection {
             directory: PathBuf::from("out"),
             snapshot_strains: Vec::new(),
             orientation_bins: DEFAULT_ORIENTATION_BINS,
+            vtk: None,
         }
     }
 }

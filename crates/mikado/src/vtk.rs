@@ -705,7 +705,7 @@ mod tests {
         d
     }
 
-    fn scalars<'a>(a: Option<&'a DataArray>) -> &'a [f64] {
+    fn scalars(a: Option<&DataArray>) -> &[f64] {
         let a = a.expect("array present");
         assert_eq!(a.components, 1);
         &a.values
