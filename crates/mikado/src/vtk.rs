@@ -26,10 +26,13 @@
 //! An element is flagged `buckled = 1` when it is in compression (`N < 0`) *and* bent:
 //! `max(|φ_a|, |φ_b|) > ` [`VtkOptions::buckle_angle`] (default
 //! [`DEFAULT_BUCKLE_ANGLE`] = 0.05 rad). A straight compressed element (below the Euler load of
-//! its segment, thesis §3.2) has `φ ≈ 0`; once the segment buckles its elements turn from their
-//! chords, the first Euler mode of a segment of length `l_s` meshed with `n` elements having
-//! end rotations ~ `2π a/l_s` for an amplitude `a`, so 0.05 rad marks an amplitude of about 1% of
-//! the segment. Shear-driven bending under tension is not flagged.
+//! its segment, thesis §3.2) has `φ ≈ 0`. `φ` is measured from the element's own chord, so it
+//! measures the curvature inside the element: a segment of length `l_s` in its first Euler mode
+//! `w = a sin(π s/l_s)`, meshed into `n` elements, has `φ ≈ κh/2 = π² a/(2 n l_s)` at its middle
+//! (curvature `κ = π² a/l_s²`, element length `h = l_s/n`), so with `n = 4` the default marks an
+//! amplitude `a ≈ 4%` of the segment. The flag is per element, not per segment: the elements
+//! near a buckled segment's inflection points may stay unflagged. Bending under tension is not
+//! flagged.
 //!
 //! # Periodic images
 //! In the periodic RVE (and in e1 for the unit cell) an element's node `b` may be a periodic image
@@ -824,6 +827,77 @@ mod tests {
             .enumerate()
             .all(|(i, &v)| v == i as f64));
         assert!(node[mesh.nodes.len()..].iter().all(|&v| v == -1.0));
+    }
+
+    /// The unit cell (periodic in e1 only, plates at y = 0 and y = ly0): in both modes the
+    /// lines add up to the elements' chords, and the plate nodes are drawn where the facade puts
+    /// them (the top plate moved by U12 = Γ ly0).
+    #[test]
+    fn unit_cell_snapshots_follow_the_chords() {
+        let network = Network::generate(&GeneratorOptions {
+            box_size: [2.5, 2.5],
+            count: FilamentCount::Density(13.0),
+            seed: 1,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut sim = Simulation::builder(network)
+            .model(crate::Model::UnitCell)
+            .bending_length(1e-2)
+            .simple_shear(0.05, 1)
+            .build()
+            .unwrap();
+        sim.run(&mut NoObserver).unwrap();
+        let mesh = sim.mesh();
+        assert!(mesh.elements.iter().all(|e| e.shift[1] == 0));
+        assert!(mesh.elements.iter().any(|e| e.shift[0] != 0));
+        for periodic in [PeriodicImages::Unwrap, PeriodicImages::Cut] {
+            let options = VtkOptions {
+                periodic,
+                ..VtkOptions::default()
+            };
+            let data = polydata(&sim, sim.unknowns(), 1, &options).unwrap();
+            assert_eq!(PolyData::from_xml(&data.to_xml()).unwrap(), data);
+            let element = scalars(data.cell_array("element"));
+            let mut sum = vec![[0.0; 2]; mesh.elements.len()];
+            for (line, &e) in data.lines.iter().zip(element) {
+                let (pa, pb) = (data.points[line[0]], data.points[line[1]]);
+                sum[e as usize][0] += pb[0] - pa[0];
+                sum[e as usize][1] += pb[1] - pa[1];
+            }
+            for e in 0..mesh.elements.len() {
+                let ch = sim
+                    .problem()
+                    .element_chord(sim.unknowns(), ElementId::new(e));
+                assert!((sum[e][0] - ch[0]).abs() < 1e-12 && (sum[e][1] - ch[1]).abs() < 1e-12);
+            }
+            for (i, node) in mesh.nodes.iter().enumerate() {
+                let q = sim.node_position(NodeId::new(i)).unwrap();
+                assert_eq!(data.points[i], [q[0], q[1], 0.0]);
+                if node.kind == NodeKind::Top {
+                    assert!((q[0] - node.position[0] - 0.05 * mesh.box_size[1]).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    /// Physics of the buckled flag: none in the unstrained network, and more elements flagged at
+    /// Γ = 0.1 than at Γ = 0.05 (shear compresses the filaments near 135°, which buckle).
+    #[test]
+    fn buckled_elements_appear_and_grow_with_shear() {
+        let sim = sheared();
+        let count = |x: &[f64]| {
+            let d = polydata(&sim, x, 0, &VtkOptions::default()).unwrap();
+            scalars(d.cell_array("buckled")).iter().sum::<f64>()
+        };
+        let steps = &sim.results().steps;
+        let (c0, c1, c2) = (
+            count(&sim.problem().zero_state()),
+            count(&steps[0].state.x),
+            count(&steps[1].state.x),
+        );
+        assert_eq!(c0, 0.0);
+        assert!(0.0 < c1 && c1 < c2, "buckled: {c0}, {c1}, {c2}");
     }
 
     /// `--vtk` with no snapshot strains writes only the end; snapshot strains add their steps,
