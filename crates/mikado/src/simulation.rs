@@ -21,10 +21,12 @@
 //! # Stress with a liquid
 //! The curve's stresses are totals, network plus liquid. With the penalty liquid the liquid's
 //! conjugate forces are its energy gradient (eq. 5.4). With the incompressible liquid one box DOF
-//! is eliminated (`lx ly = lx0 ly0`); its pressure is the multiplier `p` that holds the dependent
-//! DOF, `p = σ_network` of that DOF (`F1/ly` for `U1`, `F2/lx` for `U2`), and the totals are
-//! `σ1 − p`, `σ2 − p`; in a stage that prescribes both box sizes the pressure is indeterminate
-//! (the box is held from outside) and is reported as 0. `energy_liquid` is the penalty energy,
+//! is eliminated (`lx ly = lx0 ly0`, planned for all stages by `mikado_liquid::prepare_loading`);
+//! its pressure is the constraint's multiplier `p` (`mikado_liquid::incompressible_pressure`,
+//! `p = Σ_free ∇c_i F_net,i / Σ_free ∇c_i²` over the force-free box DOFs, `∇c = [ly, lx]`: with one
+//! free DOF its network stress, with both their area-weighted mean, equal at equilibrium), and the
+//! totals are `σ1 − p`, `σ2 − p`; in a stage that prescribes or holds both box sizes the
+//! pressure is indeterminate (the box is held from outside) and is reported as 0. `energy_liquid` is the penalty energy,
 //! and 0 for the incompressible liquid (it stores none). The network part alone is
 //! [`Simulation::network_stress`].
 
@@ -501,59 +503,12 @@ impl SimulationBuilder {
         let [lx0, ly0] = mesh.box_size;
         let reference = mikado_liquid::ReferenceBox::new(lx0, ly0)?;
 
-        // Which macro DOFs are unknowns, and which is eliminated by incompressibility.
-        let mut macros = MacroSet::default();
-        for st in &config.stages {
-            for q in MacroDof::ALL {
-                let s = st.spec(q);
-                if s.free || s.target.is_some_and(|t| t != 0.0) {
-                    macros.set(q, true);
-                }
-            }
-        }
-        let mut dependent = None;
-        if let Liquid::Incompressible { .. } = config.liquid {
-            for (i, st) in config.stages.iter().enumerate() {
-                let d = match (st.macro_dofs[0].free, st.macro_dofs[1].free) {
-                    (true, false) => Some(MacroDof::U1),
-                    (false, true) => Some(MacroDof::U2),
-                    _ => None,
-                };
-                if let Some(d) = d {
-                    match dependent {
-                        Some(prev) if prev != d => {
-                            return Err(BuildError::IncompressibleDependent {
-                                stage: i,
-                                name: st.name.clone(),
-                                eliminated: prev,
-                                wanted: d,
-                            })
-                        }
-                        _ => dependent = Some(d),
-                    }
-                }
-            }
-            if dependent.is_none()
-                && config
-                    .stages
-                    .iter()
-                    .any(|s| s.bc_set() == crate::BcSet::Free)
-            {
-                dependent = Some(MacroDof::U2);
-            }
-            if let Some(d) = dependent {
-                // The dependent DOF is not an unknown; the independent one must be.
-                let ind = if d == MacroDof::U1 {
-                    MacroDof::U2
-                } else {
-                    MacroDof::U1
-                };
-                macros.set(d, false);
-                macros.set(ind, true);
-            }
-        }
+        // Which macro DOFs are unknowns (`Loading::macro_set`), and, with the incompressible
+        // liquid, which box DOF its area constraint eliminates (`mikado_liquid::prepare_loading`).
+        let plan = IncompressiblePlan::new(&config, [lx0, ly0], reference)?;
+        let dependent = plan.constraint.map(|c| c.dependent());
         let mut pb = NetworkProblem::builder(&mesh, config.material.section())
-            .macros(macros)
+            .macros(plan.macros)
             .filament_length(filament_length)
             .axial_strain(config.mesh.axial_strain);
         let mut area_fraction = 0.0;
@@ -581,18 +536,8 @@ impl SimulationBuilder {
                         fraction: area_fraction,
                     });
                 }
-                match dependent {
-                    Some(MacroDof::U1) => {
-                        pb = pb.macro_constraint(
-                            mikado_liquid::AreaConstraint::eliminate_u1(reference).boxed(),
-                        )
-                    }
-                    Some(_) => {
-                        pb = pb.macro_constraint(
-                            mikado_liquid::AreaConstraint::eliminate_u2(reference).boxed(),
-                        )
-                    }
-                    None => {}
+                if let Some(c) = plan.constraint {
+                    pb = pb.macro_constraint(c.boxed());
                 }
             }
         }
@@ -635,6 +580,7 @@ impl SimulationBuilder {
             filament_length,
             area_fraction,
             dependent,
+            axis_bcs: plan.axis_bcs,
             observers: self.observers,
             stage_start: [0.0; 3],
             nodal_forces: Vec::new(),
@@ -698,14 +644,16 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
 
 /// The rve stage for `stage` started at macro values `start`, as a load path, with the dead
 /// external force `force` (per unknown, force units) throughout.
-fn stage_path(
+/// The `mikado-rve` stage of a facade stage started at `start = [U1, U2, U12]` in a box of
+/// reference size `[lx0, ly0]`: strain targets become displacement targets (see the
+/// [stage module](crate::stage)); a force-free DOF, and one `is_dependent` says is eliminated by a
+/// constraint, is `Free`; a DOF without a target is held.
+fn rve_stage(
     stage: &Stage,
-    problem: &NetworkProblem,
+    [lx0, ly0]: [f64; 2],
     start: [f64; 3],
-    force: &[f64],
-) -> Result<(mikado_solve::LinearLoadPath, mikado_solve::Schedule), mikado_rve::RveError> {
-    let map = problem.dof_map();
-    let [lx0, ly0] = map.reference_box();
+    is_dependent: impl Fn(MacroDof) -> bool,
+) -> mikado_rve::Stage {
     let mut targets = [MacroTarget::Hold; 3];
     let mut end = start;
     for (i, (q, l0)) in [(MacroDof::U1, lx0), (MacroDof::U2, ly0)]
@@ -713,7 +661,7 @@ fn stage_path(
         .enumerate()
     {
         let s = stage.spec(q);
-        targets[i] = if s.free || map.macro_slot(q) == MacroSlot::Dependent {
+        targets[i] = if s.free || is_dependent(q) {
             MacroTarget::Free
         } else if let Some(eps) = s.target {
             end[i] = l0 * eps.exp_m1();
@@ -731,7 +679,73 @@ fn stage_path(
     } else {
         MacroTarget::Hold
     };
-    let rve_stage = mikado_rve::Stage::new(stage.name.clone(), stage.steps, targets);
+    mikado_rve::Stage::new(stage.name.clone(), stage.steps, targets)
+}
+
+/// The macro unknowns of a configuration and, with the incompressible liquid, its elimination:
+/// `mikado_rve::Loading::macro_set` of the stages, rewritten by
+/// `mikado_liquid::prepare_loading` (which picks the eliminated box DOF for all stages).
+struct IncompressiblePlan {
+    macros: MacroSet,
+    constraint: Option<mikado_liquid::AreaConstraint>,
+    axis_bcs: Vec<(mikado_liquid::AxisBc, mikado_liquid::AxisBc)>,
+}
+
+impl IncompressiblePlan {
+    fn new(
+        config: &Config,
+        reference_box: [f64; 2],
+        reference: mikado_liquid::ReferenceBox,
+    ) -> Result<IncompressiblePlan, BuildError> {
+        // The targets' values matter only through being non-zero (macro set) and, for U1 and
+        // U2, through the prescribed box edges (the liquid's checks), neither of which depends
+        // on the stage start.
+        let loading = mikado_rve::Loading {
+            stages: config
+                .stages
+                .iter()
+                .map(|s| rve_stage(s, reference_box, [0.0; 3], |_| false))
+                .collect(),
+        };
+        if !matches!(config.liquid, Liquid::Incompressible { .. }) {
+            return Ok(IncompressiblePlan {
+                macros: loading.macro_set(),
+                constraint: None,
+                axis_bcs: Vec::new(),
+            });
+        }
+        let out = mikado_liquid::prepare_loading(&loading, reference).map_err(|e| match e {
+            mikado_liquid::LiquidError::IncompatibleStages {
+                first_dependent,
+                second,
+                second_dependent,
+                ..
+            } => BuildError::IncompressibleDependent {
+                stage: second,
+                name: config.stages[second].name.clone(),
+                eliminated: first_dependent,
+                wanted: second_dependent,
+            },
+            e => BuildError::LiquidSetup(e),
+        })?;
+        Ok(IncompressiblePlan {
+            macros: out.macros,
+            constraint: out.constraint,
+            axis_bcs: out.axis_bcs,
+        })
+    }
+}
+
+fn stage_path(
+    stage: &Stage,
+    problem: &NetworkProblem,
+    start: [f64; 3],
+    force: &[f64],
+) -> Result<(mikado_solve::LinearLoadPath, mikado_solve::Schedule), mikado_rve::RveError> {
+    let map = problem.dof_map();
+    let rve_stage = rve_stage(stage, map.reference_box(), start, |q| {
+        map.macro_slot(q) == MacroSlot::Dependent
+    });
     let loading = mikado_rve::Loading {
         stages: vec![rve_stage],
     };
@@ -761,6 +775,9 @@ pub struct Simulation {
     filament_length: f64,
     area_fraction: f64,
     dependent: Option<MacroDof>,
+    /// Each stage's `(U1, U2)` boundary conditions as given, for the incompressible liquid's
+    /// pressure (`mikado_liquid::IncompressibleLoading::axis_bcs`; empty without it).
+    axis_bcs: Vec<(mikado_liquid::AxisBc, mikado_liquid::AxisBc)>,
     observers: Vec<Box<dyn Observer + Send>>,
     /// The current stage reached its shear target `Γ = U12/ly` before its last scheduled step
     /// (a stage in which `ly` is not prescribed; see [`Stage::target`]).
@@ -1044,33 +1061,26 @@ impl Simulation {
                 });
             }
         }
-        if let Liquid::Incompressible { .. } = self.config.liquid {
-            let wanted = match (stage.macro_dofs[0].free, stage.macro_dofs[1].free) {
-                (true, false) => Some(MacroDof::U1),
-                (false, true) => Some(MacroDof::U2),
-                _ => None,
-            };
-            if let Some(wanted) = wanted {
-                if self.dependent != Some(wanted) {
-                    return Err(match self.dependent {
-                        Some(eliminated) => BuildError::IncompressibleDependent {
-                            stage: index,
-                            name: stage.name.clone(),
-                            eliminated,
-                            wanted,
-                        },
-                        // No box DOF is eliminated: the area constraint was not built.
-                        None => BuildError::StageNeedsUnknown {
-                            stage: index,
-                            name: stage.name.clone(),
-                            dof: wanted,
-                        },
-                    });
-                }
+        // The liquid plans the elimination for all stages again: it must be the one built.
+        let [lx0, ly0] = self.problem.dof_map().reference_box();
+        let plan = IncompressiblePlan::new(
+            &config,
+            [lx0, ly0],
+            mikado_liquid::ReferenceBox::new(lx0, ly0)?,
+        )?;
+        if let Some(wanted) = plan.constraint.map(|c| c.dependent()) {
+            if self.dependent != Some(wanted) {
+                // No box DOF is eliminated: the area constraint was not built.
+                return Err(BuildError::StageNeedsUnknown {
+                    stage: index,
+                    name: stage.name.clone(),
+                    dof: wanted,
+                });
             }
         }
         // A dry run of the load path catches what the rve loading rejects.
         stage_path(stage, &self.problem, self.macro_dofs(), &self.force)?;
+        self.axis_bcs = plan.axis_bcs;
         self.config = config;
         Ok(())
     }
@@ -1321,26 +1331,34 @@ impl Simulation {
         let p = &self.problem;
         let q = p.macro_values(x);
         let [lx, ly] = p.box_size(x);
-        let strains = p.strains(x);
+        // Stress, network stress, energies and strains from one gradient-only pass.
+        let report = mikado_rve::Report::at(p, x);
+        let strains = report.strains;
         let l = self.filament_length;
         let ea = self.config.material.ea;
-        let mut s = p.stress(x).dimensionless(l, ea);
-        if let Some(d) = self.dependent {
-            // The incompressible liquid's pressure holds the dependent box DOF in a stage that
-            // frees a box DOF; in a stage that prescribes both, the box is held from outside and
-            // the pressure is indeterminate: reported as 0.
-            let net = p.network_stress(x).dimensionless(l, ea);
-            let st = &self.config.stages[self.stage];
-            let frees_box = st.macro_dofs[0].free || st.macro_dofs[1].free;
-            let pressure = match (frees_box, d) {
-                (false, _) => 0.0,
-                (true, MacroDof::U1) => net.sigma1,
-                (true, _) => net.sigma2,
+        let mut stress = report.stress;
+        if self.dependent.is_some() {
+            // The incompressible liquid's pressure, the multiplier that holds the dependent box
+            // DOF (`mikado_liquid::incompressible_pressure`, from the network's conjugate
+            // forces); 0 in a stage that prescribes or holds both box DOFs (the box is held
+            // from outside, the pressure is indeterminate).
+            let [lx0, ly0] = p.dof_map().reference_box();
+            let f = report.network_conjugate_forces;
+            let (u1, u2) = self.axis_bcs[self.stage];
+            let liquid = mikado_liquid::ReferenceBox::new(lx0, ly0)
+                .and_then(|r| mikado_liquid::incompressible_pressure(q, r, [f[0], f[1]], u1, u2));
+            // At a converged state the box is not collapsed and the forces are finite, the
+            // only cases the liquid rejects; should one occur the total is not defined.
+            let [s1, s2, _] = match liquid {
+                Ok(liquid) => liquid.add_to([0.0; 3]),
+                Err(_) => [f64::NAN; 3],
             };
-            s.sigma1 = net.sigma1 - pressure;
-            s.sigma2 = net.sigma2 - pressure;
+            let net = report.network_stress;
+            stress.sigma1 = net.sigma1 + s1;
+            stress.sigma2 = net.sigma2 + s2;
         }
-        let en = p.energies(x);
+        let s = stress.dimensionless(l, ea);
+        let en = report.energies;
         let e_scale = 1.0 / (ea * l);
         CurveRow {
             stage: self.config.stages[self.stage].name.clone(),
