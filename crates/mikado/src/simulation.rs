@@ -219,6 +219,9 @@ pub enum StateError {
         /// Value.
         value: f64,
     },
+    /// A post-processing quantity (`mikado-post`) could not be computed for the state.
+    #[error("post-processing: {0}")]
+    Post(#[from] mikado_post::PostError),
     /// The macro DOF is not an unknown of this simulation (held at 0 throughout, or eliminated
     /// by the incompressible liquid).
     #[error("{0} is not an unknown of this simulation")]
@@ -1295,35 +1298,17 @@ impl Simulation {
     /// The discrete orientation distribution function (thesis eq. 6.1–6.3) of the element chords
     /// in state `x` (e.g. a [`StepRecord`]'s `state.x`): the chord angles, taken modulo π, in
     /// `bins` equal bins over `[0, π)`, each element counted once; `D_k = n_k / (2 N Δφ)` so that,
-    /// continued π-periodically, `Σ_{[0, 2π)} D Δφ = 1` (eq. 6.3). Errors if `x` does not fit or
-    /// `bins` is 0.
+    /// continued π-periodically, `Σ_{[0, 2π)} D Δφ = 1` (eq. 6.3). This is half of
+    /// `mikado-post`'s count-weighted DODF ([`mikado_post::orientation::dodf`], normalised over
+    /// `[0, π)` as in the snapshot files), which it is computed from. Errors if `x` does not fit,
+    /// `bins` is 0, or an element's chord has zero length.
     pub fn dodf(&self, x: &[f64], bins: usize) -> Result<Vec<f64>, StateError> {
-        let n = self.problem.n_dofs();
-        if x.len() != n {
-            return Err(StateError::Length {
-                got: x.len(),
-                expected: n,
-            });
-        }
-        if bins == 0 {
-            return Err(StateError::ZeroBins);
-        }
-        let pi = std::f64::consts::PI;
-        let mut h = vec![0.0; bins];
-        let n_el = self.mesh.elements.len();
-        for e in 0..n_el {
-            let d = self
-                .problem
-                .element_chord(x, mikado_core::ElementId::new(e));
-            let a = d[1].atan2(d[0]).rem_euclid(pi);
-            let k = ((a / pi * bins as f64) as usize).min(bins - 1);
-            h[k] += 1.0;
-        }
-        let dphi = pi / bins as f64;
-        for v in &mut h {
-            *v /= 2.0 * n_el as f64 * dphi;
-        }
-        Ok(h)
+        let state = self.deformed_state_at(x)?;
+        let bins =
+            mikado_post::orientation::AngleBins::new(bins).map_err(|_| StateError::ZeroBins)?;
+        let view = state.view(self.mesh())?;
+        let d = mikado_post::orientation::dodf(&view, bins, Default::default())?;
+        Ok(d.count.into_iter().map(|v| 0.5 * v).collect())
     }
 
     fn row(&self, iterations: usize, residual: f64) -> CurveRow {

@@ -464,3 +464,31 @@ fn a_pushed_stage_keeps_the_incompressible_elimination() {
     assert!(((lx0 + u1) * (ly0 + u2) / (lx0 * ly0) - 1.0).abs() < 1e-12);
     assert_eq!(sim.results().last().unwrap().row.stage, "back");
 }
+
+/// `Simulation::dodf` is `mikado-post`'s count-weighted DODF normalised as thesis eq. 6.3
+/// (`Σ_{[0, 2π)} D Δφ = 1`, so `Σ_{[0, π)} D Δφ = ½`), and each bin is a whole number of
+/// elements, `D_k · 2 N Δφ = n_k`.
+#[test]
+fn dodf_is_normalised_as_eq_6_3_over_whole_elements() {
+    let mut sim = shear(tiny(3), 2).build().unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let bins = 12;
+    let d = sim.dodf(sim.unknowns(), bins).unwrap();
+    let dphi = std::f64::consts::PI / bins as f64;
+    let n = sim.mesh().elements.len() as f64;
+    // Tolerance: a sum of 12 terms, each a few ulps off; 1e-12 is far above that round-off.
+    let half: f64 = d.iter().map(|v| v * dphi).sum();
+    assert!((half - 0.5).abs() < 1e-12, "Σ D Δφ over [0, π) = {half}");
+    for (k, v) in d.iter().enumerate() {
+        let count = v * 2.0 * n * dphi;
+        assert!(
+            (count - count.round()).abs() < 1e-9,
+            "bin {k}: {count} elements"
+        );
+    }
+    // A state of the wrong length is a typed error, not a panic.
+    assert!(matches!(
+        sim.dodf(&[0.0], bins),
+        Err(StateError::Length { got: 1, .. })
+    ));
+}
