@@ -100,7 +100,8 @@ impl Simulation {
     }
 }
 
-fn check_x(sim: &Simulation, x: &[f64]) -> Result<(), StateError> {
+/// Checks that `x` fits `sim`: its number of unknowns, every entry finite.
+pub(crate) fn check_x(sim: &Simulation, x: &[f64]) -> Result<(), StateError> {
     let n = sim.n_unknowns();
     if x.len() != n {
         return Err(StateError::Length {

@@ -75,11 +75,12 @@ use crate::Config;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The thesis code's bulk modulus, the default of the penalty liquid (units of EA/L).
-pub const DEFAULT_BULK_MODULUS: f64 = 2.15e9;
-/// Default filament diameter `D` in units of `L`: actin, 7 nm, with `L` = 10 µm (the thesis's
-/// 40 µm box is `4L`, Fig. 4.6).
-pub const DEFAULT_DIAMETER: f64 = 7e-4;
+/// The thesis code's bulk modulus, the default of the penalty liquid (units of EA/L): the
+/// liquid crate's [`THESIS_BULK_MODULUS`](mikado_liquid::THESIS_BULK_MODULUS).
+pub const DEFAULT_BULK_MODULUS: f64 = mikado_liquid::THESIS_BULK_MODULUS;
+/// Default filament diameter `D` in units of `L` (actin, 7 nm, with `L` = 10 µm), the liquid
+/// crate's.
+pub use mikado_liquid::DEFAULT_DIAMETER;
 
 /// The bending lengths `l_b/L` inside which [`Scene::warnings`] is silent. Below 1e-5 lie no
 /// biopolymer networks (actin's `l_b ≈ 1 nm` with filaments of 1–100 µm gives 1e-3 to 1e-5) and

@@ -1203,16 +1203,7 @@ impl Simulation {
     /// Replaces the unknowns between steps (e.g. to perturb the state). Length and finiteness
     /// are checked.
     pub fn set_unknowns(&mut self, x: &[f64]) -> Result<(), StateError> {
-        let n = self.problem.n_dofs();
-        if x.len() != n {
-            return Err(StateError::Length {
-                got: x.len(),
-                expected: n,
-            });
-        }
-        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(StateError::NonFinite { index, value });
-        }
+        crate::post::check_x(self, x)?;
         self.stepper.state_mut().copy_from_slice(x);
         self.problem.update_branches(x);
         Ok(())
