@@ -492,3 +492,52 @@ fn dodf_is_normalised_as_eq_6_3_over_whole_elements() {
         Err(StateError::Length { got: 1, .. })
     ));
 }
+
+/// The incompressible liquid is planned by `mikado_liquid::prepare_loading`: with both box DOFs
+/// force-free its pressure is the least-squares multiplier, so both total normal stresses vanish
+/// to the equilibrium residual; a stage that drives one box DOF and holds the other would change
+/// the area and is a typed error; and a pushed stage that frees the box needs the constraint built.
+#[test]
+fn the_incompressible_liquid_is_planned_by_the_liquid_crate() {
+    use mikado::{BcSet, Liquid};
+    let liquid = Liquid::Incompressible { diameter: 1e-3 };
+    let mut sim = shear(tiny(3), 2)
+        .config(mikado::Config::default())
+        .bending_length(1e-2)
+        .stage(Stage::simple_shear(0.1, 2).bc(BcSet::Free))
+        .liquid(liquid)
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    for row in rows(&sim) {
+        // σ_i = F_i/l · L/EA and the residual is the norm of all F/EA; the box edges are 2.5 L,
+        // so |σ_i| ≤ residual/2.5 for a force-free box DOF; 1 × residual leaves round-off room.
+        for s in [row.sigma1, row.sigma2] {
+            assert!(s.abs() <= row.residual, "{s} vs residual {}", row.residual);
+        }
+        assert!(row.tau > 0.0);
+    }
+    // Drive U1, hold U2: the area changes, which no elimination can follow.
+    let e = shear(tiny(3), 2)
+        .config(mikado::Config::default())
+        .stage(Stage::hold("stretch", 2).target(MacroDof::U1, 0.01))
+        .liquid(liquid)
+        .build()
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            BuildError::LiquidSetup(mikado::LiquidError::HeldAndDriven { stage: 0 })
+        ),
+        "{e}"
+    );
+    // Built with a fixed box only, no box DOF is eliminated: a stage freeing the box is refused.
+    let mut fixed = shear(tiny(3), 1).liquid(liquid).build().unwrap();
+    let e = fixed
+        .push_stage(Stage::simple_shear(0.2, 1).bc(BcSet::Free))
+        .unwrap_err();
+    assert!(
+        matches!(e, BuildError::StageNeedsUnknown { stage: 1, .. }),
+        "{e}"
+    );
+}
