@@ -233,6 +233,32 @@ impl Liquid {
             Liquid::Incompressible { .. } => "incompressible",
         }
     }
+
+    /// The filament diameter `D` (units of L), 0 without a liquid.
+    pub fn diameter(&self) -> f64 {
+        match *self {
+            Liquid::None => 0.0,
+            Liquid::Penalty { diameter, .. } | Liquid::Incompressible { diameter } => diameter,
+        }
+    }
+
+    /// The liquid crate's description of this liquid, which builds it
+    /// ([`LiquidSpec::build`](mikado_liquid::LiquidSpec::build)): this serde enum of the scenes
+    /// converts to it here, and only here.
+    pub fn spec(&self) -> mikado_liquid::LiquidSpec {
+        match *self {
+            Liquid::None => mikado_liquid::LiquidSpec::none(),
+            Liquid::Penalty {
+                bulk_modulus,
+                diameter,
+            } => mikado_liquid::LiquidSpec::penalty(bulk_modulus, diameter),
+            Liquid::Incompressible { diameter } => mikado_liquid::LiquidSpec {
+                model: mikado_liquid::LiquidModel::Incompressible {
+                    diameter: Some(diameter),
+                },
+            },
+        }
+    }
 }
 
 /// Which nonlinear solver equilibrates each load step.

@@ -514,35 +514,22 @@ impl SimulationBuilder {
             .macros(plan.macros)
             .filament_length(filament_length)
             .axial_strain(config.mesh.axial_strain);
-        let mut area_fraction = 0.0;
-        match config.liquid {
-            Liquid::None => {}
-            Liquid::Penalty {
-                bulk_modulus,
-                diameter,
-            } => {
-                let p = mikado_liquid::PenaltyLiquid::from_network(
-                    bulk_modulus,
-                    diameter,
-                    total_length,
-                    reference,
-                )
-                .map_err(|e| liquid_error(e, diameter, total_length, lx0 * ly0))?;
-                area_fraction = p.area_fraction();
-                pb = pb.macro_term(Box::new(p));
-            }
-            Liquid::Incompressible { diameter } => {
-                area_fraction = total_length * diameter / (lx0 * ly0);
-                if area_fraction >= 1.0 {
-                    return Err(BuildError::AreaFraction {
-                        diameter,
-                        fraction: area_fraction,
-                    });
-                }
-                if let Some(c) = plan.constraint {
-                    pb = pb.macro_constraint(c.boxed());
-                }
-            }
+        // The liquid crate builds the liquid (and checks `f = N L D/(lx0 ly0) < 1`).
+        let liquid = config
+            .liquid
+            .spec()
+            .build(total_length, reference)
+            .map_err(|e| liquid_error(e, config.liquid.diameter(), total_length, lx0 * ly0))?;
+        let area_fraction = match &liquid {
+            mikado_liquid::Liquid::Penalty(p) => p.area_fraction(),
+            mikado_liquid::Liquid::Incompressible(l) => l.area_fraction().unwrap_or(0.0),
+            _ => 0.0,
+        };
+        if let Some(term) = liquid.macro_term() {
+            pb = pb.macro_term(term);
+        }
+        if let Some(c) = plan.constraint {
+            pb = pb.macro_constraint(c.boxed());
         }
         let mut problem = pb.build()?;
         // The branch of every chord rotation follows the converged states from the start
