@@ -464,3 +464,80 @@ fn a_pushed_stage_keeps_the_incompressible_elimination() {
     assert!(((lx0 + u1) * (ly0 + u2) / (lx0 * ly0) - 1.0).abs() < 1e-12);
     assert_eq!(sim.results().last().unwrap().row.stage, "back");
 }
+
+/// `Simulation::dodf` is `mikado-post`'s count-weighted DODF normalised as thesis eq. 6.3
+/// (`Σ_{[0, 2π)} D Δφ = 1`, so `Σ_{[0, π)} D Δφ = ½`), and each bin is a whole number of
+/// elements, `D_k · 2 N Δφ = n_k`.
+#[test]
+fn dodf_is_normalised_as_eq_6_3_over_whole_elements() {
+    let mut sim = shear(tiny(3), 2).build().unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    let bins = 12;
+    let d = sim.dodf(sim.unknowns(), bins).unwrap();
+    let dphi = std::f64::consts::PI / bins as f64;
+    let n = sim.mesh().elements.len() as f64;
+    // Tolerance: a sum of 12 terms, each a few ulps off; 1e-12 is far above that round-off.
+    let half: f64 = d.iter().map(|v| v * dphi).sum();
+    assert!((half - 0.5).abs() < 1e-12, "Σ D Δφ over [0, π) = {half}");
+    for (k, v) in d.iter().enumerate() {
+        let count = v * 2.0 * n * dphi;
+        assert!(
+            (count - count.round()).abs() < 1e-9,
+            "bin {k}: {count} elements"
+        );
+    }
+    // A state of the wrong length is a typed error, not a panic.
+    assert!(matches!(
+        sim.dodf(&[0.0], bins),
+        Err(StateError::Length { got: 1, .. })
+    ));
+}
+
+/// The incompressible liquid is planned by `mikado_liquid::prepare_loading`: with both box DOFs
+/// force-free its pressure is the least-squares multiplier, so both total normal stresses vanish
+/// to the equilibrium residual; a stage that drives one box DOF and holds the other would change
+/// the area and is a typed error; and a pushed stage that frees the box needs the constraint built.
+#[test]
+fn the_incompressible_liquid_is_planned_by_the_liquid_crate() {
+    use mikado::{BcSet, Liquid};
+    let liquid = Liquid::Incompressible { diameter: 1e-3 };
+    let mut sim = shear(tiny(3), 2)
+        .config(mikado::Config::default())
+        .bending_length(1e-2)
+        .stage(Stage::simple_shear(0.1, 2).bc(BcSet::Free))
+        .liquid(liquid)
+        .build()
+        .unwrap();
+    sim.run(&mut NoObserver).unwrap();
+    for row in rows(&sim) {
+        // σ_i = F_i/l · L/EA and the residual is the norm of all F/EA; the box edges are 2.5 L,
+        // so |σ_i| ≤ residual/2.5 for a force-free box DOF; 1 × residual leaves round-off room.
+        for s in [row.sigma1, row.sigma2] {
+            assert!(s.abs() <= row.residual, "{s} vs residual {}", row.residual);
+        }
+        assert!(row.tau > 0.0);
+    }
+    // Drive U1, hold U2: the area changes, which no elimination can follow.
+    let e = shear(tiny(3), 2)
+        .config(mikado::Config::default())
+        .stage(Stage::hold("stretch", 2).target(MacroDof::U1, 0.01))
+        .liquid(liquid)
+        .build()
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            BuildError::LiquidSetup(mikado::LiquidError::HeldAndDriven { stage: 0 })
+        ),
+        "{e}"
+    );
+    // Built with a fixed box only, no box DOF is eliminated: a stage freeing the box is refused.
+    let mut fixed = shear(tiny(3), 1).liquid(liquid).build().unwrap();
+    let e = fixed
+        .push_stage(Stage::simple_shear(0.2, 1).bc(BcSet::Free))
+        .unwrap_err();
+    assert!(
+        matches!(e, BuildError::StageNeedsUnknown { stage: 1, .. }),
+        "{e}"
+    );
+}
