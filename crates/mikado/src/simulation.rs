@@ -435,7 +435,8 @@ impl SimulationBuilder {
     }
 
     /// Continuations of a solve still minimising at its iteration limit
-    /// ([`SolverOptions::max_continuations`]); default 10, 0 = off.
+    /// ([`SolverOptions::max_continuations`](crate::SolverOptions::max_continuations)); default
+    /// 10, 0 = off.
     pub fn max_continuations(mut self, n: usize) -> Self {
         self.config.solver.max_continuations = n;
         self
