@@ -38,7 +38,7 @@
 //! net.prune(BoundaryModel::Periodic)?;
 //! let mesh = net.mesh(&MeshOptions::default())?;
 //! for e in &mesh.elements {
-//!     let d = mesh.reference_chord(e);
+//!     let d = mesh.reference_chord(e).expect("an element of this mesh");
 //!     assert!((d[0].hypot(d[1]) - e.length).abs() < 1e-12);
 //! }
 //! # Ok::<(), mikado_network::NetworkError>(())
@@ -112,6 +112,12 @@ pub struct Network {
     /// The pruning record, once pruned.
     #[serde(default)]
     pub pruning: Option<Pruning>,
+    /// Whether the same filament may appear more than once (the opt-in of
+    /// [`NetworkBuilder::allow_duplicate_filaments`], kept so that [`Network::check`], and with
+    /// it [`Network::from_json`], `prune` and `mesh`, accept such a network; false by default,
+    /// also in JSON written without it).
+    #[serde(default)]
+    pub allow_duplicate_filaments: bool,
 }
 
 /// A whole network with (optionally) its mesh, as written by `mikado generate --out`.
@@ -183,7 +189,7 @@ impl Network {
                 filaments.push(Filament::straight(c, theta, l));
             }
         }
-        let mut net = Self::assemble(opts.box_size, filaments, opts.degeneracy)?;
+        let mut net = Self::assemble(opts.box_size, filaments, opts.degeneracy, false)?;
         net.generator = Some(opts.clone());
         Ok(net)
     }
@@ -218,6 +224,7 @@ impl Network {
         box_size: [f64; 2],
         filaments: Vec<Filament>,
         degeneracy: DegeneracyPolicy,
+        allow_duplicate_filaments: bool,
     ) -> Result<Network, NetworkError> {
         let raw = crossing::find_crossings(box_size, &filaments, &degeneracy)?;
         let crosslinks = crossing::crosslinks_from_crossings(&raw, &filaments, &degeneracy);
@@ -230,6 +237,7 @@ impl Network {
             degeneracy,
             generator: None,
             pruning: None,
+            allow_duplicate_filaments,
         })
     }
 
@@ -241,7 +249,12 @@ impl Network {
     /// [`ParallelPolicy::Error`], on overlapping parallel pieces.
     pub fn with_degeneracy(&self, degeneracy: DegeneracyPolicy) -> Result<Network, NetworkError> {
         degeneracy.validate()?;
-        let mut net = Self::assemble(self.box_size, self.filaments.clone(), degeneracy)?;
+        let mut net = Self::assemble(
+            self.box_size,
+            self.filaments.clone(),
+            degeneracy,
+            self.allow_duplicate_filaments,
+        )?;
         net.generator = self
             .generator
             .clone()
@@ -295,8 +308,8 @@ impl Network {
         serde_json::to_string(self).expect("a network always serialises")
     }
 
-    /// A network from JSON written by [`Network::to_json`]; checks the box, filaments and
-    /// crosslink references.
+    /// A network from JSON written by [`Network::to_json`]; checks it as [`Network::check`]
+    /// does (box, filaments, duplicates, crosslink references).
     pub fn from_json(text: &str) -> Result<Network, NetworkError> {
         let net: Network = serde_json::from_str(text).map_err(|e| NetworkError::Json {
             message: e.to_string(),
@@ -305,7 +318,11 @@ impl Network {
         Ok(net)
     }
 
-    /// Checks the invariants an imported network must satisfy.
+    /// Checks the invariants an imported network must satisfy: a positive finite box, a valid
+    /// policy, filaments with a positive finite length, finite points and increasing arcs, no
+    /// filament twice ([`NetworkError::DuplicateFilament`]) unless
+    /// [`allow_duplicate_filaments`](Network::allow_duplicate_filaments) is set, and crosslink,
+    /// segment and pruning references in range.
     pub fn check(&self) -> Result<(), NetworkError> {
         error::positive("box_size[0]", self.box_size[0])?;
         error::positive("box_size[1]", self.box_size[1])?;
@@ -327,6 +344,9 @@ impl Network {
                     what: format!("filaments[{i}].arcs must increase strictly"),
                 });
             }
+        }
+        if !self.allow_duplicate_filaments {
+            check_duplicates(&self.filaments)?;
         }
         for (i, c) in self.crosslinks.iter().enumerate() {
             if c.members.len() < 2 {
@@ -481,7 +501,7 @@ impl NetworkBuilder {
         if !self.allow_duplicates {
             check_duplicates(&fs)?;
         }
-        Network::assemble(self.box_size, fs, self.degeneracy)
+        Network::assemble(self.box_size, fs, self.degeneracy, self.allow_duplicates)
     }
 }
 

@@ -127,21 +127,24 @@ impl Mesh {
     }
 
     /// The fixed point `X_0` of the affine states: the reference position of
-    /// [`pinned_node`](Self::pinned_node), else the origin. Panics if the pinned node's id is
-    /// out of range (a mesh that fails validation).
-    pub fn affine_origin(&self) -> [f64; 2] {
-        self.pinned_node()
-            .map_or([0.0, 0.0], |n| self.nodes[n.index()].position)
+    /// [`pinned_node`](Self::pinned_node), else the origin; `None` if the pinned node's id is
+    /// not a node of this mesh (a mesh that fails validation).
+    pub fn affine_origin(&self) -> Option<[f64; 2]> {
+        match self.pinned_node() {
+            Some(n) => self.nodes.get(n.index()).map(|node| node.position),
+            None => Some([0.0, 0.0]),
+        }
     }
 
-    /// Reference chord `d0` of an element, from its end nodes and image shift.
-    pub fn reference_chord(&self, e: &MeshElement) -> [f64; 2] {
-        let a = self.nodes[e.nodes[0].index()].position;
-        let b = self.nodes[e.nodes[1].index()].position;
-        [
+    /// Reference chord `d0` of an element, from its end nodes and image shift; `None` if an
+    /// end node's id is not a node of this mesh (an element of another mesh, or an edited one).
+    pub fn reference_chord(&self, e: &MeshElement) -> Option<[f64; 2]> {
+        let a = self.nodes.get(e.nodes[0].index())?.position;
+        let b = self.nodes.get(e.nodes[1].index())?.position;
+        Some([
             b[0] + f64::from(e.shift[0]) * self.box_size[0] - a[0],
             b[1] + f64::from(e.shift[1]) * self.box_size[1] - a[1],
-        ]
+        ])
     }
 }
 

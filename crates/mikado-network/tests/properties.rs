@@ -170,7 +170,7 @@ fn check_geometry(mesh: &Mesh) {
         }
     }
     for e in &mesh.elements {
-        let d = mesh.reference_chord(e);
+        let d = mesh.reference_chord(e).unwrap();
         assert!(e.length > 1e-9, "zero-length element {e:?}");
         assert!(e.angle > -std::f64::consts::PI && e.angle <= std::f64::consts::PI);
         let (s, c) = e.angle.sin_cos();

@@ -126,3 +126,63 @@ fn mesh_lookups_are_bounds_checked() {
         mesh.elements.first()
     );
 }
+
+/// The duplicate check also guards the paths that skip the builder (issue 12): a network whose
+/// public filament list was given a copy, or JSON with a filament twice, is refused by
+/// `check`, `from_json`, `prune` and `mesh`; a network built with the opt-in keeps it through
+/// JSON and pruning.
+#[test]
+fn duplicates_are_checked_outside_the_builder() {
+    let mut net = generated();
+    let copy = net.filaments[3].clone();
+    net.filaments.push(copy);
+    let last = net.filaments.len() - 1;
+    let dup = |e: &NetworkError| matches!(e, NetworkError::DuplicateFilament { first: 3, second } if *second == last);
+    assert!(dup(&net.check().unwrap_err()));
+    assert!(dup(&Network::from_json(&net.to_json()).unwrap_err()));
+    assert!(dup(&net.mesh(&MeshOptions::default()).unwrap_err()));
+    let before = net.clone();
+    assert!(dup(&net.prune(BoundaryModel::Periodic).unwrap_err()));
+    assert_eq!(net, before);
+
+    let a = FilamentSpec::new(1.0, 1.0, 0.2, 1.0);
+    let mut allowed = NetworkBuilder::new([3.0, 3.0])
+        .filaments([a.clone(), a, FilamentSpec::new(1.0, 1.0, 1.4, 1.0)])
+        .allow_duplicate_filaments(true)
+        .build()
+        .unwrap();
+    assert!(allowed.allow_duplicate_filaments);
+    let back = Network::from_json(&allowed.to_json()).unwrap();
+    assert_eq!(back, allowed);
+    allowed.prune(BoundaryModel::Periodic).unwrap();
+    // Without the flag (JSON from before it existed), the same list is refused.
+    let mut text = allowed.to_json();
+    text = text.replace(",\"allow_duplicate_filaments\":true", "");
+    assert!(matches!(
+        Network::from_json(&text).unwrap_err(),
+        NetworkError::DuplicateFilament {
+            first: 0,
+            second: 1
+        }
+    ));
+}
+
+/// `Mesh::reference_chord` and `Mesh::affine_origin` are bounds-checked: an element of another
+/// mesh whose node ids are out of range gives `None` instead of indexing out of bounds.
+#[test]
+fn reference_chord_is_bounds_checked() {
+    let mut net = generated();
+    net.prune(BoundaryModel::Periodic).unwrap();
+    let mesh = net.mesh(&MeshOptions::default()).unwrap();
+    let e = mesh.elements[0].clone();
+    assert!(mesh.reference_chord(&e).is_some());
+    let mut foreign = e.clone();
+    foreign.nodes[1] = mikado_core::NodeId::new(mesh.nodes.len());
+    assert_eq!(mesh.reference_chord(&foreign), None);
+    assert!(mesh.affine_origin().is_some());
+    let mut broken = mesh.clone();
+    for el in &mut broken.elements {
+        el.nodes = [mikado_core::NodeId::new(usize::MAX / 2); 2];
+    }
+    assert_eq!(broken.affine_origin(), None);
+}

@@ -236,7 +236,9 @@ fn segment_directions(
                 .elements
                 .get(e.index())
                 .ok_or(PostError::BrokenSegment { segment: c.segment })?;
-            let d = mesh.reference_chord(el);
+            let d = mesh
+                .reference_chord(el)
+                .ok_or(PostError::BrokenSegment { segment: c.segment })?;
             l0 += el.length;
             d0[0] += sign * d[0];
             d0[1] += sign * d[1];

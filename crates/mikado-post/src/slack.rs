@@ -137,7 +137,10 @@ pub fn sections(
             }
             let el = &state.mesh.elements[e.index()];
             let d = state.current_chord(e);
-            let d0 = state.mesh.reference_chord(el);
+            let d0 = state
+                .mesh
+                .reference_chord(el)
+                .ok_or(PostError::BrokenSegment { segment: c.segment })?;
             let len = d[0].hypot(d[1]);
             if len <= 0.0 {
                 return Err(PostError::DegenerateElement { element: e });

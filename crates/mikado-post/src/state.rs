@@ -236,7 +236,9 @@ impl OwnedState {
     pub fn affine(mesh: &Mesh, macro_q: [f64; 3]) -> Result<Self, PostError> {
         validate_mesh_ids(mesh)?;
         deformation_gradient(mesh.box_size, macro_q)?;
-        let origin = mesh.affine_origin();
+        let origin = mesh
+            .affine_origin()
+            .expect("validate_mesh_ids checked every node id");
         let node_displacements = mesh
             .nodes
             .iter()

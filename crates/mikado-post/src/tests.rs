@@ -118,7 +118,7 @@ fn affine_state_chords_are_f_d0() {
             crossing += 1;
         }
         let d = view.current_chord(ElementId::new(i));
-        let fd = apply(&f, mesh.reference_chord(el));
+        let fd = apply(&f, mesh.reference_chord(el).unwrap());
         // Rounding of a few operations on coordinates of order 4.
         assert!((d[0] - fd[0]).abs() < 1e-12 && (d[1] - fd[1]).abs() < 1e-12);
         let (pa, pb) = view.local_end_rotations(ElementId::new(i));
@@ -421,7 +421,7 @@ fn discrete_affine_stress_matches_continuum() {
     let mut rows: Vec<(f64, [f64; 3])> = Vec::new();
     for c in &chains.chains {
         let el = &mesh.elements[c.elements[0].0.index()];
-        let d0 = mesh.reference_chord(el);
+        let d0 = mesh.reference_chord(el).unwrap();
         let n0 = [d0[0] / el.length, d0[1] / el.length];
         let m = apply(&f, n0);
         let lam = m[0].hypot(m[1]);
@@ -803,7 +803,7 @@ fn generated_network_affine_checks() {
                 let el = &mesh.elements[c.elements[0].0.index()];
                 let (mut l0, mut d0) = (0.0, [0.0; 2]);
                 for &(e, s) in &c.elements {
-                    let r = mesh.reference_chord(&mesh.elements[e.index()]);
+                    let r = mesh.reference_chord(&mesh.elements[e.index()]).unwrap();
                     l0 += mesh.elements[e.index()].length;
                     d0 = [d0[0] + s * r[0], d0[1] + s * r[1]];
                 }

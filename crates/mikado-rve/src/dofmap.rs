@@ -182,7 +182,9 @@ pub(crate) fn validate_mesh(mesh: &Mesh) -> Result<(), RveError> {
                 "two different nodes, or one node and a non-zero image shift".into(),
             ));
         }
-        let from_nodes = mesh.reference_chord(e);
+        let from_nodes = mesh
+            .reference_chord(e)
+            .expect("the node ids were checked above");
         let from_length = [e.length * e.angle.cos(), e.length * e.angle.sin()];
         let tol = 1e-8 * (e.length + lx0.max(ly0));
         if (from_nodes[0] - from_length[0]).abs() > tol
