@@ -731,7 +731,9 @@ fn execute(
         0.0
     };
     let (affine, measured) = shear_moduli(&sim);
-    let beyond = sim.fraction_rotated_beyond(1.0);
+    let beyond = sim
+        .fraction_rotated_beyond(1.0)
+        .expect("1 rad is a valid threshold");
     if beyond > MESH_WARNING_FRACTION {
         log.warn(&format!(
             "mikado run: warning: {:.1} % of the elements end more than 1 rad off their chord at \

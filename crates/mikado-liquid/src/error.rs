@@ -116,4 +116,9 @@ pub enum LiquidError {
         /// The models the flag applies to.
         applies_to: &'static str,
     },
+
+    /// A state that does not fit the network problem (its length is not the number of
+    /// unknowns).
+    #[error("network state: {0}")]
+    State(#[from] mikado_rve::RveError),
 }

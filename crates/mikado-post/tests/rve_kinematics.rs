@@ -25,9 +25,9 @@ fn view_of(p: &NetworkProblem, mesh: &Mesh, x: &[f64]) -> OwnedState {
             })
             .collect(),
         rotations: (0..mesh.n_rotations)
-            .map(|r| p.rotation(x, RotationId::new(r)))
+            .map(|r| p.rotation(x, RotationId::new(r)).unwrap())
             .collect(),
-        macro_q: p.macro_values(x),
+        macro_q: p.macro_values(x).unwrap(),
     }
 }
 
@@ -69,14 +69,14 @@ fn a_view_of_an_rve_state_has_the_rve_chords_and_virial() {
         let mut forces = Vec::new();
         for e in 0..mesh.elements.len() {
             let id = ElementId::new(e);
-            let u = p.element_local_dofs(&x, id);
+            let u = p.element_local_dofs(&x, id).unwrap();
             assert_eq!(view.element_dofs(id), u, "element {e}: local DOFs");
             assert_eq!(
                 view.current_chord(id),
-                p.element_chord(&x, id),
+                p.element_chord(&x, id).unwrap(),
                 "element {e}"
             );
-            let f = mikado_beam::force(&p.element_geometry(id), &p.section(), &u).force;
+            let f = mikado_beam::force(&p.element_geometry(id).unwrap(), &p.section(), &u).force;
             forces.push([f[3], f[4]]);
         }
         let w = p.virial_stress(&x);

@@ -50,13 +50,13 @@ fn main() {
     );
     let t = std::time::Instant::now();
     for _ in 0..reps {
-        let r = Report::at(&p, &x);
+        let r = Report::at(&p, &x).unwrap();
         acc += r.stress.tau + r.network_stress.tau + r.energies.total();
     }
     let report = t.elapsed().as_secs_f64() / reps as f64;
     let t = std::time::Instant::now();
     for _ in 0..reps {
-        acc += p.stress(&x).tau + p.network_stress(&x).tau + p.energies(&x).total();
+        acc += p.stress(&x).tau + p.network_stress(&x).tau + p.energies(&x).unwrap().total();
     }
     let separate = t.elapsed().as_secs_f64() / reps as f64;
     println!(

@@ -99,6 +99,14 @@ pub enum RveError {
         /// Number of unknowns.
         expected: usize,
     },
+    /// An element id beyond the mesh.
+    #[error("{element} is out of range (the mesh has {n_elements} elements)")]
+    ElementOutOfRange {
+        /// The element.
+        element: ElementId,
+        /// The number of elements.
+        n_elements: usize,
+    },
     /// A rotation id with no element using it.
     #[error("{rotation} is out of range (the mesh has {n_rotations} rotations)")]
     RotationOutOfRange {

@@ -85,10 +85,13 @@ pub struct Moduli {
 
 impl Moduli {
     /// The moduli made dimensionless, `C̄ = C L/EA` (like the stresses, eq. 4.12).
-    pub fn dimensionless(self, filament_length: f64, ea: f64) -> Moduli {
-        let s = filament_length / ea;
+    ///
+    /// Errors: [`RveError::InvalidOption`](crate::RveError::InvalidOption) unless
+    /// `filament_length` and `ea` are finite and > 0.
+    pub fn dimensionless(self, filament_length: f64, ea: f64) -> Result<Moduli, crate::RveError> {
+        let s = crate::problem::dimensionless_scale(filament_length, ea)?;
         let f = |v: Option<f64>| v.map(|v| v * s);
-        Moduli {
+        Ok(Moduli {
             shear_modulus: self.shear_modulus * s,
             c11: f(self.c11),
             c22: f(self.c22),
@@ -98,7 +101,7 @@ impl Moduli {
             bulk_modulus: f(self.bulk_modulus),
             unknowns: self.unknowns,
             zero_modes: self.zero_modes,
-        }
+        })
     }
 }
 

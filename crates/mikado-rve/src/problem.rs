@@ -25,14 +25,32 @@ pub struct Stress {
 
 impl Stress {
     /// The dimensionless stress `σ̄ = σ L/EA` (eq. 4.12).
-    pub fn dimensionless(self, filament_length: f64, ea: f64) -> Stress {
-        let s = filament_length / ea;
-        Stress {
+    ///
+    /// Errors: [`RveError::InvalidOption`] unless `filament_length` and `ea` are finite and > 0
+    /// (`EA = 0` once gave NaN stresses).
+    pub fn dimensionless(self, filament_length: f64, ea: f64) -> Result<Stress, RveError> {
+        let s = dimensionless_scale(filament_length, ea)?;
+        Ok(Stress {
             sigma1: self.sigma1 * s,
             sigma2: self.sigma2 * s,
             tau: self.tau * s,
+        })
+    }
+}
+
+/// The factor `L/EA` of the dimensionless stresses and moduli (eq. 4.12), with both checked
+/// finite and > 0.
+pub(crate) fn dimensionless_scale(filament_length: f64, ea: f64) -> Result<f64, RveError> {
+    for (field, value) in [("filament length L", filament_length), ("EA", ea)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(RveError::InvalidOption {
+                field,
+                value,
+                allowed: "finite and > 0",
+            });
         }
     }
+    Ok(filament_length / ea)
 }
 
 /// Macroscopic strains: `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8, the
@@ -91,12 +109,15 @@ pub struct Report {
 impl Report {
     /// The report of `problem` at the state `x`: one energy-and-force evaluation per element
     /// (no tangent), the ties and the macro term once.
-    pub fn at(problem: &NetworkProblem, x: &[f64]) -> Report {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state `x` of the wrong length.
+    pub fn at(problem: &NetworkProblem, x: &[f64]) -> Result<Report, RveError> {
         let p = problem;
+        p.check_len(x)?;
         let mut energies = Energies::default();
         let mut network = [0.0; 3];
         for e in 0..p.geometry.len() {
-            let u = p.element_local_dofs(x, ElementId::new(e));
+            let u = p.local_dofs(x, e);
             let ev = mikado_beam::force(&p.geometry[e], &p.section, &u);
             energies.stretch += ev.energy_stretch;
             energies.bend += ev.energy_bend;
@@ -114,14 +135,14 @@ impl Report {
                 total[i] += ev.grad[i];
             }
         }
-        Report {
+        Ok(Report {
             stress: p.stress_from(x, total),
             network_stress: p.stress_from(x, network),
             conjugate_forces: total,
             network_conjugate_forces: network,
             energies,
             strains: p.strains(x),
-        }
+        })
     }
 }
 
@@ -553,6 +574,30 @@ impl NetworkProblem {
         Ok(())
     }
 
+    /// [`RveError::StateLength`] unless `x` has one entry per unknown.
+    fn check_len(&self, x: &[f64]) -> Result<(), RveError> {
+        if x.len() == self.map.n_unknowns() {
+            Ok(())
+        } else {
+            Err(RveError::StateLength {
+                got: x.len(),
+                expected: self.map.n_unknowns(),
+            })
+        }
+    }
+
+    /// The index of element `e`, [`RveError::ElementOutOfRange`] beyond the mesh.
+    fn element_index(&self, e: ElementId) -> Result<usize, RveError> {
+        if e.index() < self.geometry.len() {
+            Ok(e.index())
+        } else {
+            Err(RveError::ElementOutOfRange {
+                element: e,
+                n_elements: self.geometry.len(),
+            })
+        }
+    }
+
     #[inline]
     fn dep_value(&self, x: &[f64]) -> MacroMapValue {
         match (&self.constraint, self.map.constraint_independent()) {
@@ -595,7 +640,15 @@ impl NetworkProblem {
     }
 
     /// `Q = [U1, U2, U12]` at state `x` (0 for a DOF not modelled, `g(Q_ind)` for a dependent).
-    pub fn macro_values(&self, x: &[f64]) -> [f64; 3] {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn macro_values(&self, x: &[f64]) -> Result<[f64; 3], RveError> {
+        self.check_len(x)?;
+        Ok(self.q_values(x))
+    }
+
+    /// [`macro_values`](Self::macro_values) for a state of the right length.
+    fn q_values(&self, x: &[f64]) -> [f64; 3] {
         let dep = self.dep_value(x).value;
         let mut q = [0.0; 3];
         for d in MacroDof::ALL {
@@ -632,7 +685,7 @@ impl NetworkProblem {
 
     /// Current box `[lx, ly] = [lx0 + U1, ly0 + U2]` (eq. 4.3).
     pub fn box_size(&self, x: &[f64]) -> [f64; 2] {
-        let q = self.macro_values(x);
+        let q = self.q_values(x);
         let [lx0, ly0] = self.map.reference_box();
         [lx0 + q[0], ly0 + q[1]]
     }
@@ -640,7 +693,7 @@ impl NetworkProblem {
     /// Macro state (for [`MacroTerm`]s and reports).
     pub fn macro_state(&self, x: &[f64]) -> MacroState {
         MacroState {
-            q: self.macro_values(x),
+            q: self.q_values(x),
             reference_box: self.map.reference_box(),
         }
     }
@@ -651,7 +704,7 @@ impl NetworkProblem {
         if x.len() != self.map.n_unknowns() || node.index() >= self.map.n_nodes() {
             return None;
         }
-        let q = self.macro_values(x);
+        let q = self.q_values(x);
         let mut u = [0.0; 2];
         for (axis, dof) in [(0, Dof::Ux), (1, Dof::Uy)] {
             u[axis] = match self.map.node_slot(node, dof)? {
@@ -672,14 +725,33 @@ impl NetworkProblem {
     }
 
     /// A rotation (radians, counter-clockwise positive; 0 when fixed).
-    pub fn rotation(&self, x: &[f64], r: RotationId) -> f64 {
-        self.map.rotation_unknown(r).map_or(0.0, |i| x[i])
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length,
+    /// [`RveError::RotationOutOfRange`] for a rotation beyond the mesh.
+    pub fn rotation(&self, x: &[f64], r: RotationId) -> Result<f64, RveError> {
+        self.check_len(x)?;
+        if r.index() >= self.map.n_rotations() {
+            return Err(RveError::RotationOutOfRange {
+                rotation: r,
+                n_rotations: self.map.n_rotations(),
+            });
+        }
+        Ok(self.map.rotation_unknown(r).map_or(0.0, |i| x[i]))
     }
 
     /// The element's local DOFs `[ux_a, uy_a, θ_a, ux_b, uy_b, θ_b]`, with node `b`'s
     /// displacement including its image shift (`shift[0]·(U1, 0) + shift[1]·(U12, U2)`).
-    pub fn element_local_dofs(&self, x: &[f64], e: ElementId) -> Vector6 {
-        let b = e.index();
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length,
+    /// [`RveError::ElementOutOfRange`] for an element beyond the mesh.
+    pub fn element_local_dofs(&self, x: &[f64], e: ElementId) -> Result<Vector6, RveError> {
+        self.check_len(x)?;
+        Ok(self.local_dofs(x, self.element_index(e)?))
+    }
+
+    /// [`element_local_dofs`](Self::element_local_dofs) of element index `b` (in range) for a
+    /// state of the right length.
+    fn local_dofs(&self, x: &[f64], b: usize) -> Vector6 {
         let dep = self.dep_if(self.maps[b].has_dep(), x).value;
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         Vector6::from(self.maps[b].gather(dofs, x, dep))
@@ -699,7 +771,7 @@ impl NetworkProblem {
         }
         let mut psi = Vec::with_capacity(self.geometry.len());
         for e in 0..self.geometry.len() {
-            let u = self.element_local_dofs(x, ElementId::new(e));
+            let u = self.local_dofs(x, e);
             let p = mikado_beam::local_state(&self.geometry[e], &self.section, &u).chord_rotation;
             if !p.is_finite() {
                 return false;
@@ -732,34 +804,48 @@ impl NetworkProblem {
         true
     }
 
-    /// The element's reference geometry.
-    pub fn element_geometry(&self, e: ElementId) -> BeamGeometry {
-        self.geometry[e.index()]
+    /// The element's reference geometry; `None` beyond the mesh.
+    pub fn element_geometry(&self, e: ElementId) -> Option<BeamGeometry> {
+        self.geometry.get(e.index()).copied()
     }
 
     /// The element's current chord `d = d0 + u_b − u_a` (including the image shift).
-    pub fn element_chord(&self, x: &[f64], e: ElementId) -> [f64; 2] {
-        let u = self.element_local_dofs(x, e);
-        mikado_beam::kinematics(&self.geometry[e.index()], &u).chord
+    ///
+    /// Errors as [`element_local_dofs`](Self::element_local_dofs).
+    pub fn element_chord(&self, x: &[f64], e: ElementId) -> Result<[f64; 2], RveError> {
+        let u = self.element_local_dofs(x, e)?;
+        Ok(mikado_beam::kinematics(&self.geometry[e.index()], &u).chord)
     }
 
     /// One element's local (corotated) quantities: chord, axial strain and force `N` (tension
     /// positive), end rotations from the chord and end moments (counter-clockwise positive,
     /// exerted on the element by its nodes); conventions in [`mikado_beam::BeamLocal`].
-    pub fn element_local(&self, x: &[f64], e: ElementId) -> mikado_beam::BeamLocal {
-        let u = self.element_local_dofs(x, e);
-        mikado_beam::local_state(&self.geometry[e.index()], &self.section, &u)
-    }
-
-    /// One element's energy split.
-    pub fn element_energy(&self, x: &[f64], e: ElementId) -> BeamEnergy {
-        let u = self.element_local_dofs(x, e);
-        mikado_beam::energy_with(
+    ///
+    /// Errors as [`element_local_dofs`](Self::element_local_dofs).
+    pub fn element_local(
+        &self,
+        x: &[f64],
+        e: ElementId,
+    ) -> Result<mikado_beam::BeamLocal, RveError> {
+        let u = self.element_local_dofs(x, e)?;
+        Ok(mikado_beam::local_state(
             &self.geometry[e.index()],
             &self.section,
             &u,
-            self.axial_strain,
-        )
+        ))
+    }
+
+    /// One element's energy split.
+    ///
+    /// Errors as [`element_local_dofs`](Self::element_local_dofs).
+    pub fn element_energy(&self, x: &[f64], e: ElementId) -> Result<BeamEnergy, RveError> {
+        let u = self.element_local_dofs(x, e)?;
+        Ok(self.energy_of(e.index(), &u))
+    }
+
+    /// Element `e`'s energy split at its local DOFs `u`.
+    fn energy_of(&self, e: usize, u: &Vector6) -> BeamEnergy {
+        mikado_beam::energy_with(&self.geometry[e], &self.section, u, self.axial_strain)
     }
 
     /// The largest local end rotation `max(|φ_a|, |φ_b|)` over all elements (radians, the end
@@ -767,11 +853,14 @@ impl NetworkProblem {
     /// occurs (`None` without elements). A measure of whether the mesh resolves the deformation:
     /// the cubic element (and its bowing term) is accurate for `|φ| ≲ 0.5`; beyond `≈ 1` an
     /// element stands for a strongly curved piece of filament and the mesh should be refined.
-    pub fn max_local_rotation(&self, x: &[f64]) -> (f64, Option<ElementId>) {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn max_local_rotation(&self, x: &[f64]) -> Result<(f64, Option<ElementId>), RveError> {
+        self.check_len(x)?;
         let mut best = (0.0, None);
         for e in 0..self.geometry.len() {
             let id = ElementId::new(e);
-            let u = self.element_local_dofs(x, id);
+            let u = self.local_dofs(x, e);
             let l = mikado_beam::local_state_with(
                 &self.geometry[e],
                 &self.section,
@@ -783,19 +872,30 @@ impl NetworkProblem {
                 best = (m, Some(id));
             }
         }
-        best
+        Ok(best)
     }
 
     /// The fraction of elements (0..=1) with an end rotation from the chord above `threshold`
     /// radians (0 without elements). See [`max_local_rotation`](Self::max_local_rotation).
-    pub fn fraction_rotated_beyond(&self, x: &[f64], threshold: f64) -> f64 {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length,
+    /// [`RveError::InvalidOption`] for a `threshold` that is NaN or negative (a NaN once gave 0).
+    pub fn fraction_rotated_beyond(&self, x: &[f64], threshold: f64) -> Result<f64, RveError> {
+        self.check_len(x)?;
+        if !(threshold >= 0.0) {
+            return Err(RveError::InvalidOption {
+                field: "rotation threshold",
+                value: threshold,
+                allowed: ">= 0 radians (not NaN)",
+            });
+        }
         let n = self.geometry.len();
         if n == 0 {
-            return 0.0;
+            return Ok(0.0);
         }
         let count = (0..n)
             .filter(|&e| {
-                let u = self.element_local_dofs(x, ElementId::new(e));
+                let u = self.local_dofs(x, e);
                 let l = mikado_beam::local_state_with(
                     &self.geometry[e],
                     &self.section,
@@ -805,21 +905,32 @@ impl NetworkProblem {
                 l.phi_a.abs().max(l.phi_b.abs()) > threshold
             })
             .count();
-        count as f64 / n as f64
+        Ok(count as f64 / n as f64)
     }
 
     /// Energy of every element, in element order.
-    pub fn element_energies(&self, x: &[f64]) -> Vec<BeamEnergy> {
-        (0..self.geometry.len())
-            .map(|e| self.element_energy(x, ElementId::new(e)))
-            .collect()
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn element_energies(&self, x: &[f64]) -> Result<Vec<BeamEnergy>, RveError> {
+        self.check_len(x)?;
+        Ok((0..self.geometry.len())
+            .map(|e| self.energy_of(e, &self.local_dofs(x, e)))
+            .collect())
     }
 
     /// Total energies: stretching, bending and the macro term.
-    pub fn energies(&self, x: &[f64]) -> Energies {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn energies(&self, x: &[f64]) -> Result<Energies, RveError> {
+        self.check_len(x)?;
+        Ok(self.energies_of(x))
+    }
+
+    /// [`energies`](Self::energies) for a state of the right length.
+    fn energies_of(&self, x: &[f64]) -> Energies {
         let mut out = Energies::default();
         for e in 0..self.geometry.len() {
-            let en = self.element_energy(x, ElementId::new(e));
+            let en = self.energy_of(e, &self.local_dofs(x, e));
             out.stretch += en.stretch;
             out.bend += en.bend;
         }
@@ -878,7 +989,7 @@ impl NetworkProblem {
 
     /// Total energy `E(x)` (beams plus macro term).
     pub fn energy(&self, x: &[f64]) -> f64 {
-        self.energies(x).total()
+        self.energies_of(x).total()
     }
 
     /// Internal force `∂E/∂u_n` of every node (translational part, assembled from the elements),
@@ -899,7 +1010,7 @@ impl NetworkProblem {
     }
 
     fn element_force(&self, x: &[f64], e: usize) -> Vector6 {
-        let u = self.element_local_dofs(x, ElementId::new(e));
+        let u = self.local_dofs(x, e);
         mikado_beam::force_with(&self.geometry[e], &self.section, &u, self.axial_strain).force
     }
 
@@ -993,6 +1104,7 @@ impl NetworkProblem {
     pub fn stress_bar(&self, x: &[f64]) -> Stress {
         self.stress(x)
             .dimensionless(self.filament_length, self.section.ea)
+            .expect("the builder checked L and EA")
     }
 
     /// Unit cell only: the top-plate reaction stresses of eq. 4.13, `τ = (1/lx) Σ_top F1^(i)`,
@@ -1024,7 +1136,7 @@ impl NetworkProblem {
     /// `W_yx = W_xy = τ` and `W_xx = σ1 + U12 τ/ly` (derivation in the crate docs).
     pub fn virial_stress(&self, x: &[f64]) -> [[f64; 2]; 2] {
         let pairs = (0..self.geometry.len()).map(|e| {
-            let u = self.element_local_dofs(x, ElementId::new(e));
+            let u = self.local_dofs(x, e);
             let g = &self.geometry[e];
             let f = mikado_beam::force_with(g, &self.section, &u, self.axial_strain).force;
             (mikado_beam::kinematics(g, &u).chord, [f[3], f[4]])
@@ -1035,7 +1147,7 @@ impl NetworkProblem {
 
     /// Strains `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8).
     pub fn strains(&self, x: &[f64]) -> Strains {
-        let q = self.macro_values(x);
+        let q = self.q_values(x);
         let [lx0, ly0] = self.map.reference_box();
         let (lx, ly) = (lx0 + q[0], ly0 + q[1]);
         Strains {

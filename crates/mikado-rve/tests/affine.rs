@@ -24,7 +24,7 @@ fn analytic(p: &NetworkProblem, q: [f64; 3]) -> ([f64; 3], [[f64; 2]; 2]) {
     let mut de = [0.0; 3];
     let mut w = [[0.0; 2]; 2];
     for e in 0..p.n_elements() {
-        let g = p.element_geometry(ElementId::new(e));
+        let g = p.element_geometry(ElementId::new(e)).unwrap();
         let d0 = [g.length * g.angle.cos(), g.length * g.angle.sin()];
         let d = [d0[0] * lx / lx0 + q[2] * d0[1] / ly0, d0[1] * ly / ly0];
         let l = d[0].hypot(d[1]);
@@ -54,15 +54,15 @@ proptest! {
         let p = NetworkProblem::new(&mesh, section(0.03), MacroSet::ALL).unwrap();
         let q = [u1, u2, u12];
         let x = p.affine_state(q).unwrap();
-        let en = p.energies(&x);
+        let en = p.energies(&x).unwrap();
         prop_assert!(en.bend <= 1e-20 * (1.0 + en.stretch), "bending {} stretch {}", en.bend, en.stretch);
         // Every chord is F d0.
         let [lx0, ly0] = mesh.box_size;
         for e in 0..p.n_elements() {
             let id = ElementId::new(e);
-            let g = p.element_geometry(id);
+            let g = p.element_geometry(id).unwrap();
             let d0 = [g.length * g.angle.cos(), g.length * g.angle.sin()];
-            let d = p.element_chord(&x, id);
+            let d = p.element_chord(&x, id).unwrap();
             let fd = [d0[0] * (lx0 + u1) / lx0 + u12 * d0[1] / ly0, d0[1] * (ly0 + u2) / ly0];
             prop_assert!((d[0] - fd[0]).abs() < 1e-12 && (d[1] - fd[1]).abs() < 1e-12);
         }
@@ -72,7 +72,7 @@ proptest! {
         let ws = w_an.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         for i in 0..2 {
             for j in 0..2 {
-                prop_assert!((w[i][j] - w_an[i][j]).abs() <= 1e-9 * ws + 1e-15, "W[{i}][{j}] {} vs {} (min l0 {})", w[i][j], w_an[i][j], (0..p.n_elements()).map(|e| p.element_geometry(ElementId::new(e)).length).fold(1.0f64, f64::min));
+                prop_assert!((w[i][j] - w_an[i][j]).abs() <= 1e-9 * ws + 1e-15, "W[{i}][{j}] {} vs {} (min l0 {})", w[i][j], w_an[i][j], (0..p.n_elements()).map(|e| p.element_geometry(ElementId::new(e)).unwrap().length).fold(1.0f64, f64::min));
             }
         }
         // Total derivative along the affine path by central differences.
@@ -105,11 +105,11 @@ fn max_local_rotation_measures_end_rotation_from_the_chord() {
     let mesh = rve_mesh(30, 2.0, 1, CrosslinkKind::Hinged, 2);
     let p = NetworkProblem::new(&mesh, section(0.03), MacroSet::ALL).unwrap();
     let x0 = p.zero_state();
-    let (m0, e0) = p.max_local_rotation(&x0);
+    let (m0, e0) = p.max_local_rotation(&x0).unwrap();
     assert_eq!(m0, 0.0);
     assert!(e0.is_some());
     let x = p.affine_state([0.1, -0.05, 0.3]).unwrap();
-    let (m, _) = p.max_local_rotation(&x);
+    let (m, _) = p.max_local_rotation(&x).unwrap();
     // Round-off of the chord angle: a few ε_mach.
     assert!(m < 1e-12, "affine state: max |φ| = {m}");
     // Rotate every rotation unknown by 0.25 rad more: each element end now sits 0.25 rad off its
@@ -121,10 +121,10 @@ fn max_local_rotation_measures_end_rotation_from_the_chord() {
             y[i] += 0.25;
         }
     }
-    let (m1, _) = p.max_local_rotation(&y);
+    let (m1, _) = p.max_local_rotation(&y).unwrap();
     assert!((m1 - 0.25).abs() < 1e-12, "max |φ| = {m1}, expected 0.25");
     // Every element is 0.25 off: all of them beyond 0.2, none beyond 0.3.
-    assert_eq!(p.fraction_rotated_beyond(&y, 0.2), 1.0);
-    assert_eq!(p.fraction_rotated_beyond(&y, 0.3), 0.0);
-    assert_eq!(p.fraction_rotated_beyond(&x, 0.2), 0.0);
+    assert_eq!(p.fraction_rotated_beyond(&y, 0.2).unwrap(), 1.0);
+    assert_eq!(p.fraction_rotated_beyond(&y, 0.3).unwrap(), 0.0);
+    assert_eq!(p.fraction_rotated_beyond(&x, 0.2).unwrap(), 0.0);
 }

@@ -41,7 +41,7 @@ fn check_blocks(p: &NetworkProblem, x: &[f64]) -> Result<(), TestCaseError> {
     }
     // Step relative to the element length (random crossings can be 1e-8 apart).
     let step = |b| match p.block_kind(b) {
-        mikado_rve::BlockKind::Element(e) => H * p.element_geometry(e).length.min(1.0),
+        mikado_rve::BlockKind::Element(e) => H * p.element_geometry(e).unwrap().length.min(1.0),
         _ => H,
     };
     mikado_testkit::check_blocks(p, x, step, 1e-5, 1e-7).map_err(TestCaseError::fail)
@@ -139,7 +139,7 @@ proptest! {
         let x = random_state(&p, seed, amp);
         check_blocks(&p, &x)?;
         // The constraint holds in the reported macro values.
-        let q = p.macro_values(&x);
+        let q = p.macro_values(&x).unwrap();
         let [lx, ly] = p.box_size(&x);
         prop_assert!((lx * ly - mesh.box_size[0] * mesh.box_size[1]).abs() < 1e-12);
         prop_assert!((q[1] - (ly - mesh.box_size[1])).abs() < 1e-15);

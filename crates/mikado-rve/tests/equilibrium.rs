@@ -47,7 +47,7 @@ fn virial_equals_conjugate_force_stress_at_equilibrium() {
     let states = solve(&p, &loading, TOL);
     let x = states.last().unwrap();
     let [lx, ly] = p.box_size(x);
-    let q = p.macro_values(x);
+    let q = p.macro_values(x).unwrap();
     assert!((q[2] / ly - 0.3).abs() < 1e-12);
     let f = p.conjugate_forces(x);
     let s = p.stress(x);
@@ -249,7 +249,7 @@ fn unit_cell_and_rve_shear_stress_are_of_the_same_order() {
         let x = solve(&p, &loading, TOL).pop().unwrap();
         let s = p.stress_bar(&x);
         if let Some(top) = p.top_plate_stress(&x) {
-            let top = top.dimensionless(1.0, 1.0);
+            let top = top.dimensionless(1.0, 1.0).unwrap();
             assert!((top.tau - s.tau).abs() < 1e-9 * s.tau.abs());
         }
         s.tau
@@ -374,7 +374,7 @@ fn penalty_tie_converges_to_exact_elimination() {
         (
             p.stress(&x).tau,
             p.check_tie_drift(&x).unwrap(),
-            p.energies(&x).tie,
+            p.energies(&x).unwrap().tie,
         )
     };
     let (exact, d0, t0) = run(Periodicity::Exact);

@@ -296,3 +296,80 @@ fn problem_is_send_and_sync() {
     check::<Loading>();
     check::<mikado_rve::DofMap>();
 }
+
+/// Issue 12: the state readers that took `x` indexed it unchecked and panicked on a state of
+/// the wrong length (and on an element beyond the mesh); `Stress::dimensionless` divided by
+/// `EA = 0` into NaN; a NaN rotation threshold counted nothing and reported 0. Each is now a
+/// typed error (or `None`), and the right inputs still give the same numbers.
+#[test]
+fn state_readers_refuse_a_state_or_id_that_does_not_fit() {
+    use mikado_core::{ElementId, RotationId};
+    use mikado_rve::{Report, Stress};
+    let mesh = rve_mesh(20, 2.0, 1, CrosslinkKind::Rigid, 1);
+    let p = NetworkProblem::new(&mesh, section(0.01), MacroSet::ALL).unwrap();
+    let x = p.affine_state([0.0, 0.0, 0.05]).unwrap();
+    let n = x.len();
+    let short = &x[..n - 1];
+    let long: Vec<f64> = x.iter().copied().chain([0.0]).collect();
+    let e0 = ElementId::new(0);
+    for bad in [short, &long[..], &[][..]] {
+        let len = |r: RveError| matches!(r, RveError::StateLength { got, expected } if got == bad.len() && expected == n);
+        assert!(len(p.macro_values(bad).unwrap_err()));
+        assert!(len(p.element_local_dofs(bad, e0).unwrap_err()));
+        assert!(len(p.element_chord(bad, e0).unwrap_err()));
+        assert!(len(p.element_local(bad, e0).unwrap_err()));
+        assert!(len(p.element_energy(bad, e0).unwrap_err()));
+        assert!(len(p.element_energies(bad).unwrap_err()));
+        assert!(len(p.energies(bad).unwrap_err()));
+        assert!(len(p.max_local_rotation(bad).unwrap_err()));
+        assert!(len(p.fraction_rotated_beyond(bad, 1.0).unwrap_err()));
+        assert!(len(p.rotation(bad, RotationId::new(0)).unwrap_err()));
+        assert!(len(Report::at(&p, bad).unwrap_err()));
+    }
+    let beyond = ElementId::new(p.n_elements());
+    assert!(matches!(
+        p.element_chord(&x, beyond),
+        Err(RveError::ElementOutOfRange { element, n_elements }) if element == beyond && n_elements == p.n_elements()
+    ));
+    assert!(p.element_local_dofs(&x, beyond).is_err());
+    assert!(p.element_energy(&x, beyond).is_err());
+    assert_eq!(p.element_geometry(beyond), None);
+    assert!(matches!(
+        p.rotation(&x, RotationId::new(mesh.n_rotations)),
+        Err(RveError::RotationOutOfRange { .. })
+    ));
+    // A NaN or negative threshold is an error, not a fraction of 0.
+    for t in [f64::NAN, -0.1] {
+        assert!(matches!(
+            p.fraction_rotated_beyond(&x, t),
+            Err(RveError::InvalidOption {
+                field: "rotation threshold",
+                ..
+            })
+        ));
+    }
+    assert_eq!(p.fraction_rotated_beyond(&x, f64::INFINITY).unwrap(), 0.0);
+    // The checked readers agree with the report of the same state.
+    let r = Report::at(&p, &x).unwrap();
+    assert_eq!(r.energies, p.energies(&x).unwrap());
+    assert_eq!(p.macro_values(&x).unwrap(), [0.0, 0.0, 0.05]);
+    // Stress::dimensionless and Moduli::dimensionless check L and EA.
+    let s = Stress {
+        sigma1: 1.0,
+        sigma2: 2.0,
+        tau: 3.0,
+    };
+    assert_eq!(s.dimensionless(2.0, 4.0).unwrap().tau, 1.5);
+    for (l, ea) in [
+        (1.0, 0.0),
+        (1.0, -1.0),
+        (0.0, 1.0),
+        (f64::NAN, 1.0),
+        (1.0, f64::INFINITY),
+    ] {
+        assert!(
+            matches!(s.dimensionless(l, ea), Err(RveError::InvalidOption { .. })),
+            "L = {l}, EA = {ea}"
+        );
+    }
+}

@@ -138,7 +138,7 @@ fn rectangular_frame_lattice_has_its_closed_form_moduli() {
         assert_eq!(m.unknowns, p.dof_map().n_unknowns());
         assert_eq!(m.zero_modes, 0);
         // Dimensionless: units of EA/L.
-        let d = m.dimensionless(0.5, ea);
+        let d = m.dimensionless(0.5, ea).unwrap();
         assert!(close(d.c11.unwrap(), c11 * 0.5 / ea, c11));
     }
 }

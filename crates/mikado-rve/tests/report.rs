@@ -32,12 +32,12 @@ fn deformed(p: &NetworkProblem, q: [f64; 3]) -> Vec<f64> {
 }
 
 fn assert_report_is_the_separate_calls(p: &NetworkProblem, x: &[f64]) {
-    let r = Report::at(p, x);
+    let r = Report::at(p, x).unwrap();
     assert_eq!(r.stress, p.stress(x));
     assert_eq!(r.network_stress, p.network_stress(x));
     assert_eq!(r.conjugate_forces, p.conjugate_forces(x));
     assert_eq!(r.network_conjugate_forces, p.network_conjugate_forces(x));
-    assert_eq!(r.energies, p.energies(x));
+    assert_eq!(r.energies, p.energies(x).unwrap());
     assert_eq!(r.strains, p.strains(x));
     // Not vacuous: the state is stressed and bent.
     assert!(r.energies.bend > 0.0 && r.energies.stretch > 0.0);
@@ -59,7 +59,7 @@ fn the_report_is_the_separate_calls_bit_for_bit() {
             .unwrap();
         let x = deformed(&p, [0.05, -0.02, 0.2]);
         assert_report_is_the_separate_calls(&p, &x);
-        let r = Report::at(&p, &x);
+        let r = Report::at(&p, &x).unwrap();
         assert!(r.energies.macro_term > 0.0 && r.stress != r.network_stress);
         if periodicity != Periodicity::Exact {
             assert!(r.energies.tie > 0.0);

@@ -53,7 +53,11 @@ pub fn solve_counting(p: &NetworkProblem, loading: &Loading, settings: NewtonSet
     let system = System::new(p, Box::new(FaerLdlt::new())).expect("a valid problem");
     let x0 = p.zero_state();
     let (path, sched) = loading
-        .load_path(0, p.dof_map(), p.macro_values(&x0))
+        .load_path(
+            0,
+            p.dof_map(),
+            p.macro_values(&x0).expect("the state fits the problem"),
+        )
         .expect("a loading that fits the problem");
     let mut st = Stepper::new(
         system,
@@ -71,7 +75,9 @@ pub fn solve_counting(p: &NetworkProblem, loading: &Loading, settings: NewtonSet
     };
     for s in 0..loading.stages.len() {
         if s > 0 {
-            let q = p.macro_values(st.state());
+            let q = p
+                .macro_values(st.state())
+                .expect("the state fits the problem");
             let (path, sched) = loading
                 .load_path(s, p.dof_map(), q)
                 .expect("a loading that fits the problem");

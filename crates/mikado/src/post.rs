@@ -125,9 +125,12 @@ fn owned_state(sim: &Simulation, x: &[f64]) -> OwnedState {
             })
             .collect(),
         rotations: (0..mesh.n_rotations)
-            .map(|r| p.rotation(x, RotationId::new(r)))
+            .map(|r| {
+                p.rotation(x, RotationId::new(r))
+                    .expect("x is checked by the caller and r is a rotation of the mesh")
+            })
             .collect(),
-        macro_q: p.macro_values(x),
+        macro_q: p.macro_values(x).expect("x is checked by the caller"),
     }
 }
 

@@ -889,7 +889,9 @@ impl Simulation {
 
     /// `[U1, U2, U12]` now.
     pub fn macro_dofs(&self) -> [f64; 3] {
-        self.problem.macro_values(self.stepper.state())
+        self.problem
+            .macro_values(self.stepper.state())
+            .expect("the stepper's state fits the problem")
     }
 
     /// Current displacement `u` of a mesh node (network length units, `L` for a generated
@@ -927,7 +929,10 @@ impl Simulation {
         (0..self.mesh.elements.len())
             .map(|e| {
                 let id = ElementId::new(e);
-                let b = self.problem.element_local(x, id);
+                let b = self
+                    .problem
+                    .element_local(x, id)
+                    .expect("the stepper's state fits the problem");
                 ElementForces {
                     element: id,
                     axial: b.axial_force / ea,
@@ -940,7 +945,10 @@ impl Simulation {
 
     /// The energies now, in units of `EA·L` (the curve's `energy_*` columns).
     pub fn energy_split(&self) -> EnergySplit {
-        let en = self.problem.energies(self.stepper.state());
+        let en = self
+            .problem
+            .energies(self.stepper.state())
+            .expect("the stepper's state fits the problem");
         let scale = 1.0 / (self.config.material.ea * self.filament_length);
         EnergySplit {
             stretch: en.stretch * scale,
@@ -1261,16 +1269,20 @@ impl Simulation {
     /// [`NetworkProblem::max_local_rotation`](mikado_rve::NetworkProblem::max_local_rotation);
     /// refine with a smaller `max_element_fraction` when it exceeds ≈ 1).
     pub fn max_local_rotation(&self) -> f64 {
-        self.problem.max_local_rotation(self.stepper.state()).0
+        self.problem
+            .max_local_rotation(self.stepper.state())
+            .expect("the stepper's state fits the problem")
+            .0
     }
 
     /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
     /// radians now. On the built-in example at Γ = 0.5, one element per segment has 7.1 % of its
     /// elements beyond 1 rad (and τ̄ 16 % above a 4× finer mesh), the default 0.1 L mesh 2.2 %
-    /// (τ̄ within 3 %).
-    pub fn fraction_rotated_beyond(&self, threshold: f64) -> f64 {
+    /// (τ̄ within 3 %). `None` for a `threshold` that is NaN or negative.
+    pub fn fraction_rotated_beyond(&self, threshold: f64) -> Option<f64> {
         self.problem
             .fraction_rotated_beyond(self.stepper.state(), threshold)
+            .ok()
     }
 
     /// Network part of the stress `[σ̄1, σ̄2, τ̄]` now (dimensionless), without the liquid.
@@ -1278,7 +1290,8 @@ impl Simulation {
         let s = self
             .problem
             .network_stress(self.stepper.state())
-            .dimensionless(self.filament_length, self.config.material.ea);
+            .dimensionless(self.filament_length, self.config.material.ea)
+            .expect("the builder checked L and EA");
         [s.sigma1, s.sigma2, s.tau]
     }
 
@@ -1304,7 +1317,8 @@ impl Simulation {
         for e in 0..n_el {
             let d = self
                 .problem
-                .element_chord(x, mikado_core::ElementId::new(e));
+                .element_chord(x, mikado_core::ElementId::new(e))
+                .expect("x was checked above");
             let a = d[1].atan2(d[0]).rem_euclid(pi);
             let k = ((a / pi * bins as f64) as usize).min(bins - 1);
             h[k] += 1.0;
@@ -1319,17 +1333,25 @@ impl Simulation {
     fn row(&self, iterations: usize, residual: f64) -> CurveRow {
         let x = self.stepper.state();
         let p = &self.problem;
-        let q = p.macro_values(x);
+        let q = p
+            .macro_values(x)
+            .expect("the stepper's state fits the problem");
         let [lx, ly] = p.box_size(x);
         let strains = p.strains(x);
         let l = self.filament_length;
         let ea = self.config.material.ea;
-        let mut s = p.stress(x).dimensionless(l, ea);
+        let mut s = p
+            .stress(x)
+            .dimensionless(l, ea)
+            .expect("the builder checked L and EA");
         if let Some(d) = self.dependent {
             // The incompressible liquid's pressure holds the dependent box DOF in a stage that
             // frees a box DOF; in a stage that prescribes both, the box is held from outside and
             // the pressure is indeterminate: reported as 0.
-            let net = p.network_stress(x).dimensionless(l, ea);
+            let net = p
+                .network_stress(x)
+                .dimensionless(l, ea)
+                .expect("the builder checked L and EA");
             let st = &self.config.stages[self.stage];
             let frees_box = st.macro_dofs[0].free || st.macro_dofs[1].free;
             let pressure = match (frees_box, d) {
@@ -1340,7 +1362,7 @@ impl Simulation {
             s.sigma1 = net.sigma1 - pressure;
             s.sigma2 = net.sigma2 - pressure;
         }
-        let en = p.energies(x);
+        let en = p.energies(x).expect("the stepper's state fits the problem");
         let e_scale = 1.0 / (ea * l);
         CurveRow {
             stage: self.config.stages[self.stage].name.clone(),
@@ -1383,7 +1405,9 @@ impl Simulation {
         let x = self.stepper.state();
         let s = c.get(i12, i12)?;
         let dq = p.macro_rate(x, &|i| c.response_of(i, i12).unwrap_or(0.0));
-        let q = p.macro_values(x);
+        let q = p
+            .macro_values(x)
+            .expect("the stepper's state fits the problem");
         let f12 = p.conjugate_forces(x)[2];
         let [lx, ly] = p.box_size(x);
         let dtau = s / lx - f12 * dq[0] / (lx * lx);
@@ -1420,7 +1444,10 @@ impl Simulation {
             .build()?;
         // Same node and rotation numbering (the macro unknowns come last in both maps).
         let x = self.stepper.state();
-        let q = self.problem.macro_values(x);
+        let q = self
+            .problem
+            .macro_values(x)
+            .expect("the stepper's state fits the problem");
         let mut y = full.zero_state();
         let (old, new) = (self.problem.dof_map(), full.dof_map());
         let mut k = 0;
@@ -1442,7 +1469,7 @@ impl Simulation {
             }
         }
         let m = mikado_rve::linear_moduli(&full, &y, Box::new(FaerLlt::new()))?;
-        Ok(m.dimensionless(self.filament_length, self.config.material.ea))
+        Ok(m.dimensionless(self.filament_length, self.config.material.ea)?)
     }
 
     /// Advances one load step. `Ok(None)` when every stage is done; `Ok(Some(record))` after a

@@ -281,7 +281,10 @@ fn element_forces_make_up_the_energy_split() {
         assert_eq!(f.element.index(), k);
         let l0 = sim.mesh().elements[k].length;
         stretch += 0.5 * f.axial * f.axial * l0 / l;
-        let local = sim.problem().element_local(sim.unknowns(), f.element);
+        let local = sim
+            .problem()
+            .element_local(sim.unknowns(), f.element)
+            .unwrap();
         bend += 0.5 * (f.moment_a * local.phi_a + f.moment_b * local.phi_b);
     }
     let e = sim.energy_split();

@@ -38,7 +38,7 @@ fn assert_chords_match(sim: &Simulation, x: &[f64]) {
     for e in 0..sim.mesh().elements.len() {
         let e = ElementId::new(e);
         let a = view.current_chord(e);
-        let b = sim.problem().element_chord(x, e);
+        let b = sim.problem().element_chord(x, e).unwrap();
         // Both are d0 + u_b − u_a + shift terms of O(1) numbers: round-off only.
         assert!(
             (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12,

@@ -68,7 +68,7 @@ fn penalty_liquid_block_in_the_network_problem() {
     assert!((s.sigma1 - sn.sigma1 - sl.sigma1).abs() <= 1e-13);
     assert!((s.sigma2 - sn.sigma2 - sl.sigma2).abs() <= 1e-13);
     assert_eq!(s.tau, sn.tau);
-    assert_eq!(p.energies(&x).macro_term, liq.energy(q));
+    assert_eq!(p.energies(&x).unwrap().macro_term, liq.energy(q));
     // Pure shear at the reference box: the liquid block contributes nothing.
     let x0 = state(&p, [0.0, 0.0, 0.3]);
     let last = p.n_blocks() - 1;
@@ -100,7 +100,7 @@ fn incompressible_constraint_in_the_network_problem() {
         let mut q = [0.0, 0.0, 0.15];
         q[c.independent().index()] = 0.08;
         let x = state(&p, q);
-        let qv = p.macro_values(&x);
+        let qv = p.macro_values(&x).unwrap();
         assert_eq!(qv[c.dependent().index()], c.value(0.08).unwrap());
         let [lx, ly] = p.box_size(&x);
         assert!((lx * ly - 1.0).abs() <= 1e-15, "area {}", lx * ly);
@@ -147,7 +147,7 @@ fn free_box_shear_incompressible_and_penalty_agree() {
         .unwrap();
     let states = solve(&p_inc, &prep.loading, 1e-10);
     for x in &states {
-        let q = p_inc.macro_values(x);
+        let q = p_inc.macro_values(x).unwrap();
         let e = (1.0 + q[0]) * (1.0 + q[1]) - 1.0;
         assert!(e.abs() <= 1e-12, "area error {e}");
     }
@@ -170,7 +170,7 @@ fn free_box_shear_incompressible_and_penalty_agree() {
         .build()
         .unwrap();
     let xp = solve(&p_pen, &loading, 1e-10).pop().unwrap();
-    let qp = p_pen.macro_values(&xp);
+    let qp = p_pen.macro_values(&xp).unwrap();
     let pp = liq.stress(qp).unwrap().pressure;
     // Total stress on the free axes vanishes with the penalty too.
     let s = p_pen.stress(&xp);
@@ -207,7 +207,7 @@ fn fixed_box_shear_has_zero_liquid_energy() {
         .build()
         .unwrap();
     for x in solve(&p, &loading, 1e-10) {
-        assert_eq!(p.energies(&x).macro_term, 0.0);
+        assert_eq!(p.energies(&x).unwrap().macro_term, 0.0);
         assert_eq!(p.stress(&x), p.network_stress(&x));
     }
 }
@@ -258,6 +258,6 @@ fn thesis_bulk_modulus_converges_through_the_solver() {
             (tau - tau_inc).abs() <= 1e-6 * tau_inc.abs() + 1e-6,
             "{bc:?}: τ penalty {tau} vs incompressible {tau_inc}"
         );
-        assert!(crate::area_error(p.macro_values(x), r).abs() <= 1e-8);
+        assert!(crate::area_error(p.macro_values(x).unwrap(), r).abs() <= 1e-8);
     }
 }
