@@ -43,10 +43,12 @@ pub enum NetworkError {
         /// Index of the repeat.
         second: usize,
     },
-    /// A filament longer than half the smaller box edge, without `allow_long_filaments`.
+    /// A filament longer than half the smaller box edge, without `allow_long_filaments`; with
+    /// it, longer than `MAX_LONG_FILAMENT_WRAPS` (100) times the smaller edge.
     #[error(
-        "{field} = {length} is not allowed: it must be <= min(lx, ly)/2 = {limit} (a pair could \
-         otherwise cross twice through the periodic images); set allow_long_filaments to accept it"
+        "{field} = {length} is not allowed: it must be <= {limit} (min(lx, ly)/2, since a pair \
+         could otherwise cross twice through the periodic images, unless allow_long_filaments is \
+         set; with it, at most 100 min(lx, ly))"
     )]
     FilamentTooLong {
         /// The offending field, e.g. `length` or `filaments[3].length`.

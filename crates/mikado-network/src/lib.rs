@@ -62,7 +62,7 @@ pub use mesh::{
 };
 pub use options::{
     CoincidencePolicy, DegeneracyPolicy, FilamentCount, GeneratorOptions, MeshOptions,
-    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS,
+    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS, MAX_LONG_FILAMENT_WRAPS,
 };
 pub use stats::{NetworkStats, Spanning};
 pub use topology::{Endpoint, Piece, PruneStep, PruneStepReport, Pruning, PruningReport, Segment};
@@ -455,7 +455,8 @@ impl NetworkBuilder {
         self
     }
 
-    /// Accepts filaments longer than `min(lx, ly)/2`.
+    /// Accepts filaments longer than `min(lx, ly)/2`, up to
+    /// [`MAX_LONG_FILAMENT_WRAPS`] times `min(lx, ly)`.
     pub fn allow_long_filaments(mut self, allow: bool) -> Self {
         self.allow_long_filaments = allow;
         self

@@ -223,14 +223,23 @@ impl GeneratorOptions {
     }
 }
 
+/// With `allow_long_filaments`, a filament may still be at most this many times the smaller box
+/// edge: a filament of length 1 in a box 1e-300 wide would wind round it 1e300 times, and the
+/// crossing search ran out of memory on it (found by the no-panic property test, issue 12).
+pub const MAX_LONG_FILAMENT_WRAPS: f64 = 100.0;
+
 pub(crate) fn check_length(
     field: &str,
     length: f64,
     box_size: [f64; 2],
     allow_long: bool,
 ) -> Result<(), NetworkError> {
-    let limit = 0.5 * box_size[0].min(box_size[1]);
-    if !allow_long && length > limit {
+    let limit = if allow_long {
+        MAX_LONG_FILAMENT_WRAPS * box_size[0].min(box_size[1])
+    } else {
+        0.5 * box_size[0].min(box_size[1])
+    };
+    if length > limit {
         return Err(NetworkError::FilamentTooLong {
             field: field.into(),
             length,

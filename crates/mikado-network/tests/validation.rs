@@ -186,3 +186,23 @@ fn reference_chord_is_bounds_checked() {
     }
     assert_eq!(broken.affine_origin(), None);
 }
+
+/// With `allow_long_filaments`, a filament is still at most `MAX_LONG_FILAMENT_WRAPS` times the
+/// smaller box edge: a filament of length 1 in a box 1e-300 wide once made the crossing search
+/// run out of memory (the no-panic property test found it).
+#[test]
+fn long_filaments_are_bounded_even_when_allowed() {
+    let e = NetworkBuilder::new([1e-300, 3.0])
+        .filament(FilamentSpec::new(0.0, 1.0, 0.3, 1.0))
+        .allow_long_filaments(true)
+        .build()
+        .unwrap_err();
+    assert!(matches!(e, NetworkError::FilamentTooLong { .. }), "{e}");
+    // Twice the box is still allowed.
+    assert!(NetworkBuilder::new([3.0, 3.0])
+        .filament(FilamentSpec::new(1.0, 1.0, 0.3, 6.0))
+        .allow_long_filaments(true)
+        .build()
+        .is_ok());
+    assert_eq!(mikado_network::MAX_LONG_FILAMENT_WRAPS, 100.0);
+}
