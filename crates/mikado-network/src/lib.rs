@@ -263,11 +263,23 @@ impl Network {
     }
 
     /// The crosslinks on filament `f`, as `(arc, crosslink)` sorted by arc length.
-    pub fn crosslinks_on(&self, f: FilamentId) -> Vec<(f64, CrosslinkId)> {
-        topology::stations(&self.crosslinks, self.filaments.len())
+    ///
+    /// Errors: the network fails [`Network::check`] (its fields are public), or `f` is not one
+    /// of its filaments ([`NetworkError::Inconsistent`]).
+    pub fn crosslinks_on(&self, f: FilamentId) -> Result<Vec<(f64, CrosslinkId)>, NetworkError> {
+        self.check()?;
+        if f.index() >= self.filaments.len() {
+            return Err(NetworkError::Inconsistent {
+                what: format!(
+                    "{f} is not a filament of this network ({} filaments)",
+                    self.filaments.len()
+                ),
+            });
+        }
+        Ok(topology::stations(&self.crosslinks, self.filaments.len())
             .swap_remove(f.index())
             .into_iter()
-            .collect()
+            .collect())
     }
 
     /// Prunes the network for `model` and returns the report of this pass.
@@ -330,6 +342,12 @@ impl Network {
         let nf = self.filaments.len();
         for (i, f) in self.filaments.iter().enumerate() {
             error::positive(format!("filaments[{i}].length"), f.length)?;
+            options::check_length(
+                &format!("filaments[{i}].length"),
+                f.length,
+                self.box_size,
+                true,
+            )?;
             if f.points.len() < 2 || f.arcs.len() != f.points.len() {
                 return Err(NetworkError::Inconsistent {
                     what: format!("filaments[{i}] needs >= 2 points and one arc per point"),

@@ -206,3 +206,25 @@ fn long_filaments_are_bounded_even_when_allowed() {
         .is_ok());
     assert_eq!(mikado_network::MAX_LONG_FILAMENT_WRAPS, 100.0);
 }
+
+/// `Network::crosslinks_on` checks its filament id (it indexed out of bounds), and
+/// `Network::check` bounds a filament's length by `MAX_LONG_FILAMENT_WRAPS` box edges also for a
+/// network that did not come through the builder.
+#[test]
+fn crosslinks_on_and_check_refuse_what_does_not_fit() {
+    let net = generated();
+    let f = mikado_core::FilamentId::new(0);
+    let on = net.crosslinks_on(f).unwrap();
+    assert!(on.windows(2).all(|w| w[0].0 <= w[1].0));
+    let beyond = mikado_core::FilamentId::new(net.filaments.len());
+    assert!(matches!(
+        net.crosslinks_on(beyond),
+        Err(NetworkError::Inconsistent { .. })
+    ));
+    let mut tiny = net.clone();
+    tiny.box_size = [1e-300, 3.0];
+    assert!(matches!(
+        tiny.check(),
+        Err(NetworkError::FilamentTooLong { .. })
+    ));
+}
