@@ -85,7 +85,7 @@ proptest! {
         }
         // Only lengths of the ordinary range may be long: a 1e300 filament wound round the
         // box is not a case of interest here.
-        let allow_long = allow_long && specs.iter().all(|s| !(s.length > 2.0));
+        let allow_long = allow_long && specs.iter().all(|s| s.length.is_nan() || s.length <= 2.0);
         let _ = Network::from_filaments(bx, specs.clone());
         let built = NetworkBuilder::new(bx)
             .filaments(specs.clone())

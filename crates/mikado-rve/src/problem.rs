@@ -882,7 +882,7 @@ impl NetworkProblem {
     /// [`RveError::InvalidOption`] for a `threshold` that is NaN or negative (a NaN once gave 0).
     pub fn fraction_rotated_beyond(&self, x: &[f64], threshold: f64) -> Result<f64, RveError> {
         self.check_len(x)?;
-        if !(threshold >= 0.0) {
+        if threshold.is_nan() || threshold < 0.0 {
             return Err(RveError::InvalidOption {
                 field: "rotation threshold",
                 value: threshold,
