@@ -287,6 +287,11 @@ fn default_mesh_limits_element_length_to_a_tenth_of_l() {
     // Equal subdivision of each segment: at most 0.1 L up to round-off of the division.
     assert!(longest <= 0.1 * (1.0 + 1e-12), "longest element {longest}");
     assert_eq!(fine.max_local_rotation(), 0.0);
+    // A NaN or negative threshold has no fraction (it gave 0, issue 12); +inf has none beyond.
+    assert_eq!(fine.fraction_rotated_beyond(f64::NAN), None);
+    assert_eq!(fine.fraction_rotated_beyond(-1.0), None);
+    assert_eq!(fine.fraction_rotated_beyond(f64::INFINITY), Some(0.0));
+    assert_eq!(fine.fraction_rotated_beyond(0.0), Some(0.0));
     let coarse = Simulation::builder(tiny(3))
         .max_element_fraction(None)
         .simple_shear(0.1, 1)
