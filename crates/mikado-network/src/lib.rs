@@ -38,7 +38,7 @@
 //! net.prune(BoundaryModel::Periodic)?;
 //! let mesh = net.mesh(&MeshOptions::default())?;
 //! for e in &mesh.elements {
-//!     let d = mesh.reference_chord(e);
+//!     let d = mesh.reference_chord(e).expect("an element of this mesh");
 //!     assert!((d[0].hypot(d[1]) - e.length).abs() < 1e-12);
 //! }
 //! # Ok::<(), mikado_network::NetworkError>(())
@@ -62,7 +62,7 @@ pub use mesh::{
 };
 pub use options::{
     CoincidencePolicy, DegeneracyPolicy, FilamentCount, GeneratorOptions, MeshOptions,
-    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS,
+    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS, MAX_LONG_FILAMENT_WRAPS,
 };
 pub use stats::{NetworkStats, Spanning};
 pub use topology::{Endpoint, Piece, PruneStep, PruneStepReport, Pruning, PruningReport, Segment};
@@ -112,6 +112,12 @@ pub struct Network {
     /// The pruning record, once pruned.
     #[serde(default)]
     pub pruning: Option<Pruning>,
+    /// Whether the same filament may appear more than once (the opt-in of
+    /// [`NetworkBuilder::allow_duplicate_filaments`], kept so that [`Network::check`], and with
+    /// it [`Network::from_json`], `prune` and `mesh`, accept such a network; false by default,
+    /// also in JSON written without it).
+    #[serde(default)]
+    pub allow_duplicate_filaments: bool,
 }
 
 /// A whole network with (optionally) its mesh, as written by `mikado generate --out`.
@@ -183,7 +189,7 @@ impl Network {
                 filaments.push(Filament::straight(c, theta, l));
             }
         }
-        let mut net = Self::assemble(opts.box_size, filaments, opts.degeneracy)?;
+        let mut net = Self::assemble(opts.box_size, filaments, opts.degeneracy, false)?;
         net.generator = Some(opts.clone());
         Ok(net)
     }
@@ -218,6 +224,7 @@ impl Network {
         box_size: [f64; 2],
         filaments: Vec<Filament>,
         degeneracy: DegeneracyPolicy,
+        allow_duplicate_filaments: bool,
     ) -> Result<Network, NetworkError> {
         let raw = crossing::find_crossings(box_size, &filaments, &degeneracy)?;
         let crosslinks = crossing::crosslinks_from_crossings(&raw, &filaments, &degeneracy);
@@ -230,6 +237,7 @@ impl Network {
             degeneracy,
             generator: None,
             pruning: None,
+            allow_duplicate_filaments,
         })
     }
 
@@ -241,7 +249,12 @@ impl Network {
     /// [`ParallelPolicy::Error`], on overlapping parallel pieces.
     pub fn with_degeneracy(&self, degeneracy: DegeneracyPolicy) -> Result<Network, NetworkError> {
         degeneracy.validate()?;
-        let mut net = Self::assemble(self.box_size, self.filaments.clone(), degeneracy)?;
+        let mut net = Self::assemble(
+            self.box_size,
+            self.filaments.clone(),
+            degeneracy,
+            self.allow_duplicate_filaments,
+        )?;
         net.generator = self
             .generator
             .clone()
@@ -250,11 +263,23 @@ impl Network {
     }
 
     /// The crosslinks on filament `f`, as `(arc, crosslink)` sorted by arc length.
-    pub fn crosslinks_on(&self, f: FilamentId) -> Vec<(f64, CrosslinkId)> {
-        topology::stations(&self.crosslinks, self.filaments.len())
+    ///
+    /// Errors: the network fails [`Network::check`] (its fields are public), or `f` is not one
+    /// of its filaments ([`NetworkError::Inconsistent`]).
+    pub fn crosslinks_on(&self, f: FilamentId) -> Result<Vec<(f64, CrosslinkId)>, NetworkError> {
+        self.check()?;
+        if f.index() >= self.filaments.len() {
+            return Err(NetworkError::Inconsistent {
+                what: format!(
+                    "{f} is not a filament of this network ({} filaments)",
+                    self.filaments.len()
+                ),
+            });
+        }
+        Ok(topology::stations(&self.crosslinks, self.filaments.len())
             .swap_remove(f.index())
             .into_iter()
-            .collect()
+            .collect())
     }
 
     /// Prunes the network for `model` and returns the report of this pass.
@@ -295,8 +320,8 @@ impl Network {
         serde_json::to_string(self).expect("a network always serialises")
     }
 
-    /// A network from JSON written by [`Network::to_json`]; checks the box, filaments and
-    /// crosslink references.
+    /// A network from JSON written by [`Network::to_json`]; checks it as [`Network::check`]
+    /// does (box, filaments, duplicates, crosslink references).
     pub fn from_json(text: &str) -> Result<Network, NetworkError> {
         let net: Network = serde_json::from_str(text).map_err(|e| NetworkError::Json {
             message: e.to_string(),
@@ -305,7 +330,11 @@ impl Network {
         Ok(net)
     }
 
-    /// Checks the invariants an imported network must satisfy.
+    /// Checks the invariants an imported network must satisfy: a positive finite box, a valid
+    /// policy, filaments with a positive finite length, finite points and increasing arcs, no
+    /// filament twice ([`NetworkError::DuplicateFilament`]) unless
+    /// [`allow_duplicate_filaments`](Network::allow_duplicate_filaments) is set, and crosslink,
+    /// segment and pruning references in range.
     pub fn check(&self) -> Result<(), NetworkError> {
         error::positive("box_size[0]", self.box_size[0])?;
         error::positive("box_size[1]", self.box_size[1])?;
@@ -313,6 +342,12 @@ impl Network {
         let nf = self.filaments.len();
         for (i, f) in self.filaments.iter().enumerate() {
             error::positive(format!("filaments[{i}].length"), f.length)?;
+            options::check_length(
+                &format!("filaments[{i}].length"),
+                f.length,
+                self.box_size,
+                true,
+            )?;
             if f.points.len() < 2 || f.arcs.len() != f.points.len() {
                 return Err(NetworkError::Inconsistent {
                     what: format!("filaments[{i}] needs >= 2 points and one arc per point"),
@@ -327,6 +362,9 @@ impl Network {
                     what: format!("filaments[{i}].arcs must increase strictly"),
                 });
             }
+        }
+        if !self.allow_duplicate_filaments {
+            check_duplicates(&self.filaments)?;
         }
         for (i, c) in self.crosslinks.iter().enumerate() {
             if c.members.len() < 2 {
@@ -435,7 +473,8 @@ impl NetworkBuilder {
         self
     }
 
-    /// Accepts filaments longer than `min(lx, ly)/2`.
+    /// Accepts filaments longer than `min(lx, ly)/2`, up to
+    /// [`MAX_LONG_FILAMENT_WRAPS`] times `min(lx, ly)`.
     pub fn allow_long_filaments(mut self, allow: bool) -> Self {
         self.allow_long_filaments = allow;
         self
@@ -481,7 +520,7 @@ impl NetworkBuilder {
         if !self.allow_duplicates {
             check_duplicates(&fs)?;
         }
-        Network::assemble(self.box_size, fs, self.degeneracy)
+        Network::assemble(self.box_size, fs, self.degeneracy, self.allow_duplicates)
     }
 }
 

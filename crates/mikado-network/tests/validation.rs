@@ -126,3 +126,105 @@ fn mesh_lookups_are_bounds_checked() {
         mesh.elements.first()
     );
 }
+
+/// The duplicate check also guards the paths that skip the builder (issue 12): a network whose
+/// public filament list was given a copy, or JSON with a filament twice, is refused by
+/// `check`, `from_json`, `prune` and `mesh`; a network built with the opt-in keeps it through
+/// JSON and pruning.
+#[test]
+fn duplicates_are_checked_outside_the_builder() {
+    let mut net = generated();
+    let copy = net.filaments[3].clone();
+    net.filaments.push(copy);
+    let last = net.filaments.len() - 1;
+    let dup = |e: &NetworkError| matches!(e, NetworkError::DuplicateFilament { first: 3, second } if *second == last);
+    assert!(dup(&net.check().unwrap_err()));
+    assert!(dup(&Network::from_json(&net.to_json()).unwrap_err()));
+    assert!(dup(&net.mesh(&MeshOptions::default()).unwrap_err()));
+    let before = net.clone();
+    assert!(dup(&net.prune(BoundaryModel::Periodic).unwrap_err()));
+    assert_eq!(net, before);
+
+    let a = FilamentSpec::new(1.0, 1.0, 0.2, 1.0);
+    let mut allowed = NetworkBuilder::new([3.0, 3.0])
+        .filaments([a.clone(), a, FilamentSpec::new(1.0, 1.0, 1.4, 1.0)])
+        .allow_duplicate_filaments(true)
+        .build()
+        .unwrap();
+    assert!(allowed.allow_duplicate_filaments);
+    let back = Network::from_json(&allowed.to_json()).unwrap();
+    assert_eq!(back, allowed);
+    allowed.prune(BoundaryModel::Periodic).unwrap();
+    // Without the flag (JSON from before it existed), the same list is refused.
+    let mut text = allowed.to_json();
+    text = text.replace(",\"allow_duplicate_filaments\":true", "");
+    assert!(matches!(
+        Network::from_json(&text).unwrap_err(),
+        NetworkError::DuplicateFilament {
+            first: 0,
+            second: 1
+        }
+    ));
+}
+
+/// `Mesh::reference_chord` and `Mesh::affine_origin` are bounds-checked: an element of another
+/// mesh whose node ids are out of range gives `None` instead of indexing out of bounds.
+#[test]
+fn reference_chord_is_bounds_checked() {
+    let mut net = generated();
+    net.prune(BoundaryModel::Periodic).unwrap();
+    let mesh = net.mesh(&MeshOptions::default()).unwrap();
+    let e = mesh.elements[0].clone();
+    assert!(mesh.reference_chord(&e).is_some());
+    let mut foreign = e.clone();
+    foreign.nodes[1] = mikado_core::NodeId::new(mesh.nodes.len());
+    assert_eq!(mesh.reference_chord(&foreign), None);
+    assert!(mesh.affine_origin().is_some());
+    let mut broken = mesh.clone();
+    for el in &mut broken.elements {
+        el.nodes = [mikado_core::NodeId::new(usize::MAX / 2); 2];
+    }
+    assert_eq!(broken.affine_origin(), None);
+}
+
+/// With `allow_long_filaments`, a filament is still at most `MAX_LONG_FILAMENT_WRAPS` times the
+/// smaller box edge: a filament of length 1 in a box 1e-300 wide once made the crossing search
+/// run out of memory (the no-panic property test found it).
+#[test]
+fn long_filaments_are_bounded_even_when_allowed() {
+    let e = NetworkBuilder::new([1e-300, 3.0])
+        .filament(FilamentSpec::new(0.0, 1.0, 0.3, 1.0))
+        .allow_long_filaments(true)
+        .build()
+        .unwrap_err();
+    assert!(matches!(e, NetworkError::FilamentTooLong { .. }), "{e}");
+    // Twice the box is still allowed.
+    assert!(NetworkBuilder::new([3.0, 3.0])
+        .filament(FilamentSpec::new(1.0, 1.0, 0.3, 6.0))
+        .allow_long_filaments(true)
+        .build()
+        .is_ok());
+    assert_eq!(mikado_network::MAX_LONG_FILAMENT_WRAPS, 100.0);
+}
+
+/// `Network::crosslinks_on` checks its filament id (it indexed out of bounds), and
+/// `Network::check` bounds a filament's length by `MAX_LONG_FILAMENT_WRAPS` box edges also for a
+/// network that did not come through the builder.
+#[test]
+fn crosslinks_on_and_check_refuse_what_does_not_fit() {
+    let net = generated();
+    let f = mikado_core::FilamentId::new(0);
+    let on = net.crosslinks_on(f).unwrap();
+    assert!(on.windows(2).all(|w| w[0].0 <= w[1].0));
+    let beyond = mikado_core::FilamentId::new(net.filaments.len());
+    assert!(matches!(
+        net.crosslinks_on(beyond),
+        Err(NetworkError::Inconsistent { .. })
+    ));
+    let mut tiny = net.clone();
+    tiny.box_size = [1e-300, 3.0];
+    assert!(matches!(
+        tiny.check(),
+        Err(NetworkError::FilamentTooLong { .. })
+    ));
+}

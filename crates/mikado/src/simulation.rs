@@ -897,7 +897,9 @@ impl Simulation {
 
     /// `[U1, U2, U12]` now.
     pub fn macro_dofs(&self) -> [f64; 3] {
-        self.problem.macro_values(self.stepper.state())
+        self.problem
+            .macro_values(self.stepper.state())
+            .expect("the stepper's state fits the problem")
     }
 
     /// Current displacement `u` of a mesh node (network length units, `L` for a generated
@@ -935,7 +937,10 @@ impl Simulation {
         (0..self.mesh.elements.len())
             .map(|e| {
                 let id = ElementId::new(e);
-                let b = self.problem.element_local(x, id);
+                let b = self
+                    .problem
+                    .element_local(x, id)
+                    .expect("the stepper's state fits the problem");
                 ElementForces {
                     element: id,
                     axial: b.axial_force / ea,
@@ -948,7 +953,10 @@ impl Simulation {
 
     /// The energies now, in units of `EA·L` (the curve's `energy_*` columns).
     pub fn energy_split(&self) -> EnergySplit {
-        let en = self.problem.energies(self.stepper.state());
+        let en = self
+            .problem
+            .energies(self.stepper.state())
+            .expect("the stepper's state fits the problem");
         let scale = 1.0 / (self.config.material.ea * self.filament_length);
         EnergySplit {
             stretch: en.stretch * scale,
@@ -1253,16 +1261,20 @@ impl Simulation {
     /// [`NetworkProblem::max_local_rotation`](mikado_rve::NetworkProblem::max_local_rotation);
     /// refine with a smaller `max_element_fraction` when it exceeds ≈ 1).
     pub fn max_local_rotation(&self) -> f64 {
-        self.problem.max_local_rotation(self.stepper.state()).0
+        self.problem
+            .max_local_rotation(self.stepper.state())
+            .expect("the stepper's state fits the problem")
+            .0
     }
 
     /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
     /// radians now. On the built-in example at Γ = 0.5, one element per segment has 7.1 % of its
     /// elements beyond 1 rad (and τ̄ 16 % above a 4× finer mesh), the default 0.1 L mesh 2.2 %
-    /// (τ̄ within 3 %).
-    pub fn fraction_rotated_beyond(&self, threshold: f64) -> f64 {
+    /// (τ̄ within 3 %). `None` for a `threshold` that is NaN or negative.
+    pub fn fraction_rotated_beyond(&self, threshold: f64) -> Option<f64> {
         self.problem
             .fraction_rotated_beyond(self.stepper.state(), threshold)
+            .ok()
     }
 
     /// Network part of the stress `[σ̄1, σ̄2, τ̄]` now (dimensionless), without the liquid.
@@ -1270,7 +1282,8 @@ impl Simulation {
         let s = self
             .problem
             .network_stress(self.stepper.state())
-            .dimensionless(self.filament_length, self.config.material.ea);
+            .dimensionless(self.filament_length, self.config.material.ea)
+            .expect("the builder checked L and EA");
         [s.sigma1, s.sigma2, s.tau]
     }
 
@@ -1293,10 +1306,12 @@ impl Simulation {
     fn row(&self, iterations: usize, residual: f64) -> CurveRow {
         let x = self.stepper.state();
         let p = &self.problem;
-        let q = p.macro_values(x);
+        let q = p
+            .macro_values(x)
+            .expect("the stepper's state fits the problem");
         let [lx, ly] = p.box_size(x);
         // Stress, network stress, energies and strains from one gradient-only pass.
-        let report = mikado_rve::Report::at(p, x);
+        let report = mikado_rve::Report::at(p, x).expect("the stepper's state fits the problem");
         let strains = report.strains;
         let l = self.filament_length;
         let ea = self.config.material.ea;
@@ -1321,7 +1336,9 @@ impl Simulation {
             stress.sigma1 = net.sigma1 + s1;
             stress.sigma2 = net.sigma2 + s2;
         }
-        let s = stress.dimensionless(l, ea);
+        let s = stress
+            .dimensionless(l, ea)
+            .expect("the builder checked L and EA");
         let en = report.energies;
         let e_scale = 1.0 / (ea * l);
         CurveRow {
@@ -1365,7 +1382,9 @@ impl Simulation {
         let x = self.stepper.state();
         let s = c.get(i12, i12)?;
         let dq = p.macro_rate(x, &|i| c.response_of(i, i12).unwrap_or(0.0));
-        let q = p.macro_values(x);
+        let q = p
+            .macro_values(x)
+            .expect("the stepper's state fits the problem");
         let f12 = p.conjugate_forces(x)[2];
         let [lx, ly] = p.box_size(x);
         let dtau = s / lx - f12 * dq[0] / (lx * lx);
@@ -1402,7 +1421,10 @@ impl Simulation {
             .build()?;
         // Same node and rotation numbering (the macro unknowns come last in both maps).
         let x = self.stepper.state();
-        let q = self.problem.macro_values(x);
+        let q = self
+            .problem
+            .macro_values(x)
+            .expect("the stepper's state fits the problem");
         let mut y = full.zero_state();
         let (old, new) = (self.problem.dof_map(), full.dof_map());
         let mut k = 0;
@@ -1424,7 +1446,7 @@ impl Simulation {
             }
         }
         let m = mikado_rve::linear_moduli(&full, &y, Box::new(FaerLlt::new()))?;
-        Ok(m.dimensionless(self.filament_length, self.config.material.ea))
+        Ok(m.dimensionless(self.filament_length, self.config.material.ea)?)
     }
 
     /// Advances one load step. `Ok(None)` when every stage is done; `Ok(Some(record))` after a

@@ -104,6 +104,9 @@ pub enum VtkError {
     /// The state vector does not fit the simulation.
     #[error("VTK snapshot state: {0}")]
     State(#[from] StateError),
+    /// A state reader of the RVE problem refused the state.
+    #[error("VTK snapshot: {0}")]
+    Rve(#[from] mikado_rve::RveError),
     /// The buckle angle is not a positive finite number.
     #[error("VTK buckle_angle = {0}: must be a finite angle > 0 (radians)")]
     BuckleAngle(f64),
@@ -441,7 +444,9 @@ pub fn polydata(
     let mesh = sim.mesh();
     let ea = sim.config().material.ea;
     let l = sim.filament_length();
-    let [u1, u2, u12] = p.macro_values(x);
+    let [u1, u2, u12] = p
+        .macro_values(x)
+        .expect("deformed_state_at checked the length of x");
     let [lx0, ly0] = mesh.box_size;
     let node_u = |i: usize| {
         p.node_displacement(x, NodeId::new(i))
@@ -458,18 +463,18 @@ pub fn polydata(
     let values: Vec<ElementValues> = (0..mesh.elements.len())
         .map(|e| {
             let id = ElementId::new(e);
-            let b = p.element_local(x, id);
-            let en = p.element_energy(x, id);
-            ElementValues {
+            let b = p.element_local(x, id)?;
+            let en = p.element_energy(x, id)?;
+            Ok(ElementValues {
                 axial: b.axial_force / ea,
                 moment_a: b.moment_a / (ea * l),
                 moment_b: b.moment_b / (ea * l),
                 stretch: en.stretch / (ea * l),
                 bend: en.bend / (ea * l),
                 phi: b.phi_a.abs().max(b.phi_b.abs()),
-            }
+            })
         })
-        .collect();
+        .collect::<Result<_, VtkError>>()?;
 
     let n = mesh.nodes.len();
     let mut points: Vec<[f64; 3]> = (0..n)
@@ -529,7 +534,7 @@ pub fn polydata(
                 ts.sort_by(f64::total_cmp);
                 ts.dedup();
                 let xa = node_x(a);
-                let ch = p.element_chord(x, ElementId::new(e));
+                let ch = p.element_chord(x, ElementId::new(e))?;
                 let (ua, ub) = (disp[a], disp[b]);
                 // Pieces [t_k, t_k+1]; each is drawn in the cell of its reference midpoint.
                 let mut first = true;
@@ -757,7 +762,8 @@ mod tests {
         for (e, line) in back.lines.iter().enumerate() {
             let ch = sim
                 .problem()
-                .element_chord(sim.unknowns(), ElementId::new(e));
+                .element_chord(sim.unknowns(), ElementId::new(e))
+                .unwrap();
             let (pa, pb) = (back.points[line[0]], back.points[line[1]]);
             assert!((pb[0] - pa[0] - ch[0]).abs() < 1e-12);
             assert!((pb[1] - pa[1] - ch[1]).abs() < 1e-12);
@@ -816,7 +822,8 @@ mod tests {
         for (e, el) in mesh.elements.iter().enumerate() {
             let ch = sim
                 .problem()
-                .element_chord(sim.unknowns(), ElementId::new(e));
+                .element_chord(sim.unknowns(), ElementId::new(e))
+                .unwrap();
             assert!((sum[e][0] - ch[0]).abs() < 1e-12 && (sum[e][1] - ch[1]).abs() < 1e-12);
             assert_eq!(pieces[e] >= 2, el.shift != [0, 0], "element {e}");
         }
@@ -868,7 +875,8 @@ mod tests {
             for e in 0..mesh.elements.len() {
                 let ch = sim
                     .problem()
-                    .element_chord(sim.unknowns(), ElementId::new(e));
+                    .element_chord(sim.unknowns(), ElementId::new(e))
+                    .unwrap();
                 assert!((sum[e][0] - ch[0]).abs() < 1e-12 && (sum[e][1] - ch[1]).abs() < 1e-12);
             }
             for (i, node) in mesh.nodes.iter().enumerate() {
