@@ -2,24 +2,10 @@
 //! errors, warnings, ensembles, shards and merges. Every run is tiny (a 2.5 L box, l_b = 1e-2,
 //! two steps to Γ = 0.02) so that the file runs in seconds in a debug build.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-/// A fresh, empty directory for one test.
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mikado-cli-it-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn mikado(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mikado"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("the mikado binary runs")
-}
+mod common;
+use common::{mikado, read, temp_dir};
+use std::path::Path;
+use std::process::Output;
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -57,15 +43,11 @@ fn run_tiny(dir: &Path, extra: &[&str]) -> Output {
     mikado(dir, &args)
 }
 
-fn read(path: impl AsRef<Path>) -> Vec<u8> {
-    std::fs::read(path.as_ref()).unwrap_or_else(|e| panic!("{}: {e}", path.as_ref().display()))
-}
-
 /// `--gamma-max -0.5 --density -13` reaches the scene checks (which name the density), not
 /// clap's "unexpected argument '-0'"; so do negative values of generate and principal.
 #[test]
 fn negative_numbers_are_values() {
-    let dir = temp_dir("negative");
+    let dir = temp_dir("it", "negative");
     let o = mikado(
         &dir,
         &[
@@ -128,7 +110,7 @@ fn negative_numbers_are_values() {
 /// `box = [4.0, 4.0, 4.0]` is an error naming network.box (as `--box 2.5,2.5,2.5` is).
 #[test]
 fn a_box_of_three_is_an_error() {
-    let dir = temp_dir("box3");
+    let dir = temp_dir("it", "box3");
     std::fs::write(
         dir.join("s.toml"),
         "[network]\ndensity = 13.0\nbox = [4.0, 4.0, 4.0]\n\n[[stages]]\nsteps = 1\ngamma = 0.01\n",
@@ -150,7 +132,7 @@ fn a_box_of_three_is_an_error() {
 /// Unknown keys in a filament list are errors at both levels.
 #[test]
 fn filament_lists_reject_unknown_keys() {
-    let dir = temp_dir("filaments");
+    let dir = temp_dir("it", "filaments");
     for (name, text, key) in [
         (
             "inner.json",
@@ -186,7 +168,7 @@ fn filament_lists_reject_unknown_keys() {
 /// The first stderr line of a TOML error names the key and the allowed values.
 #[test]
 fn toml_errors_lead_with_the_key_and_the_allowed_values() {
-    let dir = temp_dir("toml");
+    let dir = temp_dir("it", "toml");
     let base = "[network]\ndensity = 13.0\n\n[[stages]]\nsteps = 1\ngamma = 0.01\n";
     for (text, key, allowed) in [
         (
@@ -225,7 +207,7 @@ fn toml_errors_lead_with_the_key_and_the_allowed_values() {
 /// `--box 1.5` names network.box and advice that exists (no allow_long_filaments key).
 #[test]
 fn a_small_box_gives_advice_that_exists() {
-    let dir = temp_dir("smallbox");
+    let dir = temp_dir("it", "smallbox");
     let o = mikado(&dir, &["run", "--box", "1.5", "--out", "o"]);
     assert!(!o.status.success());
     let e = stderr(&o);
@@ -236,7 +218,7 @@ fn a_small_box_gives_advice_that_exists() {
 /// A density that gives no filament names the density and the value.
 #[test]
 fn a_tiny_density_names_itself() {
-    let dir = temp_dir("tinydensity");
+    let dir = temp_dir("it", "tinydensity");
     let o = mikado(&dir, &["run", "--density", "1e-6", "--out", "o"]);
     assert!(!o.status.success());
     let e = first_error_line(&o);
@@ -247,7 +229,7 @@ fn a_tiny_density_names_itself() {
 /// (physical ranges in `mikado::scene`).
 #[test]
 fn unphysical_material_values_warn() {
-    let dir = temp_dir("warn");
+    let dir = temp_dir("it", "warn");
     // The liquid warnings come from the scene checks, before the network is built; the run
     // itself may then fail at l_b = 10 (it is not the point here).
     let o = mikado(
@@ -290,7 +272,7 @@ fn unphysical_material_values_warn() {
 /// lx = 0.57 L) is warned of before the run starts.
 #[test]
 fn a_box_shrinking_below_the_filament_length_warns() {
-    let dir = temp_dir("shrink");
+    let dir = temp_dir("it", "shrink");
     std::fs::write(
         dir.join("s.toml"),
         "[network]\ndensity = 0.5\nbox = [4.0, 4.0]\n\n[[stages]]\nsteps = 1\neps1 = -1.94\nbc = \"free-y\"\n",
@@ -310,7 +292,7 @@ fn a_box_shrinking_below_the_filament_length_warns() {
 /// generate; the stdout line of a run is JSON with every documented key.
 #[test]
 fn one_model_name_with_the_old_spelling_as_an_alias() {
-    let dir = temp_dir("model");
+    let dir = temp_dir("it", "model");
     let o = run_tiny(&dir, &["--model", "periodic", "--out", "o", "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).is_empty(), "--quiet: {}", stderr(&o));
@@ -360,7 +342,7 @@ fn one_model_name_with_the_old_spelling_as_an_alias() {
 /// at finished; without a terminal each step is one line on stderr.
 #[test]
 fn a_used_directory_is_refused_unless_forced() {
-    let dir = temp_dir("used");
+    let dir = temp_dir("it", "used");
     let o = run_tiny(&dir, &["--out", "o"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
@@ -406,7 +388,7 @@ const SEED_FILES: [&str; 3] = ["curve.csv", "scene.toml", "network.json"];
 /// shards' own status lists their seeds.
 #[test]
 fn ensembles_are_byte_identical_across_threads_and_shards() {
-    let dir = temp_dir("ensemble");
+    let dir = temp_dir("it", "ensemble");
     // Into the same --out (each seed's scene.toml records its directory), moved aside after.
     for (out, threads) in [("t1", "1"), ("t3", "3")] {
         let o = run_tiny(
@@ -481,7 +463,7 @@ fn ensembles_are_byte_identical_across_threads_and_shards() {
 /// counts only seed 2 (n = 1).
 #[test]
 fn a_failed_seed_is_listed_and_never_silently_dropped() {
-    let dir = temp_dir("failedseed");
+    let dir = temp_dir("it", "failedseed");
     let o = run_tiny(&dir, &["--density", "6", "--seeds", "1,2", "--out", "o"]);
     assert!(!o.status.success());
     let e = stderr(&o);
@@ -536,7 +518,7 @@ fn a_failed_seed_is_listed_and_never_silently_dropped() {
 /// before the run (the prescribed target) and at the step where the box gets smaller than L.
 #[test]
 fn a_box_shrinking_during_a_stage_warns_at_the_step() {
-    let dir = temp_dir("shrinkrun");
+    let dir = temp_dir("it", "shrinkrun");
     std::fs::write(
         dir.join("s.toml"),
         "[network]\ndensity = 13.0\nbox = [2.5, 2.5]\n\n[material]\nbending_length = 1e-2\n\n\

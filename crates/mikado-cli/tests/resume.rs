@@ -3,23 +3,10 @@
 //! `curve.csv` and snapshot files equal an uninterrupted run's byte for byte. Runs are small (a
 //! 2.5 L box, l_b = 1e-2) so that the file takes seconds in a debug build.
 
+mod common;
+use common::{mikado, read, temp_dir};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mikado-cli-resume-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn mikado(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mikado"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("the mikado binary runs")
-}
 
 fn ok(o: &Output) {
     assert!(
@@ -28,10 +15,6 @@ fn ok(o: &Output) {
         o.status,
         String::from_utf8_lossy(&o.stderr)
     );
-}
-
-fn read(path: impl AsRef<Path>) -> Vec<u8> {
-    std::fs::read(path.as_ref()).unwrap_or_else(|e| panic!("{}: {e}", path.as_ref().display()))
 }
 
 fn status(dir: &Path) -> serde_json::Value {
@@ -104,7 +87,7 @@ fn assert_same_outputs(reference: &Path, other: &Path) {
 /// "finished" with all six steps. The summary line's step count and iterations are the run's.
 #[test]
 fn a_stopped_run_resumes_to_the_uninterrupted_files() {
-    let dir = temp_dir("stopped");
+    let dir = temp_dir("resume", "stopped");
     let reference = run(&dir, "ref", &[]);
     ok(&reference);
     let o = run(&dir, "part", &["--stop-after-steps", "2"]);
@@ -166,7 +149,7 @@ fn a_stopped_run_resumes_to_the_uninterrupted_files() {
 /// first; the test checks that it did (the marker still says "running").
 #[test]
 fn a_killed_run_resumes_to_the_uninterrupted_curve() {
-    let dir = temp_dir("killed");
+    let dir = temp_dir("resume", "killed");
     let forty = |out: &str| {
         let mut v: Vec<String> = SIX[..6].iter().map(|s| s.to_string()).collect();
         v.extend(["0.2", "--steps", "40", "--quiet", "--out", out].map(String::from));
@@ -220,7 +203,7 @@ fn kill_after_step_2(child: &mut std::process::Child, checkpoints: &[PathBuf]) {
 /// uninterrupted ensemble's `ensemble.csv` byte for byte.
 #[test]
 fn a_killed_ensemble_resumes_seed_by_seed() {
-    let dir = temp_dir("ensemble");
+    let dir = temp_dir("resume", "ensemble");
     let args = |out: &str| {
         let mut v: Vec<String> = SIX[..6].iter().map(|s| s.to_string()).collect();
         v.extend(
@@ -282,7 +265,7 @@ fn a_killed_ensemble_resumes_seed_by_seed() {
 /// flag beside --resume is refused.
 #[test]
 fn finished_runs_are_left_alone_and_missing_checkpoints_are_errors() {
-    let dir = temp_dir("edges");
+    let dir = temp_dir("resume", "edges");
     ok(&run(&dir, "done", &[]));
     let done = dir.join("done");
     let before: Vec<Vec<u8>> = ["curve.csv", "status.json", "checkpoint.json"]

@@ -544,3 +544,37 @@ fn the_incompressible_liquid_is_planned_by_the_liquid_crate() {
         "{e}"
     );
 }
+
+/// The chord-rotation branch of every element follows the converged states: each step stores
+/// the elements' mean local end rotations as their hints, and restore puts back the hints of
+/// the state it restores (so the continued step picks the same branches bit for bit).
+#[test]
+fn branch_hints_follow_the_converged_states_and_are_restored() {
+    let mut sim = shear(tiny(1), 4).build().unwrap();
+    let n_el = sim.mesh().elements.len();
+    let mean_local = |sim: &Simulation| -> Vec<f64> {
+        (0..n_el)
+            .map(|e| {
+                let l = sim
+                    .problem()
+                    .element_local(sim.unknowns(), mikado::ElementId::new(e))
+                    .unwrap();
+                0.5 * (l.phi_a + l.phi_b)
+            })
+            .collect()
+    };
+    sim.step().unwrap();
+    let first = sim.state();
+    let hints = first.memory.as_ref().unwrap().branches.clone();
+    assert_eq!(hints.len(), n_el);
+    // The hints are this state's mean local rotations, exactly (not the reference's zeros:
+    // sheared elements bend).
+    let means = mean_local(&sim);
+    assert!(hints.iter().zip(&means).all(|(h, m)| *h == Some(*m)));
+    assert!(means.iter().any(|m| *m != 0.0));
+    sim.step().unwrap();
+    let second = sim.state().memory.unwrap().branches;
+    assert_ne!(second, hints, "a converged step moves the hints");
+    sim.restore(&first).unwrap();
+    assert_eq!(sim.problem().branches(), hints);
+}
