@@ -124,6 +124,7 @@ pub mod loading;
 mod local;
 pub mod moduli;
 pub mod problem;
+mod retract;
 
 pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;

@@ -195,3 +195,18 @@ impl<const R: usize> LocalMap<R> {
         }
     }
 }
+
+impl<const R: usize> LocalMap<R> {
+    /// The terms `(column, coefficient)` of local row `r` (columns index the block's unknowns,
+    /// column `k` the dependent macro DOF).
+    pub(crate) fn row(&self, r: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.terms[r][..usize::from(self.n_terms[r])]
+            .iter()
+            .map(|t| (usize::from(t.col), t.coef))
+    }
+
+    /// The block's number of unknown columns.
+    pub(crate) fn n_cols(&self) -> usize {
+        self.k
+    }
+}

@@ -6,10 +6,12 @@ use crate::dofmap::{DofMap, MacroSlot, NodeSlot, Source, Unknown};
 use crate::error::RveError;
 use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
+use crate::retract::{ChordMap, Retraction};
 use crate::MacroSet;
 use mikado_beam::{evaluate, AxialStrain, BeamEnergy, BeamGeometry, Need, Vector6};
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
 use mikado_network::{affine_chord_rotation, affine_displacement, BoundaryModel, Mesh, NodeKind};
+use std::sync::Mutex;
 
 /// Stress components (force per length in 2D), from the conjugate forces (eq. 4.10):
 /// `σ1 = F1/ly`, `σ2 = F2/lx`, `τ = F12/lx`. Tension positive; `τ > 0` resists `U12 > 0`.
@@ -404,7 +406,13 @@ impl<'a> NetworkProblemBuilder<'a> {
             ties: tie_blocks,
             tie_k: tie_k.unwrap_or(0.0),
             axial_strain: self.axial_strain,
+            chords: Vec::new(),
+            chord_weights: Vec::new(),
+            tie_chords: Vec::new(),
+            tie_weights: Vec::new(),
+            retraction: Mutex::new(None),
         };
+        problem.build_chords();
         if let Some(t) = self.term {
             problem = problem.with_macro_term(t);
         }
@@ -441,6 +449,15 @@ pub struct NetworkProblem {
     ties: Vec<Tie>,
     tie_k: f64,
     axial_strain: AxialStrain,
+    /// Each element's chord as a linear map of the unknowns, and its fit weight `1/l0`
+    /// ([`crate::retract`]).
+    chords: Vec<ChordMap>,
+    chord_weights: Vec<f64>,
+    /// The penalty ties' translation gaps as linear maps, kept by the fit, and their weights.
+    tie_chords: Vec<ChordMap>,
+    tie_weights: Vec<f64>,
+    /// The factorised fit of the retraction for the last set of free unknowns it was asked for.
+    retraction: Mutex<Option<Retraction>>,
 }
 
 impl std::fmt::Debug for NetworkProblem {
@@ -1226,7 +1243,102 @@ impl NetworkProblem {
     }
 }
 
+impl NetworkProblem {
+    /// The chord maps of the retraction from the elements' local maps: `c = d0 + (u_b − u_a)`
+    /// with the translation rows 0, 1 (`a`) and 3, 4 (`b`).
+    fn build_chords(&mut self) {
+        let ne = self.geometry.len();
+        self.chords = (0..ne)
+            .map(|b| {
+                let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+                let rows = [(0, -1.0, 0.0), (1, 0.0, -1.0), (3, 1.0, 0.0), (4, 0.0, 1.0)];
+                chord_map(&self.maps[b], dofs, &rows)
+            })
+            .collect();
+        self.chord_weights = self.geometry.iter().map(|g| 1.0 / g.length).collect();
+        // A tie's gap rows 0, 1 (image − node − shift) are kept, as stiff as the stiffest element.
+        let stiffest = self.chord_weights.iter().fold(0.0_f64, |m, &w| m.max(w));
+        self.tie_chords = (0..self.ties.len())
+            .map(|i| {
+                let b = ne + i;
+                let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
+                chord_map(&self.ties[i].map, dofs, &[(0, 1.0, 0.0), (1, 0.0, 1.0)])
+            })
+            .collect();
+        self.tie_weights = vec![stiffest; self.ties.len()];
+    }
+}
+
+/// The linear map `Σ_rows (sx, sy) · row` of a block's local rows onto a 2-vector, over the
+/// block's unknowns (the dependent macro DOF left out), merged per unknown.
+fn chord_map<const R: usize>(
+    m: &LocalMap<R>,
+    dofs: &[usize],
+    rows: &[(usize, f64, f64)],
+) -> ChordMap {
+    let mut terms: Vec<(usize, f64, f64)> = Vec::new();
+    for &(r, sx, sy) in rows {
+        for (col, coef) in m.row(r) {
+            if col >= m.n_cols() {
+                continue;
+            }
+            let j = dofs[col];
+            match terms.iter_mut().find(|t| t.0 == j) {
+                Some(t) => {
+                    t.1 += sx * coef;
+                    t.2 += sy * coef;
+                }
+                None => terms.push((j, sx * coef, sy * coef)),
+            }
+        }
+    }
+    terms.retain(|t| t.1 != 0.0 || t.2 != 0.0);
+    ChordMap { terms }
+}
+
 impl mikado_solve::Problem for NetworkProblem {
+    /// The rotation-aware retraction of [`crate::retract`]: the free translational unknowns of
+    /// `x` move by the least-squares fit of the element chords to their exactly rotated and
+    /// stretched targets; penalty ties keep their gaps. False (and `x` unchanged) on a wrong
+    /// length or when the fit cannot be factorised or solved.
+    fn retract(&self, x0: &[f64], x: &mut [f64], free: &[bool]) -> bool {
+        let n = mikado_solve::Problem::n_dofs(self);
+        if x0.len() != n || x.len() != n || free.len() != n || self.chords.is_empty() {
+            return false;
+        }
+        let Ok(mut guard) = self.retraction.lock() else {
+            return false;
+        };
+        if !guard.as_ref().is_some_and(|r| r.matches(free)) {
+            *guard = Retraction::build(
+                &self.chords,
+                &self.chord_weights,
+                &self.tie_chords,
+                &self.tie_weights,
+                free,
+            );
+        }
+        let Some(r) = guard.as_mut() else {
+            return false;
+        };
+        let chord = |y: &[f64], e: usize| {
+            mikado_beam::kinematics(&self.geometry[e], &self.local_dofs(y, e)).chord
+        };
+        let xr: &[f64] = x;
+        let Some(dx) = r.correction(
+            &self.chords,
+            &self.chord_weights,
+            |e| chord(x0, e),
+            |e| chord(xr, e),
+        ) else {
+            return false;
+        };
+        for (xi, d) in x.iter_mut().zip(dx) {
+            *xi += d;
+        }
+        true
+    }
+
     fn n_dofs(&self) -> usize {
         self.map.n_unknowns()
     }

@@ -153,6 +153,17 @@ pub trait Problem: Sync {
         1.0
     }
 
+    /// Retraction of a trial point (optional): given the current iterate `x0` and a trial point
+    /// `x = x0 + Δ` on a straight line, moves `x` (only its unknowns with `free[i]`) onto a
+    /// nearby point that the linearisation of `Δ` describes better, e.g. by applying the
+    /// rotations `Δ` implies as rotations rather than as straight-line displacements. Returns
+    /// whether it changed `x`. The solver still judges the retracted point by its energy, so a
+    /// retraction only has to be cheap and sensible, not exact. Default: none (`false`).
+    fn retract(&self, x0: &[f64], x: &mut [f64], free: &[bool]) -> bool {
+        let _ = (x0, x, free);
+        false
+    }
+
     /// The round-off resolution scale of each unknown, in the units of that unknown, written
     /// into `scales` (length `n_dofs`): the magnitude of the quantities from which the blocks
     /// compute their deformations, so that `ε · scales[i]` is the smallest change of `x_i` that

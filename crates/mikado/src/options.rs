@@ -414,6 +414,16 @@ pub struct SolverOptions {
     /// Default false.
     #[serde(default)]
     pub parallel_assembly: bool,
+    /// Newton retracts every trial point (`mikado_solve::NewtonSettings::retraction`): the
+    /// rotations of a Newton step are applied as rotations of the element chords instead of
+    /// straight-line moves that stretch stiff segments, so that slides after an instability take
+    /// longer steps. Default true; `false` gives the plain line search.
+    #[serde(default = "default_true")]
+    pub retraction: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 fn default_max_continuations() -> usize {
@@ -441,6 +451,7 @@ impl Default for SolverOptions {
             linear_solver: None,
             globalisation: Globalisation::LineSearch,
             parallel_assembly: false,
+            retraction: true,
         }
     }
 }

@@ -60,6 +60,7 @@
 //! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
 //! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
+//! retraction = true          # Newton applies the rotations of a step as rotations; default true
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -656,6 +657,8 @@ pub struct SolverSection {
     pub globalisation: crate::options::Globalisation,
     /// Parallel assembly (bit-identical results). Default false.
     pub parallel_assembly: bool,
+    /// Newton's retraction of trial points (see `SolverOptions::retraction`). Default true.
+    pub retraction: bool,
 }
 
 impl Default for SolverSection {
@@ -671,6 +674,7 @@ impl Default for SolverSection {
             linear_solver: d.linear_solver,
             globalisation: d.globalisation,
             parallel_assembly: d.parallel_assembly,
+            retraction: d.retraction,
         }
     }
 }
@@ -716,6 +720,7 @@ impl SolverSection {
             linear_solver: self.linear_solver,
             globalisation: self.globalisation,
             parallel_assembly: self.parallel_assembly,
+            retraction: self.retraction,
         })
     }
 }

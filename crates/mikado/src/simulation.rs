@@ -457,6 +457,12 @@ impl SimulationBuilder {
         self.config.solver.parallel_assembly = on;
         self
     }
+    /// Whether Newton retracts its trial points (rotations applied as rotations; see
+    /// [`SolverOptions::retraction`](crate::SolverOptions::retraction)). Default on.
+    pub fn retraction(mut self, on: bool) -> Self {
+        self.config.solver.retraction = on;
+        self
+    }
     /// Whether each [`StepRecord`] keeps its state (`x` and the restore memory) besides its
     /// curve row. Default true; `false` keeps memory flat in long embedded runs (the records'
     /// `state.x` are empty then; [`Simulation::state`] still gives the current state in full).
@@ -617,6 +623,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         max_iterations: s.max_iterations,
         residual_tol: s.tolerance,
         globalisation: s.globalisation,
+        retraction: s.retraction,
         ..NewtonSettings::default()
     };
     match s.kind {

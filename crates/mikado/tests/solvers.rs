@@ -133,3 +133,33 @@ fn fire_converges_every_step_to_newtons_tolerance_with_and_without_the_polish() 
         }
     }
 }
+
+/// The retraction changes the path of Newton's iterations, not where they end: the same tiny
+/// network sheared through its buckling events to Γ = 0.3 with and without it lands on the same
+/// states. Both are converged to the default tolerance 1e-6, which resolves τ̄ and σ̄2 to about
+/// 1e-7 of the load (`SolverOptions::tolerance`), so they must agree to 1e-5 of the largest |τ̄|
+/// (room for one load level being met from either side); a different branch would differ by
+/// percent.
+#[test]
+fn the_retraction_changes_iterations_not_the_converged_curve() {
+    let run = |on: bool| {
+        let mut sim = Simulation::builder(tiny(3))
+            .bending_length(1e-2)
+            .simple_shear(0.3, 12)
+            .retraction(on)
+            .build()
+            .unwrap();
+        sim.run(&mut NoObserver).unwrap();
+        sim.results().rows().cloned().collect::<Vec<_>>()
+    };
+    let (on, off) = (run(true), run(false));
+    assert_eq!(on.len(), 12);
+    assert_eq!(off.len(), 12);
+    let scale = on.iter().map(|r| r.tau.abs()).fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    for (a, b) in on.iter().zip(&off) {
+        assert_eq!(a.gamma, b.gamma);
+        assert!((a.tau - b.tau).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
+        assert!((a.sigma2 - b.sigma2).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
+    }
+}

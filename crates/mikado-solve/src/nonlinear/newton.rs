@@ -82,6 +82,24 @@ pub struct NewtonSettings {
     /// reaction test still guards the stresses there.
     #[serde(default = "default_roundoff_factor")]
     pub roundoff_factor: f64,
+    /// Retract every trial point \[true\]: `x₀ + αd` (line search) or `x₀ + d` (trust region)
+    /// is handed to [`Problem::retract`](crate::Problem::retract) before it is judged, e.g. to
+    /// apply the rotations of `d` as rotations (for beams, `mikado-rve`'s chord fit). A problem
+    /// without a retraction is unaffected. On the ρ̄ = 13 shear curve (50 steps, l_b = 1e-3):
+    /// 8.80 → 7.40 iterations/step.
+    #[serde(default = "default_true")]
+    pub retraction: bool,
+    /// Smallest reduction of a backtracking step, in (0, 0.5] \[0.1\]: a rejected step length
+    /// `α` is replaced by the minimiser of the quadratic interpolation of `Π` along `d`, kept in
+    /// `[backtrack_floor·α, 0.5·α]`. Past an instability the energy along `d` grows like `α⁴`
+    /// (stiff segments stretched by a straight-line rotation), so the interpolation from a
+    /// failed full step suggests far too short a step.
+    #[serde(default = "default_backtrack_floor")]
+    pub backtrack_floor: f64,
+}
+
+fn default_backtrack_floor() -> f64 {
+    0.1
 }
 
 fn default_roundoff_factor() -> f64 {
@@ -148,6 +166,8 @@ impl Default for NewtonSettings {
             chord_check: true,
             corrections: 1,
             roundoff_factor: default_roundoff_factor(),
+            retraction: true,
+            backtrack_floor: default_backtrack_floor(),
         }
     }
 }
@@ -201,6 +221,13 @@ impl NewtonSettings {
                 allowed: "finite and > 1",
             });
         }
+        if !(self.backtrack_floor > 0.0 && self.backtrack_floor <= 0.5) {
+            return Err(SolveError::BadSetting {
+                name: "backtrack_floor",
+                value: self.backtrack_floor,
+                allowed: "in (0, 0.5]",
+            });
+        }
         if self.max_iterations == 0 {
             return Err(SolveError::BadSetting {
                 name: "max_iterations",
@@ -222,7 +249,8 @@ impl NewtonSettings {
 /// is below round-off (`|α ∇Π·d| ≤ 100 ε Σ|E_b|`), energy cannot discriminate and the search
 /// falls back to requiring a smaller residual norm.
 ///
-/// Options (see [`NewtonSettings`]): a second-order (chord) correction of the full step, a
+/// Options (see [`NewtonSettings`]): a retraction of every trial point by the problem
+/// ([`Problem::retract`](crate::Problem::retract)), a second-order (chord) correction of it, a
 /// chord estimate of the last increment that saves the final iteration, and a
 /// Levenberg–Marquardt trust region instead of the line search ([`Globalisation`]).
 #[derive(Debug, Clone)]
@@ -234,6 +262,7 @@ pub struct Newton {
     kd: Vec<f64>,
     r0: Vec<f64>,
     dg: Vec<f64>,
+    free: Vec<bool>,
     last_shift: f64,
 }
 
@@ -247,6 +276,7 @@ impl Newton {
             kd: Vec::new(),
             r0: Vec::new(),
             dg: Vec::new(),
+            free: Vec::new(),
             last_shift: 0.0,
         }
     }
@@ -445,6 +475,9 @@ impl Newton {
             for i in 0..n {
                 x[i] = self.x0[i] + self.d[i];
             }
+            if s.retraction {
+                problem.retract(&self.x0, x, &self.free);
+            }
             let trial = if s.corrections > 0 {
                 self.corrected_trial(problem, system, x)
             } else {
@@ -549,6 +582,14 @@ impl NonlinearSolver for Newton {
         self.r0.resize(n, 0.0);
         let (fs, ls) = scales(problem);
         let s = self.settings.clone();
+        let retract = s.retraction;
+        self.free.clear();
+        self.free.resize(n, true);
+        for &p in system.prescribed() {
+            if p < n {
+                self.free[p] = false;
+            }
+        }
         let mut last_inc = 0.0;
         let mut step_length = 0.0;
         let mut shift = 0.0;
@@ -664,6 +705,9 @@ impl NonlinearSolver for Newton {
                     for i in 0..n {
                         x[i] = self.x0[i] + alpha * self.d[i];
                     }
+                    if retract {
+                        problem.retract(&self.x0, x, &self.free);
+                    }
                     let trial = if s.corrections > 0 {
                         self.corrected_trial(problem, system, x)
                     } else {
@@ -687,14 +731,14 @@ impl NonlinearSolver for Newton {
                                 accepted = true;
                                 break;
                             }
-                            // Quadratic interpolation of Π along d, safeguarded to [0.1, 0.5] α.
+                            // Quadratic interpolation of Π along d, safeguarded to [backtrack_floor, 0.5] α.
                             let denom = 2.0 * (pt - pi - slope * alpha);
                             let a_q = if denom > 0.0 {
                                 -slope * alpha * alpha / denom
                             } else {
                                 0.5 * alpha
                             };
-                            alpha = a_q.clamp(0.1 * alpha, 0.5 * alpha);
+                            alpha = a_q.clamp(s.backtrack_floor * alpha, 0.5 * alpha);
                         }
                         Err(_) => alpha *= 0.25,
                     }
@@ -705,8 +749,9 @@ impl NonlinearSolver for Newton {
                 }
                 step_length = alpha;
             }
-            // The actual increment (the second-order correction may have moved x off the line).
-            last_inc = if s.corrections > 0 {
+            // The actual increment (the retraction and the second-order correction may have moved
+            // x off the line).
+            last_inc = if s.corrections > 0 || retract {
                 x.iter()
                     .zip(&self.x0)
                     .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))

@@ -2,7 +2,7 @@
 //! prescribed unknowns and reactions, non-finite evaluation.
 
 use super::problems::{
-    DoubleWells, NanBeyondOne, Overshoot, RandomBlocks, Rosenbrock, SpringChain,
+    DoubleWells, NanBeyondOne, Overshoot, RandomBlocks, Rosenbrock, SpringChain, StiffRing,
 };
 use crate::{
     Context, DenseKind, DenseReference, FaerLdlt, FaerLlt, Fire, Globalisation, Incremental,
@@ -590,4 +590,47 @@ fn reaction_change_and_load_level_are_the_constrained_couplings() {
     assert!((sys.gradient()[0] - g0).abs() < 1e-12);
     let level = sys.load_level();
     assert!((level - g0.abs() / (-k01).sqrt()).abs() < 1e-12, "{level}");
+}
+
+/// The retraction hook: on a point of a stiff ring pushed 1.2 rad round it, Newton's straight
+/// trial points stretch the ring (`K t²/(2R)` against `s`), so the line search cuts every step;
+/// with the problem's retraction (`p ↦ p |p₀|/|p|`, a rotation) the same solver takes nearly
+/// full steps. Both reach the closed-form minimum; the retraction needs fewer iterations, and
+/// switching `NewtonSettings::retraction` off gives back the unretracted iteration count.
+#[test]
+fn the_retraction_turns_cut_steps_into_full_rotations() {
+    let solve = |retract: bool, setting: bool| {
+        let p = StiffRing {
+            k: 1e6,
+            r: 1.0,
+            s: 1.0,
+            target: 1.2,
+            retract,
+        };
+        let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+        let mut x = vec![1.0, 0.0];
+        let mut newton = Newton::new(NewtonSettings {
+            residual_tol: 1e-10,
+            max_iterations: 500,
+            retraction: setting,
+            ..Default::default()
+        });
+        let out = run(&p, &mut newton, &mut sys, &mut x);
+        assert_eq!(out.status, Status::Converged, "{out:?}");
+        // Converged to the closed form: the residual test (1e-10 of the load level, here s/R)
+        // leaves the angle to ~1e-10 and the radius to s/K.
+        assert!(
+            (x[0] - 1.2f64.cos()).abs() < 1e-6 && (x[1] - 1.2f64.sin()).abs() < 1e-6,
+            "{x:?}"
+        );
+        out.iterations
+    };
+    let plain = solve(false, true);
+    let retracted = solve(true, true);
+    let off = solve(true, false);
+    assert_eq!(off, plain, "retraction off must be the plain solver");
+    assert!(
+        2 * retracted <= plain,
+        "retraction {retracted} iterations against {plain} without"
+    );
 }

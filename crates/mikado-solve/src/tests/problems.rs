@@ -348,3 +348,71 @@ impl Problem for NanBeyondOne {
         0.5 * (v - 3.0).powi(2)
     }
 }
+
+/// A point on a stiff ring: `E = K/2 (r − R)² + s (1 − cos(θ − θ*))` in Cartesian unknowns
+/// `(x, y)`, `r`, `θ` its polar coordinates. With `K ≫ s` a Newton step along the ring's tangent
+/// stretches the ring by `≈ t²/(2R)` and the line search must cut it; the retraction
+/// `p ↦ p |p₀|/|p|` turns the step into a rotation instead. Minimum at `R (cos θ*, sin θ*)`.
+pub struct StiffRing {
+    pub k: f64,
+    pub r: f64,
+    pub s: f64,
+    pub target: f64,
+    pub retract: bool,
+}
+
+impl Problem for StiffRing {
+    fn n_dofs(&self) -> usize {
+        2
+    }
+    fn n_blocks(&self) -> usize {
+        1
+    }
+    fn block_dofs(&self, _b: usize) -> &[usize] {
+        &[0, 1]
+    }
+    fn eval_block(
+        &self,
+        _b: usize,
+        p: &[f64],
+        g: Option<&mut [f64]>,
+        h: Option<&mut [f64]>,
+    ) -> f64 {
+        let (x, y) = (p[0], p[1]);
+        let r = x.hypot(y);
+        let th = y.atan2(x);
+        let (sn, cs) = (th - self.target).sin_cos();
+        let er = [x / r, y / r];
+        let et = [-y / r, x / r];
+        if let Some(g) = g {
+            for i in 0..2 {
+                g[i] = self.k * (r - self.r) * er[i] + self.s * sn * et[i] / r;
+            }
+        }
+        if let Some(h) = h {
+            let r4 = r.powi(4);
+            let j = [
+                [2.0 * x * y / r4, (y * y - x * x) / r4],
+                [(y * y - x * x) / r4, -2.0 * x * y / r4],
+            ];
+            for a in 0..2 {
+                for b in 0..2 {
+                    h[a + 2 * b] = self.k * er[a] * er[b]
+                        + self.k * (r - self.r) * et[a] * et[b] / r
+                        + self.s * cs * et[a] * et[b] / (r * r)
+                        + self.s * sn * j[a][b];
+                }
+            }
+        }
+        0.5 * self.k * (r - self.r).powi(2) + self.s * (1.0 - cs)
+    }
+    fn retract(&self, x0: &[f64], x: &mut [f64], free: &[bool]) -> bool {
+        if !(self.retract && free[0] && free[1]) {
+            return false;
+        }
+        let f = x0[0].hypot(x0[1]) / x[0].hypot(x[1]);
+        x[0] *= f;
+        x[1] *= f;
+        true
+    }
+}
