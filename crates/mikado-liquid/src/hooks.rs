@@ -181,6 +181,6 @@ pub fn incompressible_stress(
     let [lx0, ly0] = problem.dof_map().reference_box();
     let reference = ReferenceBox::new(lx0, ly0)?;
     let q = problem.macro_values(x)?;
-    let f = problem.network_conjugate_forces(x);
+    let f = problem.network_conjugate_forces(x)?;
     incompressible_pressure(q, reference, [f[0], f[1]], bcs.0, bcs.1)
 }

@@ -79,7 +79,7 @@ fn a_view_of_an_rve_state_has_the_rve_chords_and_virial() {
             let f = mikado_beam::force(&p.element_geometry(id).unwrap(), &p.section(), &u).force;
             forces.push([f[3], f[4]]);
         }
-        let w = p.virial_stress(&x);
+        let w = p.virial_stress(&x).unwrap();
         let s = virial_stress(&view, &forces).unwrap();
         assert_eq!(s.s11, w[0][0]);
         assert_eq!(s.s22, w[1][1]);

@@ -56,7 +56,9 @@ fn main() {
     let report = t.elapsed().as_secs_f64() / reps as f64;
     let t = std::time::Instant::now();
     for _ in 0..reps {
-        acc += p.stress(&x).tau + p.network_stress(&x).tau + p.energies(&x).unwrap().total();
+        acc += p.stress(&x).unwrap().tau
+            + p.network_stress(&x).unwrap().tau
+            + p.energies(&x).unwrap().total();
     }
     let separate = t.elapsed().as_secs_f64() / reps as f64;
     println!(

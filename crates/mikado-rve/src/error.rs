@@ -107,6 +107,14 @@ pub enum RveError {
         /// The number of elements.
         n_elements: usize,
     },
+    /// A node id beyond the mesh.
+    #[error("{node} is out of range (the mesh has {n_nodes} nodes)")]
+    NodeOutOfRange {
+        /// The node.
+        node: NodeId,
+        /// The number of nodes.
+        n_nodes: usize,
+    },
     /// A rotation id with no element using it.
     #[error("{rotation} is out of range (the mesh has {n_rotations} rotations)")]
     RotationOutOfRange {

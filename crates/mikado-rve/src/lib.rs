@@ -110,10 +110,10 @@
 //!     .unwrap();
 //! // Stretch the box by 1 %: the affine state stretches both elements by 1 %.
 //! let x = problem.affine_state([0.01, 0.0, 0.0]).unwrap();
-//! let f = problem.conjugate_forces(&x);
+//! let f = problem.conjugate_forces(&x).unwrap();
 //! // F1 = ∂E/∂U1 = N = EA ε (one filament crosses the vertical edge once).
 //! assert!((f[MacroDof::U1.index()] - 0.01).abs() < 1e-12);
-//! assert!((problem.stress(&x).sigma1 - 0.01).abs() < 1e-12);
+//! assert!((problem.stress(&x).unwrap().sigma1 - 0.01).abs() < 1e-12);
 //! ```
 #![warn(missing_docs)]
 

@@ -181,7 +181,7 @@ pub fn linear_moduli(
         let j = cond.dofs.iter().position(|&d| d == ib)?;
         Some(stiffness[i * m + j])
     };
-    let [lx, ly] = problem.box_size(x);
+    let [lx, ly] = problem.box_size(x)?;
     let d = [lx, ly, ly];
     let area = lx * ly;
     let c = |a: usize, b: usize| s(a, b).map(|v| v * d[a] * d[b] / area);

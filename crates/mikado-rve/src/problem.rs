@@ -117,8 +117,7 @@ impl Report {
         let mut energies = Energies::default();
         let mut network = [0.0; 3];
         for e in 0..p.geometry.len() {
-            let u = p.local_dofs(x, e);
-            let ev = mikado_beam::force(&p.geometry[e], &p.section, &u);
+            let ev = p.element_force_eval(x, e);
             energies.stretch += ev.energy_stretch;
             energies.bend += ev.energy_bend;
             p.add_element_conjugate_forces(e, &ev.force, &mut network);
@@ -129,8 +128,9 @@ impl Report {
         }
         let mut total = network;
         if let Some(t) = &p.macro_term {
-            let ev = t.eval(&p.macro_state(x));
-            energies.macro_term = t.energy(&p.macro_state(x));
+            let state = p.macro_state_of(x);
+            let ev = t.eval(&state);
+            energies.macro_term = t.energy(&state);
             for i in 0..3 {
                 total[i] += ev.grad[i];
             }
@@ -141,7 +141,7 @@ impl Report {
             conjugate_forces: total,
             network_conjugate_forces: network,
             energies,
-            strains: p.strains(x),
+            strains: p.strains_of(x),
         })
     }
 }
@@ -665,7 +665,10 @@ impl NetworkProblem {
     /// as the increment `rate(i)` of each macro unknown `i` (node DOFs do not enter `Q`): a
     /// macro unknown changes by its own increment, the dependent DOF of a constraint by
     /// `g'(Q_ind) · rate(ind)`, a DOF not modelled not at all.
-    pub fn macro_rate(&self, x: &[f64], rate: &dyn Fn(usize) -> f64) -> [f64; 3] {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn macro_rate(&self, x: &[f64], rate: &dyn Fn(usize) -> f64) -> Result<[f64; 3], RveError> {
+        self.check_len(x)?;
         let mut dq = [0.0; 3];
         for d in MacroDof::ALL {
             dq[d.index()] = match self.map.macro_slot(d) {
@@ -680,18 +683,33 @@ impl NetworkProblem {
                 },
             };
         }
-        dq
+        Ok(dq)
     }
 
     /// Current box `[lx, ly] = [lx0 + U1, ly0 + U2]` (eq. 4.3).
-    pub fn box_size(&self, x: &[f64]) -> [f64; 2] {
-        let q = self.q_values(x);
-        let [lx0, ly0] = self.map.reference_box();
-        [lx0 + q[0], ly0 + q[1]]
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn box_size(&self, x: &[f64]) -> Result<[f64; 2], RveError> {
+        self.check_len(x)?;
+        Ok(self.box_of(x))
+    }
+
+    /// [`box_size`](Self::box_size) for a state of the right length.
+    fn box_of(&self, x: &[f64]) -> [f64; 2] {
+        let s = self.macro_state_of(x);
+        [s.lx(), s.ly()]
     }
 
     /// Macro state (for [`MacroTerm`]s and reports).
-    pub fn macro_state(&self, x: &[f64]) -> MacroState {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn macro_state(&self, x: &[f64]) -> Result<MacroState, RveError> {
+        self.check_len(x)?;
+        Ok(self.macro_state_of(x))
+    }
+
+    /// [`macro_state`](Self::macro_state) for a state of the right length.
+    fn macro_state_of(&self, x: &[f64]) -> MacroState {
         MacroState {
             q: self.q_values(x),
             reference_box: self.map.reference_box(),
@@ -772,8 +790,7 @@ impl NetworkProblem {
         }
         let mut psi = Vec::with_capacity(self.geometry.len());
         for e in 0..self.geometry.len() {
-            let u = self.local_dofs(x, e);
-            let l = mikado_beam::local_state(&self.geometry[e], &self.section, &u);
+            let l = self.local_of(x, e);
             let p = 0.5 * (l.phi_a + l.phi_b);
             if !p.is_finite() {
                 return false;
@@ -819,9 +836,10 @@ impl NetworkProblem {
         Ok(mikado_beam::kinematics(&self.geometry[e.index()], &u).chord)
     }
 
-    /// One element's local (corotated) quantities: chord, axial strain and force `N` (tension
-    /// positive), end rotations from the chord and end moments (counter-clockwise positive,
-    /// exerted on the element by its nodes); conventions in [`mikado_beam::BeamLocal`].
+    /// One element's local (corotated) quantities: chord, axial strain (the problem's
+    /// [`AxialStrain`] measure) and force `N` (tension positive), end rotations from the chord
+    /// and end moments (counter-clockwise positive, exerted on the element by its nodes);
+    /// conventions in [`mikado_beam::BeamLocal`].
     ///
     /// Errors as [`element_local_dofs`](Self::element_local_dofs).
     pub fn element_local(
@@ -829,12 +847,15 @@ impl NetworkProblem {
         x: &[f64],
         e: ElementId,
     ) -> Result<mikado_beam::BeamLocal, RveError> {
-        let u = self.element_local_dofs(x, e)?;
-        Ok(mikado_beam::local_state(
-            &self.geometry[e.index()],
-            &self.section,
-            &u,
-        ))
+        self.check_len(x)?;
+        Ok(self.local_of(x, self.element_index(e)?))
+    }
+
+    /// [`element_local`](Self::element_local) of element index `e` (in range) for a state of
+    /// the right length.
+    fn local_of(&self, x: &[f64], e: usize) -> mikado_beam::BeamLocal {
+        let u = self.local_dofs(x, e);
+        mikado_beam::local_state_with(&self.geometry[e], &self.section, &u, self.axial_strain)
     }
 
     /// One element's energy split.
@@ -862,13 +883,7 @@ impl NetworkProblem {
         let mut best = (0.0, None);
         for e in 0..self.geometry.len() {
             let id = ElementId::new(e);
-            let u = self.local_dofs(x, e);
-            let l = mikado_beam::local_state_with(
-                &self.geometry[e],
-                &self.section,
-                &u,
-                self.axial_strain,
-            );
+            let l = self.local_of(x, e);
             let m = l.phi_a.abs().max(l.phi_b.abs());
             if best.1.is_none() || m > best.0 {
                 best = (m, Some(id));
@@ -897,13 +912,7 @@ impl NetworkProblem {
         }
         let count = (0..n)
             .filter(|&e| {
-                let u = self.local_dofs(x, e);
-                let l = mikado_beam::local_state_with(
-                    &self.geometry[e],
-                    &self.section,
-                    &u,
-                    self.axial_strain,
-                );
+                let l = self.local_of(x, e);
                 l.phi_a.abs().max(l.phi_b.abs()) > threshold
             })
             .count();
@@ -937,7 +946,7 @@ impl NetworkProblem {
             out.bend += en.bend;
         }
         if let Some(t) = &self.macro_term {
-            out.macro_term = t.energy(&self.macro_state(x));
+            out.macro_term = t.energy(&self.macro_state_of(x));
         }
         for i in 0..self.ties.len() {
             out.tie += self.tie_eval(i, x, None, None);
@@ -968,19 +977,25 @@ impl NetworkProblem {
 
     /// Penalty-tie variant: the largest distance `|u_img − u_node − image shift|` between a node
     /// and its tied image (0 with exact periodicity).
-    pub fn tie_drift(&self, x: &[f64]) -> f64 {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn tie_drift(&self, x: &[f64]) -> Result<f64, RveError> {
+        self.check_len(x)?;
         let mut m = 0.0f64;
         for i in 0..self.ties.len() {
             let (d, _) = self.tie_gap(i, x);
             m = m.max(d[0].hypot(d[1]));
         }
-        m
+        Ok(m)
     }
 
     /// Penalty-tie variant: checks the drift against the thesis's limit
     /// `TIE_DRIFT_LIMIT · L` (§3.1); returns the drift.
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length,
+    /// [`RveError::TieDrift`] for a drift at or above the limit (or not finite).
     pub fn check_tie_drift(&self, x: &[f64]) -> Result<f64, RveError> {
-        let drift = self.tie_drift(x);
+        let drift = self.tie_drift(x)?;
         let limit = TIE_DRIFT_LIMIT * self.filament_length;
         if drift.is_finite() && drift < limit {
             Ok(drift)
@@ -989,16 +1004,26 @@ impl NetworkProblem {
         }
     }
 
-    /// Total energy `E(x)` (beams plus macro term).
-    pub fn energy(&self, x: &[f64]) -> f64 {
-        self.energies_of(x).total()
+    /// Total energy `E(x)` (beams, penalty ties and the macro term).
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn energy(&self, x: &[f64]) -> Result<f64, RveError> {
+        Ok(self.energies(x)?.total())
     }
 
     /// Internal force `∂E/∂u_n` of every node (translational part, assembled from the elements),
     /// indexed by [`NodeId`]. It is zero at equilibrium on a free node; on a fixed node (pinned,
     /// clamped, or following a plate) it is the reaction, i.e. the external force needed to
     /// hold the node.
-    pub fn node_forces(&self, x: &[f64]) -> Vec<[f64; 2]> {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn node_forces(&self, x: &[f64]) -> Result<Vec<[f64; 2]>, RveError> {
+        self.check_len(x)?;
+        Ok(self.node_forces_of(x))
+    }
+
+    /// [`node_forces`](Self::node_forces) for a state of the right length.
+    fn node_forces_of(&self, x: &[f64]) -> Vec<[f64; 2]> {
         let mut out = vec![[0.0; 2]; self.reference_positions.len()];
         for e in 0..self.geometry.len() {
             let f = self.element_force(x, e);
@@ -1012,8 +1037,14 @@ impl NetworkProblem {
     }
 
     fn element_force(&self, x: &[f64], e: usize) -> Vector6 {
+        self.element_force_eval(x, e).force
+    }
+
+    /// Element index `e`'s energies and internal force at `x` (right length), with the
+    /// problem's axial strain measure.
+    fn element_force_eval(&self, x: &[f64], e: usize) -> mikado_beam::BeamForce {
         let u = self.local_dofs(x, e);
-        mikado_beam::force_with(&self.geometry[e], &self.section, &u, self.axial_strain).force
+        mikado_beam::force_with(&self.geometry[e], &self.section, &u, self.axial_strain)
     }
 
     /// Conjugate forces of the beams alone, `F = ∂E_beams/∂Q` with all node DOFs held fixed, for
@@ -1021,7 +1052,16 @@ impl NetworkProblem {
     /// at equilibrium this is its reaction; for a free one it is zero. In the unit cell,
     /// `F12 = Σ_top F1^(i)` and `F2 = Σ_top F2^(i)` (the top-plate forces of eq. 4.13) and
     /// `F1 = Σ_e shift[0] f_bx` is the derivative with respect to the (fixed) box width.
-    pub fn network_conjugate_forces(&self, x: &[f64]) -> [f64; 3] {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn network_conjugate_forces(&self, x: &[f64]) -> Result<[f64; 3], RveError> {
+        self.check_len(x)?;
+        Ok(self.network_conjugate_of(x))
+    }
+
+    /// [`network_conjugate_forces`](Self::network_conjugate_forces) for a state of the right
+    /// length.
+    fn network_conjugate_of(&self, x: &[f64]) -> [f64; 3] {
         let mut big_f = [0.0; 3];
         for e in 0..self.geometry.len() {
             self.add_element_conjugate_forces(e, &self.element_force(x, e), &mut big_f);
@@ -1071,10 +1111,18 @@ impl NetworkProblem {
     /// Total conjugate forces `F = ∂E/∂Q` (beams plus the macro term's gradient), each taken as a
     /// partial derivative with the node DOFs held fixed and, under a constraint, the dependent
     /// DOF treated as an independent variable (so its entry is the constraint's reaction).
-    pub fn conjugate_forces(&self, x: &[f64]) -> [f64; 3] {
-        let mut f = self.network_conjugate_forces(x);
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn conjugate_forces(&self, x: &[f64]) -> Result<[f64; 3], RveError> {
+        self.check_len(x)?;
+        Ok(self.conjugate_of(x))
+    }
+
+    /// [`conjugate_forces`](Self::conjugate_forces) for a state of the right length.
+    fn conjugate_of(&self, x: &[f64]) -> [f64; 3] {
+        let mut f = self.network_conjugate_of(x);
         if let Some(t) = &self.macro_term {
-            let g = t.eval(&self.macro_state(x)).grad;
+            let g = t.eval(&self.macro_state_of(x)).grad;
             for i in 0..3 {
                 f[i] += g[i];
             }
@@ -1082,8 +1130,9 @@ impl NetworkProblem {
         f
     }
 
+    /// The stress of conjugate forces `f` in the box of `x` (right length), eq. 4.10.
     fn stress_from(&self, x: &[f64], f: [f64; 3]) -> Stress {
-        let [lx, ly] = self.box_size(x);
+        let [lx, ly] = self.box_of(x);
         Stress {
             sigma1: f[0] / ly,
             sigma2: f[1] / lx,
@@ -1093,30 +1142,39 @@ impl NetworkProblem {
 
     /// Total stress from the conjugate forces (eq. 4.10): `σ1 = F1/ly`, `σ2 = F2/lx`,
     /// `τ = F12/lx` (force/length), including the macro term.
-    pub fn stress(&self, x: &[f64]) -> Stress {
-        self.stress_from(x, self.conjugate_forces(x))
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn stress(&self, x: &[f64]) -> Result<Stress, RveError> {
+        Ok(self.stress_from(x, self.conjugate_forces(x)?))
     }
 
     /// The network's part of [`NetworkProblem::stress`] (without the macro term).
-    pub fn network_stress(&self, x: &[f64]) -> Stress {
-        self.stress_from(x, self.network_conjugate_forces(x))
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn network_stress(&self, x: &[f64]) -> Result<Stress, RveError> {
+        Ok(self.stress_from(x, self.network_conjugate_forces(x)?))
     }
 
     /// [`NetworkProblem::stress`] made dimensionless, `σ̄ = σ L/EA` (eq. 4.12).
-    pub fn stress_bar(&self, x: &[f64]) -> Stress {
-        self.stress(x)
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length. (`L` and `EA` are
+    /// checked finite and > 0 by the builder, so [`Stress::dimensionless`] does not fail here.)
+    pub fn stress_bar(&self, x: &[f64]) -> Result<Stress, RveError> {
+        self.stress(x)?
             .dimensionless(self.filament_length, self.section.ea)
-            .expect("the builder checked L and EA")
     }
 
     /// Unit cell only: the top-plate reaction stresses of eq. 4.13, `τ = (1/lx) Σ_top F1^(i)`,
     /// `σ2 = (1/lx) Σ_top F2^(i)`, assembled from the element forces on the top nodes
-    /// (`sigma1` is `F1/ly` as in [`NetworkProblem::network_stress`]). `None` for the RVE.
-    pub fn top_plate_stress(&self, x: &[f64]) -> Option<Stress> {
+    /// (`sigma1` is `F1/ly` as in [`NetworkProblem::network_stress`]). `Ok(None)` for the RVE.
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length (for either model).
+    pub fn top_plate_stress(&self, x: &[f64]) -> Result<Option<Stress>, RveError> {
+        self.check_len(x)?;
         if self.map.model() != BoundaryModel::UnitCell {
-            return None;
+            return Ok(None);
         }
-        let forces = self.node_forces(x);
+        let forces = self.node_forces_of(x);
         let (mut fx, mut fy) = (0.0, 0.0);
         for (n, f) in forces.iter().enumerate() {
             if self.top[n] {
@@ -1124,31 +1182,42 @@ impl NetworkProblem {
                 fy += f[1];
             }
         }
-        let [lx, ly] = self.box_size(x);
-        Some(Stress {
-            sigma1: self.network_conjugate_forces(x)[0] / ly,
+        let [lx, ly] = self.box_of(x);
+        Ok(Some(Stress {
+            sigma1: self.network_conjugate_of(x)[0] / ly,
             sigma2: fy / lx,
             tau: fx / lx,
-        })
+        }))
     }
 
     /// Virial stress `W = (1/A) Σ_e d_e ⊗ f_e`, `W[i][j] = (1/A) Σ_e d_i f_j`, with `d_e` the
     /// current chord (image shift included), `f_e` the element's translational internal force
     /// at node `b` and `A = lx ly`. At equilibrium of a periodic RVE, `W_yy = σ2`,
     /// `W_yx = W_xy = τ` and `W_xx = σ1 + U12 τ/ly` (derivation in the crate docs).
-    pub fn virial_stress(&self, x: &[f64]) -> [[f64; 2]; 2] {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn virial_stress(&self, x: &[f64]) -> Result<[[f64; 2]; 2], RveError> {
+        self.check_len(x)?;
         let pairs = (0..self.geometry.len()).map(|e| {
             let u = self.local_dofs(x, e);
             let g = &self.geometry[e];
             let f = mikado_beam::force_with(g, &self.section, &u, self.axial_strain).force;
             (mikado_beam::kinematics(g, &u).chord, [f[3], f[4]])
         });
-        let [lx, ly] = self.box_size(x);
-        mikado_beam::virial(pairs, lx * ly)
+        let [lx, ly] = self.box_of(x);
+        Ok(mikado_beam::virial(pairs, lx * ly))
     }
 
     /// Strains `Γ = U12/ly`, `ε1 = ln(lx/lx0)`, `ε2 = ln(ly/ly0)` (eq. 5.8).
-    pub fn strains(&self, x: &[f64]) -> Strains {
+    ///
+    /// Errors: [`RveError::StateLength`] for a state of the wrong length.
+    pub fn strains(&self, x: &[f64]) -> Result<Strains, RveError> {
+        self.check_len(x)?;
+        Ok(self.strains_of(x))
+    }
+
+    /// [`strains`](Self::strains) for a state of the right length.
+    fn strains_of(&self, x: &[f64]) -> Strains {
         let q = self.q_values(x);
         let [lx0, ly0] = self.map.reference_box();
         let (lx, ly) = (lx0 + q[0], ly0 + q[1]);

@@ -15,7 +15,7 @@ fn tau(mesh: &mikado_network::Mesh, lb: f64, gamma: f64, settings: NewtonSetting
     let loading = Loading::simple_shear(mesh.box_size, gamma, 1, ShearBc::Fixed).unwrap();
     let p = NetworkProblem::new(mesh, section(lb), loading.macro_set()).unwrap();
     let x = solve_with(&p, &loading, settings).pop().unwrap();
-    p.stress(&x).tau
+    p.stress(&x).unwrap().tau
 }
 
 fn mesh_of(net: &Network) -> mikado_network::Mesh {

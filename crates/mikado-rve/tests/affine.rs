@@ -68,7 +68,7 @@ proptest! {
         }
         let (de, w_an) = analytic(&p, q);
         // Virial = analytic sum.
-        let w = p.virial_stress(&x);
+        let w = p.virial_stress(&x).unwrap();
         let ws = w_an.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         for i in 0..2 {
             for j in 0..2 {
@@ -83,8 +83,8 @@ proptest! {
             qp[k] += h;
             let mut qm = q;
             qm[k] -= h;
-            let ep = p.energy(&p.affine_state(qp).unwrap());
-            let em = p.energy(&p.affine_state(qm).unwrap());
+            let ep = p.energy(&p.affine_state(qp).unwrap()).unwrap();
+            let em = p.energy(&p.affine_state(qm).unwrap()).unwrap();
             let fd = (ep - em) / (2.0 * h);
             prop_assert!((fd - de[k]).abs() <= 1e-6 * ds + 1e-12, "dE/dQ{k}: FD {fd} vs {}", de[k]);
         }

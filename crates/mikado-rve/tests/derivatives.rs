@@ -140,7 +140,7 @@ proptest! {
         check_blocks(&p, &x)?;
         // The constraint holds in the reported macro values.
         let q = p.macro_values(&x).unwrap();
-        let [lx, ly] = p.box_size(&x);
+        let [lx, ly] = p.box_size(&x).unwrap();
         prop_assert!((lx * ly - mesh.box_size[0] * mesh.box_size[1]).abs() < 1e-12);
         prop_assert!((q[1] - (ly - mesh.box_size[1])).abs() < 1e-15);
     }
@@ -159,7 +159,7 @@ proptest! {
         let x = random_state(&p, seed, amp);
         check_blocks(&p, &x)?;
         // F = ∂E/∂Q holds in the tie variant too (the ties carry the shifts).
-        let f = p.conjugate_forces(&x);
+        let f = p.conjugate_forces(&x).unwrap();
         let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for q in MacroDof::ALL {
             let i = p.macro_unknown(q).unwrap();
@@ -193,7 +193,7 @@ proptest! {
             .build()
             .unwrap();
         let x = random_state(&p, seed, amp);
-        let f = p.conjugate_forces(&x);
+        let f = p.conjugate_forces(&x).unwrap();
         let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for q in MacroDof::ALL {
             let i = p.macro_unknown(q).unwrap();
@@ -210,11 +210,11 @@ proptest! {
         for q in MacroDof::ALL {
             x0[p.macro_unknown(q).unwrap()] = 0.0;
         }
-        let f_all = p.network_conjugate_forces(&x0);
+        let f_all = p.network_conjugate_forces(&x0).unwrap();
         let p_none = NetworkProblem::new(&mesh, section(0.05), MacroSet::default()).unwrap();
         let n = p_none.dof_map().n_unknowns();
         prop_assert_eq!(n + 3, p.dof_map().n_unknowns());
-        let f_none = p_none.network_conjugate_forces(&x0[..n]);
+        let f_none = p_none.network_conjugate_forces(&x0[..n]).unwrap();
         for k in 0..3 {
             prop_assert!((f_all[k] - f_none[k]).abs() <= 1e-12 * (1.0 + f_all[k].abs()));
         }
@@ -232,8 +232,8 @@ fn unit_cell_top_plate_forces_are_the_conjugate_forces() {
     };
     let p = NetworkProblem::new(&mesh, section(0.05), set).unwrap();
     let x = random_state(&p, 11, 1.0);
-    let top = p.top_plate_stress(&x).unwrap();
-    let s = p.network_stress(&x);
+    let top = p.top_plate_stress(&x).unwrap().expect("a unit cell");
+    let s = p.network_stress(&x).unwrap();
     assert!((top.tau - s.tau).abs() < 1e-12 * (1.0 + s.tau.abs()));
     assert!((top.sigma2 - s.sigma2).abs() < 1e-12 * (1.0 + s.sigma2.abs()));
     // The same from the FD of the energy in U12.
@@ -243,6 +243,6 @@ fn unit_cell_top_plate_forces_are_the_conjugate_forces() {
     let ep = total_energy(&p, &xp);
     xp[i] -= 2.0 * H;
     let em = total_energy(&p, &xp);
-    let lx = p.box_size(&x)[0];
+    let lx = p.box_size(&x).unwrap()[0];
     assert!(((ep - em) / (2.0 * H) / lx - top.tau).abs() < 1e-6 * (1.0 + top.tau.abs()));
 }

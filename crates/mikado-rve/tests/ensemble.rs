@@ -50,10 +50,10 @@ fn curve(model: BoundaryModel, density: f64, seed: u64) -> Result<([f64; 3], f64
         iters += r.iterations;
         steps += 1;
         let x = st.state();
-        let g = p.strains(x).gamma;
+        let g = p.strains(x).unwrap().gamma;
         for (k, target) in [0.1, 0.3, 0.5].iter().enumerate() {
             if (g - target).abs() < 1e-9 {
-                out[k] = p.stress_bar(x).tau;
+                out[k] = p.stress_bar(x).unwrap().tau;
             }
         }
     }

@@ -19,8 +19,8 @@ const TOL: f64 = 1e-7;
 /// (1/A) Σ_n |x_n| |r_n| over the nodes (r_n = ∂E/∂u_n; the pinned node's included): bounds
 /// the deviation of the virial stress from the conjugate-force formulas.
 fn residual_bound(p: &NetworkProblem, x: &[f64]) -> f64 {
-    let f = p.node_forces(x);
-    let [lx, ly] = p.box_size(x);
+    let f = p.node_forces(x).unwrap();
+    let [lx, ly] = p.box_size(x).unwrap();
     let mut s = 0.0;
     for (n, r) in f.iter().enumerate() {
         let pos = p.node_position(x, NodeId::new(n)).unwrap();
@@ -46,12 +46,12 @@ fn virial_equals_conjugate_force_stress_at_equilibrium() {
     let p = NetworkProblem::new(&mesh, section(0.02), loading.macro_set()).unwrap();
     let states = solve(&p, &loading, TOL);
     let x = states.last().unwrap();
-    let [lx, ly] = p.box_size(x);
+    let [lx, ly] = p.box_size(x).unwrap();
     let q = p.macro_values(x).unwrap();
     assert!((q[2] / ly - 0.3).abs() < 1e-12);
-    let f = p.conjugate_forces(x);
-    let s = p.stress(x);
-    let w = p.virial_stress(x);
+    let f = p.conjugate_forces(x).unwrap();
+    let s = p.stress(x).unwrap();
+    let w = p.virial_stress(x).unwrap();
     let scale = s.sigma1.abs().max(s.sigma2.abs()).max(s.tau.abs());
     assert!(
         s.tau > 0.0 && scale > 1e-6,
@@ -85,7 +85,7 @@ fn virial_equals_conjugate_force_stress_at_equilibrium() {
     // σ1 alone is not W_xx under shear (the U12 F12 term is not small here).
     assert!((w[0][0] - s.sigma1).abs() > 1e3 * tol);
     // The pin loads no node.
-    let forces = p.node_forces(x);
+    let forces = p.node_forces(x).unwrap();
     let pin = p.dof_map().pinned_node().unwrap();
     let fmax = forces
         .iter()
@@ -127,16 +127,16 @@ fn free_macro_dofs_carry_no_conjugate_force() {
     );
     let p = NetworkProblem::new(&mesh, section(0.02), set).unwrap();
     let x = solve(&p, &loading, TOL).pop().unwrap();
-    let f = p.conjugate_forces(&x);
+    let f = p.conjugate_forces(&x).unwrap();
     assert!(f[1] > 0.0, "tension needs a positive F2: {f:?}");
     // Free U1: F1 is its residual, ≤ TOL·EA.
     assert!(f[0].abs() <= TOL, "free U1: F1 = {}", f[0]);
-    let st = p.strains(&x);
+    let st = p.strains(&x).unwrap();
     assert!((st.eps2 - 0.02).abs() < 1e-12, "eps2 = {}", st.eps2);
     assert!(st.eps1 < 0.0, "lateral contraction: eps1 = {}", st.eps1);
     // Virial with U12 = 0: W_xx = σ1 = 0, W_yy = σ2.
-    let w = p.virial_stress(&x);
-    let s = p.stress(&x);
+    let w = p.virial_stress(&x).unwrap();
+    let s = p.stress(&x).unwrap();
     let tol = 2.0 * residual_bound(&p, &x) + 1e-12 * s.sigma2.abs();
     assert!((w[1][1] - s.sigma2).abs() < tol);
     assert!(w[0][0].abs() < tol);
@@ -182,7 +182,7 @@ fn condensed_macro_stiffness_is_symmetric_and_is_the_reaction_slope() {
         stage[j] = mikado_rve::MacroTarget::Prescribed(delta);
         let loading = Loading::new(vec![mikado_rve::Stage::new("probe", 1, stage)]).unwrap();
         let x = solve(&p, &loading, 1e-13).pop().unwrap();
-        let f = p.conjugate_forces(&x);
+        let f = p.conjugate_forces(&x).unwrap();
         for i in 0..3 {
             let slope = f[i] / delta;
             assert!(
@@ -210,7 +210,11 @@ fn dimensionless_stress_is_scale_invariant() {
             .build()
             .unwrap();
         let x = solve(&p, &loading, TOL).pop().unwrap();
-        (p.stress_bar(&x), p.energy(&x), p.strains(&x).gamma)
+        (
+            p.stress_bar(&x).unwrap(),
+            p.energy(&x).unwrap(),
+            p.strains(&x).unwrap().gamma,
+        )
     };
     let (a, ea, ga) = run(&mesh, sec, 1.0);
     let (b, eb, gb) = run(&big, sec_big, s);
@@ -247,8 +251,8 @@ fn unit_cell_and_rve_shear_stress_are_of_the_same_order() {
     let tau = |m: &mikado_network::Mesh| {
         let p = NetworkProblem::new(m, section(0.02), loading.macro_set()).unwrap();
         let x = solve(&p, &loading, TOL).pop().unwrap();
-        let s = p.stress_bar(&x);
-        if let Some(top) = p.top_plate_stress(&x) {
+        let s = p.stress_bar(&x).unwrap();
+        if let Some(top) = p.top_plate_stress(&x).unwrap() {
             let top = top.dimensionless(1.0, 1.0).unwrap();
             assert!((top.tau - s.tau).abs() < 1e-9 * s.tau.abs());
         }
@@ -307,9 +311,9 @@ fn incompressibility_constraint_with_the_solver() {
         .build()
         .unwrap();
     let x = solve(&p, &loading, TOL).pop().unwrap();
-    let [lx, ly] = p.box_size(&x);
+    let [lx, ly] = p.box_size(&x).unwrap();
     assert!((lx * ly / 4.0 - 1.0).abs() < 1e-12);
-    let f = p.conjugate_forces(&x);
+    let f = p.conjugate_forces(&x).unwrap();
     let g1 = -4.0 / (lx * lx);
     assert!((f[0] + g1 * f[1]).abs() <= TOL, "{f:?}");
 }
@@ -328,8 +332,8 @@ fn generated_network_shear_converges_and_satisfies_the_virial_identities() {
     let p = NetworkProblem::new(&mesh, section(1e-2), loading.macro_set()).unwrap();
     // Round-off floor of this mesh's shortest elements is ~1e-8·EA.
     let x = solve(&p, &loading, 1e-7).pop().unwrap();
-    let s = p.stress(&x);
-    let w = p.virial_stress(&x);
+    let s = p.stress(&x).unwrap();
+    let w = p.virial_stress(&x).unwrap();
     let tol = 2.0 * residual_bound(&p, &x) + 1e-12 * s.tau.abs();
     assert!(s.tau > 0.0);
     assert!((w[1][0] - s.tau).abs() < tol);
@@ -344,7 +348,7 @@ fn generated_network_shear_converges_and_satisfies_the_virial_identities() {
     );
     let pu = NetworkProblem::new(&uc, section(1e-2), loading.macro_set()).unwrap();
     let xu = solve(&pu, &loading, 1e-7).pop().unwrap();
-    let top = pu.top_plate_stress(&xu).unwrap();
+    let top = pu.top_plate_stress(&xu).unwrap().expect("a unit cell");
     assert!(top.tau > 0.0);
     let _ = NodeId::new(0);
 }
@@ -372,7 +376,7 @@ fn penalty_tie_converges_to_exact_elimination() {
         };
         let x = solve_with(&p, &loading, settings).pop().unwrap();
         (
-            p.stress(&x).tau,
+            p.stress(&x).unwrap().tau,
             p.check_tie_drift(&x).unwrap(),
             p.energies(&x).unwrap().tie,
         )

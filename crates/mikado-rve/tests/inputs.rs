@@ -286,7 +286,7 @@ fn dof_layout_of_the_unit_cell() {
         }
     }
     // Γ = U12/ly and σ̄ scale.
-    assert!((p.strains(&x).gamma - 0.15).abs() < 1e-15);
+    assert!((p.strains(&x).unwrap().gamma - 0.15).abs() < 1e-15);
 }
 
 #[test]

@@ -87,8 +87,7 @@ impl Simulation {
     /// The current (last converged) state as `mikado-post`'s owned state (see the
     /// [module docs](crate::post) for how each field is filled).
     pub fn deformed_state(&self) -> OwnedState {
-        // The stepper's state always fits its own problem.
-        owned_state(self, self.unknowns())
+        self.current_owned_state().clone()
     }
 
     /// The state `x` (e.g. a [`StepRecord`](crate::StepRecord)'s `state.x`, or
@@ -96,7 +95,7 @@ impl Simulation {
     /// has the wrong length or a non-finite entry.
     pub fn deformed_state_at(&self, x: &[f64]) -> Result<OwnedState, StateError> {
         check_x(self, x)?;
-        Ok(owned_state(self, x))
+        Ok(owned_state(self.problem(), x)?)
     }
 }
 
@@ -115,24 +114,30 @@ pub(crate) fn check_x(sim: &Simulation, x: &[f64]) -> Result<(), StateError> {
     Ok(())
 }
 
-fn owned_state(sim: &Simulation, x: &[f64]) -> OwnedState {
-    let p = sim.problem();
-    let mesh = sim.mesh();
-    OwnedState {
-        node_displacements: (0..mesh.nodes.len())
-            .map(|i| {
-                p.node_displacement(x, NodeId::new(i))
-                    .expect("x is checked by the caller and i is a node of the mesh")
-            })
-            .collect(),
-        rotations: (0..mesh.n_rotations)
-            .map(|r| {
-                p.rotation(x, RotationId::new(r))
-                    .expect("x is checked by the caller and r is a rotation of the mesh")
-            })
-            .collect(),
-        macro_q: p.macro_values(x).expect("x is checked by the caller"),
-    }
+/// The state `x` of `p` as `mikado-post`'s owned state. Errors: `x` of the wrong length
+/// ([`RveError::StateLength`](mikado_rve::RveError::StateLength)).
+pub(crate) fn owned_state(
+    p: &mikado_rve::NetworkProblem,
+    x: &[f64],
+) -> Result<OwnedState, mikado_rve::RveError> {
+    let macro_q = p.macro_values(x)?;
+    let map = p.dof_map();
+    let n_nodes = map.n_nodes();
+    let node_displacements = (0..n_nodes)
+        .map(NodeId::new)
+        .map(|node| {
+            p.node_displacement(x, node)
+                .ok_or(mikado_rve::RveError::NodeOutOfRange { node, n_nodes })
+        })
+        .collect::<Result<_, _>>()?;
+    let rotations = (0..map.n_rotations())
+        .map(|r| p.rotation(x, RotationId::new(r)))
+        .collect::<Result<_, _>>()?;
+    Ok(OwnedState {
+        node_displacements,
+        rotations,
+        macro_q,
+    })
 }
 
 /// The snapshot options for `sim`: `bins` orientation bins, the simulation's filament length,

@@ -119,6 +119,79 @@ pub struct EnergySplit {
     pub liquid: f64,
 }
 
+/// The readings of the current state behind the readers that cannot fail
+/// ([`Simulation::macro_dofs`], [`Simulation::energy_split`], [`Simulation::element_forces`],
+/// [`Simulation::network_stress`], [`Simulation::max_local_rotation`], [`Simulation::state`],
+/// [`Simulation::deformed_state`])
+/// and the curve row: computed once, with the state's length checked (`mikado_rve`'s readers
+/// return [`RveError::StateLength`](mikado_rve::RveError::StateLength)), wherever the state
+/// changes (at build, after a converged step, in restore, set_unknowns and set_macro_dof), so
+/// that those readers neither check nor panic.
+#[derive(Clone, Debug, PartialEq)]
+struct Readout {
+    /// `[U1, U2, U12]`.
+    q: [f64; 3],
+    /// The current box `[lx, ly]`.
+    box_size: [f64; 2],
+    /// Stresses, conjugate forces, energies and strains (one gradient-only pass).
+    report: mikado_rve::Report,
+    /// The network stress made dimensionless, `σ̄ = σ L/EA`.
+    network_stress_bar: mikado_rve::Stress,
+    /// The element forces, in mesh element order.
+    elements: Vec<ElementForces>,
+    /// The largest local end rotation (radians).
+    max_rotation: f64,
+    /// The state as `mikado-post`'s owned state ([`Simulation::deformed_state`]).
+    owned: mikado_post::OwnedState,
+}
+
+impl Readout {
+    /// The readings of `problem` at `x`, with forces in units of `ea` and `ea·l`.
+    fn of(
+        problem: &NetworkProblem,
+        x: &[f64],
+        ea: f64,
+        l: f64,
+    ) -> Result<Readout, mikado_rve::RveError> {
+        let report = mikado_rve::Report::at(problem, x)?;
+        let elements = (0..problem.n_elements())
+            .map(|e| {
+                let id = ElementId::new(e);
+                let b = problem.element_local(x, id)?;
+                Ok(ElementForces {
+                    element: id,
+                    axial: b.axial_force / ea,
+                    moment_a: b.moment_a / (ea * l),
+                    moment_b: b.moment_b / (ea * l),
+                })
+            })
+            .collect::<Result<Vec<_>, mikado_rve::RveError>>()?;
+        Ok(Readout {
+            q: problem.macro_values(x)?,
+            box_size: problem.box_size(x)?,
+            network_stress_bar: report.network_stress.dimensionless(l, ea)?,
+            report,
+            elements,
+            max_rotation: problem.max_local_rotation(x)?.0,
+            owned: crate::post::owned_state(problem, x)?,
+        })
+    }
+}
+
+/// Why a converged state could not be reported (its curve row); the step then fails
+/// ([`StepFailure`] with `Status::InvalidInput` naming this) and the simulation goes back to the
+/// state before it.
+#[derive(Debug, thiserror::Error)]
+enum ReportError {
+    /// A reader of the state refused it.
+    #[error("{0}")]
+    Rve(#[from] mikado_rve::RveError),
+    /// The incompressible liquid's pressure is not defined there (a collapsed box, or network
+    /// forces that are not finite), where it once gave NaN stresses.
+    #[error("the incompressible liquid's pressure: {0}")]
+    Liquid(#[from] mikado_liquid::LiquidError),
+}
+
 /// One converged step: its curve row and state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
@@ -558,6 +631,12 @@ impl SimulationBuilder {
         if config.solver.max_step_cuts == 0 {
             stepper.settings.min_step_fraction = 1.0;
         }
+        let readout = Readout::of(
+            &problem,
+            stepper.state(),
+            config.material.ea,
+            filament_length,
+        )?;
         Ok(Simulation {
             config,
             network,
@@ -577,6 +656,7 @@ impl SimulationBuilder {
             nodal_forces: Vec::new(),
             force,
             keep_states: self.keep_states,
+            readout,
         })
     }
 }
@@ -781,6 +861,8 @@ pub struct Simulation {
     force: Vec<f64>,
     /// Whether records keep their state.
     keep_states: bool,
+    /// The readings of the current state (see [`Readout`]).
+    readout: Readout,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -897,9 +979,7 @@ impl Simulation {
 
     /// `[U1, U2, U12]` now.
     pub fn macro_dofs(&self) -> [f64; 3] {
-        self.problem
-            .macro_values(self.stepper.state())
-            .expect("the stepper's state fits the problem")
+        self.readout.q
     }
 
     /// Current displacement `u` of a mesh node (network length units, `L` for a generated
@@ -931,32 +1011,12 @@ impl Simulation {
     /// The forces in every element now, in mesh element order (see [`ElementForces`] for units
     /// and signs).
     pub fn element_forces(&self) -> Vec<ElementForces> {
-        let x = self.stepper.state();
-        let ea = self.config.material.ea;
-        let l = self.filament_length;
-        (0..self.mesh.elements.len())
-            .map(|e| {
-                let id = ElementId::new(e);
-                let b = self
-                    .problem
-                    .element_local(x, id)
-                    .expect("the stepper's state fits the problem");
-                ElementForces {
-                    element: id,
-                    axial: b.axial_force / ea,
-                    moment_a: b.moment_a / (ea * l),
-                    moment_b: b.moment_b / (ea * l),
-                }
-            })
-            .collect()
+        self.readout.elements.clone()
     }
 
     /// The energies now, in units of `EA·L` (the curve's `energy_*` columns).
     pub fn energy_split(&self) -> EnergySplit {
-        let en = self
-            .problem
-            .energies(self.stepper.state())
-            .expect("the stepper's state fits the problem");
+        let en = self.readout.report.energies;
         let scale = 1.0 / (self.config.material.ea * self.filament_length);
         EnergySplit {
             stretch: en.stretch * scale,
@@ -1167,6 +1227,7 @@ impl Simulation {
         if memory.branches.is_empty() || !self.problem.set_branches(&memory.branches) {
             self.problem.update_branches(&state.x);
         }
+        self.refresh_readout()?;
         let keep = self
             .results
             .steps
@@ -1193,6 +1254,22 @@ impl Simulation {
             return Err(StateError::NonFinite { index: i, value });
         }
         self.stepper.state_mut()[i] = value;
+        self.refresh_readout()
+    }
+
+    /// The current state as `mikado-post`'s owned state (read with the state).
+    pub(crate) fn current_owned_state(&self) -> &mikado_post::OwnedState {
+        &self.readout.owned
+    }
+
+    /// Reads the current state again into [`Readout`] (after the state changed).
+    fn refresh_readout(&mut self) -> Result<(), StateError> {
+        self.readout = Readout::of(
+            &self.problem,
+            self.stepper.state(),
+            self.config.material.ea,
+            self.filament_length,
+        )?;
         Ok(())
     }
 
@@ -1202,7 +1279,7 @@ impl Simulation {
         crate::post::check_x(self, x)?;
         self.stepper.state_mut().copy_from_slice(x);
         self.problem.update_branches(x);
-        Ok(())
+        self.refresh_readout()
     }
 
     /// Replaces the solver choice and tolerances between steps (validated like `build`). The
@@ -1261,10 +1338,7 @@ impl Simulation {
     /// [`NetworkProblem::max_local_rotation`](mikado_rve::NetworkProblem::max_local_rotation);
     /// refine with a smaller `max_element_fraction` when it exceeds ≈ 1).
     pub fn max_local_rotation(&self) -> f64 {
-        self.problem
-            .max_local_rotation(self.stepper.state())
-            .expect("the stepper's state fits the problem")
-            .0
+        self.readout.max_rotation
     }
 
     /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
@@ -1279,11 +1353,7 @@ impl Simulation {
 
     /// Network part of the stress `[σ̄1, σ̄2, τ̄]` now (dimensionless), without the liquid.
     pub fn network_stress(&self) -> [f64; 3] {
-        let s = self
-            .problem
-            .network_stress(self.stepper.state())
-            .dimensionless(self.filament_length, self.config.material.ea)
-            .expect("the builder checked L and EA");
+        let s = self.readout.network_stress_bar;
         [s.sigma1, s.sigma2, s.tau]
     }
 
@@ -1303,15 +1373,19 @@ impl Simulation {
         Ok(d.count.into_iter().map(|v| 0.5 * v).collect())
     }
 
-    fn row(&self, iterations: usize, residual: f64) -> CurveRow {
-        let x = self.stepper.state();
+    /// The curve row of the state read into `readout`. Errors: the incompressible liquid's
+    /// pressure is not defined there ([`ReportError::Liquid`]).
+    fn row(
+        &self,
+        readout: &Readout,
+        iterations: usize,
+        residual: f64,
+    ) -> Result<CurveRow, ReportError> {
         let p = &self.problem;
-        let q = p
-            .macro_values(x)
-            .expect("the stepper's state fits the problem");
-        let [lx, ly] = p.box_size(x);
+        let q = readout.q;
+        let [lx, ly] = readout.box_size;
         // Stress, network stress, energies and strains from one gradient-only pass.
-        let report = mikado_rve::Report::at(p, x).expect("the stepper's state fits the problem");
+        let report = &readout.report;
         let strains = report.strains;
         let l = self.filament_length;
         let ea = self.config.material.ea;
@@ -1324,24 +1398,20 @@ impl Simulation {
             let [lx0, ly0] = p.dof_map().reference_box();
             let f = report.network_conjugate_forces;
             let (u1, u2) = self.axis_bcs[self.stage];
-            let liquid = mikado_liquid::ReferenceBox::new(lx0, ly0)
-                .and_then(|r| mikado_liquid::incompressible_pressure(q, r, [f[0], f[1]], u1, u2));
-            // At a converged state the box is not collapsed and the forces are finite, the
-            // only cases the liquid rejects; should one occur the total is not defined.
-            let [s1, s2, _] = match liquid {
-                Ok(liquid) => liquid.add_to([0.0; 3]),
-                Err(_) => [f64::NAN; 3],
-            };
+            // The liquid rejects a collapsed box and forces that are not finite: the total is
+            // then not defined, and the step fails with that error.
+            let reference = mikado_liquid::ReferenceBox::new(lx0, ly0)?;
+            let liquid =
+                mikado_liquid::incompressible_pressure(q, reference, [f[0], f[1]], u1, u2)?;
+            let [s1, s2, _] = liquid.add_to([0.0; 3]);
             let net = report.network_stress;
             stress.sigma1 = net.sigma1 + s1;
             stress.sigma2 = net.sigma2 + s2;
         }
-        let s = stress
-            .dimensionless(l, ea)
-            .expect("the builder checked L and EA");
+        let s = stress.dimensionless(l, ea)?;
         let en = report.energies;
         let e_scale = 1.0 / (ea * l);
-        CurveRow {
+        Ok(CurveRow {
             stage: self.config.stages[self.stage].name.clone(),
             step: self.step,
             gamma: strains.gamma,
@@ -1361,7 +1431,7 @@ impl Simulation {
             newton_iterations: iterations,
             residual,
             differential_modulus: None,
-        }
+        })
     }
 
     /// The differential shear modulus `dτ̄/dΓ` at the current (converged) state under the
@@ -1381,12 +1451,12 @@ impl Simulation {
         let c = self.stepper.condensed_stiffness(p, &watch).ok()?;
         let x = self.stepper.state();
         let s = c.get(i12, i12)?;
-        let dq = p.macro_rate(x, &|i| c.response_of(i, i12).unwrap_or(0.0));
-        let q = p
-            .macro_values(x)
-            .expect("the stepper's state fits the problem");
-        let f12 = p.conjugate_forces(x)[2];
-        let [lx, ly] = p.box_size(x);
+        let dq = p
+            .macro_rate(x, &|i| c.response_of(i, i12).unwrap_or(0.0))
+            .ok()?;
+        let q = self.readout.q;
+        let f12 = self.readout.report.conjugate_forces[2];
+        let [lx, ly] = self.readout.box_size;
         let dtau = s / lx - f12 * dq[0] / (lx * lx);
         let dgamma = dq[2] / ly - q[2] * dq[1] / (ly * ly);
         let k = dtau / dgamma * self.filament_length / self.config.material.ea;
@@ -1421,10 +1491,7 @@ impl Simulation {
             .build()?;
         // Same node and rotation numbering (the macro unknowns come last in both maps).
         let x = self.stepper.state();
-        let q = self
-            .problem
-            .macro_values(x)
-            .expect("the stepper's state fits the problem");
+        let q = self.readout.q;
         let mut y = full.zero_state();
         let (old, new) = (self.problem.dof_map(), full.dof_map());
         let mut k = 0;
@@ -1476,6 +1543,8 @@ impl Simulation {
         &mut self,
         observer: &mut dyn Observer,
     ) -> Result<Option<&StepRecord>, StepFailure> {
+        // Where to go back to should the converged state not be reportable.
+        let before = self.state();
         if self.stage_done() {
             if self.stage + 1 >= self.config.stages.len() {
                 return Ok(None);
@@ -1528,7 +1597,41 @@ impl Simulation {
         self.step += 1;
         // Chord rotations are taken near their converged values from now on.
         self.problem.update_branches(self.stepper.state());
-        let mut row = self.row(report.iterations, residual);
+        let read = Readout::of(
+            &self.problem,
+            self.stepper.state(),
+            ea,
+            self.filament_length,
+        )
+        .map_err(ReportError::from)
+        .and_then(|readout| {
+            let row = self.row(&readout, report.iterations, residual)?;
+            Ok((readout, row))
+        });
+        let (readout, mut row) = match read {
+            Ok(read) => read,
+            Err(e) => {
+                let stage_index = self.stage;
+                self.step = before.step;
+                let mut reason = format!("the converged state could not be reported: {e}");
+                if let Err(back) = self.restore(&before) {
+                    reason.push_str(&format!(
+                        "; going back to the previous state failed: {back}"
+                    ));
+                }
+                return Err(StepFailure {
+                    stage: report.stage.clone(),
+                    stage_index,
+                    stage_step: report.step,
+                    step: before.step + 1,
+                    iterations: report.iterations,
+                    residual,
+                    status: Status::InvalidInput(reason),
+                    at: None,
+                });
+            }
+        };
+        self.readout = readout;
         row.differential_modulus = self.differential_modulus();
         self.stage_reached = self.gamma_reached(row.gamma);
         let (x, memory) = if self.keep_states {
@@ -1568,5 +1671,88 @@ impl Simulation {
             }
         }
         Ok(&self.results)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The built-in-size network with the incompressible liquid and a force-free box, so that
+    /// the row computes the liquid's pressure.
+    fn incompressible() -> Simulation {
+        Simulation::builder(mikado_testkit::network(13.0, 2.5, 3))
+            .bending_length(1e-2)
+            .stage(Stage::simple_shear(0.1, 2).bc(crate::BcSet::Free))
+            .liquid(Liquid::Incompressible { diameter: 1e-3 })
+            .build()
+            .unwrap()
+    }
+
+    /// Issue 12: where the incompressible liquid's pressure is not defined (network forces that
+    /// are not finite, a collapsed box), the row once reported NaN total stresses. It is now the
+    /// typed error the liquid gives, and a reportable state still gives finite stresses.
+    #[test]
+    fn an_undefined_liquid_pressure_is_a_typed_error_not_nan() {
+        let sim = incompressible();
+        assert!(
+            sim.dependent.is_some(),
+            "the area constraint eliminates a box DOF"
+        );
+        let row = sim.row(&sim.readout, 0, 0.0).unwrap();
+        assert!(row.sigma1.is_finite() && row.sigma2.is_finite());
+        let mut nan_force = sim.readout.clone();
+        nan_force.report.network_conjugate_forces[0] = f64::NAN;
+        let e = sim.row(&nan_force, 0, 0.0).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ReportError::Liquid(mikado_liquid::LiquidError::OutOfRange {
+                    field: "F1_net",
+                    ..
+                })
+            ),
+            "{e}"
+        );
+        let mut collapsed = sim.readout.clone();
+        collapsed.q[0] = -sim.mesh.box_size[0];
+        let e = sim.row(&collapsed, 0, 0.0).unwrap_err();
+        assert!(matches!(e, ReportError::Liquid(_)), "{e}");
+    }
+
+    /// A converged step whose state cannot be read (here a filament length made NaN behind the
+    /// builder's back, so that `σ̄ = σ L/EA` is refused) fails typed and leaves the simulation
+    /// at the step before: same unknowns, steps and results; with the length put back the next
+    /// step is bit for bit the one a simulation that never failed takes.
+    #[test]
+    fn an_unreportable_step_fails_and_goes_back() {
+        let reference = {
+            let mut s = incompressible();
+            s.step().unwrap();
+            s.step().unwrap().unwrap().row.clone()
+        };
+        let mut sim = incompressible();
+        sim.step().unwrap();
+        let x = sim.unknowns().to_vec();
+        let l = sim.filament_length;
+        sim.filament_length = f64::NAN;
+        let failure = sim.step().unwrap_err();
+        assert!(
+            matches!(&failure.status, Status::InvalidInput(m) if m.contains("could not be reported")),
+            "{failure}"
+        );
+        assert_eq!(
+            (failure.stage_index, failure.stage_step, failure.step),
+            (0, 2, 2)
+        );
+        assert_eq!(sim.steps_done(), 1);
+        assert_eq!(sim.results().steps.len(), 1);
+        assert_eq!(sim.unknowns(), &x[..]);
+        sim.filament_length = l;
+        let row = sim.step().unwrap().unwrap().row.clone();
+        assert_eq!(
+            serde_json::to_string(&row).unwrap(),
+            serde_json::to_string(&reference).unwrap()
+        );
     }
 }

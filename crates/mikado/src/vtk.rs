@@ -45,7 +45,6 @@
 
 use crate::simulation::{Results, Simulation, StateError};
 use crate::ElementId;
-use mikado_core::NodeId;
 use mikado_network::mesh::NodeKind;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -438,23 +437,19 @@ pub fn polydata(
     if !(options.buckle_angle.is_finite() && options.buckle_angle > 0.0) {
         return Err(VtkError::BuckleAngle(options.buckle_angle));
     }
-    // Checks the length and finiteness of x.
-    sim.deformed_state_at(x)?;
+    // Checks the length and finiteness of x, and reads its displacements and macro DOFs.
+    let state = sim.deformed_state_at(x)?;
     let p = sim.problem();
     let mesh = sim.mesh();
     let ea = sim.config().material.ea;
     let l = sim.filament_length();
-    let [u1, u2, u12] = p
-        .macro_values(x)
-        .expect("deformed_state_at checked the length of x");
+    let [u1, u2, u12] = state.macro_q;
     let [lx0, ly0] = mesh.box_size;
-    let node_u = |i: usize| {
-        p.node_displacement(x, NodeId::new(i))
-            .expect("x is checked and i is a node of the mesh")
-    };
+    let node_u = |i: usize| state.node_displacements[i];
+    // X + u, as `NetworkProblem::node_position`.
     let node_x = |i: usize| {
-        p.node_position(x, NodeId::new(i))
-            .expect("x is checked and i is a node of the mesh")
+        let (p, u) = (mesh.nodes[i].position, node_u(i));
+        [p[0] + u[0], p[1] + u[1]]
     };
     let image = |s: [i32; 2]| {
         let (a, b) = (f64::from(s[0]), f64::from(s[1]));
@@ -685,7 +680,7 @@ pub fn write_vtk_snapshots(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{FilamentCount, GeneratorOptions, Network, NoObserver};
+    use crate::{FilamentCount, GeneratorOptions, Network, NoObserver, NodeId};
 
     /// The built-in example's network (ρ̄ 13 in a 2.5 L box, seed 1), sheared to Γ = 0.1 in two
     /// steps with l_b = 1e-2.

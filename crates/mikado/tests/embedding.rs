@@ -578,3 +578,67 @@ fn branch_hints_follow_the_converged_states_and_are_restored() {
     sim.restore(&first).unwrap();
     assert_eq!(sim.problem().branches(), hints);
 }
+
+/// The readers that cannot fail (`macro_dofs`, `energy_split`, `element_forces`,
+/// `network_stress`, `max_local_rotation`, `deformed_state`) return what was read from the
+/// state when it last changed; after build, a step, `set_unknowns`, `set_macro_dof` and
+/// `restore` they must equal, bit for bit, a fresh read of `unknowns()` through the problem.
+#[test]
+fn readers_follow_every_change_of_the_state() {
+    use mikado::BcSet;
+    fn fresh_read_matches(sim: &Simulation, when: &str) {
+        let p = sim.problem();
+        let x = sim.unknowns();
+        let (ea, l) = (sim.config().material.ea, sim.filament_length());
+        assert_eq!(sim.macro_dofs(), p.macro_values(x).unwrap(), "{when}");
+        let en = p.energies(x).unwrap();
+        let scale = 1.0 / (ea * l);
+        let e = sim.energy_split();
+        assert_eq!(
+            [e.stretch, e.bend, e.liquid],
+            [en.stretch * scale, en.bend * scale, en.macro_term * scale],
+            "{when}"
+        );
+        for f in sim.element_forces() {
+            let b = p.element_local(x, f.element).unwrap();
+            assert_eq!(f.axial, b.axial_force / ea, "{when}");
+            assert_eq!(f.moment_a, b.moment_a / (ea * l), "{when}");
+        }
+        let s = p.network_stress(x).unwrap().dimensionless(l, ea).unwrap();
+        assert_eq!(sim.network_stress(), [s.sigma1, s.sigma2, s.tau], "{when}");
+        assert_eq!(
+            sim.max_local_rotation(),
+            p.max_local_rotation(x).unwrap().0,
+            "{when}"
+        );
+        assert_eq!(
+            sim.deformed_state(),
+            sim.deformed_state_at(x).unwrap(),
+            "{when}"
+        );
+    }
+    let mut sim = Simulation::builder(tiny(4))
+        .bending_length(1e-2)
+        .stage(Stage::simple_shear(0.1, 3).bc(BcSet::Free))
+        .build()
+        .unwrap();
+    fresh_read_matches(&sim, "build");
+    sim.step().unwrap();
+    let saved = sim.state();
+    sim.step().unwrap();
+    fresh_read_matches(&sim, "step");
+    assert!(
+        sim.energy_split().stretch > 0.0,
+        "not vacuous: a strained state"
+    );
+    let moved: Vec<f64> = sim.unknowns().iter().map(|v| v * 1.01).collect();
+    sim.set_unknowns(&moved).unwrap();
+    fresh_read_matches(&sim, "set_unknowns");
+    let u1 = sim.macro_dofs()[0];
+    sim.set_macro_dof(MacroDof::U1, u1 + 1e-3).unwrap();
+    assert_eq!(sim.macro_dofs()[0], u1 + 1e-3);
+    fresh_read_matches(&sim, "set_macro_dof");
+    sim.restore(&saved).unwrap();
+    assert_eq!(sim.macro_dofs(), saved.macro_dofs);
+    fresh_read_matches(&sim, "restore");
+}

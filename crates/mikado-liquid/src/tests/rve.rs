@@ -56,14 +56,14 @@ fn penalty_liquid_block_in_the_network_problem() {
     let x = state(&p, q);
     check_fd(&p, &x);
     // The liquid's forces enter the conjugate forces, hence the reported total stress.
-    let f = p.conjugate_forces(&x);
-    let fnet = p.network_conjugate_forces(&x);
+    let f = p.conjugate_forces(&x).unwrap();
+    let fnet = p.network_conjugate_forces(&x).unwrap();
     let fl = liq.eval(q).unwrap().grad;
     for i in 0..3 {
         assert!((f[i] - fnet[i] - fl[i]).abs() <= 1e-14 * (1.0 + fl[i].abs()));
     }
-    let s = p.stress(&x);
-    let sn = p.network_stress(&x);
+    let s = p.stress(&x).unwrap();
+    let sn = p.network_stress(&x).unwrap();
     let sl = liq.stress(q).unwrap();
     assert!((s.sigma1 - sn.sigma1 - sl.sigma1).abs() <= 1e-13);
     assert!((s.sigma2 - sn.sigma2 - sl.sigma2).abs() <= 1e-13);
@@ -102,7 +102,7 @@ fn incompressible_constraint_in_the_network_problem() {
         let x = state(&p, q);
         let qv = p.macro_values(&x).unwrap();
         assert_eq!(qv[c.dependent().index()], c.value(0.08).unwrap());
-        let [lx, ly] = p.box_size(&x);
+        let [lx, ly] = p.box_size(&x).unwrap();
         assert!((lx * ly - 1.0).abs() <= 1e-15, "area {}", lx * ly);
         check_fd(&p, &x);
     }
@@ -154,7 +154,7 @@ fn free_box_shear_incompressible_and_penalty_agree() {
     let x = states.last().unwrap();
     let ls = crate::incompressible_stress(&p_inc, x, prep.axis_bcs[0]).unwrap();
     let total = ls.add_to({
-        let s = p_inc.network_stress(x);
+        let s = p_inc.network_stress(x).unwrap();
         [s.sigma1, s.sigma2, s.tau]
     });
     assert!(
@@ -173,7 +173,7 @@ fn free_box_shear_incompressible_and_penalty_agree() {
     let qp = p_pen.macro_values(&xp).unwrap();
     let pp = liq.stress(qp).unwrap().pressure;
     // Total stress on the free axes vanishes with the penalty too.
-    let s = p_pen.stress(&xp);
+    let s = p_pen.stress(&xp).unwrap();
     assert!(s.sigma1.abs() <= 1e-9 && s.sigma2.abs() <= 1e-9, "{s:?}");
     assert!(
         ls.pressure.abs() > 1e-6,
@@ -186,9 +186,9 @@ fn free_box_shear_incompressible_and_penalty_agree() {
         ls.pressure
     );
     assert!(
-        (p_pen.stress(&xp).tau - total[2]).abs() <= 1e-3 * total[2].abs(),
+        (p_pen.stress(&xp).unwrap().tau - total[2]).abs() <= 1e-3 * total[2].abs(),
         "τ: penalty {} vs incompressible {}",
-        p_pen.stress(&xp).tau,
+        p_pen.stress(&xp).unwrap().tau,
         total[2]
     );
 }
@@ -208,7 +208,7 @@ fn fixed_box_shear_has_zero_liquid_energy() {
         .unwrap();
     for x in solve(&p, &loading, 1e-10) {
         assert_eq!(p.energies(&x).unwrap().macro_term, 0.0);
-        assert_eq!(p.stress(&x), p.network_stress(&x));
+        assert_eq!(p.stress(&x).unwrap(), p.network_stress(&x).unwrap());
     }
 }
 
@@ -238,7 +238,7 @@ fn thesis_bulk_modulus_converges_through_the_solver() {
         let (xs, it_inc, cuts) = solve_counting(&p_inc, &prep.loading, 1e-8);
         assert_eq!(cuts, 0);
         let x = xs.last().unwrap();
-        let tau_inc = p_inc.network_stress(x).tau;
+        let tau_inc = p_inc.network_stress(x).unwrap().tau;
 
         let liq = PenaltyLiquid::new(crate::THESIS_BULK_MODULUS, 0.0, r).unwrap();
         let p = NetworkProblem::builder(&m, section())
@@ -253,7 +253,7 @@ fn thesis_bulk_modulus_converges_through_the_solver() {
             "{bc:?}: iterations {it_pen} / {it_inc}"
         );
         let x = xs.last().unwrap();
-        let tau = p.stress(x).tau;
+        let tau = p.stress(x).unwrap().tau;
         assert!(
             (tau - tau_inc).abs() <= 1e-6 * tau_inc.abs() + 1e-6,
             "{bc:?}: τ penalty {tau} vs incompressible {tau_inc}"
