@@ -128,7 +128,7 @@ pub mod problem;
 pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
-pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
+pub use loading::{Axis, BcSet, Lateral, Loading, MacroTarget, ShearBc, Stage};
 /// The element's axial strain measure (from `mikado-beam`), a setting of the RVE problem.
 pub use mikado_beam::AxialStrain;
 pub use moduli::{linear_moduli, Moduli, ModuliError, ZERO_MODE_TOL};

@@ -6,7 +6,7 @@
 //! ([`Loading::load_path`]) with load parameter `t ∈ [0, 1]` over the stage.
 //!
 //! Constructors: [`Loading::simple_shear`] with the four boundary-condition sets of thesis §4.3
-//! ([`ShearBc`]), [`Loading::uniaxial`] (tension or compression along e1 or e2),
+//! ([`BcSet`]), [`Loading::uniaxial`] (tension or compression along e1 or e2),
 //! [`Loading::pre_strain_then_shear`]. Log-strain targets follow eq. 5.8:
 //! `ε = ln(l/l0)`, so `ε2 = −0.1` means `U2 = ly0 (e^{−0.1} − 1)`.
 
@@ -55,39 +55,83 @@ impl Stage {
     }
 }
 
-/// The boundary-condition sets of thesis §4.3 for shear.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ShearBc {
-    /// `U1 = U2 = 0` (fixed box, eq. 4.11).
+/// The four boundary-condition sets on `U1`, `U2` of thesis §4.3 (for shear, and for the
+/// facade's stages). Serialised kebab-case (`fixed`, `free`, `free-x`, `free-y`), the names of
+/// scene files and the command line.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum BcSet {
+    /// `U1`, `U2` prescribed (held unless a stage gives a target): a fixed box, `U1 = U2 = 0`
+    /// (eq. 4.11).
+    #[default]
     Fixed,
-    /// `F1 = F2 = 0`.
+    /// `F1 = F2 = 0`: both box sizes force-free.
     Free,
-    /// `F1 = 0`, `U2 = 0`.
+    /// `F1 = 0` with `U2` prescribed: free along e1.
     FreeX,
-    /// `U1 = 0`, `F2 = 0`.
+    /// `U1` prescribed with `F2 = 0`: free along e2.
     FreeY,
 }
 
-impl ShearBc {
+/// The former name of [`BcSet`] in this crate.
+pub type ShearBc = BcSet;
+
+impl BcSet {
+    /// All four sets.
+    pub const ALL: [BcSet; 4] = [BcSet::Fixed, BcSet::Free, BcSet::FreeX, BcSet::FreeY];
+
+    /// The name used in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            BcSet::Fixed => "fixed",
+            BcSet::Free => "free",
+            BcSet::FreeX => "free-x",
+            BcSet::FreeY => "free-y",
+        }
+    }
+
+    /// Whether `U1` and `U2` are force-free under this set.
+    pub fn free(self) -> [bool; 2] {
+        match self {
+            BcSet::Fixed => [false, false],
+            BcSet::Free => [true, true],
+            BcSet::FreeX => [true, false],
+            BcSet::FreeY => [false, true],
+        }
+    }
+
     /// Targets for `[U1, U2]` during shear: held (at their stage-start value) or free.
     fn lateral(self) -> [MacroTarget; 2] {
-        use MacroTarget::{Free, Hold};
-        match self {
-            ShearBc::Fixed => [Hold, Hold],
-            ShearBc::Free => [Free, Free],
-            ShearBc::FreeX => [Free, Hold],
-            ShearBc::FreeY => [Hold, Free],
-        }
+        self.free().map(|f| {
+            if f {
+                MacroTarget::Free
+            } else {
+                MacroTarget::Hold
+            }
+        })
     }
 }
 
-/// A box direction.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+impl std::str::FromStr for BcSet {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        BcSet::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| format!("bc `{s}` is not one of: fixed, free, free-x, free-y"))
+    }
+}
+
+/// A box direction, for tension and compression. Serialised lowercase (`e1`, `e2`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Axis {
-    /// e1 (`U1`).
-    X,
-    /// e2 (`U2`).
-    Y,
+    /// Along e1 (drives `U1`).
+    E1,
+    /// Along e2 (drives `U2`).
+    E2,
 }
 
 /// The lateral macro DOF during uniaxial loading.
@@ -178,7 +222,7 @@ impl Loading {
         reference_box: [f64; 2],
         gamma_max: f64,
         steps: usize,
-        bc: ShearBc,
+        bc: BcSet,
     ) -> Result<Loading, RveError> {
         check_finite("gamma_max", gamma_max)?;
         check_steps(steps)?;
@@ -216,7 +260,7 @@ impl Loading {
     /// A pre-strain (uniaxial along `axis` to `log_strain`, the other direction as `lateral`),
     /// then simple shear to `Γ = gamma_max` with the box as in `bc` (two stages). The shear
     /// target is `U12 = ly_p · gamma_max` with `ly_p` the box height after the pre-strain if it
-    /// is prescribed (`axis = Y`), else `ly0`.
+    /// is prescribed (`axis = E2`), else `ly0`.
     pub fn pre_strain_then_shear(
         reference_box: [f64; 2],
         axis: Axis,
@@ -225,14 +269,14 @@ impl Loading {
         lateral: Lateral,
         gamma_max: f64,
         shear_steps: usize,
-        bc: ShearBc,
+        bc: BcSet,
     ) -> Result<Loading, RveError> {
         let first = uniaxial_stage(reference_box, axis, log_strain, prestrain_steps, lateral)?;
         check_finite("gamma_max", gamma_max)?;
         check_steps(shear_steps)?;
         let ly = match axis {
-            Axis::Y => reference_box[1] * log_strain.exp(),
-            Axis::X => reference_box[1],
+            Axis::E2 => reference_box[1] * log_strain.exp(),
+            Axis::E1 => reference_box[1],
         };
         let [u1, u2] = bc.lateral();
         Loading::new(vec![
@@ -348,7 +392,7 @@ fn uniaxial_stage(
         Lateral::Free => MacroTarget::Free,
     };
     let (label, targets) = match axis {
-        Axis::X => (
+        Axis::E1 => (
             if log_strain >= 0.0 {
                 "tension-x"
             } else {
@@ -360,7 +404,7 @@ fn uniaxial_stage(
                 MacroTarget::Hold,
             ],
         ),
-        Axis::Y => (
+        Axis::E2 => (
             if log_strain >= 0.0 {
                 "tension-y"
             } else {

@@ -6,13 +6,13 @@
 //! which earlier convergence tests accepted with zero iterations.
 
 use mikado_network::{BoundaryModel, CrosslinkKind, FilamentSpec, MeshOptions, Network};
-use mikado_rve::{Loading, NetworkProblem, ShearBc};
+use mikado_rve::{BcSet, Loading, NetworkProblem};
 use mikado_solve::NewtonSettings;
 use mikado_testkit::*;
 
 /// τ after one step to `gamma` (fixed box RVE), with the given Newton settings.
 fn tau(mesh: &mikado_network::Mesh, lb: f64, gamma: f64, settings: NewtonSettings) -> f64 {
-    let loading = Loading::simple_shear(mesh.box_size, gamma, 1, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear(mesh.box_size, gamma, 1, BcSet::Fixed).unwrap();
     let p = NetworkProblem::new(mesh, section(lb), loading.macro_set()).unwrap();
     let x = solve_with(&p, &loading, settings).pop().unwrap();
     p.stress(&x).unwrap().tau

@@ -4,14 +4,14 @@
 //! Run with
 //! `cargo test --release -p mikado-rve --test ensemble -- --ignored --nocapture unit_cell_vs_rve_ensemble`
 use mikado_network::{BoundaryModel, CrosslinkKind};
-use mikado_rve::{Loading, NetworkProblem, ShearBc};
+use mikado_rve::{BcSet, Loading, NetworkProblem};
 use mikado_solve::{FaerLdlt, Newton, NewtonSettings, NoObserver, Stepper, System};
 use mikado_testkit::*;
 
 /// Shear curve τ̄(Γ) at Γ = 0.1, 0.3, 0.5 and the mean Newton iterations per step.
 fn curve(model: BoundaryModel, density: f64, seed: u64) -> Result<([f64; 3], f64, f64), String> {
     let mesh = generated(density, 4.0, seed, model, CrosslinkKind::Rigid, 2);
-    let loading = Loading::simple_shear(mesh.box_size, 0.5, 50, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear(mesh.box_size, 0.5, 50, BcSet::Fixed).unwrap();
     let p = NetworkProblem::new(&mesh, section(1e-3), loading.macro_set()).unwrap();
     let lmin = mesh
         .elements

@@ -11,7 +11,7 @@
 //! ([`residual_bound`]) and accept twice it plus 1e-12 relative.
 use mikado_core::{MacroDof, NodeId};
 use mikado_network::{BoundaryModel, CrosslinkKind};
-use mikado_rve::{Axis, Lateral, Loading, MacroSet, NetworkProblem, ShearBc};
+use mikado_rve::{Axis, BcSet, Lateral, Loading, MacroSet, NetworkProblem};
 use mikado_testkit::*;
 
 const TOL: f64 = 1e-7;
@@ -41,7 +41,7 @@ fn virial_equals_conjugate_force_stress_at_equilibrium() {
         "fixture too small: {}",
         mesh.elements.len()
     );
-    let loading = Loading::simple_shear(mesh.box_size, 0.3, 6, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear(mesh.box_size, 0.3, 6, BcSet::Fixed).unwrap();
     assert_eq!(loading.macro_set(), MacroSet::SHEAR);
     let p = NetworkProblem::new(&mesh, section(0.02), loading.macro_set()).unwrap();
     let states = solve(&p, &loading, TOL);
@@ -115,7 +115,7 @@ fn virial_equals_conjugate_force_stress_at_equilibrium() {
 fn free_macro_dofs_carry_no_conjugate_force() {
     let mesh = rve_mesh(40, 2.0, 2, CrosslinkKind::Rigid, 2);
     // Tension along e2 with F1 = 0 (thesis §5.3 without the liquid).
-    let loading = Loading::uniaxial(mesh.box_size, Axis::Y, 0.02, 4, Lateral::Free).unwrap();
+    let loading = Loading::uniaxial(mesh.box_size, Axis::E2, 0.02, 4, Lateral::Free).unwrap();
     let set = loading.macro_set();
     assert_eq!(
         set,
@@ -203,7 +203,7 @@ fn dimensionless_stress_is_scale_invariant() {
     let sec = section(0.02);
     let sec_big = mikado_core::Section::new(sec.ea, sec.ei * s * s).unwrap();
     let run = |m: &mikado_network::Mesh, sec, l| {
-        let loading = Loading::simple_shear(m.box_size, 0.2, 4, ShearBc::Fixed).unwrap();
+        let loading = Loading::simple_shear(m.box_size, 0.2, 4, BcSet::Fixed).unwrap();
         let p = NetworkProblem::builder(m, sec)
             .macros(loading.macro_set())
             .filament_length(l)
@@ -247,7 +247,7 @@ fn unit_cell_and_rve_shear_stress_are_of_the_same_order() {
         CrosslinkKind::Rigid,
         2,
     );
-    let loading = Loading::simple_shear([b, b], 0.05, 2, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear([b, b], 0.05, 2, BcSet::Fixed).unwrap();
     let tau = |m: &mikado_network::Mesh| {
         let p = NetworkProblem::new(m, section(0.02), loading.macro_set()).unwrap();
         let x = solve(&p, &loading, TOL).pop().unwrap();
@@ -328,7 +328,7 @@ fn generated_network_shear_converges_and_satisfies_the_virial_identities() {
         CrosslinkKind::Rigid,
         2,
     );
-    let loading = Loading::simple_shear(mesh.box_size, 0.2, 4, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear(mesh.box_size, 0.2, 4, BcSet::Fixed).unwrap();
     let p = NetworkProblem::new(&mesh, section(1e-2), loading.macro_set()).unwrap();
     // Round-off floor of this mesh's shortest elements is ~1e-8·EA.
     let x = solve(&p, &loading, 1e-7).pop().unwrap();
@@ -363,7 +363,7 @@ fn generated_network_shear_converges_and_satisfies_the_virial_identities() {
 fn penalty_tie_converges_to_exact_elimination() {
     use mikado_rve::Periodicity;
     let uc = unit_cell_mesh(40, 2.0, 3, CrosslinkKind::Rigid, 2);
-    let loading = Loading::simple_shear(uc.box_size, 0.1, 2, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear(uc.box_size, 0.1, 2, BcSet::Fixed).unwrap();
     let run = |per| {
         let p = NetworkProblem::builder(&uc, section(0.02))
             .macros(loading.macro_set())

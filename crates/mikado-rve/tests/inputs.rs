@@ -3,8 +3,8 @@
 use mikado_core::{MacroDof, NodeId, Section};
 use mikado_network::{BoundaryModel, CrosslinkKind};
 use mikado_rve::{
-    Axis, Lateral, Loading, MacroConstraint, MacroMapValue, MacroSet, MacroTarget, NetworkProblem,
-    RveError, ShearBc, Stage,
+    Axis, BcSet, Lateral, Loading, MacroConstraint, MacroMapValue, MacroSet, MacroTarget,
+    NetworkProblem, RveError, Stage,
 };
 use mikado_solve::LoadPath;
 use mikado_testkit::*;
@@ -14,16 +14,16 @@ fn shear_bc_sets_model_only_what_they_need() {
     let b = [2.0, 3.0];
     let set = |bc| Loading::simple_shear(b, 0.5, 10, bc).unwrap().macro_set();
     assert_eq!(
-        set(ShearBc::Fixed),
+        set(BcSet::Fixed),
         MacroSet {
             u1: false,
             u2: false,
             u12: true
         }
     );
-    assert_eq!(set(ShearBc::Free), MacroSet::ALL);
+    assert_eq!(set(BcSet::Free), MacroSet::ALL);
     assert_eq!(
-        set(ShearBc::FreeX),
+        set(BcSet::FreeX),
         MacroSet {
             u1: true,
             u2: false,
@@ -31,14 +31,14 @@ fn shear_bc_sets_model_only_what_they_need() {
         }
     );
     assert_eq!(
-        set(ShearBc::FreeY),
+        set(BcSet::FreeY),
         MacroSet {
             u1: false,
             u2: true,
             u12: true
         }
     );
-    let l = Loading::simple_shear(b, 0.5, 10, ShearBc::Fixed).unwrap();
+    let l = Loading::simple_shear(b, 0.5, 10, BcSet::Fixed).unwrap();
     assert_eq!(l.stages[0].targets[2], MacroTarget::Prescribed(1.5));
 }
 
@@ -46,7 +46,7 @@ fn shear_bc_sets_model_only_what_they_need() {
 fn log_strain_targets_and_pre_strain_then_shear() {
     let b = [2.0, 3.0];
     let l =
-        Loading::pre_strain_then_shear(b, Axis::Y, -0.1, 5, Lateral::Free, 0.4, 20, ShearBc::Fixed)
+        Loading::pre_strain_then_shear(b, Axis::E2, -0.1, 5, Lateral::Free, 0.4, 20, BcSet::Fixed)
             .unwrap();
     assert_eq!(l.stages.len(), 2);
     let MacroTarget::Prescribed(u2) = l.stages[0].targets[1] else {
@@ -61,7 +61,7 @@ fn log_strain_targets_and_pre_strain_then_shear() {
     assert!((u12 - (3.0 + u2) * 0.4).abs() < 1e-14);
     assert_eq!(l.stages[1].targets[1], MacroTarget::Hold);
     assert_eq!(l.macro_set(), MacroSet::ALL);
-    let t = Loading::uniaxial(b, Axis::X, 0.2, 3, Lateral::Fixed).unwrap();
+    let t = Loading::uniaxial(b, Axis::E1, 0.2, 3, Lateral::Fixed).unwrap();
     assert_eq!(
         t.macro_set(),
         MacroSet {
@@ -77,13 +77,13 @@ fn load_path_prescribes_held_and_targeted_unknowns_only() {
     let mesh = rve_mesh(30, 2.0, 1, CrosslinkKind::Rigid, 1);
     let l = Loading::pre_strain_then_shear(
         mesh.box_size,
-        Axis::Y,
+        Axis::E2,
         -0.1,
         5,
         Lateral::Free,
         0.4,
         20,
-        ShearBc::Fixed,
+        BcSet::Fixed,
     )
     .unwrap();
     let p = NetworkProblem::new(&mesh, section(0.01), l.macro_set()).unwrap();
@@ -115,11 +115,11 @@ fn load_path_prescribes_held_and_targeted_unknowns_only() {
 #[test]
 fn bad_loadings_are_typed_errors() {
     assert!(matches!(
-        Loading::simple_shear([1.0, 1.0], 0.5, 0, ShearBc::Fixed),
+        Loading::simple_shear([1.0, 1.0], 0.5, 0, BcSet::Fixed),
         Err(RveError::InvalidOption { field: "steps", .. })
     ));
     assert!(matches!(
-        Loading::simple_shear([1.0, 1.0], f64::NAN, 3, ShearBc::Fixed),
+        Loading::simple_shear([1.0, 1.0], f64::NAN, 3, BcSet::Fixed),
         Err(RveError::InvalidOption {
             field: "gamma_max",
             ..

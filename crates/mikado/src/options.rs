@@ -11,6 +11,10 @@ pub use mikado_network::CrosslinkKind;
 pub use mikado_rve::AxialStrain;
 
 /// The boundary model (thesis ch. 3 and ch. 4).
+///
+/// Not `mikado_network::BoundaryModel` itself ([`Model::boundary_model`] converts): the scene
+/// and command-line spelling is `rve` (with `periodic` as an alias) and the variant `Model::Rve`,
+/// where the mesh contract names the same model `Periodic`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Model {
@@ -58,6 +62,11 @@ impl std::str::FromStr for Model {
 
 /// Filament material: stretching stiffness `EA` and bending stiffness `EI`, independent of
 /// each other (thesis §3.1). The default is `EA = 1`, `l_b = √(EI/EA) = 10⁻³ L`.
+///
+/// Not `mikado_core::Section` itself ([`Material::section`] converts): a `Material` is the
+/// option as given, with a default and an infallible [`Material::from_bending_length`], checked
+/// by `build` (which names the field), while a `Section` is validated when made
+/// (`Section::from_bending_length` returns a `Result`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     /// Stretching stiffness EA (force). Reports divide forces by it.
@@ -85,7 +94,7 @@ impl Material {
 
     /// The bending length `l_b = √(EI/EA)`.
     pub fn bending_length(&self) -> f64 {
-        (self.ei / self.ea).sqrt()
+        self.section().bending_length()
     }
 
     /// The section used by the beam elements.
@@ -314,6 +323,10 @@ impl std::str::FromStr for SolverKind {
 }
 
 /// How the free unknowns are predicted at the start of each (sub)step.
+///
+/// The same four choices as `mikado_solve::Predictor`, but not that type: the facade's default
+/// is `Tangent` (fewest Newton iterations on the built-in example, below) where the stepper's
+/// is `Auto`, and scenes spell the names kebab-case.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PredictorKind {

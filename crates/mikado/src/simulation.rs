@@ -232,6 +232,9 @@ impl Results {
 
 /// A load step that did not converge. The simulation keeps its state at the last converged
 /// step; [`Simulation::step`] may be called again (e.g. after changing solver settings).
+///
+/// The stepper's `mikado_solve::StepReport` with the facade's stage name and index, the step
+/// counted over the whole simulation and the failing equation located on a node.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("stage `{stage}` (index {stage_index}), step {stage_step} of the stage (step {step} overall) failed: {status}{} after {iterations} iterations, residual {residual:e}", at_text(.at))]
 pub struct StepFailure {
@@ -353,6 +356,9 @@ pub enum StateError {
 
 /// Sees every step of [`Simulation::run`] (and of [`Simulation::step`] for observers given to the
 /// builder). Both methods have no-op defaults.
+///
+/// Not `mikado_solve::Observer`, which sees the iterations only: this one also sees each
+/// converged step's [`StepRecord`] (curve row and state) and can stop the run.
 pub trait Observer {
     /// After each nonlinear iteration.
     fn on_iteration(&mut self, info: &IterationInfo<'_>) {

@@ -24,70 +24,10 @@
 use mikado_core::MacroDof;
 use serde::{Deserialize, Serialize};
 
-/// The four boundary-condition sets on `U1`, `U2` of thesis §4.3.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum BcSet {
-    /// `U1`, `U2` prescribed (held unless the stage gives a target): a fixed box, `U1 = U2 = 0`.
-    #[default]
-    Fixed,
-    /// `F1 = F2 = 0`: both box sizes force-free.
-    Free,
-    /// `F1 = 0` with `U2` prescribed: free along e1.
-    FreeX,
-    /// `U1` prescribed with `F2 = 0`: free along e2.
-    FreeY,
-}
-
-impl BcSet {
-    /// All four sets.
-    pub const ALL: [BcSet; 4] = [BcSet::Fixed, BcSet::Free, BcSet::FreeX, BcSet::FreeY];
-
-    /// The name used in scene files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            BcSet::Fixed => "fixed",
-            BcSet::Free => "free",
-            BcSet::FreeX => "free-x",
-            BcSet::FreeY => "free-y",
-        }
-    }
-
-    /// Whether `U1` and `U2` are force-free under this set.
-    pub fn free(self) -> [bool; 2] {
-        match self {
-            BcSet::Fixed => [false, false],
-            BcSet::Free => [true, true],
-            BcSet::FreeX => [true, false],
-            BcSet::FreeY => [false, true],
-        }
-    }
-}
-
-impl std::str::FromStr for BcSet {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "fixed" => Ok(BcSet::Fixed),
-            "free" => Ok(BcSet::Free),
-            "free-x" => Ok(BcSet::FreeX),
-            "free-y" => Ok(BcSet::FreeY),
-            _ => Err(format!(
-                "bc `{s}` is not one of: fixed, free, free-x, free-y"
-            )),
-        }
-    }
-}
-
-/// A coordinate axis, for tension and compression stages.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Axis {
-    /// Along e1 (drives `U1`).
-    E1,
-    /// Along e2 (drives `U2`).
-    E2,
-}
+/// The four boundary-condition sets of §4.3 and the box axes are `mikado-rve`'s: the facade's
+/// stages and rve's loadings share one type each (same names, same serde spelling in scenes:
+/// `fixed`/`free`/`free-x`/`free-y`, `e1`/`e2`).
+pub use mikado_rve::{Axis, BcSet};
 
 /// How one macroscopic DOF is treated in a stage.
 ///
@@ -104,6 +44,10 @@ pub struct MacroSpec {
 }
 
 /// One loading stage: `steps` equal load steps with a [`MacroSpec`] per macroscopic DOF.
+///
+/// Not `mikado_rve::Stage`: this stage gives strain targets (`ε1`, `ε2`, `Γ`, the curve's
+/// quantities; the scene's `[[stages]]`), which become rve's displacement targets only at the
+/// stage start, from the box there (module docs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Stage {
     /// Name, reported in the curve's `stage` column and in failures.

@@ -133,10 +133,10 @@ fn solve_counting(
 /// ≈ 1e-4 relative (measured 7.5e-5 for p, 4.5e-5 for τ); checked as ≤ 1e-3.
 #[test]
 fn free_box_shear_incompressible_and_penalty_agree() {
-    use mikado_rve::{Loading, ShearBc};
+    use mikado_rve::{BcSet, Loading};
     let m = mikado_testkit::three_filament_crossing();
     let r = ReferenceBox::new(1.0, 1.0).unwrap();
-    let loading = Loading::simple_shear(m.box_size, 0.3, 6, ShearBc::Free).unwrap();
+    let loading = Loading::simple_shear(m.box_size, 0.3, 6, BcSet::Free).unwrap();
     let prep = crate::prepare_loading(&loading, r).unwrap();
     let c = prep.constraint.unwrap();
     assert_eq!(c.dependent(), MacroDof::U2);
@@ -196,11 +196,11 @@ fn free_box_shear_incompressible_and_penalty_agree() {
 /// Simple shear at a fixed box gives zero liquid energy (issue 5), at every step.
 #[test]
 fn fixed_box_shear_has_zero_liquid_energy() {
-    use mikado_rve::{Loading, ShearBc};
+    use mikado_rve::{BcSet, Loading};
     let m = mikado_testkit::three_filament_crossing();
     let r = ReferenceBox::new(1.0, 1.0).unwrap();
     let liq = PenaltyLiquid::new(crate::THESIS_BULK_MODULUS, 0.0, r).unwrap();
-    let loading = Loading::simple_shear(m.box_size, 0.3, 3, ShearBc::Fixed).unwrap();
+    let loading = Loading::simple_shear(m.box_size, 0.3, 3, BcSet::Fixed).unwrap();
     let p = NetworkProblem::builder(&m, section())
         .macros(loading.macro_set())
         .macro_term(Box::new(liq))
@@ -224,10 +224,10 @@ fn fixed_box_shear_has_zero_liquid_energy() {
 /// elimination has no such floor.
 #[test]
 fn thesis_bulk_modulus_converges_through_the_solver() {
-    use mikado_rve::{Loading, ShearBc};
+    use mikado_rve::{BcSet, Loading};
     let m = mikado_testkit::three_filament_crossing();
     let r = ReferenceBox::new(1.0, 1.0).unwrap();
-    for bc in [ShearBc::Free, ShearBc::FreeX, ShearBc::FreeY] {
+    for bc in [BcSet::Free, BcSet::FreeX, BcSet::FreeY] {
         let loading = Loading::simple_shear(m.box_size, 0.5, 25, bc).unwrap();
         let prep = crate::prepare_loading(&loading, r).unwrap();
         let p_inc = NetworkProblem::builder(&m, section())
