@@ -1549,12 +1549,12 @@ impl Simulation {
         &mut self,
         observer: &mut dyn Observer,
     ) -> Result<Option<&StepRecord>, StepFailure> {
+        if self.stage_done() && self.stage + 1 >= self.config.stages.len() {
+            return Ok(None);
+        }
         // Where to go back to should the converged state not be reportable.
         let before = self.state();
         if self.stage_done() {
-            if self.stage + 1 >= self.config.stages.len() {
-                return Ok(None);
-            }
             let start = self.macro_dofs();
             let next = self.stage + 1;
             let stage = &self.config.stages[next];
