@@ -598,13 +598,19 @@ impl NetworkProblem {
         }
     }
 
+    /// The unknown of a constraint's independent macro DOF (`None` without a constraint; the
+    /// builder makes the independent DOF an unknown).
+    #[inline]
+    fn independent_unknown(&self) -> Option<usize> {
+        self.map
+            .constraint_independent()
+            .and_then(|q| self.map.macro_unknown(q))
+    }
+
     #[inline]
     fn dep_value(&self, x: &[f64]) -> MacroMapValue {
-        match (&self.constraint, self.map.constraint_independent()) {
-            (Some(c), Some(ind)) => {
-                let i = self.map.macro_unknown(ind).expect("validated at setup");
-                c.map(x[i])
-            }
+        match (&self.constraint, self.independent_unknown()) {
+            (Some(c), Some(i)) => c.map(x[i]),
             _ => MacroMapValue {
                 value: 0.0,
                 d1: 0.0,
@@ -674,13 +680,9 @@ impl NetworkProblem {
             dq[d.index()] = match self.map.macro_slot(d) {
                 MacroSlot::Zero => 0.0,
                 MacroSlot::Unknown(i) => rate(i),
-                MacroSlot::Dependent => match self.map.constraint_independent() {
-                    Some(ind) => {
-                        let i = self.map.macro_unknown(ind).expect("validated at setup");
-                        self.dep_value(x).d1 * rate(i)
-                    }
-                    None => 0.0,
-                },
+                MacroSlot::Dependent => self
+                    .independent_unknown()
+                    .map_or(0.0, |i| self.dep_value(x).d1 * rate(i)),
             };
         }
         Ok(dq)
