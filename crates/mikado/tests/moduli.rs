@@ -235,7 +235,16 @@ fn axial_strains_share_the_linear_modulus_and_differ_at_large_strain() {
         assert_eq!(sim.problem().axial_strain(), a);
         let g = sim.moduli().unwrap().shear_modulus;
         sim.run(&mut NoObserver).unwrap();
-        results.push((a, g, sim.results().last().unwrap().row.tau));
+        let tau = sim.results().last().unwrap().row.tau;
+        // The curve reports the stress of the measure the state was equilibrated with (it once
+        // took the default measure's forces: τ̄ 0.0957 for bowing and 0.1225 for chord here,
+        // against 0.0737 and 0.0739).
+        let s = sim.problem().stress(sim.unknowns()).unwrap();
+        let s = s
+            .dimensionless(sim.filament_length(), sim.config().material.ea)
+            .unwrap();
+        assert_eq!(tau, s.tau, "{a:?}");
+        results.push((a, g, tau));
     }
     for i in 0..3 {
         for j in i + 1..3 {
