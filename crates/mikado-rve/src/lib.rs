@@ -110,10 +110,10 @@
 //!     .unwrap();
 //! // Stretch the box by 1 %: the affine state stretches both elements by 1 %.
 //! let x = problem.affine_state([0.01, 0.0, 0.0]).unwrap();
-//! let f = problem.conjugate_forces(&x);
+//! let f = problem.conjugate_forces(&x).unwrap();
 //! // F1 = ∂E/∂U1 = N = EA ε (one filament crosses the vertical edge once).
 //! assert!((f[MacroDof::U1.index()] - 0.01).abs() < 1e-12);
-//! assert!((problem.stress(&x).sigma1 - 0.01).abs() < 1e-12);
+//! assert!((problem.stress(&x).unwrap().sigma1 - 0.01).abs() < 1e-12);
 //! ```
 #![warn(missing_docs)]
 
@@ -129,7 +129,7 @@ mod retract;
 pub use dofmap::{DofMap, MacroSlot, NodeSlot, Unknown};
 pub use error::RveError;
 pub use hooks::{MacroConstraint, MacroEval, MacroMapValue, MacroState, MacroTerm};
-pub use loading::{Axis, Lateral, Loading, MacroTarget, ShearBc, Stage};
+pub use loading::{Axis, BcSet, Lateral, Loading, MacroTarget, ShearBc, Stage};
 /// The element's axial strain measure (from `mikado-beam`), a setting of the RVE problem.
 pub use mikado_beam::AxialStrain;
 pub use moduli::{linear_moduli, Moduli, ModuliError, ZERO_MODE_TOL};
