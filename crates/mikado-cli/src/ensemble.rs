@@ -499,7 +499,7 @@ fn read_seed(seed: u64, dir: &Path) -> Result<SeedRun, BoxError> {
 
 /// Splits one CSV line, with `"…"` quoting (`""` inside for a quote), as `CurveRow::to_csv`
 /// writes stage names.
-fn split_csv(line: &str) -> Vec<String> {
+pub(crate) fn split_csv(line: &str) -> Vec<String> {
     let mut fields = vec![String::new()];
     let mut quoted = false;
     let mut chars = line.chars().peekable();

@@ -12,6 +12,7 @@ mod checkpoint;
 mod ensemble;
 mod generate;
 mod moduli;
+mod plot;
 mod principal;
 mod progress;
 mod run;
@@ -40,6 +41,9 @@ enum Command {
     Principal(principal::Args),
     /// Linear moduli (shear, c11 … c26, bulk) from the Hessian, with no load stepping, as JSON.
     Moduli(moduli::ModuliArgs),
+    /// Figures of a run directory (SVG, or PNG with --png): the network coloured by axial
+    /// force, the curves with error bands, the orientation distributions.
+    Plot(plot::Args),
 }
 
 /// The error every subcommand returns: printed as `error: …`, exit code 1.
@@ -54,6 +58,7 @@ fn main() -> ExitCode {
         Command::Cantilever(a) => cantilever::run(a),
         Command::Principal(a) => principal::run(a),
         Command::Moduli(a) => moduli::run(a),
+        Command::Plot(a) => plot::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
