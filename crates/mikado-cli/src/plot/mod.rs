@@ -20,7 +20,7 @@
 //! `.svg` name is refused). One JSON line goes to stdout: `{"out": FILE}`.
 //!
 //! Figures are sized for a journal column: 3.4 in wide (326 SVG px at 96 px/in, 8.5 pt text);
-//! a PNG is the same figure at 300 dpi. Text is laid out (and, in a PNG, drawn) with the
+//! a PNG is the same figure at 300 dpi (tick labels 7.6 pt). Text is laid out (and, in a PNG, drawn) with the
 //! DejaVu Sans font embedded in the binary (`assets/DejaVuSans.ttf`, its licence beside it), so
 //! no system font is needed.
 //!
@@ -45,8 +45,8 @@ const FAMILY: &str = "sans-serif";
 /// Figure width, SVG px (1/96 in): 3.4 in, a journal column.
 pub(crate) const WIDTH: f64 = 326.0;
 
-/// Base font size, SVG px (11.3 px = 8.5 pt).
-pub(crate) const FONT_SIZE: f64 = 11.3;
+/// Base font size in `plotters`' unit, 1.24 × the em in SVG px: 14 gives 11.3 px = 8.5 pt.
+pub(crate) const FONT_SIZE: f64 = 14.0;
 
 /// The PNG scale: 300 dpi over the SVG's 96 px/in.
 const PNG_SCALE: f64 = 300.0 / 96.0;

@@ -143,7 +143,7 @@ fn read_summary(path: &std::path::Path) -> Result<(Vec<Direction>, Option<f64>),
 
 /// The height of one panel, SVG px.
 const PANEL: f64 = 190.0;
-const CAPTION: f64 = 18.0;
+const CAPTION: f64 = 20.0;
 
 impl OrientationFigure {
     /// A per-bin value as a step line over the bin edges.
@@ -283,10 +283,18 @@ impl Figure for OrientationFigure {
             Some(g) => format!("Γ = {g:.3}, step {}", self.step),
             None => format!("step {}", self.step),
         };
-        let root = root
-            .titled(&caption, font(super::FONT_SIZE, s))
-            .map_err(de)?;
-        let (top, bottom) = root.split_vertically((PANEL * s).round() as i32);
+        let (head, body) = root.split_vertically((CAPTION * s).round() as i32);
+        let centre = Pos::new(HPos::Center, VPos::Center);
+        head.draw_text(
+            &caption,
+            &font(super::FONT_SIZE, s).pos(centre),
+            (
+                (super::WIDTH * s / 2.0) as i32,
+                (CAPTION * s / 2.0) as i32 + 2,
+            ),
+        )
+        .map_err(de)?;
+        let (top, bottom) = body.split_vertically((PANEL * s).round() as i32);
         let p = super::PALETTE;
         self.panel(
             &top,
