@@ -145,11 +145,10 @@ fn network_draws_every_element_and_the_box() {
             .count();
         assert_eq!(coloured, elements, "step {step}");
         let force = &data.cell_array("axial_force").unwrap().values;
-        let extreme =
-            force
-                .iter()
-                .copied()
-                .fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
+        let extreme = force
+            .iter()
+            .copied()
+            .fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
         let end = if extreme > 0.0 { "#B40426" } else { "#3B4CC0" };
         assert!(lines.iter().any(|l| l.1 == end), "max |N| = {extreme}");
         assert!(texts(&text)
@@ -254,6 +253,18 @@ fn bad_input_is_a_clear_error() {
     assert!(e.contains("step 7 has no orientation snapshot"), "{e}");
     assert!(e.contains("the steps that have one: 1, 3"), "{e}");
 
+    for kind in [
+        &["network", "ens"][..],
+        &["orientation", "ens", "--step", "1"],
+    ] {
+        let e = plot_error(kind);
+        assert!(
+            e.contains("ens: an ensemble directory") && e.contains("seed_1"),
+            "{e}"
+        );
+    }
+    let e = plot_error(&["network", "plain", "--step", "3"]);
+    assert!(e.contains("no VTK snapshot") && e.contains("--vtk"), "{e}");
     let e = plot_error(&["network", "plain"]);
     assert!(e.contains("no VTK snapshot") && e.contains("--vtk"), "{e}");
     let e = plot_error(&["orientation", "plain", "--step", "3"]);
@@ -268,6 +279,14 @@ fn bad_input_is_a_clear_error() {
     assert!(e.contains("--force-limit -1"), "{e}");
     let e = plot_error(&["curve", "run", "--out", "no/such/dir/c.svg"]);
     assert!(e.contains("cannot write the figure"), "{e}");
+
+    // A partial run is drawn, and labelled with its status.
+    let partial = runs().join("partial");
+    std::fs::create_dir_all(&partial).unwrap();
+    std::fs::copy(runs().join("plain/curve.csv"), partial.join("curve.csv")).unwrap();
+    std::fs::write(partial.join("status.json"), r#"{"status": "running"}"#).unwrap();
+    let text = svg(&plot(&["curve", "partial"]));
+    assert!(texts(&text).iter().any(|t| t == "partial (running)"));
 
     // A damaged file names itself.
     let bad = runs().join("bad");

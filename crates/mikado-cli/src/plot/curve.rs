@@ -13,6 +13,9 @@
 //!   empty and the band has zero width there). Its legend entry says how many seeds (the largest
 //!   `n`).
 //!
+//! A directory whose `status.json` does not say `finished` (a killed run stays `running`, a
+//! failed one says `failed`) has that status after its label: its curve is partial.
+//!
 //! The figure goes to the first `DIR`'s `curve.svg` unless `--out` names a file.
 
 use super::{de, font, render, run_dir, stroke, DrawResult, Figure, OutputArgs, PlotError, Table};
@@ -66,7 +69,12 @@ impl Run {
         let ensemble = dir.join(crate::ensemble::ENSEMBLE_CSV);
         let single = dir.join("curve.csv");
         let label = dir.display().to_string();
-        let label = label.trim_end_matches('/').to_string();
+        let mut label = label.trim_end_matches('/').to_string();
+        if let Some(status) = run_status(dir) {
+            if status != "finished" {
+                label.push_str(&format!(" ({status})"));
+            }
+        }
         let (series, label, path, rows) = if ensemble.is_file() {
             let t = Table::read(&ensemble)?;
             let n = t.column("n")?;
@@ -131,6 +139,13 @@ impl Run {
             bend: next(),
         })
     }
+}
+
+/// The `status` of `dir/status.json` (`running`, `finished`, `failed`), if it is there.
+fn run_status(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join(crate::run::STATUS_FILE)).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["status"].as_str().map(str::to_string)
 }
 
 struct CurveFigure {

@@ -108,6 +108,19 @@ pub enum PlotError {
         .0.display()
     )]
     NotARun(PathBuf),
+    /// A per-run figure was asked of an ensemble directory.
+    #[error(
+        "{}: an ensemble directory (ensemble.csv); plot one seed's run, e.g. {}, or the \
+         ensemble's curve with `mikado plot curve`",
+        .dir.display(),
+        .example.display()
+    )]
+    Ensemble {
+        /// The ensemble directory.
+        dir: PathBuf,
+        /// One of its seed directories (or `DIR/seed_<s>` when it has none).
+        example: PathBuf,
+    },
     /// The run holds no file of the kind a figure needs.
     #[error("{}: no {what} in this run; {hint}", .dir.display())]
     NoSnapshots {
@@ -365,6 +378,32 @@ pub(crate) fn steps_with(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<u
     steps.sort_unstable();
     steps.dedup();
     Ok(steps)
+}
+
+/// The error for a directory without the files a per-run figure needs: an ensemble, a run
+/// without them (`missing`), or not a run at all.
+pub(crate) fn not_here(dir: &Path, missing: PlotError) -> PlotError {
+    if dir.join(crate::ensemble::ENSEMBLE_CSV).is_file() {
+        let mut seeds: Vec<u64> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .filter_map(|e| crate::ensemble::seed_of_dir(&e.ok()?.file_name().to_string_lossy()))
+            .collect();
+        seeds.sort_unstable();
+        let example = match seeds.first() {
+            Some(&s) => dir.join(crate::ensemble::seed_dir_name(s)),
+            None => dir.join("seed_<s>"),
+        };
+        return PlotError::Ensemble {
+            dir: dir.to_path_buf(),
+            example,
+        };
+    }
+    if dir.join("curve.csv").is_file() {
+        missing
+    } else {
+        PlotError::NotARun(dir.to_path_buf())
+    }
 }
 
 /// Reads a text file.

@@ -53,6 +53,17 @@ pub fn run(args: &Args) -> Result<PathBuf, PlotError> {
     let steps = steps_with(dir, "snapshot_", ".vtp")?;
     let step = match args.step {
         Some(k) if steps.contains(&k) => k,
+        Some(_) if steps.is_empty() => {
+            return Err(super::not_here(
+                dir,
+                PlotError::NoSnapshots {
+                    dir: dir.clone(),
+                    what: "VTK snapshot (snapshot_<step>.vtp)",
+                    hint: "run it with `mikado run --vtk` (snapshots at the snapshot strains \
+                           and at the end)",
+                },
+            ))
+        }
         Some(k) => {
             return Err(PlotError::MissingStep {
                 dir: dir.clone(),
@@ -64,15 +75,15 @@ pub fn run(args: &Args) -> Result<PathBuf, PlotError> {
         None => match steps.last() {
             Some(&k) => k,
             None => {
-                if !dir.join("curve.csv").is_file() {
-                    return Err(PlotError::NotARun(dir.clone()));
-                }
-                return Err(PlotError::NoSnapshots {
-                    dir: dir.clone(),
-                    what: "VTK snapshot (snapshot_<step>.vtp)",
-                    hint: "run it with `mikado run --vtk` (snapshots at the snapshot strains \
-                           and at the end)",
-                });
+                return Err(super::not_here(
+                    dir,
+                    PlotError::NoSnapshots {
+                        dir: dir.clone(),
+                        what: "VTK snapshot (snapshot_<step>.vtp)",
+                        hint: "run it with `mikado run --vtk` (snapshots at the snapshot strains \
+                               and at the end)",
+                    },
+                ))
             }
         },
     };

@@ -57,15 +57,15 @@ pub fn run(args: &Args) -> Result<PathBuf, PlotError> {
     if !csv.is_file() {
         let available = steps_with(dir, "orientation_", ".csv")?;
         if available.is_empty() {
-            if !dir.join("curve.csv").is_file() {
-                return Err(PlotError::NotARun(dir.clone()));
-            }
-            return Err(PlotError::NoSnapshots {
-                dir: dir.clone(),
-                what: "orientation snapshot (orientation_<step>.csv)",
-                hint: "give the run snapshot strains: `mikado run --snapshots G1,G2,...` or the \
-                       scene's outputs.snapshot_strains",
-            });
+            return Err(super::not_here(
+                dir,
+                PlotError::NoSnapshots {
+                    dir: dir.clone(),
+                    what: "orientation snapshot (orientation_<step>.csv)",
+                    hint: "give the run snapshot strains: `mikado run --snapshots G1,G2,...` or \
+                           the scene's outputs.snapshot_strains",
+                },
+            ));
         }
         return Err(PlotError::MissingStep {
             dir: dir.clone(),
