@@ -277,8 +277,13 @@ fn bad_input_is_a_clear_error() {
     assert!(e.contains("--png") && e.contains(".svg"), "{e}");
     let e = plot_error(&["network", "run", "--force-limit", "-1"]);
     assert!(e.contains("--force-limit -1"), "{e}");
-    let e = plot_error(&["curve", "run", "--out", "no/such/dir/c.svg"]);
-    assert!(e.contains("cannot write the figure"), "{e}");
+    for out in ["no/such/dir/c.svg", "no/such/dir/c.png"] {
+        let e = plot_error(&["curve", "run", "--out", out]);
+        assert!(
+            e.contains("the directory no/such/dir does not exist"),
+            "{e}"
+        );
+    }
 
     // A partial run is drawn, and labelled with its status.
     let partial = runs().join("partial");

@@ -276,6 +276,17 @@ pub(crate) fn output(
             message: "is not a file name".into(),
         });
     }
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if !parent.is_dir() {
+            return Err(PlotError::Output {
+                path: out.clone(),
+                message: format!(
+                    "cannot write the figure: the directory {} does not exist",
+                    parent.display()
+                ),
+            });
+        }
+    }
     Ok((out.clone(), format))
 }
 
@@ -549,7 +560,7 @@ mod tests {
             (dir.join("network_4.png"), Format::Png)
         );
         let named = OutputArgs {
-            out: Some("x/fig.PNG".into()),
+            out: Some("fig.PNG".into()),
             png: false,
         };
         assert_eq!(output(&named, dir, "curve").unwrap().1, Format::Png);
