@@ -48,6 +48,7 @@
 pub mod crossing;
 mod error;
 mod filament;
+mod graph;
 pub mod mesh;
 mod meshing;
 mod options;

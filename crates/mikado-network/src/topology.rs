@@ -34,6 +34,7 @@
 //! the degeneracy policy dropped crossings).
 
 use crate::filament::{wrap2, Filament};
+use crate::graph;
 use crate::mesh::BoundaryModel;
 use crate::{Crosslink, Network};
 use mikado_core::{CrosslinkId, FilamentId, SegmentId};
@@ -285,7 +286,9 @@ impl Pruning {
         }
         steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, nc));
 
-        // Step 2: hanging parts.
+        // Step 2: hanging parts, on the graph of the pieces left by step 1 in a cache-friendly
+        // vertex numbering (see `crate::graph`; every result is a set, so the numbering does not
+        // change them).
         let edges: Vec<(usize, usize)> = self
             .pieces
             .iter()
@@ -296,42 +299,20 @@ impl Pruning {
                 )
             })
             .collect();
+        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
+        let mut alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
+        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
+        let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
+        drop(positions);
+        let g = graph::Graph::new(nv, &edges, &alive, &new_id);
+        drop((edges, new_id));
         let is_plate = |v: usize| unit && v >= nc;
         let mut hanging: Vec<usize> = Vec::new();
-        let mut alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
         // 2a: peel vertices of degree one.
-        {
-            let mut deg = vec![0usize; nv];
-            for (e, &(a, b)) in edges.iter().enumerate() {
-                if alive[e] {
-                    deg[a] += 1;
-                    deg[b] += 1;
-                }
-            }
-            let inc = Csr::new(nv, &edges, &alive, true);
-            let mut queue: Vec<usize> = (0..nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
-            while let Some(v) = queue.pop() {
-                if deg[v] != 1 {
-                    continue;
-                }
-                let Some(&(e, _)) = inc.row(v).iter().find(|&&(e, _)| alive[e]) else {
-                    continue;
-                };
-                alive[e] = false;
-                hanging.push(e);
-                let (a, b) = edges[e];
-                deg[a] -= 1;
-                deg[b] -= 1;
-                let w = if a == v { b } else { a };
-                if deg[w] == 1 && !is_plate(w) {
-                    queue.push(w);
-                }
-            }
-        }
+        graph::peel(&g, &mut alive, is_plate, &mut hanging);
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
         loop {
-            let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-            let removable = removable_leaf_blocks(nv, &edges, &shifts, &alive, unit, nc);
+            let removable = graph::removable_leaf_blocks(&g, &shifts, &alive, unit, nc);
             if removable.is_empty() {
                 break;
             }
@@ -344,20 +325,7 @@ impl Pruning {
         steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
 
         // Step 3: clusters.
-        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-        let comps = components(nv, &edges, &shifts, &alive);
-        let mut cluster_edges = Vec::new();
-        for c in &comps {
-            let keep = if unit {
-                c.vertices.contains(&nc) && c.vertices.contains(&(nc + 1))
-            } else {
-                c.rank == 2
-            };
-            if !keep {
-                cluster_edges.extend_from_slice(&c.edges);
-            }
-        }
-        cluster_edges.sort_unstable();
+        let cluster_edges = graph::unloaded_clusters(&g, &shifts, &alive, unit, nc);
         steps.push(self.remove(PruneStep::Clusters, &cluster_edges, nc));
 
         let kept: Vec<&Piece> = self.kept_pieces().collect();
@@ -649,191 +617,6 @@ pub(crate) fn components(
         out.push(comp);
     }
     out
-}
-
-/// Biconnected blocks (edge lists) and cut vertices of the alive, non-loop edges
-/// (iterative Hopcroft–Tarjan).
-fn blocks(nv: usize, edges: &[(usize, usize)], alive: &[bool]) -> (Vec<Vec<usize>>, Vec<bool>) {
-    let adj = Csr::new(nv, edges, alive, false);
-    const NONE: usize = usize::MAX;
-    let mut disc = vec![NONE; nv];
-    let mut low = vec![0usize; nv];
-    let mut is_cut = vec![false; nv];
-    let mut blocks = Vec::new();
-    let mut estack: Vec<usize> = Vec::new();
-    let mut stack: Vec<(usize, usize, usize)> = Vec::new(); // (vertex, parent edge, next adj)
-    let mut time = 0usize;
-    for root in 0..nv {
-        if disc[root] != NONE || adj.row(root).is_empty() {
-            continue;
-        }
-        disc[root] = time;
-        low[root] = time;
-        time += 1;
-        let mut root_children = 0;
-        stack.push((root, NONE, 0));
-        while let Some(&(v, pe, pos)) = stack.last() {
-            if pos < adj.row(v).len() {
-                stack.last_mut().expect("non-empty").2 += 1;
-                let (e, w) = adj.row(v)[pos];
-                if e == pe {
-                    continue;
-                }
-                if disc[w] == NONE {
-                    estack.push(e);
-                    disc[w] = time;
-                    low[w] = time;
-                    time += 1;
-                    if v == root {
-                        root_children += 1;
-                    }
-                    stack.push((w, e, 0));
-                } else if disc[w] < disc[v] {
-                    estack.push(e);
-                    low[v] = low[v].min(disc[w]);
-                }
-            } else {
-                stack.pop();
-                if let Some(&(u, _, _)) = stack.last() {
-                    low[u] = low[u].min(low[v]);
-                    if low[v] >= disc[u] {
-                        if u != root {
-                            is_cut[u] = true;
-                        }
-                        let mut block = Vec::new();
-                        while let Some(x) = estack.pop() {
-                            block.push(x);
-                            if x == pe {
-                                break;
-                            }
-                        }
-                        blocks.push(block);
-                    }
-                }
-            }
-        }
-        if root_children >= 2 {
-            is_cut[root] = true;
-        }
-    }
-    (blocks, is_cut)
-}
-
-/// Edges of the leaf blocks (exactly one cut vertex) that cannot carry load, plus non-wrapping
-/// self-loops.
-fn removable_leaf_blocks(
-    nv: usize,
-    edges: &[(usize, usize)],
-    shifts: &[[i32; 2]],
-    alive: &[bool],
-    unit: bool,
-    nc: usize,
-) -> Vec<usize> {
-    let mut out = Vec::new();
-    // Self-loops: a closed loop on one node carries load only if it wraps (periodic model).
-    let mut loop_alive = alive.to_vec();
-    let mut has_wrapping_loop = vec![false; nv];
-    for (e, &(a, b)) in edges.iter().enumerate() {
-        if alive[e] && a == b && a < nv {
-            if unit || shifts[e] == [0, 0] {
-                out.push(e);
-                loop_alive[e] = false;
-            } else {
-                has_wrapping_loop[a] = true;
-            }
-        }
-    }
-    let (blocks, mut is_cut) = blocks(nv, edges, &loop_alive);
-    for v in 0..nv {
-        if has_wrapping_loop[v] {
-            is_cut[v] = true;
-        }
-    }
-    let mut mark = vec![false; nv];
-    let mut local = vec![usize::MAX; nv];
-    for block in &blocks {
-        let mut verts: Vec<usize> = Vec::new();
-        for &e in block {
-            for v in [edges[e].0, edges[e].1] {
-                if !mark[v] {
-                    mark[v] = true;
-                    verts.push(v);
-                }
-            }
-        }
-        for &v in &verts {
-            mark[v] = false;
-        }
-        let cuts: Vec<usize> = verts.iter().copied().filter(|&v| is_cut[v]).collect();
-        if cuts.len() != 1 {
-            continue;
-        }
-        let removable = if unit {
-            !verts.iter().any(|&v| v >= nc && v != cuts[0])
-        } else {
-            edges_wrap(block, &verts, edges, shifts, &mut local).rank == 0
-        };
-        if removable {
-            out.extend_from_slice(block);
-        }
-    }
-    out.sort_unstable();
-    out
-}
-
-/// Wrapping of the cycles of one block (`verts` are its vertices); `local` is scratch of length
-/// `nv` filled with `usize::MAX`, restored on return.
-fn edges_wrap(
-    block: &[usize],
-    verts: &[usize],
-    edges: &[(usize, usize)],
-    shifts: &[[i32; 2]],
-    local: &mut [usize],
-) -> Wrap {
-    for (i, &v) in verts.iter().enumerate() {
-        local[v] = i;
-    }
-    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); verts.len()];
-    for (k, &e) in block.iter().enumerate() {
-        let (a, b) = (local[edges[e].0], local[edges[e].1]);
-        adj[a].push((k, b));
-        if a != b {
-            adj[b].push((k, a));
-        }
-    }
-    let mut off: Vec<Option<[i32; 2]>> = vec![None; verts.len()];
-    let mut seen = vec![false; block.len()];
-    let mut wrap = Wrap::new();
-    off[0] = Some([0, 0]);
-    let mut queue = std::collections::VecDeque::from([0usize]);
-    while let Some(v) = queue.pop_front() {
-        let ov = off[v].expect("visited");
-        for &(k, w) in &adj[v] {
-            if seen[k] {
-                continue;
-            }
-            seen[k] = true;
-            let e = block[k];
-            let s = shifts[e];
-            let s = if local[edges[e].0] == v {
-                s
-            } else {
-                [-s[0], -s[1]]
-            };
-            let ow = [ov[0] + s[0], ov[1] + s[1]];
-            match off[w] {
-                None => {
-                    off[w] = Some(ow);
-                    queue.push_back(w);
-                }
-                Some(prev) => wrap.add([ow[0] - prev[0], ow[1] - prev[1]]),
-            }
-        }
-    }
-    for &v in verts {
-        local[v] = usize::MAX;
-    }
-    wrap
 }
 
 /// The order of two arc lengths: `partial_cmp` (so `-0.0 == 0.0`, as before), and for a NaN,

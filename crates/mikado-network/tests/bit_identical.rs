@@ -206,7 +206,11 @@ fn hash(case: &Case, cov: &mut Coverage) -> u64 {
             h.u64(v.to_bits());
         }
     }
-    cov.merged += net.crosslinks.iter().filter(|c| c.members.len() > 2).count();
+    cov.merged += net
+        .crosslinks
+        .iter()
+        .filter(|c| c.members.len() > 2)
+        .count();
     if case.gen.degeneracy.coincident == CoincidencePolicy::Reject {
         cov.rejected += raw.len() - net.crosslinks.len();
     }

@@ -1,0 +1,419 @@
+//! The crosslink graph that pruning ([`crate::topology`]) works on, laid out for cache locality.
+//!
+//! Vertices are the crosslinks (plus, in the unit cell, the two plates), renumbered in the
+//! row-major order of a coarse spatial grid of their positions, so that the neighbours of a
+//! vertex are close to it in memory: a crosslink's id follows the order of its first filament,
+//! which is random in space, and traversals in that numbering miss the cache at almost every step
+//! once the network outgrows it (t(10⁵)/t(10⁴) was 27 for pruning). Edges keep their piece index.
+//! Every result of this module is a set (peeled edges, edges of removable leaf blocks, edges of
+//! clusters that cannot carry load), independent of the numbering and of the traversal order, so
+//! the renumbering cannot change a pruned network.
+//!
+//! Index types are `u32`: a network needs far more memory than a machine has (≈ 50 bytes per
+//! piece) before it has 2³² pieces or crosslinks.
+
+/// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
+/// `(edge, other vertex)`, a self-loop listed once.
+pub(crate) struct Graph {
+    /// Number of vertices.
+    pub nv: usize,
+    /// Per edge (piece index) its two end vertices in the new numbering, or `None` for an edge
+    /// with a free end (never part of the graph).
+    pub ends: Vec<[u32; 2]>,
+    start: Vec<u32>,
+    list: Vec<(u32, u32)>,
+}
+
+/// A vertex id that marks an edge outside the graph (a free end).
+pub(crate) const NO_VERTEX: u32 = u32::MAX;
+
+impl Graph {
+    /// The graph of the edges with `alive[e]`; `edges[e]` are the old vertex ids (`usize::MAX`
+    /// for a free end), `new_id[old]` the new numbering.
+    pub fn new(nv: usize, edges: &[(usize, usize)], alive: &[bool], new_id: &[u32]) -> Graph {
+        debug_assert!(nv < NO_VERTEX as usize && edges.len() < u32::MAX as usize);
+        let ends: Vec<[u32; 2]> = edges
+            .iter()
+            .zip(alive)
+            .map(|(&(a, b), &ok)| {
+                if ok && a < nv && b < nv {
+                    [new_id[a], new_id[b]]
+                } else {
+                    [NO_VERTEX; 2]
+                }
+            })
+            .collect();
+        let mut start = vec![0u32; nv + 1];
+        for &[a, b] in &ends {
+            if a != NO_VERTEX {
+                start[a as usize + 1] += 1;
+                if a != b {
+                    start[b as usize + 1] += 1;
+                }
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![(0u32, 0u32); start[nv] as usize];
+        for (e, &[a, b]) in ends.iter().enumerate() {
+            if a != NO_VERTEX {
+                let e = e as u32;
+                list[fill[a as usize] as usize] = (e, b);
+                fill[a as usize] += 1;
+                if a != b {
+                    list[fill[b as usize] as usize] = (e, a);
+                    fill[b as usize] += 1;
+                }
+            }
+        }
+        Graph {
+            nv,
+            ends,
+            start,
+            list,
+        }
+    }
+
+    #[inline]
+    pub fn row(&self, v: usize) -> &[(u32, u32)] {
+        &self.list[self.start[v] as usize..self.start[v + 1] as usize]
+    }
+}
+
+/// The new numbering: `new_id[old]` for the `nc` crosslinks at `positions` in the box `b`,
+/// row-major by cells holding about 32 crosslinks each (stable within a cell), followed by
+/// `extra` vertices (the plates) that keep their ids `nc, nc + 1, …`.
+pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -> Vec<u32> {
+    let nc = positions.len();
+    let cells = (nc / 32).max(1) as f64;
+    let nx = ((cells * b[0] / b[1]).sqrt().ceil() as usize).clamp(1, 1 << 12);
+    let ny = ((cells / nx as f64).ceil() as usize).clamp(1, 1 << 12);
+    let cell = |p: [f64; 2]| -> usize {
+        let i = ((p[0] / b[0] * nx as f64) as usize).min(nx - 1);
+        let j = ((p[1] / b[1] * ny as f64) as usize).min(ny - 1);
+        j * nx + i
+    };
+    let mut start = vec![0u32; nx * ny + 1];
+    let of: Vec<u32> = positions.iter().map(|&p| cell(p) as u32).collect();
+    for &c in &of {
+        start[c as usize + 1] += 1;
+    }
+    for c in 0..nx * ny {
+        start[c + 1] += start[c];
+    }
+    let mut new_id = vec![0u32; nc + extra];
+    for (old, &c) in of.iter().enumerate() {
+        new_id[old] = start[c as usize];
+        start[c as usize] += 1;
+    }
+    for k in 0..extra {
+        new_id[nc + k] = (nc + k) as u32;
+    }
+    new_id
+}
+
+/// Step 2a: peels vertices of degree one (plates excepted, `is_plate` in the new numbering) with
+/// their edge, repeatedly; marks the peeled edges dead in `alive` and appends them to `out`.
+pub(crate) fn peel(
+    g: &Graph,
+    alive: &mut [bool],
+    is_plate: impl Fn(usize) -> bool,
+    out: &mut Vec<usize>,
+) {
+    let mut deg = vec![0u32; g.nv];
+    for (e, &[a, b]) in g.ends.iter().enumerate() {
+        if a != NO_VERTEX && alive[e] {
+            deg[a as usize] += 1;
+            deg[b as usize] += 1;
+        }
+    }
+    let mut stack: Vec<usize> = (0..g.nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
+    while let Some(v) = stack.pop() {
+        if deg[v] != 1 {
+            continue;
+        }
+        let Some(&(e, w)) = g.row(v).iter().find(|&&(e, _)| alive[e as usize]) else {
+            continue;
+        };
+        let e = e as usize;
+        alive[e] = false;
+        out.push(e);
+        deg[v] -= 1;
+        deg[w as usize] -= 1;
+        let w = w as usize;
+        if deg[w] == 1 && !is_plate(w) {
+            stack.push(w);
+        }
+    }
+}
+
+/// Lattice rank (0, 1, 2) of cycle image shifts added one by one.
+#[derive(Clone, Copy)]
+struct Rank {
+    rank: u8,
+    first: [i32; 2],
+}
+
+impl Rank {
+    fn new() -> Self {
+        Rank {
+            rank: 0,
+            first: [0; 2],
+        }
+    }
+    #[inline]
+    fn add(&mut self, v: [i32; 2]) {
+        if v == [0, 0] {
+            return;
+        }
+        match self.rank {
+            0 => {
+                self.rank = 1;
+                self.first = v;
+            }
+            1 => {
+                let c = i64::from(self.first[0]) * i64::from(v[1])
+                    - i64::from(self.first[1]) * i64::from(v[0]);
+                if c != 0 {
+                    self.rank = 2;
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Shift of edge `e` traversed from vertex `v`.
+#[inline]
+fn oriented(g: &Graph, shifts: &[[i32; 2]], e: usize, v: u32) -> [i32; 2] {
+    let s = shifts[e];
+    if g.ends[e][0] == v {
+        s
+    } else {
+        [-s[0], -s[1]]
+    }
+}
+
+/// Step 2b, one round: the edges (sorted) of the leaf blocks (exactly one cut vertex) of the
+/// alive non-loop edges that cannot carry load, plus the self-loops that cannot: in the periodic
+/// model a block whose cycles do not wrap (and a loop with zero shift), in the unit cell a block
+/// that touches no plate (vertices `≥ nc`) other than through its cut vertex (and every loop).
+/// A vertex with a wrapping self-loop counts as a cut vertex.
+pub(crate) fn removable_leaf_blocks(
+    g: &Graph,
+    shifts: &[[i32; 2]],
+    alive: &[bool],
+    unit: bool,
+    nc: usize,
+) -> Vec<usize> {
+    let nv = g.nv;
+    let mut out = Vec::new();
+    let mut is_cut = vec![false; nv];
+    for (e, &[a, b]) in g.ends.iter().enumerate() {
+        if a != NO_VERTEX && alive[e] && a == b {
+            if unit || shifts[e] == [0, 0] {
+                out.push(e);
+            } else {
+                is_cut[a as usize] = true;
+            }
+        }
+    }
+    // Iterative Hopcroft–Tarjan over the alive non-loop edges; each block is recorded as a
+    // range of `block_edges`.
+    const NONE: u32 = u32::MAX;
+    let mut disc = vec![NONE; nv];
+    let mut low = vec![0u32; nv];
+    let mut block_edges: Vec<u32> = Vec::new();
+    let mut block_start: Vec<usize> = vec![0];
+    let mut estack: Vec<u32> = Vec::new();
+    let mut stack: Vec<(u32, u32, u32)> = Vec::new(); // (vertex, parent edge, next adj)
+    let mut time = 0u32;
+    for root in 0..nv {
+        if disc[root] != NONE {
+            continue;
+        }
+        disc[root] = time;
+        low[root] = time;
+        time += 1;
+        let mut root_children = 0;
+        stack.push((root as u32, NONE, 0));
+        while let Some(&(v, pe, pos)) = stack.last() {
+            let row = g.row(v as usize);
+            if (pos as usize) < row.len() {
+                stack.last_mut().expect("non-empty").2 += 1;
+                let (e, w) = row[pos as usize];
+                if e == pe || w == v || !alive[e as usize] {
+                    continue;
+                }
+                if disc[w as usize] == NONE {
+                    estack.push(e);
+                    disc[w as usize] = time;
+                    low[w as usize] = time;
+                    time += 1;
+                    if v as usize == root {
+                        root_children += 1;
+                    }
+                    stack.push((w, e, 0));
+                } else if disc[w as usize] < disc[v as usize] {
+                    estack.push(e);
+                    low[v as usize] = low[v as usize].min(disc[w as usize]);
+                }
+            } else {
+                stack.pop();
+                if let Some(&(u, _, _)) = stack.last() {
+                    let (u, v) = (u as usize, v as usize);
+                    low[u] = low[u].min(low[v]);
+                    if low[v] >= disc[u] {
+                        if u != root {
+                            is_cut[u] = true;
+                        }
+                        while let Some(x) = estack.pop() {
+                            block_edges.push(x);
+                            if x == pe {
+                                break;
+                            }
+                        }
+                        block_start.push(block_edges.len());
+                    }
+                }
+            }
+        }
+        if root_children >= 2 {
+            is_cut[root] = true;
+        }
+    }
+    drop((disc, low));
+    // Per block: its vertices, its cut vertices, and (periodic) the rank of its cycles.
+    let mut mark = vec![false; nv];
+    let mut in_block = vec![false; g.ends.len()];
+    let mut off: Vec<Option<[i32; 2]>> = vec![None; nv];
+    let mut verts: Vec<u32> = Vec::new();
+    let mut queue: Vec<u32> = Vec::new();
+    for k in 0..block_start.len() - 1 {
+        let block = &block_edges[block_start[k]..block_start[k + 1]];
+        verts.clear();
+        for &e in block {
+            for v in g.ends[e as usize] {
+                if !mark[v as usize] {
+                    mark[v as usize] = true;
+                    verts.push(v);
+                }
+            }
+        }
+        for &v in &verts {
+            mark[v as usize] = false;
+        }
+        let mut cuts = verts.iter().filter(|&&v| is_cut[v as usize]);
+        let (Some(&cut), None) = (cuts.next(), cuts.next()) else {
+            continue;
+        };
+        let removable = if unit {
+            !verts.iter().any(|&v| v as usize >= nc && v != cut)
+        } else {
+            // BFS over the block's edges: the rank of its cycle shifts.
+            for &e in block {
+                in_block[e as usize] = true;
+            }
+            let mut rank = Rank::new();
+            off[verts[0] as usize] = Some([0, 0]);
+            queue.clear();
+            queue.push(verts[0]);
+            let mut head = 0;
+            while head < queue.len() {
+                let v = queue[head];
+                head += 1;
+                let ov = off[v as usize].expect("visited");
+                for &(e, w) in g.row(v as usize) {
+                    if !in_block[e as usize] {
+                        continue;
+                    }
+                    in_block[e as usize] = false;
+                    let s = oriented(g, shifts, e as usize, v);
+                    let ow = [ov[0] + s[0], ov[1] + s[1]];
+                    match off[w as usize] {
+                        None => {
+                            off[w as usize] = Some(ow);
+                            queue.push(w);
+                        }
+                        Some(prev) => rank.add([ow[0] - prev[0], ow[1] - prev[1]]),
+                    }
+                }
+            }
+            for &v in &verts {
+                off[v as usize] = None;
+            }
+            rank.rank == 0
+        };
+        if removable {
+            out.extend(block.iter().map(|&e| e as usize));
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Step 3: the edges (sorted) of the connected clusters of alive edges that cannot carry load:
+/// periodic, a cluster whose cycle shifts have rank < 2; unit cell, a cluster without both
+/// plates (vertices `nc` and `nc + 1`, which keep their ids).
+pub(crate) fn unloaded_clusters(
+    g: &Graph,
+    shifts: &[[i32; 2]],
+    alive: &[bool],
+    unit: bool,
+    nc: usize,
+) -> Vec<usize> {
+    let nv = g.nv;
+    const NONE: u32 = u32::MAX;
+    let mut comp = vec![NONE; nv];
+    let mut off = vec![[0i32; 2]; nv];
+    let mut seen = vec![false; g.ends.len()];
+    let mut keep: Vec<bool> = Vec::new();
+    let mut queue: Vec<u32> = Vec::new();
+    for root in 0..nv {
+        if comp[root] != NONE || !g.row(root).iter().any(|&(e, _)| alive[e as usize]) {
+            continue;
+        }
+        let id = keep.len() as u32;
+        let mut rank = Rank::new();
+        comp[root] = id;
+        off[root] = [0, 0];
+        queue.clear();
+        queue.push(root as u32);
+        let mut head = 0;
+        while head < queue.len() {
+            let v = queue[head];
+            head += 1;
+            let ov = off[v as usize];
+            for &(e, w) in g.row(v as usize) {
+                let e = e as usize;
+                if seen[e] || !alive[e] {
+                    continue;
+                }
+                seen[e] = true;
+                let s = oriented(g, shifts, e, v);
+                let ow = [ov[0] + s[0], ov[1] + s[1]];
+                if comp[w as usize] == NONE {
+                    comp[w as usize] = id;
+                    off[w as usize] = ow;
+                    queue.push(w);
+                } else {
+                    let prev = off[w as usize];
+                    rank.add([ow[0] - prev[0], ow[1] - prev[1]]);
+                }
+            }
+        }
+        keep.push(if unit {
+            comp[nc] == id && comp[nc + 1] == id
+        } else {
+            rank.rank == 2
+        });
+    }
+    g.ends
+        .iter()
+        .enumerate()
+        .filter(|&(e, &[a, _])| a != NO_VERTEX && alive[e] && !keep[comp[a as usize] as usize])
+        .map(|(e, _)| e)
+        .collect()
+}
