@@ -341,7 +341,22 @@ impl Network {
         error::positive("box_size[1]", self.box_size[1])?;
         self.degeneracy.validate()?;
         let nf = self.filaments.len();
+        // The limit of `check_length` for long filaments (the loosest one it enforces here).
+        let long_limit = MAX_LONG_FILAMENT_WRAPS * self.box_size[0].min(self.box_size[1]);
         for (i, f) in self.filaments.iter().enumerate() {
+            // Fast path: the checks below, without building their field names.
+            let fine = f.length.is_finite()
+                && f.length > 0.0
+                && f.length <= long_limit
+                && f.points.len() >= 2
+                && f.arcs.len() == f.points.len()
+                && f.points
+                    .iter()
+                    .all(|p| p[0].is_finite() && p[1].is_finite())
+                && f.arcs.windows(2).all(|w| w[1] > w[0]);
+            if fine {
+                continue;
+            }
             error::positive(format!("filaments[{i}].length"), f.length)?;
             options::check_length(
                 &format!("filaments[{i}].length"),
@@ -526,19 +541,127 @@ impl NetworkBuilder {
 }
 
 /// The first pair of filaments that are the same (length and points bit for bit, in either
-/// direction), as [`NetworkError::DuplicateFilament`].
+/// direction), as [`NetworkError::DuplicateFilament`]: the earliest filament `second` that
+/// repeats an earlier one, and the first index `first` of what it repeats.
+///
+/// Sorts 64-bit hashes of the keys instead of a hash map of the keys themselves (which cost two
+/// vectors per filament); equal hashes are compared key by key.
 fn check_duplicates(filaments: &[Filament]) -> Result<(), NetworkError> {
-    let mut seen: std::collections::HashMap<(u64, Vec<[u64; 2]>), usize> =
-        std::collections::HashMap::with_capacity(filaments.len());
-    for (i, f) in filaments.iter().enumerate() {
-        let bits = |p: &[f64; 2]| [p[0].to_bits(), p[1].to_bits()];
-        let forward: Vec<[u64; 2]> = f.points.iter().map(bits).collect();
-        let backward: Vec<[u64; 2]> = f.points.iter().rev().map(bits).collect();
-        let key = (f.length.to_bits(), forward.min(backward));
-        if let Some(&first) = seen.get(&key) {
-            return Err(NetworkError::DuplicateFilament { first, second: i });
+    // The key: the length and the points in their lexicographically smaller direction.
+    let bits = |p: &[f64; 2]| [p[0].to_bits(), p[1].to_bits()];
+    let forward = |f: &Filament| {
+        let n = f.points.len();
+        (0..n)
+            .map(|k| bits(&f.points[k]).cmp(&bits(&f.points[n - 1 - k])))
+            .find(|o| o.is_ne())
+            .is_none_or(|o| o.is_lt())
+    };
+    let key = |f: &Filament| -> (u64, Vec<[u64; 2]>) {
+        let mut pts: Vec<[u64; 2]> = f.points.iter().map(bits).collect();
+        if !forward(f) {
+            pts.reverse();
         }
-        seen.insert(key, i);
+        (f.length.to_bits(), pts)
+    };
+    let mut hashes: Vec<(u64, usize)> = filaments
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            // FNV-1a over the key's words.
+            let mut h = 0xcbf2_9ce4_8422_2325u64;
+            let mut eat = |w: u64| {
+                h ^= w;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+                h ^= h >> 29;
+            };
+            eat(f.length.to_bits());
+            let n = f.points.len();
+            let fw = forward(f);
+            for k in 0..n {
+                let p = bits(&f.points[if fw { k } else { n - 1 - k }]);
+                eat(p[0]);
+                eat(p[1]);
+            }
+            (h, i)
+        })
+        .collect();
+    hashes.sort_unstable();
+    let mut best: Option<(usize, usize)> = None;
+    for run in hashes.chunk_by(|a, b| a.0 == b.0).filter(|r| r.len() > 1) {
+        // Within a run, by index: the first later filament equal to an earlier one.
+        let keys: Vec<_> = run.iter().map(|&(_, i)| key(&filaments[i])).collect();
+        'later: for j in 1..run.len() {
+            for i in 0..j {
+                if keys[i] == keys[j] {
+                    let pair = (run[i].1, run[j].1);
+                    if best.is_none_or(|b| pair.1 < b.1) {
+                        best = Some(pair);
+                    }
+                    break 'later;
+                }
+            }
+        }
     }
-    Ok(())
+    match best {
+        Some((first, second)) => Err(NetworkError::DuplicateFilament { first, second }),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hash-map version that `check_duplicates` replaced, as the reference.
+    fn reference(filaments: &[Filament]) -> Option<(usize, usize)> {
+        let mut seen: std::collections::HashMap<(u64, Vec<[u64; 2]>), usize> =
+            std::collections::HashMap::new();
+        for (i, f) in filaments.iter().enumerate() {
+            let bits = |p: &[f64; 2]| [p[0].to_bits(), p[1].to_bits()];
+            let forward: Vec<[u64; 2]> = f.points.iter().map(bits).collect();
+            let backward: Vec<[u64; 2]> = f.points.iter().rev().map(bits).collect();
+            let key = (f.length.to_bits(), forward.min(backward));
+            if let Some(&first) = seen.get(&key) {
+                return Some((first, i));
+            }
+            seen.insert(key, i);
+        }
+        None
+    }
+
+    /// Random lists with repeats (also reversed, also of chains, also with a different length
+    /// only) give the pair the reference gives.
+    #[test]
+    fn duplicates_as_the_reference() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for trial in 0..300 {
+            let n = rng.random_range(1..40);
+            let mut fs: Vec<Filament> = (0..n)
+                .map(|_| {
+                    let c = [rng.random::<f64>(), rng.random::<f64>()];
+                    if rng.random::<bool>() {
+                        Filament::straight(c, rng.random::<f64>() * 3.0, 1.0)
+                    } else {
+                        Filament::chain(c, 0.3, 1.0, &[0.0, rng.random::<f64>(), 0.2])
+                    }
+                })
+                .collect();
+            for _ in 0..rng.random_range(0..4) {
+                let (a, b) = (rng.random_range(0..n), rng.random_range(0..n));
+                let mut copy = fs[a].clone();
+                match rng.random_range(0..3) {
+                    0 => copy.points.reverse(),
+                    1 => copy.length = 2.0,
+                    _ => {}
+                }
+                fs[b] = copy;
+            }
+            let got = match check_duplicates(&fs) {
+                Ok(()) => None,
+                Err(NetworkError::DuplicateFilament { first, second }) => Some((first, second)),
+                Err(e) => panic!("unexpected {e}"),
+            };
+            assert_eq!(got, reference(&fs), "trial {trial}");
+        }
+    }
 }
