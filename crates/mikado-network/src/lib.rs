@@ -278,9 +278,8 @@ impl Network {
             });
         }
         Ok(topology::stations(&self.crosslinks, self.filaments.len())
-            .swap_remove(f.index())
-            .into_iter()
-            .collect())
+            .on(f.index())
+            .to_vec())
     }
 
     /// Prunes the network for `model` and returns the report of this pass.

@@ -149,18 +149,51 @@ pub struct Pruning {
     pub reports: Vec<PruningReport>,
 }
 
-/// Per filament, the crosslinks on it as `(arc, id)` sorted by arc.
-pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Vec<Vec<(f64, CrosslinkId)>> {
-    let mut on: Vec<Vec<(f64, CrosslinkId)>> = vec![Vec::new(); nf];
-    for (i, c) in crosslinks.iter().enumerate() {
+/// Per filament, the crosslinks on it as `(arc, id)` sorted by arc (then id), in compressed
+/// rows: one allocation instead of one per filament.
+pub(crate) struct Stations {
+    start: Vec<usize>,
+    list: Vec<(f64, CrosslinkId)>,
+}
+
+impl Stations {
+    /// The stations of filament `f`.
+    #[inline]
+    pub(crate) fn on(&self, f: usize) -> &[(f64, CrosslinkId)] {
+        &self.list[self.start[f]..self.start[f + 1]]
+    }
+
+    /// Number of stations in all.
+    pub(crate) fn len(&self) -> usize {
+        self.list.len()
+    }
+}
+
+/// The [`Stations`] of `nf` filaments.
+pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
+    let mut start = vec![0usize; nf + 1];
+    for c in crosslinks {
         for m in &c.members {
-            on[m.filament.index()].push((m.arc, CrosslinkId::new(i)));
+            start[m.filament.index() + 1] += 1;
         }
     }
-    for v in on.iter_mut() {
-        v.sort_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+    for f in 0..nf {
+        start[f + 1] += start[f];
     }
-    on
+    let mut fill = start.clone();
+    let mut list = vec![(0.0, CrosslinkId(0)); start[nf]];
+    for (i, c) in crosslinks.iter().enumerate() {
+        for m in &c.members {
+            let f = m.filament.index();
+            list[fill[f]] = (m.arc, CrosslinkId::new(i));
+            fill[f] += 1;
+        }
+    }
+    for f in 0..nf {
+        // Ids are distinct on a filament, so the order is total and any sort gives it.
+        list[start[f]..start[f + 1]].sort_unstable_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+    }
+    Stations { start, list }
 }
 
 /// Integer image `k` with `p ≈ w + k · box` (rounded, so robust to rounding of `w`).
@@ -179,9 +212,9 @@ pub(crate) fn segments(
     crosslinks: &[Crosslink],
 ) -> Vec<Segment> {
     let on = stations(crosslinks, filaments.len());
-    let mut out = Vec::new();
-    for (fi, st) in on.iter().enumerate() {
-        let f = &filaments[fi];
+    let mut out = Vec::with_capacity(on.len().saturating_sub(filaments.len()));
+    for (fi, f) in filaments.iter().enumerate() {
+        let st = on.on(fi);
         for w in st.windows(2) {
             let (sa, ca) = w[0];
             let (sb, cb) = w[1];
@@ -393,15 +426,16 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     for i in 0..net.filaments.len() {
         seg_start[i + 1] += seg_start[i];
     }
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(on.len() + net.filaments.len());
+    let mut st: Vec<Station> = Vec::new();
     for (fi, f) in net.filaments.iter().enumerate() {
-        let mut st: Vec<Station> = Vec::with_capacity(on[fi].len() + 4);
+        st.clear();
         st.push(Station {
             arc: 0.0,
             before: Endpoint::Free,
             after: Endpoint::Free,
         });
-        for &(s, c) in &on[fi] {
+        for &(s, c) in on.on(fi) {
             st.push(Station {
                 arc: s,
                 before: Endpoint::Crosslink(c),
@@ -430,7 +464,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             after: Endpoint::Free,
         });
         let mut crossed = 0usize;
-        let ncross = on[fi].len();
+        let ncross = on.on(fi).len();
         for w in st.windows(2) {
             let (a, z) = (w[0], w[1]);
             if matches!(a.after, Endpoint::Crosslink(_)) {
