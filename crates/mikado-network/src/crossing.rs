@@ -19,6 +19,7 @@ pub struct RawCrossing {
 }
 
 /// A straight piece of a filament, placed in the box frame.
+#[derive(Clone, Copy)]
 struct Piece {
     filament: u32,
     arc0: f64,
@@ -149,12 +150,19 @@ pub fn find_crossings(
     for c in 0..ncell {
         start[c + 1] += start[c];
     }
+    // The pieces copied into cell order (by index within a cell), so that the pairs of a cell
+    // and its neighbours are read from contiguous memory; the loops below visit the pairs in
+    // the same order as over the pieces in filament order, so the raw crossings come out in the
+    // same order too (which the stable sort below keeps for equal keys).
     let mut fill = start.clone();
-    let mut order = vec![0u32; pieces.len()];
+    let mut sorted: Vec<u32> = vec![0; pieces.len()];
     for (i, &c) in cells.iter().enumerate() {
-        order[fill[c]] = i as u32;
+        sorted[fill[c]] = i as u32;
         fill[c] += 1;
     }
+    drop((fill, cells));
+    let pieces: Vec<(u32, Piece)> = sorted.iter().map(|&i| (i, pieces[i as usize])).collect();
+    drop(sorted);
 
     let mut out = Vec::new();
     let mut neigh: Vec<usize> = Vec::with_capacity(9);
@@ -171,15 +179,10 @@ pub fn find_crossings(
                 }
             }
         }
-        for &ia in &order[start[c]..start[c + 1]] {
-            let a = &pieces[ia as usize];
+        for (ia, a) in &pieces[start[c]..start[c + 1]] {
             for &n in &neigh {
-                for &ib in &order[start[n]..start[n + 1]] {
-                    if ib <= ia {
-                        continue;
-                    }
-                    let b = &pieces[ib as usize];
-                    if a.filament == b.filament {
+                for (ib, b) in &pieces[start[n]..start[n + 1]] {
+                    if ib <= ia || a.filament == b.filament {
                         continue;
                     }
                     test_pair(a, b, box_size, policy, &mut out)?;
@@ -193,15 +196,38 @@ pub fn find_crossings(
             x.arcs.swap(0, 1);
         }
     }
-    out.sort_by(|p, q| {
-        use crate::topology::cmp_arc;
-        p.filaments[0]
-            .cmp(&q.filaments[0])
-            .then(cmp_arc(p.arcs[0], q.arcs[0]))
-            .then(p.filaments[1].cmp(&q.filaments[1]))
-            .then(cmp_arc(p.arcs[1], q.arcs[1]))
-    });
-    Ok(out)
+    Ok(canonical_order(out, filaments.len()))
+}
+
+/// The raw crossings stably sorted by (first filament, its arc, second filament, its arc): a
+/// stable counting sort by the first filament, then a stable sort of each filament's few.
+fn canonical_order(raw: Vec<RawCrossing>, nf: usize) -> Vec<RawCrossing> {
+    use crate::topology::cmp_arc;
+    let mut start = vec![0usize; nf + 1];
+    for x in &raw {
+        start[x.filaments[0].index() + 1] += 1;
+    }
+    for f in 0..nf {
+        start[f + 1] += start[f];
+    }
+    let mut fill = start.clone();
+    let mut slot = vec![0u32; raw.len()];
+    for (i, x) in raw.iter().enumerate() {
+        let f = x.filaments[0].index();
+        slot[fill[f]] = i as u32;
+        fill[f] += 1;
+    }
+    drop(fill);
+    let mut out: Vec<RawCrossing> = slot.iter().map(|&i| raw[i as usize]).collect();
+    drop((slot, raw));
+    for f in 0..nf {
+        out[start[f]..start[f + 1]].sort_by(|p, q| {
+            cmp_arc(p.arcs[0], q.arcs[0])
+                .then(p.filaments[1].cmp(&q.filaments[1]))
+                .then(cmp_arc(p.arcs[1], q.arcs[1]))
+        });
+    }
+    out
 }
 
 fn test_pair(
@@ -300,22 +326,39 @@ pub fn crosslinks_from_crossings(
     policy: &DegeneracyPolicy,
 ) -> Vec<Crosslink> {
     let tol = policy.coincidence_tolerance;
-    // Per filament: (arc, raw index), sorted.
-    let mut on: Vec<Vec<(f64, usize)>> = vec![Vec::new(); filaments.len()];
-    for (i, x) in raw.iter().enumerate() {
+    // Per filament: (arc, raw index), sorted (a total order: indices are distinct), in
+    // compressed rows.
+    let nf = filaments.len();
+    let mut start = vec![0usize; nf + 1];
+    for x in raw {
         for k in 0..2 {
-            on[x.filaments[k].index()].push((x.arcs[k], i));
+            start[x.filaments[k].index() + 1] += 1;
         }
     }
-    for v in on.iter_mut() {
-        v.sort_by(|a, b| crate::topology::cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+    for f in 0..nf {
+        start[f + 1] += start[f];
     }
+    let mut fill = start.clone();
+    let mut list = vec![(0.0f64, 0usize); start[nf]];
+    for (i, x) in raw.iter().enumerate() {
+        for k in 0..2 {
+            let f = x.filaments[k].index();
+            list[fill[f]] = (x.arcs[k], i);
+            fill[f] += 1;
+        }
+    }
+    drop(fill);
+    for f in 0..nf {
+        list[start[f]..start[f + 1]]
+            .sort_unstable_by(|a, b| crate::topology::cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+    }
+    let on = (0..nf).map(|f| &list[start[f]..start[f + 1]]);
     let mut keep = vec![true; raw.len()];
     let mut groups: Vec<usize> = (0..raw.len()).collect();
     match policy.coincident {
         CoincidencePolicy::Merge => {
             let mut dsu = Dsu((0..raw.len()).collect());
-            for v in &on {
+            for v in on {
                 for w in v.windows(2) {
                     if w[1].0 - w[0].0 < tol {
                         dsu.union(w[0].1, w[1].1);
@@ -346,10 +389,11 @@ pub fn crosslinks_from_crossings(
             }
         }
     }
-    // Build the crosslinks, one per group root, in root order.
+    // Build the crosslinks, one per group root, in root order; the raw crossings of each group
+    // in compressed rows, in increasing index (the order in which their arcs are summed).
     let mut slot = vec![usize::MAX; raw.len()];
     let mut links: Vec<Crosslink> = Vec::new();
-    let mut sums: Vec<Vec<(FilamentId, f64, u32)>> = Vec::new();
+    let mut count: Vec<usize> = Vec::new();
     for i in 0..raw.len() {
         if !keep[i] {
             continue;
@@ -361,23 +405,43 @@ pub fn crosslinks_from_crossings(
                 position: raw[g].position,
                 members: Vec::new(),
             });
-            sums.push(Vec::new());
+            count.push(0);
         }
-        let acc = &mut sums[slot[g]];
-        for k in 0..2 {
-            let f = raw[i].filaments[k];
-            match acc.iter_mut().find(|e| e.0 == f) {
-                Some(e) => {
-                    e.1 += raw[i].arcs[k];
-                    e.2 += 1;
-                }
-                None => acc.push((f, raw[i].arcs[k], 1)),
-            }
+        count[slot[g]] += 1;
+    }
+    let mut gstart = vec![0usize; links.len() + 1];
+    for (k, &n) in count.iter().enumerate() {
+        gstart[k + 1] = gstart[k] + n;
+    }
+    drop(count);
+    let mut gfill = gstart.clone();
+    let mut members_of = vec![0usize; gstart[links.len()]];
+    for i in 0..raw.len() {
+        if keep[i] {
+            let k = slot[groups[i]];
+            members_of[gfill[k]] = i;
+            gfill[k] += 1;
         }
     }
+    drop((gfill, slot));
+    let mut acc: Vec<(FilamentId, f64, u32)> = Vec::new();
     let mut out = Vec::with_capacity(links.len());
-    'links: for (mut link, acc) in links.into_iter().zip(sums) {
-        for (f, sum, n) in acc {
+    'links: for (k, mut link) in links.into_iter().enumerate() {
+        acc.clear();
+        for &i in &members_of[gstart[k]..gstart[k + 1]] {
+            for m in 0..2 {
+                let f = raw[i].filaments[m];
+                match acc.iter_mut().find(|e| e.0 == f) {
+                    Some(e) => {
+                        e.1 += raw[i].arcs[m];
+                        e.2 += 1;
+                    }
+                    None => acc.push((f, raw[i].arcs[m], 1)),
+                }
+            }
+        }
+        link.members.reserve_exact(acc.len());
+        for &(f, sum, n) in &acc {
             let len = filaments[f.index()].length;
             let mut s = if n == 1 { sum } else { sum / f64::from(n) };
             if s < tol || s > len - tol {
