@@ -28,10 +28,12 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
             owned.iter().collect()
         }
     };
-    let mut nodes: Vec<MeshNode> = Vec::new();
-    let mut elements: Vec<MeshElement> = Vec::new();
+    // Typical size: a node per crosslink and one element per piece (the default mesh).
+    let mut nodes: Vec<MeshNode> = Vec::with_capacity(net.crosslinks.len());
+    let mut elements: Vec<MeshElement> = Vec::with_capacity(pieces.len());
     let mut xl_node: Vec<Option<NodeId>> = vec![None; net.crosslinks.len()];
-    // Per node, the rotations handed out (hinged: one per filament at a crosslink).
+    // Per node, the rotations handed out (hinged: one per filament at a crosslink; left empty
+    // for rigid crosslinks, whose rotation is the node's).
     let mut node_rot: Vec<Vec<(FilamentId, RotationId)>> = Vec::new();
     let mut n_rot = 0usize;
     let hinged = opts.crosslinks == CrosslinkKind::Hinged;
@@ -43,7 +45,9 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
      -> NodeId {
         let id = NodeId::new(nodes.len());
         nodes.push(MeshNode { position, kind });
-        node_rot.push(Vec::new());
+        if hinged {
+            node_rot.push(Vec::new());
+        }
         id
     };
     let mut rotation = |node_rot: &mut Vec<Vec<(FilamentId, RotationId)>>,
@@ -78,6 +82,12 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
     // Breakpoints as (arc, needed): needed ones are the geometry's (piece ends, chain corners),
     // the others subdivision points that the floor may drop.
     let mut arcs: Vec<(f64, bool)> = Vec::new();
+    // Buffers reused from piece to piece: breakpoints, refined breakpoints, the unwrapped
+    // position of each breakpoint, node ids.
+    let mut fine: Vec<f64> = Vec::new();
+    let mut refined: Vec<f64> = Vec::new();
+    let mut points: Vec<[f64; 2]> = Vec::new();
+    let mut ids: Vec<NodeId> = Vec::new();
     for piece in pieces {
         let f = &net.filaments[piece.filament.index()];
         let [s0, s1] = piece.arcs;
@@ -96,7 +106,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         arcs.push((s1, true));
         arcs.sort_by(|x, y| crate::topology::cmp_arc(x.0, y.0));
         let gap = tol.max(floor);
-        let mut fine: Vec<f64> = Vec::with_capacity(arcs.len());
+        fine.clear();
         fine.push(s0);
         for (i, &(a, needed)) in arcs.iter().enumerate().take(arcs.len() - 1).skip(1) {
             let kept = if needed {
@@ -112,7 +122,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         }
         fine.push(s1);
         if let Some(h) = opts.max_element_length {
-            let mut refined = Vec::with_capacity(fine.len());
+            refined.clear();
             refined.push(fine[0]);
             for w in fine.windows(2) {
                 let d = w[1] - w[0];
@@ -122,10 +132,11 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
                 }
                 refined.push(w[1]);
             }
-            fine = refined;
+            std::mem::swap(&mut fine, &mut refined);
         }
         // Nodes.
-        let mut ids: Vec<NodeId> = Vec::with_capacity(fine.len());
+        ids.clear();
+        points.clear();
         let last = fine.len() - 1;
         for (i, &s) in fine.iter().enumerate() {
             let end = if i == 0 {
@@ -136,6 +147,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
                 None
             };
             let p = f.point_at(s);
+            points.push(p);
             let id = match end {
                 Some(Endpoint::Crosslink(c)) => match xl_node[c.index()] {
                     Some(n) => n,
@@ -172,8 +184,8 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         for i in 0..last {
             let (na, nb) = (ids[i], ids[i + 1]);
             let (wa, wb) = (nodes[na.index()].position, nodes[nb.index()].position);
-            let ka = image(f.point_at(fine[i]), wa, b);
-            let kb = image(f.point_at(fine[i + 1]), wb, b);
+            let ka = image(points[i], wa, b);
+            let kb = image(points[i + 1], wb, b);
             let shift = [kb[0] - ka[0], kb[1] - ka[1]];
             if opts.model == BoundaryModel::UnitCell && shift[1] != 0 {
                 return Err(NetworkError::DegenerateElement {

@@ -200,9 +200,27 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
 #[inline]
 pub(crate) fn image(p: [f64; 2], w: [f64; 2], b: [f64; 2]) -> [i32; 2] {
     [
-        ((p[0] - w[0]) / b[0]).round() as i32,
-        ((p[1] - w[1]) / b[1]).round() as i32,
+        round_i32((p[0] - w[0]) / b[0]),
+        round_i32((p[1] - w[1]) / b[1]),
     ]
+}
+
+/// `x.round() as i32` (half away from zero, saturating, NaN to 0) without the call to `round`
+/// that `f64::round` is on x86-64 without SSE4.1: truncate, then step by the exact fraction.
+#[inline]
+pub(crate) fn round_i32(x: f64) -> i32 {
+    // Beyond ±1e12 both saturate; inside, the truncation is exact in i64 and `x − t` is exact.
+    let x = x.clamp(-1e12, 1e12);
+    let t = x as i64;
+    let frac = x - t as f64;
+    let r = if frac >= 0.5 {
+        t + 1
+    } else if frac <= -0.5 {
+        t - 1
+    } else {
+        t
+    };
+    r.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
 }
 
 /// The segments of a network, by filament then arc.
@@ -658,4 +676,55 @@ pub(crate) fn components(
 /// `sort_by` needs.
 pub(crate) fn cmp_arc(a: f64, b: f64) -> std::cmp::Ordering {
     a.partial_cmp(&b).unwrap_or_else(|| a.total_cmp(&b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_i32;
+
+    /// `round_i32` is `f64::round` then a saturating cast, on halves, neighbours of halves,
+    /// signed zeros, huge values, infinities and NaN.
+    #[test]
+    fn round_i32_is_round_as_i32() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e300,
+            -1e300,
+        ];
+        for k in -5..=5 {
+            let h = f64::from(k) + 0.5;
+            xs.extend([h, h.next_up(), h.next_down(), f64::from(k)]);
+        }
+        for m in [
+            2f64.powi(31),
+            2f64.powi(52),
+            2f64.powi(53),
+            2f64.powi(63),
+            1e12,
+        ] {
+            xs.extend([
+                m,
+                m - 0.5,
+                m + 1.0,
+                -m,
+                -m - 0.5,
+                m.next_down(),
+                -m.next_up(),
+            ]);
+        }
+        let mut state = 1u64;
+        for _ in 0..10_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            xs.push(((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 20.0);
+        }
+        for x in xs {
+            assert_eq!(round_i32(x), x.round() as i32, "x = {x:e}");
+        }
+    }
 }
