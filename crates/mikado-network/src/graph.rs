@@ -13,43 +13,69 @@
 //! piece) before it has 2³² pieces or crosslinks.
 
 /// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
-/// `(edge, other vertex)`, a self-loop listed once.
+/// `(edge, other vertex)`, a self-loop listed once. Edges are renumbered too, by their lower
+/// end vertex, so that the per-edge arrays are read in the same local order as the vertices.
 pub(crate) struct Graph {
     /// Number of vertices.
     pub nv: usize,
-    /// Per edge (piece index) its two end vertices in the new numbering, or `None` for an edge
-    /// with a free end (never part of the graph).
-    pub ends: Vec<[u32; 2]>,
+    /// Per edge its two end vertices.
+    ends: Vec<[u32; 2]>,
+    /// Per edge its image shift (end seen from start).
+    shifts: Vec<[i32; 2]>,
+    /// Per edge whether it is still in the graph.
+    pub alive: Vec<bool>,
+    /// Per edge its piece index.
+    pub old_edge: Vec<u32>,
     start: Vec<u32>,
     list: Vec<(u32, u32)>,
 }
 
-/// A vertex id that marks an edge outside the graph (a free end).
-pub(crate) const NO_VERTEX: u32 = u32::MAX;
-
 impl Graph {
     /// The graph of the edges with `alive[e]`; `edges[e]` are the old vertex ids (`usize::MAX`
-    /// for a free end), `new_id[old]` the new numbering.
-    pub fn new(nv: usize, edges: &[(usize, usize)], alive: &[bool], new_id: &[u32]) -> Graph {
-        debug_assert!(nv < NO_VERTEX as usize && edges.len() < u32::MAX as usize);
-        let ends: Vec<[u32; 2]> = edges
-            .iter()
-            .zip(alive)
-            .map(|(&(a, b), &ok)| {
-                if ok && a < nv && b < nv {
-                    [new_id[a], new_id[b]]
-                } else {
-                    [NO_VERTEX; 2]
-                }
-            })
-            .collect();
+    /// for a free end, never part of the graph), `shifts[e]` their image shifts, `new_id[old]`
+    /// the new vertex numbering.
+    pub fn new(
+        nv: usize,
+        edges: &[(usize, usize)],
+        shifts: &[[i32; 2]],
+        alive: &[bool],
+        new_id: &[u32],
+    ) -> Graph {
+        debug_assert!(nv < u32::MAX as usize && edges.len() < u32::MAX as usize);
+        // Edges by their lower new end vertex (a stable counting sort).
+        let mut start = vec![0u32; nv + 1];
+        let lower = |e: usize| -> Option<(u32, u32)> {
+            let (a, b) = edges[e];
+            (alive[e] && a < nv && b < nv).then(|| (new_id[a], new_id[b]))
+        };
+        for e in 0..edges.len() {
+            if let Some((a, b)) = lower(e) {
+                start[a.min(b) as usize + 1] += 1;
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let m = start[nv] as usize;
+        let mut ends = vec![[0u32; 2]; m];
+        let mut new_shifts = vec![[0i32; 2]; m];
+        let mut old_edge = vec![0u32; m];
+        for e in 0..edges.len() {
+            if let Some((a, b)) = lower(e) {
+                let k = &mut start[a.min(b) as usize];
+                let n = *k as usize;
+                *k += 1;
+                ends[n] = [a, b];
+                new_shifts[n] = shifts[e];
+                old_edge[n] = e as u32;
+            }
+        }
+        // Rows.
         let mut start = vec![0u32; nv + 1];
         for &[a, b] in &ends {
-            if a != NO_VERTEX {
-                start[a as usize + 1] += 1;
-                if a != b {
-                    start[b as usize + 1] += 1;
-                }
+            start[a as usize + 1] += 1;
+            if a != b {
+                start[b as usize + 1] += 1;
             }
         }
         for v in 0..nv {
@@ -58,27 +84,47 @@ impl Graph {
         let mut fill = start.clone();
         let mut list = vec![(0u32, 0u32); start[nv] as usize];
         for (e, &[a, b]) in ends.iter().enumerate() {
-            if a != NO_VERTEX {
-                let e = e as u32;
-                list[fill[a as usize] as usize] = (e, b);
-                fill[a as usize] += 1;
-                if a != b {
-                    list[fill[b as usize] as usize] = (e, a);
-                    fill[b as usize] += 1;
-                }
+            let e = e as u32;
+            list[fill[a as usize] as usize] = (e, b);
+            fill[a as usize] += 1;
+            if a != b {
+                list[fill[b as usize] as usize] = (e, a);
+                fill[b as usize] += 1;
             }
         }
         Graph {
             nv,
             ends,
+            shifts: new_shifts,
+            alive: vec![true; m],
+            old_edge,
             start,
             list,
         }
     }
 
     #[inline]
-    pub fn row(&self, v: usize) -> &[(u32, u32)] {
+    fn row(&self, v: usize) -> &[(u32, u32)] {
         &self.list[self.start[v] as usize..self.start[v + 1] as usize]
+    }
+
+    /// Shift of edge `e` traversed from vertex `v`.
+    #[inline]
+    fn oriented(&self, e: usize, v: u32) -> [i32; 2] {
+        let s = self.shifts[e];
+        if self.ends[e][0] == v {
+            s
+        } else {
+            [-s[0], -s[1]]
+        }
+    }
+
+    /// Marks the edges `es` (new ids) dead and appends their piece indices to `out`.
+    pub fn kill(&mut self, es: &[usize], out: &mut Vec<usize>) {
+        for &e in es {
+            self.alive[e] = false;
+            out.push(self.old_edge[e] as usize);
+        }
     }
 }
 
@@ -115,31 +161,27 @@ pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -
 }
 
 /// Step 2a: peels vertices of degree one (plates excepted, `is_plate` in the new numbering) with
-/// their edge, repeatedly; marks the peeled edges dead in `alive` and appends them to `out`.
-pub(crate) fn peel(
-    g: &Graph,
-    alive: &mut [bool],
-    is_plate: impl Fn(usize) -> bool,
-    out: &mut Vec<usize>,
-) {
+/// their edge, repeatedly; marks the peeled edges dead and appends their piece indices to `out`.
+pub(crate) fn peel(g: &mut Graph, is_plate: impl Fn(usize) -> bool, out: &mut Vec<usize>) {
     let mut deg = vec![0u32; g.nv];
-    for (e, &[a, b]) in g.ends.iter().enumerate() {
-        if a != NO_VERTEX && alive[e] {
-            deg[a as usize] += 1;
-            deg[b as usize] += 1;
-        }
+    for &[a, b] in &g.ends {
+        deg[a as usize] += 1;
+        deg[b as usize] += 1;
     }
-    let mut stack: Vec<usize> = (0..g.nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
+    let mut stack: Vec<usize> = (0..g.nv)
+        .filter(|&v| deg[v] == 1 && !is_plate(v))
+        .collect();
+    let mut peeled = Vec::new();
     while let Some(v) = stack.pop() {
         if deg[v] != 1 {
             continue;
         }
-        let Some(&(e, w)) = g.row(v).iter().find(|&&(e, _)| alive[e as usize]) else {
+        let Some(&(e, w)) = g.row(v).iter().find(|&&(e, _)| g.alive[e as usize]) else {
             continue;
         };
         let e = e as usize;
-        alive[e] = false;
-        out.push(e);
+        g.alive[e] = false;
+        peeled.push(e);
         deg[v] -= 1;
         deg[w as usize] -= 1;
         let w = w as usize;
@@ -147,6 +189,7 @@ pub(crate) fn peel(
             stack.push(w);
         }
     }
+    out.extend(peeled.iter().map(|&e| g.old_edge[e] as usize));
 }
 
 /// Lattice rank (0, 1, 2) of cycle image shifts added one by one.
@@ -185,34 +228,18 @@ impl Rank {
     }
 }
 
-/// Shift of edge `e` traversed from vertex `v`.
-#[inline]
-fn oriented(g: &Graph, shifts: &[[i32; 2]], e: usize, v: u32) -> [i32; 2] {
-    let s = shifts[e];
-    if g.ends[e][0] == v {
-        s
-    } else {
-        [-s[0], -s[1]]
-    }
-}
-
-/// Step 2b, one round: the edges (sorted) of the leaf blocks (exactly one cut vertex) of the
+/// Step 2b, one round: the edges (new ids, sorted) of the leaf blocks (exactly one cut vertex) of the
 /// alive non-loop edges that cannot carry load, plus the self-loops that cannot: in the periodic
 /// model a block whose cycles do not wrap (and a loop with zero shift), in the unit cell a block
 /// that touches no plate (vertices `≥ nc`) other than through its cut vertex (and every loop).
 /// A vertex with a wrapping self-loop counts as a cut vertex.
-pub(crate) fn removable_leaf_blocks(
-    g: &Graph,
-    shifts: &[[i32; 2]],
-    alive: &[bool],
-    unit: bool,
-    nc: usize,
-) -> Vec<usize> {
+pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+    let (shifts, alive) = (&g.shifts, &g.alive);
     let nv = g.nv;
     let mut out = Vec::new();
     let mut is_cut = vec![false; nv];
     for (e, &[a, b]) in g.ends.iter().enumerate() {
-        if a != NO_VERTEX && alive[e] && a == b {
+        if alive[e] && a == b {
             if unit || shifts[e] == [0, 0] {
                 out.push(e);
             } else {
@@ -330,7 +357,7 @@ pub(crate) fn removable_leaf_blocks(
                         continue;
                     }
                     in_block[e as usize] = false;
-                    let s = oriented(g, shifts, e as usize, v);
+                    let s = g.oriented(e as usize, v);
                     let ow = [ov[0] + s[0], ov[1] + s[1]];
                     match off[w as usize] {
                         None => {
@@ -354,16 +381,11 @@ pub(crate) fn removable_leaf_blocks(
     out
 }
 
-/// Step 3: the edges (sorted) of the connected clusters of alive edges that cannot carry load:
+/// Step 3: the piece indices (sorted) of the connected clusters of alive edges that cannot carry load:
 /// periodic, a cluster whose cycle shifts have rank < 2; unit cell, a cluster without both
 /// plates (vertices `nc` and `nc + 1`, which keep their ids).
-pub(crate) fn unloaded_clusters(
-    g: &Graph,
-    shifts: &[[i32; 2]],
-    alive: &[bool],
-    unit: bool,
-    nc: usize,
-) -> Vec<usize> {
+pub(crate) fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+    let alive = &g.alive;
     let nv = g.nv;
     const NONE: u32 = u32::MAX;
     let mut comp = vec![NONE; nv];
@@ -392,7 +414,7 @@ pub(crate) fn unloaded_clusters(
                     continue;
                 }
                 seen[e] = true;
-                let s = oriented(g, shifts, e, v);
+                let s = g.oriented(e, v);
                 let ow = [ov[0] + s[0], ov[1] + s[1]];
                 if comp[w as usize] == NONE {
                     comp[w as usize] = id;
@@ -410,10 +432,13 @@ pub(crate) fn unloaded_clusters(
             rank.rank == 2
         });
     }
-    g.ends
+    let mut out: Vec<usize> = g
+        .ends
         .iter()
         .enumerate()
-        .filter(|&(e, &[a, _])| a != NO_VERTEX && alive[e] && !keep[comp[a as usize] as usize])
-        .map(|(e, _)| e)
-        .collect()
+        .filter(|&(e, &[a, _])| alive[e] && !keep[comp[a as usize] as usize])
+        .map(|(e, _)| g.old_edge[e] as usize)
+        .collect();
+    out.sort_unstable();
+    out
 }

@@ -351,32 +351,29 @@ impl Pruning {
             })
             .collect();
         let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-        let mut alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
+        let alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
         let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
         let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
         drop(positions);
-        let g = graph::Graph::new(nv, &edges, &alive, &new_id);
-        drop((edges, new_id));
+        let mut g = graph::Graph::new(nv, &edges, &shifts, &alive, &new_id);
+        drop((edges, shifts, alive, new_id));
         let is_plate = |v: usize| unit && v >= nc;
         let mut hanging: Vec<usize> = Vec::new();
         // 2a: peel vertices of degree one.
-        graph::peel(&g, &mut alive, is_plate, &mut hanging);
+        graph::peel(&mut g, is_plate, &mut hanging);
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
         loop {
-            let removable = graph::removable_leaf_blocks(&g, &shifts, &alive, unit, nc);
+            let removable = graph::removable_leaf_blocks(&g, unit, nc);
             if removable.is_empty() {
                 break;
             }
-            for e in removable {
-                alive[e] = false;
-                hanging.push(e);
-            }
+            g.kill(&removable, &mut hanging);
         }
         hanging.sort_unstable();
         steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
 
         // Step 3: clusters.
-        let cluster_edges = graph::unloaded_clusters(&g, &shifts, &alive, unit, nc);
+        let cluster_edges = graph::unloaded_clusters(&g, unit, nc);
         steps.push(self.remove(PruneStep::Clusters, &cluster_edges, nc));
 
         let kept: Vec<&Piece> = self.kept_pieces().collect();
