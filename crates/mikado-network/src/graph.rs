@@ -168,9 +168,7 @@ pub(crate) fn peel(g: &mut Graph, is_plate: impl Fn(usize) -> bool, out: &mut Ve
         deg[a as usize] += 1;
         deg[b as usize] += 1;
     }
-    let mut stack: Vec<usize> = (0..g.nv)
-        .filter(|&v| deg[v] == 1 && !is_plate(v))
-        .collect();
+    let mut stack: Vec<usize> = (0..g.nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
     let mut peeled = Vec::new();
     while let Some(v) = stack.pop() {
         if deg[v] != 1 {

@@ -279,7 +279,9 @@ impl Network {
         }
         Ok(topology::stations(&self.crosslinks, self.filaments.len())
             .on(f.index())
-            .to_vec())
+            .iter()
+            .map(|&(arc, c, _)| (arc, c))
+            .collect())
     }
 
     /// Prunes the network for `model` and returns the report of this pass.

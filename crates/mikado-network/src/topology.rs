@@ -149,17 +149,18 @@ pub struct Pruning {
     pub reports: Vec<PruningReport>,
 }
 
-/// Per filament, the crosslinks on it as `(arc, id)` sorted by arc (then id), in compressed
-/// rows: one allocation instead of one per filament.
+/// Per filament, the crosslinks on it as `(arc, id, position)` sorted by arc (then id), in
+/// compressed rows: one allocation instead of one per filament, and the crosslink positions read
+/// in crosslink order here instead of at random by every user.
 pub(crate) struct Stations {
     start: Vec<usize>,
-    list: Vec<(f64, CrosslinkId)>,
+    list: Vec<(f64, CrosslinkId, [f64; 2])>,
 }
 
 impl Stations {
     /// The stations of filament `f`.
     #[inline]
-    pub(crate) fn on(&self, f: usize) -> &[(f64, CrosslinkId)] {
+    pub(crate) fn on(&self, f: usize) -> &[(f64, CrosslinkId, [f64; 2])] {
         &self.list[self.start[f]..self.start[f + 1]]
     }
 
@@ -181,11 +182,11 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
         start[f + 1] += start[f];
     }
     let mut fill = start.clone();
-    let mut list = vec![(0.0, CrosslinkId(0)); start[nf]];
+    let mut list = vec![(0.0, CrosslinkId(0), [0.0; 2]); start[nf]];
     for (i, c) in crosslinks.iter().enumerate() {
         for m in &c.members {
             let f = m.filament.index();
-            list[fill[f]] = (m.arc, CrosslinkId::new(i));
+            list[fill[f]] = (m.arc, CrosslinkId::new(i), c.position);
             fill[f] += 1;
         }
     }
@@ -234,10 +235,10 @@ pub(crate) fn segments(
     for (fi, f) in filaments.iter().enumerate() {
         let st = on.on(fi);
         for w in st.windows(2) {
-            let (sa, ca) = w[0];
-            let (sb, cb) = w[1];
-            let ka = image(f.point_at(sa), crosslinks[ca.index()].position, box_size);
-            let kb = image(f.point_at(sb), crosslinks[cb.index()].position, box_size);
+            let (sa, ca, pa) = w[0];
+            let (sb, cb, pb) = w[1];
+            let ka = image(f.point_at(sa), pa, box_size);
+            let kb = image(f.point_at(sb), pb, box_size);
             out.push(Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
@@ -256,6 +257,8 @@ struct Station {
     arc: f64,
     before: Endpoint,
     after: Endpoint,
+    /// The crosslink's position, for a crosslink station.
+    position: [f64; 2],
 }
 
 /// Arcs where the unwrapped filament crosses `y = m ly`, with `true` if it goes upward.
@@ -449,12 +452,14 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             arc: 0.0,
             before: Endpoint::Free,
             after: Endpoint::Free,
+            position: [0.0; 2],
         });
-        for &(s, c) in on.on(fi) {
+        for &(s, c, position) in on.on(fi) {
             st.push(Station {
                 arc: s,
                 before: Endpoint::Crosslink(c),
                 after: Endpoint::Crosslink(c),
+                position,
             });
         }
         if model == BoundaryModel::UnitCell {
@@ -468,6 +473,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
                     arc: s,
                     before,
                     after,
+                    position: [0.0; 2],
                 });
             }
             // Stable sort: a cut at the same arc as a crosslink comes after it.
@@ -477,6 +483,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             arc: f.length,
             before: Endpoint::Free,
             after: Endpoint::Free,
+            position: [0.0; 2],
         });
         let mut crossed = 0usize;
         let ncross = on.on(fi).len();
@@ -496,14 +503,14 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             } else {
                 None
             };
-            let pos = |e: Endpoint, s: f64| -> [f64; 2] {
+            let pos = |e: Endpoint, st: &Station| -> [f64; 2] {
                 match e {
-                    Endpoint::Crosslink(c) => net.crosslinks[c.index()].position,
-                    _ => wrap2(f.point_at(s), b),
+                    Endpoint::Crosslink(_) => st.position,
+                    _ => wrap2(f.point_at(st.arc), b),
                 }
             };
-            let ka = image(f.point_at(a.arc), pos(ends[0], a.arc), b);
-            let kb = image(f.point_at(z.arc), pos(ends[1], z.arc), b);
+            let ka = image(f.point_at(a.arc), pos(ends[0], &a), b);
+            let kb = image(f.point_at(z.arc), pos(ends[1], &z), b);
             let mut shift = [kb[0] - ka[0], kb[1] - ka[1]];
             if model == BoundaryModel::UnitCell {
                 shift[1] = 0;
