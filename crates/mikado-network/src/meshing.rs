@@ -31,7 +31,10 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
     // Typical size: a node per crosslink and one element per piece (the default mesh).
     let mut nodes: Vec<MeshNode> = Vec::with_capacity(net.crosslinks.len());
     let mut elements: Vec<MeshElement> = Vec::with_capacity(pieces.len());
-    let mut xl_node: Vec<Option<NodeId>> = vec![None; net.crosslinks.len()];
+    // Per crosslink its node (once made) and its position, side by side: read together at
+    // random (pieces come by filament), they cost one cache miss instead of two.
+    let mut xl: Vec<(Option<NodeId>, [f64; 2])> =
+        net.crosslinks.iter().map(|c| (None, c.position)).collect();
     // Per node, the rotations handed out (hinged: one per filament at a crosslink; left empty
     // for rigid crosslinks, whose rotation is the node's).
     let mut node_rot: Vec<Vec<(FilamentId, RotationId)>> = Vec::new();
@@ -88,6 +91,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
     let mut refined: Vec<f64> = Vec::new();
     let mut points: Vec<[f64; 2]> = Vec::new();
     let mut ids: Vec<NodeId> = Vec::new();
+    let mut node_pos: Vec<[f64; 2]> = Vec::new();
     for piece in pieces {
         let f = &net.filaments[piece.filament.index()];
         let [s0, s1] = piece.arcs;
@@ -137,6 +141,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         // Nodes.
         ids.clear();
         points.clear();
+        node_pos.clear();
         let last = fine.len() - 1;
         for (i, &s) in fine.iter().enumerate() {
             let end = if i == 0 {
@@ -149,16 +154,16 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
             let p = f.point_at(s);
             points.push(p);
             let id = match end {
-                Some(Endpoint::Crosslink(c)) => match xl_node[c.index()] {
-                    Some(n) => n,
-                    None => {
+                Some(Endpoint::Crosslink(c)) => match xl[c.index()] {
+                    (Some(n), _) => n,
+                    (None, position) => {
                         let n = new_node(
                             &mut nodes,
                             &mut node_rot,
-                            net.crosslinks[c.index()].position,
+                            position,
                             NodeKind::Crosslink(CrosslinkId(c.0)),
                         );
-                        xl_node[c.index()] = Some(n);
+                        xl[c.index()].0 = Some(n);
                         n
                     }
                 },
@@ -179,11 +184,15 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
                 }
             };
             ids.push(id);
+            node_pos.push(match end {
+                Some(Endpoint::Crosslink(c)) => xl[c.index()].1,
+                _ => nodes[id.index()].position,
+            });
         }
         // Elements.
         for i in 0..last {
             let (na, nb) = (ids[i], ids[i + 1]);
-            let (wa, wb) = (nodes[na.index()].position, nodes[nb.index()].position);
+            let (wa, wb) = (node_pos[i], node_pos[i + 1]);
             let ka = image(points[i], wa, b);
             let kb = image(points[i + 1], wb, b);
             let shift = [kb[0] - ka[0], kb[1] - ka[1]];
