@@ -63,7 +63,7 @@ fn cases() -> Vec<Case> {
             gen: straight([side, side], FilamentCount::Number(10_000), 1),
             model: BoundaryModel::Periodic,
             prune: true,
-            mesh: periodic.clone(),
+            mesh: periodic,
         },
         Case {
             name: "rho13 5x4 seed2 periodic, L/10 hinged",
@@ -84,7 +84,7 @@ fn cases() -> Vec<Case> {
             mesh: MeshOptions {
                 max_element_length: Some(0.1),
                 min_element_length: Some(0.02),
-                ..unit.clone()
+                ..unit
             },
         },
         Case {
@@ -93,14 +93,14 @@ fn cases() -> Vec<Case> {
             gen: straight([8.0, 8.0], FilamentCount::Density(6.0), 4),
             model: BoundaryModel::Periodic,
             prune: true,
-            mesh: periodic.clone(),
+            mesh: periodic,
         },
         Case {
             name: "rho6 8x8 seed5 unit cell, sparse",
             gen: straight([8.0, 8.0], FilamentCount::Density(6.0), 5),
             model: BoundaryModel::UnitCell,
             prune: true,
-            mesh: unit.clone(),
+            mesh: unit,
         },
         Case {
             name: "undulated lp=1 rho13 5x5 seed6 periodic",
@@ -127,7 +127,7 @@ fn cases() -> Vec<Case> {
             prune: true,
             mesh: MeshOptions {
                 crosslinks: CrosslinkKind::Hinged,
-                ..unit.clone()
+                ..unit
             },
         },
         Case {
@@ -160,7 +160,7 @@ fn cases() -> Vec<Case> {
             },
             model: BoundaryModel::Periodic,
             prune: true,
-            mesh: periodic.clone(),
+            mesh: periodic,
         },
         Case {
             name: "long filaments L=1 in 1.5x1.2, seed10, unit cell unpruned",
@@ -170,7 +170,7 @@ fn cases() -> Vec<Case> {
             },
             model: BoundaryModel::UnitCell,
             prune: false,
-            mesh: unit.clone(),
+            mesh: unit,
         },
         Case {
             name: "long filaments L=1 in 1.3x1.1, seed11 periodic",
