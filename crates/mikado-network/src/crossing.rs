@@ -181,8 +181,11 @@ pub fn find_crossings(
         }
         for (ia, a) in &pieces[start[c]..start[c + 1]] {
             for &n in &neigh {
-                for (ib, b) in &pieces[start[n]..start[n + 1]] {
-                    if ib <= ia || a.filament == b.filament {
+                // A cell's pieces are sorted by index: those after `a` are a suffix.
+                let cell = &pieces[start[n]..start[n + 1]];
+                let from = cell.partition_point(|(ib, _)| ib <= ia);
+                for (_, b) in &cell[from..] {
+                    if a.filament == b.filament {
                         continue;
                     }
                     test_pair(a, b, box_size, policy, &mut out)?;
