@@ -15,6 +15,7 @@
 /// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
 /// `(edge, other vertex)`, a self-loop listed once. Edges are renumbered too, by their lower
 /// end vertex, so that the per-edge arrays are read in the same local order as the vertices.
+#[derive(Clone)]
 pub(crate) struct Graph {
     /// Number of vertices.
     pub nv: usize,
@@ -226,25 +227,11 @@ impl Rank {
     }
 }
 
-/// Step 2b, one round: the edges (new ids, sorted) of the leaf blocks (exactly one cut vertex) of the
-/// alive non-loop edges that cannot carry load, plus the self-loops that cannot: in the periodic
-/// model a block whose cycles do not wrap (and a loop with zero shift), in the unit cell a block
-/// that touches no plate (vertices `≥ nc`) other than through its cut vertex (and every loop).
-/// A vertex with a wrapping self-loop counts as a cut vertex.
-pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
-    let (shifts, alive) = (&g.shifts, &g.alive);
+/// The biconnected blocks of the alive non-loop edges (iterative Hopcroft–Tarjan), each a range
+/// `block_start[k]..block_start[k + 1]` of `block_edges`.
+fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
     let nv = g.nv;
-    let mut out = Vec::new();
-    let mut is_cut = vec![false; nv];
-    for (e, &[a, b]) in g.ends.iter().enumerate() {
-        if alive[e] && a == b {
-            if unit || shifts[e] == [0, 0] {
-                out.push(e);
-            } else {
-                is_cut[a as usize] = true;
-            }
-        }
-    }
+    let alive = &g.alive;
     // Iterative Hopcroft–Tarjan over the alive non-loop edges; each block is recorded as a
     // range of `block_edges`.
     const NONE: u32 = u32::MAX;
@@ -262,7 +249,6 @@ pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usi
         disc[root] = time;
         low[root] = time;
         time += 1;
-        let mut root_children = 0;
         stack.push((root as u32, NONE, 0));
         while let Some(&(v, pe, pos)) = stack.last() {
             let row = g.row(v as usize);
@@ -277,9 +263,6 @@ pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usi
                     disc[w as usize] = time;
                     low[w as usize] = time;
                     time += 1;
-                    if v as usize == root {
-                        root_children += 1;
-                    }
                     stack.push((w, e, 0));
                 } else if disc[w as usize] < disc[v as usize] {
                     estack.push(e);
@@ -291,9 +274,6 @@ pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usi
                     let (u, v) = (u as usize, v as usize);
                     low[u] = low[u].min(low[v]);
                     if low[v] >= disc[u] {
-                        if u != root {
-                            is_cut[u] = true;
-                        }
                         while let Some(x) = estack.pop() {
                             block_edges.push(x);
                             if x == pe {
@@ -305,21 +285,17 @@ pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usi
                 }
             }
         }
-        if root_children >= 2 {
-            is_cut[root] = true;
-        }
     }
-    drop((disc, low));
-    // Per block: its vertices, its cut vertices, and (periodic) the rank of its cycles.
-    let mut mark = vec![false; nv];
-    let mut in_block = vec![false; g.ends.len()];
-    let mut off: Vec<Option<[i32; 2]>> = vec![None; nv];
-    let mut verts: Vec<u32> = Vec::new();
-    let mut queue: Vec<u32> = Vec::new();
+    (block_edges, block_start)
+}
+
+/// The vertices of each block, in compressed rows like the blocks.
+fn block_vertices(g: &Graph, block_edges: &[u32], block_start: &[usize]) -> Vec<Vec<u32>> {
+    let mut mark = vec![false; g.nv];
+    let mut out = Vec::with_capacity(block_start.len() - 1);
     for k in 0..block_start.len() - 1 {
-        let block = &block_edges[block_start[k]..block_start[k + 1]];
-        verts.clear();
-        for &e in block {
+        let mut verts = Vec::new();
+        for &e in &block_edges[block_start[k]..block_start[k + 1]] {
             for v in g.ends[e as usize] {
                 if !mark[v as usize] {
                     mark[v as usize] = true;
@@ -330,48 +306,220 @@ pub(crate) fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usi
         for &v in &verts {
             mark[v as usize] = false;
         }
-        let mut cuts = verts.iter().filter(|&&v| is_cut[v as usize]);
-        let (Some(&cut), None) = (cuts.next(), cuts.next()) else {
-            continue;
-        };
-        let removable = if unit {
-            !verts.iter().any(|&v| v as usize >= nc && v != cut)
-        } else {
-            // BFS over the block's edges: the rank of its cycle shifts.
-            for &e in block {
-                in_block[e as usize] = true;
+        out.push(verts);
+    }
+    out
+}
+
+/// Scratch for [`cycles_wrap`].
+struct WrapScratch {
+    in_block: Vec<bool>,
+    off: Vec<Option<[i32; 2]>>,
+    queue: Vec<u32>,
+}
+
+impl WrapScratch {
+    fn new(g: &Graph) -> Self {
+        WrapScratch {
+            in_block: vec![false; g.ends.len()],
+            off: vec![None; g.nv],
+            queue: Vec::new(),
+        }
+    }
+}
+
+/// Whether some cycle of the block (edges `block`, vertices `verts`) has a non-zero net shift.
+fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) -> bool {
+    for &e in block {
+        sc.in_block[e as usize] = true;
+    }
+    let mut rank = Rank::new();
+    sc.off[verts[0] as usize] = Some([0, 0]);
+    sc.queue.clear();
+    sc.queue.push(verts[0]);
+    let mut head = 0;
+    while head < sc.queue.len() {
+        let v = sc.queue[head];
+        head += 1;
+        let ov = sc.off[v as usize].expect("visited");
+        for &(e, w) in g.row(v as usize) {
+            if !sc.in_block[e as usize] {
+                continue;
             }
-            let mut rank = Rank::new();
-            off[verts[0] as usize] = Some([0, 0]);
-            queue.clear();
-            queue.push(verts[0]);
-            let mut head = 0;
-            while head < queue.len() {
-                let v = queue[head];
-                head += 1;
-                let ov = off[v as usize].expect("visited");
-                for &(e, w) in g.row(v as usize) {
-                    if !in_block[e as usize] {
-                        continue;
-                    }
-                    in_block[e as usize] = false;
-                    let s = g.oriented(e as usize, v);
-                    let ow = [ov[0] + s[0], ov[1] + s[1]];
-                    match off[w as usize] {
-                        None => {
-                            off[w as usize] = Some(ow);
-                            queue.push(w);
+            sc.in_block[e as usize] = false;
+            let s = g.oriented(e as usize, v);
+            let ow = [ov[0] + s[0], ov[1] + s[1]];
+            match sc.off[w as usize] {
+                None => {
+                    sc.off[w as usize] = Some(ow);
+                    sc.queue.push(w);
+                }
+                Some(prev) => rank.add([ow[0] - prev[0], ow[1] - prev[1]]),
+            }
+        }
+    }
+    for &v in verts {
+        sc.off[v as usize] = None;
+    }
+    rank.rank != 0
+}
+
+/// Whether a leaf block with cut vertex `cut` cannot carry load: in the unit cell when it
+/// touches no plate (vertices `≥ nc`) other than through `cut`, periodic when its cycles do not
+/// wrap.
+fn leaf_removable(
+    g: &Graph,
+    block: &[u32],
+    verts: &[u32],
+    cut: u32,
+    unit: bool,
+    nc: usize,
+    sc: &mut WrapScratch,
+) -> bool {
+    if unit {
+        !verts.iter().any(|&v| v as usize >= nc && v != cut)
+    } else {
+        !cycles_wrap(g, block, verts, sc)
+    }
+}
+
+/// The self-loops that cannot carry load (every loop in the unit cell, a loop with zero shift
+/// periodic), and per vertex whether it has a loop that can (which makes it a cut vertex).
+fn loops(g: &Graph, unit: bool) -> (Vec<usize>, Vec<bool>) {
+    let mut out = Vec::new();
+    let mut wrapping = vec![false; g.nv];
+    for (e, &[a, b]) in g.ends.iter().enumerate() {
+        if g.alive[e] && a == b {
+            if unit || g.shifts[e] == [0, 0] {
+                out.push(e);
+            } else {
+                wrapping[a as usize] = true;
+            }
+        }
+    }
+    (out, wrapping)
+}
+
+/// Step 2b: removes, round after round until a round removes nothing, the leaf blocks (exactly
+/// one cut vertex) of the alive non-loop edges that cannot carry load ([`leaf_removable`]),
+/// and in the first round the self-loops that cannot; a vertex with a wrapping self-loop counts
+/// as a cut vertex. Appends the piece indices to `out`.
+///
+/// The rounds are those of recomputing the blocks on the graph left by the previous round, but
+/// run on one block decomposition: removing whole blocks leaves every other block as it was,
+/// and only changes which vertices are cut vertices (a vertex in at least two remaining blocks,
+/// or with a wrapping loop), so a round's candidates are the blocks whose count of cut vertices
+/// has just dropped to one (the reference, a fresh decomposition per round, is kept in the
+/// tests).
+pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut Vec<usize>) {
+    let (dead_loops, wrapping) = loops(g, unit);
+    let (block_edges, block_start) = blocks(g);
+    let nb = block_start.len() - 1;
+    let verts = block_vertices(g, &block_edges, &block_start);
+    // Per vertex the number of remaining blocks it is in, and the blocks (compressed rows).
+    let mut nblocks = vec![0u32; g.nv];
+    for vs in &verts {
+        for &v in vs {
+            nblocks[v as usize] += 1;
+        }
+    }
+    let mut vstart = vec![0usize; g.nv + 1];
+    for v in 0..g.nv {
+        vstart[v + 1] = vstart[v] + nblocks[v] as usize;
+    }
+    let mut vfill = vstart.clone();
+    let mut vblocks = vec![0u32; vstart[g.nv]];
+    for (k, vs) in verts.iter().enumerate() {
+        for &v in vs {
+            vblocks[vfill[v as usize]] = k as u32;
+            vfill[v as usize] += 1;
+        }
+    }
+    drop(vfill);
+    let is_cut = |nblocks: &[u32], v: u32| nblocks[v as usize] >= 2 || wrapping[v as usize];
+    let mut cuts: Vec<u32> = verts
+        .iter()
+        .map(|vs| vs.iter().filter(|&&v| is_cut(&nblocks, v)).count() as u32)
+        .collect();
+    let mut removed = vec![false; nb];
+    let mut sc = WrapScratch::new(g);
+    let mut candidates: Vec<u32> = (0..nb as u32).collect();
+    let mut round: Vec<u32> = Vec::new();
+    let mut first = true;
+    loop {
+        round.clear();
+        for &k in &candidates {
+            let k = k as usize;
+            if removed[k] || cuts[k] != 1 {
+                continue;
+            }
+            let block = &block_edges[block_start[k]..block_start[k + 1]];
+            let cut = *verts[k]
+                .iter()
+                .find(|&&v| is_cut(&nblocks, v))
+                .expect("one cut vertex");
+            if leaf_removable(g, block, &verts[k], cut, unit, nc, &mut sc) {
+                removed[k] = true;
+                round.push(k as u32);
+            }
+        }
+        let mut edges: Vec<usize> = Vec::new();
+        if first {
+            edges.extend_from_slice(&dead_loops);
+            first = false;
+        }
+        if edges.is_empty() && round.is_empty() {
+            break;
+        }
+        candidates.clear();
+        for &k in &round {
+            let k = k as usize;
+            edges.extend(
+                block_edges[block_start[k]..block_start[k + 1]]
+                    .iter()
+                    .map(|&e| e as usize),
+            );
+            for &v in &verts[k] {
+                let was = is_cut(&nblocks, v);
+                nblocks[v as usize] -= 1;
+                if was && !is_cut(&nblocks, v) {
+                    for &b in &vblocks[vstart[v as usize]..vstart[v as usize + 1]] {
+                        if !removed[b as usize] {
+                            cuts[b as usize] -= 1;
+                            candidates.push(b);
                         }
-                        Some(prev) => rank.add([ow[0] - prev[0], ow[1] - prev[1]]),
                     }
                 }
             }
-            for &v in &verts {
-                off[v as usize] = None;
-            }
-            rank.rank == 0
+        }
+        g.kill(&edges, out);
+    }
+}
+
+/// Step 2b, one round, as pruning did it before [`remove_leaf_blocks`]: the edges (new ids,
+/// sorted) of the removable leaf blocks of a fresh block decomposition and the removable
+/// self-loops. The reference of the tests.
+#[cfg(test)]
+fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+    let (mut out, wrapping) = loops(g, unit);
+    let (block_edges, block_start) = blocks(g);
+    let verts = block_vertices(g, &block_edges, &block_start);
+    let mut nblocks = vec![0u32; g.nv];
+    for vs in &verts {
+        for &v in vs {
+            nblocks[v as usize] += 1;
+        }
+    }
+    let mut sc = WrapScratch::new(g);
+    for (k, vs) in verts.iter().enumerate() {
+        let mut cuts = vs
+            .iter()
+            .filter(|&&v| nblocks[v as usize] >= 2 || wrapping[v as usize]);
+        let (Some(&cut), None) = (cuts.next(), cuts.next()) else {
+            continue;
         };
-        if removable {
+        let block = &block_edges[block_start[k]..block_start[k + 1]];
+        if leaf_removable(g, block, vs, cut, unit, nc, &mut sc) {
             out.extend(block.iter().map(|&e| e as usize));
         }
     }
@@ -439,4 +587,87 @@ pub(crate) fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> 
         .collect();
     out.sort_unstable();
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::topology::{pieces, Endpoint};
+    use crate::{BoundaryModel, FilamentCount, GeneratorOptions, Network};
+
+    /// The graph of a network's pieces without free ends, peeled (steps 1 and 2a).
+    fn peeled(net: &Network, model: BoundaryModel) -> (Graph, usize) {
+        let nc = net.crosslinks.len();
+        let unit = model == BoundaryModel::UnitCell;
+        let ps = pieces(net, model);
+        let vertex = |e: Endpoint| match e {
+            Endpoint::Crosslink(c) => c.index(),
+            Endpoint::Free => usize::MAX,
+            Endpoint::Bottom => nc,
+            Endpoint::Top => nc + 1,
+        };
+        let edges: Vec<(usize, usize)> = ps
+            .iter()
+            .map(|p| (vertex(p.ends[0]), vertex(p.ends[1])))
+            .collect();
+        let shifts: Vec<[i32; 2]> = ps.iter().map(|p| p.shift).collect();
+        let alive: Vec<bool> = ps
+            .iter()
+            .map(|p| !p.ends.contains(&Endpoint::Free))
+            .collect();
+        let nv = nc + if unit { 2 } else { 0 };
+        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
+        let new_id = spatial_order(&positions, net.box_size, nv - nc);
+        let mut g = Graph::new(nv, &edges, &shifts, &alive, &new_id);
+        peel(&mut g, |v| unit && v >= nc, &mut Vec::new());
+        (g, nc)
+    }
+
+    /// All rounds of step 2b on one block decomposition remove what a fresh decomposition per
+    /// round removes, on sparse networks near the rigidity threshold (where leaf blocks appear
+    /// round after round), periodic and unit cell.
+    #[test]
+    fn one_decomposition_removes_what_fresh_rounds_remove() {
+        let mut rounds_seen = 0;
+        let mut removed_seen = 0;
+        for seed in 0..40u64 {
+            let density = [4.5, 5.5, 6.5, 8.0][seed as usize % 4];
+            let net = Network::generate(&GeneratorOptions {
+                box_size: [6.0, 5.0],
+                count: FilamentCount::Density(density),
+                seed,
+                ..Default::default()
+            })
+            .expect("valid options");
+            for model in [BoundaryModel::Periodic, BoundaryModel::UnitCell] {
+                let unit = model == BoundaryModel::UnitCell;
+                let (g, nc) = peeled(&net, model);
+                let mut reference = g.clone();
+                let mut expected = Vec::new();
+                let mut rounds = 0;
+                loop {
+                    let r = removable_leaf_blocks(&reference, unit, nc);
+                    if r.is_empty() {
+                        break;
+                    }
+                    rounds += 1;
+                    reference.kill(&r, &mut expected);
+                }
+                let mut fast = g.clone();
+                let mut got = Vec::new();
+                remove_leaf_blocks(&mut fast, unit, nc, &mut got);
+                expected.sort_unstable();
+                got.sort_unstable();
+                assert_eq!(got, expected, "seed {seed}, {model:?}");
+                assert_eq!(fast.alive, reference.alive);
+                rounds_seen = rounds_seen.max(rounds);
+                removed_seen += got.len();
+            }
+        }
+        // The cases do exercise several rounds.
+        assert!(
+            rounds_seen >= 2 && removed_seen > 0,
+            "{rounds_seen} {removed_seen}"
+        );
+    }
 }

@@ -365,13 +365,7 @@ impl Pruning {
         // 2a: peel vertices of degree one.
         graph::peel(&mut g, is_plate, &mut hanging);
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
-        loop {
-            let removable = graph::removable_leaf_blocks(&g, unit, nc);
-            if removable.is_empty() {
-                break;
-            }
-            g.kill(&removable, &mut hanging);
-        }
+        graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
         hanging.sort_unstable();
         steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
 
