@@ -260,10 +260,10 @@ fn test_pair(
             return Ok(());
         }
     }
-    let kx0 = ((-reach_x - dx) / lx).ceil() as i64;
-    let kx1 = ((reach_x - dx) / lx).floor() as i64;
-    let ky0 = ((-reach_y - dy) / ly).ceil() as i64;
-    let ky1 = ((reach_y - dy) / ly).floor() as i64;
+    let kx0 = ceil_i64((-reach_x - dx) / lx);
+    let kx1 = floor_i64((reach_x - dx) / lx);
+    let ky0 = ceil_i64((-reach_y - dy) / ly);
+    let ky1 = floor_i64((reach_y - dy) / ly);
     for kx in kx0..=kx1 {
         for ky in ky0..=ky1 {
             let ox = kx as f64 * lx;
@@ -300,6 +300,26 @@ fn test_pair(
         }
     }
     Ok(())
+}
+
+/// `x.floor() as i64` without the libm call `floor` is on x86-64 without SSE4.1 (exact: the
+/// truncation of a float below 2⁵² in magnitude is exact; beyond ±2⁶² both saturate alike for
+/// the purposes here, image ranges of at most a few boxes).
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let x = x.clamp(-4.0e18, 4.0e18);
+    let t = x as i64;
+    if (t as f64) > x {
+        t - 1
+    } else {
+        t
+    }
+}
+
+/// `x.ceil() as i64`, as [`floor_i64`].
+#[inline]
+fn ceil_i64(x: f64) -> i64 {
+    -floor_i64(-x)
 }
 
 struct Dsu(Vec<usize>);
@@ -429,6 +449,8 @@ pub fn crosslinks_from_crossings(
     drop((gfill, slot));
     let mut acc: Vec<(FilamentId, f64, u32)> = Vec::new();
     let mut out = Vec::with_capacity(links.len());
+    // The lengths alone (8 bytes a filament, not 80), read at random below.
+    let lengths: Vec<f64> = filaments.iter().map(|f| f.length).collect();
     'links: for (k, mut link) in links.into_iter().enumerate() {
         acc.clear();
         for &i in &members_of[gstart[k]..gstart[k + 1]] {
@@ -445,7 +467,7 @@ pub fn crosslinks_from_crossings(
         }
         link.members.reserve_exact(acc.len());
         for &(f, sum, n) in &acc {
-            let len = filaments[f.index()].length;
+            let len = lengths[f.index()];
             let mut s = if n == 1 { sum } else { sum / f64::from(n) };
             if s < tol || s > len - tol {
                 match policy.coincident {
@@ -462,4 +484,37 @@ pub fn crosslinks_from_crossings(
         out.push(link);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{ceil_i64, floor_i64};
+
+    /// `floor_i64` and `ceil_i64` are `floor() as i64` and `ceil() as i64` on integers, their
+    /// neighbours, signed zeros, small fractions and large values (NaN never reaches them: the
+    /// inputs are finite).
+    #[test]
+    fn floor_and_ceil_as_libm() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            0.5,
+            -0.5,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+        ];
+        for k in -6..=6 {
+            let x = f64::from(k);
+            xs.extend([x, x.next_up(), x.next_down(), x + 0.25, x - 0.75]);
+        }
+        for m in [2f64.powi(52), 2f64.powi(53), 1e18] {
+            xs.extend([m, -m, m.next_up(), m.next_down(), -m.next_down()]);
+        }
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "floor {x:e}");
+            assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x:e}");
+        }
+    }
 }
