@@ -155,14 +155,13 @@ pub fn find_crossings(
     // the same order as over the pieces in filament order, so the raw crossings come out in the
     // same order too (which the stable sort below keeps for equal keys).
     let mut fill = start.clone();
-    let mut sorted: Vec<u32> = vec![0; pieces.len()];
-    for (i, &c) in cells.iter().enumerate() {
-        sorted[fill[c]] = i as u32;
+    let mut sorted: Vec<(u32, Piece)> = vec![(0, pieces[0]); pieces.len()];
+    for (i, (&c, p)) in cells.iter().zip(&pieces).enumerate() {
+        sorted[fill[c]] = (i as u32, *p);
         fill[c] += 1;
     }
     drop((fill, cells));
-    let pieces: Vec<(u32, Piece)> = sorted.iter().map(|&i| (i, pieces[i as usize])).collect();
-    drop(sorted);
+    let pieces = sorted;
 
     let mut out = Vec::new();
     let mut neigh: Vec<usize> = Vec::with_capacity(9);
@@ -213,16 +212,22 @@ fn canonical_order(raw: Vec<RawCrossing>, nf: usize) -> Vec<RawCrossing> {
     for f in 0..nf {
         start[f + 1] += start[f];
     }
+    // Scattered writes in input order (they do not stall as gathered reads would).
     let mut fill = start.clone();
-    let mut slot = vec![0u32; raw.len()];
-    for (i, x) in raw.iter().enumerate() {
+    let mut out = vec![
+        RawCrossing {
+            filaments: [FilamentId(0); 2],
+            arcs: [0.0; 2],
+            position: [0.0; 2],
+        };
+        raw.len()
+    ];
+    for x in &raw {
         let f = x.filaments[0].index();
-        slot[fill[f]] = i as u32;
+        out[fill[f]] = *x;
         fill[f] += 1;
     }
-    drop(fill);
-    let mut out: Vec<RawCrossing> = slot.iter().map(|&i| raw[i as usize]).collect();
-    drop((slot, raw));
+    drop((fill, raw));
     for f in 0..nf {
         out[start[f]..start[f + 1]].sort_by(|p, q| {
             cmp_arc(p.arcs[0], q.arcs[0])
