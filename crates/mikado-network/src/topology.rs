@@ -34,6 +34,7 @@
 //! the degeneracy policy dropped crossings).
 
 use crate::filament::{wrap2, Filament};
+use crate::graph;
 use crate::mesh::BoundaryModel;
 use crate::{Crosslink, Network};
 use mikado_core::{CrosslinkId, FilamentId, SegmentId};
@@ -148,27 +149,79 @@ pub struct Pruning {
     pub reports: Vec<PruningReport>,
 }
 
-/// Per filament, the crosslinks on it as `(arc, id)` sorted by arc.
-pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Vec<Vec<(f64, CrosslinkId)>> {
-    let mut on: Vec<Vec<(f64, CrosslinkId)>> = vec![Vec::new(); nf];
-    for (i, c) in crosslinks.iter().enumerate() {
+/// Per filament, the crosslinks on it as `(arc, id, position)` sorted by arc (then id), in
+/// compressed rows: one allocation instead of one per filament, and the crosslink positions read
+/// in crosslink order here instead of at random by every user.
+pub(crate) struct Stations {
+    start: Vec<usize>,
+    list: Vec<(f64, CrosslinkId, [f64; 2])>,
+}
+
+impl Stations {
+    /// The stations of filament `f`.
+    #[inline]
+    pub(crate) fn on(&self, f: usize) -> &[(f64, CrosslinkId, [f64; 2])] {
+        &self.list[self.start[f]..self.start[f + 1]]
+    }
+
+    /// Number of stations in all.
+    pub(crate) fn len(&self) -> usize {
+        self.list.len()
+    }
+}
+
+/// The [`Stations`] of `nf` filaments.
+pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
+    let mut start = vec![0usize; nf + 1];
+    for c in crosslinks {
         for m in &c.members {
-            on[m.filament.index()].push((m.arc, CrosslinkId::new(i)));
+            start[m.filament.index() + 1] += 1;
         }
     }
-    for v in on.iter_mut() {
-        v.sort_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+    for f in 0..nf {
+        start[f + 1] += start[f];
     }
-    on
+    let mut fill = start.clone();
+    let mut list = vec![(0.0, CrosslinkId(0), [0.0; 2]); start[nf]];
+    for (i, c) in crosslinks.iter().enumerate() {
+        for m in &c.members {
+            let f = m.filament.index();
+            list[fill[f]] = (m.arc, CrosslinkId::new(i), c.position);
+            fill[f] += 1;
+        }
+    }
+    for f in 0..nf {
+        // Ids are distinct on a filament, so the order is total and any sort gives it.
+        list[start[f]..start[f + 1]].sort_unstable_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+    }
+    Stations { start, list }
 }
 
 /// Integer image `k` with `p ≈ w + k · box` (rounded, so robust to rounding of `w`).
 #[inline]
 pub(crate) fn image(p: [f64; 2], w: [f64; 2], b: [f64; 2]) -> [i32; 2] {
     [
-        ((p[0] - w[0]) / b[0]).round() as i32,
-        ((p[1] - w[1]) / b[1]).round() as i32,
+        round_i32((p[0] - w[0]) / b[0]),
+        round_i32((p[1] - w[1]) / b[1]),
     ]
+}
+
+/// `x.round() as i32` (half away from zero, saturating, NaN to 0) without the call to `round`
+/// that `f64::round` is on x86-64 without SSE4.1: truncate, then step by the exact fraction.
+#[inline]
+pub(crate) fn round_i32(x: f64) -> i32 {
+    // Beyond ±1e12 both saturate; inside, the truncation is exact in i64 and `x − t` is exact.
+    let x = x.clamp(-1e12, 1e12);
+    let t = x as i64;
+    let frac = x - t as f64;
+    let r = if frac >= 0.5 {
+        t + 1
+    } else if frac <= -0.5 {
+        t - 1
+    } else {
+        t
+    };
+    r.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
 }
 
 /// The segments of a network, by filament then arc.
@@ -178,14 +231,14 @@ pub(crate) fn segments(
     crosslinks: &[Crosslink],
 ) -> Vec<Segment> {
     let on = stations(crosslinks, filaments.len());
-    let mut out = Vec::new();
-    for (fi, st) in on.iter().enumerate() {
-        let f = &filaments[fi];
+    let mut out = Vec::with_capacity(on.len().saturating_sub(filaments.len()));
+    for (fi, f) in filaments.iter().enumerate() {
+        let st = on.on(fi);
         for w in st.windows(2) {
-            let (sa, ca) = w[0];
-            let (sb, cb) = w[1];
-            let ka = image(f.point_at(sa), crosslinks[ca.index()].position, box_size);
-            let kb = image(f.point_at(sb), crosslinks[cb.index()].position, box_size);
+            let (sa, ca, pa) = w[0];
+            let (sb, cb, pb) = w[1];
+            let ka = image(f.point_at(sa), pa, box_size);
+            let kb = image(f.point_at(sb), pb, box_size);
             out.push(Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
@@ -204,6 +257,8 @@ struct Station {
     arc: f64,
     before: Endpoint,
     after: Endpoint,
+    /// The crosslink's position, for a crosslink station.
+    position: [f64; 2],
 }
 
 /// Arcs where the unwrapped filament crosses `y = m ly`, with `true` if it goes upward.
@@ -285,7 +340,9 @@ impl Pruning {
         }
         steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, nc));
 
-        // Step 2: hanging parts.
+        // Step 2: hanging parts, on the graph of the pieces left by step 1 in a cache-friendly
+        // vertex numbering (see `crate::graph`; every result is a set, so the numbering does not
+        // change them).
         let edges: Vec<(usize, usize)> = self
             .pieces
             .iter()
@@ -296,68 +353,24 @@ impl Pruning {
                 )
             })
             .collect();
+        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
+        let alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
+        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
+        let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
+        drop(positions);
+        let mut g = graph::Graph::new(nv, &edges, &shifts, &alive, &new_id);
+        drop((edges, shifts, alive, new_id));
         let is_plate = |v: usize| unit && v >= nc;
         let mut hanging: Vec<usize> = Vec::new();
-        let mut alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
         // 2a: peel vertices of degree one.
-        {
-            let mut deg = vec![0usize; nv];
-            for (e, &(a, b)) in edges.iter().enumerate() {
-                if alive[e] {
-                    deg[a] += 1;
-                    deg[b] += 1;
-                }
-            }
-            let inc = Csr::new(nv, &edges, &alive, true);
-            let mut queue: Vec<usize> = (0..nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
-            while let Some(v) = queue.pop() {
-                if deg[v] != 1 {
-                    continue;
-                }
-                let Some(&(e, _)) = inc.row(v).iter().find(|&&(e, _)| alive[e]) else {
-                    continue;
-                };
-                alive[e] = false;
-                hanging.push(e);
-                let (a, b) = edges[e];
-                deg[a] -= 1;
-                deg[b] -= 1;
-                let w = if a == v { b } else { a };
-                if deg[w] == 1 && !is_plate(w) {
-                    queue.push(w);
-                }
-            }
-        }
+        graph::peel(&mut g, is_plate, &mut hanging);
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
-        loop {
-            let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-            let removable = removable_leaf_blocks(nv, &edges, &shifts, &alive, unit, nc);
-            if removable.is_empty() {
-                break;
-            }
-            for e in removable {
-                alive[e] = false;
-                hanging.push(e);
-            }
-        }
+        graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
         hanging.sort_unstable();
         steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
 
         // Step 3: clusters.
-        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-        let comps = components(nv, &edges, &shifts, &alive);
-        let mut cluster_edges = Vec::new();
-        for c in &comps {
-            let keep = if unit {
-                c.vertices.contains(&nc) && c.vertices.contains(&(nc + 1))
-            } else {
-                c.rank == 2
-            };
-            if !keep {
-                cluster_edges.extend_from_slice(&c.edges);
-            }
-        }
-        cluster_edges.sort_unstable();
+        let cluster_edges = graph::unloaded_clusters(&g, unit, nc);
         steps.push(self.remove(PruneStep::Clusters, &cluster_edges, nc));
 
         let kept: Vec<&Piece> = self.kept_pieces().collect();
@@ -425,19 +438,22 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     for i in 0..net.filaments.len() {
         seg_start[i + 1] += seg_start[i];
     }
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(on.len() + net.filaments.len());
+    let mut st: Vec<Station> = Vec::new();
     for (fi, f) in net.filaments.iter().enumerate() {
-        let mut st: Vec<Station> = Vec::with_capacity(on[fi].len() + 4);
+        st.clear();
         st.push(Station {
             arc: 0.0,
             before: Endpoint::Free,
             after: Endpoint::Free,
+            position: [0.0; 2],
         });
-        for &(s, c) in &on[fi] {
+        for &(s, c, position) in on.on(fi) {
             st.push(Station {
                 arc: s,
                 before: Endpoint::Crosslink(c),
                 after: Endpoint::Crosslink(c),
+                position,
             });
         }
         if model == BoundaryModel::UnitCell {
@@ -451,6 +467,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
                     arc: s,
                     before,
                     after,
+                    position: [0.0; 2],
                 });
             }
             // Stable sort: a cut at the same arc as a crosslink comes after it.
@@ -460,9 +477,10 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             arc: f.length,
             before: Endpoint::Free,
             after: Endpoint::Free,
+            position: [0.0; 2],
         });
         let mut crossed = 0usize;
-        let ncross = on[fi].len();
+        let ncross = on.on(fi).len();
         for w in st.windows(2) {
             let (a, z) = (w[0], w[1]);
             if matches!(a.after, Endpoint::Crosslink(_)) {
@@ -479,14 +497,14 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             } else {
                 None
             };
-            let pos = |e: Endpoint, s: f64| -> [f64; 2] {
+            let pos = |e: Endpoint, st: &Station| -> [f64; 2] {
                 match e {
-                    Endpoint::Crosslink(c) => net.crosslinks[c.index()].position,
-                    _ => wrap2(f.point_at(s), b),
+                    Endpoint::Crosslink(_) => st.position,
+                    _ => wrap2(f.point_at(st.arc), b),
                 }
             };
-            let ka = image(f.point_at(a.arc), pos(ends[0], a.arc), b);
-            let kb = image(f.point_at(z.arc), pos(ends[1], z.arc), b);
+            let ka = image(f.point_at(a.arc), pos(ends[0], &a), b);
+            let kb = image(f.point_at(z.arc), pos(ends[1], &z), b);
             let mut shift = [kb[0] - ka[0], kb[1] - ka[1]];
             if model == BoundaryModel::UnitCell {
                 shift[1] = 0;
@@ -651,194 +669,60 @@ pub(crate) fn components(
     out
 }
 
-/// Biconnected blocks (edge lists) and cut vertices of the alive, non-loop edges
-/// (iterative Hopcroft–Tarjan).
-fn blocks(nv: usize, edges: &[(usize, usize)], alive: &[bool]) -> (Vec<Vec<usize>>, Vec<bool>) {
-    let adj = Csr::new(nv, edges, alive, false);
-    const NONE: usize = usize::MAX;
-    let mut disc = vec![NONE; nv];
-    let mut low = vec![0usize; nv];
-    let mut is_cut = vec![false; nv];
-    let mut blocks = Vec::new();
-    let mut estack: Vec<usize> = Vec::new();
-    let mut stack: Vec<(usize, usize, usize)> = Vec::new(); // (vertex, parent edge, next adj)
-    let mut time = 0usize;
-    for root in 0..nv {
-        if disc[root] != NONE || adj.row(root).is_empty() {
-            continue;
-        }
-        disc[root] = time;
-        low[root] = time;
-        time += 1;
-        let mut root_children = 0;
-        stack.push((root, NONE, 0));
-        while let Some(&(v, pe, pos)) = stack.last() {
-            if pos < adj.row(v).len() {
-                stack.last_mut().expect("non-empty").2 += 1;
-                let (e, w) = adj.row(v)[pos];
-                if e == pe {
-                    continue;
-                }
-                if disc[w] == NONE {
-                    estack.push(e);
-                    disc[w] = time;
-                    low[w] = time;
-                    time += 1;
-                    if v == root {
-                        root_children += 1;
-                    }
-                    stack.push((w, e, 0));
-                } else if disc[w] < disc[v] {
-                    estack.push(e);
-                    low[v] = low[v].min(disc[w]);
-                }
-            } else {
-                stack.pop();
-                if let Some(&(u, _, _)) = stack.last() {
-                    low[u] = low[u].min(low[v]);
-                    if low[v] >= disc[u] {
-                        if u != root {
-                            is_cut[u] = true;
-                        }
-                        let mut block = Vec::new();
-                        while let Some(x) = estack.pop() {
-                            block.push(x);
-                            if x == pe {
-                                break;
-                            }
-                        }
-                        blocks.push(block);
-                    }
-                }
-            }
-        }
-        if root_children >= 2 {
-            is_cut[root] = true;
-        }
-    }
-    (blocks, is_cut)
-}
-
-/// Edges of the leaf blocks (exactly one cut vertex) that cannot carry load, plus non-wrapping
-/// self-loops.
-fn removable_leaf_blocks(
-    nv: usize,
-    edges: &[(usize, usize)],
-    shifts: &[[i32; 2]],
-    alive: &[bool],
-    unit: bool,
-    nc: usize,
-) -> Vec<usize> {
-    let mut out = Vec::new();
-    // Self-loops: a closed loop on one node carries load only if it wraps (periodic model).
-    let mut loop_alive = alive.to_vec();
-    let mut has_wrapping_loop = vec![false; nv];
-    for (e, &(a, b)) in edges.iter().enumerate() {
-        if alive[e] && a == b && a < nv {
-            if unit || shifts[e] == [0, 0] {
-                out.push(e);
-                loop_alive[e] = false;
-            } else {
-                has_wrapping_loop[a] = true;
-            }
-        }
-    }
-    let (blocks, mut is_cut) = blocks(nv, edges, &loop_alive);
-    for v in 0..nv {
-        if has_wrapping_loop[v] {
-            is_cut[v] = true;
-        }
-    }
-    let mut mark = vec![false; nv];
-    let mut local = vec![usize::MAX; nv];
-    for block in &blocks {
-        let mut verts: Vec<usize> = Vec::new();
-        for &e in block {
-            for v in [edges[e].0, edges[e].1] {
-                if !mark[v] {
-                    mark[v] = true;
-                    verts.push(v);
-                }
-            }
-        }
-        for &v in &verts {
-            mark[v] = false;
-        }
-        let cuts: Vec<usize> = verts.iter().copied().filter(|&v| is_cut[v]).collect();
-        if cuts.len() != 1 {
-            continue;
-        }
-        let removable = if unit {
-            !verts.iter().any(|&v| v >= nc && v != cuts[0])
-        } else {
-            edges_wrap(block, &verts, edges, shifts, &mut local).rank == 0
-        };
-        if removable {
-            out.extend_from_slice(block);
-        }
-    }
-    out.sort_unstable();
-    out
-}
-
-/// Wrapping of the cycles of one block (`verts` are its vertices); `local` is scratch of length
-/// `nv` filled with `usize::MAX`, restored on return.
-fn edges_wrap(
-    block: &[usize],
-    verts: &[usize],
-    edges: &[(usize, usize)],
-    shifts: &[[i32; 2]],
-    local: &mut [usize],
-) -> Wrap {
-    for (i, &v) in verts.iter().enumerate() {
-        local[v] = i;
-    }
-    let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); verts.len()];
-    for (k, &e) in block.iter().enumerate() {
-        let (a, b) = (local[edges[e].0], local[edges[e].1]);
-        adj[a].push((k, b));
-        if a != b {
-            adj[b].push((k, a));
-        }
-    }
-    let mut off: Vec<Option<[i32; 2]>> = vec![None; verts.len()];
-    let mut seen = vec![false; block.len()];
-    let mut wrap = Wrap::new();
-    off[0] = Some([0, 0]);
-    let mut queue = std::collections::VecDeque::from([0usize]);
-    while let Some(v) = queue.pop_front() {
-        let ov = off[v].expect("visited");
-        for &(k, w) in &adj[v] {
-            if seen[k] {
-                continue;
-            }
-            seen[k] = true;
-            let e = block[k];
-            let s = shifts[e];
-            let s = if local[edges[e].0] == v {
-                s
-            } else {
-                [-s[0], -s[1]]
-            };
-            let ow = [ov[0] + s[0], ov[1] + s[1]];
-            match off[w] {
-                None => {
-                    off[w] = Some(ow);
-                    queue.push_back(w);
-                }
-                Some(prev) => wrap.add([ow[0] - prev[0], ow[1] - prev[1]]),
-            }
-        }
-    }
-    for &v in verts {
-        local[v] = usize::MAX;
-    }
-    wrap
-}
-
 /// The order of two arc lengths: `partial_cmp` (so `-0.0 == 0.0`, as before), and for a NaN,
 /// which a checked network never has, `total_cmp` instead of a panic. A total preorder, as
 /// `sort_by` needs.
 pub(crate) fn cmp_arc(a: f64, b: f64) -> std::cmp::Ordering {
     a.partial_cmp(&b).unwrap_or_else(|| a.total_cmp(&b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_i32;
+
+    /// `round_i32` is `f64::round` then a saturating cast, on halves, neighbours of halves,
+    /// signed zeros, huge values, infinities and NaN.
+    #[test]
+    fn round_i32_is_round_as_i32() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e300,
+            -1e300,
+        ];
+        for k in -5..=5 {
+            let h = f64::from(k) + 0.5;
+            xs.extend([h, h.next_up(), h.next_down(), f64::from(k)]);
+        }
+        for m in [
+            2f64.powi(31),
+            2f64.powi(52),
+            2f64.powi(53),
+            2f64.powi(63),
+            1e12,
+        ] {
+            xs.extend([
+                m,
+                m - 0.5,
+                m + 1.0,
+                -m,
+                -m - 0.5,
+                m.next_down(),
+                -m.next_up(),
+            ]);
+        }
+        let mut state = 1u64;
+        for _ in 0..10_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            xs.push(((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 20.0);
+        }
+        for x in xs {
+            assert_eq!(round_i32(x), x.round() as i32, "x = {x:e}");
+        }
+    }
 }

@@ -1,0 +1,673 @@
+//! The crosslink graph that pruning ([`crate::topology`]) works on, laid out for cache locality.
+//!
+//! Vertices are the crosslinks (plus, in the unit cell, the two plates), renumbered in the
+//! row-major order of a coarse spatial grid of their positions, so that the neighbours of a
+//! vertex are close to it in memory: a crosslink's id follows the order of its first filament,
+//! which is random in space, and traversals in that numbering miss the cache at almost every step
+//! once the network outgrows it (t(10⁵)/t(10⁴) was 27 for pruning). Edges keep their piece index.
+//! Every result of this module is a set (peeled edges, edges of removable leaf blocks, edges of
+//! clusters that cannot carry load), independent of the numbering and of the traversal order, so
+//! the renumbering cannot change a pruned network.
+//!
+//! Index types are `u32`: a network needs far more memory than a machine has (≈ 50 bytes per
+//! piece) before it has 2³² pieces or crosslinks.
+
+/// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
+/// `(edge, other vertex)`, a self-loop listed once. Edges are renumbered too, by their lower
+/// end vertex, so that the per-edge arrays are read in the same local order as the vertices.
+#[derive(Clone)]
+pub(crate) struct Graph {
+    /// Number of vertices.
+    pub nv: usize,
+    /// Per edge its two end vertices.
+    ends: Vec<[u32; 2]>,
+    /// Per edge its image shift (end seen from start).
+    shifts: Vec<[i32; 2]>,
+    /// Per edge whether it is still in the graph.
+    pub alive: Vec<bool>,
+    /// Per edge its piece index.
+    pub old_edge: Vec<u32>,
+    start: Vec<u32>,
+    list: Vec<(u32, u32)>,
+}
+
+impl Graph {
+    /// The graph of the edges with `alive[e]`; `edges[e]` are the old vertex ids (`usize::MAX`
+    /// for a free end, never part of the graph), `shifts[e]` their image shifts, `new_id[old]`
+    /// the new vertex numbering.
+    pub fn new(
+        nv: usize,
+        edges: &[(usize, usize)],
+        shifts: &[[i32; 2]],
+        alive: &[bool],
+        new_id: &[u32],
+    ) -> Graph {
+        debug_assert!(nv < u32::MAX as usize && edges.len() < u32::MAX as usize);
+        // Edges by their lower new end vertex (a stable counting sort).
+        let mut start = vec![0u32; nv + 1];
+        let lower = |e: usize| -> Option<(u32, u32)> {
+            let (a, b) = edges[e];
+            (alive[e] && a < nv && b < nv).then(|| (new_id[a], new_id[b]))
+        };
+        for e in 0..edges.len() {
+            if let Some((a, b)) = lower(e) {
+                start[a.min(b) as usize + 1] += 1;
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let m = start[nv] as usize;
+        let mut ends = vec![[0u32; 2]; m];
+        let mut new_shifts = vec![[0i32; 2]; m];
+        let mut old_edge = vec![0u32; m];
+        for e in 0..edges.len() {
+            if let Some((a, b)) = lower(e) {
+                let k = &mut start[a.min(b) as usize];
+                let n = *k as usize;
+                *k += 1;
+                ends[n] = [a, b];
+                new_shifts[n] = shifts[e];
+                old_edge[n] = e as u32;
+            }
+        }
+        // Rows.
+        let mut start = vec![0u32; nv + 1];
+        for &[a, b] in &ends {
+            start[a as usize + 1] += 1;
+            if a != b {
+                start[b as usize + 1] += 1;
+            }
+        }
+        for v in 0..nv {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![(0u32, 0u32); start[nv] as usize];
+        for (e, &[a, b]) in ends.iter().enumerate() {
+            let e = e as u32;
+            list[fill[a as usize] as usize] = (e, b);
+            fill[a as usize] += 1;
+            if a != b {
+                list[fill[b as usize] as usize] = (e, a);
+                fill[b as usize] += 1;
+            }
+        }
+        Graph {
+            nv,
+            ends,
+            shifts: new_shifts,
+            alive: vec![true; m],
+            old_edge,
+            start,
+            list,
+        }
+    }
+
+    #[inline]
+    fn row(&self, v: usize) -> &[(u32, u32)] {
+        &self.list[self.start[v] as usize..self.start[v + 1] as usize]
+    }
+
+    /// Shift of edge `e` traversed from vertex `v`.
+    #[inline]
+    fn oriented(&self, e: usize, v: u32) -> [i32; 2] {
+        let s = self.shifts[e];
+        if self.ends[e][0] == v {
+            s
+        } else {
+            [-s[0], -s[1]]
+        }
+    }
+
+    /// Marks the edges `es` (new ids) dead and appends their piece indices to `out`.
+    pub fn kill(&mut self, es: &[usize], out: &mut Vec<usize>) {
+        for &e in es {
+            self.alive[e] = false;
+            out.push(self.old_edge[e] as usize);
+        }
+    }
+}
+
+/// The new numbering: `new_id[old]` for the `nc` crosslinks at `positions` in the box `b`,
+/// row-major by cells holding about 32 crosslinks each (stable within a cell), followed by
+/// `extra` vertices (the plates) that keep their ids `nc, nc + 1, …`.
+pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -> Vec<u32> {
+    let nc = positions.len();
+    let cells = (nc / 32).max(1) as f64;
+    let nx = ((cells * b[0] / b[1]).sqrt().ceil() as usize).clamp(1, 1 << 12);
+    let ny = ((cells / nx as f64).ceil() as usize).clamp(1, 1 << 12);
+    let cell = |p: [f64; 2]| -> usize {
+        let i = ((p[0] / b[0] * nx as f64) as usize).min(nx - 1);
+        let j = ((p[1] / b[1] * ny as f64) as usize).min(ny - 1);
+        j * nx + i
+    };
+    let mut start = vec![0u32; nx * ny + 1];
+    let of: Vec<u32> = positions.iter().map(|&p| cell(p) as u32).collect();
+    for &c in &of {
+        start[c as usize + 1] += 1;
+    }
+    for c in 0..nx * ny {
+        start[c + 1] += start[c];
+    }
+    let mut new_id = vec![0u32; nc + extra];
+    for (old, &c) in of.iter().enumerate() {
+        new_id[old] = start[c as usize];
+        start[c as usize] += 1;
+    }
+    for k in 0..extra {
+        new_id[nc + k] = (nc + k) as u32;
+    }
+    new_id
+}
+
+/// Step 2a: peels vertices of degree one (plates excepted, `is_plate` in the new numbering) with
+/// their edge, repeatedly; marks the peeled edges dead and appends their piece indices to `out`.
+pub(crate) fn peel(g: &mut Graph, is_plate: impl Fn(usize) -> bool, out: &mut Vec<usize>) {
+    let mut deg = vec![0u32; g.nv];
+    for &[a, b] in &g.ends {
+        deg[a as usize] += 1;
+        deg[b as usize] += 1;
+    }
+    let mut stack: Vec<usize> = (0..g.nv).filter(|&v| deg[v] == 1 && !is_plate(v)).collect();
+    let mut peeled = Vec::new();
+    while let Some(v) = stack.pop() {
+        if deg[v] != 1 {
+            continue;
+        }
+        let Some(&(e, w)) = g.row(v).iter().find(|&&(e, _)| g.alive[e as usize]) else {
+            continue;
+        };
+        let e = e as usize;
+        g.alive[e] = false;
+        peeled.push(e);
+        deg[v] -= 1;
+        deg[w as usize] -= 1;
+        let w = w as usize;
+        if deg[w] == 1 && !is_plate(w) {
+            stack.push(w);
+        }
+    }
+    out.extend(peeled.iter().map(|&e| g.old_edge[e] as usize));
+}
+
+/// Lattice rank (0, 1, 2) of cycle image shifts added one by one.
+#[derive(Clone, Copy)]
+struct Rank {
+    rank: u8,
+    first: [i32; 2],
+}
+
+impl Rank {
+    fn new() -> Self {
+        Rank {
+            rank: 0,
+            first: [0; 2],
+        }
+    }
+    #[inline]
+    fn add(&mut self, v: [i32; 2]) {
+        if v == [0, 0] {
+            return;
+        }
+        match self.rank {
+            0 => {
+                self.rank = 1;
+                self.first = v;
+            }
+            1 => {
+                let c = i64::from(self.first[0]) * i64::from(v[1])
+                    - i64::from(self.first[1]) * i64::from(v[0]);
+                if c != 0 {
+                    self.rank = 2;
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// The biconnected blocks of the alive non-loop edges (iterative Hopcroft–Tarjan), each a range
+/// `block_start[k]..block_start[k + 1]` of `block_edges`.
+fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
+    let nv = g.nv;
+    let alive = &g.alive;
+    // Iterative Hopcroft–Tarjan over the alive non-loop edges; each block is recorded as a
+    // range of `block_edges`.
+    const NONE: u32 = u32::MAX;
+    let mut disc = vec![NONE; nv];
+    let mut low = vec![0u32; nv];
+    let mut block_edges: Vec<u32> = Vec::new();
+    let mut block_start: Vec<usize> = vec![0];
+    let mut estack: Vec<u32> = Vec::new();
+    let mut stack: Vec<(u32, u32, u32)> = Vec::new(); // (vertex, parent edge, next adj)
+    let mut time = 0u32;
+    for root in 0..nv {
+        if disc[root] != NONE {
+            continue;
+        }
+        disc[root] = time;
+        low[root] = time;
+        time += 1;
+        stack.push((root as u32, NONE, 0));
+        while let Some(&(v, pe, pos)) = stack.last() {
+            let row = g.row(v as usize);
+            if (pos as usize) < row.len() {
+                stack.last_mut().expect("non-empty").2 += 1;
+                let (e, w) = row[pos as usize];
+                if e == pe || w == v || !alive[e as usize] {
+                    continue;
+                }
+                if disc[w as usize] == NONE {
+                    estack.push(e);
+                    disc[w as usize] = time;
+                    low[w as usize] = time;
+                    time += 1;
+                    stack.push((w, e, 0));
+                } else if disc[w as usize] < disc[v as usize] {
+                    estack.push(e);
+                    low[v as usize] = low[v as usize].min(disc[w as usize]);
+                }
+            } else {
+                stack.pop();
+                if let Some(&(u, _, _)) = stack.last() {
+                    let (u, v) = (u as usize, v as usize);
+                    low[u] = low[u].min(low[v]);
+                    if low[v] >= disc[u] {
+                        while let Some(x) = estack.pop() {
+                            block_edges.push(x);
+                            if x == pe {
+                                break;
+                            }
+                        }
+                        block_start.push(block_edges.len());
+                    }
+                }
+            }
+        }
+    }
+    (block_edges, block_start)
+}
+
+/// The vertices of each block, in compressed rows like the blocks.
+fn block_vertices(g: &Graph, block_edges: &[u32], block_start: &[usize]) -> Vec<Vec<u32>> {
+    let mut mark = vec![false; g.nv];
+    let mut out = Vec::with_capacity(block_start.len() - 1);
+    for k in 0..block_start.len() - 1 {
+        let mut verts = Vec::new();
+        for &e in &block_edges[block_start[k]..block_start[k + 1]] {
+            for v in g.ends[e as usize] {
+                if !mark[v as usize] {
+                    mark[v as usize] = true;
+                    verts.push(v);
+                }
+            }
+        }
+        for &v in &verts {
+            mark[v as usize] = false;
+        }
+        out.push(verts);
+    }
+    out
+}
+
+/// Scratch for [`cycles_wrap`].
+struct WrapScratch {
+    in_block: Vec<bool>,
+    off: Vec<Option<[i32; 2]>>,
+    queue: Vec<u32>,
+}
+
+impl WrapScratch {
+    fn new(g: &Graph) -> Self {
+        WrapScratch {
+            in_block: vec![false; g.ends.len()],
+            off: vec![None; g.nv],
+            queue: Vec::new(),
+        }
+    }
+}
+
+/// Whether some cycle of the block (edges `block`, vertices `verts`) has a non-zero net shift.
+fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) -> bool {
+    for &e in block {
+        sc.in_block[e as usize] = true;
+    }
+    let mut rank = Rank::new();
+    sc.off[verts[0] as usize] = Some([0, 0]);
+    sc.queue.clear();
+    sc.queue.push(verts[0]);
+    let mut head = 0;
+    while head < sc.queue.len() {
+        let v = sc.queue[head];
+        head += 1;
+        let ov = sc.off[v as usize].expect("visited");
+        for &(e, w) in g.row(v as usize) {
+            if !sc.in_block[e as usize] {
+                continue;
+            }
+            sc.in_block[e as usize] = false;
+            let s = g.oriented(e as usize, v);
+            let ow = [ov[0] + s[0], ov[1] + s[1]];
+            match sc.off[w as usize] {
+                None => {
+                    sc.off[w as usize] = Some(ow);
+                    sc.queue.push(w);
+                }
+                Some(prev) => rank.add([ow[0] - prev[0], ow[1] - prev[1]]),
+            }
+        }
+    }
+    for &v in verts {
+        sc.off[v as usize] = None;
+    }
+    rank.rank != 0
+}
+
+/// Whether a leaf block with cut vertex `cut` cannot carry load: in the unit cell when it
+/// touches no plate (vertices `≥ nc`) other than through `cut`, periodic when its cycles do not
+/// wrap.
+fn leaf_removable(
+    g: &Graph,
+    block: &[u32],
+    verts: &[u32],
+    cut: u32,
+    unit: bool,
+    nc: usize,
+    sc: &mut WrapScratch,
+) -> bool {
+    if unit {
+        !verts.iter().any(|&v| v as usize >= nc && v != cut)
+    } else {
+        !cycles_wrap(g, block, verts, sc)
+    }
+}
+
+/// The self-loops that cannot carry load (every loop in the unit cell, a loop with zero shift
+/// periodic), and per vertex whether it has a loop that can (which makes it a cut vertex).
+fn loops(g: &Graph, unit: bool) -> (Vec<usize>, Vec<bool>) {
+    let mut out = Vec::new();
+    let mut wrapping = vec![false; g.nv];
+    for (e, &[a, b]) in g.ends.iter().enumerate() {
+        if g.alive[e] && a == b {
+            if unit || g.shifts[e] == [0, 0] {
+                out.push(e);
+            } else {
+                wrapping[a as usize] = true;
+            }
+        }
+    }
+    (out, wrapping)
+}
+
+/// Step 2b: removes, round after round until a round removes nothing, the leaf blocks (exactly
+/// one cut vertex) of the alive non-loop edges that cannot carry load ([`leaf_removable`]),
+/// and in the first round the self-loops that cannot; a vertex with a wrapping self-loop counts
+/// as a cut vertex. Appends the piece indices to `out`.
+///
+/// The rounds are those of recomputing the blocks on the graph left by the previous round, but
+/// run on one block decomposition: removing whole blocks leaves every other block as it was,
+/// and only changes which vertices are cut vertices (a vertex in at least two remaining blocks,
+/// or with a wrapping loop), so a round's candidates are the blocks whose count of cut vertices
+/// has just dropped to one (the reference, a fresh decomposition per round, is kept in the
+/// tests).
+pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut Vec<usize>) {
+    let (dead_loops, wrapping) = loops(g, unit);
+    let (block_edges, block_start) = blocks(g);
+    let nb = block_start.len() - 1;
+    let verts = block_vertices(g, &block_edges, &block_start);
+    // Per vertex the number of remaining blocks it is in, and the blocks (compressed rows).
+    let mut nblocks = vec![0u32; g.nv];
+    for vs in &verts {
+        for &v in vs {
+            nblocks[v as usize] += 1;
+        }
+    }
+    let mut vstart = vec![0usize; g.nv + 1];
+    for v in 0..g.nv {
+        vstart[v + 1] = vstart[v] + nblocks[v] as usize;
+    }
+    let mut vfill = vstart.clone();
+    let mut vblocks = vec![0u32; vstart[g.nv]];
+    for (k, vs) in verts.iter().enumerate() {
+        for &v in vs {
+            vblocks[vfill[v as usize]] = k as u32;
+            vfill[v as usize] += 1;
+        }
+    }
+    drop(vfill);
+    let is_cut = |nblocks: &[u32], v: u32| nblocks[v as usize] >= 2 || wrapping[v as usize];
+    let mut cuts: Vec<u32> = verts
+        .iter()
+        .map(|vs| vs.iter().filter(|&&v| is_cut(&nblocks, v)).count() as u32)
+        .collect();
+    let mut removed = vec![false; nb];
+    let mut sc = WrapScratch::new(g);
+    let mut candidates: Vec<u32> = (0..nb as u32).collect();
+    let mut round: Vec<u32> = Vec::new();
+    let mut first = true;
+    loop {
+        round.clear();
+        for &k in &candidates {
+            let k = k as usize;
+            if removed[k] || cuts[k] != 1 {
+                continue;
+            }
+            let block = &block_edges[block_start[k]..block_start[k + 1]];
+            let cut = *verts[k]
+                .iter()
+                .find(|&&v| is_cut(&nblocks, v))
+                .expect("one cut vertex");
+            if leaf_removable(g, block, &verts[k], cut, unit, nc, &mut sc) {
+                removed[k] = true;
+                round.push(k as u32);
+            }
+        }
+        let mut edges: Vec<usize> = Vec::new();
+        if first {
+            edges.extend_from_slice(&dead_loops);
+            first = false;
+        }
+        if edges.is_empty() && round.is_empty() {
+            break;
+        }
+        candidates.clear();
+        for &k in &round {
+            let k = k as usize;
+            edges.extend(
+                block_edges[block_start[k]..block_start[k + 1]]
+                    .iter()
+                    .map(|&e| e as usize),
+            );
+            for &v in &verts[k] {
+                let was = is_cut(&nblocks, v);
+                nblocks[v as usize] -= 1;
+                if was && !is_cut(&nblocks, v) {
+                    for &b in &vblocks[vstart[v as usize]..vstart[v as usize + 1]] {
+                        if !removed[b as usize] {
+                            cuts[b as usize] -= 1;
+                            candidates.push(b);
+                        }
+                    }
+                }
+            }
+        }
+        g.kill(&edges, out);
+    }
+}
+
+/// Step 2b, one round, as pruning did it before [`remove_leaf_blocks`]: the edges (new ids,
+/// sorted) of the removable leaf blocks of a fresh block decomposition and the removable
+/// self-loops. The reference of the tests.
+#[cfg(test)]
+fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+    let (mut out, wrapping) = loops(g, unit);
+    let (block_edges, block_start) = blocks(g);
+    let verts = block_vertices(g, &block_edges, &block_start);
+    let mut nblocks = vec![0u32; g.nv];
+    for vs in &verts {
+        for &v in vs {
+            nblocks[v as usize] += 1;
+        }
+    }
+    let mut sc = WrapScratch::new(g);
+    for (k, vs) in verts.iter().enumerate() {
+        let mut cuts = vs
+            .iter()
+            .filter(|&&v| nblocks[v as usize] >= 2 || wrapping[v as usize]);
+        let (Some(&cut), None) = (cuts.next(), cuts.next()) else {
+            continue;
+        };
+        let block = &block_edges[block_start[k]..block_start[k + 1]];
+        if leaf_removable(g, block, vs, cut, unit, nc, &mut sc) {
+            out.extend(block.iter().map(|&e| e as usize));
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Step 3: the piece indices (sorted) of the connected clusters of alive edges that cannot carry load:
+/// periodic, a cluster whose cycle shifts have rank < 2; unit cell, a cluster without both
+/// plates (vertices `nc` and `nc + 1`, which keep their ids).
+pub(crate) fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+    let alive = &g.alive;
+    let nv = g.nv;
+    const NONE: u32 = u32::MAX;
+    let mut comp = vec![NONE; nv];
+    let mut off = vec![[0i32; 2]; nv];
+    let mut seen = vec![false; g.ends.len()];
+    let mut keep: Vec<bool> = Vec::new();
+    let mut queue: Vec<u32> = Vec::new();
+    for root in 0..nv {
+        if comp[root] != NONE || !g.row(root).iter().any(|&(e, _)| alive[e as usize]) {
+            continue;
+        }
+        let id = keep.len() as u32;
+        let mut rank = Rank::new();
+        comp[root] = id;
+        off[root] = [0, 0];
+        queue.clear();
+        queue.push(root as u32);
+        let mut head = 0;
+        while head < queue.len() {
+            let v = queue[head];
+            head += 1;
+            let ov = off[v as usize];
+            for &(e, w) in g.row(v as usize) {
+                let e = e as usize;
+                if seen[e] || !alive[e] {
+                    continue;
+                }
+                seen[e] = true;
+                let s = g.oriented(e, v);
+                let ow = [ov[0] + s[0], ov[1] + s[1]];
+                if comp[w as usize] == NONE {
+                    comp[w as usize] = id;
+                    off[w as usize] = ow;
+                    queue.push(w);
+                } else {
+                    let prev = off[w as usize];
+                    rank.add([ow[0] - prev[0], ow[1] - prev[1]]);
+                }
+            }
+        }
+        keep.push(if unit {
+            comp[nc] == id && comp[nc + 1] == id
+        } else {
+            rank.rank == 2
+        });
+    }
+    let mut out: Vec<usize> = g
+        .ends
+        .iter()
+        .enumerate()
+        .filter(|&(e, &[a, _])| alive[e] && !keep[comp[a as usize] as usize])
+        .map(|(e, _)| g.old_edge[e] as usize)
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::topology::{pieces, Endpoint};
+    use crate::{BoundaryModel, FilamentCount, GeneratorOptions, Network};
+
+    /// The graph of a network's pieces without free ends, peeled (steps 1 and 2a).
+    fn peeled(net: &Network, model: BoundaryModel) -> (Graph, usize) {
+        let nc = net.crosslinks.len();
+        let unit = model == BoundaryModel::UnitCell;
+        let ps = pieces(net, model);
+        let vertex = |e: Endpoint| match e {
+            Endpoint::Crosslink(c) => c.index(),
+            Endpoint::Free => usize::MAX,
+            Endpoint::Bottom => nc,
+            Endpoint::Top => nc + 1,
+        };
+        let edges: Vec<(usize, usize)> = ps
+            .iter()
+            .map(|p| (vertex(p.ends[0]), vertex(p.ends[1])))
+            .collect();
+        let shifts: Vec<[i32; 2]> = ps.iter().map(|p| p.shift).collect();
+        let alive: Vec<bool> = ps
+            .iter()
+            .map(|p| !p.ends.contains(&Endpoint::Free))
+            .collect();
+        let nv = nc + if unit { 2 } else { 0 };
+        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
+        let new_id = spatial_order(&positions, net.box_size, nv - nc);
+        let mut g = Graph::new(nv, &edges, &shifts, &alive, &new_id);
+        peel(&mut g, |v| unit && v >= nc, &mut Vec::new());
+        (g, nc)
+    }
+
+    /// All rounds of step 2b on one block decomposition remove what a fresh decomposition per
+    /// round removes, on sparse networks near the rigidity threshold (where leaf blocks appear
+    /// round after round), periodic and unit cell.
+    #[test]
+    fn one_decomposition_removes_what_fresh_rounds_remove() {
+        let mut rounds_seen = 0;
+        let mut removed_seen = 0;
+        for seed in 0..40u64 {
+            let density = [4.5, 5.5, 6.5, 8.0][seed as usize % 4];
+            let net = Network::generate(&GeneratorOptions {
+                box_size: [6.0, 5.0],
+                count: FilamentCount::Density(density),
+                seed,
+                ..Default::default()
+            })
+            .expect("valid options");
+            for model in [BoundaryModel::Periodic, BoundaryModel::UnitCell] {
+                let unit = model == BoundaryModel::UnitCell;
+                let (g, nc) = peeled(&net, model);
+                let mut reference = g.clone();
+                let mut expected = Vec::new();
+                let mut rounds = 0;
+                loop {
+                    let r = removable_leaf_blocks(&reference, unit, nc);
+                    if r.is_empty() {
+                        break;
+                    }
+                    rounds += 1;
+                    reference.kill(&r, &mut expected);
+                }
+                let mut fast = g.clone();
+                let mut got = Vec::new();
+                remove_leaf_blocks(&mut fast, unit, nc, &mut got);
+                expected.sort_unstable();
+                got.sort_unstable();
+                assert_eq!(got, expected, "seed {seed}, {model:?}");
+                assert_eq!(fast.alive, reference.alive);
+                rounds_seen = rounds_seen.max(rounds);
+                removed_seen += got.len();
+            }
+        }
+        // The cases do exercise several rounds.
+        assert!(
+            rounds_seen >= 2 && removed_seen > 0,
+            "{rounds_seen} {removed_seen}"
+        );
+    }
+}
