@@ -14,6 +14,7 @@
 //! # options: --filter SUBSTR (repeatable: a case runs if its name contains any of them)
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
+//! #          --no-retraction, --backtrack-floor F (solver variants; the report's solver line says which)
 //! ```
 
 // The tests use helpers (`by_name`, `Case::kind`) that the report does not.
@@ -26,7 +27,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--no-retraction] [--backtrack-floor F] [--list]";
 
 struct Args {
     quick: bool,
@@ -34,6 +35,8 @@ struct Args {
     out: PathBuf,
     max_seconds: f64,
     list: bool,
+    /// Solver options of every case (the facade's defaults unless a flag below changes them).
+    solver: mikado::SolverOptions,
     /// The arguments as given, for the report's command line.
     raw: Vec<String>,
 }
@@ -46,6 +49,7 @@ fn parse_args() -> Result<Args, String> {
         out: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/hardcases.md"),
         max_seconds: 600.0,
         list: false,
+        solver: mikado::SolverOptions::default(),
         raw: raw.clone(),
     };
     let mut it = raw.into_iter();
@@ -64,6 +68,17 @@ fn parse_args() -> Result<Args, String> {
                     .filter(|s| *s > 0.0 && !s.is_nan())
                     .ok_or(format!(
                         "--max-seconds-per-case `{v}`: allowed a number of seconds > 0 (inf for no cap)"
+                    ))?;
+            }
+            "--no-retraction" => a.solver.retraction = false,
+            "--backtrack-floor" => {
+                let v = value("--backtrack-floor")?;
+                a.solver.backtrack_floor = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|f| *f > 0.0 && *f <= 0.5)
+                    .ok_or(format!(
+                        "--backtrack-floor `{v}`: allowed a number in (0, 0.5]"
                     ))?;
             }
             "--help" | "-h" => {
@@ -186,6 +201,7 @@ struct Header {
     commit: String,
     load_start: String,
     max_seconds: f64,
+    solver: mikado::SolverOptions,
     quick: bool,
     selected: usize,
     total: usize,
@@ -212,8 +228,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: the facade's defaults (`mikado::SolverOptions::default()`), serial; per-case cap {} s of wall clock, checked between steps",
-        h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.backtrack_floor, h.max_seconds
     );
     let _ = writeln!(
         md,
@@ -341,6 +357,7 @@ fn main() {
         commit: commit(),
         load_start: load_average(),
         max_seconds: args.max_seconds,
+        solver: args.solver,
         quick: args.quick,
         selected: cases.len(),
         total,
@@ -363,7 +380,7 @@ fn main() {
     for (i, case) in cases.into_iter().enumerate() {
         eprint!("[{}/{n}] {} ... ", i + 1, case.name);
         let cpu0 = cpu_seconds();
-        let outcome = hardcases::run(&case, args.max_seconds);
+        let outcome = hardcases::run_with(&case, args.max_seconds, &args.solver);
         let cpu = cpu_seconds() - cpu0;
         eprintln!(
             "{} steps of {}, {}, mean {} worst {} it./step, {:.1} s",

@@ -490,6 +490,11 @@ impl Outcome {
 /// have passed after a step (`f64::INFINITY`: no cap). The simulation uses the facade's
 /// default solver settings, serially.
 pub fn run(case: &Case, max_seconds: f64) -> Outcome {
+    run_with(case, max_seconds, &mikado::SolverOptions::default())
+}
+
+/// [`run`] with the given solver options (the report's `--solver-option` variants).
+pub fn run_with(case: &Case, max_seconds: f64, options: &mikado::SolverOptions) -> Outcome {
     let t0 = Instant::now();
     let mut out = Outcome {
         unknowns: None,
@@ -515,7 +520,8 @@ pub fn run(case: &Case, max_seconds: f64) -> Outcome {
     let mut builder = Simulation::builder(network)
         .model(case.model)
         .crosslinks(case.crosslinks)
-        .bending_length(case.bending_length);
+        .bending_length(case.bending_length)
+        .solver_options(*options);
     for s in &case.stages {
         builder = builder.stage(s.clone());
     }

@@ -313,6 +313,13 @@ impl Config {
                 linear: crate::options::LinearSolverKind::Ldlt,
             });
         }
+        if !(s.backtrack_floor > 0.0 && s.backtrack_floor <= 0.5) {
+            return Err(BuildError::Solver {
+                field: "backtrack_floor",
+                value: s.backtrack_floor,
+                allowed: "in (0, 0.5]",
+            });
+        }
         if s.max_step_cuts > 60 {
             return Err(BuildError::Solver {
                 field: "max_step_cuts",

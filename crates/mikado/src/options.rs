@@ -433,6 +433,14 @@ pub struct SolverOptions {
     /// longer steps. Default true; `false` gives the plain line search.
     #[serde(default = "default_true")]
     pub retraction: bool,
+    /// Smallest reduction of one backtracking step of Newton's line search, in (0, 0.5]
+    /// (`mikado_solve::NewtonSettings::backtrack_floor`). Default 0.1.
+    #[serde(default = "default_backtrack_floor")]
+    pub backtrack_floor: f64,
+}
+
+fn default_backtrack_floor() -> f64 {
+    mikado_solve::NewtonSettings::default().backtrack_floor
 }
 
 fn default_true() -> bool {
@@ -465,6 +473,7 @@ impl Default for SolverOptions {
             globalisation: Globalisation::LineSearch,
             parallel_assembly: false,
             retraction: true,
+            backtrack_floor: default_backtrack_floor(),
         }
     }
 }

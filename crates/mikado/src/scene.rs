@@ -61,6 +61,7 @@
 //! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
 //! retraction = true          # Newton applies the rotations of a step as rotations; default true
+//! backtrack_floor = 0.1      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.1
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -659,6 +660,9 @@ pub struct SolverSection {
     pub parallel_assembly: bool,
     /// Newton's retraction of trial points (see `SolverOptions::retraction`). Default true.
     pub retraction: bool,
+    /// Smallest reduction of one line-search backtrack, in (0, 0.5] (see
+    /// `SolverOptions::backtrack_floor`).
+    pub backtrack_floor: f64,
 }
 
 impl Default for SolverSection {
@@ -675,6 +679,7 @@ impl Default for SolverSection {
             globalisation: d.globalisation,
             parallel_assembly: d.parallel_assembly,
             retraction: d.retraction,
+            backtrack_floor: d.backtrack_floor,
         }
     }
 }
@@ -710,6 +715,13 @@ impl SolverSection {
                 "an integer in 0..=1000",
             ));
         }
+        if !(self.backtrack_floor > 0.0 && self.backtrack_floor <= 0.5) {
+            return Err(out_of_range(
+                "solver.backtrack_floor",
+                self.backtrack_floor,
+                "in (0, 0.5]",
+            ));
+        }
         Ok(SolverOptions {
             kind: self.kind,
             tolerance: self.tolerance,
@@ -721,6 +733,7 @@ impl SolverSection {
             globalisation: self.globalisation,
             parallel_assembly: self.parallel_assembly,
             retraction: self.retraction,
+            backtrack_floor: self.backtrack_floor,
         })
     }
 }

@@ -542,6 +542,11 @@ impl SimulationBuilder {
         self.config.solver.retraction = on;
         self
     }
+    /// All solver options at once (replaces every solver setting made before).
+    pub fn solver_options(mut self, options: crate::SolverOptions) -> Self {
+        self.config.solver = options;
+        self
+    }
     /// Whether each [`StepRecord`] keeps its state (`x` and the restore memory) besides its
     /// curve row. Default true; `false` keeps memory flat in long embedded runs (the records'
     /// `state.x` are empty then; [`Simulation::state`] still gives the current state in full).
@@ -710,6 +715,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         residual_tol: s.tolerance,
         globalisation: s.globalisation,
         retraction: s.retraction,
+        backtrack_floor: s.backtrack_floor,
         ..NewtonSettings::default()
     };
     match s.kind {

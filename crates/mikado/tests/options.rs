@@ -247,6 +247,21 @@ fn each_inconsistency_has_its_variant() {
         "tolerance",
     );
     let mut c = shear();
+    c.solver.backtrack_floor = f64::NAN;
+    check(
+        c,
+        &|e| {
+            matches!(
+                e,
+                BuildError::Solver {
+                    field: "backtrack_floor",
+                    ..
+                }
+            )
+        },
+        "backtrack_floor",
+    );
+    let mut c = shear();
     c.solver.max_iterations = 0;
     check(
         c,

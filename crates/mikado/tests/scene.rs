@@ -133,6 +133,10 @@ fn out_of_range_values_are_errors_naming_the_key() {
     );
     assert_out_of_range(&with("[solver]\ntolerance = 2.0"), "solver.tolerance");
     assert_out_of_range(
+        &with("[solver]\nbacktrack_floor = 0.6"),
+        "solver.backtrack_floor",
+    );
+    assert_out_of_range(
         &with("[solver]\nmax_iterations = 0"),
         "solver.max_iterations",
     );
