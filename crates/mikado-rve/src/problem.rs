@@ -450,7 +450,7 @@ pub struct NetworkProblem {
     tie_k: f64,
     axial_strain: AxialStrain,
     /// Each element's chord as a linear map of the unknowns, and its fit weight `1/l0`
-    /// ([`crate::retract`]).
+    /// (the private `retract` module).
     chords: Vec<ChordMap>,
     chord_weights: Vec<f64>,
     /// The penalty ties' translation gaps as linear maps, kept by the fit, and their weights.
@@ -1368,7 +1368,7 @@ fn chord_map<const R: usize>(
 }
 
 impl mikado_solve::Problem for NetworkProblem {
-    /// The rotation-aware retraction of [`crate::retract`]: the free translational unknowns of
+    /// The rotation-aware retraction of the private `retract` module: the free translational unknowns of
     /// `x` move by the least-squares fit of the element chords to their exactly rotated and
     /// stretched targets; penalty ties keep their gaps. False (and `x` unchanged) on a wrong
     /// length or when the fit cannot be factorised or solved.
