@@ -1,0 +1,101 @@
+//! The cost of a Newton iteration against one bare factorisation on the built-in example of
+//! `mikado run` (periodic RVE, ρ̄ = 13, box 4L × 4L, l_b/L = 1e-3, fixed box, Γ from 0 to 0.5 in
+//! 50 steps, seed 1), the DEVELOPERS.md target "a Newton iteration within 3× of one bare
+//! factorisation" (issue 10).
+//!
+//! Each repetition times, in this process and back to back (the machine is shared, so only the
+//! ratio within one repetition means much): the whole curve (`Simulation::build` plus the 50
+//! steps, CPU time of the process from `/proc/self/stat` and wall time), and the mean CPU time
+//! of 200 bare factorisations of the tangent at the undeformed state through `mikado-solve` on the
+//! simulation's own problem. It prints the Newton iterations of the curve, τ̄ at the last step
+//! (to check that a change kept the curve) and the ratio of the cost per Newton iteration
+//! (everything included: predictors, line searches, assembly, post-processing) to the bare
+//! factorisation; the best repetition is the least disturbed by other load.
+//!
+//! ```sh
+//! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS]
+//! ```
+
+use mikado::{NoObserver, Simulation};
+use mikado_network::{FilamentCount, GeneratorOptions, Network};
+use mikado_solve::{FaerLlt, System};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// CPU seconds (user + system) of this process, from `/proc/self/stat` (100 ticks/s).
+fn cpu_seconds() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    let Some(rest) = s.rfind(')').map(|i| &s[i + 2..]) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| {
+        f.get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    // utime and stime are fields 14 and 15, i.e. 11 and 12 after the state (field 3).
+    (tick(11) + tick(12)) / 100.0
+}
+
+fn main() {
+    let reps: usize = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(3);
+    let opts = GeneratorOptions {
+        box_size: [4.0, 4.0],
+        count: FilamentCount::Density(13.0),
+        length: 1.0,
+        seed: mikado::scene::DEFAULT_SEED,
+        degeneracy: mikado_network::DegeneracyPolicy {
+            coincidence_tolerance: mikado::scene::DEFAULT_MERGE_DISTANCE,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let network = Network::generate(&opts).expect("the built-in network generates");
+    let build = || {
+        Simulation::builder(network.clone())
+            .bending_length(1e-3)
+            .simple_shear(0.5, 50)
+            .build()
+            .expect("the built-in example builds")
+    };
+    for rep in 0..reps {
+        let (c0, t0) = (cpu_seconds(), Instant::now());
+        let mut sim = build();
+        let failed = sim.run(&mut NoObserver).err();
+        let (cpu, wall) = (cpu_seconds() - c0, t0.elapsed().as_secs_f64());
+        if let Some(e) = failed {
+            println!("step failure: {e}");
+        }
+        let newton: usize = sim.results().rows().map(|r| r.newton_iterations).sum();
+        let tau = sim.results().last().map_or(f64::NAN, |r| r.row.tau);
+        let bare = {
+            let problem = sim.problem();
+            let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
+            system
+                .assemble(problem, &problem.zero_state())
+                .expect("assembles");
+            let n = 200;
+            let c = cpu_seconds();
+            for _ in 0..n {
+                system.factorise(black_box(0.0)).expect("factorises");
+            }
+            (cpu_seconds() - c) / n as f64
+        };
+        let per_iteration = cpu / newton.max(1) as f64;
+        println!(
+            "rep {rep}: {} unknowns, {newton} Newton iterations, tau(last) = {tau:.12e}, curve \
+             {cpu:.2} s CPU / {wall:.3} s wall, {:.3} ms CPU per Newton iteration, bare \
+             factorisation {:.3} ms, ratio {:.2}",
+            sim.n_unknowns(),
+            per_iteration * 1e3,
+            bare * 1e3,
+            per_iteration / bare
+        );
+    }
+}
