@@ -18,7 +18,7 @@
 
 use mikado::{NoObserver, Simulation};
 use mikado_network::{FilamentCount, GeneratorOptions, Network};
-use mikado_solve::{FaerLlt, System};
+use mikado_solve::{CholeskyKernel, FaerLlt, System};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -74,9 +74,10 @@ fn main() {
         }
         let newton: usize = sim.results().rows().map(|r| r.newton_iterations).sum();
         let tau = sim.results().last().map_or(f64::NAN, |r| r.row.tau);
-        let bare = {
+        let bare_with = |kernel: CholeskyKernel| {
             let problem = sim.problem();
-            let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
+            let linear = FaerLlt::new().with_kernel(kernel);
+            let mut system = System::new(problem, Box::new(linear)).expect("system");
             system
                 .assemble(problem, &problem.zero_state())
                 .expect("assembles");
@@ -87,6 +88,7 @@ fn main() {
             }
             (cpu_seconds() - c) / n as f64
         };
+        let bare = bare_with(CholeskyKernel::Auto);
         let per_iteration = cpu / newton.max(1) as f64;
         println!(
             "rep {rep}: {} unknowns, {newton} Newton iterations, tau(last) = {tau:.12e}, curve \
@@ -97,5 +99,12 @@ fn main() {
             bare * 1e3,
             per_iteration / bare
         );
+        if rep == 0 {
+            println!(
+                "  bare factorisation by kernel: simplicial {:.3} ms, supernodal {:.3} ms",
+                bare_with(CholeskyKernel::Simplicial) * 1e3,
+                bare_with(CholeskyKernel::Supernodal) * 1e3
+            );
+        }
     }
 }

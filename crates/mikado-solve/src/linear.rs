@@ -18,12 +18,14 @@ use crate::error::LinearError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
+use faer::sparse::linalg::cholesky::supernodal::{self, SupernodalLltRef};
 use faer::sparse::linalg::cholesky::{
+    simplicial,
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 /// Default relative pivot tolerance of [`FaerLlt`]: see [`FaerLlt::with_pivot_tolerance`].
@@ -60,6 +62,20 @@ pub trait LinearSolver: Send {
     fn name(&self) -> &'static str;
 }
 
+/// Which of faer's two Cholesky kernels a faer-backed solver uses for the analysed pattern.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum CholeskyKernel {
+    /// faer's own choice from the flop count per factor entry (the default): simplicial for
+    /// the sparse factors of networks and frames, supernodal for dense ones.
+    #[default]
+    Auto,
+    /// The simplicial (up-looking, column by column) kernel.
+    Simplicial,
+    /// The supernodal (blocked, dense kernels on groups of columns) kernel.
+    Supernodal,
+}
+
 /// Kind of factorisation of a faer-backed solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
@@ -75,11 +91,20 @@ struct FaerCore {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     symbolic: Option<SymbolicCholesky<usize>>,
+    /// The fill-reducing permutation applied once: the pattern of `P A Pᵀ` in the triangle the
+    /// chosen kernel reads (upper for simplicial, lower for supernodal), and for each entry of
+    /// the input values its position there, so that a factorisation scatters the values in one
+    /// pass instead of faer re-permuting the matrix (counting, sorting) every time.
+    /// Checked once here (sorted rows), so that a factorisation does not check it again.
+    perm_pattern: Option<SymbolicSparseColMat<usize>>,
+    perm_target: Vec<usize>,
+    perm_values: Vec<f64>,
     l_values: Vec<f64>,
     buffer: MemBuffer,
     factorised: bool,
     diag: Vec<usize>,
     pivot_tol: f64,
+    kernel: CholeskyKernel,
 }
 
 impl std::fmt::Debug for FaerCore {
@@ -103,11 +128,15 @@ impl FaerCore {
             col_ptr: Vec::new(),
             row_idx: Vec::new(),
             symbolic: None,
+            perm_pattern: None,
+            perm_target: Vec::new(),
+            perm_values: Vec::new(),
             l_values: Vec::new(),
             buffer: MemBuffer::new(StackReq::EMPTY),
             factorised: false,
             diag: Vec::new(),
             pivot_tol: DEFAULT_PIVOT_TOL,
+            kernel: CholeskyKernel::Auto,
         }
     }
 
@@ -127,7 +156,14 @@ impl FaerCore {
             a,
             Side::Upper,
             SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: match self.kernel {
+                    CholeskyKernel::Auto => SupernodalThreshold::AUTO,
+                    CholeskyKernel::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+                    CholeskyKernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+                },
+                ..Default::default()
+            },
         )
         .map_err(|e| LinearError::Backend(format!("{e:?}")))?;
         let fact = match self.kind {
@@ -141,9 +177,67 @@ impl FaerCore {
         let req = fact.or(symbolic.solve_in_place_scratch::<f64>(1, self.par));
         self.buffer = MemBuffer::new(req);
         self.l_values = vec![0.0; symbolic.len_val()];
+        self.permute_pattern(&symbolic);
         self.symbolic = Some(symbolic);
         self.factorised = false;
         Ok(())
+    }
+
+    /// Builds the permuted pattern `perm_pattern` and the map `perm_target` from the input's
+    /// value positions to it. faer's `P A Pᵀ` puts the original entry `(i, j)` at
+    /// `(inv[i], inv[j])` (`inv` the inverse permutation, `fwd[new] = old`); the simplicial
+    /// kernel reads the upper triangle, the supernodal one the lower. Within a column the
+    /// entries keep the order in which faer's own `permute_self_adjoint_to_unsorted` (which
+    /// `SymbolicCholesky::factorize_numeric_llt` calls every time) places them — input columns
+    /// in turn, rows in input order, unsorted — because the simplicial kernel's elimination
+    /// reach, hence the order of its updates and their round-off, follows that order: the
+    /// factor is bit-identical to faer's own path.
+    fn permute_pattern(&mut self, symbolic: &SymbolicCholesky<usize>) {
+        let n = self.n;
+        let lower = matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_));
+        let identity: Vec<usize>;
+        let inv: &[usize] = match symbolic.perm() {
+            Some(p) => p.arrays().1,
+            None => {
+                identity = (0..n).collect();
+                &identity
+            }
+        };
+        let place = |i: usize, j: usize| {
+            let (a, b) = (inv[i], inv[j]);
+            let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+            if lower {
+                (hi, lo)
+            } else {
+                (lo, hi)
+            }
+        };
+        let nnz = self.row_idx.len();
+        let mut count = vec![0usize; n + 1];
+        for j in 0..n {
+            for q in self.col_ptr[j]..self.col_ptr[j + 1] {
+                count[place(self.row_idx[q], j).1 + 1] += 1;
+            }
+        }
+        for c in 0..n {
+            count[c + 1] += count[c];
+        }
+        let mut next = count[..n].to_vec();
+        let mut entries = vec![(0usize, 0usize); nnz];
+        for j in 0..n {
+            for q in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let (r, c) = place(self.row_idx[q], j);
+                entries[next[c]] = (r, q);
+                next[c] += 1;
+            }
+        }
+        self.perm_target = vec![0; nnz];
+        for (k, &(_, q)) in entries.iter().enumerate() {
+            self.perm_target[q] = k;
+        }
+        let rows = entries.iter().map(|&(r, _)| r).collect();
+        self.perm_pattern = Some(SymbolicSparseColMat::new_unsorted_checked(n, n, count, None, rows));
+        self.perm_values = vec![0.0; nnz];
     }
 
     /// Maps a pivot index reported by faer back to the global equation. faer 0.24 reports the
@@ -176,56 +270,71 @@ impl FaerCore {
         if let Some(index) = values.iter().position(|v| !v.is_finite()) {
             return Err(LinearError::NonFinite { index });
         }
-        let sym = SymbolicSparseColMatRef::new_checked(
-            self.n,
-            self.n,
-            &self.col_ptr,
-            None,
-            &self.row_idx,
-        );
-        let a = SparseColMatRef::new(sym, values);
+        for (&t, &v) in self.perm_target.iter().zip(values) {
+            self.perm_values[t] = v;
+        }
+        let sym = self
+            .perm_pattern
+            .as_ref()
+            .ok_or(LinearError::NotReady { missing: "analyse" })?;
+        let a = SparseColMatRef::new(sym.as_ref(), &self.perm_values);
         let stack = MemStack::new(&mut self.buffer);
-        match self.kind {
-            Kind::Llt => {
-                let r = symbolic.factorize_numeric_llt::<f64>(
+        let failed = match (self.kind, symbolic.raw()) {
+            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) => {
+                simplicial::factorize_simplicial_numeric_llt::<usize, f64>(
                     &mut self.l_values,
                     a,
-                    Side::Upper,
                     LltRegularization::default(),
-                    self.par,
+                    s,
                     stack,
-                    Default::default(),
-                );
-                match r {
-                    Ok(_) => {}
-                    Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot {
-                        index,
-                    }) => {
-                        return Err(LinearError::NotPositiveDefinite {
-                            equation: Self::unpermute(symbolic, index),
-                        })
-                    }
-                }
+                )
+                .err()
+                .map(|faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| index)
             }
-            Kind::Ldlt => {
-                let r = symbolic.factorize_numeric_ldlt::<f64>(
+            (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s)) => {
+                supernodal::factorize_supernodal_numeric_llt::<usize, f64>(
                     &mut self.l_values,
                     a,
-                    Side::Upper,
-                    LdltRegularization::default(),
+                    LltRegularization::default(),
+                    s,
                     self.par,
                     stack,
                     Default::default(),
-                );
-                match r {
-                    Ok(_) => {}
-                    Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) => {
-                        return Err(LinearError::Singular {
-                            equation: Self::unpermute(symbolic, index),
-                        })
-                    }
-                }
+                )
+                .err()
+                .map(|faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| index)
             }
+            (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s)) => {
+                simplicial::factorize_simplicial_numeric_ldlt::<usize, f64>(
+                    &mut self.l_values,
+                    a,
+                    LdltRegularization::default(),
+                    s,
+                    stack,
+                )
+                .err()
+                .map(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| index)
+            }
+            (Kind::Ldlt, SymbolicCholeskyRaw::Supernodal(s)) => {
+                supernodal::factorize_supernodal_numeric_ldlt::<usize, f64>(
+                    &mut self.l_values,
+                    a,
+                    LdltRegularization::default(),
+                    s,
+                    self.par,
+                    stack,
+                    Default::default(),
+                )
+                .err()
+                .map(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| index)
+            }
+        };
+        if let Some(index) = failed {
+            let equation = Self::unpermute(symbolic, index);
+            return Err(match self.kind {
+                Kind::Llt => LinearError::NotPositiveDefinite { equation },
+                Kind::Ldlt => LinearError::Singular { equation },
+            });
         }
         if self.kind == Kind::Llt && self.pivot_tol > 0.0 {
             if let Some((ratio, equation)) = self.min_pivot_ratio(values) {
@@ -352,6 +461,13 @@ impl FaerLlt {
         } else {
             0.0
         };
+        self
+    }
+
+    /// Chooses faer's Cholesky kernel \[[`CholeskyKernel::Auto`]\]; takes effect at the next
+    /// [`analyse`](LinearSolver::analyse).
+    pub fn with_kernel(mut self, kernel: CholeskyKernel) -> Self {
+        self.core.kernel = kernel;
         self
     }
 
