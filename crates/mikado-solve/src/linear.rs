@@ -3,12 +3,15 @@
 //! A [`LinearSolver`] analyses a [`SparsePattern`] once (fill-reducing ordering and symbolic
 //! factorisation), then factorises new values and solves as often as needed without
 //! re-analysing. The values are the upper triangle of the symmetric matrix in the pattern's
-//! order. Implementations:
+//! order. The faer solvers also permute the pattern once: a factorisation scatters the values
+//! into the permuted matrix through a precomputed map and calls faer's numeric kernel on it,
+//! instead of faer permuting the matrix anew on every call. Implementations:
 //! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering, simplicial or supernodal chosen by
-//!   faer). Fails with [`LinearError::NotPositiveDefinite`] naming the global equation whose
-//!   pivot was not positive — this is how the Newton solver detects an indefinite tangent — and
-//!   with [`LinearError::Singular`] when a pivot is positive but negligible against its
-//!   diagonal entry (a mechanism; see [`FaerLlt::with_pivot_tolerance`]).
+//!   faer, or by [`FaerLlt::with_kernel`]). Fails with [`LinearError::NotPositiveDefinite`]
+//!   naming the global equation whose pivot was not positive — this is how the Newton solver
+//!   detects an indefinite tangent — and with [`LinearError::Singular`] when a pivot is positive
+//!   but negligible against its diagonal entry (a mechanism; see
+//!   [`FaerLlt::with_pivot_tolerance`]).
 //! - [`FaerLdlt`]: faer's sparse `LDLᵀ` without pivoting, for symmetric indefinite tangents.
 //! - [`DenseReference`]: a dense `LLᵀ` (or partially pivoted `LU`) written out plainly, for
 //!   tests; `O(n³)`.

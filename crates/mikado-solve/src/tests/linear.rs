@@ -242,3 +242,89 @@ fn a_mechanism_is_reported_as_singular_with_its_equation() {
     // (Row/column 0 decoupled as System does for a prescribed unknown.)
     assert!(s.factorise(&v).is_ok());
 }
+
+/// faer's own numeric path (`SymbolicCholesky::factorize_numeric_llt`, which permutes the
+/// matrix on every call) on the same symbolic analysis, then its solve.
+fn faer_reference_solve(
+    p: &SparsePattern,
+    v: &[f64],
+    b: &[f64],
+    kernel: crate::CholeskyKernel,
+) -> Vec<f64> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::sparse::linalg::cholesky::{
+        factorize_symbolic_cholesky, CholeskySymbolicParams, SymmetricOrdering,
+    };
+    use faer::sparse::linalg::SupernodalThreshold;
+    use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+    let n = p.n();
+    let sym = SymbolicSparseColMatRef::new_checked(n, n, p.col_ptr(), None, p.row_idx());
+    let threshold = match kernel {
+        crate::CholeskyKernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+        _ => SupernodalThreshold::FORCE_SIMPLICIAL,
+    };
+    let symbolic = factorize_symbolic_cholesky(
+        sym,
+        faer::Side::Upper,
+        SymmetricOrdering::Amd,
+        CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: threshold,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let par = faer::Par::Seq;
+    let req = symbolic
+        .factorize_numeric_llt_scratch::<f64>(par, Default::default())
+        .or(symbolic.solve_in_place_scratch::<f64>(1, par));
+    let mut buf = MemBuffer::new(req);
+    let mut l = vec![0.0; symbolic.len_val()];
+    let llt = symbolic
+        .factorize_numeric_llt::<f64>(
+            &mut l,
+            SparseColMatRef::new(sym, v),
+            faer::Side::Upper,
+            Default::default(),
+            par,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .unwrap();
+    let mut y = b.to_vec();
+    llt.solve_in_place_with_conj(
+        faer::Conj::No,
+        faer::MatMut::from_column_major_slice_mut(&mut y, n, 1),
+        par,
+        MemStack::new(&mut buf),
+    );
+    y
+}
+
+/// The pattern permuted once at analysis, with values scattered into it, gives the factor of
+/// faer's own per-call permutation bit for bit (same entry order within each column, so the
+/// same elimination order and round-off), with either kernel.
+#[test]
+fn the_permuted_pattern_gives_faer_s_own_factor_bit_for_bit() {
+    use crate::CholeskyKernel;
+    for (seed, kernel) in [
+        (0, CholeskyKernel::Simplicial),
+        (1, CholeskyKernel::Simplicial),
+        (2, CholeskyKernel::Supernodal),
+        (3, CholeskyKernel::Supernodal),
+    ] {
+        let n = 80;
+        let (p, v) = spd(n, 150, seed);
+        let mut r = Mix(seed + 11);
+        let b: Vec<f64> = (0..n).map(|_| r.sym()).collect();
+        let mut s = FaerLlt::new().with_kernel(kernel);
+        let y = solve_with(&mut s, &p, &v, &b);
+        assert_eq!(s.is_supernodal(), kernel == CholeskyKernel::Supernodal);
+        assert_eq!(y, faer_reference_solve(&p, &v, &b, kernel), "{kernel:?}");
+        // And a second factorisation of other values on the same analysis.
+        let w: Vec<f64> = v.iter().map(|x| 2.0 * x).collect();
+        s.factorise(&w).unwrap();
+        let mut y2 = b.clone();
+        s.solve_in_place(&mut y2).unwrap();
+        assert_eq!(y2, faer_reference_solve(&p, &w, &b, kernel), "{kernel:?}");
+    }
+}
