@@ -30,7 +30,15 @@ pub(crate) struct LocalMap<const R: usize> {
     has_dep: bool,
     /// Column of the independent macro DOF (meaningful only with `has_dep`).
     indep_col: usize,
+    /// When `B` only selects (every row has no term or one term of coefficient 1, the columns
+    /// all different, no dependent DOF: an element away from the periodic boundary), the
+    /// column of each row ([`NO_COL`] for none), for the copy-only gather and scatter that give
+    /// the same values as the general sums.
+    select: Option<[u8; R]>,
 }
+
+/// No column, in [`LocalMap`]'s `select`.
+const NO_COL: u8 = u8::MAX;
 
 impl<const R: usize> LocalMap<R> {
     /// Builds the map from, per local row, its linear sources; appends the block's unknowns to
@@ -99,12 +107,27 @@ impl<const R: usize> LocalMap<R> {
             }
         }
         dofs.extend_from_slice(&cols);
+        let mut select = Some([NO_COL; R]);
+        let mut used = [false; MAX_COLS];
+        for r in 0..R {
+            match &terms[r][..usize::from(n_terms[r])] {
+                [] => {}
+                [t] if t.coef == 1.0 && !has_dep && !used[usize::from(t.col)] => {
+                    used[usize::from(t.col)] = true;
+                    if let Some(sel) = select.as_mut() {
+                        sel[r] = t.col;
+                    }
+                }
+                _ => select = None,
+            }
+        }
         LocalMap {
             terms,
             n_terms,
             k,
             has_dep,
             indep_col,
+            select,
         }
     }
 
@@ -116,6 +139,15 @@ impl<const R: usize> LocalMap<R> {
     /// Local values `u = B y`, with `y = [x[dofs[0..k]], dep]`.
     #[inline]
     pub(crate) fn gather(&self, dofs: &[usize], x: &[f64], dep: f64) -> [f64; R] {
+        if let Some(sel) = &self.select {
+            let mut u = [0.0; R];
+            for (ur, &c) in u.iter_mut().zip(sel) {
+                if c != NO_COL {
+                    *ur = x[dofs[usize::from(c)]];
+                }
+            }
+            return u;
+        }
         let mut y = [0.0; MAX_COLS];
         for c in 0..self.k {
             y[c] = x[dofs[c]];
@@ -147,6 +179,30 @@ impl<const R: usize> LocalMap<R> {
         hess: Option<&mut [f64]>,
     ) {
         let k = self.k;
+        if let Some(sel) = &self.select {
+            // Every block unknown is the image of exactly one row: copies (the general sums
+            // below add each value once to 0).
+            if let Some(grad) = grad {
+                for (r, &c) in sel.iter().enumerate() {
+                    if c != NO_COL {
+                        grad[usize::from(c)] = f[r];
+                    }
+                }
+            }
+            if let Some(hess) = hess {
+                for (r2, &c2) in sel.iter().enumerate() {
+                    if c2 == NO_COL {
+                        continue;
+                    }
+                    for (r1, &c1) in sel.iter().enumerate() {
+                        if c1 != NO_COL {
+                            hess[usize::from(c1) + usize::from(c2) * k] = kmat[r1 + r2 * R];
+                        }
+                    }
+                }
+            }
+            return;
+        }
         let mut gy = [0.0; MAX_COLS];
         for r in 0..R {
             for t in &self.terms[r][..usize::from(self.n_terms[r])] {
@@ -208,5 +264,75 @@ impl<const R: usize> LocalMap<R> {
     /// The block's number of unknown columns.
     pub(crate) fn n_cols(&self) -> usize {
         self.k
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_dep() -> MacroMapValue {
+        MacroMapValue {
+            value: 0.0,
+            d1: 0.0,
+            d2: 0.0,
+        }
+    }
+
+    /// The copy-only path of a selecting map (an interior element: rows 0..6 from six
+    /// unknowns, one row without an unknown as for a fixed DOF of the unit cell) gives exactly
+    /// the values of the general `B y`, `Bᵀ f`, `Bᵀ K B` sums.
+    #[test]
+    fn a_selecting_map_gathers_and_scatters_as_the_general_sums() {
+        let unknowns = [7usize, 3, 0, 5, 2];
+        let mut rows: [Vec<(Source, f64)>; 6] = Default::default();
+        for (r, &i) in unknowns.iter().enumerate() {
+            rows[if r < 2 { r } else { r + 1 }].push((Source::Unknown(i), 1.0));
+        }
+        let mut dofs = Vec::new();
+        let map = LocalMap::build(&rows, None, &mut dofs);
+        assert!(map.select.is_some(), "a plain selection is detected");
+        let general = LocalMap {
+            select: None,
+            ..map.clone()
+        };
+        let x: Vec<f64> = (0..8).map(|i| 0.37 * i as f64 - 1.1).collect();
+        assert_eq!(map.gather(&dofs, &x, 0.0), general.gather(&dofs, &x, 0.0));
+        let f: Vec<f64> = (0..6).map(|i| (i as f64).sin()).collect();
+        let kmat: Vec<f64> = (0..36).map(|i| (0.1 * i as f64).cos()).collect();
+        let k = map.n_cols();
+        let (mut g1, mut h1) = (vec![0.0; k], vec![0.0; k * k]);
+        let (mut g2, mut h2) = (vec![9.0; k], vec![9.0; k * k]);
+        map.scatter(&f, &kmat, no_dep(), Some(&mut g1), Some(&mut h1));
+        general.scatter(&f, &kmat, no_dep(), Some(&mut g2), Some(&mut h2));
+        assert_eq!(g1, g2);
+        assert_eq!(h1, h2);
+    }
+
+    /// A row with two terms (an image shift), a coefficient other than 1 or the dependent DOF
+    /// keeps the general path.
+    #[test]
+    fn shifts_and_scaled_rows_are_not_selections() {
+        let mut rows: [Vec<(Source, f64)>; 6] = Default::default();
+        for (r, row) in rows.iter_mut().enumerate() {
+            row.push((Source::Unknown(r), 1.0));
+        }
+        let mut dofs = Vec::new();
+        assert!(LocalMap::build(&rows, None, &mut dofs).select.is_some());
+        let mut shifted = rows.clone();
+        shifted[3].push((Source::Unknown(9), 4.0));
+        assert!(LocalMap::build(&shifted, None, &mut Vec::new())
+            .select
+            .is_none());
+        let mut scaled = rows.clone();
+        scaled[1][0].1 = -1.0;
+        assert!(LocalMap::build(&scaled, None, &mut Vec::new())
+            .select
+            .is_none());
+        let mut dep = rows;
+        dep[4].push((Source::Dependent, 1.0));
+        assert!(LocalMap::build(&dep, Some(9), &mut Vec::new())
+            .select
+            .is_none());
     }
 }
