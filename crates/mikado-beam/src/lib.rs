@@ -151,6 +151,81 @@ impl BeamGeometry {
     }
 }
 
+/// What the element kernels read of an element's reference state: its [`BeamGeometry`] and the
+/// reference chord `d0 = l0 (cos α0, sin α0)` (units of length).
+///
+/// [`BeamGeometry`] computes `d0` on every call (one `sin_cos`); [`PreparedGeometry`] holds it,
+/// computed once, for a problem that evaluates the same element many times (every Newton
+/// iteration and line-search trial). Both give bit-identical results in every kernel.
+pub trait Reference {
+    /// The reference geometry (length, angle, branch hint).
+    fn geometry(&self) -> &BeamGeometry;
+    /// The reference chord `d0 = l0 (cos α0, sin α0)`.
+    fn reference_chord(&self) -> [f64; 2];
+}
+
+impl BeamGeometry {
+    /// The reference chord `d0 = l0 (cos α0, sin α0)` (units of length).
+    #[inline]
+    pub fn chord(&self) -> [f64; 2] {
+        let (s0, c0) = self.angle.sin_cos();
+        [self.length * c0, self.length * s0]
+    }
+}
+
+impl Reference for BeamGeometry {
+    #[inline]
+    fn geometry(&self) -> &BeamGeometry {
+        self
+    }
+    #[inline]
+    fn reference_chord(&self) -> [f64; 2] {
+        self.chord()
+    }
+}
+
+/// A [`BeamGeometry`] with its reference chord [`BeamGeometry::chord`] computed once: the
+/// element of a problem that is evaluated many times. Only the branch hint may change
+/// ([`PreparedGeometry::set_branch`]); length and angle are fixed with the chord.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedGeometry {
+    geometry: BeamGeometry,
+    chord: [f64; 2],
+}
+
+impl PreparedGeometry {
+    /// Prepares `geometry` (no validation: see [`BeamGeometry::validate`]).
+    pub fn new(geometry: BeamGeometry) -> Self {
+        Self {
+            chord: geometry.chord(),
+            geometry,
+        }
+    }
+
+    /// The geometry it was prepared from, with the current branch hint.
+    #[inline]
+    pub fn geometry(&self) -> &BeamGeometry {
+        &self.geometry
+    }
+
+    /// Sets the branch hint ([`BeamGeometry::branch`]).
+    #[inline]
+    pub fn set_branch(&mut self, branch: Option<f64>) {
+        self.geometry.branch = branch;
+    }
+}
+
+impl Reference for PreparedGeometry {
+    #[inline]
+    fn geometry(&self) -> &BeamGeometry {
+        &self.geometry
+    }
+    #[inline]
+    fn reference_chord(&self) -> [f64; 2] {
+        self.chord
+    }
+}
+
 /// Bad input to an element evaluation, or a state where the element is undefined.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -379,10 +454,10 @@ struct Frame {
 }
 
 #[inline]
-fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
-    let (s0, c0) = geometry.angle.sin_cos();
+fn frame<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> Frame {
+    let geometry = reference.geometry();
     let l0 = geometry.length;
-    let (d0x, d0y) = (l0 * c0, l0 * s0);
+    let [d0x, d0y] = reference.reference_chord();
     let dx = d0x + u[3] - u[0];
     let dy = d0y + u[4] - u[1];
     let l = dx.hypot(dy);
@@ -396,8 +471,13 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
     // The branch that puts the mean local rotation nearest the hint (0: ψ nearest the mean
     // nodal rotation).
     let centre = 0.5 * (u[2] + u[5]) - geometry.branch.unwrap_or(0.0);
-    let k = ((centre - psi0) / (2.0 * PI)).round();
-    let psi = psi0 + 2.0 * PI * k;
+    // |centre − ψ0| < 3 < π: the quotient is below 0.48 and rounds to 0 (the common case; the
+    // same value as the general branch, without its `round` call).
+    let psi = if (centre - psi0).abs() < 3.0 {
+        psi0
+    } else {
+        psi0 + 2.0 * PI * ((centre - psi0) / (2.0 * PI)).round()
+    };
     Frame {
         dx,
         dy,
@@ -495,6 +575,16 @@ fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGra
     }
 }
 
+/// Energy split of the arc-length element from its strain `ε` (the arithmetic of
+/// [`energy_from_frame`], bit-identical to it).
+#[inline]
+fn arc_energy(l0: f64, section: &Section, f: &Frame, eps: f64) -> BeamEnergy {
+    BeamEnergy {
+        stretch: 0.5 * section.ea * l0 * eps * eps,
+        bend: section.ei / l0 * 2.0 * (f.phi_a * f.phi_a + f.phi_a * f.phi_b + f.phi_b * f.phi_b),
+    }
+}
+
 /// The corotational element with [`AxialStrain::ArcLength`]. With `z = (l, φ_a, φ_b)`,
 /// `E(z) = ½ EA l0 ε² + (EI/l0)(2φ_a² + 2φ_aφ_b + 2φ_b²)`, `ε = (l/l0) A(φ) − 1`; the chain rule
 /// through `∂l/∂u = b`, `∂φ_{a,b}/∂u = e_{3,6} − r/l`, `∂²l/∂u² = r rᵀ/l` and
@@ -540,7 +630,7 @@ fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> Be
             tangent[(c, rr)] = v;
         }
     }
-    let en = energy_from_frame(geometry, section, f, AxialStrain::ArcLength);
+    let en = arc_energy(l0, section, f, eps);
     BeamEval {
         energy_stretch: en.stretch,
         energy_bend: en.bend,
@@ -571,23 +661,24 @@ impl BeamForce {
 /// corrections), bit-identical to the corresponding parts of [`corotational_with`]; with the
 /// arc-length measure it skips the tangent (about half the kernel's cost).
 #[inline]
-pub fn force_with(
-    geometry: &BeamGeometry,
+pub fn force_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamForce {
     if measure == AxialStrain::ArcLength {
-        let f = frame(geometry, u);
+        let f = frame(reference, u);
+        let geometry = reference.geometry();
         let ag = arc_gradient(geometry, section, &f);
-        let en = energy_from_frame(geometry, section, &f, measure);
+        let en = arc_energy(geometry.length, section, &f, ag.eps);
         return BeamForce {
             energy_stretch: en.stretch,
             energy_bend: en.bend,
             force: ag.force,
         };
     }
-    let ev = corotational_with(geometry, section, u, measure);
+    let ev = corotational_with(reference, section, u, measure);
     BeamForce {
         energy_stretch: ev.energy_stretch,
         energy_bend: ev.energy_bend,
@@ -597,8 +688,8 @@ pub fn force_with(
 
 /// [`force_with`] with the default measure.
 #[inline]
-pub fn force(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamForce {
-    force_with(geometry, section, u, AxialStrain::default())
+pub fn force<G: Reference + ?Sized>(reference: &G, section: &Section, u: &Vector6) -> BeamForce {
+    force_with(reference, section, u, AxialStrain::default())
 }
 
 #[inline]
@@ -624,8 +715,12 @@ fn energy_from_frame(
 /// non-finite force and tangent. Use [`try_corotational`] at a boundary where the input is not
 /// already known to be good.
 #[inline]
-pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEval {
-    corotational_with(geometry, section, u, AxialStrain::default())
+pub fn corotational<G: Reference + ?Sized>(
+    reference: &G,
+    section: &Section,
+    u: &Vector6,
+) -> BeamEval {
+    corotational_with(reference, section, u, AxialStrain::default())
 }
 
 /// Corotational element with a chosen axial strain measure.
@@ -643,14 +738,15 @@ pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> 
 /// where `q = ∂ε/∂u = b/l0 + (∂β/∂φ_a) p_a + (∂β/∂φ_b) p_b` and
 /// `c̃ = (EI/l0)[[4, 2], [2, 4]] + (N l0/30)[[4, −1], [−1, 4]]`. The first two terms with `N = 0`
 /// are the material part, the rest the geometric part.
-pub fn corotational_with(
-    geometry: &BeamGeometry,
+pub fn corotational_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamEval {
+    let geometry = reference.geometry();
     let l0 = geometry.length;
-    let f = frame(geometry, u);
+    let f = frame(reference, u);
     if measure == AxialStrain::ArcLength {
         return corotational_arc(geometry, section, &f);
     }
@@ -746,18 +842,18 @@ fn check(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> Result<(), 
 
 /// Strain energy only (for line searches): the same value as [`corotational`]`(..).energy()`,
 /// at a fraction of the cost. Finite for any finite input, including a collapsed chord.
-pub fn energy(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEnergy {
-    energy_with(geometry, section, u, AxialStrain::default())
+pub fn energy<G: Reference + ?Sized>(reference: &G, section: &Section, u: &Vector6) -> BeamEnergy {
+    energy_with(reference, section, u, AxialStrain::default())
 }
 
 /// [`energy`] with a chosen axial strain measure (matches [`corotational_with`]).
-pub fn energy_with(
-    geometry: &BeamGeometry,
+pub fn energy_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamEnergy {
-    energy_from_frame(geometry, section, &frame(geometry, u), measure)
+    energy_from_frame(reference.geometry(), section, &frame(reference, u), measure)
 }
 
 /// The corotational kinematics of one element at its local DOFs `u`: exactly the quantities the
@@ -779,10 +875,19 @@ pub struct Kinematics {
     pub phi_b: f64,
 }
 
+/// The current chord `d = d0 + u_b − u_a` alone (units of length), bit-identical to
+/// [`kinematics`]`(..).chord` without its chord rotation (an `atan2`): for readers that need
+/// only the chord, such as the retraction of a trial point.
+#[inline]
+pub fn current_chord<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> [f64; 2] {
+    let [d0x, d0y] = reference.reference_chord();
+    [d0x + u[3] - u[0], d0y + u[4] - u[1]]
+}
+
 /// The element's [`Kinematics`] at the local DOFs `u` (bit-identical to the kernels' own).
 #[inline]
-pub fn kinematics(geometry: &BeamGeometry, u: &Vector6) -> Kinematics {
-    let f = frame(geometry, u);
+pub fn kinematics<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> Kinematics {
+    let f = frame(reference, u);
     Kinematics {
         chord: [f.dx, f.dy],
         length: f.l,
@@ -856,8 +961,8 @@ pub struct Evaluation {
 /// is the block evaluation of every `Problem` built from these elements (the network RVE, plane
 /// frames), written once.
 #[inline]
-pub fn evaluate(
-    geometry: &BeamGeometry,
+pub fn evaluate<G: Reference + ?Sized>(
+    geometry: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
@@ -890,19 +995,24 @@ pub fn evaluate(
 
 /// Local quantities (length, strain, axial force, chord rotation, end rotations and moments) for
 /// post-processing. Conventions in [`BeamLocal`].
-pub fn local_state(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamLocal {
-    local_state_with(geometry, section, u, AxialStrain::default())
+pub fn local_state<G: Reference + ?Sized>(
+    reference: &G,
+    section: &Section,
+    u: &Vector6,
+) -> BeamLocal {
+    local_state_with(reference, section, u, AxialStrain::default())
 }
 
 /// [`local_state`] with a chosen axial strain measure (matches [`corotational_with`]).
-pub fn local_state_with(
-    geometry: &BeamGeometry,
+pub fn local_state_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamLocal {
+    let geometry = reference.geometry();
     let l0 = geometry.length;
-    let f = frame(geometry, u);
+    let f = frame(reference, u);
     let kb = section.ei / l0;
     let strain = strain_of(&f, measure);
     BeamLocal {

@@ -8,8 +8,9 @@
 //! reference angles in (−π, π] that include angles at ±π exactly.
 
 use mikado_beam::{
-    corotational, corotational_with, energy_with, force_with, linear_force_increment,
-    linear_rotated, local_state_with, AxialStrain, BeamGeometry, Matrix6, Vector6,
+    corotational, corotational_with, energy_with, evaluate, force_with, kinematics,
+    linear_force_increment, linear_rotated, local_state_with, AxialStrain, BeamGeometry, Matrix6,
+    Need, PreparedGeometry, Vector6,
 };
 use mikado_core::Section;
 use nalgebra::{Matrix3, SMatrix};
@@ -125,6 +126,31 @@ proptest! {
         prop_assert_eq!(fo.force, ev.force);
         prop_assert_eq!(fo.energy_stretch, ev.energy_stretch);
         prop_assert_eq!(fo.energy_bend, ev.energy_bend);
+    }
+
+    /// The reference chord cached by `PreparedGeometry` is the one the kernels compute from
+    /// length and angle, so every kernel gives the same bits with either, also with a branch
+    /// hint set after preparing.
+    #[test]
+    fn prepared_geometry_gives_bit_identical_results(c in case(), hint in -4.0f64..4.0) {
+        let (s0, c0) = c.g.angle.sin_cos();
+        let mut p = PreparedGeometry::new(c.g);
+        prop_assert_eq!(c.g.chord(), [c.g.length * c0, c.g.length * s0]);
+        prop_assert_eq!(p.geometry(), &c.g);
+        for g in [c.g, BeamGeometry { branch: Some(hint), ..c.g }] {
+            p.set_branch(g.branch);
+            for need in [Need::Energy, Need::Force, Need::Tangent] {
+                prop_assert_eq!(
+                    evaluate(&p, &c.s, &c.u, c.m, need),
+                    evaluate(&g, &c.s, &c.u, c.m, need)
+                );
+            }
+            prop_assert_eq!(kinematics(&p, &c.u), kinematics(&g, &c.u));
+            prop_assert_eq!(
+                local_state_with(&p, &c.s, &c.u, c.m),
+                local_state_with(&g, &c.s, &c.u, c.m)
+            );
+        }
     }
 
     #[test]

@@ -8,7 +8,9 @@ use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
 use crate::retract::{ChordMap, Retraction};
 use crate::MacroSet;
-use mikado_beam::{evaluate, AxialStrain, BeamEnergy, BeamGeometry, Need, Vector6};
+use mikado_beam::{
+    evaluate, AxialStrain, BeamEnergy, BeamGeometry, Need, PreparedGeometry, Vector6,
+};
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
 use mikado_network::{affine_chord_rotation, affine_displacement, BoundaryModel, Mesh, NodeKind};
 use std::sync::Mutex;
@@ -295,11 +297,11 @@ impl<'a> NetworkProblemBuilder<'a> {
             Default::default();
         let mut ties = Vec::new();
         for e in &mesh.elements {
-            geometry.push(BeamGeometry {
+            geometry.push(PreparedGeometry::new(BeamGeometry {
                 length: e.length,
                 angle: e.angle,
                 branch: None,
-            });
+            }));
             shifts.push(e.shift);
             ends.push((e.nodes, e.rotations));
             let [a, b] = e.nodes;
@@ -437,7 +439,8 @@ pub struct NetworkProblem {
     reference_positions: Vec<[f64; 2]>,
     top: Vec<bool>,
     plate: Vec<bool>,
-    geometry: Vec<BeamGeometry>,
+    /// Each element's reference geometry with its reference chord computed once.
+    geometry: Vec<PreparedGeometry>,
     shifts: Vec<[i32; 2]>,
     ends: Vec<([NodeId; 2], [RotationId; 2])>,
     maps: Vec<LocalMap<6>>,
@@ -817,7 +820,7 @@ impl NetworkProblem {
             psi.push(p);
         }
         for (g, p) in self.geometry.iter_mut().zip(psi) {
-            g.branch = Some(p);
+            g.set_branch(Some(p));
         }
         true
     }
@@ -825,7 +828,7 @@ impl NetworkProblem {
     /// The branch hints of the elements (see [`NetworkProblem::update_branches`]), in element
     /// order; `None` until the first update.
     pub fn branches(&self) -> Vec<Option<f64>> {
-        self.geometry.iter().map(|g| g.branch).collect()
+        self.geometry.iter().map(|g| g.geometry().branch).collect()
     }
 
     /// Puts back branch hints saved with [`NetworkProblem::branches`]; false (and nothing
@@ -837,14 +840,14 @@ impl NetworkProblem {
             return false;
         }
         for (g, &b) in self.geometry.iter_mut().zip(branches) {
-            g.branch = b;
+            g.set_branch(b);
         }
         true
     }
 
     /// The element's reference geometry; `None` beyond the mesh.
     pub fn element_geometry(&self, e: ElementId) -> Option<BeamGeometry> {
-        self.geometry.get(e.index()).copied()
+        self.geometry.get(e.index()).map(|g| *g.geometry())
     }
 
     /// The element's current chord `d = d0 + u_b − u_a` (including the image shift).
@@ -852,7 +855,7 @@ impl NetworkProblem {
     /// Errors as [`element_local_dofs`](Self::element_local_dofs).
     pub fn element_chord(&self, x: &[f64], e: ElementId) -> Result<[f64; 2], RveError> {
         let u = self.element_local_dofs(x, e)?;
-        Ok(mikado_beam::kinematics(&self.geometry[e.index()], &u).chord)
+        Ok(mikado_beam::current_chord(&self.geometry[e.index()], &u))
     }
 
     /// One element's local (corotated) quantities: chord, axial strain (the problem's
@@ -1221,7 +1224,7 @@ impl NetworkProblem {
             let u = self.local_dofs(x, e);
             let g = &self.geometry[e];
             let f = mikado_beam::force_with(g, &self.section, &u, self.axial_strain).force;
-            (mikado_beam::kinematics(g, &u).chord, [f[3], f[4]])
+            (mikado_beam::current_chord(g, &u), [f[3], f[4]])
         });
         let [lx, ly] = self.box_of(x);
         Ok(mikado_beam::virial(pairs, lx * ly))
@@ -1293,7 +1296,7 @@ impl NetworkProblem {
         }
         let mut done = vec![false; self.map.n_rotations()];
         for e in 0..self.geometry.len() {
-            let g = &self.geometry[e];
+            let g = self.geometry[e].geometry();
             let psi = affine_chord_rotation(reference_box, q, g.length, g.angle);
             for r in self.ends[e].1 {
                 if !done[r.index()] {
@@ -1326,7 +1329,11 @@ impl NetworkProblem {
                 chord_map(&self.maps[b], dofs, &rows)
             })
             .collect();
-        self.chord_weights = self.geometry.iter().map(|g| 1.0 / g.length).collect();
+        self.chord_weights = self
+            .geometry
+            .iter()
+            .map(|g| 1.0 / g.geometry().length)
+            .collect();
         // A tie's gap rows 0, 1 (image − node − shift) are kept, as stiff as the stiffest element.
         let stiffest = self.chord_weights.iter().fold(0.0_f64, |m, &w| m.max(w));
         self.tie_chords = (0..self.ties.len())
@@ -1393,7 +1400,7 @@ impl mikado_solve::Problem for NetworkProblem {
             return false;
         };
         let chord = |y: &[f64], e: usize| {
-            mikado_beam::kinematics(&self.geometry[e], &self.local_dofs(y, e)).chord
+            mikado_beam::current_chord(&self.geometry[e], &self.local_dofs(y, e))
         };
         let xr: &[f64] = x;
         let Some(dx) = r.correction(
@@ -1443,7 +1450,7 @@ impl mikado_solve::Problem for NetworkProblem {
             };
         }
         for b in 0..self.geometry.len() {
-            let l0 = self.geometry[b].length;
+            let l0 = self.geometry[b].geometry().length;
             for &i in &self.dofs[self.offsets[b]..self.offsets[b + 1]] {
                 let rotation = matches!(
                     self.map.unknown(i),

@@ -23,9 +23,8 @@ use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::supernodal::{self, SupernodalLltRef};
 use faer::sparse::linalg::cholesky::{
-    simplicial,
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
-    SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, simplicial, CholeskySymbolicParams, LdltRef, LltRef,
+    SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
@@ -239,7 +238,9 @@ impl FaerCore {
             self.perm_target[q] = k;
         }
         let rows = entries.iter().map(|&(r, _)| r).collect();
-        self.perm_pattern = Some(SymbolicSparseColMat::new_unsorted_checked(n, n, count, None, rows));
+        self.perm_pattern = Some(SymbolicSparseColMat::new_unsorted_checked(
+            n, n, count, None, rows,
+        ));
         self.perm_values = vec![0.0; nnz];
     }
 
@@ -292,7 +293,11 @@ impl FaerCore {
                     stack,
                 )
                 .err()
-                .map(|faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| index)
+                .map(
+                    |faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| {
+                        index
+                    },
+                )
             }
             (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s)) => {
                 supernodal::factorize_supernodal_numeric_llt::<usize, f64>(
@@ -305,7 +310,11 @@ impl FaerCore {
                     Default::default(),
                 )
                 .err()
-                .map(|faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| index)
+                .map(
+                    |faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| {
+                        index
+                    },
+                )
             }
             (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s)) => {
                 simplicial::factorize_simplicial_numeric_ldlt::<usize, f64>(
