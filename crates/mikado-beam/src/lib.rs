@@ -400,10 +400,11 @@ fn arc_factor(phi_a: f64, phi_b: f64) -> (f64, [f64; 2], [[f64; 2]; 3]) {
     for &(xi, w) in &GAUSS6 {
         let (pa, pb, sl, root) = arc_point(xi, phi_a, phi_b);
         am1 += w * sl * sl / (root + 1.0);
-        let g = w * sl / root;
+        let inv = 1.0 / root;
+        let g = w * sl * inv;
         d[0] += g * pa;
         d[1] += g * pb;
-        let c = w / (root * root * root);
+        let c = w * (inv * inv * inv);
         h[0][0] += c * pa * pa;
         h[0][1] += c * pa * pb;
         h[1][0] += c * pb * pb;
@@ -460,7 +461,9 @@ fn frame<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> Frame {
     let [d0x, d0y] = reference.reference_chord();
     let dx = d0x + u[3] - u[0];
     let dy = d0y + u[4] - u[1];
-    let l = dx.hypot(dy);
+    // A plain square root: chords are O(l0), far from overflow or underflow (what `hypot`
+    // guards against at several times the cost).
+    let l = (dx * dx + dy * dy).sqrt();
     // (l − l0)/l0 without the cancellation of l − l0: with Δ = u_b − u_a,
     // l² − l0² = Δ·(2 d0 + Δ), so the strain keeps its relative accuracy when it is small
     // (stiff EA), instead of carrying an absolute round-off ε_mach.
@@ -514,8 +517,14 @@ fn strain_of(f: &Frame, measure: AxialStrain) -> f64 {
 /// The energy gradient of the [`AxialStrain::ArcLength`] element in `z = (l, φ_a, φ_b)` and the
 /// pieces of the chain rule to the local DOFs, shared by [`corotational_arc`] and
 /// [`force_with`] so that both give bit-identical forces.
+///
+/// The strain depends on `u` only through the chord increment `Δ = u_b − u_a` and the two
+/// rotations; in the chord frame (`e = d/l` along, `n = (−e_y, e_x)` across) `∂l/∂Δ = e` and
+/// `∂ψ/∂Δ = n/l`, so `∂z/∂(Δ_e, Δ_n, θ_a, θ_b) = [[1, 0, 0, 0], [0, −1/l, 1, 0], [0, −1/l, 0, 1]]`:
+/// the force and tangent are formed in these four coordinates and rotated back (the rows of
+/// `u_a` are those of `u_b` negated).
 struct ArcGradient {
-    /// `ε`, `λ = l/l0`, `∂A/∂φ`, `∂²A/∂φ²` (upper triangle as in [`arc_factor`]).
+    /// `ε`, `λ = l/l0`, `A − 1`, `∂A/∂φ`, `∂²A/∂φ²` (upper triangle as in [`arc_factor`]).
     eps: f64,
     lam: f64,
     am1: f64,
@@ -524,10 +533,9 @@ struct ArcGradient {
     /// `∂E/∂z`.
     gz: [f64; 3],
     inv_l: f64,
-    b: Vector6,
-    r: Vector6,
-    /// Rows of `J = ∂z/∂u`.
-    j: [Vector6; 3],
+    /// Unit chord `e`.
+    ex: f64,
+    ey: f64,
     force: Vector6,
 }
 
@@ -552,14 +560,11 @@ fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGra
     }
     let inv_l = 1.0 / f.l;
     let (ex, ey) = (f.dx * inv_l, f.dy * inv_l);
-    let b = Vector6::new(-ex, -ey, 0.0, ex, ey, 0.0);
-    let r = Vector6::new(ey, -ex, 0.0, -ey, ex, 0.0);
-    let mut ja = -r * inv_l;
-    ja[2] += 1.0;
-    let mut jb = -r * inv_l;
-    jb[5] += 1.0;
-    let j = [b, ja, jb];
-    let force = j[0] * gz[0] + j[1] * gz[1] + j[2] * gz[2];
+    // Local force (along, across); global Δ part = e f_e + n f_n.
+    let fe = gz[0];
+    let fn_ = -(gz[1] + gz[2]) * inv_l;
+    let (fx, fy) = (ex * fe - ey * fn_, ey * fe + ex * fn_);
+    let force = Vector6::new(-fx, -fy, gz[1], fx, fy, gz[2]);
     ArcGradient {
         eps,
         lam,
@@ -568,9 +573,8 @@ fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGra
         dda,
         gz,
         inv_l,
-        b,
-        r,
-        j,
+        ex,
+        ey,
         force,
     }
 }
@@ -589,7 +593,8 @@ fn arc_energy(l0: f64, section: &Section, f: &Frame, eps: f64) -> BeamEnergy {
 /// `E(z) = ½ EA l0 ε² + (EI/l0)(2φ_a² + 2φ_aφ_b + 2φ_b²)`, `ε = (l/l0) A(φ) − 1`; the chain rule
 /// through `∂l/∂u = b`, `∂φ_{a,b}/∂u = e_{3,6} − r/l`, `∂²l/∂u² = r rᵀ/l` and
 /// `∂²φ/∂u² = (b rᵀ + r bᵀ)/l²` gives the force `Jᵀ ∂E/∂z` and the tangent
-/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`.
+/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`, formed in the chord frame
+/// (see [`ArcGradient`]).
 fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> BeamEval {
     let l0 = geometry.length;
     let ag = arc_gradient(geometry, section, f);
@@ -610,26 +615,40 @@ fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> Be
     ];
     let mut hz = [[0.0; 3]; 3];
     for p in 0..3 {
-        for q in 0..3 {
+        for q in p..3 {
             hz[p][q] = ka * (ez[p] * ez[q] + eps * ezz[p][q]) + bend_h[p][q];
         }
     }
-    let (gz, inv_l, b, r, j) = (ag.gz, ag.inv_l, ag.b, ag.r, ag.j);
-    let crr = gz[0] * inv_l;
-    let cbr = (gz[1] + gz[2]) * inv_l * inv_l;
-    let mut tangent = Matrix6::zeros();
-    for c in 0..6 {
-        for rr in c..6 {
-            let mut v = crr * r[rr] * r[c] + cbr * (b[rr] * r[c] + r[rr] * b[c]);
-            for p in 0..3 {
-                for q in 0..3 {
-                    v += hz[p][q] * j[p][rr] * j[q][c];
-                }
-            }
-            tangent[(rr, c)] = v;
-            tangent[(c, rr)] = v;
-        }
-    }
+    let (gz, s) = (ag.gz, ag.inv_l);
+    // Local tangent in (Δ_e, Δ_n, θ_a, θ_b): Jᵀ hz J plus the geometric terms
+    // E_l/l on (n, n) and (E_φa + E_φb)/l² on (e, n).
+    let crr = gz[0] * s;
+    let cbr = (gz[1] + gz[2]) * s * s;
+    let kee = hz[0][0];
+    let ken = -s * (hz[0][1] + hz[0][2]) + cbr;
+    let knn = s * s * (hz[1][1] + 2.0 * hz[1][2] + hz[2][2]) + crr;
+    let (kea, keb) = (hz[0][1], hz[0][2]);
+    let kna = -s * (hz[1][1] + hz[1][2]);
+    let knb = -s * (hz[1][2] + hz[2][2]);
+    // Rotate the Δ rows to global axes: Q = [e n], K_ΔΔ = Q T Qᵀ, K_Δθ = Q t.
+    let (ex, ey) = (ag.ex, ag.ey);
+    let (nx, ny) = (-ey, ex);
+    // T Qᵀ columns, then Q (T Qᵀ).
+    let (t0x, t0y) = (kee * ex + ken * nx, kee * ey + ken * ny);
+    let (t1x, t1y) = (ken * ex + knn * nx, ken * ey + knn * ny);
+    let kxx = ex * t0x + nx * t1x;
+    let kxy = ex * t0y + nx * t1y;
+    let kyy = ey * t0y + ny * t1y;
+    let (kxa, kya) = (ex * kea + nx * kna, ey * kea + ny * kna);
+    let (kxb, kyb) = (ex * keb + nx * knb, ey * keb + ny * knb);
+    let tangent = Matrix6::new(
+        kxx, kxy, -kxa, -kxx, -kxy, -kxb, //
+        kxy, kyy, -kya, -kxy, -kyy, -kyb, //
+        -kxa, -kya, hz[1][1], kxa, kya, hz[1][2], //
+        -kxx, -kxy, kxa, kxx, kxy, kxb, //
+        -kxy, -kyy, kya, kxy, kyy, kyb, //
+        -kxb, -kyb, hz[1][2], kxb, kyb, hz[2][2],
+    );
     let en = arc_energy(l0, section, f, eps);
     BeamEval {
         energy_stretch: en.stretch,
