@@ -10,7 +10,9 @@
 //! simulation's own problem. It prints the Newton iterations of the curve, τ̄ at the last step
 //! (to check that a change kept the curve) and the ratio of the cost per Newton iteration
 //! (everything included: predictors, line searches, assembly, post-processing) to the bare
-//! factorisation; the best repetition is the least disturbed by other load.
+//! factorisation; the best repetition is the least disturbed by other load. The first
+//! repetition also times the bare factorisation with each of faer's kernels forced
+//! (`mikado_solve::CholeskyKernel`).
 //!
 //! ```sh
 //! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS]
