@@ -151,6 +151,81 @@ impl BeamGeometry {
     }
 }
 
+/// What the element kernels read of an element's reference state: its [`BeamGeometry`] and the
+/// reference chord `d0 = l0 (cos α0, sin α0)` (units of length).
+///
+/// [`BeamGeometry`] computes `d0` on every call (one `sin_cos`); [`PreparedGeometry`] holds it,
+/// computed once, for a problem that evaluates the same element many times (every Newton
+/// iteration and line-search trial). Both give bit-identical results in every kernel.
+pub trait Reference {
+    /// The reference geometry (length, angle, branch hint).
+    fn geometry(&self) -> &BeamGeometry;
+    /// The reference chord `d0 = l0 (cos α0, sin α0)`.
+    fn reference_chord(&self) -> [f64; 2];
+}
+
+impl BeamGeometry {
+    /// The reference chord `d0 = l0 (cos α0, sin α0)` (units of length).
+    #[inline]
+    pub fn chord(&self) -> [f64; 2] {
+        let (s0, c0) = self.angle.sin_cos();
+        [self.length * c0, self.length * s0]
+    }
+}
+
+impl Reference for BeamGeometry {
+    #[inline]
+    fn geometry(&self) -> &BeamGeometry {
+        self
+    }
+    #[inline]
+    fn reference_chord(&self) -> [f64; 2] {
+        self.chord()
+    }
+}
+
+/// A [`BeamGeometry`] with its reference chord [`BeamGeometry::chord`] computed once: the
+/// element of a problem that is evaluated many times. Only the branch hint may change
+/// ([`PreparedGeometry::set_branch`]); length and angle are fixed with the chord.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedGeometry {
+    geometry: BeamGeometry,
+    chord: [f64; 2],
+}
+
+impl PreparedGeometry {
+    /// Prepares `geometry` (no validation: see [`BeamGeometry::validate`]).
+    pub fn new(geometry: BeamGeometry) -> Self {
+        Self {
+            chord: geometry.chord(),
+            geometry,
+        }
+    }
+
+    /// The geometry it was prepared from, with the current branch hint.
+    #[inline]
+    pub fn geometry(&self) -> &BeamGeometry {
+        &self.geometry
+    }
+
+    /// Sets the branch hint ([`BeamGeometry::branch`]).
+    #[inline]
+    pub fn set_branch(&mut self, branch: Option<f64>) {
+        self.geometry.branch = branch;
+    }
+}
+
+impl Reference for PreparedGeometry {
+    #[inline]
+    fn geometry(&self) -> &BeamGeometry {
+        &self.geometry
+    }
+    #[inline]
+    fn reference_chord(&self) -> [f64; 2] {
+        self.chord
+    }
+}
+
 /// Bad input to an element evaluation, or a state where the element is undefined.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -325,10 +400,11 @@ fn arc_factor(phi_a: f64, phi_b: f64) -> (f64, [f64; 2], [[f64; 2]; 3]) {
     for &(xi, w) in &GAUSS6 {
         let (pa, pb, sl, root) = arc_point(xi, phi_a, phi_b);
         am1 += w * sl * sl / (root + 1.0);
-        let g = w * sl / root;
+        let inv = 1.0 / root;
+        let g = w * sl * inv;
         d[0] += g * pa;
         d[1] += g * pb;
-        let c = w / (root * root * root);
+        let c = w * (inv * inv * inv);
         h[0][0] += c * pa * pa;
         h[0][1] += c * pa * pb;
         h[1][0] += c * pb * pb;
@@ -379,13 +455,15 @@ struct Frame {
 }
 
 #[inline]
-fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
-    let (s0, c0) = geometry.angle.sin_cos();
+fn frame<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> Frame {
+    let geometry = reference.geometry();
     let l0 = geometry.length;
-    let (d0x, d0y) = (l0 * c0, l0 * s0);
+    let [d0x, d0y] = reference.reference_chord();
     let dx = d0x + u[3] - u[0];
     let dy = d0y + u[4] - u[1];
-    let l = dx.hypot(dy);
+    // A plain square root: chords are O(l0), far from overflow or underflow (what `hypot`
+    // guards against at several times the cost).
+    let l = (dx * dx + dy * dy).sqrt();
     // (l − l0)/l0 without the cancellation of l − l0: with Δ = u_b − u_a,
     // l² − l0² = Δ·(2 d0 + Δ), so the strain keeps its relative accuracy when it is small
     // (stiff EA), instead of carrying an absolute round-off ε_mach.
@@ -396,8 +474,13 @@ fn frame(geometry: &BeamGeometry, u: &Vector6) -> Frame {
     // The branch that puts the mean local rotation nearest the hint (0: ψ nearest the mean
     // nodal rotation).
     let centre = 0.5 * (u[2] + u[5]) - geometry.branch.unwrap_or(0.0);
-    let k = ((centre - psi0) / (2.0 * PI)).round();
-    let psi = psi0 + 2.0 * PI * k;
+    // |centre − ψ0| < 3 < π: the quotient is below 0.48 and rounds to 0 (the common case; the
+    // same value as the general branch, without its `round` call).
+    let psi = if (centre - psi0).abs() < 3.0 {
+        psi0
+    } else {
+        psi0 + 2.0 * PI * ((centre - psi0) / (2.0 * PI)).round()
+    };
     Frame {
         dx,
         dy,
@@ -434,8 +517,14 @@ fn strain_of(f: &Frame, measure: AxialStrain) -> f64 {
 /// The energy gradient of the [`AxialStrain::ArcLength`] element in `z = (l, φ_a, φ_b)` and the
 /// pieces of the chain rule to the local DOFs, shared by [`corotational_arc`] and
 /// [`force_with`] so that both give bit-identical forces.
+///
+/// The strain depends on `u` only through the chord increment `Δ = u_b − u_a` and the two
+/// rotations; in the chord frame (`e = d/l` along, `n = (−e_y, e_x)` across) `∂l/∂Δ = e` and
+/// `∂ψ/∂Δ = n/l`, so `∂z/∂(Δ_e, Δ_n, θ_a, θ_b) = [[1, 0, 0, 0], [0, −1/l, 1, 0], [0, −1/l, 0, 1]]`:
+/// the force and tangent are formed in these four coordinates and rotated back (the rows of
+/// `u_a` are those of `u_b` negated).
 struct ArcGradient {
-    /// `ε`, `λ = l/l0`, `∂A/∂φ`, `∂²A/∂φ²` (upper triangle as in [`arc_factor`]).
+    /// `ε`, `λ = l/l0`, `A − 1`, `∂A/∂φ`, `∂²A/∂φ²` (upper triangle as in [`arc_factor`]).
     eps: f64,
     lam: f64,
     am1: f64,
@@ -444,10 +533,9 @@ struct ArcGradient {
     /// `∂E/∂z`.
     gz: [f64; 3],
     inv_l: f64,
-    b: Vector6,
-    r: Vector6,
-    /// Rows of `J = ∂z/∂u`.
-    j: [Vector6; 3],
+    /// Unit chord `e`.
+    ex: f64,
+    ey: f64,
     force: Vector6,
 }
 
@@ -472,14 +560,11 @@ fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGra
     }
     let inv_l = 1.0 / f.l;
     let (ex, ey) = (f.dx * inv_l, f.dy * inv_l);
-    let b = Vector6::new(-ex, -ey, 0.0, ex, ey, 0.0);
-    let r = Vector6::new(ey, -ex, 0.0, -ey, ex, 0.0);
-    let mut ja = -r * inv_l;
-    ja[2] += 1.0;
-    let mut jb = -r * inv_l;
-    jb[5] += 1.0;
-    let j = [b, ja, jb];
-    let force = j[0] * gz[0] + j[1] * gz[1] + j[2] * gz[2];
+    // Local force (along, across); global Δ part = e f_e + n f_n.
+    let fe = gz[0];
+    let fn_ = -(gz[1] + gz[2]) * inv_l;
+    let (fx, fy) = (ex * fe - ey * fn_, ey * fe + ex * fn_);
+    let force = Vector6::new(-fx, -fy, gz[1], fx, fy, gz[2]);
     ArcGradient {
         eps,
         lam,
@@ -488,10 +573,19 @@ fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGra
         dda,
         gz,
         inv_l,
-        b,
-        r,
-        j,
+        ex,
+        ey,
         force,
+    }
+}
+
+/// Energy split of the arc-length element from its strain `ε` (the arithmetic of
+/// [`energy_from_frame`], bit-identical to it).
+#[inline]
+fn arc_energy(l0: f64, section: &Section, f: &Frame, eps: f64) -> BeamEnergy {
+    BeamEnergy {
+        stretch: 0.5 * section.ea * l0 * eps * eps,
+        bend: section.ei / l0 * 2.0 * (f.phi_a * f.phi_a + f.phi_a * f.phi_b + f.phi_b * f.phi_b),
     }
 }
 
@@ -499,7 +593,8 @@ fn arc_gradient(geometry: &BeamGeometry, section: &Section, f: &Frame) -> ArcGra
 /// `E(z) = ½ EA l0 ε² + (EI/l0)(2φ_a² + 2φ_aφ_b + 2φ_b²)`, `ε = (l/l0) A(φ) − 1`; the chain rule
 /// through `∂l/∂u = b`, `∂φ_{a,b}/∂u = e_{3,6} − r/l`, `∂²l/∂u² = r rᵀ/l` and
 /// `∂²φ/∂u² = (b rᵀ + r bᵀ)/l²` gives the force `Jᵀ ∂E/∂z` and the tangent
-/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`.
+/// `Jᵀ (∂²E/∂z²) J + E_l r rᵀ/l + (E_{φa} + E_{φb})(b rᵀ + r bᵀ)/l²`, formed in the chord frame
+/// (see [`ArcGradient`]).
 fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> BeamEval {
     let l0 = geometry.length;
     let ag = arc_gradient(geometry, section, f);
@@ -520,27 +615,41 @@ fn corotational_arc(geometry: &BeamGeometry, section: &Section, f: &Frame) -> Be
     ];
     let mut hz = [[0.0; 3]; 3];
     for p in 0..3 {
-        for q in 0..3 {
+        for q in p..3 {
             hz[p][q] = ka * (ez[p] * ez[q] + eps * ezz[p][q]) + bend_h[p][q];
         }
     }
-    let (gz, inv_l, b, r, j) = (ag.gz, ag.inv_l, ag.b, ag.r, ag.j);
-    let crr = gz[0] * inv_l;
-    let cbr = (gz[1] + gz[2]) * inv_l * inv_l;
-    let mut tangent = Matrix6::zeros();
-    for c in 0..6 {
-        for rr in c..6 {
-            let mut v = crr * r[rr] * r[c] + cbr * (b[rr] * r[c] + r[rr] * b[c]);
-            for p in 0..3 {
-                for q in 0..3 {
-                    v += hz[p][q] * j[p][rr] * j[q][c];
-                }
-            }
-            tangent[(rr, c)] = v;
-            tangent[(c, rr)] = v;
-        }
-    }
-    let en = energy_from_frame(geometry, section, f, AxialStrain::ArcLength);
+    let (gz, s) = (ag.gz, ag.inv_l);
+    // Local tangent in (Δ_e, Δ_n, θ_a, θ_b): Jᵀ hz J plus the geometric terms
+    // E_l/l on (n, n) and (E_φa + E_φb)/l² on (e, n).
+    let crr = gz[0] * s;
+    let cbr = (gz[1] + gz[2]) * s * s;
+    let kee = hz[0][0];
+    let ken = -s * (hz[0][1] + hz[0][2]) + cbr;
+    let knn = s * s * (hz[1][1] + 2.0 * hz[1][2] + hz[2][2]) + crr;
+    let (kea, keb) = (hz[0][1], hz[0][2]);
+    let kna = -s * (hz[1][1] + hz[1][2]);
+    let knb = -s * (hz[1][2] + hz[2][2]);
+    // Rotate the Δ rows to global axes: Q = [e n], K_ΔΔ = Q T Qᵀ, K_Δθ = Q t.
+    let (ex, ey) = (ag.ex, ag.ey);
+    let (nx, ny) = (-ey, ex);
+    // T Qᵀ columns, then Q (T Qᵀ).
+    let (t0x, t0y) = (kee * ex + ken * nx, kee * ey + ken * ny);
+    let (t1x, t1y) = (ken * ex + knn * nx, ken * ey + knn * ny);
+    let kxx = ex * t0x + nx * t1x;
+    let kxy = ex * t0y + nx * t1y;
+    let kyy = ey * t0y + ny * t1y;
+    let (kxa, kya) = (ex * kea + nx * kna, ey * kea + ny * kna);
+    let (kxb, kyb) = (ex * keb + nx * knb, ey * keb + ny * knb);
+    let tangent = Matrix6::new(
+        kxx, kxy, -kxa, -kxx, -kxy, -kxb, //
+        kxy, kyy, -kya, -kxy, -kyy, -kyb, //
+        -kxa, -kya, hz[1][1], kxa, kya, hz[1][2], //
+        -kxx, -kxy, kxa, kxx, kxy, kxb, //
+        -kxy, -kyy, kya, kxy, kyy, kyb, //
+        -kxb, -kyb, hz[1][2], kxb, kyb, hz[2][2],
+    );
+    let en = arc_energy(l0, section, f, eps);
     BeamEval {
         energy_stretch: en.stretch,
         energy_bend: en.bend,
@@ -571,23 +680,24 @@ impl BeamForce {
 /// corrections), bit-identical to the corresponding parts of [`corotational_with`]; with the
 /// arc-length measure it skips the tangent (about half the kernel's cost).
 #[inline]
-pub fn force_with(
-    geometry: &BeamGeometry,
+pub fn force_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamForce {
     if measure == AxialStrain::ArcLength {
-        let f = frame(geometry, u);
+        let f = frame(reference, u);
+        let geometry = reference.geometry();
         let ag = arc_gradient(geometry, section, &f);
-        let en = energy_from_frame(geometry, section, &f, measure);
+        let en = arc_energy(geometry.length, section, &f, ag.eps);
         return BeamForce {
             energy_stretch: en.stretch,
             energy_bend: en.bend,
             force: ag.force,
         };
     }
-    let ev = corotational_with(geometry, section, u, measure);
+    let ev = corotational_with(reference, section, u, measure);
     BeamForce {
         energy_stretch: ev.energy_stretch,
         energy_bend: ev.energy_bend,
@@ -597,8 +707,8 @@ pub fn force_with(
 
 /// [`force_with`] with the default measure.
 #[inline]
-pub fn force(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamForce {
-    force_with(geometry, section, u, AxialStrain::default())
+pub fn force<G: Reference + ?Sized>(reference: &G, section: &Section, u: &Vector6) -> BeamForce {
+    force_with(reference, section, u, AxialStrain::default())
 }
 
 #[inline]
@@ -624,8 +734,12 @@ fn energy_from_frame(
 /// non-finite force and tangent. Use [`try_corotational`] at a boundary where the input is not
 /// already known to be good.
 #[inline]
-pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEval {
-    corotational_with(geometry, section, u, AxialStrain::default())
+pub fn corotational<G: Reference + ?Sized>(
+    reference: &G,
+    section: &Section,
+    u: &Vector6,
+) -> BeamEval {
+    corotational_with(reference, section, u, AxialStrain::default())
 }
 
 /// Corotational element with a chosen axial strain measure.
@@ -643,14 +757,15 @@ pub fn corotational(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> 
 /// where `q = ∂ε/∂u = b/l0 + (∂β/∂φ_a) p_a + (∂β/∂φ_b) p_b` and
 /// `c̃ = (EI/l0)[[4, 2], [2, 4]] + (N l0/30)[[4, −1], [−1, 4]]`. The first two terms with `N = 0`
 /// are the material part, the rest the geometric part.
-pub fn corotational_with(
-    geometry: &BeamGeometry,
+pub fn corotational_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamEval {
+    let geometry = reference.geometry();
     let l0 = geometry.length;
-    let f = frame(geometry, u);
+    let f = frame(reference, u);
     if measure == AxialStrain::ArcLength {
         return corotational_arc(geometry, section, &f);
     }
@@ -746,18 +861,18 @@ fn check(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> Result<(), 
 
 /// Strain energy only (for line searches): the same value as [`corotational`]`(..).energy()`,
 /// at a fraction of the cost. Finite for any finite input, including a collapsed chord.
-pub fn energy(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamEnergy {
-    energy_with(geometry, section, u, AxialStrain::default())
+pub fn energy<G: Reference + ?Sized>(reference: &G, section: &Section, u: &Vector6) -> BeamEnergy {
+    energy_with(reference, section, u, AxialStrain::default())
 }
 
 /// [`energy`] with a chosen axial strain measure (matches [`corotational_with`]).
-pub fn energy_with(
-    geometry: &BeamGeometry,
+pub fn energy_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamEnergy {
-    energy_from_frame(geometry, section, &frame(geometry, u), measure)
+    energy_from_frame(reference.geometry(), section, &frame(reference, u), measure)
 }
 
 /// The corotational kinematics of one element at its local DOFs `u`: exactly the quantities the
@@ -779,10 +894,19 @@ pub struct Kinematics {
     pub phi_b: f64,
 }
 
+/// The current chord `d = d0 + u_b − u_a` alone (units of length), bit-identical to
+/// [`kinematics`]`(..).chord` without its chord rotation (an `atan2`): for readers that need
+/// only the chord, such as the retraction of a trial point.
+#[inline]
+pub fn current_chord<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> [f64; 2] {
+    let [d0x, d0y] = reference.reference_chord();
+    [d0x + u[3] - u[0], d0y + u[4] - u[1]]
+}
+
 /// The element's [`Kinematics`] at the local DOFs `u` (bit-identical to the kernels' own).
 #[inline]
-pub fn kinematics(geometry: &BeamGeometry, u: &Vector6) -> Kinematics {
-    let f = frame(geometry, u);
+pub fn kinematics<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> Kinematics {
+    let f = frame(reference, u);
     Kinematics {
         chord: [f.dx, f.dy],
         length: f.l,
@@ -856,8 +980,8 @@ pub struct Evaluation {
 /// is the block evaluation of every `Problem` built from these elements (the network RVE, plane
 /// frames), written once.
 #[inline]
-pub fn evaluate(
-    geometry: &BeamGeometry,
+pub fn evaluate<G: Reference + ?Sized>(
+    geometry: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
@@ -890,19 +1014,24 @@ pub fn evaluate(
 
 /// Local quantities (length, strain, axial force, chord rotation, end rotations and moments) for
 /// post-processing. Conventions in [`BeamLocal`].
-pub fn local_state(geometry: &BeamGeometry, section: &Section, u: &Vector6) -> BeamLocal {
-    local_state_with(geometry, section, u, AxialStrain::default())
+pub fn local_state<G: Reference + ?Sized>(
+    reference: &G,
+    section: &Section,
+    u: &Vector6,
+) -> BeamLocal {
+    local_state_with(reference, section, u, AxialStrain::default())
 }
 
 /// [`local_state`] with a chosen axial strain measure (matches [`corotational_with`]).
-pub fn local_state_with(
-    geometry: &BeamGeometry,
+pub fn local_state_with<G: Reference + ?Sized>(
+    reference: &G,
     section: &Section,
     u: &Vector6,
     measure: AxialStrain,
 ) -> BeamLocal {
+    let geometry = reference.geometry();
     let l0 = geometry.length;
-    let f = frame(geometry, u);
+    let f = frame(reference, u);
     let kb = section.ei / l0;
     let strain = strain_of(&f, measure);
     BeamLocal {
