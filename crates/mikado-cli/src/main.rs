@@ -10,6 +10,7 @@ mod args;
 mod cantilever;
 mod checkpoint;
 mod ensemble;
+mod figure;
 mod generate;
 mod moduli;
 mod plot;
@@ -44,6 +45,9 @@ enum Command {
     /// Figures of a run directory (SVG, or PNG with --png): the network coloured by axial
     /// force, the curves with error bands, the orientation distributions.
     Plot(plot::Args),
+    /// A figure of the thesis (4.2, 4.4, 4.5, 5.1, 5.2, 5.3, 6.1, 6.2, 6.3, 6.4): runs its
+    /// ensembles and writes DIR/figure_<a>_<b>.svg and .csv; --quick in under 2 minutes.
+    Figure(figure::Args),
 }
 
 /// The error every subcommand returns: printed as `error: …`, exit code 1.
@@ -59,6 +63,7 @@ fn main() -> ExitCode {
         Command::Principal(a) => principal::run(a),
         Command::Moduli(a) => moduli::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Figure(a) => figure::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

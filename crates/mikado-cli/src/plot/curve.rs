@@ -18,9 +18,8 @@
 //!
 //! The figure goes to the first `DIR`'s `curve.svg` unless `--out` names a file.
 
-use super::{de, font, render, run_dir, stroke, DrawResult, Figure, OutputArgs, PlotError, Table};
-use plotters::coord::Shift;
-use plotters::prelude::*;
+use super::panel::{Label, Line, Panel, Panels, Series};
+use super::{render, run_dir, OutputArgs, PlotError, Table};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `mikado plot curve`.
@@ -41,14 +40,8 @@ pub fn run(args: &Args) -> Result<PathBuf, PlotError> {
         .map(|d| Run::read(d))
         .collect::<Result<Vec<_>, _>>()?;
     let (path, format) = super::output(&args.output, &args.dirs[0], "curve")?;
-    render(&CurveFigure { runs }, &path, format)?;
+    render(&curve_figure(runs), &path, format)?;
     Ok(path)
-}
-
-/// One quantity against Γ: the points and, for an ensemble, the standard error at each.
-struct Series {
-    points: Vec<(f64, f64)>,
-    se: Option<Vec<f64>>,
 }
 
 /// The curves of one directory.
@@ -148,188 +141,39 @@ fn run_status(dir: &Path) -> Option<String> {
     v["status"].as_str().map(str::to_string)
 }
 
-struct CurveFigure {
-    runs: Vec<Run>,
-}
-
-/// The height of one panel, SVG px.
-const PANEL: f64 = 200.0;
-
-impl Figure for CurveFigure {
-    fn size(&self) -> (f64, f64) {
-        (super::WIDTH, 2.0 * PANEL)
-    }
-
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        s: f64,
-        marks: bool,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        root.fill(&WHITE).map_err(de)?;
-        let (top, bottom) = root.split_vertically((PANEL * s).round() as i32);
-        let stresses: Vec<_> = self.runs.iter().map(|r| [&r.tau, &r.sigma2]).collect();
-        let (y_desc, names) = if marks {
-            ("τ̄ = τL/EA,  σ̄₂ = σ₂L/EA", ["τ̄", "σ̄₂"])
-        } else {
-            ("stress  τL/EA,  σ₂L/EA", ["τL/EA", "σ₂L/EA"])
-        };
-        panel(&top, s, &stresses, y_desc, names, Some(&self.runs))?;
-        let energies: Vec<_> = self.runs.iter().map(|r| [&r.stretch, &r.bend]).collect();
-        panel(
-            &bottom,
-            s,
-            &energies,
-            "energy / (EA·L)",
-            ["stretch", "bend"],
-            None,
-        )
-    }
-}
-
-/// One panel: per run two series (solid, dashed) with their bands; the legend names the runs
-/// (when `runs` is given) and the two line styles.
-fn panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    s: f64,
-    series: &[[&Series; 2]],
-    y_desc: &str,
-    names: [&str; 2],
-    runs: Option<&[Run]>,
-) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
-    let all = || {
-        series.iter().flat_map(|pair| {
-            pair.iter().flat_map(|ser| {
-                ser.points.iter().enumerate().flat_map(move |(i, p)| {
-                    let e = ser.se.as_ref().map_or(0.0, |e| e[i]);
-                    [(p.0, p.1 - e), (p.0, p.1 + e)]
-                })
-            })
-        })
-    };
-    // Γ from 0 (the reference state, which curve.csv does not list) when the curve is positive.
-    let x = super::range(all().map(|p| p.0).chain([0.0]), 0.0);
-    let y = super::range(all().map(|p| p.1), 0.05);
-    let fs = super::FONT_SIZE;
-    let mut chart = ChartBuilder::on(area)
-        .margin((6.0 * s) as i32)
-        .margin_right((10.0 * s) as i32)
-        .x_label_area_size((30.0 * s) as i32)
-        .y_label_area_size((48.0 * s) as i32)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)
-        .map_err(de)?;
-    chart
-        .configure_mesh()
-        .light_line_style(TRANSPARENT)
-        .bold_line_style(RGBColor(230, 230, 230).stroke_width(1))
-        .x_labels(6)
-        .y_labels(5)
-        .y_label_formatter(&|v| short(*v))
-        .label_style(font(fs * 0.9, s))
-        .axis_desc_style(font(fs, s))
-        .x_desc("shear strain Γ")
-        .y_desc(y_desc)
-        .draw()
-        .map_err(de)?;
-    let w = 1.2;
-    for (k, pair) in series.iter().enumerate() {
+/// The figure of `mikado plot curve`: τ̄ and σ̄2 (top), the energies (bottom), one colour per
+/// run, drawn by [`super::panel`].
+fn curve_figure(runs: Vec<Run>) -> Panels {
+    let gamma = || Label::plain("shear strain Γ");
+    let mut top = Panel::new(
+        gamma(),
+        Label::marked("τ̄ = τL/EA,  σ̄₂ = σ₂L/EA", "stress  τL/EA,  σ₂L/EA"),
+    );
+    top.x_from_zero = true;
+    top.styles = vec![
+        (Label::marked("τ̄", "τL/EA"), false),
+        (Label::marked("σ̄₂", "σ₂L/EA"), true),
+    ];
+    let mut bottom = Panel::new(gamma(), Label::plain("energy / (EA·L)"));
+    bottom.x_from_zero = true;
+    bottom.styles = vec![
+        (Label::plain("stretch"), false),
+        (Label::plain("bend"), true),
+    ];
+    for (k, run) in runs.into_iter().enumerate() {
         let color = super::PALETTE[k % super::PALETTE.len()];
-        for ser in pair {
-            if let Some(se) = &ser.se {
-                let upper = ser.points.iter().zip(se).map(|(p, e)| (p.0, p.1 + e));
-                let lower = ser.points.iter().zip(se).rev().map(|(p, e)| (p.0, p.1 - e));
-                let band: Vec<_> = upper.chain(lower).collect();
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        band,
-                        color.mix(0.25).filled(),
-                    )))
-                    .map_err(de)?;
-            }
-        }
-        let solid = chart
-            .draw_series(LineSeries::new(
-                pair[0].points.iter().copied(),
-                stroke(color, w, s),
-            ))
-            .map_err(de)?;
-        if let Some(runs) = runs {
-            let (len, half) = ((14.0 * s) as i32, (1.5 * s) as i32);
-            solid.label(runs[k].label.clone()).legend(move |(x, y)| {
-                Rectangle::new([(x, y - half), (x + len, y + half)], color.filled())
-            });
-        }
-        chart
-            .draw_series(DashedLineSeries::new(
-                pair[1].points.iter().copied(),
-                (4.0 * s) as i32,
-                (3.0 * s) as i32,
-                stroke(color, w, s),
-            ))
-            .map_err(de)?;
+        let line = |series, dashed, legend| Line {
+            series,
+            color,
+            dashed,
+            legend,
+        };
+        top.lines.push(line(run.tau, false, Some(run.label)));
+        top.lines.push(line(run.sigma2, true, None));
+        bottom.lines.push(line(run.stretch, false, None));
+        bottom.lines.push(line(run.bend, true, None));
     }
-    // Legend-only entries for the two line styles.
-    let black = stroke(BLACK, w, s);
-    chart
-        .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-        .map_err(de)?
-        .label(names[0])
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + (14.0 * s) as i32, y)], black));
-    let dash = (3.0 * s) as i32;
-    chart
-        .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-        .map_err(de)?
-        .label(names[1])
-        .legend(move |(x, y)| {
-            EmptyElement::at((x, y))
-                + PathElement::new(vec![(0, 0), (dash, 0)], black)
-                + PathElement::new(vec![(2 * dash, 0), (3 * dash, 0)], black)
-                + PathElement::new(vec![(4 * dash, 0), (5 * dash, 0)], black)
-        });
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .margin((4.0 * s) as i32)
-        .legend_area_size((18.0 * s) as i32)
-        .label_font(font(fs * 0.85, s))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .draw()
-        .map_err(de)?;
-    Ok(())
-}
-
-/// Axis labels with 3 significant digits at most, exponent form outside [1e-3, 1e4).
-fn short(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 {
-        "0".into()
-    } else if (1e-3..1e4).contains(&a) {
-        let digits = (2 - a.log10().floor() as i32).max(0) as usize;
-        let t = format!("{v:.digits$}");
-        if t.contains('.') {
-            t.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            t
-        }
-    } else {
-        format!("{v:.1e}")
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn axis_labels_are_short() {
-        assert_eq!(super::short(0.0), "0");
-        assert_eq!(super::short(0.0025), "0.0025");
-        assert_eq!(super::short(0.1), "0.1");
-        assert_eq!(super::short(1.5e-5), "1.5e-5");
+    Panels {
+        panels: vec![top, bottom],
     }
 }

@@ -31,6 +31,7 @@
 pub mod curve;
 pub mod network;
 pub mod orientation;
+pub(crate) mod panel;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -469,11 +470,14 @@ impl Table {
         self.rows.len()
     }
 
-    /// Column `name` as numbers; an empty field is `None` (no value), anything else that is not
-    /// a finite number is an error.
-    pub(crate) fn column(&self, name: &str) -> Result<Vec<Option<f64>>, PlotError> {
-        let j = self
-            .header
+    /// Column `name` as text.
+    pub(crate) fn text_column(&self, name: &str) -> Result<Vec<String>, PlotError> {
+        let j = self.index(name)?;
+        Ok(self.rows.iter().map(|r| r[j].clone()).collect())
+    }
+
+    fn index(&self, name: &str) -> Result<usize, PlotError> {
+        self.header
             .iter()
             .position(|h| h == name)
             .ok_or_else(|| PlotError::Parse {
@@ -482,7 +486,13 @@ impl Table {
                     "no column `{name}` (the header is {})",
                     self.header.join(",")
                 ),
-            })?;
+            })
+    }
+
+    /// Column `name` as numbers; an empty field is `None` (no value), anything else that is not
+    /// a finite number is an error.
+    pub(crate) fn column(&self, name: &str) -> Result<Vec<Option<f64>>, PlotError> {
+        let j = self.index(name)?;
         self.rows
             .iter()
             .enumerate()
