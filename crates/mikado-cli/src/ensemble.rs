@@ -559,13 +559,23 @@ fn parse_curve(text: &str) -> Result<SeedCurve, String> {
         curve.stages.push(f[0].clone());
         curve.steps.push(step as f64);
         for (j, v) in f[2..].iter().enumerate() {
-            let x: f64 = v.parse().map_err(|_| {
-                format!(
-                    "row {}: {} = `{v}` is not a number",
-                    i + 1,
-                    curve.columns[j]
-                )
-            })?;
+            // An empty field is no value (`differential_modulus` where the stage does not
+            // prescribe U12, e.g. tension or a pre-strain): NaN here, left out of the ensemble.
+            if v.is_empty() {
+                curve.values[j].push(f64::NAN);
+                continue;
+            }
+            let x: f64 = v
+                .parse()
+                .ok()
+                .filter(|x: &f64| x.is_finite())
+                .ok_or_else(|| {
+                    format!(
+                        "row {}: {} = `{v}` is not a finite number",
+                        i + 1,
+                        curve.columns[j]
+                    )
+                })?;
             curve.values[j].push(x);
         }
     }
@@ -617,13 +627,38 @@ fn ensemble_csv(runs: &[SeedRun]) -> Result<String, BoxError> {
     } else {
         (0..columns.len())
             .map(|j| {
-                let cs: Vec<Curve<'_>> = with_rows
-                    .iter()
-                    .map(|(_, c)| Curve {
-                        x: &c.steps,
-                        y: &c.values[j],
-                    })
-                    .collect();
+                // Per seed the runs of consecutive steps where the column has a value (an empty
+                // field has none), each its own curve: a seed counts only at its steps with a
+                // value (n says how many), and nothing is interpolated across a gap.
+                let mut present: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+                for (_, c) in &with_rows {
+                    let mut last: Option<f64> = None;
+                    for (&x, &y) in c.steps.iter().zip(&c.values[j]) {
+                        if y.is_nan() {
+                            last = None;
+                            continue;
+                        }
+                        if last != Some(x - 1.0) {
+                            present.push((Vec::new(), Vec::new()));
+                        }
+                        let seg = present.last_mut().expect("pushed");
+                        seg.0.push(x);
+                        seg.1.push(y);
+                        last = Some(x);
+                    }
+                }
+                if present.is_empty() {
+                    return Ok(grid
+                        .iter()
+                        .map(|&x| PointStat {
+                            x,
+                            n: 0,
+                            mean: None,
+                            std_error: None,
+                        })
+                        .collect());
+                }
+                let cs: Vec<Curve<'_>> = present.iter().map(|(x, y)| Curve { x, y }).collect();
                 ensemble_curve(&cs, &grid).map_err(|e| format!("ensemble of {}: {e}", columns[j]))
             })
             .collect::<Result<_, _>>()?
@@ -719,6 +754,36 @@ mod tests {
     /// Two seeds by hand: the second stops after step 1 (failed). Step 1 has n = 2, the mean
     /// and s/√n of the two values; step 2 has n = 1 and no standard error; step 3 (the total)
     /// has n = 0.
+    /// An empty field (differential_modulus of a stage that does not prescribe U12) is no
+    /// value: that column counts no seed at that step and nothing is interpolated across the
+    /// gap, while the other columns are unaffected; a written NaN is an error, not a gap.
+    #[test]
+    fn empty_fields_are_left_out_of_the_ensemble() {
+        let text = "stage,step,gamma,dm\npre,1,0,\nshear,2,0.1,4\nshear,3,0.2,\nshear,4,0.3,8\n";
+        let c = parse_curve(text).unwrap();
+        let c2 = parse_curve(&text.replace(",4\n", ",6\n")).unwrap();
+        let run = |seed, c| SeedRun {
+            seed,
+            status: "finished".into(),
+            error: None,
+            steps_done: 4,
+            steps_total: Some(4),
+            curve: Some(c),
+        };
+        let out = ensemble_csv(&[run(1, c), run(2, c2)]).unwrap();
+        let lines: Vec<&str> = out.lines().collect();
+        assert_eq!(lines[0], "step,stage,n,gamma_mean,gamma_se,dm_mean,dm_se");
+        assert_eq!(lines[1], "1,pre,2,0,0,,");
+        assert_eq!(lines[2], "2,shear,2,0.1,0,5,1");
+        // Step 3 has no dm in either seed: no value, not the 6 or 7 of interpolation.
+        assert_eq!(lines[3], "3,shear,2,0.2,0,,");
+        assert_eq!(lines[4], "4,shear,2,0.3,0,8,0");
+        let e = parse_curve("stage,step,gamma\nshear,1,NaN\n")
+            .err()
+            .unwrap();
+        assert!(e.contains("not a finite number"), "{e}");
+    }
+
     #[test]
     fn ensemble_rows_count_the_seeds_that_reached_each_step() {
         let curve = |rows: &[(f64, f64)]| {

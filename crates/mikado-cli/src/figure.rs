@@ -1,4 +1,4 @@
-//! `mikado figure ID [--quick] [--out DIR] [--threads N] [--force]`: the ensemble behind one
+//! `mikado figure ID [--quick] [--out DIR] [--threads N] [--force] [--png]`: the ensemble behind one
 //! figure of the thesis (chapters 4–6), and the figure drawn from it.
 //!
 //! `ID` is one of [`IDS`]. Each figure has a scene file `scenes/figures/fig_<a>_<b>.toml`
@@ -21,12 +21,13 @@
 //!
 //! # Output
 //! `DIR` (default `out/figure_<a>_<b>`, `_quick` appended with `--quick`) gets
-//! `figure_<a>_<b>.svg` and `figure_<a>_<b>.csv`, with columns
+//! `figure_<a>_<b>.svg` (and `.png` at 300 dpi with `--png`) and `figure_<a>_<b>.csv`, with columns
 //! `panel,curve,quantity,x_name,x,mean,se,n`: one row per drawn point (`panel` from 1, `curve`
 //! the variant, `quantity` the curve.csv column or `<column>@<snapshot Γ>` of an orientation
 //! snapshot, `x` the abscissa's mean, `mean` and `se` the ordinate's mean and standard error over
 //! the `n` seeds; `se` is empty for `n < 2`). A used `DIR` is refused unless `--force`.
-//! One JSON line goes to stdout: `{"figure", "svg", "csv", "seconds", "failed_seeds"}`. A seed
+//! On stdout, each ensemble's JSON line (as `mikado run --seeds` prints it), then the figure's:
+//! `{"figure", "svg", "csv", "png", "seconds", "failed_seeds"}` (`png` is `null` without `--png`). A seed
 //! that fails is reported on stderr and in `failed_seeds`, and keeps its converged steps in the
 //! mean (as `n` shows); the figure is still drawn, and the command then exits with status 1.
 
@@ -35,7 +36,7 @@ use crate::plot::{Format, Table, PALETTE};
 use crate::progress::Log;
 use crate::run::BoxError;
 use crate::CliResult;
-use mikado::scene::{LiquidKind, StageSection};
+use mikado::scene::StageSection;
 use mikado::{BcSet, Model, Scene};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -68,6 +69,9 @@ pub struct Args {
     /// No per-step lines (warnings and errors are still printed).
     #[arg(long)]
     pub quiet: bool,
+    /// Also write the figure as a PNG (300 dpi) beside the SVG.
+    #[arg(long)]
+    pub png: bool,
     /// For tests: two seeds, box 2L, three steps per stage, strains cut to 30 %.
     #[arg(long, hide = true, conflicts_with = "quick")]
     pub tiny: bool,
@@ -803,12 +807,17 @@ pub fn run(args: Args) -> CliResult {
     let csv = out.join(format!("{stem}.csv"));
     std::fs::write(&csv, &drawn.csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
     crate::plot::render(&drawn.figure, &svg, Format::Svg)?;
+    let png = out.join(format!("{stem}.png"));
+    if args.png {
+        crate::plot::render(&drawn.figure, &png, Format::Png)?;
+    }
     println!(
         "{}",
         serde_json::json!({
             "figure": fig.id,
             "svg": svg.display().to_string(),
             "csv": csv.display().to_string(),
+            "png": args.png.then(|| png.display().to_string()),
             "seconds": t0.elapsed().as_secs_f64(),
             "failed_seeds": failed_seeds,
         })
@@ -832,6 +841,7 @@ fn prepare(out: &Path, stem: &str, force: bool) -> Result<(), BoxError> {
     let own = [
         out.join(format!("{stem}.svg")),
         out.join(format!("{stem}.csv")),
+        out.join(format!("{stem}.png")),
         out.join("runs"),
     ];
     let found: Vec<&PathBuf> = own.iter().filter(|p| p.exists()).collect();
@@ -964,12 +974,7 @@ fn write_rows(csv: &mut String, panel: usize, curve: &str, c: &Counted) {
 }
 
 /// `y` against `x` from `dir/ensemble.csv` (means, with the standard error of `y`).
-fn ensemble_series(
-    dir: &Path,
-    x: &str,
-    y: &str,
-    stage: Option<&str>,
-) -> Result<Counted, BoxError> {
+fn ensemble_series(dir: &Path, x: &str, y: &str, stage: Option<&str>) -> Result<Counted, BoxError> {
     let t = Table::read(&dir.join(crate::ensemble::ENSEMBLE_CSV))?;
     let n = t.column("n")?;
     let xs = t.column(&format!("{x}_mean"))?;
@@ -998,7 +1003,11 @@ fn ensemble_series(
         if let (Some(n), Some(xv), Some(yv)) = (n[i], xs[i], ys[i]) {
             if n >= 1.0 {
                 c.series.points.push((xv, yv));
-                c.series.se.as_mut().expect("set").push(se[i].unwrap_or(0.0));
+                c.series
+                    .se
+                    .as_mut()
+                    .expect("set")
+                    .push(se[i].unwrap_or(0.0));
                 c.n.push(n as usize);
             }
         }
@@ -1009,7 +1018,11 @@ fn ensemble_series(
             if let Some(i) = stages.iter().rposition(|st| st != s) {
                 if let (Some(n), Some(xv), Some(yv)) = (n[i], xs[i], ys[i]) {
                     c.series.points.insert(0, (xv, yv));
-                    c.series.se.as_mut().expect("set").insert(0, se[i].unwrap_or(0.0));
+                    c.series
+                        .se
+                        .as_mut()
+                        .expect("set")
+                        .insert(0, se[i].unwrap_or(0.0));
                     c.n.insert(0, n as usize);
                 }
             }
@@ -1051,7 +1064,10 @@ fn orientation_series(dir: &Path, snapshot: usize, column: &str) -> Result<Count
         };
         let t = Table::read(&seed.join(mikado::post::orientation_file_name(step)))?;
         let num = |name: &str| -> Result<Vec<f64>, BoxError> {
-            Ok(t.column(name)?.into_iter().map(|v| v.unwrap_or(0.0)).collect())
+            Ok(t.column(name)?
+                .into_iter()
+                .map(|v| v.unwrap_or(0.0))
+                .collect())
         };
         let (lo, hi) = (num("phi_lo")?, num("phi_hi")?);
         let c: Vec<f64> = lo
@@ -1181,16 +1197,14 @@ fn theory(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mikado::scene::LiquidKind;
 
     /// Every figure's scene file parses and validates, and so does every variant at every size;
     /// the panels name only variants that exist, and each figure has one scene file per id.
     #[test]
     fn every_figure_scene_and_variant_validates() {
         let figs = figures();
-        assert_eq!(
-            figs.iter().map(|f| f.id).collect::<Vec<_>>(),
-            IDS.to_vec()
-        );
+        assert_eq!(figs.iter().map(|f| f.id).collect::<Vec<_>>(), IDS.to_vec());
         for f in &figs {
             let base = f.base_scene().unwrap();
             base.config().unwrap();

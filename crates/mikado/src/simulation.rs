@@ -190,6 +190,16 @@ enum ReportError {
     /// forces that are not finite), where it once gave NaN stresses.
     #[error("the incompressible liquid's pressure: {0}")]
     Liquid(#[from] mikado_liquid::LiquidError),
+    /// The box has collapsed through zero (`lx` or `ly` ≤ 0, units of L): its logarithmic
+    /// strains (eq. 5.8) are not defined, where a row once reported `eps1 = NaN` (a force-free
+    /// e1 with U2 held, `bc = "free-x"`, can shrink the box by more than 100 % past Γ ≈ 0.7).
+    #[error("the box has collapsed: lx = {lx:e} L, ly = {ly:e} L (a box side must stay > 0)")]
+    Collapsed {
+        /// The box width, units of L.
+        lx: f64,
+        /// The box height, units of L.
+        ly: f64,
+    },
 }
 
 /// One converged step: its curve row and state.
@@ -1397,6 +1407,13 @@ impl Simulation {
         let p = &self.problem;
         let q = readout.q;
         let [lx, ly] = readout.box_size;
+        if !(lx > 0.0 && ly > 0.0) {
+            let l = self.filament_length;
+            return Err(ReportError::Collapsed {
+                lx: lx / l,
+                ly: ly / l,
+            });
+        }
         // Stress, network stress, energies and strains from one gradient-only pass.
         let report = &readout.report;
         let strains = report.strains;
@@ -1731,6 +1748,23 @@ mod tests {
         collapsed.q[0] = -sim.mesh.box_size[0];
         let e = sim.row(&collapsed, 0, 0.0).unwrap_err();
         assert!(matches!(e, ReportError::Liquid(_)), "{e}");
+    }
+
+    /// A box that has collapsed through zero (lx < 0, as `bc = "free-x"` reached past Γ ≈ 0.7
+    /// in a 3L box, writing `eps1 = NaN`) is not reportable, with or without the liquid.
+    #[test]
+    fn a_collapsed_box_is_a_typed_error_not_nan() {
+        let sim = Simulation::builder(mikado_testkit::network(13.0, 2.5, 3))
+            .bending_length(1e-2)
+            .stage(Stage::simple_shear(0.1, 2).bc(crate::BcSet::FreeX))
+            .build()
+            .unwrap();
+        assert!(sim.row(&sim.readout, 0, 0.0).unwrap().eps1.is_finite());
+        let mut collapsed = sim.readout.clone();
+        collapsed.box_size[0] = -0.04;
+        let e = sim.row(&collapsed, 0, 0.0).unwrap_err();
+        assert!(matches!(e, ReportError::Collapsed { .. }), "{e}");
+        assert!(e.to_string().contains("collapsed"), "{e}");
     }
 
     /// A converged step whose state cannot be read (here a filament length made NaN behind the

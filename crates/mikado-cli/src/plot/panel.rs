@@ -221,7 +221,9 @@ where
         } else {
             (at - dx, HPos::Right)
         };
-        let style = font(fs * 0.8, s).color(&grey).pos(Pos::new(pos, VPos::Bottom));
+        let style = font(fs * 0.8, s)
+            .color(&grey)
+            .pos(Pos::new(pos, VPos::Bottom));
         let ty = y.0 + (0.02 + 0.07 * k as f64) * (y.1 - y.0);
         chart
             .draw_series(std::iter::once(Text::new(
