@@ -314,10 +314,11 @@ where
     Ok(())
 }
 
-/// Axis labels with 3 significant digits at most, exponent form outside [1e-3, 1e4).
+/// Axis labels with 3 significant digits at most, exponent form outside [1e-3, 1e4); below
+/// 1e-12 a tick is 0 (the round-off of a tick at zero, `-2.8e-17`).
 pub(crate) fn short(v: f64) -> String {
     let a = v.abs();
-    if v == 0.0 {
+    if a < 1e-12 {
         "0".into()
     } else if (1e-3..1e4).contains(&a) {
         let digits = (2 - a.log10().floor() as i32).max(0) as usize;
@@ -340,5 +341,6 @@ mod tests {
         assert_eq!(super::short(0.0025), "0.0025");
         assert_eq!(super::short(0.1), "0.1");
         assert_eq!(super::short(1.5e-5), "1.5e-5");
+        assert_eq!(super::short(-2.8e-17), "0");
     }
 }
