@@ -150,6 +150,8 @@ pub(crate) struct Trace {
     pub legend: bool,
     /// Draw in black instead of the variant's colour (the affine CODF).
     pub black: bool,
+    /// The legend entry instead of the variant's label.
+    pub name: Option<&'static str>,
 }
 
 /// An extra line computed from theory, not from the runs.
@@ -310,6 +312,7 @@ fn curve(variant: usize, y: &'static str, dashed: bool, legend: bool) -> Trace {
         dashed,
         legend,
         black: false,
+        name: None,
     }
 }
 fn shear_curve(variant: usize, y: &'static str) -> Trace {
@@ -329,6 +332,7 @@ fn snapshot(variant: usize, snapshot: usize, column: &'static str, legend: bool)
         dashed: snapshot == 0,
         legend,
         black: false,
+        name: None,
     }
 }
 
@@ -731,7 +735,8 @@ pub(crate) fn figures() -> Vec<Figure> {
                         snapshot(0, 0, "dodf_length", false),
                         Trace {
                             black: true,
-                            ..snapshot(0, 1, "codf", false)
+                            name: Some("CODF (affine)"),
+                            ..snapshot(0, 1, "codf", true)
                         },
                         Trace {
                             black: true,
@@ -922,7 +927,9 @@ fn draw(fig: &Figure, scenes: &[Scene], runs: &Path) -> Result<Drawn, BoxError> 
                 series: c.series,
                 color,
                 dashed: t.dashed,
-                legend: t.legend.then(|| fig.variants[t.variant].label.to_string()),
+                legend: t
+                    .legend
+                    .then(|| t.name.unwrap_or(fig.variants[t.variant].label).to_string()),
             });
         }
         if let Some(th) = def.theory {
