@@ -434,7 +434,7 @@ pub struct SolverOptions {
     #[serde(default = "default_true")]
     pub retraction: bool,
     /// Smallest reduction of one backtracking step of Newton's line search, in (0, 0.5]
-    /// (`mikado_solve::NewtonSettings::backtrack_floor`). Default 0.1.
+    /// (`mikado_solve::NewtonSettings::backtrack_floor`). Default 0.4.
     #[serde(default = "default_backtrack_floor")]
     pub backtrack_floor: f64,
 }

@@ -61,7 +61,7 @@
 //! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
 //! retraction = true          # Newton applies the rotations of a step as rotations; default true
-//! backtrack_floor = 0.1      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.1
+//! backtrack_floor = 0.4      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.4
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)

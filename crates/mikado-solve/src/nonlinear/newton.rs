@@ -89,17 +89,20 @@ pub struct NewtonSettings {
     /// 8.80 → 7.40 iterations/step.
     #[serde(default = "default_true")]
     pub retraction: bool,
-    /// Smallest reduction of a backtracking step, in (0, 0.5] \[0.1\]: a rejected step length
+    /// Smallest reduction of a backtracking step, in (0, 0.5] \[0.4\]: a rejected step length
     /// `α` is replaced by the minimiser of the quadratic interpolation of `Π` along `d`, kept in
     /// `[backtrack_floor·α, 0.5·α]`. Past an instability the energy along `d` grows like `α⁴`
     /// (stiff segments stretched by a straight-line rotation), so the interpolation from a
-    /// failed full step suggests far too short a step.
+    /// failed full step suggests far too short a step. Measured on the quick hard-case suite
+    /// (20 cases at ρ̄ 13, with the retraction): 0.4 instead of the former 0.1 lowers the mean
+    /// iterations per step in 18 cases (built-in 7.42 → 6.90, l_b = 1e-3 unit cell 9.42 → 8.32),
+    /// leaves one unchanged and one within 0.2 %.
     #[serde(default = "default_backtrack_floor")]
     pub backtrack_floor: f64,
 }
 
 fn default_backtrack_floor() -> f64 {
-    0.1
+    0.4
 }
 
 fn default_roundoff_factor() -> f64 {
