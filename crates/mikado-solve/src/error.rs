@@ -123,6 +123,17 @@ pub enum LinearError {
         /// Index into the values array.
         index: usize,
     },
+    /// An option of the solver is out of range (e.g. the AMD dense-row threshold of
+    /// [`FillOrdering::AmdWith`](crate::FillOrdering::AmdWith)).
+    #[error("linear solver option {option} = {value}: allowed {allowed}")]
+    InvalidOption {
+        /// The option.
+        option: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
     /// Any other failure reported by the backend.
     #[error("linear solver backend failed: {0}")]
     Backend(String),

@@ -94,7 +94,10 @@ pub mod system;
 
 pub use assembly::{Assembler, EnergySum, SparsePattern};
 pub use error::{LinearError, SolveError};
-pub use linear::{DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearSolver, DEFAULT_PIVOT_TOL};
+pub use linear::{
+    DenseKind, DenseReference, FactorKernel, FaerLdlt, FaerLlt, FillOrdering, LinearSolver,
+    DEFAULT_PIVOT_TOL,
+};
 pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
 pub use nonlinear::{
     Context, Control, Fire, FireMass, FireSettings, Globalisation, Incremental, IterationInfo,

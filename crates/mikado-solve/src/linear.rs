@@ -4,8 +4,8 @@
 //! factorisation), then factorises new values and solves as often as needed without
 //! re-analysing. The values are the upper triangle of the symmetric matrix in the pattern's
 //! order. Implementations:
-//! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering, simplicial or supernodal chosen by
-//!   faer). Fails with [`LinearError::NotPositiveDefinite`] naming the global equation whose
+//! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering by default, see [`FillOrdering`];
+//!   simplicial or supernodal chosen by faer unless [`FactorKernel`] forces one). Fails with [`LinearError::NotPositiveDefinite`] naming the global equation whose
 //!   pivot was not positive — this is how the Newton solver detects an indefinite tangent — and
 //!   with [`LinearError::Singular`] when a pivot is positive but negligible against its
 //!   diagonal entry (a mechanism; see [`FaerLlt::with_pivot_tolerance`]).
@@ -23,6 +23,7 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
@@ -38,6 +39,46 @@ use faer::{Conj, MatMut, Par, Side};
 /// pivot under either tolerance. The merge distance (1e-4 L) and the mesh floor at l_b keep
 /// generated networks far from it.
 pub const DEFAULT_PIVOT_TOL: f64 = 1e-14;
+
+/// Fill-reducing ordering of the symbolic analysis of [`FaerLlt`] and [`FaerLdlt`]: the
+/// orderings faer 0.24 offers for a symmetric matrix (`SymmetricOrdering`). It changes the fill
+/// of the factor and so the cost of every factorisation, not the solution beyond round-off.
+///
+/// The default, [`FillOrdering::Amd`], was chosen from measurements on the shear-curve networks
+/// (`cargo run --release -p mikado-workspace --example scaling`, `docs/scaling.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
+pub enum FillOrdering {
+    /// faer's approximate minimum degree with its default control: rows of degree above
+    /// `10 √n` are ordered last as dense, aggressive absorption on. The default.
+    #[default]
+    Amd,
+    /// Approximate minimum degree with explicit control: a row counts as dense when its degree
+    /// exceeds `dense · √n` (`dense` > 0, `f64::INFINITY` for never); `aggressive` turns
+    /// aggressive absorption of elements on or off.
+    AmdWith {
+        /// Dense-row threshold in units of `√n`.
+        dense: f64,
+        /// Aggressive absorption.
+        aggressive: bool,
+    },
+    /// No reordering: the unknowns' own order (for comparison; fills badly on most networks).
+    Natural,
+}
+
+/// Which of faer's numeric Cholesky kernels runs: faer chooses from the flop count of the
+/// symbolic factorisation (`Auto`, the default), or one is forced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum FactorKernel {
+    /// faer's own choice (supernodal when the flops per non-zero of `L` are large).
+    #[default]
+    Auto,
+    /// Column by column (best for very sparse factors).
+    Simplicial,
+    /// Blocked supernodes with dense kernels.
+    Supernodal,
+}
 
 /// Analyse once, factorise values, solve. Object safe; implementations are `Send` so that a
 /// simulation can move to another thread.
@@ -80,6 +121,8 @@ struct FaerCore {
     factorised: bool,
     diag: Vec<usize>,
     pivot_tol: f64,
+    ordering: FillOrdering,
+    kernel: FactorKernel,
 }
 
 impl std::fmt::Debug for FaerCore {
@@ -108,6 +151,8 @@ impl FaerCore {
             factorised: false,
             diag: Vec::new(),
             pivot_tol: DEFAULT_PIVOT_TOL,
+            ordering: FillOrdering::Amd,
+            kernel: FactorKernel::Auto,
         }
     }
 
@@ -123,13 +168,29 @@ impl FaerCore {
             None,
             &self.row_idx,
         );
-        let symbolic = factorize_symbolic_cholesky(
-            a,
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| LinearError::Backend(format!("{e:?}")))?;
+        let mut params = CholeskySymbolicParams::default();
+        let ordering = match self.ordering {
+            FillOrdering::Amd => SymmetricOrdering::Amd,
+            FillOrdering::AmdWith { dense, aggressive } => {
+                if dense.is_nan() || dense <= 0.0 {
+                    return Err(LinearError::InvalidOption {
+                        option: "AMD dense-row threshold",
+                        value: dense,
+                        allowed: "> 0 (inf for never)",
+                    });
+                }
+                params.amd_params = faer::sparse::linalg::amd::Control { dense, aggressive };
+                SymmetricOrdering::Amd
+            }
+            FillOrdering::Natural => SymmetricOrdering::Identity,
+        };
+        params.supernodal_flop_ratio_threshold = match self.kernel {
+            FactorKernel::Auto => SupernodalThreshold::AUTO,
+            FactorKernel::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+            FactorKernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+        };
+        let symbolic = factorize_symbolic_cholesky(a, Side::Upper, ordering, params)
+            .map_err(|e| LinearError::Backend(format!("{e:?}")))?;
         let fact = match self.kind {
             Kind::Llt => {
                 symbolic.factorize_numeric_llt_scratch::<f64>(self.par, Default::default())
@@ -339,6 +400,20 @@ impl FaerLlt {
     /// Number of stored entries of the factor `L` (after `analyse`).
     pub fn factor_nnz(&self) -> usize {
         self.core.l_values.len()
+    }
+
+    /// Sets the fill-reducing ordering of the next [`analyse`](LinearSolver::analyse)
+    /// \[[`FillOrdering::Amd`]\].
+    pub fn with_ordering(mut self, ordering: FillOrdering) -> Self {
+        self.core.ordering = ordering;
+        self
+    }
+
+    /// Forces faer's simplicial or supernodal kernel in the next
+    /// [`analyse`](LinearSolver::analyse) \[[`FactorKernel::Auto`]\].
+    pub fn with_kernel(mut self, kernel: FactorKernel) -> Self {
+        self.core.kernel = kernel;
+        self
     }
 
     /// Sets the relative pivot tolerance \[[`DEFAULT_PIVOT_TOL`] = 1e-14\]: a factorisation in

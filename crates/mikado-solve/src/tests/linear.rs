@@ -2,8 +2,8 @@
 
 use super::problems::{Mix, RandomBlocks};
 use crate::{
-    Assembler, DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearError, LinearSolver,
-    SparsePattern,
+    Assembler, DenseKind, DenseReference, FactorKernel, FaerLdlt, FaerLlt, FillOrdering,
+    LinearError, LinearSolver, SparsePattern,
 };
 
 /// An SPD sparse matrix: the Hessian of the convex `RandomBlocks` (each block SPD).
@@ -63,6 +63,67 @@ fn sparse_solvers_agree_with_dense_reference() {
                 assert!((y[i] - yd[i]).abs() <= 1e-8 * ymax, "entry {i}");
             }
         }
+    }
+}
+
+/// Every fill-reducing ordering and kernel of `FaerLlt` gives the default's solution to
+/// round-off: the ordering changes only the order of the floating-point operations.
+#[test]
+fn orderings_and_kernels_give_the_same_solution() {
+    for seed in 0..3 {
+        let n = 80;
+        let (p, v) = spd(n, 130, seed);
+        let mut r = Mix(seed + 11);
+        let b: Vec<f64> = (0..n).map(|_| r.sym()).collect();
+        let y0 = solve_with(&mut FaerLlt::new(), &p, &v, &b);
+        let ymax = y0.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let orderings = [
+            FillOrdering::Amd,
+            FillOrdering::AmdWith {
+                dense: f64::INFINITY,
+                aggressive: false,
+            },
+            FillOrdering::AmdWith {
+                dense: 1.0,
+                aggressive: true,
+            },
+            FillOrdering::Natural,
+        ];
+        for o in orderings {
+            for k in [
+                FactorKernel::Auto,
+                FactorKernel::Simplicial,
+                FactorKernel::Supernodal,
+            ] {
+                let mut s = FaerLlt::new().with_ordering(o).with_kernel(k);
+                let y = solve_with(&mut s, &p, &v, &b);
+                match k {
+                    FactorKernel::Simplicial => assert!(!s.is_supernodal(), "{o:?}"),
+                    FactorKernel::Supernodal => assert!(s.is_supernodal(), "{o:?}"),
+                    _ => {}
+                }
+                // Same tolerance and reasoning as the dense comparison above.
+                assert!(residual(&p, &v, &y, &b) < 1e-10, "{o:?} {k:?}");
+                for i in 0..n {
+                    assert!((y[i] - y0[i]).abs() <= 1e-8 * ymax, "{o:?} {k:?} entry {i}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_bad_amd_threshold_is_a_typed_error() {
+    let (p, _) = spd(10, 12, 1);
+    for dense in [0.0, -1.0, f64::NAN] {
+        let mut s = FaerLlt::new().with_ordering(FillOrdering::AmdWith {
+            dense,
+            aggressive: true,
+        });
+        assert!(matches!(
+            s.analyse(&p),
+            Err(LinearError::InvalidOption { .. })
+        ));
     }
 }
 
