@@ -1527,8 +1527,23 @@ fn main() {
     // The curve repeated with parallel assembly: the first case of the list (4L at ρ̄ 13, the
     // built-in example itself).
     let par_case = list.first().copied();
+    let stored_failures = events("failure");
     for (i, &(b, rho)) in list.iter().enumerate() {
         eprintln!("[{}/{}] {b}L at ρ̄ {rho} ...", i + 1, list.len());
+        // A case that gave no result in an earlier run of this results file (a kill at the
+        // hard limit) is reported as such, not run again.
+        if let Some(f) = stored_failures.iter().find(|f| {
+            f["box"].as_f64() == Some(b)
+                && f["density"].as_f64() == Some(rho)
+                && f["cap"].as_f64() == Some(args.cap)
+        }) {
+            eprintln!("    (stored: no result)");
+            failures.push(format!(
+                "{b}L ρ̄ {rho}: {}",
+                f["error"].as_str().unwrap_or("?")
+            ));
+            continue;
+        }
         let spec = CaseSpec {
             box_size: b,
             density: rho,
@@ -1573,7 +1588,19 @@ fn main() {
                 }
                 cases.push(c);
             }
-            Err(e) => failures.push(format!("{b}L ρ̄ {rho}: {e}")),
+            Err(e) => {
+                if let Some(f) = args.results.as_deref() {
+                    use std::io::Write as _;
+                    let line = json!({"event": "failure", "box": b, "density": rho,
+                        "cap": args.cap, "error": e});
+                    let _ = std::fs::OpenOptions::new()
+                        .create(true)
+                        .append(true)
+                        .open(f)
+                        .and_then(|mut h| writeln!(h, "{line}"));
+                }
+                failures.push(format!("{b}L ρ̄ {rho}: {e}"))
+            }
         }
         write(&report(
             &header,
