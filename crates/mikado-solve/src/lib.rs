@@ -95,7 +95,8 @@ pub mod system;
 pub use assembly::{Assembler, EnergySum, SparsePattern};
 pub use error::{LinearError, SolveError};
 pub use linear::{
-    CholeskyKernel, DenseKind, DenseReference, FaerLdlt, FaerLlt, LinearSolver, DEFAULT_PIVOT_TOL,
+    CholeskyKernel, DenseKind, DenseReference, FaerLdlt, FaerLlt, FillOrdering, LinearSolver,
+    DEFAULT_PIVOT_TOL,
 };
 pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
 pub use nonlinear::{

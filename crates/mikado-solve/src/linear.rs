@@ -6,8 +6,8 @@
 //! order. The faer solvers also permute the pattern once: a factorisation scatters the values
 //! into the permuted matrix through a precomputed map and calls faer's numeric kernel on it,
 //! instead of faer permuting the matrix anew on every call. Implementations:
-//! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering, simplicial or supernodal chosen by
-//!   faer, or by [`FaerLlt::with_kernel`]). Fails with [`LinearError::NotPositiveDefinite`]
+//! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering by default, see [`FillOrdering`];
+//!   simplicial or supernodal chosen by faer, or by [`FaerLlt::with_kernel`]). Fails with [`LinearError::NotPositiveDefinite`]
 //!   naming the global equation whose pivot was not positive — this is how the Newton solver
 //!   detects an indefinite tangent — and with [`LinearError::Singular`] when a pivot is positive
 //!   but negligible against its diagonal entry (a mechanism; see
@@ -42,6 +42,32 @@ use faer::{Conj, MatMut, Par, Side};
 /// pivot under either tolerance. The merge distance (1e-4 L) and the mesh floor at l_b keep
 /// generated networks far from it.
 pub const DEFAULT_PIVOT_TOL: f64 = 1e-14;
+
+/// Fill-reducing ordering of the symbolic analysis of [`FaerLlt`] and [`FaerLdlt`]: the
+/// orderings faer 0.24 offers for a symmetric matrix (`SymmetricOrdering`). It changes the fill
+/// of the factor and so the cost of every factorisation, not the solution beyond round-off.
+///
+/// The default, [`FillOrdering::Amd`], was chosen from measurements on the shear-curve networks
+/// (`cargo run --release -p mikado-workspace --example scaling`, `docs/scaling.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
+pub enum FillOrdering {
+    /// faer's approximate minimum degree with its default control: rows of degree above
+    /// `10 √n` are ordered last as dense, aggressive absorption on. The default.
+    #[default]
+    Amd,
+    /// Approximate minimum degree with explicit control: a row counts as dense when its degree
+    /// exceeds `dense · √n` (`dense` > 0, `f64::INFINITY` for never); `aggressive` turns
+    /// aggressive absorption of elements on or off.
+    AmdWith {
+        /// Dense-row threshold in units of `√n`.
+        dense: f64,
+        /// Aggressive absorption.
+        aggressive: bool,
+    },
+    /// No reordering: the unknowns' own order (for comparison; fills badly on most networks).
+    Natural,
+}
 
 /// Analyse once, factorise values, solve. Object safe; implementations are `Send` so that a
 /// simulation can move to another thread.
@@ -106,6 +132,7 @@ struct FaerCore {
     factorised: bool,
     diag: Vec<usize>,
     pivot_tol: f64,
+    ordering: FillOrdering,
     kernel: CholeskyKernel,
 }
 
@@ -138,6 +165,7 @@ impl FaerCore {
             factorised: false,
             diag: Vec::new(),
             pivot_tol: DEFAULT_PIVOT_TOL,
+            ordering: FillOrdering::Amd,
             kernel: CholeskyKernel::Auto,
         }
     }
@@ -154,20 +182,29 @@ impl FaerCore {
             None,
             &self.row_idx,
         );
-        let symbolic = factorize_symbolic_cholesky(
-            a,
-            Side::Upper,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: match self.kernel {
-                    CholeskyKernel::Auto => SupernodalThreshold::AUTO,
-                    CholeskyKernel::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
-                    CholeskyKernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
-                },
-                ..Default::default()
-            },
-        )
-        .map_err(|e| LinearError::Backend(format!("{e:?}")))?;
+        let mut params = CholeskySymbolicParams::default();
+        let ordering = match self.ordering {
+            FillOrdering::Amd => SymmetricOrdering::Amd,
+            FillOrdering::AmdWith { dense, aggressive } => {
+                if dense.is_nan() || dense <= 0.0 {
+                    return Err(LinearError::InvalidOption {
+                        option: "AMD dense-row threshold",
+                        value: dense,
+                        allowed: "> 0 (inf for never)",
+                    });
+                }
+                params.amd_params = faer::sparse::linalg::amd::Control { dense, aggressive };
+                SymmetricOrdering::Amd
+            }
+            FillOrdering::Natural => SymmetricOrdering::Identity,
+        };
+        params.supernodal_flop_ratio_threshold = match self.kernel {
+            CholeskyKernel::Auto => SupernodalThreshold::AUTO,
+            CholeskyKernel::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+            CholeskyKernel::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+        };
+        let symbolic = factorize_symbolic_cholesky(a, Side::Upper, ordering, params)
+            .map_err(|e| LinearError::Backend(format!("{e:?}")))?;
         let fact = match self.kind {
             Kind::Llt => {
                 symbolic.factorize_numeric_llt_scratch::<f64>(self.par, Default::default())
@@ -460,6 +497,13 @@ impl FaerLlt {
     /// Number of stored entries of the factor `L` (after `analyse`).
     pub fn factor_nnz(&self) -> usize {
         self.core.l_values.len()
+    }
+
+    /// Sets the fill-reducing ordering of the next [`analyse`](LinearSolver::analyse)
+    /// \[[`FillOrdering::Amd`]\].
+    pub fn with_ordering(mut self, ordering: FillOrdering) -> Self {
+        self.core.ordering = ordering;
+        self
     }
 
     /// Sets the relative pivot tolerance \[[`DEFAULT_PIVOT_TOL`] = 1e-14\]: a factorisation in
