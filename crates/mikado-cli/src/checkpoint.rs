@@ -96,6 +96,7 @@ fn row_only(record: &StepRecord) -> StepRecord {
             memory: None,
         },
         polish_iterations: record.polish_iterations,
+        factorisations: record.factorisations,
     }
 }
 

@@ -203,6 +203,11 @@ pub struct StepRecord {
     /// rest are FIRE's MD steps), in the last attempt of the step; 0 for the other solvers.
     #[serde(default)]
     pub polish_iterations: usize,
+    /// Factorisations of the tangent spent on this step, over all its attempts (Newton
+    /// iterations, predictors, failed pivots of a shifted tangent; `mikado_solve::StepReport`).
+    /// A noise-free measure of cost next to the wall and CPU time.
+    #[serde(default)]
+    pub factorisations: usize,
 }
 
 /// Every converged step so far. With [`SimulationBuilder::keep_states`]`(false)` each record
@@ -1654,6 +1659,7 @@ impl Simulation {
         };
         let record = StepRecord {
             polish_iterations: report.outcome.polish_iterations,
+            factorisations: report.factorisations,
             row,
             state: State {
                 x,

@@ -163,3 +163,29 @@ fn the_retraction_changes_iterations_not_the_converged_curve() {
         assert!((a.sigma2 - b.sigma2).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
     }
 }
+
+/// Every step record counts the factorisations of its step (`StepRecord::factorisations`, the
+/// noise-free cost next to the CPU time in the Pareto report): the incremental scheme factorises
+/// exactly once per step (its one linear solve, no predictor, no shift); Newton with the tangent
+/// predictor at least once for the prediction and once per iteration.
+#[test]
+fn step_records_count_factorisations() {
+    let mut inc = shear(SolverKind::Incremental, 0.1, 4);
+    inc.run(&mut NoObserver).unwrap();
+    assert_eq!(inc.results().steps.len(), 4);
+    for s in &inc.results().steps {
+        assert_eq!(s.factorisations, 1, "{:?}", s.row);
+    }
+    let mut newton = shear(SolverKind::Newton, 0.1, 4);
+    newton.run(&mut NoObserver).unwrap();
+    assert_eq!(newton.results().steps.len(), 4);
+    for s in &newton.results().steps {
+        assert!(s.row.newton_iterations >= 1, "{:?}", s.row);
+        assert!(
+            s.factorisations > s.row.newton_iterations,
+            "{} factorisations for {} iterations",
+            s.factorisations,
+            s.row.newton_iterations
+        );
+    }
+}
