@@ -47,6 +47,7 @@
 //! #          --max-seconds-per-run S (default 600; quick 120)  --fire-seconds S (default 600; quick 60)
 //! #          --reference-elements N (16)  --reference-steps N (200)  --reference-tolerance T (1e-8)
 //! #          --reference-seconds S (default 7200)  --recompute-reference  --cache-dir DIR
+//! #          --no-refinement-check (skip the reference at half the elements per segment)
 //! #          --out FILE (default docs/performance.md)  --list (print the variants and exit)
 //! ```
 
@@ -103,10 +104,10 @@ impl Curve {
     }
 }
 
-/// Per grid point of [`GRID`]: the error of `run` against `reference` (the larger of the τ̄ and
-/// σ̄2 errors, each scaled by `max(|ref|, FLOOR_FRACTION · max over the grid of |ref|)`), `None`
-/// where the run has no value. `None` for every point if the reference misses a grid point.
-pub fn point_errors(run: &Curve, reference: &Curve) -> Vec<Option<f64>> {
+/// Per grid point of [`GRID`]: the τ̄ and σ̄2 errors of `run` against `reference`, each scaled by
+/// `max(|ref|, FLOOR_FRACTION · max over the grid of |ref|)`, `None` where the run has no value.
+/// `None` for every point if the reference misses a grid point.
+pub fn point_errors_split(run: &Curve, reference: &Curve) -> Vec<Option<(f64, f64)>> {
     let refs: Option<Vec<(f64, f64)>> = GRID.iter().map(|&g| reference.at(g)).collect();
     let Some(refs) = refs else {
         return vec![None; GRID.len()];
@@ -127,14 +128,46 @@ pub fn point_errors(run: &Curve, reference: &Curve) -> Vec<Option<f64>> {
         .zip(&refs)
         .map(|(&g, &(rt, rs))| {
             run.at(g)
-                .map(|(t, s)| rel(t, rt, floor_t).max(rel(s, rs, floor_s)))
+                .map(|(t, s)| (rel(t, rt, floor_t), rel(s, rs, floor_s)))
         })
+        .collect()
+}
+
+/// Per grid point: the point's error, the larger of its τ̄ and σ̄2 errors
+/// ([`point_errors_split`]).
+pub fn point_errors(run: &Curve, reference: &Curve) -> Vec<Option<f64>> {
+    point_errors_split(run, reference)
+        .into_iter()
+        .map(|e| e.map(|(t, s)| t.max(s)))
         .collect()
 }
 
 /// The run's error: the largest point error, `None` if any grid point is missing.
 pub fn curve_error(run: &Curve, reference: &Curve) -> Option<f64> {
     max_of(&point_errors(run, reference), &[false; GRID.len()])
+}
+
+/// The error at the run's own steps: the largest error (same scales as [`point_errors_split`])
+/// over the run's steps with Γ in `[GRID[0], GRID[last]]`, against the reference interpolated
+/// there. It leaves out the error of interpolating the run between its steps, which the grid
+/// error includes (a 25-step run has no step at Γ = 0.05). `None` if the run has no such step or
+/// the reference misses a grid point.
+pub fn own_step_error(run: &Curve, reference: &Curve) -> Option<f64> {
+    let refs: Vec<(f64, f64)> = GRID
+        .iter()
+        .map(|&g| reference.at(g))
+        .collect::<Option<_>>()?;
+    let floor_t = FLOOR_FRACTION * refs.iter().map(|r| r.0.abs()).fold(0.0, f64::max);
+    let floor_s = FLOOR_FRACTION * refs.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+    let (lo, hi) = (GRID[0] - 1e-9, GRID[GRID.len() - 1] + 1e-9);
+    let mut worst: Option<f64> = None;
+    for &(g, t, s) in run.points.iter().filter(|p| p.0 >= lo && p.0 <= hi) {
+        let (rt, rs) = reference.at(g)?;
+        let e =
+            ((t - rt).abs() / rt.abs().max(floor_t)).max((s - rs).abs() / rs.abs().max(floor_s));
+        worst = Some(worst.map_or(e, |w: f64| w.max(e)));
+    }
+    worst
 }
 
 /// The largest of `errors` over the points not `excluded`; `None` if one is missing.
@@ -267,20 +300,23 @@ fn variants() -> Vec<Variant> {
         v.push(variant(
             format!("{n} per segment"),
             "mesh",
-            n != 8,
+            true,
             move |c| per_segment(c, n),
         ));
     }
-    for h in [0.2, 0.05] {
+    for h in [0.2, 0.05, 0.025] {
         v.push(variant(format!("max {h} L"), "mesh", true, move |c| {
             max_length(c, h)
         }));
     }
     for a in [AxialStrain::Chord, AxialStrain::ChordWithBowing] {
         let s = a.name();
-        v.push(variant(format!("{s}, 0.1 L"), "axial strain", true, move |c| {
-            c.mesh.axial_strain = a
-        }));
+        v.push(variant(
+            format!("{s}, 0.1 L"),
+            "axial strain",
+            true,
+            move |c| c.mesh.axial_strain = a,
+        ));
         for n in [1, 2, 4] {
             v.push(variant(
                 format!("{s}, {n} per segment"),
@@ -334,9 +370,12 @@ fn variants() -> Vec<Variant> {
         ("auto predictor", PredictorKind::Auto),
         ("no predictor", PredictorKind::None),
     ] {
-        v.push(variant(name, "solver options", p == PredictorKind::Secant, move |c| {
-            c.solver.predictor = p
-        }));
+        v.push(variant(
+            name,
+            "solver options",
+            p == PredictorKind::Secant,
+            move |c| c.solver.predictor = p,
+        ));
     }
     v.push(variant("trust region", "solver options", false, |c| {
         c.solver.globalisation = Globalisation::TrustRegion
@@ -345,14 +384,48 @@ fn variants() -> Vec<Variant> {
         c.solver.parallel_assembly = true
     }));
     for t in [1e-4, 1e-8] {
-        v.push(variant(format!("tol {t:e}"), "solver options", t > 1e-5, move |c| {
-            c.solver.tolerance = t
+        v.push(variant(
+            format!("tol {t:e}"),
+            "solver options",
+            t > 1e-5,
+            move |c| c.solver.tolerance = t,
+        ));
+    }
+    // Combinations the single-option variants point at: the step count does not change a
+    // converged Newton curve where it does not cross an instability, so the finer meshes at 25
+    // steps.
+    for (name, h, s, quick) in [
+        ("8 per segment, 25 steps", None, 25, true),
+        ("max 0.05 L, 25 steps", Some(0.05), 25, true),
+        ("max 0.025 L, 25 steps", Some(0.025), 25, true),
+        ("8 per segment, tol 1e-4, 25 steps", None, 25, false),
+    ] {
+        v.push(variant(name, "combinations", quick, move |c| {
+            match h {
+                Some(h) => max_length(c, h),
+                None => per_segment(c, 8),
+            }
+            steps(c, s);
+            if name.contains("tol 1e-4") {
+                c.solver.tolerance = 1e-4;
+            }
         }));
     }
-    // Combinations the single-option variants point at.
     for (name, n, a, s, quick) in [
-        ("chord, 1 per segment, 25 steps", 1, AxialStrain::Chord, 25, true),
-        ("chord, 2 per segment, 25 steps", 2, AxialStrain::Chord, 25, true),
+        (
+            "chord, 1 per segment, 25 steps",
+            1,
+            AxialStrain::Chord,
+            25,
+            true,
+        ),
+        (
+            "chord, 2 per segment, 25 steps",
+            2,
+            AxialStrain::Chord,
+            25,
+            true,
+        ),
         (
             "arc-length, 2 per segment, 25 steps",
             2,
@@ -436,7 +509,10 @@ fn child(net: Net, which: &str, r: RefSettings) -> Result<(), String> {
     let mut sim = match built {
         Ok(s) => s,
         Err(e) => {
-            println!("{}", serde_json::json!({"end": {"failure": format!("build: {e}")}}));
+            println!(
+                "{}",
+                serde_json::json!({"end": {"failure": format!("build: {e}")}})
+            );
             return Ok(());
         }
     };
@@ -520,7 +596,8 @@ fn parse_line(line: &str, out: &mut RunResult) -> bool {
         return false;
     };
     let f = |o: &serde_json::Value, k: &str| o.get(k).and_then(|x| x.as_f64());
-    let u = |o: &serde_json::Value, k: &str| o.get(k).and_then(|x| x.as_u64()).unwrap_or(0) as usize;
+    let u =
+        |o: &serde_json::Value, k: &str| o.get(k).and_then(|x| x.as_u64()).unwrap_or(0) as usize;
     if let Some(s) = v.get("start") {
         out.unknowns = u(s, "unknowns");
     } else if let Some(s) = v.get("step") {
@@ -706,7 +783,10 @@ fn reference(
                 serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n",
             )
         }) {
-            eprintln!("pareto: could not cache the reference at {}: {e}", path.display());
+            eprintln!(
+                "pareto: could not cache the reference at {}: {e}",
+                path.display()
+            );
         }
     }
     (res, false, path)
@@ -718,8 +798,7 @@ fn past_instability(reference: &RunResult) -> (Vec<bool>, Option<f64>) {
     let mut first: Option<f64> = None;
     let mut prev_tau = 0.0;
     for s in &reference.steps {
-        let unstable =
-            s.tau < prev_tau || !s.differential_modulus.is_some_and(|k| k > 0.0);
+        let unstable = s.tau < prev_tau || !s.differential_modulus.is_some_and(|k| k > 0.0);
         if unstable && first.is_none() {
             first = Some(s.gamma);
         }
@@ -746,6 +825,7 @@ struct Args {
     reference: RefSettings,
     reference_seconds: f64,
     recompute: bool,
+    check_refinement: bool,
     cache: PathBuf,
     out: PathBuf,
     list: bool,
@@ -753,9 +833,11 @@ struct Args {
     raw: Vec<String>,
 }
 
-const USAGE: &str = "usage: pareto [--quick] [--densities D,..] [--bending-lengths LB,..] [--seeds S,..] \
+const USAGE: &str =
+    "usage: pareto [--quick] [--densities D,..] [--bending-lengths LB,..] [--seeds S,..] \
 [--variants SUBSTR,..] [--max-seconds-per-run S] [--fire-seconds S] [--reference-elements N] \
 [--reference-steps N] [--reference-tolerance T] [--reference-seconds S] [--recompute-reference] \
+[--no-refinement-check] \
 [--cache-dir DIR] [--out FILE] [--list]";
 
 fn list<T: std::str::FromStr>(name: &str, v: &str) -> Result<Vec<T>, String>
@@ -797,6 +879,7 @@ fn parse_args() -> Result<Args, String> {
         },
         reference_seconds: 7200.0,
         recompute: false,
+        check_refinement: true,
         cache: root.join("docs/pareto-reference"),
         out: root.join("docs/performance.md"),
         list: false,
@@ -810,6 +893,7 @@ fn parse_args() -> Result<Args, String> {
             "--quick" => {}
             "--list" => a.list = true,
             "--recompute-reference" => a.recompute = true,
+            "--no-refinement-check" => a.check_refinement = false,
             "--child" => a.child = Some(value("--child")?),
             "--densities" => a.densities = list("--densities", &value("--densities")?)?,
             "--bending-lengths" => {
@@ -929,10 +1013,25 @@ struct Scored {
     net: Net,
     run: RunResult,
     errors: Vec<Option<f64>>,
+    /// [`own_step_error`] (complete runs only).
+    own: Option<f64>,
+    /// The τ̄ and σ̄2 parts of `errors`.
+    split: Vec<Option<(f64, f64)>>,
     flags: Vec<bool>,
 }
 
 impl Scored {
+    /// The largest τ̄ and σ̄2 errors over the unflagged points, when complete.
+    fn split_unflagged(&self) -> Option<(f64, f64)> {
+        self.error_unflagged()?;
+        let mut m = (0.0f64, 0.0f64);
+        for (e, &f) in self.split.iter().zip(&self.flags) {
+            if let (Some((t, s)), false) = (e, f) {
+                m = (m.0.max(*t), m.1.max(*s));
+            }
+        }
+        Some(m)
+    }
     fn error(&self) -> Option<f64> {
         if self.run.failure.is_some() || self.run.capped.is_some() {
             return None;
@@ -947,6 +1046,11 @@ impl Scored {
     }
 }
 
+/// The refinement check of a reference: the elements per segment of the coarser reference, its
+/// largest τ̄ and σ̄2 errors against the reference (`None` if incomplete), and whether it came
+/// from the cache.
+type Refinement = (usize, Option<(f64, f64)>, bool);
+
 /// One reference, for the report.
 struct RefInfo {
     net: Net,
@@ -954,6 +1058,9 @@ struct RefInfo {
     cached: bool,
     path: PathBuf,
     first_instability: Option<f64>,
+    /// The check of the refinement: the reference at half the elements per segment, its error
+    /// against this one (τ̄ and σ̄2 parts), and whether it came from the cache.
+    refinement: Option<Refinement>,
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -1013,7 +1120,10 @@ fn report(
     let mut md = String::new();
     let _ = writeln!(md, "# Speed against error (issue 11)\n");
     if !done {
-        let _ = writeln!(md, "> **Incomplete: the run is still going or was interrupted.**\n");
+        let _ = writeln!(
+            md,
+            "> **Incomplete: the run is still going or was interrupted.**\n"
+        );
     }
     let _ = writeln!(
         md,
@@ -1030,7 +1140,12 @@ fn report(
     let _ = writeln!(md, "- commit: {}", h.commit);
     let _ = writeln!(md, "- machine: {}", h.machine);
     let _ = writeln!(md, "- `uptime` at the start: {}", h.uptime_start);
-    let _ = writeln!(md, "- load average at the start / end: {} / {}", h.load_start, load_average());
+    let _ = writeln!(
+        md,
+        "- load average at the start / end: {} / {}",
+        h.load_start,
+        load_average()
+    );
     let _ = writeln!(
         md,
         "- total: {:.0} s wall, {:.0} s CPU of the children\n",
@@ -1049,7 +1164,10 @@ fn report(
         md,
         "- **Reference:** {} elements per segment (the floor of one l_b per element stays: a segment under 2 l_b \
          stays one element), Newton at tolerance {:e}, {} steps (ΔΓ = {}). Cached in `{}` (one JSON file per network \
-         and scene, keyed by a string of every setting; reruns read it, `--recompute-reference` recomputes).",
+         and scene, keyed by a string of every setting; reruns read it, `--recompute-reference` recomputes). \
+         The refinement check is the same reference at half the elements per segment (cached too): its error \
+         against the reference, in the references table, bounds how far the reference itself is from converged \
+         (issue 11 asks for 16 per segment or a τ̄ change below 1e-4 between refinements).",
         r.elements,
         r.tolerance,
         r.steps,
@@ -1063,7 +1181,10 @@ fn report(
         md,
         "- **Error:** at Γ = 0.05, 0.1, …, 0.5, |v − v_ref| / max(|v_ref|, {} % of the reference's largest |v| on \
          the grid) for v = τ̄ and v = σ̄2 (runs interpolated linearly between their steps); the largest over both and \
-         the grid. Incomplete runs (a step failure or the time cap) have none.",
+         the grid. Incomplete runs (a step failure or the time cap) have none. The grid error includes the \
+         error of interpolating a run between its steps (a 25-step run has no step at Γ = 0.05, 0.15, …); \
+         *error at own steps* leaves it out: the same scaled error at the run's own steps in [0.05, 0.5], \
+         against the reference (ΔΓ = 0.0025) interpolated there.",
         100.0 * FLOOR_FRACTION
     );
     let _ = writeln!(
@@ -1098,9 +1219,9 @@ fn report(
         let _ = writeln!(md, "References:\n");
         let _ = writeln!(
             md,
-            "| seed | unknowns | CPU s | Newton it. | factorisations | τ̄(0.5) | σ̄2(0.5) | first instability Γ | file |"
+            "| seed | unknowns | CPU s | Newton it. | factorisations | τ̄(0.5) | σ̄2(0.5) | first instability Γ | refinement check: error of half the elements (τ̄ / σ̄2) | file |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
         for ri in refs
             .iter()
             .filter(|r| r.net.density == d && r.net.bending_length == lb)
@@ -1108,7 +1229,7 @@ fn report(
             let last = ri.run.curve().at(0.5);
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.1}{} | {} | {} | {} | {} | {} | `{}` |",
+                "| {} | {} | {:.1}{} | {} | {} | {} | {} | {} | {} | `{}` |",
                 ri.net.seed,
                 ri.run.unknowns,
                 ri.run.cpu,
@@ -1119,9 +1240,19 @@ fn report(
                 last.map_or("-".into(), |v| format!("{:.5e}", v.1)),
                 ri.first_instability
                     .map_or("none".into(), |g| format!("{g:.4}")),
-                ri.path.file_name().map_or(String::new(), |f| f
-                    .to_string_lossy()
-                    .into_owned()),
+                match ri.refinement {
+                    None => "not run".to_string(),
+                    Some((n, None, _)) => format!("{n} per segment: incomplete"),
+                    Some((n, Some((t, s)), c)) => format!(
+                        "{n} per segment: {} / {}{}",
+                        pct(Some(t)),
+                        pct(Some(s)),
+                        if c { " (cached)" } else { "" }
+                    ),
+                },
+                ri.path
+                    .file_name()
+                    .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
             );
             if let Some(f) = &ri.run.failure {
                 let _ = writeln!(md, "\nReference failed: {f}\n");
@@ -1144,6 +1275,8 @@ fn report(
             err_all: Option<f64>,
             err_unflagged: Option<f64>,
             err_unflagged_max: Option<f64>,
+            split: Option<(f64, f64)>,
+            own: Option<f64>,
             flagged: usize,
             note: String,
         }
@@ -1157,7 +1290,8 @@ fn report(
                 continue;
             }
             let all_complete = runs.iter().all(|s| s.error().is_some());
-            let f = |g: &dyn Fn(&Scored) -> f64| mean(&runs.iter().map(|s| g(s)).collect::<Vec<_>>());
+            let f =
+                |g: &dyn Fn(&Scored) -> f64| mean(&runs.iter().map(|s| g(s)).collect::<Vec<_>>());
             let errs = |g: &dyn Fn(&Scored) -> Option<f64>| -> Option<Vec<f64>> {
                 runs.iter().map(|s| g(s)).collect()
             };
@@ -1194,9 +1328,24 @@ fn report(
                     .flatten(),
                 err_unflagged_max: all_complete
                     .then(|| {
-                        errs(&|s| s.error_unflagged())
-                            .map(|e| e.into_iter().fold(0.0, f64::max))
+                        errs(&|s| s.error_unflagged()).map(|e| e.into_iter().fold(0.0, f64::max))
                     })
+                    .flatten(),
+                split: all_complete
+                    .then(|| {
+                        runs.iter()
+                            .map(|s| s.split_unflagged())
+                            .collect::<Option<Vec<_>>>()
+                            .map(|v| {
+                                (
+                                    mean(&v.iter().map(|x| x.0).collect::<Vec<_>>()),
+                                    mean(&v.iter().map(|x| x.1).collect::<Vec<_>>()),
+                                )
+                            })
+                    })
+                    .flatten(),
+                own: all_complete
+                    .then(|| errs(&|s| s.own).map(|e| mean(&e)))
                     .flatten(),
                 flagged: runs
                     .iter()
@@ -1219,14 +1368,17 @@ fn report(
         );
         let _ = writeln!(
             md,
-            "| front | variant | group | unknowns | CPU s | wall s | Newton it. | factorisations | error (unflagged) | max over seeds | error (all points) | flagged points | note |"
+            "| front | variant | group | unknowns | CPU s | wall s | Newton it. | factorisations | error (unflagged) | of which τ̄ / σ̄2 | max over seeds | error (all points) | error at own steps | flagged points | note |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            md,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        );
         for (a, &on) in aggs.iter().zip(&front) {
             let on = on && a.err_unflagged.is_some();
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {:.0} | {:.2} | {:.2} | {:.0} | {:.0} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {:.0} | {:.2} | {:.2} | {:.0} | {:.0} | {} | {} | {} | {} | {} | {} | {} |",
                 if on { "*" } else { "" },
                 vs[a.v].name,
                 vs[a.v].group,
@@ -1236,8 +1388,14 @@ fn report(
                 a.iterations,
                 a.factorisations,
                 pct(a.err_unflagged),
+                a.split.map_or("-".into(), |(t, s)| format!(
+                    "{} / {}",
+                    pct(Some(t)),
+                    pct(Some(s))
+                )),
                 pct(a.err_unflagged_max),
                 pct(a.err_all),
+                pct(a.own),
                 if a.complete < a.seeds {
                     format!("{} ({} of {} complete)", a.flagged, a.complete, a.seeds)
                 } else {
@@ -1299,9 +1457,10 @@ fn report(
         let _ = writeln!(md);
         let _ = writeln!(md, "|---|---|{}", "---|".repeat(GRID.len()));
         for a in &aggs {
-            for s in scored.iter().filter(|s| {
-                s.variant == a.v && s.net.density == d && s.net.bending_length == lb
-            }) {
+            for s in scored
+                .iter()
+                .filter(|s| s.variant == a.v && s.net.density == d && s.net.bending_length == lb)
+            {
                 let _ = write!(md, "| {} | {} |", vs[a.v].name, s.net.seed);
                 for (e, f) in s.errors.iter().zip(&s.flags) {
                     let _ = write!(
@@ -1330,10 +1489,7 @@ fn report(
     for (name, why) in SKIPPED {
         let _ = writeln!(md, "- {name}: not an option ({why}).");
     }
-    let run_names: Vec<&str> = scored
-        .iter()
-        .map(|s| vs[s.variant].name.as_str())
-        .collect();
+    let run_names: Vec<&str> = scored.iter().map(|s| vs[s.variant].name.as_str()).collect();
     let not_selected: Vec<&str> = vs
         .iter()
         .map(|v| v.name.as_str())
@@ -1427,9 +1583,10 @@ fn main() {
             eprintln!("pareto: could not write {}: {e}", args.out.display());
         }
     };
-    for &density in &args.densities {
-        for &bending_length in &args.bending_lengths {
-            for &seed in &args.seeds {
+    // Seeds outermost: an interrupted run has every (ρ̄, l_b) at the first seeds.
+    for &seed in &args.seeds {
+        for &density in &args.densities {
+            for &bending_length in &args.bending_lengths {
                 let net = Net {
                     density,
                     bending_length,
@@ -1458,12 +1615,35 @@ fn main() {
                 );
                 let ref_curve = rr.curve();
                 let ok = rr.failure.is_none() && rr.capped.is_none();
+                // The refinement check: the same reference at half the elements per segment.
+                let half = args.reference.elements / 2;
+                let refinement = (ok && half >= 1 && args.check_refinement).then(|| {
+                    let hr = RefSettings {
+                        elements: half,
+                        ..args.reference
+                    };
+                    let (h, hc, _) =
+                        reference(net, hr, &args.cache, args.recompute, args.reference_seconds);
+                    if !hc {
+                        child_cpu += h.cpu;
+                    }
+                    let split = point_errors_split(&h.curve(), &ref_curve);
+                    let m = split.iter().try_fold((0.0f64, 0.0f64), |m, e| {
+                        e.map(|(t, s)| (m.0.max(t), m.1.max(s)))
+                    });
+                    (
+                        half,
+                        m.filter(|_| h.failure.is_none() && h.capped.is_none()),
+                        hc,
+                    )
+                });
                 refs.push(RefInfo {
                     net,
                     run: rr,
                     cached,
                     path,
                     first_instability: first,
+                    refinement,
                 });
                 if !ok {
                     write(&refs, &scored, child_cpu, false);
@@ -1477,13 +1657,18 @@ fn main() {
                     };
                     let run = run_child(net, &vs[vi].name, args.reference, cap);
                     child_cpu += run.cpu;
+                    let split = point_errors_split(&run.curve(), &ref_curve);
                     let errors = point_errors(&run.curve(), &ref_curve);
                     let flags = flag_branches(&errors, &past);
+                    let complete = run.failure.is_none() && run.capped.is_none();
+                    let own = own_step_error(&run.curve(), &ref_curve).filter(|_| complete);
                     let s = Scored {
                         variant: vi,
                         net,
                         run,
                         errors,
+                        own,
+                        split,
                         flags,
                     };
                     eprintln!(
@@ -1581,15 +1766,37 @@ mod tests {
         assert_eq!(errs.iter().filter(|e| e.is_none()).count(), 2);
     }
 
+    /// A curve sampled at 25 steps of a convex reference: the grid error includes the chord's
+    /// interpolation error at Γ = 0.05 (between steps at 0.04 and 0.06), the error at its own
+    /// steps does not (there it is exact).
+    #[test]
+    fn own_step_error_leaves_out_interpolation() {
+        let r = curve(200, 0.0, 1.0, 0.0);
+        let p = curve(25, 0.0, 1.0, 0.0);
+        let own = own_step_error(&p, &r).unwrap();
+        assert!(own < 1e-12, "{own}");
+        // τ̄ = Γ³ interpolated between 0.04 and 0.06 at 0.05: (0.04³ + 0.06³)/2 − 0.05³ = 1.5e-5,
+        // scaled by the floor 5 % of 0.125.
+        let grid = point_errors(&p, &r)[0].unwrap();
+        assert!(
+            (grid - 1.5e-5 / (FLOOR_FRACTION * 0.125)).abs() < 1e-9,
+            "{grid}"
+        );
+    }
+
     #[test]
     fn branch_flags_need_a_jump_past_an_instability() {
         let e = |v: &[f64]| v.iter().map(|&x| Some(x)).collect::<Vec<_>>();
-        let errs = e(&[0.002, 0.003, 0.003, 0.004, 0.05, 0.06, 0.004, 0.004, 0.005, 0.005]);
+        let errs = e(&[
+            0.002, 0.003, 0.003, 0.004, 0.05, 0.06, 0.004, 0.004, 0.005, 0.005,
+        ]);
         // No instability in the reference: nothing is flagged.
         assert!(flag_branches(&errs, &[false; 10]).iter().all(|f| !f));
         // Instability from the start: the jump at 0.25 and 0.3 is flagged, the rest not.
         let f = flag_branches(&errs, &[true; 10]);
-        let expected = [false, false, false, false, true, true, false, false, false, false];
+        let expected = [
+            false, false, false, false, true, true, false, false, false, false,
+        ];
         assert_eq!(f, expected);
         // A steadily growing discretisation error is not a jump.
         let smooth = e(&[0.01, 0.02, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17]);
@@ -1600,7 +1807,13 @@ mod tests {
 
     #[test]
     fn pareto_front_keeps_the_undominated() {
-        let pts = [(1.0, 0.10), (2.0, 0.05), (3.0, 0.06), (0.5, 0.5), (2.0, 0.05)];
+        let pts = [
+            (1.0, 0.10),
+            (2.0, 0.05),
+            (3.0, 0.06),
+            (0.5, 0.5),
+            (2.0, 0.05),
+        ];
         assert_eq!(pareto_front(&pts), vec![true, true, false, true, true]);
     }
 }
