@@ -1442,7 +1442,23 @@ fn report(
                 pct(a.err_all)
             );
         }
-        let _ = writeln!(md, "{line}\n");
+        let checks: Vec<f64> = refs
+            .iter()
+            .filter(|r| r.net.density == d && r.net.bending_length == lb)
+            .filter_map(|r| r.refinement.and_then(|(_, e, _)| e.map(|(t, s)| t.max(s))))
+            .collect();
+        if !checks.is_empty() {
+            let _ = write!(
+                line,
+                " Read the 1 % against the reference's own uncertainty: the reference at half the elements per \
+                 segment differs from it by {} (mean over {} seed(s)); at second order in the element length the \
+                 reference is about a third of that from converged.",
+                pct(Some(mean(&checks))),
+                checks.len()
+            );
+        }
+        // A blank line ends the table (GFM would take the paragraph as a row).
+        let _ = writeln!(md, "\n{line}\n");
         summary.push_str(&line);
         summary.push('\n');
         // Per-point errors of each run, for the branch flags.
