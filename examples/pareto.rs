@@ -6,7 +6,8 @@
 //! `U1 = U2 = 0`, simple shear to Γ = 0.5, 4L × 4L box) at the test network's density ρ̄, bending
 //! length l_b and seed. Every variant changes one or two options of that scene's configuration
 //! ([`mikado::Scene::config`]); the unchanged configuration is the `default` variant (elements
-//! ≤ 0.1 L, arc-length axial strain, Newton with `LLᵀ`, tolerance 1e-6, 50 steps).
+//! ≤ 0.1 L, arc-length axial strain, Newton with `LLᵀ` and the retraction of trial points,
+//! tolerance 1e-6, 50 steps).
 //!
 //! **Reference.** The same scene at `--reference-elements` (16) elements per segment, Newton at
 //! the tolerance `--reference-tolerance` (1e-8) in `--reference-steps` (200) steps. The element
@@ -377,6 +378,11 @@ fn variants() -> Vec<Variant> {
             move |c| c.solver.predictor = p,
         ));
     }
+    // The solver issue's choices that are options: the retraction of trial points (on by
+    // default). `NewtonSettings::backtrack_floor` is not an option of the scene or the facade.
+    v.push(variant("retraction off", "solver options", true, |c| {
+        c.solver.retraction = false
+    }));
     v.push(variant("trust region", "solver options", false, |c| {
         c.solver.globalisation = Globalisation::TrustRegion
     }));
@@ -444,15 +450,24 @@ fn variants() -> Vec<Variant> {
 }
 
 /// Variants the issue asks for that are not options of the facade.
-const SKIPPED: &[(&str, &str)] = &[(
-    "exact periodic ties against penalty ties",
-    "`mikado_rve::Periodicity::PenaltyTie` exists in mikado-rve, but neither `SimulationBuilder` nor the scene can select it",
-)];
+const SKIPPED: &[(&str, &str)] = &[
+    (
+        "exact periodic ties against penalty ties",
+        "`mikado_rve::Periodicity::PenaltyTie` exists in mikado-rve, but neither `SimulationBuilder` nor the scene can select it",
+    ),
+    (
+        "the line search's backtracking floor",
+        "`mikado_solve::NewtonSettings::backtrack_floor` exists in mikado-solve, but neither `SolverOptions` nor the scene can set it",
+    ),
+];
 
 /// The reference's configuration change.
 fn reference_apply(c: &mut Config, r: RefSettings) {
     c.mesh.elements_per_segment = r.elements;
     c.solver.tolerance = r.tolerance;
+    // Named in the cache key: the retraction changes the reference's iteration counts (not its
+    // converged curve), so a cached file says which it was computed with.
+    c.solver.retraction = true;
     steps(c, r.steps);
 }
 
@@ -717,8 +732,8 @@ fn fnv(s: &str) -> u64 {
 fn reference_key(net: Net, r: RefSettings) -> String {
     format!(
         "builtin scene (rve, rigid, fixed box, simple shear to 0.5), box {BOX}x{BOX}, rho {}, seed {}, l_b {:e}, \
-         merge distance default; reference: {} elements per segment (floor 1 l_b), newton llt tangent predictor, \
-         tolerance {:e}, {} steps",
+         merge distance default; reference: {} elements per segment (floor 1 l_b), newton llt tangent predictor \
+         retraction on, tolerance {:e}, {} steps",
         net.density, net.seed, net.bending_length, r.elements, r.tolerance, r.steps
     )
 }
@@ -1157,7 +1172,7 @@ fn report(
         md,
         "- **Scene:** the built-in example of `mikado run` (RVE, rigid crosslinks, fixed box U1 = U2 = 0, simple shear \
          to Γ = 0.5, box {BOX}L × {BOX}L) at each network's ρ̄, l_b and seed. The `default` variant is that scene \
-         unchanged: elements ≤ 0.1 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ, tangent \
+         unchanged: elements ≤ 0.1 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ and retraction, tangent \
          predictor, tolerance 1e-6, 50 steps. Every other variant changes what its name says."
     );
     let _ = writeln!(
@@ -1436,11 +1451,42 @@ fn report(
         if let Some(a) = default {
             let _ = write!(
                 line,
-                ". The default takes {:.2} CPU s at error {} (unflagged) / {} (all points).",
+                ". The default takes {:.2} CPU s at error {} (unflagged) / {} (all points)",
                 a.cpu,
                 pct(a.err_unflagged_max),
                 pct(a.err_all)
             );
+            let on = aggs
+                .iter()
+                .zip(&front)
+                .any(|(b, &f)| f && b.v == a.v && b.err_unflagged.is_some());
+            let dominating: Vec<String> = aggs
+                .iter()
+                .filter(|b| match (b.err_unflagged, a.err_unflagged) {
+                    (Some(eb), Some(ea)) => {
+                        b.cpu <= a.cpu && eb <= ea && (b.cpu < a.cpu || eb < ea)
+                    }
+                    (Some(_), None) => b.cpu <= a.cpu,
+                    _ => false,
+                })
+                .map(|b| {
+                    format!(
+                        "{} ({:.2} CPU s, {})",
+                        vs[b.v].name,
+                        b.cpu,
+                        pct(b.err_unflagged)
+                    )
+                })
+                .collect();
+            if on {
+                line.push_str(", on the Pareto front.");
+            } else {
+                let _ = write!(
+                    line,
+                    ", not on the Pareto front: dominated by {}.",
+                    dominating.join(", ")
+                );
+            }
         }
         let checks: Vec<f64> = refs
             .iter()
