@@ -1451,9 +1451,11 @@ fn report(
         if let Some(a) = default {
             let _ = write!(
                 line,
-                ". The default takes {:.2} CPU s at error {} (unflagged) / {} (all points)",
+                ". The default takes {:.2} CPU s at error {} (unflagged, worst seed) / {} (unflagged, mean over \
+                 seeds) / {} (all points, mean over seeds)",
                 a.cpu,
                 pct(a.err_unflagged_max),
+                pct(a.err_unflagged),
                 pct(a.err_all)
             );
             let on = aggs
