@@ -21,11 +21,12 @@
 //! for byte. A finished run is left alone (exit status 0); a directory without a checkpoint
 //! (a run killed before its first step) is an error. Do not resume a run that is still running.
 //!
-//! Each seed of an ensemble writes its own checkpoints in `DIR/seed_<s>/`; `--resume DIR` on
-//! the ensemble's directory is an error that names the unfinished seeds: resume each with
-//! `mikado run --resume DIR/seed_<s>`, then `mikado merge DIR` writes `ensemble.csv` (byte for
-//! byte the uninterrupted ensemble's) and `ensemble.json` again. The ensemble's own
-//! `status.json` then still says `running`.
+//! Each seed of an ensemble writes its own checkpoints in `DIR/seed_<s>/`. `mikado run --resume
+//! DIR` on the ensemble's directory (its `status.json` names `seeds`; `--seeds`, `--shard` and
+//! `--threads` may be given, the first two naming the same ensemble) resumes the ensemble: see
+//! [`crate::ensemble::resume`]. A single seed can also be resumed alone with `--resume
+//! DIR/seed_<s>` (then `mikado merge DIR`, or the ensemble's `--resume DIR`, writes
+//! `ensemble.csv`).
 
 use crate::progress::Log;
 use crate::run::{Args, BoxError};
@@ -282,8 +283,10 @@ fn ensemble_advice(dir: &Path) -> Option<String> {
     ))
 }
 
-/// The flags given beside `--resume` that it cannot honour (it runs the directory's own scene).
-fn conflicting_flags(args: &Args) -> Vec<&'static str> {
+/// The flags given beside `--resume` that it cannot honour (it runs the directory's own scene);
+/// for an `ensemble`, `--seeds`, `--shard` and `--threads` are honoured (the first two must name
+/// the ensemble's own seeds, which [`crate::ensemble::resume`] checks).
+pub(crate) fn conflicting_flags(args: &Args, ensemble: bool) -> Vec<&'static str> {
     let mut v = Vec::new();
     if args.scene.is_some() {
         v.push("a scene file");
@@ -294,8 +297,8 @@ fn conflicting_flags(args: &Args) -> Vec<&'static str> {
     if args.overrides() != mikado::Overrides::default() || args.snapshots.is_some() {
         v.push("a flag that changes the scene");
     }
-    if args.seeds.is_some() || args.threads.is_some() || args.shard.is_some() {
-        v.push("--seeds/--threads/--shard");
+    if !ensemble && (args.seeds.is_some() || args.threads.is_some() || args.shard.is_some()) {
+        v.push("--seeds/--threads/--shard (this is not an ensemble's directory)");
     }
     if args.force {
         v.push("--force");
@@ -303,10 +306,14 @@ fn conflicting_flags(args: &Args) -> Vec<&'static str> {
     v
 }
 
-/// `mikado run --resume DIR` (module docs).
+/// `mikado run --resume DIR` (module docs): an ensemble's directory goes to
+/// [`crate::ensemble::resume`].
 pub(crate) fn resume(dir: &Path, args: &Args) -> crate::CliResult {
     let t0 = Instant::now();
-    let conflicts = conflicting_flags(args);
+    if let Some(record) = crate::ensemble::EnsembleRecordOnDisk::read(dir)? {
+        return crate::ensemble::resume(dir, &record, args, t0);
+    }
+    let conflicts = conflicting_flags(args, false);
     if !conflicts.is_empty() {
         return Err(format!(
             "--resume DIR continues the run in DIR with its own scene.toml, so it takes no {} \
@@ -317,11 +324,7 @@ pub(crate) fn resume(dir: &Path, args: &Args) -> crate::CliResult {
     }
     let log = Log::new(args.quiet);
     let status_path = dir.join(crate::run::STATUS_FILE);
-    let status: Option<serde_json::Value> = std::fs::read_to_string(&status_path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
-    let state = status.as_ref().and_then(|s| s["status"].as_str());
-    if state == Some("finished") {
+    if run_status(dir).as_deref() == Some("finished") {
         log.warn(&format!(
             "mikado run --resume: the run in {} is finished ({}): nothing to do",
             dir.display(),
@@ -329,6 +332,29 @@ pub(crate) fn resume(dir: &Path, args: &Args) -> crate::CliResult {
         ));
         return Ok(());
     }
+    let result = continue_run(dir, &log, t0, args.stop_after_steps);
+    log.finish();
+    if let Some(summary) = result? {
+        println!("{}", serde_json::to_string(&summary)?);
+    }
+    Ok(())
+}
+
+/// The `status` of the run marker in `dir` (`running`, `finished`, `failed`), if it reads.
+pub(crate) fn run_status(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join(crate::run::STATUS_FILE)).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["status"].as_str().map(str::to_string)
+}
+
+/// Continues the unfinished run in `dir` from its checkpoint, with its own `scene.toml` and
+/// `network.json`; `None` when stopped after `stop_after` steps (the test flag).
+pub(crate) fn continue_run(
+    dir: &Path,
+    log: &Log,
+    t0: Instant,
+    stop_after: Option<usize>,
+) -> Result<Option<crate::run::Summary>, BoxError> {
     let checkpoint = read_checkpoint(dir)?;
     let mut scene = mikado::Scene::from_file(&dir.join("scene.toml"))?;
     scene.outputs.directory = dir.to_path_buf();
@@ -341,22 +367,9 @@ pub(crate) fn resume(dir: &Path, args: &Args) -> crate::CliResult {
         "mikado run --resume: {} from step {} ({})",
         dir.display(),
         checkpoint.state.step,
-        state.unwrap_or("no status.json")
+        run_status(dir).as_deref().unwrap_or("no status.json")
     ));
-    let result = crate::run::run_one_with(
-        &scene,
-        network,
-        dir,
-        &log,
-        t0,
-        Some(&checkpoint),
-        args.stop_after_steps,
-    );
-    log.finish();
-    if let Some(summary) = result? {
-        println!("{}", serde_json::to_string(&summary)?);
-    }
-    Ok(())
+    crate::run::run_one_with(&scene, network, dir, log, t0, Some(&checkpoint), stop_after)
 }
 
 /// Puts `sim` (built from the run's network and scene) back at the checkpoint and writes

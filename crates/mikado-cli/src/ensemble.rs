@@ -36,20 +36,28 @@
 //! missing one is listed in `missing` and fails the command), and writes `ensemble.csv` and
 //! `ensemble.json` into `--out` (default: the one `DIR` given).
 //!
+//! - `scene.toml`: the ensemble's resolved scene (each seed's own has its `network.seed`), from
+//!   which `--resume` starts a seed that had not begun.
+//!
+//! `mikado run --resume DIR` continues a killed ensemble in `DIR` ([`resume`]): finished seeds
+//! are kept, the others continue from their checkpoints, and `ensemble.csv` is then the
+//! uninterrupted ensemble's byte for byte.
+//!
 //! One JSON line goes to stdout at the end: `{"seconds", "seeds", "finished", "failed", "out"}`
 //! (and `threads` for a run).
 
 use crate::args::Shard;
 use crate::progress::Log;
-use crate::run::{run_one, BoxError, STATUS_FILE};
+use crate::run::{run_one_with, BoxError, STATUS_FILE};
 use crate::CliResult;
 use mikado::scene::NetworkSource;
 use mikado::Scene;
 use mikado_post::stats::{ensemble_curve, Curve, PointStat};
-use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// The ensemble statistics file.
@@ -102,7 +110,9 @@ struct EnsembleStatus<'a> {
     seconds: f64,
 }
 
-/// Runs the seeds of `plan` for the resolved scene into `out` (refused if used, unless `force`).
+/// Runs the seeds of `plan` for the resolved scene into `out` (refused if used, unless `force`);
+/// each seed stops after `stop_after` converged steps if given (the hidden test flag, as a kill
+/// would: the ensemble then writes no `ensemble.csv` and its marker stays `running`).
 pub(crate) fn run(
     resolved: &Scene,
     out: &Path,
@@ -110,6 +120,7 @@ pub(crate) fn run(
     log: &Log,
     force: bool,
     t0: Instant,
+    stop_after: Option<usize>,
 ) -> CliResult {
     match resolved.network.source(Path::new(""))? {
         NetworkSource::Generate { .. } => {}
@@ -126,102 +137,174 @@ pub(crate) fn run(
         Some(shard) => shard.select(&plan.seeds),
         None => plan.seeds.clone(),
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(plan.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| format!("cannot start {:?} threads: {e}", plan.threads))?;
-    let threads = pool.current_num_threads();
-    let status = |status, finished: Vec<u64>, failed: Vec<u64>| EnsembleStatus {
-        status,
-        command: "mikado run",
-        version: env!("CARGO_PKG_VERSION"),
+    // The ensemble's resolved scene, from which `--resume` starts the seeds not yet begun.
+    write_text(&out.join(SCENE_FILE), &resolved.to_toml()?)?;
+    let ensemble = Ensemble {
+        out,
         seeds: &plan.seeds,
-        shard: plan.shard.map(|s| s.to_string()),
-        shard_seeds: &here,
-        finished,
-        failed,
-        threads,
-        seconds: t0.elapsed().as_secs_f64(),
+        shard: plan.shard,
+        here: &here,
+        threads: plan.threads,
     };
-    write_json(
-        &out.join(STATUS_FILE),
-        &status("running", Vec::new(), Vec::new()),
-    )?;
-    log.note(&format!(
-        "mikado run: {} seed(s) {}on {threads} thread(s) -> {}/seed_<s>/",
-        here.len(),
-        plan.shard
-            .map(|s| format!("(shard {s} of {} seeds) ", plan.seeds.len()))
-            .unwrap_or_default(),
-        out.display()
-    ));
-    let results: Vec<(u64, Result<(), String>)> = pool.install(|| {
-        here.par_iter()
-            .map(|&seed| {
-                (
-                    seed,
-                    run_seed(resolved, out, seed, log).map_err(|e| e.to_string()),
-                )
-            })
-            .collect()
-    });
-    log.finish();
-    let (mut finished, mut failed) = (Vec::new(), Vec::new());
-    for (seed, r) in &results {
-        match r {
-            Ok(()) => finished.push(*seed),
-            Err(e) => {
-                failed.push(*seed);
-                log.warn(&format!("mikado run: seed {seed} failed: {e}"));
-            }
-        }
-    }
-    let merged = match write_ensemble(&[out.to_path_buf()], out, Some(&here)) {
-        Ok(m) => m,
-        Err(e) => {
-            let mut all_failed = failed.clone();
-            all_failed.extend(finished.iter().copied());
-            all_failed.sort_unstable();
-            write_json(
-                &out.join(STATUS_FILE),
-                &status("failed", Vec::new(), all_failed),
-            )?;
-            return Err(e);
-        }
-    };
-    let state = if failed.is_empty() {
-        "finished"
-    } else {
-        "failed"
-    };
-    write_json(
-        &out.join(STATUS_FILE),
-        &status(state, finished.clone(), failed.clone()),
-    )?;
-    println!(
-        "{}",
-        serde_json::json!({
-            "seconds": t0.elapsed().as_secs_f64(),
-            "seeds": here,
-            "finished": finished,
-            "failed": failed,
-            "out": out.display().to_string(),
-            "threads": threads,
-        })
-    );
-    merged.into_result(out)
+    ensemble.run(log, t0, stop_after, |seed, log| {
+        run_seed(resolved, out, seed, log, stop_after)
+    })
 }
 
-/// Runs one seed into `out/seed_<s>/`; a failure to load its network is recorded in its
-/// `status.json` too.
-fn run_seed(resolved: &Scene, out: &Path, seed: u64, log: &Log) -> Result<(), BoxError> {
+/// The ensemble's own scene file (the resolved scene before a seed is set), beside the seeds.
+const SCENE_FILE: &str = "scene.toml";
+
+/// An ensemble being run or resumed into `out`.
+struct Ensemble<'a> {
+    out: &'a Path,
+    /// The whole ensemble.
+    seeds: &'a [u64],
+    shard: Option<Shard>,
+    /// The seeds this run takes.
+    here: &'a [u64],
+    threads: Option<usize>,
+}
+
+impl Ensemble<'_> {
+    /// Runs `seed_run` for every seed of `here` on a pool of `threads`, then (unless a seed was
+    /// stopped by `stop_after`) writes `ensemble.csv`, `ensemble.json` and the marker, and prints
+    /// the summary line. `seed_run` returns whether the seed stopped before its end.
+    fn run(
+        &self,
+        log: &Log,
+        t0: Instant,
+        stop_after: Option<usize>,
+        seed_run: impl Fn(u64, &Log) -> Result<bool, BoxError> + Sync,
+    ) -> CliResult {
+        let (out, here) = (self.out, self.here);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads.unwrap_or(0))
+            .build()
+            .map_err(|e| format!("cannot start {:?} threads: {e}", self.threads))?;
+        let threads = pool.current_num_threads();
+        let status = |status, finished: Vec<u64>, failed: Vec<u64>| EnsembleStatus {
+            status,
+            command: "mikado run",
+            version: env!("CARGO_PKG_VERSION"),
+            seeds: self.seeds,
+            shard: self.shard.map(|s| s.to_string()),
+            shard_seeds: here,
+            finished,
+            failed,
+            threads,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        write_json(
+            &out.join(STATUS_FILE),
+            &status("running", Vec::new(), Vec::new()),
+        )?;
+        log.note(&format!(
+            "mikado run: {} seed(s) {}on {threads} thread(s) -> {}/seed_<s>/",
+            here.len(),
+            self.shard
+                .map(|s| format!("(shard {s} of {} seeds) ", self.seeds.len()))
+                .unwrap_or_default(),
+            out.display()
+        ));
+        // One queue of seeds, each taken by the next thread that is free. rayon's `par_iter`
+        // splits the list into chunks (of two seeds for 8 seeds on 2 threads) that a thread
+        // runs back to back unless they are stolen, so near the end one thread can still hold
+        // two seeds while the other idles; seeds differ by up to 1.6x in CPU time at ρ̄ = 13
+        // (2.3 to 3.7 s for seeds 1..8 of the built-in scene, see scripts/ensemble_speedup.sh).
+        let next = AtomicUsize::new(0);
+        let slots: Vec<Mutex<Option<Result<bool, String>>>> =
+            here.iter().map(|_| Mutex::new(None)).collect();
+        pool.broadcast(|_| loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&seed) = here.get(i) else { break };
+            let log = log.with_prefix(format!("seed {seed}: "));
+            let r = seed_run(seed, &log).map_err(|e| e.to_string());
+            *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+        });
+        let results: Vec<(u64, Result<bool, String>)> = here
+            .iter()
+            .zip(slots)
+            .map(|(&seed, slot)| {
+                let r = slot.into_inner().unwrap_or_else(|e| e.into_inner());
+                (
+                    seed,
+                    r.unwrap_or_else(|| Err("the seed's thread stopped".into())),
+                )
+            })
+            .collect();
+        log.finish();
+        let (mut finished, mut failed) = (Vec::new(), Vec::new());
+        let mut stopped = false;
+        for (seed, r) in &results {
+            match r {
+                Ok(false) => finished.push(*seed),
+                Ok(true) => stopped = true,
+                Err(e) => {
+                    failed.push(*seed);
+                    log.warn(&format!("mikado run: seed {seed} failed: {e}"));
+                }
+            }
+        }
+        if stopped && stop_after.is_some() {
+            // As a kill would leave it: no ensemble files, the marker still "running".
+            return Ok(());
+        }
+        let merged = match write_ensemble(&[out.to_path_buf()], out, Some(here)) {
+            Ok(m) => m,
+            Err(e) => {
+                let mut all_failed = failed.clone();
+                all_failed.extend(finished.iter().copied());
+                all_failed.sort_unstable();
+                write_json(
+                    &out.join(STATUS_FILE),
+                    &status("failed", Vec::new(), all_failed),
+                )?;
+                return Err(e);
+            }
+        };
+        let state = if failed.is_empty() {
+            "finished"
+        } else {
+            "failed"
+        };
+        write_json(
+            &out.join(STATUS_FILE),
+            &status(state, finished.clone(), failed.clone()),
+        )?;
+        println!(
+            "{}",
+            serde_json::json!({
+                "seconds": t0.elapsed().as_secs_f64(),
+                "seeds": here,
+                "finished": finished,
+                "failed": failed,
+                "out": out.display().to_string(),
+                "threads": threads,
+            })
+        );
+        merged.into_result(out)
+    }
+}
+
+/// Runs one seed into `out/seed_<s>/` (created, or cleaned of an earlier start's files); a
+/// failure to load its network is recorded in its `status.json` too. Returns whether it stopped
+/// after `stop_after` steps.
+fn run_seed(
+    resolved: &Scene,
+    out: &Path,
+    seed: u64,
+    log: &Log,
+    stop_after: Option<usize>,
+) -> Result<bool, BoxError> {
     let t0 = Instant::now();
     let dir = out.join(seed_dir_name(seed));
     let mut scene = resolved.clone();
     scene.network.seed = Some(seed);
     scene.outputs.directory = dir.clone();
+    if dir.is_dir() {
+        crate::run::remove_stale_outputs(&dir)?;
+    }
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let log = log.with_prefix(format!("seed {seed}: "));
     let network = match scene.network.source(Path::new("")).and_then(|s| s.load()) {
         Ok(n) => n,
         Err(e) => {
@@ -229,7 +312,138 @@ fn run_seed(resolved: &Scene, out: &Path, seed: u64, log: &Log) -> Result<(), Bo
             return Err(e.into());
         }
     };
-    run_one(&scene, network, &dir, &log, t0).map(|_| ())
+    let summary = run_one_with(&scene, network, &dir, log, t0, None, stop_after)?;
+    Ok(summary.is_none())
+}
+
+/// The marker `status.json` of an ensemble run (`mikado run --seeds`), as `--resume` reads it.
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct EnsembleRecordOnDisk {
+    status: String,
+    seeds: Vec<u64>,
+    shard: Option<String>,
+    shard_seeds: Vec<u64>,
+}
+
+impl EnsembleRecordOnDisk {
+    /// The ensemble marker in `dir`; `None` when `dir` holds none (no `status.json`, or a single
+    /// run's, which names no `seeds`).
+    pub(crate) fn read(dir: &Path) -> Result<Option<Self>, BoxError> {
+        let path = dir.join(STATUS_FILE);
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            return Ok(None);
+        };
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+        if v.get("seeds").is_none() {
+            return Ok(None);
+        }
+        serde_json::from_value(v)
+            .map(Some)
+            .map_err(|e| format!("{}: not an ensemble's status.json: {e}", path.display()).into())
+    }
+}
+
+/// `mikado run --resume DIR [--seeds …] [--shard k/n] [--threads N]` on an ensemble's
+/// directory: finished seeds are kept as they are, a seed with a checkpoint continues from it
+/// ([`crate::checkpoint::continue_run`]), a seed not begun (or stopped before its first
+/// converged step) starts again from the ensemble's `scene.toml`; then `ensemble.csv`,
+/// `ensemble.json` and the marker are written as by an uninterrupted run, byte for byte the
+/// same but for the times. `--seeds` and `--shard`, if given, must name the ensemble's own
+/// seeds; `--threads` may differ from the run's (the files do not depend on it).
+pub(crate) fn resume(
+    dir: &Path,
+    record: &EnsembleRecordOnDisk,
+    args: &crate::run::Args,
+    t0: Instant,
+) -> CliResult {
+    let conflicts = crate::checkpoint::conflicting_flags(args, true);
+    if !conflicts.is_empty() {
+        return Err(format!(
+            "--resume DIR continues the ensemble in DIR with its own scene.toml, so it takes no \
+             {} (only --seeds, --shard and --threads naming the same ensemble, and --quiet)",
+            conflicts.join(", ")
+        )
+        .into());
+    }
+    let shard = record
+        .shard
+        .as_deref()
+        .map(crate::args::parse_shard)
+        .transpose()
+        .map_err(|e| format!("{}: {e}", dir.join(STATUS_FILE).display()))?;
+    if let Some(seeds) = &args.seeds {
+        if *seeds != record.seeds || (args.shard.is_some() && args.shard != shard) {
+            return Err(format!(
+                "--resume {}: the ensemble there runs seeds {:?}{}; --seeds/--shard name {:?}{}",
+                dir.display(),
+                record.seeds,
+                shard.map(|s| format!(" (shard {s})")).unwrap_or_default(),
+                seeds,
+                args.shard
+                    .map(|s| format!(" (shard {s})"))
+                    .unwrap_or_default(),
+            )
+            .into());
+        }
+    }
+    let log = Log::new(args.quiet);
+    if record.status == "finished" {
+        log.warn(&format!(
+            "mikado run --resume: the ensemble in {} is finished ({}): nothing to do",
+            dir.display(),
+            dir.join(STATUS_FILE).display()
+        ));
+        return Ok(());
+    }
+    let scene = ensemble_scene(dir, &record.shard_seeds)?;
+    log.note(&format!(
+        "mikado run --resume: the ensemble in {} ({})",
+        dir.display(),
+        record.status
+    ));
+    let ensemble = Ensemble {
+        out: dir,
+        seeds: &record.seeds,
+        shard,
+        here: &record.shard_seeds,
+        threads: args.threads,
+    };
+    let stop_after = args.stop_after_steps;
+    ensemble.run(&log, t0, stop_after, |seed, log| {
+        let seed_dir = dir.join(seed_dir_name(seed));
+        match crate::checkpoint::run_status(&seed_dir).as_deref() {
+            Some("finished") => Ok(false),
+            _ if seed_dir.join(crate::checkpoint::CHECKPOINT_FILE).is_file() => {
+                let summary =
+                    crate::checkpoint::continue_run(&seed_dir, log, Instant::now(), stop_after)?;
+                Ok(summary.is_none())
+            }
+            _ => run_seed(&scene, dir, seed, log, stop_after),
+        }
+    })
+}
+
+/// The resolved scene of the ensemble in `dir`: its `scene.toml`, or (for an ensemble written
+/// before that file) a seed's, whose seed is replaced by each seed's own when it runs.
+fn ensemble_scene(dir: &Path, seeds: &[u64]) -> Result<Scene, BoxError> {
+    let own = dir.join(SCENE_FILE);
+    let path = std::iter::once(own.clone())
+        .chain(
+            seeds
+                .iter()
+                .map(|&s| dir.join(seed_dir_name(s)).join(SCENE_FILE)),
+        )
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            format!(
+                "cannot resume the ensemble in {}: it holds no {SCENE_FILE}, nor does any seed_<s>/",
+                dir.display()
+            )
+        })?;
+    let mut scene = Scene::from_file(&path)?;
+    scene.outputs.directory = dir.to_path_buf();
+    Ok(scene)
 }
 
 /// Arguments of `mikado merge`.

@@ -321,7 +321,9 @@ pub struct Args {
     pub axial_strain: Option<mikado::AxialStrain>,
     /// Continue the killed (or failed) run in DIR from its checkpoint.json, with DIR's own
     /// scene.toml and network.json: the resumed curve.csv equals an uninterrupted run's. Takes no
-    /// scene and no other flag but --quiet; a finished run is left alone.
+    /// scene and no other flag but --quiet; a finished run is left alone. On an ensemble's DIR:
+    /// finished seeds are kept, the others resume, then ensemble.csv is written (--seeds and
+    /// --shard may name the same ensemble, --threads is free).
     #[arg(long, value_name = "DIR", allow_hyphen_values = true)]
     pub resume: Option<PathBuf>,
     /// For tests: stop after this many converged steps of this invocation, as a kill would
@@ -560,7 +562,15 @@ pub fn run(args: Args) -> CliResult {
             shard: args.shard,
             threads: args.threads,
         };
-        return crate::ensemble::run(&resolved, &out, &plan, &log, args.force, t0);
+        return crate::ensemble::run(
+            &resolved,
+            &out,
+            &plan,
+            &log,
+            args.force,
+            t0,
+            args.stop_after_steps,
+        );
     }
     // A single run: the network is loaded before the output directory is touched.
     let network = resolved.network.source(Path::new(""))?.load()?;
@@ -582,20 +592,9 @@ pub fn run(args: Args) -> CliResult {
 }
 
 /// Runs one resolved scene into `out` (which [`prepare_output`] made ready) with `status.json`
-/// kept up to date, and returns the summary line's content.
-pub(crate) fn run_one(
-    resolved: &Scene,
-    network: mikado::Network,
-    out: &Path,
-    log: &Log,
-    t0: Instant,
-) -> Result<Summary, BoxError> {
-    run_one_with(resolved, network, out, log, t0, None, None)?
-        .ok_or_else(|| "the run stopped before its end".into())
-}
-
-/// [`run_one`], continued `from` a checkpoint of the run in `out` (`mikado run --resume`), or
-/// stopped after `stop_after` converged steps (then `None`, and the marker stays "running").
+/// kept up to date, and returns the summary line's content; continued `from` a checkpoint of
+/// the run in `out` (`mikado run --resume`), or stopped after `stop_after` converged steps (then
+/// `None`, and the marker stays "running").
 pub(crate) fn run_one_with(
     resolved: &Scene,
     network: mikado::Network,

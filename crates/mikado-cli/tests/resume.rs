@@ -48,6 +48,17 @@ fn run(dir: &Path, out: &str, extra: &[&str]) -> Output {
 /// more, with the same bytes (`scene.toml` up to its output directory; `checkpoint.json` too,
 /// so the final states and the snapshot records agree bit for bit).
 fn assert_same_outputs(reference: &Path, other: &Path) {
+    let dir = other.file_name().unwrap().to_string_lossy().into_owned();
+    let ours = reference
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    assert_same_outputs_as(reference, other, (&ours, &dir));
+}
+
+/// [`assert_same_outputs`] with the output directories that the two `scene.toml` name given.
+fn assert_same_outputs_as(reference: &Path, other: &Path, (ours, dir): (&str, &str)) {
     let names = |d: &Path| {
         let mut v: Vec<String> = std::fs::read_dir(d)
             .unwrap()
@@ -63,8 +74,6 @@ fn assert_same_outputs(reference: &Path, other: &Path) {
         if name == "scene.toml" {
             // The resolved scene names its own output directory.
             let text = String::from_utf8(theirs).unwrap();
-            let dir = other.file_name().unwrap().to_string_lossy();
-            let ours = reference.file_name().unwrap().to_string_lossy();
             theirs = text
                 .replace(
                     &format!("directory = \"{dir}\""),
@@ -198,11 +207,12 @@ fn kill_after_step_2(child: &mut std::process::Child, checkpoints: &[PathBuf]) {
     child.wait().unwrap();
 }
 
-/// An ensemble killed while both seeds run: `--resume` on its directory says how to go on
-/// (naming the unfinished seeds), and resuming each seed then `mikado merge` gives the
-/// uninterrupted ensemble's `ensemble.csv` byte for byte.
+/// An ensemble killed while both seeds run: one seed resumed alone (`--resume DIR/seed_1`, the
+/// single-run path), then `mikado run --seeds 1,2 --resume DIR` keeps that finished seed as it
+/// is, continues the other from its checkpoint and writes the uninterrupted ensemble's
+/// `ensemble.csv` and `ensemble.json` byte for byte, on another thread count.
 #[test]
-fn a_killed_ensemble_resumes_seed_by_seed() {
+fn a_killed_ensemble_resumes_from_its_directory() {
     let dir = temp_dir("resume", "ensemble");
     let args = |out: &str| {
         let mut v: Vec<String> = SIX[..6].iter().map(|s| s.to_string()).collect();
@@ -240,23 +250,120 @@ fn a_killed_ensemble_resumes_seed_by_seed() {
         &mut child,
         &seeds.map(|s| dir.join(s).join("checkpoint.json")),
     );
-    let o = mikado(&dir, &["run", "--resume", "part"]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("ensemble") && err.contains("seed_1, seed_2") && err.contains("mikado merge"),
-        "{err}"
-    );
     for s in seeds {
         assert_eq!(
             status(&dir.join(s))["status"],
             "running",
             "{s}: the kill came too late"
         );
-        ok(&mikado(&dir, &["run", "--resume", s, "--quiet"]));
     }
-    ok(&mikado(&dir, &["merge", "part"]));
-    assert!(read(dir.join("part/ensemble.csv")) == read(dir.join("ref/ensemble.csv")));
+    assert_eq!(status(&dir.join("part"))["status"], "running");
+    ok(&mikado(
+        &dir,
+        &["run", "--resume", "part/seed_1", "--quiet"],
+    ));
+    let seed_1 = read(dir.join("part/seed_1/status.json"));
+    let o = mikado(
+        &dir,
+        &[
+            "run",
+            "--seeds",
+            "1,2",
+            "--resume",
+            "part",
+            "--threads",
+            "1",
+            "--quiet",
+        ],
+    );
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["finished"], serde_json::json!([1, 2]));
+    assert!(
+        read(dir.join("part/seed_1/status.json")) == seed_1,
+        "the finished seed was run again"
+    );
+    for f in ["ensemble.csv", "ensemble.json", "seed_2/curve.csv"] {
+        assert!(
+            read(dir.join("part").join(f)) == read(dir.join("ref").join(f)),
+            "{f} differs from the uninterrupted ensemble's"
+        );
+    }
+    assert_eq!(status(&dir.join("part"))["status"], "finished");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Three seeds stopped after two steps (the hidden `--stop-after-steps`, as a kill: no
+/// ensemble.csv, the markers "running"), then seed 3's directory removed (a seed the kill came
+/// before) and a partial row appended to seed 2's curve: `--resume` on the ensemble's
+/// directory gives every seed's files and the ensemble's the uninterrupted run's bytes; a
+/// second resume finds the ensemble finished and changes nothing; `--seeds` naming another
+/// ensemble, or a flag that changes the scene, is refused.
+#[test]
+fn a_stopped_ensemble_resumes_to_the_uninterrupted_files() {
+    let dir = temp_dir("resume", "ensemble-stopped");
+    ok(&run(&dir, "ref", &["--seeds", "1..3", "--threads", "1"]));
+    let o = run(
+        &dir,
+        "part",
+        &[
+            "--seeds",
+            "1..3",
+            "--threads",
+            "2",
+            "--stop-after-steps",
+            "2",
+        ],
+    );
+    ok(&o);
+    let part = dir.join("part");
+    assert!(!part.join("ensemble.csv").exists());
+    assert_eq!(status(&part)["status"], "running");
+    std::fs::remove_dir_all(part.join("seed_3")).unwrap();
+    use std::io::Write;
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(part.join("seed_2/curve.csv"))
+        .unwrap()
+        .write_all(b"shear,3,0.05,0,0")
+        .unwrap();
+    for (flags, message) in [
+        (&["--seeds", "1..4"][..], "runs seeds [1, 2, 3]"),
+        (&["--steps", "9"][..], "only --seeds, --shard and --threads"),
+    ] {
+        let mut a = vec!["run", "--resume", "part"];
+        a.extend(flags);
+        let o = mikado(&dir, &a);
+        assert_eq!(o.status.code(), Some(1), "{flags:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(message), "{flags:?}: {err}");
+    }
+    let o = mikado(&dir, &["run", "--resume", "part", "--quiet"]);
+    ok(&o);
+    for f in ["ensemble.csv", "ensemble.json", "scene.toml"] {
+        let theirs = String::from_utf8(read(part.join(f)))
+            .unwrap()
+            .replace("directory = \"part\"", "directory = \"ref\"");
+        assert!(
+            read(dir.join("ref").join(f)) == theirs.into_bytes(),
+            "{f} differs from the uninterrupted ensemble's"
+        );
+    }
+    for seed in ["seed_1", "seed_2", "seed_3"] {
+        assert_same_outputs_as(
+            &dir.join("ref").join(seed),
+            &part.join(seed),
+            (&format!("ref/{seed}"), &format!("part/{seed}")),
+        );
+        assert_eq!(status(&part.join(seed))["status"], "finished");
+    }
+    assert_eq!(status(&part)["status"], "finished");
+    assert_eq!(status(&part)["shard_seeds"], serde_json::json!([1, 2, 3]));
+    let before = read(part.join("status.json"));
+    let o = mikado(&dir, &["run", "--resume", "part"]);
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nothing to do"));
+    assert!(read(part.join("status.json")) == before);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
