@@ -24,7 +24,9 @@
 //! resolved and configured, 27 loaded a network, 13 built a simulation and took 14 steps; of the
 //! lists, 111 loaded, 91 built and took 182 steps; of the byte strings, 123 parsed (the
 //! filament-list half, with a valid scene) and none loaded. The larger run, 5 000 scenes, 5 000
-//! lists and 20 000 byte strings, is `cargo test -p mikado --test fuzz -- --ignored`. The
+//! lists and 20 000 byte strings, is `cargo test -p mikado --test fuzz -- --ignored` (660 s on
+//! the shared machine; of the scenes 2312 parsed, 778 configured, 632 loaded, 224 built; of the
+//! lists 2877 loaded, 2424 built; no panic). The
 //! spliced scenes and lists of `tests/scene.rs` (`mod fuzz`) and mikado-network's
 //! `tests/no_panic.rs` complement these.
 
@@ -759,7 +761,7 @@ fn byte_strings_give_typed_errors_not_panics() {
 }
 
 /// The larger run: `cargo test -p mikado --test fuzz -- --ignored` (the workspace's test
-/// profile optimises the dependencies; a few minutes).
+/// profile optimises the dependencies; about 11 minutes on the shared 2 cores).
 #[test]
 #[ignore]
 fn many_fuzzed_inputs_give_typed_errors_not_panics() {
