@@ -1143,7 +1143,8 @@ fn report(
     let _ = writeln!(
         md,
         "Regenerate with `{}`{}. This file is written by `examples/pareto.rs`; its module docs define the \
-         reference, the error, the branch flags and the timing in full.\n",
+         reference, the error, the branch flags and the timing in full. The scaling table (boxes of 4 to 32 L, \
+         growth exponents, orderings) is in [scaling.md](scaling.md), written by `examples/scaling.rs`.\n",
         h.command,
         if args.quick {
             " (the quick selection: one network, the most informative variants; the full set is the same command without `--quick`)"
