@@ -799,7 +799,7 @@ pub fn run(args: Args) -> CliResult {
             shard: None,
             threads: args.threads,
         };
-        if let Err(e) = crate::ensemble::run(scene, &dir, &plan, &log, true, Instant::now()) {
+        if let Err(e) = crate::ensemble::run(scene, &dir, &plan, &log, true, Instant::now(), None) {
             log.warn(&format!(
                 "mikado figure {}: {}: {e}",
                 fig.id, fig.variants[v].name
