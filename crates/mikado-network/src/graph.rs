@@ -12,6 +12,8 @@
 //! Index types are `u32`: a network needs far more memory than a machine has (≈ 50 bytes per
 //! piece) before it has 2³² pieces or crosslinks.
 
+use crate::topology::Wrap;
+
 /// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
 /// `(edge, other vertex)`, a self-loop listed once. Edges are renumbered too, by their lower
 /// end vertex, so that the per-edge arrays are read in the same local order as the vertices.
@@ -191,42 +193,6 @@ pub(crate) fn peel(g: &mut Graph, is_plate: impl Fn(usize) -> bool, out: &mut Ve
     out.extend(peeled.iter().map(|&e| g.old_edge[e] as usize));
 }
 
-/// Lattice rank (0, 1, 2) of cycle image shifts added one by one.
-#[derive(Clone, Copy)]
-struct Rank {
-    rank: u8,
-    first: [i32; 2],
-}
-
-impl Rank {
-    fn new() -> Self {
-        Rank {
-            rank: 0,
-            first: [0; 2],
-        }
-    }
-    #[inline]
-    fn add(&mut self, v: [i32; 2]) {
-        if v == [0, 0] {
-            return;
-        }
-        match self.rank {
-            0 => {
-                self.rank = 1;
-                self.first = v;
-            }
-            1 => {
-                let c = i64::from(self.first[0]) * i64::from(v[1])
-                    - i64::from(self.first[1]) * i64::from(v[0]);
-                if c != 0 {
-                    self.rank = 2;
-                }
-            }
-            _ => {}
-        }
-    }
-}
-
 /// The biconnected blocks of the alive non-loop edges (iterative Hopcroft–Tarjan), each a range
 /// `block_start[k]..block_start[k + 1]` of `block_edges`.
 fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
@@ -333,7 +299,7 @@ fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) ->
     for &e in block {
         sc.in_block[e as usize] = true;
     }
-    let mut rank = Rank::new();
+    let mut rank = Wrap::new();
     sc.off[verts[0] as usize] = Some([0, 0]);
     sc.queue.clear();
     sc.queue.push(verts[0]);
@@ -544,7 +510,7 @@ pub(crate) fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> 
             continue;
         }
         let id = keep.len() as u32;
-        let mut rank = Rank::new();
+        let mut rank = Wrap::new();
         comp[root] = id;
         off[root] = [0, 0];
         queue.clear();

@@ -576,22 +576,24 @@ pub(crate) struct Component {
     pub wraps: [bool; 2],
 }
 
-/// Offsets by BFS; returns the cycle vectors' rank and wrap flags for a set of edges.
-struct Wrap {
-    rank: u8,
+/// The lattice rank (0, 1, 2) of cycle image shifts added one by one, and whether some shift
+/// is non-zero in x, resp. y (shared with the pruning graph's block decomposition).
+pub(crate) struct Wrap {
+    pub(crate) rank: u8,
     wraps: [bool; 2],
     first: [i32; 2],
 }
 
 impl Wrap {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Wrap {
             rank: 0,
             wraps: [false; 2],
             first: [0; 2],
         }
     }
-    fn add(&mut self, v: [i32; 2]) {
+    #[inline]
+    pub(crate) fn add(&mut self, v: [i32; 2]) {
         if v == [0, 0] {
             return;
         }
