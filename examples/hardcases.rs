@@ -17,6 +17,10 @@
 //! #          --no-retraction, --backtrack-floor F (solver variants; the report's solver line says which)
 //! ```
 
+#[path = "support/report.rs"]
+#[allow(dead_code)] // each example uses part of it
+mod report;
+
 // The tests use helpers (`by_name`, `Case::kind`) that the report does not.
 #[allow(dead_code)]
 #[path = "../tests/support/hardcases.rs"]
@@ -109,83 +113,13 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "?".into())
-}
-
 fn machine() -> String {
     let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|s| s.trim().to_string())
         .unwrap_or_else(|_| "?".into());
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let cpu = report::cpu_model();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     format!("{host}, {cpu}, {cores} cores available (the suite runs on one)")
-}
-
-/// `git` in the workspace root, or `None`.
-fn git(args: &[&str]) -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
-fn commit() -> String {
-    let Some(hash) = git(&["rev-parse", "--short=12", "HEAD"]) else {
-        return "unknown (git not available)".into();
-    };
-    // The report itself does not count as a change of the code measured.
-    let dirty = git(&[
-        "status",
-        "--porcelain",
-        "--untracked-files=no",
-        "--",
-        ".",
-        ":!docs/hardcases.md",
-    ])
-    .is_some_and(|s| !s.is_empty());
-    if dirty {
-        format!("{hash} with uncommitted changes")
-    } else {
-        hash
-    }
-}
-
-/// UTC date and time `YYYY-MM-DD HH:MM` from the system clock (days to civil date after
-/// H. Hinnant's algorithm).
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60
-    )
 }
 
 struct Row {
@@ -353,9 +287,9 @@ fn main() {
     let header = Header {
         command,
         machine: machine(),
-        date: utc_now(),
-        commit: commit(),
-        load_start: load_average(),
+        date: report::utc_now(),
+        commit: report::commit(&[":!docs/hardcases.md"]),
+        load_start: report::load_average(),
         max_seconds: args.max_seconds,
         solver: args.solver,
         quick: args.quick,

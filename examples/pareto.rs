@@ -52,6 +52,10 @@
 //! #          --out FILE (default docs/performance.md)  --list (print the variants and exit)
 //! ```
 
+#[path = "support/report.rs"]
+#[allow(dead_code)] // each example uses part of it
+mod report;
+
 use mikado::{
     AxialStrain, Config, Globalisation, LinearSolverKind, Overrides, PredictorKind, Scene,
     Simulation, SolverKind,
@@ -489,12 +493,6 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "?".into())
-}
-
 /// The child: runs one variant (or the reference) of one network and prints JSON lines:
 /// `{"start":…}`, one `{"step":…}` per converged step, `{"end":…}`.
 fn child(net: Net, which: &str, r: RefSettings) -> Result<(), String> {
@@ -786,7 +784,7 @@ fn reference(
             "unknowns": res.unknowns,
             "cpu_seconds": res.cpu,
             "wall_seconds": res.wall,
-            "load_average": load_average(),
+            "load_average": report::load_average(),
             "columns": ["gamma", "tau", "sigma2", "differential_modulus", "newton_iterations", "factorisations"],
             "steps": res.steps.iter().map(|s| serde_json::json!([
                 s.gamma, s.tau, s.sigma2, s.differential_modulus, s.iterations, s.factorisations
@@ -954,72 +952,10 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-fn git(args: &[&str]) -> Option<String> {
-    let out = Command::new("git")
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
-fn commit() -> String {
-    let Some(hash) = git(&["rev-parse", "--short=12", "HEAD"]) else {
-        return "unknown (git not available)".into();
-    };
-    let dirty = git(&[
-        "status",
-        "--porcelain",
-        "--untracked-files=no",
-        "--",
-        ".",
-        ":!docs/performance.md",
-        ":!docs/pareto-reference",
-    ])
-    .is_some_and(|s| !s.is_empty());
-    if dirty {
-        format!("{hash} with uncommitted changes")
-    } else {
-        hash
-    }
-}
-
 fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let cpu = report::cpu_model();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     format!("{cpu}, {cores} cores available (runs are sequential, one at a time)")
-}
-
-/// UTC date and time from the system clock (as in the hardcases example).
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60
-    )
 }
 
 /// One variant's run on one network, scored.
@@ -1120,7 +1056,7 @@ fn uptime() -> String {
         .ok()
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| format!("load average {}", load_average()))
+        .unwrap_or_else(|| format!("load average {}", report::load_average()))
 }
 
 fn report(
@@ -1160,7 +1096,7 @@ fn report(
         md,
         "- load average at the start / end: {} / {}",
         h.load_start,
-        load_average()
+        report::load_average()
     );
     let _ = writeln!(
         md,
@@ -1619,10 +1555,10 @@ fn main() {
             if args.raw.is_empty() { "" } else { " -- " },
             args.raw.join(" ")
         ),
-        date: utc_now(),
-        commit: commit(),
+        date: report::utc_now(),
+        commit: report::commit(&[":!docs/performance.md", ":!docs/pareto-reference"]),
         machine: machine(),
-        load_start: load_average(),
+        load_start: report::load_average(),
         uptime_start: uptime(),
     };
     let t0 = Instant::now();

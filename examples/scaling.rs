@@ -32,6 +32,10 @@
 //! #          --results FILE.jsonl (append each child's result; reuse those already there)
 //! ```
 
+#[path = "support/report.rs"]
+#[allow(dead_code)] // each example uses part of it
+mod report;
+
 use mikado::scene::Scene;
 use mikado::Simulation;
 use mikado_solve::{CholeskyKernel, FaerLlt, FillOrdering, LinearSolver, System};
@@ -197,22 +201,8 @@ fn peak_memory_mib() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "?".into())
-}
-
 fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let cpu = report::cpu_model();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     let mem = std::fs::read_to_string("/proc/meminfo")
         .ok()
@@ -226,59 +216,6 @@ fn machine() -> String {
             format!("{:.0} GiB", kb / 1024.0 / 1024.0)
         });
     format!("{cpu}, {cores} cores, {mem} RAM")
-}
-
-fn git(args: &[&str]) -> Option<String> {
-    let out = Command::new("git")
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
-fn commit() -> String {
-    let Some(hash) = git(&["rev-parse", "--short=12", "HEAD"]) else {
-        return "unknown (git not available)".into();
-    };
-    let dirty = git(&[
-        "status",
-        "--porcelain",
-        "--untracked-files=no",
-        "--",
-        ".",
-        ":!docs/scaling.md",
-    ])
-    .is_some_and(|s| !s.is_empty());
-    if dirty {
-        format!("{hash} with uncommitted changes")
-    } else {
-        hash
-    }
-}
-
-/// UTC date and time `YYYY-MM-DD HH:MM` (days to civil date after H. Hinnant's algorithm).
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60
-    )
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -1481,7 +1418,8 @@ fn main() {
     let append_event = |kind: &str| {
         if let Some(f) = args.results.as_deref() {
             use std::io::Write as _;
-            let line = json!({"event": kind, "load": load_average(), "date": utc_now()});
+            let line =
+                json!({"event": kind, "load": report::load_average(), "date": report::utc_now()});
             let ok = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
@@ -1501,9 +1439,9 @@ fn main() {
     let header = Header {
         command,
         machine: machine(),
-        date: field(&start, "date").unwrap_or_else(utc_now),
-        commit: commit(),
-        load_start: field(&start, "load").unwrap_or_else(load_average),
+        date: field(&start, "date").unwrap_or_else(report::utc_now),
+        commit: report::commit(&[":!docs/scaling.md"]),
+        load_start: field(&start, "load").unwrap_or_else(report::load_average),
         cap: args.cap,
         quick: args.quick,
         steps,
@@ -1616,7 +1554,7 @@ fn main() {
         Some(l) if cases.iter().all(|c| c.v["reused"].as_bool() == Some(true)) => l,
         _ => {
             append_event("end");
-            load_average()
+            report::load_average()
         }
     };
     let text = report(

@@ -25,6 +25,10 @@
 //! #          --issue 4|5|all  --no-unit-cell  --tolerance T (residual, relative to EA)
 //! ```
 
+#[path = "support/report.rs"]
+#[allow(dead_code)] // each example uses part of it
+mod report;
+
 use mikado::{BcSet, CurveRow, Liquid, Model, NoObserver, Simulation, Stage};
 use mikado_network::{FilamentCount, GeneratorOptions, Network};
 use std::fmt::Write as _;
@@ -117,12 +121,6 @@ fn cpu_seconds() -> f64 {
             .unwrap_or(f64::NAN)
     };
     (tick(11) + tick(12)) / 100.0
-}
-
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "?".into())
 }
 
 /// One simulation of the study.
@@ -317,7 +315,7 @@ fn main() {
     let study_cpu = cpu_seconds();
     println!(
         "# load average at start: {}; residual tolerance {}",
-        load_average(),
+        report::load_average(),
         args.tolerance
             .map_or("default (facade, 1e-8 of EA)".to_string(), |t| t
                 .to_string())
@@ -600,7 +598,7 @@ fn main() {
         "\nStudy: {:.1} s wall, {:.1} s CPU; load average at end: {}",
         study_wall.elapsed().as_secs_f64(),
         cpu_seconds() - study_cpu,
-        load_average()
+        report::load_average()
     );
     println!("{md}");
 }
