@@ -55,6 +55,7 @@
 #[path = "support/report.rs"]
 #[allow(dead_code)] // each example uses part of it
 mod report;
+use report::cpu_seconds;
 
 use mikado::{
     AxialStrain, Config, Globalisation, LinearSolverKind, Overrides, PredictorKind, Scene,
@@ -473,24 +474,6 @@ fn reference_apply(c: &mut Config, r: RefSettings) {
     // converged curve), so a cached file says which it was computed with.
     c.solver.retraction = true;
     steps(c, r.steps);
-}
-
-/// Process CPU time (user + system) in seconds, or NaN when `/proc` is unavailable (100
-/// ticks/s assumed, as in the study and hardcases examples).
-fn cpu_seconds() -> f64 {
-    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
-        return f64::NAN;
-    };
-    let Some(rest) = s.rfind(')').map(|i| &s[i + 2..]) else {
-        return f64::NAN;
-    };
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| {
-        f.get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    (tick(11) + tick(12)) / 100.0
 }
 
 /// The child: runs one variant (or the reference) of one network and prints JSON lines:

@@ -173,19 +173,7 @@ fn cpu_seconds() -> f64 {
             return ns as f64 * 1e-9;
         }
     }
-    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
-        return f64::NAN;
-    };
-    let Some(rest) = s.rfind(')').map(|i| &s[i + 2..]) else {
-        return f64::NAN;
-    };
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| {
-        f.get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    (tick(11) + tick(12)) / 100.0
+    report::cpu_seconds()
 }
 
 /// Peak resident memory of this process so far (`VmHWM`), in MiB, or NaN.

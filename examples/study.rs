@@ -28,6 +28,7 @@
 #[path = "support/report.rs"]
 #[allow(dead_code)] // each example uses part of it
 mod report;
+use report::cpu_seconds;
 
 use mikado::{BcSet, CurveRow, Liquid, Model, NoObserver, Simulation, Stage};
 use mikado_network::{FilamentCount, GeneratorOptions, Network};
@@ -103,24 +104,6 @@ fn parse_args() -> Result<Args, String> {
         }
     }
     Ok(a)
-}
-
-/// Process CPU time (user + system) in seconds, or NaN when `/proc` is unavailable.
-fn cpu_seconds() -> f64 {
-    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
-        return f64::NAN;
-    };
-    // Fields after the `(comm)`: state is field 3; utime, stime are fields 14, 15.
-    let Some(rest) = s.rfind(')').map(|i| &s[i + 2..]) else {
-        return f64::NAN;
-    };
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| {
-        f.get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    (tick(11) + tick(12)) / 100.0
 }
 
 /// One simulation of the study.
