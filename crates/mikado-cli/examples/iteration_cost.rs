@@ -24,23 +24,10 @@ use mikado_solve::{CholeskyKernel, FaerLlt, System};
 use std::hint::black_box;
 use std::time::Instant;
 
-/// CPU seconds (user + system) of this process, from `/proc/self/stat` (100 ticks/s).
-fn cpu_seconds() -> f64 {
-    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
-        return f64::NAN;
-    };
-    let Some(rest) = s.rfind(')').map(|i| &s[i + 2..]) else {
-        return f64::NAN;
-    };
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| {
-        f.get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    // utime and stime are fields 14 and 15, i.e. 11 and 12 after the state (field 3).
-    (tick(11) + tick(12)) / 100.0
-}
+#[path = "../../../examples/support/report.rs"]
+#[allow(dead_code)] // the workspace examples' report helpers; only the CPU clock is used here
+mod report;
+use report::cpu_seconds;
 
 fn main() {
     let reps: usize = std::env::args()
