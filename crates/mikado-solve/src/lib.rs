@@ -167,6 +167,16 @@ pub trait Problem: Sync {
         false
     }
 
+    /// Marks in `mask` (length `n_dofs`, all false on entry) the *local* unknowns: those that only
+    /// a few blocks share and that a solver may bring to equilibrium by small local solves with
+    /// every other unknown held (nonlinear elimination; see [`Newton`]'s `relaxation` setting).
+    /// For a beam network, the unknowns of the nodes inside segments. The solver forms the
+    /// groups itself (connected components under "appear in a common block") and relaxes a group
+    /// only by lowering `Π`, so any marking is safe; a good one makes groups small. Default: none.
+    fn local_unknowns(&self, mask: &mut [bool]) {
+        let _ = mask;
+    }
+
     /// The round-off resolution scale of each unknown, in the units of that unknown, written
     /// into `scales` (length `n_dofs`): the magnitude of the quantities from which the blocks
     /// compute their deformations, so that `ε · scales[i]` is the smallest change of `x_i` that

@@ -39,6 +39,14 @@
 //! it: a predictor that is one unrefined solve of an ill-conditioned tangent is refined by the
 //! iterations (iterative refinement) until the reactions stop moving.
 //!
+//! ## Relaxation of local unknowns (Newton)
+//! With `NewtonSettings::relaxation`, unknowns that a problem marks as local
+//! ([`Problem::local_unknowns`]: for beam networks the nodes inside segments) are brought to
+//! equilibrium group by group, by small dense Newton solves with every other unknown held,
+//! before each global direction (nonlinear elimination; the private `relax` module). It only
+//! lowers `Π` and changes the path of the iterations, not the test above: a converged state
+//! passes the same three criteria with or without it.
+//!
 //! FIRE keeps the absolute test `‖r‖_∞ ≤ residual_tol · F` and its last MD displacement.
 
 use crate::error::SolveError;
@@ -125,6 +133,11 @@ pub struct Outcome {
     /// [`FireSettings::polish`]; 0 for every other solver).
     #[serde(default)]
     pub polish_iterations: usize,
+    /// Local Newton iterations of the relaxation of local unknowns (Newton with
+    /// `relaxation`; each a dense solve of at most a few dozen unknowns, not a factorisation of
+    /// the tangent).
+    #[serde(default)]
+    pub local_iterations: usize,
 }
 
 fn nan() -> f64 {
@@ -143,6 +156,7 @@ impl Outcome {
             initial_energy: f64::NAN,
             factorisations: 0,
             polish_iterations: 0,
+            local_iterations: 0,
         }
     }
 
@@ -333,6 +347,7 @@ fn inf_norm(v: &[f64]) -> f64 {
 mod fire;
 mod incremental;
 mod newton;
+pub(crate) mod relax;
 
 pub use fire::{Fire, FireMass, FireSettings};
 pub use incremental::Incremental;

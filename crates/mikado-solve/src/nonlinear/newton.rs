@@ -99,6 +99,27 @@ pub struct NewtonSettings {
     /// leaves one unchanged and one within 0.2 %.
     #[serde(default = "default_backtrack_floor")]
     pub backtrack_floor: f64,
+    /// Relax local unknowns \[false\]: before each direction, every group of the problem's local
+    /// unknowns ([`Problem::local_unknowns`](crate::Problem::local_unknowns); for beams the
+    /// nodes inside segments) whose residual fails the residual test is brought to
+    /// equilibrium by its own small dense Newton solve, with all other unknowns held, and the
+    /// state is assembled again (no extra factorisation). A segment that snaps through then
+    /// does so in one iteration of the global solve.
+    #[serde(default)]
+    pub relaxation: bool,
+    /// Global iterations per load step in which the relaxation runs \[30\] (continuations of
+    /// the step included); the rest of the step iterates without it. Past a global instability
+    /// the relaxation can hold a network near a saddle, where every iteration lowers `Π` by
+    /// almost nothing (the free box of the hard-case suite, ρ̄ 13, seed 1, step 35: over
+    /// 15 000 iterations); plain Newton then escapes it. With 30 that step converges, and
+    /// the other cases lose little of the gain (l_b = 1e-4, seed 1: 22.0 iterations per step
+    /// without a budget, 23.6 with 30, 26.4 with 20).
+    #[serde(default = "default_relaxation_iterations")]
+    pub relaxation_iterations: usize,
+}
+
+fn default_relaxation_iterations() -> usize {
+    30
 }
 
 fn default_backtrack_floor() -> f64 {
@@ -171,6 +192,8 @@ impl Default for NewtonSettings {
             roundoff_factor: default_roundoff_factor(),
             retraction: true,
             backtrack_floor: default_backtrack_floor(),
+            relaxation: false,
+            relaxation_iterations: default_relaxation_iterations(),
         }
     }
 }
@@ -267,6 +290,13 @@ pub struct Newton {
     dg: Vec<f64>,
     free: Vec<bool>,
     last_shift: f64,
+    /// The relaxation groups for the free mask they were built for (`None` inside: the problem
+    /// has no local unknowns).
+    relaxer: Option<(Vec<bool>, Option<super::relax::Relaxer>)>,
+    /// The load step (stage index, step, load parameter bits) whose iterations `relaxed`
+    /// counts: continuations of one step share the budget.
+    relax_key: Option<(usize, usize, u64)>,
+    relaxed: usize,
 }
 
 impl Newton {
@@ -281,6 +311,9 @@ impl Newton {
             dg: Vec::new(),
             free: Vec::new(),
             last_shift: 0.0,
+            relaxer: None,
+            relax_key: None,
+            relaxed: 0,
         }
     }
 }
@@ -298,6 +331,20 @@ enum Direction {
 }
 
 impl Newton {
+    /// Whether the relaxation may run once more in the load step of `context` (and counts it).
+    fn relax_budget(&mut self, context: &Context<'_>) -> bool {
+        let key = (context.stage_index, context.step, context.t.to_bits());
+        if self.relax_key != Some(key) {
+            self.relax_key = Some(key);
+            self.relaxed = 0;
+        }
+        if self.relaxed >= self.settings.relaxation_iterations {
+            return false;
+        }
+        self.relaxed += 1;
+        true
+    }
+
     fn direction(&mut self, system: &mut System, out: &mut Outcome) -> Direction {
         let s = &self.settings;
         let mut shift = if self.last_shift > 0.0 {
@@ -640,6 +687,39 @@ impl NonlinearSolver for Newton {
             }
             if it == s.max_iterations {
                 break;
+            }
+            let (mut pi, mut rn, mut residual_ok) = (pi, rn, residual_ok);
+            // Not at the predicted state (`it == 0`): the predictor's error is global, and
+            // relaxing segments against crosslinks that have not moved yet once led to a saddle
+            // (unit cell, l_b = 1e-2, seed 1, step 35: 98 iterations instead of 6).
+            if s.relaxation && it > 0 && !residual_ok && self.relax_budget(&context) {
+                if self.relaxer.as_ref().is_none_or(|(f, _)| *f != self.free) {
+                    let r = super::relax::Relaxer::build(problem, system.pattern(), &self.free);
+                    self.relaxer = Some((self.free.clone(), r));
+                }
+                if let Some((_, Some(r))) = self.relaxer.as_mut() {
+                    let st = r.relax(
+                        problem,
+                        system,
+                        x,
+                        s.residual_tol,
+                        s.absolute_tol * fs,
+                        s.roundoff_factor,
+                    );
+                    out.local_iterations += st.iterations;
+                    if st.moved > 0 {
+                        pi = match evaluate(problem, system, x, true) {
+                            Ok(pi) => pi,
+                            Err(st) => return out.stop(st),
+                        };
+                        rn = system.residual_norm();
+                        residual_ok = system.residual_converged(
+                            s.residual_tol,
+                            s.absolute_tol * fs,
+                            s.roundoff_factor,
+                        );
+                    }
+                }
             }
             let direction_known = if residual_ok {
                 // Without a usable chord estimate, the Newton correction at this iterate decides;

@@ -5,4 +5,5 @@ mod condensed;
 mod linear;
 mod newton;
 mod problems;
+mod relax;
 mod stepping;

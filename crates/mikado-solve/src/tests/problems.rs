@@ -416,3 +416,70 @@ impl Problem for StiffRing {
         true
     }
 }
+
+/// Bistable side arms on one hub: unknown 0 is a driver (prescribed by the tests), unknown 1 the
+/// hub, tied to the driver by a stiff spring `K`; unknowns `2..2+m` are arms, each in a double
+/// well `¼ (z² − 1)²` and tied to the hub by a soft spring `κ`. The arms are *local* unknowns
+/// ([`Problem::local_unknowns`]): each one's only blocks are its well and its tie. For `κ = 0.1`
+/// an arm's left well disappears once the hub passes `y ≈ 3.29` (the fold of
+/// `z³ − z + κ (z − y) = 0`), so it snaps to the right well.
+pub struct SnappingArms {
+    pub m: usize,
+    pub stiff: f64,
+    pub kappa: f64,
+    pub dofs: Vec<Vec<usize>>,
+}
+
+impl SnappingArms {
+    pub fn new(m: usize, stiff: f64, kappa: f64) -> Self {
+        let mut dofs = vec![vec![0, 1]];
+        for j in 0..m {
+            dofs.push(vec![2 + j]);
+            dofs.push(vec![1, 2 + j]);
+        }
+        Self {
+            m,
+            stiff,
+            kappa,
+            dofs,
+        }
+    }
+}
+
+impl Problem for SnappingArms {
+    fn n_dofs(&self) -> usize {
+        2 + self.m
+    }
+    fn n_blocks(&self) -> usize {
+        self.dofs.len()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.dofs[b]
+    }
+    fn local_unknowns(&self, mask: &mut [bool]) {
+        mask[2..].iter_mut().for_each(|m| *m = true);
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        if b > 0 && b % 2 == 1 {
+            let v = x[self.dofs[b][0]];
+            if let Some(g) = g {
+                g[0] = v * (v * v - 1.0);
+            }
+            if let Some(h) = h {
+                h[0] = 3.0 * v * v - 1.0;
+            }
+            return 0.25 * (v * v - 1.0).powi(2);
+        }
+        let k = if b == 0 { self.stiff } else { self.kappa };
+        let [i, j] = [self.dofs[b][0], self.dofs[b][1]];
+        let u = x[j] - x[i];
+        if let Some(g) = g {
+            g[0] = -k * u;
+            g[1] = k * u;
+        }
+        if let Some(h) = h {
+            h.copy_from_slice(&[k, -k, -k, k]);
+        }
+        0.5 * k * u * u
+    }
+}

@@ -1,0 +1,470 @@
+//! Local relaxation (nonlinear elimination) of the unknowns a problem marks as local
+//! ([`Problem::local_unknowns`]): before a Newton direction is computed, every group of local
+//! unknowns whose residual fails the Newton residual test is brought to equilibrium by a small
+//! dense Newton solve of its own, with every other unknown held.
+//!
+//! **Why.** In a beam network the unknowns inside a segment (between two crosslinks) are shared
+//! by the segment's own elements only. A segment that buckles or snaps through moves its interior
+//! nodes by a large amount while its crosslinks hardly move; a global Newton iteration resolves
+//! such an event only as fast as its line search lets the whole network follow, which took the
+//! built-in example 10–20 iterations per event. Solved locally, the snap costs a few dense
+//! solves of at most [`MAX_GROUP`] unknowns. After the relaxation the residual of the local
+//! unknowns passes the test, so the global Newton step at that point is, on the other unknowns,
+//! the Newton step of the problem with the local unknowns eliminated (the Schur complement of the
+//! tangent is the condensed tangent there): the global iteration keeps its quadratic rate.
+//!
+//! **Groups.** The connected components of the local (and free, not prescribed) unknowns under
+//! "appear in a common block"; each group's blocks are all the blocks that touch any of its
+//! unknowns, so its local energy `Σ_b E_b − f·x` (over those blocks and unknowns) differs from
+//! the total `Π` by terms that do not depend on the group. A local solve therefore never raises
+//! `Π`: each local step is accepted by an Armijo test on the local energy. Groups larger than
+//! [`MAX_GROUP`] unknowns are left to the global iteration.
+//!
+//! **Test.** A group is relaxed when one of its unknowns fails the residual test of the global
+//! iteration (`|r_i| > residual_tol · G · √K_ii`, with its floors; see the parent module), and its
+//! local iteration stops once all of them pass it at the same load level `G`. Its first local
+//! step uses the system's residual and tangent rows of the group (assembled already); later ones
+//! evaluate only the group's blocks. Newton then assembles the relaxed state once more (no extra
+//! factorisation) before its direction.
+//!
+//! **When.** [`Newton`](crate::Newton) relaxes from its second iterate on (not the predicted
+//! state, whose error is global) and in at most `relaxation_iterations` global iterations per
+//! load step ([`NewtonSettings`](crate::NewtonSettings)).
+
+use crate::system::System;
+use crate::Problem;
+
+/// Most unknowns in one group; larger groups are not relaxed.
+pub const MAX_GROUP: usize = 96;
+
+/// Local Newton iterations per group and relaxation.
+const MAX_LOCAL_ITERATIONS: usize = 30;
+
+/// Step-length halvings per local iteration.
+const MAX_LOCAL_BACKTRACKS: usize = 30;
+
+/// What one relaxation did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct RelaxStats {
+    /// Groups whose unknowns moved.
+    pub moved: usize,
+    /// Local Newton iterations over all groups.
+    pub iterations: usize,
+}
+
+#[derive(Debug, Clone)]
+struct Group {
+    /// Global indices of the group's unknowns.
+    unknowns: Vec<usize>,
+    /// Blocks touching them.
+    blocks: Vec<usize>,
+    /// For each block of `blocks`, in order, for each of its DOFs: the local index in
+    /// `unknowns`, or `usize::MAX` for an unknown held during the local solve.
+    local: Vec<usize>,
+    /// Position in the system matrix's values of each entry `(l1, l2)` of the group's
+    /// Hessian (column-major, `m × m`; `usize::MAX` where the pattern has no entry).
+    positions: Vec<usize>,
+}
+
+/// The groups of one free mask and the scratch of the local solves.
+#[derive(Debug, Clone)]
+pub(crate) struct Relaxer {
+    groups: Vec<Group>,
+    g: Vec<f64>,
+    h: Vec<f64>,
+    l: Vec<f64>,
+    d: Vec<f64>,
+    y0: Vec<f64>,
+    scale: Vec<f64>,
+    bg: Vec<f64>,
+    bh: Vec<f64>,
+}
+
+impl Relaxer {
+    /// The unknowns of each group, in group order (tests).
+    #[cfg(test)]
+    pub fn group_unknowns(&self) -> Vec<Vec<usize>> {
+        self.groups.iter().map(|g| g.unknowns.clone()).collect()
+    }
+
+    /// The groups of the problem's local unknowns among the `free` ones; `None` when the problem
+    /// marks no local unknowns (nothing to relax).
+    pub fn build(
+        problem: &dyn Problem,
+        pattern: &crate::SparsePattern,
+        free: &[bool],
+    ) -> Option<Relaxer> {
+        let n = problem.n_dofs();
+        if free.len() != n {
+            return None;
+        }
+        let mut local = vec![false; n];
+        problem.local_unknowns(&mut local);
+        for (l, &f) in local.iter_mut().zip(free) {
+            *l = *l && f;
+        }
+        if !local.iter().any(|&l| l) {
+            return None;
+        }
+        // Union-find over the local unknowns, joined by the blocks.
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut i: usize) -> usize {
+            while p[i] != i {
+                p[i] = p[p[i]];
+                i = p[i];
+            }
+            i
+        }
+        let nb = problem.n_blocks();
+        for b in 0..nb {
+            let mut first = None;
+            for &i in problem.block_dofs(b) {
+                if i < n && local[i] {
+                    match first {
+                        None => first = Some(i),
+                        Some(f) => {
+                            let (a, c) = (find(&mut parent, f), find(&mut parent, i));
+                            if a != c {
+                                parent[a.max(c)] = a.min(c);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Group index of each root, in order of the smallest unknown.
+        let mut group_of = vec![usize::MAX; n];
+        let mut groups: Vec<Group> = Vec::new();
+        for i in 0..n {
+            if !local[i] {
+                continue;
+            }
+            let r = find(&mut parent, i);
+            if group_of[r] == usize::MAX {
+                group_of[r] = groups.len();
+                groups.push(Group {
+                    unknowns: Vec::new(),
+                    blocks: Vec::new(),
+                    local: Vec::new(),
+                    positions: Vec::new(),
+                });
+            }
+            let g = group_of[r];
+            group_of[i] = g;
+            groups[g].unknowns.push(i);
+        }
+        for b in 0..nb {
+            let g = problem
+                .block_dofs(b)
+                .iter()
+                .find(|&&i| i < n && local[i])
+                .map(|&i| group_of[i]);
+            if let Some(g) = g {
+                groups[g].blocks.push(b);
+            }
+        }
+        let mut max_k = 0;
+        for grp in &mut groups {
+            for &b in &grp.blocks {
+                let dofs = problem.block_dofs(b);
+                max_k = max_k.max(dofs.len());
+                for &i in dofs {
+                    let l = if i < n && local[i] {
+                        grp.unknowns.binary_search(&i).unwrap_or(usize::MAX)
+                    } else {
+                        usize::MAX
+                    };
+                    grp.local.push(l);
+                }
+            }
+        }
+        groups.retain(|g| g.unknowns.len() <= MAX_GROUP);
+        for grp in &mut groups {
+            let m = grp.unknowns.len();
+            grp.positions = (0..m * m)
+                .map(|k| {
+                    pattern
+                        .find(grp.unknowns[k % m], grp.unknowns[k / m])
+                        .unwrap_or(usize::MAX)
+                })
+                .collect();
+        }
+        if groups.is_empty() {
+            return None;
+        }
+        let m = groups.iter().map(|g| g.unknowns.len()).max().unwrap_or(0);
+        Some(Relaxer {
+            groups,
+            g: vec![0.0; m],
+            h: vec![0.0; m * m],
+            l: vec![0.0; m * m],
+            d: vec![0.0; m],
+            y0: vec![0.0; m],
+            scale: vec![0.0; m],
+            bg: vec![0.0; max_k],
+            bh: vec![0.0; max_k * max_k],
+        })
+    }
+
+    /// Relaxes the groups that fail the residual test of the last assembly of `system` (at `x`)
+    /// with relative tolerance `rel`, absolute floor `abs` and round-off factor `c` (the
+    /// arguments of [`System::residual_converged`]). Moves only the groups' unknowns of `x`.
+    pub fn relax(
+        &mut self,
+        problem: &dyn Problem,
+        system: &System,
+        x: &mut [f64],
+        rel: f64,
+        abs: f64,
+        c: f64,
+    ) -> RelaxStats {
+        let mut stats = RelaxStats::default();
+        let level = system.load_level();
+        let diag = system.pattern().diag();
+        let values = system.matrix_values();
+        let residual = system.residual();
+        let roundoff = system.roundoff_scales();
+        let f_ext = system.external_force();
+        let passes = |i: usize, r: f64, k: f64| {
+            let r = r.abs();
+            let k = k.abs();
+            r <= abs || r <= rel * level * k.sqrt() || r <= c * f64::EPSILON * roundoff[i] * k
+        };
+        for gi in 0..self.groups.len() {
+            let grp = &self.groups[gi];
+            let failing = grp
+                .unknowns
+                .iter()
+                .any(|&i| !passes(i, residual[i], values[diag[i]]));
+            if !failing {
+                continue;
+            }
+            // The first local step from the system's own residual and tangent (the group's
+            // rows of both are exactly its local gradient and Hessian).
+            for (l, &i) in grp.unknowns.iter().enumerate() {
+                self.g[l] = residual[i];
+            }
+            for (k, &q) in grp.positions.iter().enumerate() {
+                self.h[k] = if q == usize::MAX { 0.0 } else { values[q] };
+            }
+            let (moved, its) = self.relax_group(problem, gi, x, f_ext, &passes);
+            stats.iterations += its;
+            if moved {
+                stats.moved += 1;
+            }
+        }
+        stats
+    }
+
+    /// Local energy of group `gi` at `x` (`Σ_b E_b − f·x` over its blocks and unknowns); with
+    /// `derivatives`, its gradient into `self.g` and Hessian into `self.h` (`m × m`,
+    /// column-major). Also returns `Σ_b |E_b| + |f·x|` (for the round-off of the energy).
+    fn local_eval(
+        &mut self,
+        problem: &dyn Problem,
+        gi: usize,
+        x: &[f64],
+        f_ext: &[f64],
+        derivatives: bool,
+    ) -> (f64, f64) {
+        let grp = &self.groups[gi];
+        let m = grp.unknowns.len();
+        if derivatives {
+            self.g[..m].iter_mut().for_each(|v| *v = 0.0);
+            self.h[..m * m].iter_mut().for_each(|v| *v = 0.0);
+        }
+        let mut e = 0.0;
+        let mut mag = 0.0;
+        let mut off = 0;
+        for &b in &grp.blocks {
+            let k = problem.block_dofs(b).len();
+            let map = &grp.local[off..off + k];
+            off += k;
+            let eb = if derivatives {
+                self.bg[..k].iter_mut().for_each(|v| *v = 0.0);
+                self.bh[..k * k].iter_mut().for_each(|v| *v = 0.0);
+                let eb =
+                    problem.eval_block(b, x, Some(&mut self.bg[..k]), Some(&mut self.bh[..k * k]));
+                for (p, &lp) in map.iter().enumerate() {
+                    if lp == usize::MAX {
+                        continue;
+                    }
+                    self.g[lp] += self.bg[p];
+                    for (q, &lq) in map.iter().enumerate() {
+                        if lq != usize::MAX {
+                            self.h[lp + m * lq] += self.bh[p + k * q];
+                        }
+                    }
+                }
+                eb
+            } else {
+                problem.eval_block(b, x, None, None)
+            };
+            e += eb;
+            mag += eb.abs();
+        }
+        let mut work = 0.0;
+        for (l, &i) in grp.unknowns.iter().enumerate() {
+            work += f_ext[i] * x[i];
+            if derivatives {
+                self.g[l] -= f_ext[i];
+            }
+        }
+        (e - work, mag + work.abs())
+    }
+
+    /// Local Newton with backtracking on group `gi`; returns whether `x` moved and the local
+    /// iterations.
+    fn relax_group(
+        &mut self,
+        problem: &dyn Problem,
+        gi: usize,
+        x: &mut [f64],
+        f_ext: &[f64],
+        passes: &dyn Fn(usize, f64, f64) -> bool,
+    ) -> (bool, usize) {
+        let m = self.groups[gi].unknowns.len();
+        let mut moved = false;
+        let mut its = 0;
+        for round in 0..MAX_LOCAL_ITERATIONS {
+            let (e0, mag) = self.local_eval(problem, gi, x, f_ext, round > 0);
+            if !e0.is_finite() {
+                break;
+            }
+            let grp = &self.groups[gi];
+            let all_pass = grp
+                .unknowns
+                .iter()
+                .enumerate()
+                .all(|(l, &i)| passes(i, self.g[l], self.h[l + m * l]));
+            if all_pass {
+                break;
+            }
+            // Jacobi scaling by |K_ll| (a negative diagonal, an unknown past its own fold, is
+            // handled by the shift); a zero one leaves the group to the global iteration.
+            let mut ok = true;
+            for l in 0..m {
+                let k = self.h[l + m * l].abs();
+                if !(k > 0.0 && k.is_finite()) {
+                    ok = false;
+                    break;
+                }
+                self.scale[l] = 1.0 / k.sqrt();
+            }
+            if !ok || !self.direction(m) {
+                break;
+            }
+            its += 1;
+            let slope: f64 = (0..m).map(|l| self.g[l] * self.d[l]).sum();
+            if slope.is_nan() || slope >= 0.0 {
+                break;
+            }
+            let roundoff = 100.0 * f64::EPSILON * mag;
+            for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                self.y0[l] = x[i];
+            }
+            if slope.abs() <= roundoff {
+                // The energy cannot tell the full Newton step from the start: the group is at its
+                // minimum to the energy's resolution and only its residual is left; one full step
+                // (quadratically convergent there) removes it.
+                for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                    x[i] = self.y0[l] + self.d[l];
+                }
+                moved = true;
+                break;
+            }
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..MAX_LOCAL_BACKTRACKS {
+                if (alpha * slope).abs() <= roundoff {
+                    break;
+                }
+                for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                    x[i] = self.y0[l] + alpha * self.d[l];
+                }
+                let (et, _) = self.local_eval(problem, gi, x, f_ext, false);
+                if et.is_finite() && et <= e0 + 1e-4 * alpha * slope {
+                    accepted = true;
+                    break;
+                }
+                let denom = 2.0 * (et - e0 - slope * alpha);
+                let a_q = if et.is_finite() && denom > 0.0 {
+                    -slope * alpha * alpha / denom
+                } else {
+                    0.25 * alpha
+                };
+                alpha = a_q.clamp(0.1 * alpha, 0.5 * alpha);
+            }
+            if !accepted {
+                for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                    x[i] = self.y0[l];
+                }
+                break;
+            }
+            moved = true;
+        }
+        (moved, its)
+    }
+
+    /// `d = −H⁻¹ g` for the first `m` entries, by a dense Cholesky factorisation of the
+    /// Jacobi-scaled `H` with a Levenberg shift grown from 0 while it is not positive definite;
+    /// false when no shift up to 1e6 works.
+    fn direction(&mut self, m: usize) -> bool {
+        let mut mu = 0.0;
+        loop {
+            if self.cholesky(m, mu) {
+                break;
+            }
+            mu = if mu == 0.0 { 1e-8 } else { mu * 10.0 };
+            if mu > 1e6 {
+                return false;
+            }
+        }
+        // Solve L Lᵀ z = −S g, d = S z.
+        for l in 0..m {
+            self.d[l] = -self.g[l] * self.scale[l];
+        }
+        for i in 0..m {
+            let mut s = self.d[i];
+            for k in 0..i {
+                s -= self.l[i + m * k] * self.d[k];
+            }
+            self.d[i] = s / self.l[i + m * i];
+        }
+        for i in (0..m).rev() {
+            let mut s = self.d[i];
+            for k in i + 1..m {
+                s -= self.l[k + m * i] * self.d[k];
+            }
+            self.d[i] = s / self.l[i + m * i];
+        }
+        for l in 0..m {
+            self.d[l] *= self.scale[l];
+        }
+        self.d[..m].iter().all(|v| v.is_finite())
+    }
+
+    /// Lower Cholesky factor of `S H S + μ I` into `self.l`; false when not positive definite.
+    fn cholesky(&mut self, m: usize, mu: f64) -> bool {
+        for j in 0..m {
+            for i in j..m {
+                let mut s = self.h[i + m * j] * self.scale[i] * self.scale[j];
+                if i == j {
+                    s += mu;
+                }
+                for k in 0..j {
+                    s -= self.l[i + m * k] * self.l[j + m * k];
+                }
+                if i == j {
+                    if s.is_nan() || s <= 1e-14 {
+                        return false;
+                    }
+                    self.l[j + m * j] = s.sqrt();
+                } else {
+                    self.l[i + m * j] = s / self.l[j + m * j];
+                }
+            }
+        }
+        true
+    }
+}

@@ -1,0 +1,136 @@
+//! Newton's relaxation of local unknowns (nonlinear elimination, `nonlinear/relax.rs`): the
+//! groups it forms, that it moves only local unknowns and never raises the energy, and that a
+//! local snap-through costs fewer global iterations with it than without, landing on the same
+//! state.
+
+use super::problems::{SnappingArms, SpringChain};
+use crate::nonlinear::relax::Relaxer;
+use crate::{
+    Context, FaerLlt, IterationInfo, Newton, NewtonSettings, NonlinearSolver, Observer, Outcome,
+    Status, System,
+};
+
+/// The arm's equilibrium `z³ − z + κ (z − y) = 0` in the left well (from `z = −1`), by scalar
+/// Newton to round-off; `y` below the fold (≈ 3.29 for κ = 0.1).
+fn left_arm(kappa: f64, y: f64) -> f64 {
+    let mut z = -1.0;
+    for _ in 0..100 {
+        z -= (z * z * z - z + kappa * (z - y)) / (3.0 * z * z - 1.0 + kappa);
+    }
+    z
+}
+
+struct Energies(Vec<f64>);
+
+impl Observer for Energies {
+    fn on_iteration(&mut self, info: &IterationInfo<'_>) {
+        self.0.push(info.energy);
+    }
+}
+
+fn system(p: &SnappingArms) -> System {
+    let mut sys = System::new(p, Box::new(FaerLlt::new())).unwrap();
+    sys.set_prescribed(&[0]).unwrap();
+    sys
+}
+
+/// Five arms in their left well at hub position 3, the driver then moved to 4: every arm must
+/// snap to its right well.
+fn snap(relaxation: bool) -> (Outcome, Vec<f64>, Vec<f64>) {
+    let p = SnappingArms::new(5, 1e3, 0.1);
+    let mut sys = system(&p);
+    let z = left_arm(0.1, 3.0);
+    let mut x = vec![4.0, 3.0, z, z, z, z, z];
+    let mut newton = Newton::new(NewtonSettings {
+        relaxation,
+        residual_tol: 1e-10,
+        ..Default::default()
+    });
+    let mut e = Energies(Vec::new());
+    let out = newton.solve(&p, &mut sys, &mut x, &mut e, Context::default());
+    (out, x, e.0)
+}
+
+#[test]
+fn a_local_snap_through_takes_fewer_global_iterations_and_lands_on_the_same_state() {
+    let (on, x_on, e_on) = snap(true);
+    let (off, x_off, _) = snap(false);
+    assert_eq!(on.status, Status::Converged, "{on:?}");
+    assert_eq!(off.status, Status::Converged, "{off:?}");
+    // The only minimum at this load: every arm in its right well.
+    for j in 2..7 {
+        assert!(x_on[j] > 0.9, "{x_on:?}");
+    }
+    // Both resolve the state to the residual tolerance 1e-10 of the load (forces of order 1,
+    // stiffnesses of order 1 to 1e3): 1e-8 leaves room for the Jacobi scaling.
+    for (a, b) in x_on.iter().zip(&x_off) {
+        assert!((a - b).abs() < 1e-8, "{x_on:?}\n{x_off:?}");
+    }
+    assert!(on.local_iterations > 0, "{on:?}");
+    assert_eq!(off.local_iterations, 0);
+    assert!(
+        on.iterations < off.iterations,
+        "relaxation {} iterations, without {}",
+        on.iterations,
+        off.iterations
+    );
+    // Relaxation and line search only ever lower Π.
+    for w in e_on.windows(2) {
+        assert!(w[1] <= w[0] + 1e-12 * w[0].abs().max(1.0), "{e_on:?}");
+    }
+}
+
+#[test]
+fn groups_are_the_local_free_unknowns_joined_by_their_blocks() {
+    let p = SnappingArms::new(3, 1e3, 0.1);
+    let free = [false, true, true, true, true];
+    let r = Relaxer::build(
+        &p,
+        &System::new(&p, Box::new(FaerLlt::new()))
+            .unwrap()
+            .pattern()
+            .clone(),
+        &free,
+    )
+    .expect("three arms are local");
+    assert_eq!(r.group_unknowns(), vec![vec![2], vec![3], vec![4]]);
+    // An arm that is prescribed is not relaxed; a problem without local unknowns has none.
+    let held = [false, true, true, false, true];
+    let pattern = System::new(&p, Box::new(FaerLlt::new()))
+        .unwrap()
+        .pattern()
+        .clone();
+    let r = Relaxer::build(&p, &pattern, &held).unwrap();
+    assert_eq!(r.group_unknowns(), vec![vec![2], vec![4]]);
+    let chain = SpringChain::new(3, 1.0, 1.0);
+    let cp = System::new(&chain, Box::new(FaerLlt::new()))
+        .unwrap()
+        .pattern()
+        .clone();
+    assert!(Relaxer::build(&chain, &cp, &[false, true, true, true]).is_none());
+}
+
+#[test]
+fn a_relaxation_moves_only_local_unknowns_and_lowers_the_energy() {
+    let p = SnappingArms::new(4, 1e3, 0.1);
+    let mut sys = system(&p);
+    let z = left_arm(0.1, 3.0);
+    // Hub past the fold: the arms are out of balance (and their left well is gone).
+    let mut x = vec![4.0, 4.0, z, z + 0.3, z, -0.2];
+    let before = sys.assemble(&p, &x).unwrap();
+    let x0 = x.clone();
+    let free = [false, true, true, true, true, true];
+    let mut r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
+    let stats = r.relax(&p, &sys, &mut x, 1e-10, 1e-15, 100.0);
+    assert_eq!(stats.moved, 4, "{stats:?}");
+    assert_eq!(x[0].to_bits(), x0[0].to_bits());
+    assert_eq!(x[1].to_bits(), x0[1].to_bits());
+    let after = sys.assemble(&p, &x).unwrap();
+    assert!(after < before, "{after} !< {before}");
+    // Each arm is now in balance with the held hub: z³ − z + κ (z − y) = 0 to the tolerance.
+    for &zj in &x[2..] {
+        let r = zj * zj * zj - zj + 0.1 * (zj - 4.0);
+        assert!(r.abs() < 1e-9, "{x:?}");
+        assert!(zj > 0.9);
+    }
+}
