@@ -413,7 +413,9 @@ impl<'a> NetworkProblemBuilder<'a> {
             tie_chords: Vec::new(),
             tie_weights: Vec::new(),
             retraction: Mutex::new(None),
+            local: Vec::new(),
         };
+        problem.local = local_unknowns_of(mesh, &problem.map);
         problem.build_chords();
         if let Some(t) = self.term {
             problem = problem.with_macro_term(t);
@@ -461,6 +463,35 @@ pub struct NetworkProblem {
     tie_weights: Vec<f64>,
     /// The factorised fit of the retraction for the last set of free unknowns it was asked for.
     retraction: Mutex<Option<Retraction>>,
+    /// The unknowns of the nodes inside segments ([`mikado_solve::Problem::local_unknowns`]),
+    /// ascending.
+    local: Vec<usize>,
+}
+
+/// The unknowns of the mesh's interior nodes (inside a segment, or a kept filament end): their
+/// translations and the rotations their elements use there. Only the elements of their own
+/// segment depend on them (penalty ties join an image to its node; the solver's grouping follows
+/// the blocks, so that is safe too).
+fn local_unknowns_of(mesh: &Mesh, map: &DofMap) -> Vec<usize> {
+    let interior = |n: NodeId| mesh.nodes[n.index()].kind == NodeKind::Interior;
+    let mut out = Vec::new();
+    for (i, node) in mesh.nodes.iter().enumerate() {
+        if node.kind == NodeKind::Interior {
+            for d in [Dof::Ux, Dof::Uy] {
+                out.extend(map.node_unknown(NodeId::new(i), d));
+            }
+        }
+    }
+    for e in &mesh.elements {
+        for k in 0..2 {
+            if interior(e.nodes[k]) {
+                out.extend(map.rotation_unknown(e.rotations[k]));
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 impl std::fmt::Debug for NetworkProblem {
@@ -1415,6 +1446,16 @@ impl mikado_solve::Problem for NetworkProblem {
             *xi += d;
         }
         true
+    }
+
+    /// The unknowns of the nodes inside segments (and of kept filament ends): translations and
+    /// rotations of [`NodeKind::Interior`] nodes.
+    fn local_unknowns(&self, mask: &mut [bool]) {
+        for &i in &self.local {
+            if let Some(m) = mask.get_mut(i) {
+                *m = true;
+            }
+        }
     }
 
     fn n_dofs(&self) -> usize {
