@@ -14,7 +14,8 @@
 //! # options: --filter SUBSTR (repeatable: a case runs if its name contains any of them)
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
-//! #          --no-retraction, --backtrack-floor F (solver variants; the report's solver line says which)
+//! #          --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F (solver variants;
+//! #          the report's solver line says which)
 //! ```
 
 #[path = "support/report.rs"]
@@ -32,7 +33,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--no-retraction] [--backtrack-floor F] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--list]";
 
 struct Args {
     quick: bool,
@@ -76,6 +77,8 @@ fn parse_args() -> Result<Args, String> {
                     ))?;
             }
             "--no-retraction" => a.solver.retraction = false,
+            "--no-relaxation" => a.solver.relaxation = false,
+            "--relaxation" => a.solver.relaxation = true,
             "--backtrack-floor" => {
                 let v = value("--backtrack-floor")?;
                 a.solver.backtrack_floor = v
@@ -145,8 +148,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: `mikado::SolverOptions` retraction = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
-        h.solver.retraction, h.solver.backtrack_floor, h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.relaxation, h.solver.backtrack_floor, h.max_seconds
     );
     let _ = writeln!(
         md,

@@ -437,7 +437,23 @@ pub struct SolverOptions {
     /// (`mikado_solve::NewtonSettings::backtrack_floor`). Default 0.4.
     #[serde(default = "default_backtrack_floor")]
     pub backtrack_floor: f64,
+    /// Newton relaxes the nodes inside segments by local solves before each direction
+    /// (`mikado_solve::NewtonSettings::relaxation`): a segment that buckles or snaps through
+    /// between its crosslinks finds its new shape in one global iteration instead of the
+    /// network following it over many. Default true: on the built-in example 6.90 → 5.34 Newton
+    /// iterations per step at equal CPU time, and fewer on every quick hard case at l_b ≤ 1e-3
+    /// but the free box (see `docs/hardcases.md`); the converged curve is the same to the
+    /// tolerance.
+    #[serde(default = "default_relaxation")]
+    pub relaxation: bool,
 }
+
+fn default_relaxation() -> bool {
+    RELAX_DEFAULT
+}
+
+/// Default of [`SolverOptions::relaxation`].
+const RELAX_DEFAULT: bool = true;
 
 fn default_backtrack_floor() -> f64 {
     mikado_solve::NewtonSettings::default().backtrack_floor
@@ -474,6 +490,7 @@ impl Default for SolverOptions {
             parallel_assembly: false,
             retraction: true,
             backtrack_floor: default_backtrack_floor(),
+            relaxation: default_relaxation(),
         }
     }
 }

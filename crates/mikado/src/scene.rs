@@ -62,6 +62,7 @@
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
 //! retraction = true          # Newton applies the rotations of a step as rotations; default true
 //! backtrack_floor = 0.4      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.4
+//! relaxation = true          # Newton relaxes the nodes inside segments by local solves; default true
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -663,6 +664,8 @@ pub struct SolverSection {
     /// Smallest reduction of one line-search backtrack, in (0, 0.5] (see
     /// `SolverOptions::backtrack_floor`).
     pub backtrack_floor: f64,
+    /// Newton's relaxation of the nodes inside segments (see `SolverOptions::relaxation`).
+    pub relaxation: bool,
 }
 
 impl Default for SolverSection {
@@ -680,6 +683,7 @@ impl Default for SolverSection {
             parallel_assembly: d.parallel_assembly,
             retraction: d.retraction,
             backtrack_floor: d.backtrack_floor,
+            relaxation: d.relaxation,
         }
     }
 }
@@ -734,6 +738,7 @@ impl SolverSection {
             parallel_assembly: self.parallel_assembly,
             retraction: self.retraction,
             backtrack_floor: self.backtrack_floor,
+            relaxation: self.relaxation,
         })
     }
 }

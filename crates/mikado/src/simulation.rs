@@ -557,6 +557,12 @@ impl SimulationBuilder {
         self.config.solver.retraction = on;
         self
     }
+    /// Whether Newton relaxes the nodes inside segments by local solves (see
+    /// [`SolverOptions::relaxation`](crate::SolverOptions::relaxation)).
+    pub fn relaxation(mut self, on: bool) -> Self {
+        self.config.solver.relaxation = on;
+        self
+    }
     /// All solver options at once (replaces every solver setting made before).
     pub fn solver_options(mut self, options: crate::SolverOptions) -> Self {
         self.config.solver = options;
@@ -731,6 +737,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         globalisation: s.globalisation,
         retraction: s.retraction,
         backtrack_floor: s.backtrack_floor,
+        relaxation: s.relaxation,
         ..NewtonSettings::default()
     };
     match s.kind {

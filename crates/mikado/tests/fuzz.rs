@@ -287,6 +287,7 @@ const SOLVER: &[(&str, &[&str])] = &[
     ("globalisation", &["\"LineSearch\"", "\"TrustRegion\""]),
     ("parallel_assembly", &["true", "false"]),
     ("retraction", &["true", "false"]),
+    ("relaxation", &["true", "false"]),
 ];
 const OUTPUTS: &[(&str, &[&str])] = &[
     ("directory", &["\"out\"", "\"\""]),

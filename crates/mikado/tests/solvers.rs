@@ -164,6 +164,37 @@ fn the_retraction_changes_iterations_not_the_converged_curve() {
     }
 }
 
+/// The relaxation of the nodes inside segments (`SolverOptions::relaxation`) is, like the
+/// retraction, a change of path and not of the answer: the same curve with and without it, to
+/// the same 1e-5 of the largest |τ̄| (the default tolerance resolves about 1e-7 of the load), and
+/// no more Newton iterations with it than without on this network's buckling events (it exists
+/// to remove them; on the built-in example 345 → 267).
+#[test]
+fn the_relaxation_changes_iterations_not_the_converged_curve() {
+    let run = |on: bool| {
+        let mut sim = Simulation::builder(tiny(3))
+            .bending_length(1e-2)
+            .simple_shear(0.3, 12)
+            .relaxation(on)
+            .build()
+            .unwrap();
+        sim.run(&mut NoObserver).unwrap();
+        sim.results().rows().cloned().collect::<Vec<_>>()
+    };
+    let (on, off) = (run(true), run(false));
+    assert_eq!(on.len(), 12);
+    assert_eq!(off.len(), 12);
+    let scale = on.iter().map(|r| r.tau.abs()).fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    for (a, b) in on.iter().zip(&off) {
+        assert_eq!(a.gamma, b.gamma);
+        assert!((a.tau - b.tau).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
+        assert!((a.sigma2 - b.sigma2).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
+    }
+    let its = |rows: &[mikado::CurveRow]| rows.iter().map(|r| r.newton_iterations).sum::<usize>();
+    assert!(its(&on) <= its(&off), "{} > {}", its(&on), its(&off));
+}
+
 /// Every step record counts the factorisations of its step (`StepRecord::factorisations`, the
 /// noise-free cost next to the CPU time in the Pareto report): the incremental scheme factorises
 /// exactly once per step (its one linear solve, no predictor, no shift); Newton with the tangent
