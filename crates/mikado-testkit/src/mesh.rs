@@ -136,23 +136,16 @@ pub fn build_mesh(
                             None
                         }
                     };
+                    let snap = |y: f64| {
+                        if plate(y).is_some() {
+                            y.round_ties_even_to(ly)
+                        } else {
+                            y
+                        }
+                    };
                     pieces.push(Piece {
-                        a: [
-                            a[0],
-                            if plate(a[1]).is_some() {
-                                a[1].round_ties_even_to(ly)
-                            } else {
-                                a[1]
-                            },
-                        ],
-                        b: [
-                            b[0],
-                            if plate(b[1]).is_some() {
-                                b[1].round_ties_even_to(ly)
-                            } else {
-                                b[1]
-                            },
-                        ],
+                        a: [a[0], snap(a[1])],
+                        b: [b[0], snap(b[1])],
                         plate_a: plate(a[1]),
                         plate_b: plate(b[1]),
                         filament: fi,
@@ -396,26 +389,25 @@ impl RoundPlate for f64 {
 /// A small periodic RVE mesh: `n` filaments of length 1 in a `b × b` box ([`build_mesh`] of
 /// [`random_filaments`]).
 pub fn rve_mesh(n: usize, b: f64, seed: u64, kind: CrosslinkKind, eps: usize) -> Mesh {
-    let bx = [b, b];
-    build_mesh(
-        &random_filaments(n, 1.0, bx, seed),
-        bx,
-        BoundaryModel::Periodic,
-        kind,
-        eps,
-    )
+    random_mesh(BoundaryModel::Periodic, n, b, seed, kind, eps)
 }
 
 /// A small unit-cell mesh: as [`rve_mesh`], with plates at `y = 0, b`.
 pub fn unit_cell_mesh(n: usize, b: f64, seed: u64, kind: CrosslinkKind, eps: usize) -> Mesh {
+    random_mesh(BoundaryModel::UnitCell, n, b, seed, kind, eps)
+}
+
+/// A `model` mesh: [`build_mesh`] of `n` [`random_filaments`] of length 1 in a `b × b` box.
+fn random_mesh(
+    model: BoundaryModel,
+    n: usize,
+    b: f64,
+    seed: u64,
+    kind: CrosslinkKind,
+    eps: usize,
+) -> Mesh {
     let bx = [b, b];
-    build_mesh(
-        &random_filaments(n, 1.0, bx, seed),
-        bx,
-        BoundaryModel::UnitCell,
-        kind,
-        eps,
-    )
+    build_mesh(&random_filaments(n, 1.0, bx, seed), bx, model, kind, eps)
 }
 
 /// The same mesh scaled by `s` (positions, lengths, box).
