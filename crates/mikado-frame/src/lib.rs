@@ -90,6 +90,34 @@ pub enum FrameError {
     Solve(#[from] SolveError),
 }
 
+/// `Ok` when `ok`, else [`FrameError::OutOfRange`] of `name = value`.
+fn in_range(
+    ok: bool,
+    name: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> Result<(), FrameError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(FrameError::OutOfRange {
+            name,
+            value,
+            allowed,
+        })
+    }
+}
+
+/// `value` must be finite and > 0.
+fn positive(name: &'static str, value: f64) -> Result<(), FrameError> {
+    in_range(
+        value.is_finite() && value > 0.0,
+        name,
+        value,
+        "finite and > 0",
+    )
+}
+
 /// One beam element of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameElement {
@@ -157,20 +185,8 @@ impl Frame {
         n_elements: usize,
         section: Section,
     ) -> Result<Self, FrameError> {
-        if !(length.is_finite() && length > 0.0) {
-            return Err(FrameError::OutOfRange {
-                name: "length",
-                value: length,
-                allowed: "finite and > 0",
-            });
-        }
-        if n_elements == 0 {
-            return Err(FrameError::OutOfRange {
-                name: "n_elements",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
+        positive("length", length)?;
+        in_range(n_elements != 0, "n_elements", 0.0, ">= 1")?;
         if !angle.is_finite() {
             return Err(FrameError::NonFinite { what: "angle" });
         }
@@ -237,13 +253,7 @@ impl Frame {
     /// `Lc` and `max EI / Lc²`.
     pub fn set_scales(&mut self, force: f64, length: f64) -> Result<(), FrameError> {
         for (name, value) in [("force scale", force), ("length scale", length)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(FrameError::OutOfRange {
-                    name,
-                    value,
-                    allowed: "finite and > 0",
-                });
-            }
+            positive(name, value)?;
         }
         self.scales = Some((force, length));
         Ok(())
@@ -602,34 +612,16 @@ impl Cantilever {
 
     /// Checks the ranges of all fields.
     pub fn validate(&self) -> Result<(), FrameError> {
-        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
-            return Err(FrameError::OutOfRange {
-                name: "alpha",
-                value: self.alpha,
-                allowed: "finite and >= 0",
-            });
-        }
-        if self.elements == 0 {
-            return Err(FrameError::OutOfRange {
-                name: "elements",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
-        if self.steps == 0 {
-            return Err(FrameError::OutOfRange {
-                name: "steps",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
-        if !(self.ea_over_ei.is_finite() && self.ea_over_ei > 0.0) {
-            return Err(FrameError::OutOfRange {
-                name: "ea_over_ei",
-                value: self.ea_over_ei,
-                allowed: "finite and > 0",
-            });
-        }
+        let alpha = self.alpha;
+        in_range(
+            alpha.is_finite() && alpha >= 0.0,
+            "alpha",
+            alpha,
+            "finite and >= 0",
+        )?;
+        in_range(self.elements != 0, "elements", 0.0, ">= 1")?;
+        in_range(self.steps != 0, "steps", 0.0, ">= 1")?;
+        positive("ea_over_ei", self.ea_over_ei)?;
         self.newton.validate()?;
         Ok(())
     }
