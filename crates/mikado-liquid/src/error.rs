@@ -122,3 +122,21 @@ pub enum LiquidError {
     #[error("network state: {0}")]
     State(#[from] mikado_rve::RveError),
 }
+
+/// `Ok` when `ok`, else [`LiquidError::OutOfRange`] of `field = value`.
+pub(crate) fn in_range(
+    ok: bool,
+    field: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> Result<(), LiquidError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(LiquidError::OutOfRange {
+            field,
+            value,
+            allowed,
+        })
+    }
+}

@@ -46,6 +46,7 @@
 //! reactions carry any pressure and `p` is undetermined; it is reported as 0 (the thesis's
 //! fixed-box network "has nothing to do with the liquid", §5.2). The liquid stores no energy.
 
+use crate::error::in_range;
 use crate::{box_lengths, LiquidError, LiquidStress, ReferenceBox};
 use mikado_core::MacroDof;
 use serde::{Deserialize, Serialize};
@@ -237,13 +238,7 @@ pub fn plan_stages(
         box_lengths([p1, p2, 0.0], reference)?;
         for (field, bc) in [("F1", u1), ("F2", u2)] {
             if let AxisBc::Force(f) = bc {
-                if !f.is_finite() {
-                    return Err(LiquidError::OutOfRange {
-                        field,
-                        value: f,
-                        allowed: "finite",
-                    });
-                }
+                in_range(f.is_finite(), field, f, "finite")?;
             }
         }
         let dependent = match (u1, u2) {
@@ -317,26 +312,19 @@ pub fn incompressible_pressure(
 ) -> Result<LiquidStress, LiquidError> {
     let (lx, ly) = box_lengths(q, reference)?;
     for (field, value) in [("F1_net", net_forces[0]), ("F2_net", net_forces[1])] {
-        if !value.is_finite() {
-            return Err(LiquidError::OutOfRange {
-                field,
-                value,
-                allowed: "finite",
-            });
-        }
+        in_range(value.is_finite(), field, value, "finite")?;
     }
     let grad_c = [ly, lx];
     let mut num = 0.0;
     let mut den = 0.0;
     for (i, bc) in [u1, u2].into_iter().enumerate() {
         if let AxisBc::Force(f_ext) = bc {
-            if !f_ext.is_finite() {
-                return Err(LiquidError::OutOfRange {
-                    field: if i == 0 { "F1" } else { "F2" },
-                    value: f_ext,
-                    allowed: "finite",
-                });
-            }
+            in_range(
+                f_ext.is_finite(),
+                if i == 0 { "F1" } else { "F2" },
+                f_ext,
+                "finite",
+            )?;
             num += grad_c[i] * (net_forces[i] - f_ext);
             den += grad_c[i] * grad_c[i];
         }

@@ -84,6 +84,7 @@ pub use spec::{IncompressibleLiquid, Liquid, LiquidModel, LiquidSpec, DEFAULT_DI
 /// `grad`, `hess`), shared with `mikado-rve`'s [`MacroTerm`](mikado_rve::MacroTerm) hook.
 pub use mikado_rve::MacroEval;
 
+use error::in_range;
 use mikado_core::MacroDof;
 use serde::{Deserialize, Serialize};
 
@@ -103,13 +104,12 @@ impl ReferenceBox {
     /// A validated box: both lengths finite and `> 0`.
     pub fn new(lx0: f64, ly0: f64) -> Result<Self, LiquidError> {
         for (field, value) in [("lx0", lx0), ("ly0", ly0)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(LiquidError::OutOfRange {
-                    field,
-                    value,
-                    allowed: "finite and > 0 (units of L)",
-                });
-            }
+            in_range(
+                value.is_finite() && value > 0.0,
+                field,
+                value,
+                "finite and > 0 (units of L)",
+            )?;
         }
         Ok(Self { lx0, ly0 })
     }

@@ -22,6 +22,7 @@
 //! `p = −σ1` (positive in compression). Its Kirchhoff form `p A/A0 = −(1 − f0) k ln(A/A0)` is
 //! linear in the logarithmic volumetric strain (a Hencky law).
 
+use crate::error::in_range;
 use crate::{box_lengths, LiquidError, LiquidStress, MacroEval, ReferenceBox};
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +47,26 @@ pub struct PenaltyLiquid {
     reference: ReferenceBox,
 }
 
+/// `bulk_modulus` (`k`, units of `EA/L`) must be finite and `> 0`.
+pub(crate) fn check_bulk_modulus(bulk_modulus: f64) -> Result<(), LiquidError> {
+    in_range(
+        bulk_modulus.is_finite() && bulk_modulus > 0.0,
+        "bulk_modulus",
+        bulk_modulus,
+        "finite and > 0 (units of EA/L)",
+    )
+}
+
+/// The filament `diameter` (`D`, units of `L`) must be finite and `≥ 0`.
+pub(crate) fn check_diameter(diameter: f64) -> Result<(), LiquidError> {
+    in_range(
+        diameter.is_finite() && diameter >= 0.0,
+        "diameter",
+        diameter,
+        "finite and ≥ 0 (units of L)",
+    )
+}
+
 impl PenaltyLiquid {
     /// A penalty liquid with bulk modulus `bulk_modulus` (`k`, units of `EA/L`, finite and `> 0`)
     /// and network area fraction `area_fraction` (`f0`, in `[0, 1)`) on the reference box.
@@ -54,20 +75,13 @@ impl PenaltyLiquid {
         area_fraction: f64,
         reference: ReferenceBox,
     ) -> Result<Self, LiquidError> {
-        if !(bulk_modulus.is_finite() && bulk_modulus > 0.0) {
-            return Err(LiquidError::OutOfRange {
-                field: "bulk_modulus",
-                value: bulk_modulus,
-                allowed: "finite and > 0 (units of EA/L)",
-            });
-        }
-        if !(area_fraction.is_finite() && (0.0..1.0).contains(&area_fraction)) {
-            return Err(LiquidError::OutOfRange {
-                field: "area_fraction",
-                value: area_fraction,
-                allowed: "in [0, 1)",
-            });
-        }
+        check_bulk_modulus(bulk_modulus)?;
+        in_range(
+            area_fraction.is_finite() && (0.0..1.0).contains(&area_fraction),
+            "area_fraction",
+            area_fraction,
+            "in [0, 1)",
+        )?;
         Ok(Self {
             bulk_modulus,
             area_fraction,
@@ -183,20 +197,13 @@ pub fn area_fraction(
     diameter: f64,
     reference: ReferenceBox,
 ) -> Result<f64, LiquidError> {
-    if !(diameter.is_finite() && diameter >= 0.0) {
-        return Err(LiquidError::OutOfRange {
-            field: "diameter",
-            value: diameter,
-            allowed: "finite and ≥ 0 (units of L)",
-        });
-    }
-    if !(total_length.is_finite() && total_length >= 0.0) {
-        return Err(LiquidError::OutOfRange {
-            field: "total_length",
-            value: total_length,
-            allowed: "finite and ≥ 0 (units of L)",
-        });
-    }
+    check_diameter(diameter)?;
+    in_range(
+        total_length.is_finite() && total_length >= 0.0,
+        "total_length",
+        total_length,
+        "finite and ≥ 0 (units of L)",
+    )?;
     let area = reference.area();
     let f = total_length * diameter / area;
     if f.is_nan() || f >= 1.0 {

@@ -1,7 +1,7 @@
 //! The scene-level description of the liquid ([`LiquidSpec`]) and the built liquid ([`Liquid`]).
 
 use crate::incompressible::{plan_incompressible, AxisBc, IncompressiblePlan};
-use crate::penalty::{area_fraction, PenaltyLiquid};
+use crate::penalty::{area_fraction, check_bulk_modulus, check_diameter, PenaltyLiquid};
 use crate::{LiquidError, ReferenceBox, THESIS_BULK_MODULUS};
 use serde::{Deserialize, Serialize};
 
@@ -150,33 +150,16 @@ impl LiquidSpec {
     /// Checks the parameters that do not need the network: `bulk_modulus` finite and `> 0`,
     /// `diameter` finite and `≥ 0`. [`build`](Self::build) also checks `f < 1`.
     pub fn validate(&self) -> Result<(), LiquidError> {
-        let check_d = |d: f64| {
-            if d.is_finite() && d >= 0.0 {
-                Ok(())
-            } else {
-                Err(LiquidError::OutOfRange {
-                    field: "diameter",
-                    value: d,
-                    allowed: "finite and ≥ 0 (units of L)",
-                })
-            }
-        };
         match self.model {
             LiquidModel::None => Ok(()),
             LiquidModel::Penalty {
                 bulk_modulus,
                 diameter,
             } => {
-                if !(bulk_modulus.is_finite() && bulk_modulus > 0.0) {
-                    return Err(LiquidError::OutOfRange {
-                        field: "bulk_modulus",
-                        value: bulk_modulus,
-                        allowed: "finite and > 0 (units of EA/L)",
-                    });
-                }
-                check_d(diameter)
+                check_bulk_modulus(bulk_modulus)?;
+                check_diameter(diameter)
             }
-            LiquidModel::Incompressible { diameter } => diameter.map_or(Ok(()), check_d),
+            LiquidModel::Incompressible { diameter } => diameter.map_or(Ok(()), check_diameter),
         }
     }
 
