@@ -146,3 +146,16 @@ pub enum RveError {
         reason: String,
     },
 }
+
+/// `Ok` when `value` is finite and `> 0`, else [`RveError::InvalidOption`] of `field`.
+pub(crate) fn check_positive(field: &'static str, value: f64) -> Result<(), RveError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(RveError::InvalidOption {
+            field,
+            value,
+            allowed: "finite and > 0",
+        })
+    }
+}

@@ -3,7 +3,7 @@
 //! conjugate forces, stresses (eq. 4.10, 4.13), the virial stress and strains (eq. 5.8).
 
 use crate::dofmap::{DofMap, MacroSlot, NodeSlot, Source, Unknown};
-use crate::error::RveError;
+use crate::error::{check_positive, RveError};
 use crate::hooks::{MacroConstraint, MacroMapValue, MacroState, MacroTerm};
 use crate::local::LocalMap;
 use crate::retract::{ChordMap, Retraction};
@@ -46,13 +46,7 @@ impl Stress {
 /// finite and > 0.
 pub(crate) fn dimensionless_scale(filament_length: f64, ea: f64) -> Result<f64, RveError> {
     for (field, value) in [("filament length L", filament_length), ("EA", ea)] {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(RveError::InvalidOption {
-                field,
-                value,
-                allowed: "finite and > 0",
-            });
-        }
+        check_positive(field, value)?;
     }
     Ok(filament_length / ea)
 }
@@ -250,13 +244,7 @@ impl<'a> NetworkProblemBuilder<'a> {
     /// Validates the input and sets up the DOF map, the blocks and their local maps.
     pub fn build(self) -> Result<NetworkProblem, RveError> {
         self.section.validate()?;
-        if !(self.filament_length.is_finite() && self.filament_length > 0.0) {
-            return Err(RveError::InvalidOption {
-                field: "filament_length",
-                value: self.filament_length,
-                allowed: "finite and > 0",
-            });
-        }
+        check_positive("filament_length", self.filament_length)?;
         let pair = self
             .constraint
             .as_ref()
@@ -264,13 +252,7 @@ impl<'a> NetworkProblemBuilder<'a> {
         let tie_k = match self.periodicity {
             Periodicity::Exact => None,
             Periodicity::PenaltyTie { stiffness } => {
-                if !(stiffness.is_finite() && stiffness > 0.0) {
-                    return Err(RveError::InvalidOption {
-                        field: "tie stiffness",
-                        value: stiffness,
-                        allowed: "finite and > 0",
-                    });
-                }
+                check_positive("tie stiffness", stiffness)?;
                 Some(stiffness)
             }
         };
