@@ -83,6 +83,24 @@ pub enum SolveError {
     Linear(#[from] LinearError),
 }
 
+/// `Ok` when `ok`, else [`SolveError::BadSetting`] of `name = value`.
+pub(crate) fn check_setting(
+    ok: bool,
+    name: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> Result<(), SolveError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(SolveError::BadSetting {
+            name,
+            value,
+            allowed,
+        })
+    }
+}
+
 /// Breakdown of a linear factorisation or solve. Equation indices are global unknowns
 /// (the solver maps fill-reducing permutations back).
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -137,4 +155,21 @@ pub enum LinearError {
     /// Any other failure reported by the backend.
     #[error("linear solver backend failed: {0}")]
     Backend(String),
+}
+
+/// `Ok` when `found == expected`, else [`LinearError::Length`] of `what`.
+pub(crate) fn check_linear_len(
+    what: &'static str,
+    expected: usize,
+    found: usize,
+) -> Result<(), LinearError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(LinearError::Length {
+            what,
+            expected,
+            found,
+        })
+    }
 }

@@ -17,7 +17,7 @@
 //!   tests; `O(n³)`.
 
 use crate::assembly::SparsePattern;
-use crate::error::LinearError;
+use crate::error::{check_linear_len, LinearError};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -134,6 +134,18 @@ struct FaerCore {
     pivot_tol: f64,
     ordering: FillOrdering,
     kernel: CholeskyKernel,
+}
+
+/// The failed pivot of a faer `LLᵀ` factorisation.
+fn llt_pivot(e: faer::linalg::cholesky::llt::factor::LltError) -> usize {
+    let faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } = e;
+    index
+}
+
+/// The failed pivot of a faer `LDLᵀ` factorisation.
+fn ldlt_pivot(e: faer::linalg::cholesky::ldlt::factor::LdltError) -> usize {
+    let faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index } = e;
+    index
 }
 
 impl std::fmt::Debug for FaerCore {
@@ -301,13 +313,7 @@ impl FaerCore {
             .symbolic
             .as_ref()
             .ok_or(LinearError::NotReady { missing: "analyse" })?;
-        if values.len() != self.row_idx.len() {
-            return Err(LinearError::Length {
-                what: "values",
-                expected: self.row_idx.len(),
-                found: values.len(),
-            });
-        }
+        check_linear_len("values", self.row_idx.len(), values.len())?;
         if let Some(index) = values.iter().position(|v| !v.is_finite()) {
             return Err(LinearError::NonFinite { index });
         }
@@ -330,11 +336,7 @@ impl FaerCore {
                     stack,
                 )
                 .err()
-                .map(
-                    |faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| {
-                        index
-                    },
-                )
+                .map(llt_pivot)
             }
             (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s)) => {
                 supernodal::factorize_supernodal_numeric_llt::<usize, f64>(
@@ -347,11 +349,7 @@ impl FaerCore {
                     Default::default(),
                 )
                 .err()
-                .map(
-                    |faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }| {
-                        index
-                    },
-                )
+                .map(llt_pivot)
             }
             (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s)) => {
                 simplicial::factorize_simplicial_numeric_ldlt::<usize, f64>(
@@ -362,7 +360,7 @@ impl FaerCore {
                     stack,
                 )
                 .err()
-                .map(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| index)
+                .map(ldlt_pivot)
             }
             (Kind::Ldlt, SymbolicCholeskyRaw::Supernodal(s)) => {
                 supernodal::factorize_supernodal_numeric_ldlt::<usize, f64>(
@@ -375,7 +373,7 @@ impl FaerCore {
                     Default::default(),
                 )
                 .err()
-                .map(|faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }| index)
+                .map(ldlt_pivot)
             }
         };
         if let Some(index) = failed {
@@ -444,13 +442,7 @@ impl FaerCore {
                 missing: "factorise",
             });
         }
-        if rhs.len() != self.n {
-            return Err(LinearError::Length {
-                what: "rhs",
-                expected: self.n,
-                found: rhs.len(),
-            });
-        }
+        check_linear_len("rhs", self.n, rhs.len())?;
         let n = self.n;
         let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.buffer);
@@ -722,13 +714,7 @@ impl LinearSolver for DenseReference {
                 missing: "factorise",
             });
         }
-        if rhs.len() != n {
-            return Err(LinearError::Length {
-                what: "rhs",
-                expected: n,
-                found: rhs.len(),
-            });
-        }
+        check_linear_len("rhs", n, rhs.len())?;
         let a = &self.a;
         match self.kind {
             DenseKind::Llt => {

@@ -14,7 +14,7 @@
 //! [`StepReport`] names stage, step, load parameter and reason. Between steps the host may read
 //! and modify the state ([`Stepper::state_mut`]) or start a new stage ([`Stepper::set_stage`]).
 
-use crate::error::SolveError;
+use crate::error::{check_setting, SolveError};
 use crate::load::{LoadPath, Schedule};
 use crate::nonlinear::{Context, Control, NonlinearSolver, Observer, Outcome, Status};
 use crate::system::System;
@@ -76,20 +76,18 @@ impl Default for StepperSettings {
 impl StepperSettings {
     /// Checks the ranges.
     pub fn validate(&self) -> Result<(), SolveError> {
-        if !(self.min_step_fraction > 0.0 && self.min_step_fraction <= 1.0) {
-            return Err(SolveError::BadSetting {
-                name: "min_step_fraction",
-                value: self.min_step_fraction,
-                allowed: "in (0, 1]",
-            });
-        }
-        if !(self.growth >= 1.0 && self.growth.is_finite()) {
-            return Err(SolveError::BadSetting {
-                name: "growth",
-                value: self.growth,
-                allowed: "finite and >= 1",
-            });
-        }
+        check_setting(
+            self.min_step_fraction > 0.0 && self.min_step_fraction <= 1.0,
+            "min_step_fraction",
+            self.min_step_fraction,
+            "in (0, 1]",
+        )?;
+        check_setting(
+            self.growth >= 1.0 && self.growth.is_finite(),
+            "growth",
+            self.growth,
+            "finite and >= 1",
+        )?;
         Ok(())
     }
 }
@@ -366,25 +364,23 @@ impl Stepper {
             }
         }
         let steps = self.schedule.values().len();
-        if !(1..=steps).contains(&memory.next) {
-            return Err(SolveError::BadSetting {
-                name: "next",
-                value: memory.next as f64,
-                allowed: "a step in 1..=n_steps + 1 of the current schedule",
-            });
-        }
+        check_setting(
+            (1..=steps).contains(&memory.next),
+            "next",
+            memory.next as f64,
+            "a step in 1..=n_steps + 1 of the current schedule",
+        )?;
         if !memory.t.is_finite() {
             return Err(SolveError::NonFinite {
                 what: "load parameter",
             });
         }
-        if !(memory.fraction > 0.0 && memory.fraction <= 1.0) {
-            return Err(SolveError::BadSetting {
-                name: "fraction",
-                value: memory.fraction,
-                allowed: "in (0, 1]",
-            });
-        }
+        check_setting(
+            memory.fraction > 0.0 && memory.fraction <= 1.0,
+            "fraction",
+            memory.fraction,
+            "in (0, 1]",
+        )?;
         self.solver.set_memory(&memory.solver)?;
         self.x.copy_from_slice(x);
         self.stage_index = memory.stage_index;

@@ -24,7 +24,7 @@
 //! `K̂ + μ I` (i.e. `K + μ diag|K|`) act on all unknowns in proportion to their own stiffness.
 
 use crate::assembly::{check_len, Assembler, SparsePattern};
-use crate::error::{LinearError, SolveError};
+use crate::error::{check_linear_len, LinearError, SolveError};
 use crate::linear::LinearSolver;
 use crate::Problem;
 
@@ -530,13 +530,7 @@ impl System {
     /// Solves `(K + shift) y = b` with the last factorisation, overwriting `b` (length `n`)
     /// with `y`; entries of `b` on prescribed unknowns should be zero.
     pub fn solve(&mut self, b: &mut [f64]) -> Result<(), LinearError> {
-        if b.len() != self.n() {
-            return Err(LinearError::Length {
-                what: "rhs",
-                expected: self.n(),
-                found: b.len(),
-            });
-        }
+        check_linear_len("rhs", self.n(), b.len())?;
         for (v, s) in b.iter_mut().zip(&self.scale) {
             *v *= s;
         }
@@ -549,13 +543,7 @@ impl System {
 
     /// The Newton direction `d = −K⁻¹ r` with the last factorisation, written into `d`.
     pub fn newton_direction(&mut self, d: &mut [f64]) -> Result<(), LinearError> {
-        if d.len() != self.n() {
-            return Err(LinearError::Length {
-                what: "direction",
-                expected: self.n(),
-                found: d.len(),
-            });
-        }
+        check_linear_len("direction", self.n(), d.len())?;
         for (o, r) in d.iter_mut().zip(&self.residual) {
             *o = -r;
         }
