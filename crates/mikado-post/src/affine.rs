@@ -331,15 +331,7 @@ pub fn virial_stress(
             actual: element_forces.len(),
         });
     }
-    for (i, fe) in element_forces.iter().enumerate() {
-        if !(fe[0].is_finite() && fe[1].is_finite()) {
-            return Err(PostError::NotFinite {
-                field: "element_forces",
-                index: 2 * i + usize::from(fe[0].is_finite()),
-                value: if fe[0].is_finite() { fe[1] } else { fe[0] },
-            });
-        }
-    }
+    all_finite("element_forces", element_forces.as_flattened())?;
     let [lx, ly] = state.current_box();
     let pairs = element_forces
         .iter()

@@ -28,7 +28,7 @@
 //! At `Γ = 0.3` this gives the thesis values `v1 = (0.758, 0.653)` and `v2 = (−0.653, 0.758)`.
 //! The reported angles are the axis angles reduced to (−90°, 90°], so 41° and −49° there.
 
-use crate::error::{finite, positive, PostError};
+use crate::error::{all_finite, finite, positive, PostError};
 use serde::{Deserialize, Serialize};
 
 /// A 2 × 2 matrix stored by rows: `m[i][j]` is row `i`, column `j`.
@@ -51,17 +51,7 @@ pub fn deformation_gradient(box_size: [f64; 2], macro_q: [f64; 3]) -> Result<Mat
 
 /// Checks that every entry of `f` is finite and `det F > 0`.
 pub fn validate_gradient(f: &Mat2) -> Result<(), PostError> {
-    for (i, row) in f.iter().enumerate() {
-        for (j, &x) in row.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(PostError::NotFinite {
-                    field: "F",
-                    index: 2 * i + j,
-                    value: x,
-                });
-            }
-        }
-    }
+    all_finite("F", f.as_flattened())?;
     let det = det(f);
     if det > 0.0 && det.is_finite() {
         Ok(())

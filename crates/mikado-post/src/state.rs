@@ -102,17 +102,7 @@ impl<'a> DeformedState<'a> {
                 actual: self.rotations.len(),
             });
         }
-        for (i, u) in self.node_displacements.iter().enumerate() {
-            for (k, &x) in u.iter().enumerate() {
-                if !x.is_finite() {
-                    return Err(PostError::NotFinite {
-                        field: "node_displacements",
-                        index: 2 * i + k,
-                        value: x,
-                    });
-                }
-            }
-        }
+        all_finite("node_displacements", self.node_displacements.as_flattened())?;
         all_finite("rotations", self.rotations)?;
         deformation_gradient(self.mesh.box_size, self.macro_q)?;
         validate_mesh_ids(self.mesh)
