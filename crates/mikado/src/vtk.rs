@@ -682,17 +682,20 @@ mod tests {
     use super::*;
     use crate::{FilamentCount, GeneratorOptions, Network, NoObserver, NodeId};
 
-    /// The built-in example's network (ρ̄ 13 in a 2.5 L box, seed 1), sheared to Γ = 0.1 in two
-    /// steps with l_b = 1e-2.
-    fn sheared() -> Simulation {
-        let network = Network::generate(&GeneratorOptions {
+    /// The built-in example's network: ρ̄ 13 in a 2.5 L box, seed 1.
+    fn example_network() -> Network {
+        Network::generate(&GeneratorOptions {
             box_size: [2.5, 2.5],
             count: FilamentCount::Density(13.0),
             seed: 1,
             ..Default::default()
         })
-        .unwrap();
-        let mut sim = Simulation::builder(network)
+        .unwrap()
+    }
+
+    /// The built-in example's network, sheared to Γ = 0.1 in two steps with l_b = 1e-2.
+    fn sheared() -> Simulation {
+        let mut sim = Simulation::builder(example_network())
             .bending_length(1e-2)
             .simple_shear(0.1, 2)
             .build()
@@ -836,14 +839,7 @@ mod tests {
     /// them (the top plate moved by U12 = Γ ly0).
     #[test]
     fn unit_cell_snapshots_follow_the_chords() {
-        let network = Network::generate(&GeneratorOptions {
-            box_size: [2.5, 2.5],
-            count: FilamentCount::Density(13.0),
-            seed: 1,
-            ..Default::default()
-        })
-        .unwrap();
-        let mut sim = Simulation::builder(network)
+        let mut sim = Simulation::builder(example_network())
             .model(crate::Model::UnitCell)
             .bending_length(1e-2)
             .simple_shear(0.05, 1)
