@@ -13,9 +13,9 @@
 //! is drawn from the ensembles' files with the panels of `mikado plot` ([`crate::plot::panel`]):
 //! the mean over the seeds with a band of ± one standard error.
 //!
-//! * `--quick`: fewer seeds, smaller boxes and fewer steps (per figure in [`Figure::quick`],
-//!   and written in each scene's header), so that every figure takes under 2 minutes with a
-//!   release build on two cores;
+//! * `--quick`: fewer seeds, smaller boxes and fewer steps (by density, the same for every
+//!   figure: [`QUICK`], and written in each scene's header), so that every figure takes under 2
+//!   minutes with a release build on two cores;
 //! * without it, the thesis's parameters where two cores allow (10 realisations in chapters 4
 //!   and 5, 40 in chapter 6, box 4L × 4L, l_b/L = 1e-3); what is reduced is in the scene header.
 //!
@@ -180,22 +180,38 @@ pub(crate) struct PanelDef {
 /// A thesis figure.
 pub(crate) struct Figure {
     pub id: &'static str,
-    /// The scene file's text.
-    pub scene: &'static str,
-    /// The scene file's path in the repository.
-    pub scene_path: &'static str,
+    /// The scene file (`scene_file!`).
+    pub scene: SceneFile,
     pub variants: Vec<Variant>,
     /// Seeds of the full figure.
     pub full_seeds: u64,
-    /// `--quick` for ρ̄ < 20 and for the denser networks.
-    pub quick: [Reduction; 2],
     pub panels: Vec<PanelDef>,
+}
+
+/// A scene file of `scenes/figures/`, compiled in.
+#[derive(Clone, Copy)]
+pub(crate) struct SceneFile {
+    /// The file's text.
+    pub text: &'static str,
+    /// The file's path in the repository.
+    pub path: &'static str,
+}
+
+/// The [`SceneFile`] `scenes/figures/<stem>.toml`: its path written once, for the text and the
+/// path alike.
+macro_rules! scene_file {
+    ($stem:literal) => {
+        SceneFile {
+            text: include_str!(concat!("../../../scenes/figures/", $stem, ".toml")),
+            path: concat!("scenes/figures/", $stem, ".toml"),
+        }
+    };
 }
 
 impl Figure {
     /// The scene file parsed.
     pub fn base_scene(&self) -> Result<Scene, BoxError> {
-        Ok(Scene::from_toml_str(self.scene, self.scene_path)?)
+        Ok(Scene::from_toml_str(self.scene.text, self.scene.path)?)
     }
 
     /// The scene of variant `v` at `size`, resolved and validated.
@@ -205,7 +221,7 @@ impl Figure {
         let density = scene.network.density.unwrap_or(13.0);
         let r = match size {
             Size::Full => None,
-            Size::Quick => Some(self.quick[usize::from(density >= 20.0)]),
+            Size::Quick => Some(QUICK[usize::from(density >= 20.0)]),
             Size::Tiny => Some(Reduction {
                 seeds: 2,
                 box_side: 2.0,
@@ -239,7 +255,7 @@ impl Figure {
                 let mut scene = self.base_scene()?;
                 (self.variants[v].edit)(&mut scene);
                 let dense = scene.network.density.unwrap_or(13.0) >= 20.0;
-                self.quick[usize::from(dense)].seeds
+                QUICK[usize::from(dense)].seeds
             }
         })
     }
@@ -426,6 +442,8 @@ fn prestrain_variants() -> Vec<Variant> {
     ]
 }
 
+/// `--quick` of every figure: [`QUICK_13`] for ρ̄ < 20, [`QUICK_38`] for the denser networks.
+const QUICK: [Reduction; 2] = [QUICK_13, QUICK_38];
 /// `--quick` at ρ̄ 13: 4 seeds, box 3L, half the steps.
 const QUICK_13: Reduction = Reduction {
     seeds: 4,
@@ -517,11 +535,9 @@ pub(crate) fn figures() -> Vec<Figure> {
     vec![
         Figure {
             id: "4.2",
-            scene: include_str!("../../../scenes/figures/fig_4_2.toml"),
-            scene_path: "scenes/figures/fig_4_2.toml",
+            scene: scene_file!("fig_4_2"),
             variants: models(),
             full_seeds: 10,
-            quick: [QUICK_13, QUICK_38],
             panels: vec![
                 PanelDef {
                     caption: Some("ρ̄ = 13"),
@@ -543,20 +559,16 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "4.4",
-            scene: include_str!("../../../scenes/figures/fig_4_4.toml"),
-            scene_path: "scenes/figures/fig_4_4.toml",
+            scene: scene_file!("fig_4_4"),
             variants: bc_variants(),
             full_seeds: 10,
-            quick: [QUICK_13, QUICK_38],
             panels: bcs_tau_strain(false),
         },
         Figure {
             id: "4.5",
-            scene: include_str!("../../../scenes/figures/fig_4_5.toml"),
-            scene_path: "scenes/figures/fig_4_5.toml",
+            scene: scene_file!("fig_4_5"),
             variants: bc_variants(),
             full_seeds: 10,
-            quick: [QUICK_13, QUICK_38],
             panels: vec![panel(
                 gamma_label(),
                 sigma2_label(),
@@ -565,17 +577,14 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "5.1",
-            scene: include_str!("../../../scenes/figures/fig_5_1.toml"),
-            scene_path: "scenes/figures/fig_5_1.toml",
+            scene: scene_file!("fig_5_1"),
             variants: bc_variants(),
             full_seeds: 10,
-            quick: [QUICK_13, QUICK_38],
             panels: bcs_tau_strain(true),
         },
         Figure {
             id: "5.2",
-            scene: include_str!("../../../scenes/figures/fig_5_2.toml"),
-            scene_path: "scenes/figures/fig_5_2.toml",
+            scene: scene_file!("fig_5_2"),
             variants: vec![
                 Variant {
                     name: "fixed",
@@ -592,7 +601,6 @@ pub(crate) fn figures() -> Vec<Figure> {
                 },
             ],
             full_seeds: 10,
-            quick: [QUICK_13, QUICK_38],
             panels: vec![PanelDef {
                 theory: Some(Theory::AffineNormalStress { variant: 0 }),
                 ..panel(
@@ -607,8 +615,7 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "5.3",
-            scene: include_str!("../../../scenes/figures/fig_5_3.toml"),
-            scene_path: "scenes/figures/fig_5_3.toml",
+            scene: scene_file!("fig_5_3"),
             variants: vec![
                 Variant {
                     name: "tension",
@@ -626,7 +633,6 @@ pub(crate) fn figures() -> Vec<Figure> {
                 },
             ],
             full_seeds: 10,
-            quick: [QUICK_13, QUICK_38],
             panels: {
                 let eps2 = |y, dashed, legend| Trace {
                     quantity: Quantity::Curve {
@@ -680,11 +686,9 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "6.1",
-            scene: include_str!("../../../scenes/figures/fig_6_1.toml"),
-            scene_path: "scenes/figures/fig_6_1.toml",
+            scene: scene_file!("fig_6_1"),
             variants: prestrain_variants(),
             full_seeds: 40,
-            quick: [QUICK_13, QUICK_38],
             panels: [(0, "ρ̄ = 13"), (3, "ρ̄ = 38")]
                 .into_iter()
                 .map(|(first, caption)| PanelDef {
@@ -699,11 +703,9 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "6.2",
-            scene: include_str!("../../../scenes/figures/fig_6_2.toml"),
-            scene_path: "scenes/figures/fig_6_2.toml",
+            scene: scene_file!("fig_6_2"),
             variants: prestrain_variants(),
             full_seeds: 40,
-            quick: [QUICK_13, QUICK_38],
             panels: prestrain_orientation(
                 "dodf_length",
                 Label::plain("DODF, length-weighted (1/rad)"),
@@ -711,15 +713,13 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "6.3",
-            scene: include_str!("../../../scenes/figures/fig_6_3.toml"),
-            scene_path: "scenes/figures/fig_6_3.toml",
+            scene: scene_file!("fig_6_3"),
             variants: vec![Variant {
                 name: "shear-38",
                 label: "DODF",
                 edit: |_| {},
             }],
             full_seeds: 40,
-            quick: [QUICK_13, QUICK_38],
             panels: vec![PanelDef {
                 styles: vec![
                     (Label::plain("Γ = 0.3"), false),
@@ -748,11 +748,9 @@ pub(crate) fn figures() -> Vec<Figure> {
         },
         Figure {
             id: "6.4",
-            scene: include_str!("../../../scenes/figures/fig_6_4.toml"),
-            scene_path: "scenes/figures/fig_6_4.toml",
+            scene: scene_file!("fig_6_4"),
             variants: prestrain_variants(),
             full_seeds: 40,
-            quick: [QUICK_13, QUICK_38],
             panels: prestrain_orientation("sof", Label::plain("SOF: slack in the bin (L)")),
         },
     ]
@@ -1215,7 +1213,7 @@ mod tests {
         for f in &figs {
             let base = f.base_scene().unwrap();
             base.config().unwrap();
-            assert!(f.scene_path.ends_with(&format!("{}.toml", f.stem())));
+            assert!(f.scene.path.ends_with(&format!("{}.toml", f.stem())));
             for v in 0..f.variants.len() {
                 for size in [Size::Full, Size::Quick, Size::Tiny] {
                     let s = f
