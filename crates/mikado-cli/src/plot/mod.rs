@@ -214,7 +214,7 @@ pub(crate) fn de<E: std::error::Error + Send + Sync>(
 pub(crate) trait Figure {
     /// Width and height in SVG px (1/96 in).
     fn size(&self) -> (f64, f64);
-    /// Draws the figure on `root`, every length in SVG px times `s`. `marks`: the text may
+    /// Draws the figure on `root` (filled white by [`render`]), every length in SVG px times `s`. `marks`: the text may
     /// use combining marks (τ̄): true in an SVG, whose viewer lays out the text; the PNG's
     /// renderer places glyphs one after another, so there the labels spell `τL/EA` instead.
     fn draw<DB: DrawingBackend>(
@@ -323,6 +323,7 @@ pub(crate) fn render(fig: &impl Figure, path: &Path, format: Format) -> Result<(
             {
                 let size = (w.round() as u32, h.round() as u32);
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+                root.fill(&WHITE).map_err(|e| draw_err(de(e)))?;
                 fig.draw(&root, 1.0, true).map_err(draw_err)?;
                 root.present().map_err(|e| draw_err(de(e)))?;
             }
@@ -338,6 +339,7 @@ pub(crate) fn render(fig: &impl Figure, path: &Path, format: Format) -> Result<(
             ));
             let result = (|| {
                 let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+                root.fill(&WHITE).map_err(de)?;
                 fig.draw(&root, s, false)?;
                 root.present().map_err(de)
             })();

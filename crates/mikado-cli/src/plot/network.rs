@@ -51,19 +51,20 @@ pub fn run(args: &Args) -> Result<PathBuf, PlotError> {
         }
     }
     let steps = steps_with(dir, "snapshot_", ".vtp")?;
+    let no_snapshots = || {
+        super::not_here(
+            dir,
+            PlotError::NoSnapshots {
+                dir: dir.clone(),
+                what: "VTK snapshot (snapshot_<step>.vtp)",
+                hint: "run it with `mikado run --vtk` (snapshots at the snapshot strains and at \
+                       the end)",
+            },
+        )
+    };
     let step = match args.step {
         Some(k) if steps.contains(&k) => k,
-        Some(_) if steps.is_empty() => {
-            return Err(super::not_here(
-                dir,
-                PlotError::NoSnapshots {
-                    dir: dir.clone(),
-                    what: "VTK snapshot (snapshot_<step>.vtp)",
-                    hint: "run it with `mikado run --vtk` (snapshots at the snapshot strains \
-                           and at the end)",
-                },
-            ))
-        }
+        Some(_) if steps.is_empty() => return Err(no_snapshots()),
         Some(k) => {
             return Err(PlotError::MissingStep {
                 dir: dir.clone(),
@@ -74,17 +75,7 @@ pub fn run(args: &Args) -> Result<PathBuf, PlotError> {
         }
         None => match steps.last() {
             Some(&k) => k,
-            None => {
-                return Err(super::not_here(
-                    dir,
-                    PlotError::NoSnapshots {
-                        dir: dir.clone(),
-                        what: "VTK snapshot (snapshot_<step>.vtp)",
-                        hint: "run it with `mikado run --vtk` (snapshots at the snapshot strains \
-                               and at the end)",
-                    },
-                ))
-            }
+            None => return Err(no_snapshots()),
         },
     };
     let fig = NetworkFigure::read(dir, step, args.force_limit)?;
@@ -287,7 +278,6 @@ impl Figure for NetworkFigure {
     where
         DB::ErrorType: 'static,
     {
-        root.fill(&WHITE).map_err(de)?;
         let (w, _) = self.size();
         let (main, bar) = root.split_horizontally(((w - BAR) * s).round() as i32);
         let caption = match self.gamma {

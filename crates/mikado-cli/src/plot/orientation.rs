@@ -11,6 +11,7 @@
 //! at their angles from e1 (`principal.angle1_deg`, `angle2_deg` of the JSON, taken modulo 180°),
 //! when the JSON is there and has them; the caption gives Γ and the step.
 
+use super::panel::{draw_legend, draw_marker, MARKER_GREY};
 use super::{
     de, font, render, run_dir, steps_with, stroke, DrawResult, Figure, OutputArgs, PlotError, Table,
 };
@@ -194,15 +195,8 @@ impl OrientationFigure {
             .map_err(de)?;
         let w = 1.2;
         for (k, d) in self.principal.iter().enumerate() {
-            let grey = RGBColor(120, 120, 120);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(d.angle_deg, 0.0), (d.angle_deg, ymax)],
-                    (2.0 * s) as i32,
-                    (2.0 * s) as i32,
-                    stroke(grey, 0.8, s),
-                ))
-                .map_err(de)?;
+            let grey = MARKER_GREY;
+            draw_marker(&mut chart, d.angle_deg, (0.0, ymax), s)?;
             let sub = ["₁", "₂"][k.min(1)];
             let label = format!("v{sub} (λ{sub} = {:.3})", d.lambda);
             // Labels inside the plot, to the right of the line unless near the right edge.
@@ -250,17 +244,7 @@ impl OrientationFigure {
         if lines.len() < 2 {
             return Ok(());
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .margin((4.0 * s) as i32)
-            .legend_area_size((18.0 * s) as i32)
-            .label_font(font(fs * 0.85, s))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .draw()
-            .map_err(de)?;
-        Ok(())
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, s)
     }
 }
 
@@ -278,7 +262,6 @@ impl Figure for OrientationFigure {
     where
         DB::ErrorType: 'static,
     {
-        root.fill(&WHITE).map_err(de)?;
         let caption = match self.gamma {
             Some(g) => format!("Γ = {g:.3}, step {}", self.step),
             None => format!("step {}", self.step),

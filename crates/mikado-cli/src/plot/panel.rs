@@ -7,6 +7,8 @@
 //! caption. [`Panels`] stacks them into one figure of a journal column's width.
 
 use super::{de, font, stroke, DrawResult, Figure};
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -135,7 +137,6 @@ impl Figure for Panels {
     where
         DB::ErrorType: 'static,
     {
-        root.fill(&WHITE).map_err(de)?;
         let mut rest = root.clone();
         for p in &self.panels {
             let (mut area, below) = rest.split_vertically((Panels::height(p) * s).round() as i32);
@@ -204,16 +205,9 @@ where
         .y_desc(p.y_desc.get(marks))
         .draw()
         .map_err(de)?;
-    let grey = RGBColor(120, 120, 120);
+    let grey = MARKER_GREY;
     for (k, (at, label)) in p.markers.iter().enumerate() {
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(*at, y.0), (*at, y.1)],
-                (2.0 * s) as i32,
-                (2.0 * s) as i32,
-                stroke(grey, 0.8, s),
-            ))
-            .map_err(de)?;
+        draw_marker(&mut chart, *at, y, s)?;
         let right = *at < x.0 + 0.7 * (x.1 - x.0);
         let dx = 0.01 * (x.1 - x.0);
         let (tx, pos) = if right {
@@ -301,18 +295,57 @@ where
         Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
         Corner::UpperRight => SeriesLabelPosition::UpperRight,
     };
+    draw_legend(&mut chart, position, s)
+}
+
+/// A chart of every figure: x and y in `f64`.
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The legend box of every chart, at `position` (lengths in SVG px times `s`).
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+    s: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     chart
         .configure_series_labels()
         .position(position)
         .margin((4.0 * s) as i32)
         .legend_area_size((18.0 * s) as i32)
-        .label_font(font(fs * 0.85, s))
+        .label_font(font(super::FONT_SIZE * 0.85, s))
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(180, 180, 180))
         .draw()
+        .map_err(de)
+}
+
+/// A grey dashed vertical marker at `x` from `y.0` to `y.1` (a principal direction, a
+/// theory's mark).
+pub(crate) fn draw_marker<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    x: f64,
+    y: (f64, f64),
+    s: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(x, y.0), (x, y.1)],
+            (2.0 * s) as i32,
+            (2.0 * s) as i32,
+            stroke(MARKER_GREY, 0.8, s),
+        ))
         .map_err(de)?;
     Ok(())
 }
+
+/// The colour of markers and their labels.
+pub(crate) const MARKER_GREY: RGBColor = RGBColor(120, 120, 120);
 
 /// Axis labels with 3 significant digits at most, exponent form outside [1e-3, 1e4); below
 /// 1e-12 a tick is 0 (the round-off of a tick at zero, `-2.8e-17`).
