@@ -64,6 +64,9 @@ struct Group {
     /// Position in the system matrix's values of each entry `(l1, l2)` of the group's
     /// Hessian (column-major, `m × m`; `usize::MAX` where the pattern has no entry).
     positions: Vec<usize>,
+    /// Half-bandwidth of the group's Hessian in the order of `unknowns` (a Cuthill–McKee order:
+    /// for a segment, node after node), so that its factorisation costs `m·band²`.
+    band: usize,
 }
 
 /// The groups of one free mask and the scratch of the local solves.
@@ -147,6 +150,7 @@ impl Relaxer {
                     blocks: Vec::new(),
                     local: Vec::new(),
                     positions: Vec::new(),
+                    band: 0,
                 });
             }
             let g = group_of[r];
@@ -163,26 +167,47 @@ impl Relaxer {
                 groups[g].blocks.push(b);
             }
         }
+        groups.retain(|g| g.unknowns.len() <= MAX_GROUP);
         let mut max_k = 0;
         for grp in &mut groups {
+            order_for_band(problem, grp, &local);
+            // Local index of each unknown, looked up through the sorted (global, local) pairs.
+            let mut lookup: Vec<(usize, usize)> = grp
+                .unknowns
+                .iter()
+                .enumerate()
+                .map(|(l, &i)| (i, l))
+                .collect();
+            lookup.sort_unstable();
+            let m = grp.unknowns.len();
+            let mut band = 0;
             for &b in &grp.blocks {
                 let dofs = problem.block_dofs(b);
                 max_k = max_k.max(dofs.len());
+                let first = grp.local.len();
                 for &i in dofs {
                     let l = if i < n && local[i] {
-                        grp.unknowns.binary_search(&i).unwrap_or(usize::MAX)
+                        lookup
+                            .binary_search_by_key(&i, |&(g, _)| g)
+                            .map_or(usize::MAX, |p| lookup[p].1)
                     } else {
                         usize::MAX
                     };
                     grp.local.push(l);
                 }
+                let ls = &grp.local[first..];
+                for &a in ls.iter().filter(|&&a| a != usize::MAX) {
+                    for &c in ls.iter().filter(|&&c| c != usize::MAX) {
+                        band = band.max(a.abs_diff(c));
+                    }
+                }
             }
-        }
-        groups.retain(|g| g.unknowns.len() <= MAX_GROUP);
-        for grp in &mut groups {
-            let m = grp.unknowns.len();
+            grp.band = band;
             grp.positions = (0..m * m)
                 .map(|k| {
+                    if (k % m).abs_diff(k / m) > band {
+                        return usize::MAX;
+                    }
                     pattern
                         .find(grp.unknowns[k % m], grp.unknowns[k / m])
                         .unwrap_or(usize::MAX)
@@ -244,8 +269,12 @@ impl Relaxer {
             for (l, &i) in grp.unknowns.iter().enumerate() {
                 self.g[l] = residual[i];
             }
-            for (k, &q) in grp.positions.iter().enumerate() {
-                self.h[k] = if q == usize::MAX { 0.0 } else { values[q] };
+            let m = grp.unknowns.len();
+            for j in 0..m {
+                for i in j.saturating_sub(grp.band)..(j + grp.band + 1).min(m) {
+                    let q = grp.positions[i + m * j];
+                    self.h[i + m * j] = if q == usize::MAX { 0.0 } else { values[q] };
+                }
             }
             let (moved, its) = self.relax_group(problem, gi, x, f_ext, &passes);
             stats.iterations += its;
@@ -271,7 +300,13 @@ impl Relaxer {
         let m = grp.unknowns.len();
         if derivatives {
             self.g[..m].iter_mut().for_each(|v| *v = 0.0);
-            self.h[..m * m].iter_mut().for_each(|v| *v = 0.0);
+            for j in 0..m {
+                let lo = j.saturating_sub(grp.band);
+                let hi = (j + grp.band + 1).min(m);
+                self.h[lo + m * j..hi + m * j]
+                    .iter_mut()
+                    .for_each(|v| *v = 0.0);
+            }
         }
         let mut e = 0.0;
         let mut mag = 0.0;
@@ -351,7 +386,7 @@ impl Relaxer {
                 }
                 self.scale[l] = 1.0 / k.sqrt();
             }
-            if !ok || !self.direction(m) {
+            if !ok || !self.direction(m, self.groups[gi].band) {
                 break;
             }
             its += 1;
@@ -409,10 +444,10 @@ impl Relaxer {
     /// `d = −H⁻¹ g` for the first `m` entries, by a dense Cholesky factorisation of the
     /// Jacobi-scaled `H` with a Levenberg shift grown from 0 while it is not positive definite;
     /// false when no shift up to 1e6 works.
-    fn direction(&mut self, m: usize) -> bool {
+    fn direction(&mut self, m: usize, band: usize) -> bool {
         let mut mu = 0.0;
         loop {
-            if self.cholesky(m, mu) {
+            if self.cholesky(m, band, mu) {
                 break;
             }
             mu = if mu == 0.0 { 1e-8 } else { mu * 10.0 };
@@ -426,14 +461,14 @@ impl Relaxer {
         }
         for i in 0..m {
             let mut s = self.d[i];
-            for k in 0..i {
+            for k in i.saturating_sub(band)..i {
                 s -= self.l[i + m * k] * self.d[k];
             }
             self.d[i] = s / self.l[i + m * i];
         }
         for i in (0..m).rev() {
             let mut s = self.d[i];
-            for k in i + 1..m {
+            for k in i + 1..(i + band + 1).min(m) {
                 s -= self.l[k + m * i] * self.d[k];
             }
             self.d[i] = s / self.l[i + m * i];
@@ -444,15 +479,16 @@ impl Relaxer {
         self.d[..m].iter().all(|v| v.is_finite())
     }
 
-    /// Lower Cholesky factor of `S H S + μ I` into `self.l`; false when not positive definite.
-    fn cholesky(&mut self, m: usize, mu: f64) -> bool {
+    /// Lower Cholesky factor of `S H S + μ I` into `self.l` (entries within `band` of the
+    /// diagonal: a band matrix keeps its band); false when not positive definite.
+    fn cholesky(&mut self, m: usize, band: usize, mu: f64) -> bool {
         for j in 0..m {
-            for i in j..m {
+            for i in j..(j + band + 1).min(m) {
                 let mut s = self.h[i + m * j] * self.scale[i] * self.scale[j];
                 if i == j {
                     s += mu;
                 }
-                for k in 0..j {
+                for k in i.saturating_sub(band)..j {
                     s -= self.l[i + m * k] * self.l[j + m * k];
                 }
                 if i == j {
@@ -467,4 +503,55 @@ impl Relaxer {
         }
         true
     }
+}
+
+/// Puts the unknowns of `grp` into a Cuthill–McKee order of their coupling graph (through the
+/// group's blocks): breadth first from an unknown of least degree, neighbours by increasing
+/// degree. For the interior of a segment this is node after node along the filament, which
+/// makes the group's Hessian a band of half-width about 5.
+fn order_for_band(problem: &dyn Problem, grp: &mut Group, local: &[bool]) {
+    let m = grp.unknowns.len();
+    let index = |i: usize| grp.unknowns.binary_search(&i).ok();
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); m];
+    for &b in &grp.blocks {
+        let ls: Vec<usize> = problem
+            .block_dofs(b)
+            .iter()
+            .filter(|&&i| i < local.len() && local[i])
+            .filter_map(|&i| index(i))
+            .collect();
+        for &a in &ls {
+            for &c in &ls {
+                if a != c {
+                    adj[a].push(c);
+                }
+            }
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let mut order = Vec::with_capacity(m);
+    let mut seen = vec![false; m];
+    while order.len() < m {
+        let start = (0..m)
+            .filter(|&v| !seen[v])
+            .min_by_key(|&v| (adj[v].len(), v))
+            .unwrap_or(0);
+        seen[start] = true;
+        let mut head = order.len();
+        order.push(start);
+        while head < order.len() {
+            let v = order[head];
+            head += 1;
+            let mut next: Vec<usize> = adj[v].iter().copied().filter(|&w| !seen[w]).collect();
+            next.sort_by_key(|&w| (adj[w].len(), w));
+            for w in next {
+                seen[w] = true;
+                order.push(w);
+            }
+        }
+    }
+    grp.unknowns = order.iter().map(|&v| grp.unknowns[v]).collect();
 }
