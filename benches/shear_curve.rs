@@ -1,6 +1,6 @@
 //! End-to-end shear curves: the built-in example of `mikado run` (periodic RVE, ρ̄ = 13,
 //! box 4L × 4L, l_b/L = 1e-3, fixed box U1 = U2 = 0, Γ from 0 to 0.5 in 50 steps, seed 1) and the
-//! same at ρ̄ = 38; at ρ̄ = 13 with the default mesh (elements ≤ 0.1 L) and with one element per
+//! same at ρ̄ = 38; at ρ̄ = 13 with the default mesh (elements ≤ 0.025 L) and with one element per
 //! segment (group `rho13_one_element_per_segment`).
 //!
 //! The timed part is the simulation, `Simulation::builder(network)…build()` plus the 50 steps,
@@ -47,7 +47,7 @@ fn generator(density: f64) -> GeneratorOptions {
     }
 }
 
-/// The two meshes compared: the default (elements ≤ 0.1 L) and one element per segment, the
+/// The two meshes compared: the default (elements ≤ 0.025 L) and one element per segment, the
 /// coarse mesh the speed targets were set for (≈ 2.7k unknowns at ρ̄ = 13), whose τ̄ is 64 % /
 /// 24 % / 16 % too high at Γ = 0.1 / 0.3 / 0.5 (`mikado::MeshOptions`).
 #[derive(Clone, Copy)]

@@ -930,7 +930,7 @@ fn steps_word(kind: SolverKind) -> &'static str {
 
 /// Fraction of elements more than 1 rad off their chord above which `mikado run` warns that the
 /// mesh is coarse: on the built-in example at Γ = 0.5 one element per segment has 7.1 % (τ̄ 16 %
-/// too high), the default 0.1 L mesh 2.2 % (τ̄ within 3 % of a 4× finer mesh).
+/// too high), the 0.1 L mesh 2.2 % (τ̄ within 3 % of a 4× finer mesh).
 const MESH_WARNING_FRACTION: f64 = 0.05;
 
 /// The network's affine shear modulus beside the measured one (issue 6), both as Ḡ = G L/EA

@@ -106,9 +106,11 @@ impl Material {
     }
 }
 
-/// Default of [`MeshOptions::max_element_fraction`]: elements no longer than `0.1 L`, the
-/// thesis's "10 elements per filament" (§3.2).
-pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.1;
+/// Default of [`MeshOptions::max_element_fraction`]: elements no longer than `0.025 L`, the
+/// fastest mesh within 1 % of a converged reference at l_b = 1e-3 at both ρ̄ = 13 and 38
+/// (`docs/performance.md`, issue 11). The thesis's "10 elements per filament" (§3.2), `0.1`, is
+/// 6–13 % off the reference there.
+pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.025;
 
 /// Default of [`MeshOptions::min_element_bending_lengths`]: subdivision never makes an element
 /// shorter than one bending length `l_b`.
@@ -132,7 +134,23 @@ pub const DEFAULT_MIN_ELEMENT_BENDING_LENGTHS: f64 = 1.0;
 /// entries of `≈ 5e17 EA/L` beside `EA/L`). The default floor is `1 · l_b`; `0` restores the
 /// unfloored mesh.
 ///
-/// **Why the default is `0.1 L` and not one element per segment.** A single cubic element
+/// **Why the default is `0.025 L`.** Measured against a reference of 16 elements per segment at
+/// tolerance 1e-8 in 200 steps (`cargo run --release -p mikado-workspace --example pareto`,
+/// `docs/performance.md`; the error is the largest relative τ̄ or σ̄2 error over Γ = 0.05 … 0.5):
+///
+/// | mesh | ρ̄ 13 (3 seeds): error, CPU s | ρ̄ 38 (seed 1): error, CPU s |
+/// |---|---|---|
+/// | `0.1 L` (the thesis's 10 per filament; the default until 2026-12) | 10.9 %, 2.9 | 6.1 %, 27 |
+/// | `0.05 L` | 3.4 %, 5.1 | 1.6 %, 48 |
+/// | `0.025 L` (default) | 0.73 %, 10.0 | 0.55 %, 72 |
+/// | 8 per segment | 0.84 %, 13.9 | not finished in 600 s |
+///
+/// (l_b = 1e-3 L, box 4L, 50 steps; CPU seconds on the shared 2-core machine, before the
+/// relaxation of segment interiors lowered them). `0.025 L` is the fastest within 1 % at both
+/// densities. The largest errors of coarser meshes sit where many segments buckle (Γ ≈ 0.2 at
+/// ρ̄ 13).
+///
+/// **Why not one element per segment.** A single cubic element
 /// cannot buckle between two clamped crosslinks, and at large strain its end rotations relative
 /// to its chord leave the range where the element is accurate. On the built-in example (ρ̄ = 13,
 /// box 4L, l_b = 1e-3 L, seed 1), τ̄ at Γ = 0.1 / 0.3 / 0.5 is
@@ -140,14 +158,14 @@ pub const DEFAULT_MIN_ELEMENT_BENDING_LENGTHS: f64 = 1.0;
 /// | mesh | unknowns | τ̄(0.1) | τ̄(0.3) | τ̄(0.5) |
 /// |---|---|---|---|---|
 /// | 1 element per segment | 2 684 | 7.96e-4 | 4.20e-2 | 0.1701 |
-/// | `0.1 L` (default) | 5 525 | 4.90e-4 | 3.51e-2 | 0.1505 |
+/// | `0.1 L` | 5 525 | 4.90e-4 | 3.51e-2 | 0.1505 |
 /// | 2 per segment | 7 430 | 5.09e-4 | 3.52e-2 | 0.1500 |
 /// | `0.05 L` | 10 118 | 4.82e-4 | 3.38e-2 | 0.1466 |
 /// | 4 per segment | 16 898 | 4.86e-4 | 3.38e-2 | 0.1461 |
 ///
 /// (default `AxialStrain::ArcLength` elements), so one element per segment overestimates the
-/// stress by 64 % / 24 % / 16 %, while `0.1 L` is within 1 % / 4 % / 3 % of the finest mesh. One element per segment remains available
-/// (`max_element_fraction: None`) for speed studies.
+/// stress by 64 % / 24 % / 16 % against the finest of these meshes. One element per segment
+/// remains available (`max_element_fraction: None`) for speed studies.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeshOptions {
     /// Minimum number of elements per segment (≥ 1). Default 1.
@@ -155,7 +173,7 @@ pub struct MeshOptions {
     /// Optional maximum element length (> 0, in network length units). Default none.
     pub max_element_length: Option<f64>,
     /// Optional maximum element length as a fraction of the filament length `L` (> 0).
-    /// Default `Some(0.1)` ([`DEFAULT_MAX_ELEMENT_FRACTION`]); `None` = no limit.
+    /// Default `Some(0.025)` ([`DEFAULT_MAX_ELEMENT_FRACTION`]); `None` = no limit.
     #[serde(default = "default_fraction")]
     pub max_element_fraction: Option<f64>,
     /// Shortest element that subdivision may create, in bending lengths `l_b = √(EI/EA)`

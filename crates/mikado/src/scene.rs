@@ -28,9 +28,9 @@
 //!
 //! [mesh]
 //! elements_per_segment = 1   # ≥ 1; default 1
-//! max_element_length = 0.1   # > 0, units of L; default 0.1 (the thesis's 10 elements per
-//!                            # filament); 100 = one element per segment (fast, but τ̄ 64 % high
-//!                            # at Γ = 0.1 on the built-in example: see `MeshOptions`)
+//! max_element_length = 0.025 # > 0, units of L; default 0.025 (within 1 % of converged at
+//!                            # l_b = 1e-3; 0.1 = the thesis's 10 elements per filament, 6–13 %
+//!                            # off; 100 = one element per segment: see `MeshOptions`)
 //! min_element_bending_lengths = 1.0  # ≥ 0; default 1: no element shorter than l_b is made by
 //!                            # subdivision (segments under 2 l_b stay one element); 0: no floor
 //! axial_strain = "arc-length" # "chord" | "bowing" | "arc-length"; default "arc-length"

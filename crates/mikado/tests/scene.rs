@@ -28,7 +28,7 @@ fn minimal_scene_takes_the_documented_defaults() {
     assert_eq!(c.material.ea, 1.0);
     assert!((c.material.bending_length() - 1e-3).abs() < 1e-15);
     assert_eq!(c.mesh.elements_per_segment, 1);
-    assert_eq!(c.mesh.max_element_fraction, Some(0.1));
+    assert_eq!(c.mesh.max_element_fraction, Some(0.025));
     assert_eq!(c.mesh.max_element_length, None);
     assert_eq!(c.mesh.min_element_bending_lengths, 1.0);
     assert_eq!(c.liquid, Liquid::None);
