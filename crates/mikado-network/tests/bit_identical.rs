@@ -267,3 +267,53 @@ fn same_networks_as_the_reference_algorithm() {
         assert_eq!(g, e, "{}: hash 0x{g:016x}, expected 0x{e:016x}", c.name);
     }
 }
+
+/// The network of the phases example (10⁵ filaments at ρ̄ = 38, seed 1, periodic, default mesh)
+/// and a second seed with a subdivided hinged mesh: the size where cache-friendly rewrites of
+/// the pipeline matter, hashed as in [`same_networks_as_the_reference_algorithm`]. The expected
+/// hashes were printed by this test run against main at commit 3fb7f09, before the generation
+/// speed-up of issue 11 item 6 (second round).
+///
+/// `cargo test --release -p mikado-network --test bit_identical -- --ignored`
+#[test]
+#[ignore = "slow in debug builds: run with --release -- --ignored"]
+fn same_large_networks_as_before() {
+    let side = (100_000.0f64 / 38.0).sqrt();
+    let cases = [
+        Case {
+            name: "rho38 N1e5 seed1 periodic",
+            gen: straight([side, side], FilamentCount::Number(100_000), 1),
+            model: BoundaryModel::Periodic,
+            prune: true,
+            mesh: MeshOptions::default(),
+        },
+        Case {
+            name: "rho38 N1e5 seed2 unit cell, L/10 hinged",
+            gen: straight([side, side], FilamentCount::Number(100_000), 2),
+            model: BoundaryModel::UnitCell,
+            prune: true,
+            mesh: MeshOptions {
+                model: BoundaryModel::UnitCell,
+                max_element_length: Some(0.1),
+                crosslinks: CrosslinkKind::Hinged,
+                ..Default::default()
+            },
+        },
+    ];
+    const EXPECTED_LARGE: [u64; 2] = [
+        0xc713ba145629ee2b, // rho38 N1e5 seed1 periodic
+        0xec24a692da0898bc, // rho38 N1e5 seed2 unit cell, L/10 hinged
+    ];
+    let mut cov = Coverage::default();
+    let got: Vec<u64> = cases.iter().map(|c| hash(c, &mut cov)).collect();
+    if std::env::var_os("MIKADO_PRINT_HASHES").is_some() {
+        for (c, h) in cases.iter().zip(&got) {
+            println!("    0x{h:016x}, // {}", c.name);
+        }
+    }
+    for ((c, &g), &e) in cases.iter().zip(&got).zip(&EXPECTED_LARGE) {
+        assert_eq!(g, e, "{}: hash 0x{g:016x}, expected 0x{e:016x}", c.name);
+    }
+    // Dense networks: hanging blocks and merged crossings, but no unloaded clusters.
+    assert!(cov.hanging > 0 && cov.merged > 0, "{cov:?}");
+}
