@@ -6,6 +6,7 @@ use crate::filament::{wrap2, Filament};
 use crate::options::{CoincidencePolicy, DegeneracyPolicy, ParallelPolicy};
 use crate::{Crosslink, CrosslinkMember};
 use mikado_core::FilamentId;
+use std::ops::Range;
 
 /// One crossing of two pieces of two different filaments, before the degeneracy policy.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -100,72 +101,112 @@ pub fn find_crossings(
     filaments: &[Filament],
     policy: &DegeneracyPolicy,
 ) -> Result<Vec<RawCrossing>, NetworkError> {
-    let [lx, ly] = box_size;
-    let mut pieces = Vec::new();
-    let mut max_len = 0.0f64;
-    for (fi, f) in filaments.iter().enumerate() {
-        for k in 0..f.n_pieces() {
-            let a = f.points[k];
-            let b = f.points[k + 1];
-            let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
-            let mw = wrap2(m, box_size);
-            let off = [mw[0] - m[0], mw[1] - m[1]];
-            let len = f.arcs[k + 1] - f.arcs[k];
-            max_len = max_len.max((b[0] - a[0]).hypot(b[1] - a[1]));
-            pieces.push(Piece {
-                filament: fi as u32,
-                arc0: f.arcs[k],
-                len,
-                p0: [a[0] + off[0], a[1] + off[1]],
-                d: [b[0] - a[0], b[1] - a[1]],
-                mid: mw,
-            });
-        }
-    }
-    if pieces.is_empty() {
+    let Some(grid) = Grid::new(box_size, filaments) else {
         return Ok(Vec::new());
-    }
-    // Grid: cells at least max_len wide, so intersecting pieces have midpoints in neighbouring
-    // cells (their midpoints differ by at most max_len per component).
-    // Never more than about two cells per piece (sparse networks of short filaments in a huge
-    // box would otherwise allocate a huge empty grid); larger cells stay correct.
-    let cell = max_len
-        .max((lx * ly / (2.0 * pieces.len() as f64)).sqrt())
-        .max(1e-300);
-    let nx = ((lx / cell).floor() as usize).clamp(1, 1 << 15);
-    let ny = ((ly / cell).floor() as usize).clamp(1, 1 << 15);
-    let cx = lx / nx as f64;
-    let cy = ly / ny as f64;
-    let cell_of = |p: [f64; 2]| -> usize {
-        let i = ((p[0] / cx) as usize).min(nx - 1);
-        let j = ((p[1] / cy) as usize).min(ny - 1);
-        j * nx + i
     };
-    let ncell = nx * ny;
-    let mut start = vec![0usize; ncell + 1];
-    let cells: Vec<usize> = pieces.iter().map(|p| cell_of(p.mid)).collect();
-    for &c in &cells {
-        start[c + 1] += 1;
+    if grid.dims[0] >= 4 && grid.dims[1] >= 4 {
+        search_fast(&grid, filaments.len(), box_size, policy)
+    } else {
+        let raw = search_general(&grid, box_size, policy)?;
+        Ok(canonical_order(raw, filaments.len()))
     }
-    for c in 0..ncell {
-        start[c + 1] += start[c];
-    }
-    // The pieces copied into cell order (by index within a cell), so that the pairs of a cell
-    // and its neighbours are read from contiguous memory; the loops below visit the pairs in
-    // the same order as over the pieces in filament order, so the raw crossings come out in the
-    // same order too (which the stable sort below keeps for equal keys).
-    let mut fill = start.clone();
-    let mut sorted: Vec<(u32, Piece)> = vec![(0, pieces[0]); pieces.len()];
-    for (i, (&c, p)) in cells.iter().zip(&pieces).enumerate() {
-        sorted[fill[c]] = (i as u32, *p);
-        fill[c] += 1;
-    }
-    drop((fill, cells));
-    let pieces = sorted;
+}
 
+/// The pieces of all filaments on the grid of the crossing search.
+struct Grid {
+    /// The pieces in cell order (by index within a cell), with their index in filament order, so
+    /// that the pairs of a cell and its neighbours are read from contiguous memory; the loops
+    /// visit the pairs in the same order as over the pieces in filament order.
+    pieces: Vec<(u32, Piece)>,
+    /// Cell `c` holds `pieces[start[c]..start[c + 1]]`; cells row-major.
+    start: Vec<usize>,
+    /// Cells along x and y.
+    dims: [usize; 2],
+}
+
+impl Grid {
+    /// The grid of the pieces of `filaments`, `None` if there are none.
+    fn new(box_size: [f64; 2], filaments: &[Filament]) -> Option<Grid> {
+        let [lx, ly] = box_size;
+        let mut pieces = Vec::with_capacity(filaments.len());
+        let mut max_len = 0.0f64;
+        for (fi, f) in filaments.iter().enumerate() {
+            for k in 0..f.n_pieces() {
+                let a = f.points[k];
+                let b = f.points[k + 1];
+                let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+                let mw = wrap2(m, box_size);
+                let off = [mw[0] - m[0], mw[1] - m[1]];
+                let len = f.arcs[k + 1] - f.arcs[k];
+                max_len = max_len.max((b[0] - a[0]).hypot(b[1] - a[1]));
+                pieces.push(Piece {
+                    filament: fi as u32,
+                    arc0: f.arcs[k],
+                    len,
+                    p0: [a[0] + off[0], a[1] + off[1]],
+                    d: [b[0] - a[0], b[1] - a[1]],
+                    mid: mw,
+                });
+            }
+        }
+        if pieces.is_empty() {
+            return None;
+        }
+        // Grid: cells at least max_len wide, so intersecting pieces have midpoints in
+        // neighbouring cells (their midpoints differ by at most max_len per component).
+        // Never more than about two cells per piece (sparse networks of short filaments in a
+        // huge box would otherwise allocate a huge empty grid); larger cells stay correct.
+        let cell = max_len
+            .max((lx * ly / (2.0 * pieces.len() as f64)).sqrt())
+            .max(1e-300);
+        let nx = ((lx / cell).floor() as usize).clamp(1, 1 << 15);
+        let ny = ((ly / cell).floor() as usize).clamp(1, 1 << 15);
+        let cx = lx / nx as f64;
+        let cy = ly / ny as f64;
+        let cell_of = |p: [f64; 2]| -> usize {
+            let i = ((p[0] / cx) as usize).min(nx - 1);
+            let j = ((p[1] / cy) as usize).min(ny - 1);
+            j * nx + i
+        };
+        let ncell = nx * ny;
+        let mut start = vec![0usize; ncell + 1];
+        let cells: Vec<usize> = pieces.iter().map(|p| cell_of(p.mid)).collect();
+        for &c in &cells {
+            start[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut sorted: Vec<(u32, Piece)> = vec![(0, pieces[0]); pieces.len()];
+        for (i, (&c, p)) in cells.iter().zip(&pieces).enumerate() {
+            sorted[fill[c]] = (i as u32, *p);
+            fill[c] += 1;
+        }
+        Some(Grid {
+            pieces: sorted,
+            start,
+            dims: [nx, ny],
+        })
+    }
+}
+
+/// The pair loop of the crossing search on any grid: the raw crossings in the order the loops
+/// find them, each with its lower filament first (to be put in canonical order).
+fn search_general(
+    grid: &Grid,
+    box_size: [f64; 2],
+    policy: &DegeneracyPolicy,
+) -> Result<Vec<RawCrossing>, NetworkError> {
+    let Grid {
+        pieces,
+        start,
+        dims: [nx, ny],
+    } = grid;
+    let (nx, ny) = (*nx, *ny);
     let mut out = Vec::new();
     let mut neigh: Vec<usize> = Vec::with_capacity(9);
-    for c in 0..ncell {
+    for c in 0..nx * ny {
         let (ci, cj) = ((c % nx) as isize, (c / nx) as isize);
         neigh.clear();
         for dj in -1..=1isize {
@@ -198,7 +239,148 @@ pub fn find_crossings(
             x.arcs.swap(0, 1);
         }
     }
-    Ok(canonical_order(out, filaments.len()))
+    Ok(out)
+}
+
+/// The crossing search on a grid of at least 4 × 4 cells: the result of [`search_general`] in
+/// canonical order, bit for bit, the same error included, from [`search_prefiltered`]. For
+/// straight filaments (piece `i` is filament `i`), the canonical order is the concatenation of
+/// the sorted groups in filament order (the lower piece of a pair is its first filament, and
+/// within a group the pairs come in the general loop's order, which the stable sort keeps for
+/// equal keys, as the stable counting sort of [`canonical_order`] does); chains go through
+/// `canonical_order`.
+fn search_fast(
+    grid: &Grid,
+    nf: usize,
+    box_size: [f64; 2],
+    policy: &DegeneracyPolicy,
+) -> Result<Vec<RawCrossing>, NetworkError> {
+    let straight = grid.pieces.len() == nf;
+    let (raw, groups) = search_prefiltered(grid, box_size, policy, straight)?;
+    if !straight {
+        return Ok(canonical_order(raw, nf));
+    }
+    let mut group_of = vec![0..0; nf];
+    for (&(ia, _), g) in grid.pieces.iter().zip(groups) {
+        group_of[ia as usize] = g;
+    }
+    let mut out = Vec::with_capacity(raw.len());
+    for g in group_of {
+        out.extend_from_slice(&raw[g]);
+    }
+    Ok(out)
+}
+
+/// The pair loop of [`find_crossings`] for a grid of at least 4 × 4 cells (`dims`), over the
+/// pieces in cell order (`start` the cell ranges): the pairs of the general loop, in the same
+/// order, with the same raw crossings in the same order. Also returns, per piece in cell order,
+/// the range of the crossings found with it as the lower piece of the pair (a contiguous group,
+/// since the loops visit the pairs of a piece one after the other); with `sort_groups`, each
+/// group is stably sorted by (its arc, second filament, its arc) while still in cache, which for
+/// straight filaments (piece `i` is filament `i`, the lower piece of a pair its first filament)
+/// makes the canonical order a concatenation of the groups in filament order.
+///
+/// Each of the 9 neighbours of a cell is a different cell, seen through one known image, and a
+/// pair first goes through a cheap bounding-box test on the midpoints in that image (contiguous
+/// arrays, no periodic minimum); only the pairs that pass it reach [`test_pair_in_image`], which
+/// decides exactly as [`test_pair`]. The prefilter never drops a pair that `test_pair` would
+/// accept: with cells at least as wide as the longest piece and at least 4 per period, the image
+/// of the neighbour cell is the only one within the reach of `test_pair`'s own bounding-box
+/// test, and the prefilter's margin (1e-9 of the period on top of `test_pair`'s 1e-12) exceeds
+/// the rounding in which the two ways of forming the midpoint distance differ (a few ulps of the
+/// period).
+///
+/// The lower piece of a pair (by index in filament order) has the lower filament, so no
+/// crossing needs its filaments swapped.
+fn search_prefiltered(
+    grid: &Grid,
+    box_size: [f64; 2],
+    policy: &DegeneracyPolicy,
+    sort_groups: bool,
+) -> Result<(Vec<RawCrossing>, Vec<Range<usize>>), NetworkError> {
+    use crate::topology::cmp_arc;
+    let Grid {
+        pieces,
+        start,
+        dims: [nx, ny],
+    } = grid;
+    let (nx, ny) = (*nx, *ny);
+    debug_assert!(nx >= 4 && ny >= 4);
+    let [lx, ly] = box_size;
+    // Midpoints and half extents side by side (32 bytes a piece), and the filaments.
+    let geo: Vec<[f64; 4]> = pieces
+        .iter()
+        .map(|(_, p)| [p.mid[0], p.mid[1], 0.5 * p.d[0].abs(), 0.5 * p.d[1].abs()])
+        .collect();
+    let fil: Vec<u32> = pieces.iter().map(|(_, p)| p.filament).collect();
+    let index: Vec<u32> = pieces.iter().map(|&(i, _)| i).collect();
+    let (mx, my) = (1e-9 * lx + 1e-12 * lx, 1e-9 * ly + 1e-12 * ly);
+    // Expected crossings of straight pieces: Σ_{i<j} 2 L_i L_j / (π lx ly); reserved with a
+    // little more, so that they rarely outgrow it.
+    let (s1, s2) = pieces.iter().fold((0.0, 0.0), |(s1, s2), (_, p)| {
+        (s1 + p.len, s2 + p.len * p.len)
+    });
+    let expected = (s1 * s1 - s2) / (std::f64::consts::PI * lx * ly);
+    let mut out = Vec::with_capacity((1.05 * expected) as usize + 64);
+    let mut groups = Vec::with_capacity(pieces.len());
+    // The image of cell index `i` (possibly one period outside) seen from the period `0..n`.
+    let image = |i: isize, n: usize| -> i64 {
+        if i < 0 {
+            -1
+        } else if i >= n as isize {
+            1
+        } else {
+            0
+        }
+    };
+    // Per neighbour: its cell, its image, and the image's offset.
+    let mut neigh = [(0usize, [0i64; 2], 0.0f64, 0.0f64); 9];
+    for c in 0..nx * ny {
+        let (ci, cj) = ((c % nx) as isize, (c / nx) as isize);
+        let mut k = 0;
+        for dj in -1..=1isize {
+            for di in -1..=1isize {
+                let (i, j) = (ci + di, cj + dj);
+                let im = [image(i, nx), image(j, ny)];
+                let ni = i.rem_euclid(nx as isize) as usize;
+                let nj = j.rem_euclid(ny as isize) as usize;
+                neigh[k] = (nj * nx + ni, im, im[0] as f64 * lx, im[1] as f64 * ly);
+                k += 1;
+            }
+        }
+        // A cell's pieces are sorted by index: those after `a` are a suffix, which only
+        // shrinks as `a` advances; `from[k]` is where it starts in neighbour `k`.
+        let mut from = neigh.map(|(nc, ..)| start[nc]);
+        for ka in start[c]..start[c + 1] {
+            let (ia, a) = &pieces[ka];
+            let group = out.len();
+            let [ax, ay, ahx, ahy] = geo[ka];
+            let (rx, ry) = (ahx + mx, ahy + my);
+            for (&(nc, im, ox, oy), from) in neigh.iter().zip(&mut from) {
+                let hi = start[nc + 1];
+                while *from < hi && index[*from] <= *ia {
+                    *from += 1;
+                }
+                let (ax, ay) = (ax - ox, ay - oy);
+                for kb in *from..hi {
+                    let [bx, by, bhx, bhy] = geo[kb];
+                    let near = ((bx - ax).abs() <= rx + bhx) & ((by - ay).abs() <= ry + bhy);
+                    if near && fil[kb] != a.filament {
+                        test_pair_in_image(a, &pieces[kb].1, im, box_size, policy, &mut out)?;
+                    }
+                }
+            }
+            if sort_groups {
+                out[group..].sort_by(|p, q| {
+                    cmp_arc(p.arcs[0], q.arcs[0])
+                        .then(p.filaments[1].cmp(&q.filaments[1]))
+                        .then(cmp_arc(p.arcs[1], q.arcs[1]))
+                });
+            }
+            groups.push(group..out.len());
+        }
+    }
+    Ok((out, groups))
 }
 
 /// The raw crossings stably sorted by (first filament, its arc, second filament, its arc): a
@@ -238,13 +420,10 @@ fn canonical_order(raw: Vec<RawCrossing>, nf: usize) -> Vec<RawCrossing> {
     out
 }
 
-fn test_pair(
-    a: &Piece,
-    b: &Piece,
-    box_size: [f64; 2],
-    policy: &DegeneracyPolicy,
-    out: &mut Vec<RawCrossing>,
-) -> Result<(), NetworkError> {
+/// The images `[kx0, kx1, ky0, ky1]` (inclusive ranges, possibly empty) of `b` within reach of
+/// `a`'s bounding box, or `None` when the bounding boxes rule the pair out.
+#[inline]
+fn image_range(a: &Piece, b: &Piece, box_size: [f64; 2]) -> Option<[i64; 4]> {
     let [lx, ly] = box_size;
     let reach_x = 0.5 * (a.d[0].abs() + b.d[0].abs()) + 1e-12 * lx;
     let reach_y = 0.5 * (a.d[1].abs() + b.d[1].abs()) + 1e-12 * ly;
@@ -256,19 +435,77 @@ fn test_pair(
     if 2.0 * reach_x < lx {
         let m = dx.abs().min(lx - dx.abs());
         if m > reach_x {
-            return Ok(());
+            return None;
         }
     }
     if 2.0 * reach_y < ly {
         let m = dy.abs().min(ly - dy.abs());
         if m > reach_y {
-            return Ok(());
+            return None;
         }
     }
-    let kx0 = ceil_i64((-reach_x - dx) / lx);
-    let kx1 = floor_i64((reach_x - dx) / lx);
-    let ky0 = ceil_i64((-reach_y - dy) / ly);
-    let ky1 = floor_i64((reach_y - dy) / ly);
+    Some([
+        ceil_i64((-reach_x - dx) / lx),
+        floor_i64((reach_x - dx) / lx),
+        ceil_i64((-reach_y - dy) / ly),
+        floor_i64((reach_y - dy) / ly),
+    ])
+}
+
+/// [`test_pair`] for a pair whose only image that can be within reach is `k` (the neighbour
+/// cell's, see [`search_prefiltered`]): the pieces are intersected in that image first, and only
+/// a hit (or a parallel overlap) goes through `test_pair`'s bounding-box and image-range
+/// decisions, so that the outcome is `test_pair`'s bit for bit. Without a hit in image `k` there
+/// is none in any image `test_pair` would try (it tries `k` or nothing).
+#[inline]
+fn test_pair_in_image(
+    a: &Piece,
+    b: &Piece,
+    k: [i64; 2],
+    box_size: [f64; 2],
+    policy: &DegeneracyPolicy,
+    out: &mut Vec<RawCrossing>,
+) -> Result<(), NetworkError> {
+    let [lx, ly] = box_size;
+    let q = [b.p0[0] + k[0] as f64 * lx, b.p0[1] + k[1] as f64 * ly];
+    match intersect(
+        a.p0,
+        a.d,
+        q,
+        b.d,
+        policy.parallel_tolerance,
+        policy.coincidence_tolerance,
+    ) {
+        Hit::None => Ok(()),
+        Hit::ParallelOverlap => test_pair(a, b, box_size, policy, out),
+        Hit::At(t, u) => {
+            let within = image_range(a, b, box_size).is_some_and(|[kx0, kx1, ky0, ky1]| {
+                (kx0..=kx1).contains(&k[0]) && (ky0..=ky1).contains(&k[1])
+            });
+            if within {
+                let p = [a.p0[0] + t * a.d[0], a.p0[1] + t * a.d[1]];
+                out.push(RawCrossing {
+                    filaments: [FilamentId(a.filament), FilamentId(b.filament)],
+                    arcs: [a.arc0 + t * a.len, b.arc0 + u * b.len],
+                    position: wrap2(p, box_size),
+                });
+            }
+            Ok(())
+        }
+    }
+}
+
+fn test_pair(
+    a: &Piece,
+    b: &Piece,
+    box_size: [f64; 2],
+    policy: &DegeneracyPolicy,
+    out: &mut Vec<RawCrossing>,
+) -> Result<(), NetworkError> {
+    let [lx, ly] = box_size;
+    let Some([kx0, kx1, ky0, ky1]) = image_range(a, b, box_size) else {
+        return Ok(());
+    };
     for kx in kx0..=kx1 {
         for ky in ky0..=ky1 {
             let ox = kx as f64 * lx;
@@ -493,7 +730,87 @@ pub fn crosslinks_from_crossings(
 
 #[cfg(test)]
 mod tests {
-    use super::{ceil_i64, floor_i64};
+    use super::{canonical_order, ceil_i64, floor_i64, search_fast, search_general, Grid};
+    use super::{DegeneracyPolicy, NetworkError, ParallelPolicy, RawCrossing};
+    use crate::{Filament, FilamentCount, GeneratorOptions, Network};
+
+    /// The bits of a search result, so that equality is bit for bit.
+    fn bits(r: Result<Vec<RawCrossing>, NetworkError>) -> Result<Vec<[u64; 6]>, NetworkError> {
+        r.map(|raw| {
+            raw.iter()
+                .map(|x| {
+                    [
+                        u64::from(x.filaments[0].0),
+                        u64::from(x.filaments[1].0),
+                        x.arcs[0].to_bits(),
+                        x.arcs[1].to_bits(),
+                        x.position[0].to_bits(),
+                        x.position[1].to_bits(),
+                    ]
+                })
+                .collect()
+        })
+    }
+
+    /// The prefiltered search gives the general loop's crossings in canonical order bit for bit
+    /// (or its first error), on grids of at least 4 × 4 cells: straight filaments and chains,
+    /// square and rectangular boxes, the default policy, coarse tolerances, and parallel pieces
+    /// refused with a wide coincidence tolerance (several overlapping pairs, so which one is
+    /// reported first matters).
+    #[test]
+    fn fast_search_is_the_general_one() {
+        let mut compared = 0;
+        let mut errors = 0;
+        for seed in 0..24u64 {
+            let undulated = seed % 3 == 2;
+            let opts = GeneratorOptions {
+                box_size: [[6.0, 6.0], [9.0, 4.5], [4.0, 7.0]][seed as usize % 3],
+                count: FilamentCount::Density([6.0, 13.0, 38.0][seed as usize % 3]),
+                seed,
+                persistence_length: undulated.then_some(0.5),
+                chain_pieces: 6,
+                ..Default::default()
+            };
+            let net = Network::generate(&opts).expect("valid options");
+            let mut filaments: Vec<Filament> = net.filaments.clone();
+            // Parallel copies shifted along themselves and sideways by less than the tolerance.
+            for (k, f) in net.filaments.iter().take(4).enumerate() {
+                let mut g = f.clone();
+                let (dx, dy) = (0.3 * f.theta.cos(), 0.3 * f.theta.sin());
+                let side = 1e-3 * (k as f64 + 1.0);
+                for p in g.points.iter_mut() {
+                    *p = [p[0] + dx - side * dy, p[1] + dy + side * dx];
+                }
+                filaments.push(g);
+            }
+            for policy in [
+                DegeneracyPolicy::default(),
+                DegeneracyPolicy {
+                    coincidence_tolerance: 2e-2,
+                    parallel_tolerance: 1e-3,
+                    ..Default::default()
+                },
+                DegeneracyPolicy {
+                    coincidence_tolerance: 1e-2,
+                    parallel: ParallelPolicy::Error,
+                    ..Default::default()
+                },
+            ] {
+                let grid = Grid::new(opts.box_size, &filaments).expect("pieces");
+                assert!(grid.dims[0] >= 4 && grid.dims[1] >= 4, "{:?}", grid.dims);
+                let nf = filaments.len();
+                let fast = bits(search_fast(&grid, nf, opts.box_size, &policy));
+                let general = bits(
+                    search_general(&grid, opts.box_size, &policy)
+                        .map(|raw| canonical_order(raw, nf)),
+                );
+                assert_eq!(fast, general, "seed {seed}, {policy:?}");
+                compared += fast.as_ref().map_or(0, Vec::len);
+                errors += usize::from(fast.is_err());
+            }
+        }
+        assert!(compared > 10_000 && errors > 0, "{compared} {errors}");
+    }
 
     /// `floor_i64` and `ceil_i64` are `floor() as i64` and `ceil() as i64` on integers, their
     /// neighbours, signed zeros, small fractions and large values (NaN never reaches them: the
