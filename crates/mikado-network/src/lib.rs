@@ -344,7 +344,10 @@ impl Network {
         let nf = self.filaments.len();
         // The limit of `check_length` for long filaments (the loosest one it enforces here).
         let long_limit = MAX_LONG_FILAMENT_WRAPS * self.box_size[0].min(self.box_size[1]);
+        // The lengths alone (8 bytes a filament, not 80), read at random by the crosslinks below.
+        let mut lengths = Vec::with_capacity(nf);
         for (i, f) in self.filaments.iter().enumerate() {
+            lengths.push(f.length);
             // Fast path: the checks below, without building their field names.
             let fine = f.length.is_finite()
                 && f.length > 0.0
@@ -405,7 +408,7 @@ impl Network {
                         what: format!("crosslinks[{i}] refers to missing {}", m.filament),
                     });
                 }
-                let len = self.filaments[m.filament.index()].length;
+                let len = lengths[m.filament.index()];
                 if !(m.arc >= 0.0 && m.arc <= len) {
                     return Err(NetworkError::value(
                         format!("crosslinks[{i}] arc on {}", m.filament),

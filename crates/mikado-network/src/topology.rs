@@ -331,30 +331,43 @@ impl Pruning {
         };
         let mut steps = Vec::new();
 
-        // Step 1: dangling ends.
+        // One pass over the pieces: per crosslink the number of kept pieces ending at it (so
+        // that a step finds the crosslinks it leaves without kept pieces from the pieces it
+        // removes, not from another pass over all pieces), the dangling ends, and the edges of
+        // the graph of step 2 (the pieces left by step 1).
+        let np = self.pieces.len();
+        let mut uses = vec![0u32; nc];
         let mut removed_now = Vec::new();
+        let mut edges: Vec<(usize, usize)> = Vec::with_capacity(np);
+        let mut shifts: Vec<[i32; 2]> = Vec::with_capacity(np);
+        let mut alive: Vec<bool> = Vec::with_capacity(np);
         for (i, p) in self.pieces.iter().enumerate() {
-            if p.removed.is_none() && p.ends.contains(&Endpoint::Free) {
+            let kept = p.removed.is_none();
+            let dangling = kept && p.ends.contains(&Endpoint::Free);
+            if dangling {
                 removed_now.push(i);
             }
+            if kept {
+                for e in p.ends {
+                    if let Endpoint::Crosslink(c) = e {
+                        uses[c.index()] += 1;
+                    }
+                }
+            }
+            edges.push((
+                vertex(p.ends[0]).unwrap_or(usize::MAX),
+                vertex(p.ends[1]).unwrap_or(usize::MAX),
+            ));
+            shifts.push(p.shift);
+            alive.push(kept && !dangling);
         }
-        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, nc));
+
+        // Step 1: dangling ends.
+        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, &mut uses));
 
         // Step 2: hanging parts, on the graph of the pieces left by step 1 in a cache-friendly
         // vertex numbering (see `crate::graph`; every result is a set, so the numbering does not
         // change them).
-        let edges: Vec<(usize, usize)> = self
-            .pieces
-            .iter()
-            .map(|p| {
-                (
-                    vertex(p.ends[0]).unwrap_or(usize::MAX),
-                    vertex(p.ends[1]).unwrap_or(usize::MAX),
-                )
-            })
-            .collect();
-        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-        let alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
         let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
         let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
         drop(positions);
@@ -367,26 +380,29 @@ impl Pruning {
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
         graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
         hanging.sort_unstable();
-        steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
+        steps.push(self.remove(PruneStep::Hanging, &hanging, &mut uses));
 
         // Step 3: clusters.
         let cluster_edges = graph::unloaded_clusters(&g, unit, nc);
-        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, nc));
+        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, &mut uses));
 
-        let kept: Vec<&Piece> = self.kept_pieces().collect();
+        let (kept_pieces, kept_length) = self
+            .kept_pieces()
+            .fold((0, 0.0), |(n, a), p| (n + 1, a + p.length()));
         let report = PruningReport {
             model: self.model,
             steps,
-            kept_pieces: kept.len(),
+            kept_pieces,
             kept_crosslinks: self.crosslinks.iter().filter(|c| c.is_none()).count(),
-            kept_length: kept.iter().fold(0.0, |a, p| a + p.length()),
+            kept_length,
             total_length: net.filaments.iter().fold(0.0, |a, f| a + f.length),
         };
         self.reports.push(report);
     }
 
-    /// Marks `pieces` removed by `step`, then every crosslink left without kept pieces.
-    fn remove(&mut self, step: PruneStep, pieces: &[usize], nc: usize) -> PruneStepReport {
+    /// Marks `pieces` removed by `step`, then every crosslink left without kept pieces
+    /// (`uses[c]`: the kept pieces ending at crosslink `c`, kept up to date).
+    fn remove(&mut self, step: PruneStep, pieces: &[usize], uses: &mut [u32]) -> PruneStepReport {
         let mut length = 0.0;
         let mut count = 0;
         for &i in pieces {
@@ -395,19 +411,16 @@ impl Pruning {
                 p.removed = Some(step);
                 length += p.arcs[1] - p.arcs[0];
                 count += 1;
-            }
-        }
-        let mut used = vec![false; nc];
-        for p in self.pieces.iter().filter(|p| p.removed.is_none()) {
-            for e in p.ends {
-                if let Endpoint::Crosslink(c) = e {
-                    used[c.index()] = true;
+                for e in p.ends {
+                    if let Endpoint::Crosslink(c) = e {
+                        uses[c.index()] -= 1;
+                    }
                 }
             }
         }
         let mut crosslinks = 0;
-        for (c, state) in self.crosslinks.iter_mut().enumerate() {
-            if state.is_none() && !used[c] {
+        for (state, &n) in self.crosslinks.iter_mut().zip(uses.iter()) {
+            if state.is_none() && n == 0 {
                 *state = Some(step);
                 crosslinks += 1;
             }
