@@ -8,6 +8,15 @@ use crate::topology::{self, image, Endpoint, Piece};
 use crate::Network;
 use mikado_core::{CrosslinkId, FilamentId, NodeId, RotationId};
 
+/// A node of the piece being meshed: its id, its position (wrapped into the box), and the
+/// integer image of the piece's unwrapped point there.
+#[derive(Clone, Copy)]
+struct NodeRec {
+    id: NodeId,
+    position: [f64; 2],
+    image: [i32; 2],
+}
+
 pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkError> {
     opts.validate()?;
     let b = net.box_size;
@@ -85,14 +94,31 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
     // Breakpoints as (arc, needed): needed ones are the geometry's (piece ends, chain corners),
     // the others subdivision points that the floor may drop.
     let mut arcs: Vec<(f64, bool)> = Vec::new();
-    // Buffers reused from piece to piece: breakpoints, refined breakpoints, the unwrapped
-    // position of each breakpoint, node ids.
+    // Buffers reused from piece to piece: breakpoints, refined breakpoints, and per node of the
+    // piece its record (computed once, although an element end and the next element's start
+    // share it).
     let mut fine: Vec<f64> = Vec::new();
     let mut refined: Vec<f64> = Vec::new();
-    let mut points: Vec<[f64; 2]> = Vec::new();
-    let mut ids: Vec<NodeId> = Vec::new();
-    let mut node_pos: Vec<[f64; 2]> = Vec::new();
-    for piece in pieces {
+    let mut recs: Vec<NodeRec> = Vec::new();
+    // The last node of the previous piece, with its filament and arc: the next piece on the
+    // same filament starts at the same crosslink, whose node, position and image are the same.
+    let mut last: Option<(FilamentId, u64, CrosslinkId, NodeRec)> = None;
+    // The crosslink entries of the pieces ahead are loaded in a tight loop a batch at a time, so
+    // that their cache misses overlap instead of stalling the piece loop one by one (the
+    // values are only combined into `warm`, which keeps the loads).
+    const AHEAD: usize = 32;
+    let mut warm = 0u64;
+    for (pi, &piece) in pieces.iter().enumerate() {
+        if pi % AHEAD == 0 {
+            for q in pieces.iter().skip(pi + AHEAD).take(AHEAD) {
+                for e in q.ends {
+                    if let Endpoint::Crosslink(c) = e {
+                        // No branch on the loaded value, so that nothing waits for it.
+                        warm ^= xl[c.index()].1[0].to_bits();
+                    }
+                }
+            }
+        }
         let f = &net.filaments[piece.filament.index()];
         let [s0, s1] = piece.arcs;
         // Breakpoints: chain corners inside the piece and the equal subdivision points.
@@ -139,23 +165,26 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
             std::mem::swap(&mut fine, &mut refined);
         }
         // Nodes.
-        ids.clear();
-        points.clear();
-        node_pos.clear();
-        let last = fine.len() - 1;
+        recs.clear();
+        let last_i = fine.len() - 1;
         for (i, &s) in fine.iter().enumerate() {
             let end = if i == 0 {
                 Some(piece.ends[0])
-            } else if i == last {
+            } else if i == last_i {
                 Some(piece.ends[1])
             } else {
                 None
             };
+            if let (0, Some(Endpoint::Crosslink(c)), Some((lf, ls, lc, rec))) = (i, end, &last) {
+                if *lf == piece.filament && *ls == s.to_bits() && *lc == c {
+                    recs.push(*rec);
+                    continue;
+                }
+            }
             let p = f.point_at(s);
-            points.push(p);
-            let id = match end {
+            let (id, position) = match end {
                 Some(Endpoint::Crosslink(c)) => match xl[c.index()] {
-                    (Some(n), _) => n,
+                    (Some(n), position) => (n, position),
                     (None, position) => {
                         let n = new_node(
                             &mut nodes,
@@ -164,38 +193,41 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
                             NodeKind::Crosslink(CrosslinkId(c.0)),
                         );
                         xl[c.index()].0 = Some(n);
-                        n
+                        (n, position)
                     }
                 },
-                Some(Endpoint::Bottom) => new_node(
-                    &mut nodes,
-                    &mut node_rot,
-                    [wrap2(p, b)[0], 0.0],
-                    NodeKind::Bottom,
-                ),
-                Some(Endpoint::Top) => new_node(
-                    &mut nodes,
-                    &mut node_rot,
-                    [wrap2(p, b)[0], b[1]],
-                    NodeKind::Top,
-                ),
+                Some(Endpoint::Bottom) => {
+                    let position = [wrap2(p, b)[0], 0.0];
+                    let n = new_node(&mut nodes, &mut node_rot, position, NodeKind::Bottom);
+                    (n, position)
+                }
+                Some(Endpoint::Top) => {
+                    let position = [wrap2(p, b)[0], b[1]];
+                    let n = new_node(&mut nodes, &mut node_rot, position, NodeKind::Top);
+                    (n, position)
+                }
                 Some(Endpoint::Free) | None => {
-                    new_node(&mut nodes, &mut node_rot, wrap2(p, b), NodeKind::Interior)
+                    let position = wrap2(p, b);
+                    let n = new_node(&mut nodes, &mut node_rot, position, NodeKind::Interior);
+                    (n, position)
                 }
             };
-            ids.push(id);
-            node_pos.push(match end {
-                Some(Endpoint::Crosslink(c)) => xl[c.index()].1,
-                _ => nodes[id.index()].position,
+            recs.push(NodeRec {
+                id,
+                position,
+                image: image(p, position, b),
             });
         }
+        last = match piece.ends[1] {
+            Endpoint::Crosslink(c) => Some((piece.filament, s1.to_bits(), c, recs[last_i])),
+            _ => None,
+        };
         // Elements.
-        for i in 0..last {
-            let (na, nb) = (ids[i], ids[i + 1]);
-            let (wa, wb) = (node_pos[i], node_pos[i + 1]);
-            let ka = image(points[i], wa, b);
-            let kb = image(points[i + 1], wb, b);
-            let shift = [kb[0] - ka[0], kb[1] - ka[1]];
+        for i in 0..last_i {
+            let (ra, rb) = (recs[i], recs[i + 1]);
+            let (na, nb) = (ra.id, rb.id);
+            let (wa, wb) = (ra.position, rb.position);
+            let shift = [rb.image[0] - ra.image[0], rb.image[1] - ra.image[1]];
             if opts.model == BoundaryModel::UnitCell && shift[1] != 0 {
                 return Err(NetworkError::DegenerateElement {
                     filament: piece.filament,
@@ -233,6 +265,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
             });
         }
     }
+    std::hint::black_box(warm);
     let n_rotations = if hinged { n_rot } else { nodes.len() };
     Ok(Mesh {
         box_size: b,
