@@ -259,6 +259,10 @@ struct Station {
     after: Endpoint,
     /// The crosslink's position, for a crosslink station.
     position: [f64; 2],
+    /// The integer image of the filament's point here, seen from the end's position (the
+    /// crosslink's, else the point wrapped into the box), the same for the piece before and the
+    /// piece after, so computed once.
+    image: [i32; 2],
 }
 
 /// Arcs where the unwrapped filament crosses `y = m ly`, with `true` if it goes upward.
@@ -453,21 +457,19 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     }
     let mut out = Vec::with_capacity(on.len() + net.filaments.len());
     let mut st: Vec<Station> = Vec::new();
+    let station = |arc: f64, before: Endpoint, after: Endpoint, position: [f64; 2]| Station {
+        arc,
+        before,
+        after,
+        position,
+        image: [0; 2],
+    };
     for (fi, f) in net.filaments.iter().enumerate() {
         st.clear();
-        st.push(Station {
-            arc: 0.0,
-            before: Endpoint::Free,
-            after: Endpoint::Free,
-            position: [0.0; 2],
-        });
+        st.push(station(0.0, Endpoint::Free, Endpoint::Free, [0.0; 2]));
         for &(s, c, position) in on.on(fi) {
-            st.push(Station {
-                arc: s,
-                before: Endpoint::Crosslink(c),
-                after: Endpoint::Crosslink(c),
-                position,
-            });
+            let e = Endpoint::Crosslink(c);
+            st.push(station(s, e, e, position));
         }
         if model == BoundaryModel::UnitCell {
             for (s, up) in plate_cuts(f, b[1]) {
@@ -476,22 +478,20 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
                 } else {
                     (Endpoint::Bottom, Endpoint::Top)
                 };
-                st.push(Station {
-                    arc: s,
-                    before,
-                    after,
-                    position: [0.0; 2],
-                });
+                st.push(station(s, before, after, [0.0; 2]));
             }
             // Stable sort: a cut at the same arc as a crosslink comes after it.
             st[1..].sort_by(|x, y| cmp_arc(x.arc, y.arc));
         }
-        st.push(Station {
-            arc: f.length,
-            before: Endpoint::Free,
-            after: Endpoint::Free,
-            position: [0.0; 2],
-        });
+        st.push(station(f.length, Endpoint::Free, Endpoint::Free, [0.0; 2]));
+        for x in st.iter_mut() {
+            let p = f.point_at(x.arc);
+            let w = match x.after {
+                Endpoint::Crosslink(_) => x.position,
+                _ => wrap2(p, b),
+            };
+            x.image = image(p, w, b);
+        }
         let mut crossed = 0usize;
         let ncross = on.on(fi).len();
         for w in st.windows(2) {
@@ -510,15 +510,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             } else {
                 None
             };
-            let pos = |e: Endpoint, st: &Station| -> [f64; 2] {
-                match e {
-                    Endpoint::Crosslink(_) => st.position,
-                    _ => wrap2(f.point_at(st.arc), b),
-                }
-            };
-            let ka = image(f.point_at(a.arc), pos(ends[0], &a), b);
-            let kb = image(f.point_at(z.arc), pos(ends[1], &z), b);
-            let mut shift = [kb[0] - ka[0], kb[1] - ka[1]];
+            let mut shift = [z.image[0] - a.image[0], z.image[1] - a.image[1]];
             if model == BoundaryModel::UnitCell {
                 shift[1] = 0;
             }
