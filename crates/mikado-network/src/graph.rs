@@ -193,11 +193,35 @@ pub(crate) fn peel(g: &mut Graph, is_plate: impl Fn(usize) -> bool, out: &mut Ve
     out.extend(peeled.iter().map(|&e| g.old_edge[e] as usize));
 }
 
+/// The connected clusters of the graph as step 3 sees them, found by the depth-first search of
+/// [`blocks`] before step 2b: per vertex its cluster, per cluster whether it can carry load.
+///
+/// Step 2b removes only leaf blocks (one cut vertex, so the rest stays connected) whose cycles
+/// do not wrap, and self-loops with zero shift (periodic), or blocks that touch no plate but
+/// through their cut vertex (unit cell, where a path between the plates runs through blocks
+/// that are never leaves without a plate of their own). So it changes neither which edges are
+/// connected, nor the lattice of a cluster's cycle shifts, nor which clusters hold both plates:
+/// the clusters before step 2b decide step 3 exactly as the clusters after it (the breadth-first
+/// search after step 2b, kept in the tests, is the reference).
+pub(crate) struct Clusters {
+    /// Per vertex its cluster (every vertex has one, an isolated vertex its own).
+    comp: Vec<u32>,
+    /// Per cluster whether it can carry load.
+    keep: Vec<bool>,
+}
+
 /// The biconnected blocks of the alive non-loop edges (iterative Hopcroft–Tarjan), each a range
-/// `block_start[k]..block_start[k + 1]` of `block_edges`.
-fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
+/// `block_start[k]..block_start[k + 1]` of `block_edges`, and the clusters of the alive edges
+/// (loops included) with their load-bearing verdict ([`Clusters`]; `unit`, `nc` as in
+/// [`unloaded_clusters`]).
+fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) {
     let nv = g.nv;
     let alive = &g.alive;
+    // Per vertex its cluster and image offset along the search tree; per cluster the rank of
+    // its cycle shifts (a back edge closes a cycle; a loop is one).
+    let mut comp = vec![0u32; nv];
+    let mut off = vec![[0i32; 2]; nv];
+    let mut wraps: Vec<Wrap> = Vec::new();
     // Iterative Hopcroft–Tarjan over the alive non-loop edges; each block is recorded as a
     // range of `block_edges`.
     const NONE: u32 = u32::MAX;
@@ -212,6 +236,11 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
         if disc[root] != NONE {
             continue;
         }
+        let id = wraps.len() as u32;
+        wraps.push(Wrap::new());
+        let wrap = wraps.last_mut().expect("just pushed");
+        comp[root] = id;
+        off[root] = [0, 0];
         disc[root] = time;
         low[root] = time;
         time += 1;
@@ -221,7 +250,12 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
             if (pos as usize) < row.len() {
                 stack.last_mut().expect("non-empty").2 += 1;
                 let (e, w) = row[pos as usize];
-                if e == pe || w == v || !alive[e as usize] {
+                if e == pe || !alive[e as usize] {
+                    continue;
+                }
+                if w == v {
+                    // A loop (listed once): a cycle of its own.
+                    wrap.add(g.shifts[e as usize]);
                     continue;
                 }
                 if disc[w as usize] == NONE {
@@ -229,10 +263,17 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
                     disc[w as usize] = time;
                     low[w as usize] = time;
                     time += 1;
+                    comp[w as usize] = id;
+                    let s = g.oriented(e as usize, v);
+                    let ov = off[v as usize];
+                    off[w as usize] = [ov[0] + s[0], ov[1] + s[1]];
                     stack.push((w, e, 0));
                 } else if disc[w as usize] < disc[v as usize] {
                     estack.push(e);
                     low[v as usize] = low[v as usize].min(disc[w as usize]);
+                    let s = g.oriented(e as usize, v);
+                    let (ov, ow) = (off[v as usize], off[w as usize]);
+                    wrap.add([ov[0] + s[0] - ow[0], ov[1] + s[1] - ow[1]]);
                 }
             } else {
                 stack.pop();
@@ -252,7 +293,14 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
             }
         }
     }
-    (block_edges, block_start)
+    let keep = if unit {
+        (0..wraps.len() as u32)
+            .map(|id| comp[nc] == id && comp[nc + 1] == id)
+            .collect()
+    } else {
+        wraps.iter().map(|w| w.rank == 2).collect()
+    };
+    (block_edges, block_start, Clusters { comp, keep })
 }
 
 /// The vertices of each block, in compressed rows like the blocks.
@@ -377,9 +425,16 @@ fn loops(g: &Graph, unit: bool) -> (Vec<usize>, Vec<bool>) {
 /// or with a wrapping loop), so a round's candidates are the blocks whose count of cut vertices
 /// has just dropped to one (the reference, a fresh decomposition per round, is kept in the
 /// tests).
-pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut Vec<usize>) {
+///
+/// Returns the clusters that decide step 3 ([`Clusters`]), from the same search.
+pub(crate) fn remove_leaf_blocks(
+    g: &mut Graph,
+    unit: bool,
+    nc: usize,
+    out: &mut Vec<usize>,
+) -> Clusters {
     let (dead_loops, wrapping) = loops(g, unit);
-    let (block_edges, block_start) = blocks(g);
+    let (block_edges, block_start, clusters) = blocks(g, unit, nc);
     let nb = block_start.len() - 1;
     let verts = block_vertices(g, &block_edges, &block_start);
     // Per vertex the number of remaining blocks it is in, and the blocks (compressed rows).
@@ -460,6 +515,7 @@ pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut
         }
         g.kill(&edges, out);
     }
+    clusters
 }
 
 /// Step 2b, one round, as pruning did it before [`remove_leaf_blocks`]: the edges (new ids,
@@ -468,7 +524,7 @@ pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut
 #[cfg(test)]
 fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     let (mut out, wrapping) = loops(g, unit);
-    let (block_edges, block_start) = blocks(g);
+    let (block_edges, block_start, _) = blocks(g, unit, nc);
     let verts = block_vertices(g, &block_edges, &block_start);
     let mut nblocks = vec![0u32; g.nv];
     for vs in &verts {
@@ -493,10 +549,26 @@ fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     out
 }
 
-/// Step 3: the piece indices (sorted) of the connected clusters of alive edges that cannot carry load:
+/// Step 3: the piece indices (sorted) of the alive edges in the clusters that cannot carry load,
+/// as found before step 2b by [`remove_leaf_blocks`] (see [`Clusters`]).
+pub(crate) fn unloaded_edges(g: &Graph, clusters: &Clusters) -> Vec<usize> {
+    let mut out: Vec<usize> = g
+        .ends
+        .iter()
+        .enumerate()
+        .filter(|&(e, &[a, _])| g.alive[e] && !clusters.keep[clusters.comp[a as usize] as usize])
+        .map(|(e, _)| g.old_edge[e] as usize)
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+/// Step 3 as pruning did it before [`unloaded_edges`], a breadth-first search after step 2b:
+/// the piece indices (sorted) of the connected clusters of alive edges that cannot carry load:
 /// periodic, a cluster whose cycle shifts have rank < 2; unit cell, a cluster without both
-/// plates (vertices `nc` and `nc + 1`, which keep their ids).
-pub(crate) fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+/// plates (vertices `nc` and `nc + 1`, which keep their ids). The reference of the tests.
+#[cfg(test)]
+fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     let alive = &g.alive;
     let nv = g.nv;
     const NONE: u32 = u32::MAX;
@@ -591,11 +663,13 @@ mod tests {
 
     /// All rounds of step 2b on one block decomposition remove what a fresh decomposition per
     /// round removes, on sparse networks near the rigidity threshold (where leaf blocks appear
-    /// round after round), periodic and unit cell.
+    /// round after round), periodic and unit cell; and step 3 from the clusters of that
+    /// decomposition's search removes what a search after step 2b removes.
     #[test]
     fn one_decomposition_removes_what_fresh_rounds_remove() {
         let mut rounds_seen = 0;
         let mut removed_seen = 0;
+        let mut clusters_seen = 0;
         for seed in 0..40u64 {
             let density = [4.5, 5.5, 6.5, 8.0][seed as usize % 4];
             let net = Network::generate(&GeneratorOptions {
@@ -621,19 +695,23 @@ mod tests {
                 }
                 let mut fast = g.clone();
                 let mut got = Vec::new();
-                remove_leaf_blocks(&mut fast, unit, nc, &mut got);
+                let clusters = remove_leaf_blocks(&mut fast, unit, nc, &mut got);
                 expected.sort_unstable();
                 got.sort_unstable();
                 assert_eq!(got, expected, "seed {seed}, {model:?}");
                 assert_eq!(fast.alive, reference.alive);
+                // Step 3 from the clusters found before step 2b is the search after it.
+                let unloaded = unloaded_edges(&fast, &clusters);
+                assert_eq!(unloaded, unloaded_clusters(&fast, unit, nc), "seed {seed}");
+                clusters_seen += unloaded.len();
                 rounds_seen = rounds_seen.max(rounds);
                 removed_seen += got.len();
             }
         }
         // The cases do exercise several rounds.
         assert!(
-            rounds_seen >= 2 && removed_seen > 0,
-            "{rounds_seen} {removed_seen}"
+            rounds_seen >= 2 && removed_seen > 0 && clusters_seen > 0,
+            "{rounds_seen} {removed_seen} {clusters_seen}"
         );
     }
 }

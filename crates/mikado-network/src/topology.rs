@@ -382,12 +382,12 @@ impl Pruning {
         // 2a: peel vertices of degree one.
         graph::peel(&mut g, is_plate, &mut hanging);
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
-        graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
+        let clusters = graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
         hanging.sort_unstable();
         steps.push(self.remove(PruneStep::Hanging, &hanging, &mut uses));
 
         // Step 3: clusters.
-        let cluster_edges = graph::unloaded_clusters(&g, unit, nc);
+        let cluster_edges = graph::unloaded_edges(&g, &clusters);
         steps.push(self.remove(PruneStep::Clusters, &cluster_edges, &mut uses));
 
         let (kept_pieces, kept_length) = self
