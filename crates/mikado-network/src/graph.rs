@@ -14,6 +14,9 @@
 
 use crate::topology::Wrap;
 
+/// No vertex: the end of a piece that is not part of the graph.
+pub(crate) const NONE: u32 = u32::MAX;
+
 /// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
 /// `(edge, other vertex)`, a self-loop listed once. Edges are renumbered too, by their lower
 /// end vertex, so that the per-edge arrays are read in the same local order as the vertices.
@@ -34,25 +37,14 @@ pub(crate) struct Graph {
 }
 
 impl Graph {
-    /// The graph of the edges with `alive[e]`; `edges[e]` are the old vertex ids (`usize::MAX`
-    /// for a free end, never part of the graph), `shifts[e]` their image shifts, `new_id[old]`
-    /// the new vertex numbering.
-    pub fn new(
-        nv: usize,
-        edges: &[(usize, usize)],
-        shifts: &[[i32; 2]],
-        alive: &[bool],
-        new_id: &[u32],
-    ) -> Graph {
+    /// The graph of the edges `edges[e]` (their end vertices in the new numbering, or
+    /// [`NONE`] for a piece that is not part of the graph), `shifts[e]` their image shifts.
+    pub fn new(nv: usize, edges: &[[u32; 2]], shifts: &[[i32; 2]]) -> Graph {
         debug_assert!(nv < u32::MAX as usize && edges.len() < u32::MAX as usize);
-        // Edges by their lower new end vertex (a stable counting sort).
+        // Edges by their lower end vertex (a stable counting sort).
         let mut start = vec![0u32; nv + 1];
-        let lower = |e: usize| -> Option<(u32, u32)> {
-            let (a, b) = edges[e];
-            (alive[e] && a < nv && b < nv).then(|| (new_id[a], new_id[b]))
-        };
-        for e in 0..edges.len() {
-            if let Some((a, b)) = lower(e) {
+        for &[a, b] in edges {
+            if a != NONE {
                 start[a.min(b) as usize + 1] += 1;
             }
         }
@@ -63,8 +55,8 @@ impl Graph {
         let mut ends = vec![[0u32; 2]; m];
         let mut new_shifts = vec![[0i32; 2]; m];
         let mut old_edge = vec![0u32; m];
-        for e in 0..edges.len() {
-            if let Some((a, b)) = lower(e) {
+        for (e, &[a, b]) in edges.iter().enumerate() {
+            if a != NONE {
                 let k = &mut start[a.min(b) as usize];
                 let n = *k as usize;
                 *k += 1;
@@ -120,6 +112,18 @@ impl Graph {
         } else {
             [-s[0], -s[1]]
         }
+    }
+
+    /// Per vertex the number of alive edge ends at it (a loop counts twice).
+    pub fn degrees(&self) -> Vec<u32> {
+        let mut deg = vec![0u32; self.nv];
+        for (&[a, b], &alive) in self.ends.iter().zip(&self.alive) {
+            if alive {
+                deg[a as usize] += 1;
+                deg[b as usize] += 1;
+            }
+        }
+        deg
     }
 
     /// Marks the edges `es` (new ids) dead and appends their piece indices to `out`.
@@ -224,7 +228,6 @@ fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) 
     let mut wraps: Vec<Wrap> = Vec::new();
     // Iterative Hopcroft–Tarjan over the alive non-loop edges; each block is recorded as a
     // range of `block_edges`.
-    const NONE: u32 = u32::MAX;
     let mut disc = vec![NONE; nv];
     let mut low = vec![0u32; nv];
     let mut block_edges: Vec<u32> = Vec::new();
@@ -571,7 +574,6 @@ pub(crate) fn unloaded_edges(g: &Graph, clusters: &Clusters) -> Vec<usize> {
 fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     let alive = &g.alive;
     let nv = g.nv;
-    const NONE: u32 = u32::MAX;
     let mut comp = vec![NONE; nv];
     let mut off = vec![[0i32; 2]; nv];
     let mut seen = vec![false; g.ends.len()];
@@ -644,19 +646,21 @@ mod tests {
             Endpoint::Bottom => nc,
             Endpoint::Top => nc + 1,
         };
-        let edges: Vec<(usize, usize)> = ps
-            .iter()
-            .map(|p| (vertex(p.ends[0]), vertex(p.ends[1])))
-            .collect();
-        let shifts: Vec<[i32; 2]> = ps.iter().map(|p| p.shift).collect();
-        let alive: Vec<bool> = ps
-            .iter()
-            .map(|p| !p.ends.contains(&Endpoint::Free))
-            .collect();
         let nv = nc + if unit { 2 } else { 0 };
         let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
         let new_id = spatial_order(&positions, net.box_size, nv - nc);
-        let mut g = Graph::new(nv, &edges, &shifts, &alive, &new_id);
+        let edges: Vec<[u32; 2]> = ps
+            .iter()
+            .map(|p| {
+                if p.ends.contains(&Endpoint::Free) {
+                    [NONE; 2]
+                } else {
+                    [new_id[vertex(p.ends[0])], new_id[vertex(p.ends[1])]]
+                }
+            })
+            .collect();
+        let shifts: Vec<[i32; 2]> = ps.iter().map(|p| p.shift).collect();
+        let mut g = Graph::new(nv, &edges, &shifts);
         peel(&mut g, |v| unit && v >= nc, &mut Vec::new());
         (g, nc)
     }

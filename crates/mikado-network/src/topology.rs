@@ -335,48 +335,45 @@ impl Pruning {
         };
         let mut steps = Vec::new();
 
-        // One pass over the pieces: per crosslink the number of kept pieces ending at it (so
-        // that a step finds the crosslinks it leaves without kept pieces from the pieces it
-        // removes, not from another pass over all pieces), the dangling ends, and the edges of
-        // the graph of step 2 (the pieces left by step 1).
+        // The graph of step 2 (the pieces left by step 1) in a cache-friendly vertex numbering
+        // (see `crate::graph`; every result is a set, so the numbering does not change them).
+        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
+        let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
+        drop(positions);
+        // One pass over the pieces: the dangling ends, and the edges of the graph with their
+        // new end vertices.
         let np = self.pieces.len();
-        let mut uses = vec![0u32; nc];
         let mut removed_now = Vec::new();
-        let mut edges: Vec<(usize, usize)> = Vec::with_capacity(np);
+        let mut edges: Vec<[u32; 2]> = Vec::with_capacity(np);
         let mut shifts: Vec<[i32; 2]> = Vec::with_capacity(np);
-        let mut alive: Vec<bool> = Vec::with_capacity(np);
         for (i, p) in self.pieces.iter().enumerate() {
             let kept = p.removed.is_none();
             let dangling = kept && p.ends.contains(&Endpoint::Free);
             if dangling {
                 removed_now.push(i);
             }
-            if kept {
-                for e in p.ends {
-                    if let Endpoint::Crosslink(c) = e {
-                        uses[c.index()] += 1;
-                    }
-                }
-            }
-            edges.push((
-                vertex(p.ends[0]).unwrap_or(usize::MAX),
-                vertex(p.ends[1]).unwrap_or(usize::MAX),
-            ));
+            edges.push(
+                match (kept && !dangling, vertex(p.ends[0]), vertex(p.ends[1])) {
+                    (true, Some(a), Some(b)) => [new_id[a], new_id[b]],
+                    _ => [graph::NONE; 2],
+                },
+            );
             shifts.push(p.shift);
-            alive.push(kept && !dangling);
         }
+        let mut g = graph::Graph::new(nv, &edges, &shifts);
+        drop((edges, shifts));
+        // Per crosslink the number of kept pieces ending at it after step 1, its degree in the
+        // graph (so that a step finds the crosslinks it leaves without kept pieces from the
+        // pieces it removes, not from another pass over all pieces).
+        let degree = g.degrees();
+        let mut uses: Vec<u32> = new_id[..nc].iter().map(|&v| degree[v as usize]).collect();
+        drop((degree, new_id));
 
-        // Step 1: dangling ends.
-        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, &mut uses));
+        // Step 1: dangling ends (`uses` already counts without them).
+        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, None));
+        self.mark_crosslinks(steps.last_mut().expect("just pushed"), &uses);
 
-        // Step 2: hanging parts, on the graph of the pieces left by step 1 in a cache-friendly
-        // vertex numbering (see `crate::graph`; every result is a set, so the numbering does not
-        // change them).
-        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
-        let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
-        drop(positions);
-        let mut g = graph::Graph::new(nv, &edges, &shifts, &alive, &new_id);
-        drop((edges, shifts, alive, new_id));
+        // Step 2: hanging parts.
         let is_plate = |v: usize| unit && v >= nc;
         let mut hanging: Vec<usize> = Vec::new();
         // 2a: peel vertices of degree one.
@@ -384,11 +381,13 @@ impl Pruning {
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
         let clusters = graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
         hanging.sort_unstable();
-        steps.push(self.remove(PruneStep::Hanging, &hanging, &mut uses));
+        steps.push(self.remove(PruneStep::Hanging, &hanging, Some(&mut uses)));
+        self.mark_crosslinks(steps.last_mut().expect("just pushed"), &uses);
 
         // Step 3: clusters.
         let cluster_edges = graph::unloaded_edges(&g, &clusters);
-        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, &mut uses));
+        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, Some(&mut uses)));
+        self.mark_crosslinks(steps.last_mut().expect("just pushed"), &uses);
 
         let (kept_pieces, kept_length) = self
             .kept_pieces()
@@ -404,9 +403,15 @@ impl Pruning {
         self.reports.push(report);
     }
 
-    /// Marks `pieces` removed by `step`, then every crosslink left without kept pieces
-    /// (`uses[c]`: the kept pieces ending at crosslink `c`, kept up to date).
-    fn remove(&mut self, step: PruneStep, pieces: &[usize], uses: &mut [u32]) -> PruneStepReport {
+    /// Marks `pieces` removed by `step` (and counts them off `uses`, the kept pieces ending at
+    /// each crosslink, if given); the report's crosslink count is left for
+    /// [`Pruning::mark_crosslinks`].
+    fn remove(
+        &mut self,
+        step: PruneStep,
+        pieces: &[usize],
+        mut uses: Option<&mut [u32]>,
+    ) -> PruneStepReport {
         let mut length = 0.0;
         let mut count = 0;
         for &i in pieces {
@@ -415,25 +420,31 @@ impl Pruning {
                 p.removed = Some(step);
                 length += p.arcs[1] - p.arcs[0];
                 count += 1;
-                for e in p.ends {
-                    if let Endpoint::Crosslink(c) = e {
-                        uses[c.index()] -= 1;
+                if let Some(uses) = uses.as_deref_mut() {
+                    for e in p.ends {
+                        if let Endpoint::Crosslink(c) = e {
+                            uses[c.index()] -= 1;
+                        }
                     }
                 }
-            }
-        }
-        let mut crosslinks = 0;
-        for (state, &n) in self.crosslinks.iter_mut().zip(uses.iter()) {
-            if state.is_none() && n == 0 {
-                *state = Some(step);
-                crosslinks += 1;
             }
         }
         PruneStepReport {
             step,
             pieces: count,
-            crosslinks,
+            crosslinks: 0,
             length,
+        }
+    }
+
+    /// Marks every crosslink left without kept pieces (`uses[c] == 0`) removed by the step of
+    /// `report`, and counts them there.
+    fn mark_crosslinks(&mut self, report: &mut PruneStepReport, uses: &[u32]) {
+        for (state, &n) in self.crosslinks.iter_mut().zip(uses) {
+            if state.is_none() && n == 0 {
+                *state = Some(report.step);
+                report.crosslinks += 1;
+            }
         }
     }
 }
