@@ -234,11 +234,16 @@ pub(crate) fn segments(
     let mut out = Vec::with_capacity(on.len().saturating_sub(filaments.len()));
     for (fi, f) in filaments.iter().enumerate() {
         let st = on.on(fi);
+        // The image of each station, computed once for the segment before and after it.
+        let mut kb = match st.first() {
+            Some(&(s, _, p)) => image(f.point_at(s), p, box_size),
+            None => continue,
+        };
         for w in st.windows(2) {
-            let (sa, ca, pa) = w[0];
+            let (sa, ca, _) = w[0];
             let (sb, cb, pb) = w[1];
-            let ka = image(f.point_at(sa), pa, box_size);
-            let kb = image(f.point_at(sb), pb, box_size);
+            let ka = kb;
+            kb = image(f.point_at(sb), pb, box_size);
             out.push(Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
