@@ -619,19 +619,28 @@ pub fn crosslinks_from_crossings(
     }
     let on = (0..nf).map(|f| &list[start[f]..start[f + 1]]);
     let mut keep = vec![true; raw.len()];
+    // Per raw crossing its group's root (its smallest index), and per root the group's size;
+    // singletons unless the merge policy joins some.
     let mut groups: Vec<usize> = (0..raw.len()).collect();
+    let mut size = vec![1u32; raw.len()];
     match policy.coincident {
         CoincidencePolicy::Merge => {
             let mut dsu = Dsu((0..raw.len()).collect());
+            let mut joined = false;
             for v in on {
                 for w in v.windows(2) {
                     if w[1].0 - w[0].0 < tol {
                         dsu.union(w[0].1, w[1].1);
+                        joined = true;
                     }
                 }
             }
-            for (i, g) in groups.iter_mut().enumerate() {
-                *g = dsu.find(i);
+            if joined {
+                size.fill(0);
+                for (i, g) in groups.iter_mut().enumerate() {
+                    *g = dsu.find(i);
+                    size[*g] += 1;
+                }
             }
         }
         CoincidencePolicy::Reject => {
@@ -654,76 +663,81 @@ pub fn crosslinks_from_crossings(
             }
         }
     }
-    // Build the crosslinks, one per group root, in root order; the raw crossings of each group
-    // in compressed rows, in increasing index (the order in which their arcs are summed).
-    let mut slot = vec![usize::MAX; raw.len()];
-    let mut links: Vec<Crosslink> = Vec::new();
-    let mut count: Vec<usize> = Vec::new();
-    for i in 0..raw.len() {
-        if !keep[i] {
-            continue;
-        }
-        let g = groups[i];
-        if slot[g] == usize::MAX {
-            slot[g] = links.len();
-            links.push(Crosslink {
-                position: raw[g].position,
-                members: Vec::new(),
-            });
-            count.push(0);
-        }
-        count[slot[g]] += 1;
-    }
-    let mut gstart = vec![0usize; links.len() + 1];
-    for (k, &n) in count.iter().enumerate() {
-        gstart[k + 1] = gstart[k] + n;
-    }
-    drop(count);
-    let mut gfill = gstart.clone();
-    let mut members_of = vec![0usize; gstart[links.len()]];
-    for i in 0..raw.len() {
-        if keep[i] {
-            let k = slot[groups[i]];
-            members_of[gfill[k]] = i;
-            gfill[k] += 1;
-        }
-    }
-    drop((gfill, slot));
+    drop(list);
+    // The members of the groups of more than one crossing, as (root, index) sorted: each
+    // group's crossings in increasing index (the order in which their arcs are summed).
+    let mut multi: Vec<(usize, usize)> = (0..raw.len())
+        .filter(|&i| size[groups[i]] > 1)
+        .map(|i| (groups[i], i))
+        .collect();
+    multi.sort_unstable();
+    let mut next_multi = 0;
+    // One crosslink per group, at its root (a group's smallest index, so in root order), kept
+    // unless the reject policy drops it.
     let mut acc: Vec<(FilamentId, f64, u32)> = Vec::new();
-    let mut out = Vec::with_capacity(links.len());
+    let mut out = Vec::with_capacity(raw.len());
     // The lengths alone (8 bytes a filament, not 80), read at random below.
     let lengths: Vec<f64> = filaments.iter().map(|f| f.length).collect();
-    'links: for (k, mut link) in links.into_iter().enumerate() {
+    for (i, x) in raw.iter().enumerate() {
+        if !keep[i] || groups[i] != i {
+            continue;
+        }
         acc.clear();
-        for &i in &members_of[gstart[k]..gstart[k + 1]] {
-            for m in 0..2 {
-                let f = raw[i].filaments[m];
-                match acc.iter_mut().find(|e| e.0 == f) {
-                    Some(e) => {
-                        e.1 += raw[i].arcs[m];
-                        e.2 += 1;
+        if size[i] == 1 {
+            // A crossing of its own; its members are its two filaments, unless they coincide.
+            let [f0, f1] = x.filaments;
+            if f0 == f1 {
+                acc.push((f0, x.arcs[0] + x.arcs[1], 2));
+            } else {
+                acc.push((f0, x.arcs[0], 1));
+                acc.push((f1, x.arcs[1], 1));
+            }
+        } else {
+            while multi[next_multi].0 < i {
+                next_multi += 1;
+            }
+            while next_multi < multi.len() && multi[next_multi].0 == i {
+                let y = &raw[multi[next_multi].1];
+                next_multi += 1;
+                for m in 0..2 {
+                    let f = y.filaments[m];
+                    match acc.iter_mut().find(|e| e.0 == f) {
+                        Some(e) => {
+                            e.1 += y.arcs[m];
+                            e.2 += 1;
+                        }
+                        None => acc.push((f, y.arcs[m], 1)),
                     }
-                    None => acc.push((f, raw[i].arcs[m], 1)),
                 }
             }
         }
-        link.members.reserve_exact(acc.len());
+        let mut members = Vec::with_capacity(acc.len());
+        let mut dropped = false;
         for &(f, sum, n) in &acc {
             let len = lengths[f.index()];
             let mut s = if n == 1 { sum } else { sum / f64::from(n) };
             if s < tol || s > len - tol {
                 match policy.coincident {
                     CoincidencePolicy::Merge => s = if s < tol { 0.0 } else { len },
-                    CoincidencePolicy::Reject => continue 'links,
+                    CoincidencePolicy::Reject => {
+                        dropped = true;
+                        break;
+                    }
                 }
             }
-            link.members.push(CrosslinkMember {
+            members.push(CrosslinkMember {
                 filament: f,
                 arc: s,
             });
         }
-        link.members.sort_by_key(|m| m.filament);
-        out.push(link);
+        if dropped {
+            continue;
+        }
+        members.sort_by_key(|m| m.filament);
+        out.push(Crosslink {
+            position: x.position,
+            members,
+        });
     }
     out
 }
