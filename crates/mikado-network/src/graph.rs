@@ -215,10 +215,16 @@ pub(crate) struct Clusters {
 }
 
 /// The biconnected blocks of the alive non-loop edges (iterative Hopcroft–Tarjan), each a range
-/// `block_start[k]..block_start[k + 1]` of `block_edges`, and the clusters of the alive edges
-/// (loops included) with their load-bearing verdict ([`Clusters`]; `unit`, `nc` as in
-/// [`unloaded_clusters`]).
-fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) {
+/// `block_start[k]..block_start[k + 1]` of `block_edges`, with per block whether its cycles
+/// wrap (some cycle has a non-zero net shift), and the clusters of the alive edges (loops
+/// included) with their load-bearing verdict ([`Clusters`]; `unit`, `nc` as in
+/// [`unloaded_edges`]).
+///
+/// A block's cycles wrap exactly when one of its back edges closes a cycle with a non-zero
+/// shift: the cycle of a back edge with the tree path it spans lies in the back edge's block,
+/// and these cycles generate the block's cycle space, on which the net shift is linear (the
+/// breadth-first search of the tests, `cycles_wrap`, is the reference).
+fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Vec<bool>, Clusters) {
     let nv = g.nv;
     let alive = &g.alive;
     // Per vertex its cluster and image offset along the search tree; per cluster the rank of
@@ -232,6 +238,9 @@ fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) 
     let mut low = vec![0u32; nv];
     let mut block_edges: Vec<u32> = Vec::new();
     let mut block_start: Vec<usize> = vec![0];
+    let mut block_wraps: Vec<bool> = Vec::new();
+    // Per edge whether it is a back edge closing a cycle with a non-zero shift.
+    let mut wrapping_back = vec![false; g.ends.len()];
     let mut estack: Vec<u32> = Vec::new();
     let mut stack: Vec<(u32, u32, u32)> = Vec::new(); // (vertex, parent edge, next adj)
     let mut time = 0u32;
@@ -276,7 +285,9 @@ fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) 
                     low[v as usize] = low[v as usize].min(disc[w as usize]);
                     let s = g.oriented(e as usize, v);
                     let (ov, ow) = (off[v as usize], off[w as usize]);
-                    wrap.add([ov[0] + s[0] - ow[0], ov[1] + s[1] - ow[1]]);
+                    let cycle = [ov[0] + s[0] - ow[0], ov[1] + s[1] - ow[1]];
+                    wrap.add(cycle);
+                    wrapping_back[e as usize] = cycle != [0, 0];
                 }
             } else {
                 stack.pop();
@@ -284,13 +295,16 @@ fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) 
                     let (u, v) = (u as usize, v as usize);
                     low[u] = low[u].min(low[v]);
                     if low[v] >= disc[u] {
+                        let mut wraps = false;
                         while let Some(x) = estack.pop() {
                             block_edges.push(x);
+                            wraps |= wrapping_back[x as usize];
                             if x == pe {
                                 break;
                             }
                         }
                         block_start.push(block_edges.len());
+                        block_wraps.push(wraps);
                     }
                 }
             }
@@ -303,7 +317,12 @@ fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Clusters) 
     } else {
         wraps.iter().map(|w| w.rank == 2).collect()
     };
-    (block_edges, block_start, Clusters { comp, keep })
+    (
+        block_edges,
+        block_start,
+        block_wraps,
+        Clusters { comp, keep },
+    )
 }
 
 /// The vertices of each block, in compressed rows like the blocks.
@@ -329,12 +348,14 @@ fn block_vertices(g: &Graph, block_edges: &[u32], block_start: &[usize]) -> Vec<
 }
 
 /// Scratch for [`cycles_wrap`].
+#[cfg(test)]
 struct WrapScratch {
     in_block: Vec<bool>,
     off: Vec<Option<[i32; 2]>>,
     queue: Vec<u32>,
 }
 
+#[cfg(test)]
 impl WrapScratch {
     fn new(g: &Graph) -> Self {
         WrapScratch {
@@ -345,7 +366,9 @@ impl WrapScratch {
     }
 }
 
-/// Whether some cycle of the block (edges `block`, vertices `verts`) has a non-zero net shift.
+/// Whether some cycle of the block (edges `block`, vertices `verts`) has a non-zero net shift,
+/// by a breadth-first search of the block: the reference of [`blocks`]'s verdict in the tests.
+#[cfg(test)]
 fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) -> bool {
     for &e in block {
         sc.in_block[e as usize] = true;
@@ -383,20 +406,18 @@ fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) ->
 
 /// Whether a leaf block with cut vertex `cut` cannot carry load: in the unit cell when it
 /// touches no plate (vertices `≥ nc`) other than through `cut`, periodic when its cycles do not
-/// wrap.
+/// wrap (`wraps()`).
 fn leaf_removable(
-    g: &Graph,
-    block: &[u32],
     verts: &[u32],
     cut: u32,
     unit: bool,
     nc: usize,
-    sc: &mut WrapScratch,
+    wraps: impl FnOnce() -> bool,
 ) -> bool {
     if unit {
         !verts.iter().any(|&v| v as usize >= nc && v != cut)
     } else {
-        !cycles_wrap(g, block, verts, sc)
+        !wraps()
     }
 }
 
@@ -437,7 +458,7 @@ pub(crate) fn remove_leaf_blocks(
     out: &mut Vec<usize>,
 ) -> Clusters {
     let (dead_loops, wrapping) = loops(g, unit);
-    let (block_edges, block_start, clusters) = blocks(g, unit, nc);
+    let (block_edges, block_start, block_wraps, clusters) = blocks(g, unit, nc);
     let nb = block_start.len() - 1;
     let verts = block_vertices(g, &block_edges, &block_start);
     // Per vertex the number of remaining blocks it is in, and the blocks (compressed rows).
@@ -466,7 +487,6 @@ pub(crate) fn remove_leaf_blocks(
         .map(|vs| vs.iter().filter(|&&v| is_cut(&nblocks, v)).count() as u32)
         .collect();
     let mut removed = vec![false; nb];
-    let mut sc = WrapScratch::new(g);
     let mut candidates: Vec<u32> = (0..nb as u32).collect();
     let mut round: Vec<u32> = Vec::new();
     let mut first = true;
@@ -477,12 +497,11 @@ pub(crate) fn remove_leaf_blocks(
             if removed[k] || cuts[k] != 1 {
                 continue;
             }
-            let block = &block_edges[block_start[k]..block_start[k + 1]];
             let cut = *verts[k]
                 .iter()
                 .find(|&&v| is_cut(&nblocks, v))
                 .expect("one cut vertex");
-            if leaf_removable(g, block, &verts[k], cut, unit, nc, &mut sc) {
+            if leaf_removable(&verts[k], cut, unit, nc, || block_wraps[k]) {
                 removed[k] = true;
                 round.push(k as u32);
             }
@@ -527,7 +546,7 @@ pub(crate) fn remove_leaf_blocks(
 #[cfg(test)]
 fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     let (mut out, wrapping) = loops(g, unit);
-    let (block_edges, block_start, _) = blocks(g, unit, nc);
+    let (block_edges, block_start, block_wraps, _) = blocks(g, unit, nc);
     let verts = block_vertices(g, &block_edges, &block_start);
     let mut nblocks = vec![0u32; g.nv];
     for vs in &verts {
@@ -536,6 +555,15 @@ fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
         }
     }
     let mut sc = WrapScratch::new(g);
+    // The search's verdict on every block's cycles is the breadth-first one.
+    for (k, vs) in verts.iter().enumerate() {
+        let block = &block_edges[block_start[k]..block_start[k + 1]];
+        assert_eq!(
+            block_wraps[k],
+            cycles_wrap(g, block, vs, &mut sc),
+            "block {k}"
+        );
+    }
     for (k, vs) in verts.iter().enumerate() {
         let mut cuts = vs
             .iter()
@@ -544,7 +572,7 @@ fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
             continue;
         };
         let block = &block_edges[block_start[k]..block_start[k + 1]];
-        if leaf_removable(g, block, vs, cut, unit, nc, &mut sc) {
+        if leaf_removable(vs, cut, unit, nc, || cycles_wrap(g, block, vs, &mut sc)) {
             out.extend(block.iter().map(|&e| e as usize));
         }
     }
