@@ -138,7 +138,11 @@ impl Graph {
 /// The new numbering: `new_id[old]` for the `nc` crosslinks at `positions` in the box `b`,
 /// row-major by cells holding about 32 crosslinks each (stable within a cell), followed by
 /// `extra` vertices (the plates) that keep their ids `nc, nc + 1, …`.
-pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -> Vec<u32> {
+pub(crate) fn spatial_order(
+    positions: impl ExactSizeIterator<Item = [f64; 2]>,
+    b: [f64; 2],
+    extra: usize,
+) -> Vec<u32> {
     let nc = positions.len();
     let cells = (nc / 32).max(1) as f64;
     let nx = ((cells * b[0] / b[1]).sqrt().ceil() as usize).clamp(1, 1 << 12);
@@ -149,7 +153,7 @@ pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -
         j * nx + i
     };
     let mut start = vec![0u32; nx * ny + 1];
-    let of: Vec<u32> = positions.iter().map(|&p| cell(p) as u32).collect();
+    let of: Vec<u32> = positions.map(|p| cell(p) as u32).collect();
     for &c in &of {
         start[c as usize + 1] += 1;
     }
@@ -675,8 +679,8 @@ mod tests {
             Endpoint::Top => nc + 1,
         };
         let nv = nc + if unit { 2 } else { 0 };
-        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
-        let new_id = spatial_order(&positions, net.box_size, nv - nc);
+        let positions = net.crosslinks.iter().map(|c| c.position);
+        let new_id = spatial_order(positions, net.box_size, nv - nc);
         let edges: Vec<[u32; 2]> = ps
             .iter()
             .map(|p| {

@@ -22,7 +22,8 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
     let b = net.box_size;
     let tol = net.degeneracy.coincidence_tolerance;
     let owned;
-    let pieces: Vec<&Piece> = match &net.pruning {
+    // All pieces; the removed ones (of a pruned network) are skipped below.
+    let pieces: &[Piece] = match &net.pruning {
         Some(p) => {
             if p.model != opts.model {
                 return Err(NetworkError::PruningModelMismatch {
@@ -30,11 +31,11 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
                     requested: opts.model,
                 });
             }
-            p.kept_pieces().collect()
+            &p.pieces
         }
         None => {
             owned = topology::pieces(net, opts.model);
-            owned.iter().collect()
+            &owned
         }
     };
     // Typical size: a node per crosslink and one element per piece (the default mesh).
@@ -108,7 +109,7 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
     // values are only combined into `warm`, which keeps the loads).
     const AHEAD: usize = 32;
     let mut warm = 0u64;
-    for (pi, &piece) in pieces.iter().enumerate() {
+    for (pi, piece) in pieces.iter().enumerate() {
         if pi % AHEAD == 0 {
             for q in pieces.iter().skip(pi + AHEAD).take(AHEAD) {
                 for e in q.ends {
@@ -118,6 +119,9 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
                     }
                 }
             }
+        }
+        if piece.removed.is_some() {
+            continue;
         }
         let f = &net.filaments[piece.filament.index()];
         let [s0, s1] = piece.arcs;

@@ -342,9 +342,8 @@ impl Pruning {
 
         // The graph of step 2 (the pieces left by step 1) in a cache-friendly vertex numbering
         // (see `crate::graph`; every result is a set, so the numbering does not change them).
-        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
-        let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
-        drop(positions);
+        let positions = net.crosslinks.iter().map(|c| c.position);
+        let new_id = graph::spatial_order(positions, net.box_size, nv - nc);
         // One pass over the pieces: the dangling ends, and the edges of the graph with their
         // new end vertices.
         let np = self.pieces.len();
