@@ -126,34 +126,37 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         let f = &net.filaments[piece.filament.index()];
         let [s0, s1] = piece.arcs;
         // Breakpoints: chain corners inside the piece and the equal subdivision points.
-        arcs.clear();
-        arcs.push((s0, true));
-        for &a in &f.arcs[1..f.arcs.len() - 1] {
-            if a > s0 + tol && a < s1 - tol {
-                arcs.push((a, true));
-            }
-        }
         let m = opts.elements_per_segment.min(most_pieces(s1 - s0));
-        for k in 1..m {
-            arcs.push((s0 + (s1 - s0) * k as f64 / m as f64, false));
-        }
-        arcs.push((s1, true));
-        arcs.sort_by(|x, y| crate::topology::cmp_arc(x.0, y.0));
-        let gap = tol.max(floor);
         fine.clear();
         fine.push(s0);
-        for (i, &(a, needed)) in arcs.iter().enumerate().take(arcs.len() - 1).skip(1) {
-            let kept = if needed {
-                a - fine[fine.len() - 1] >= tol && s1 - a >= tol
-            } else {
-                // The next needed breakpoint (s1 at the latest) must stay `floor` away too.
-                let next = arcs[i + 1..].iter().find(|x| x.1).map_or(s1, |x| x.0);
-                a - fine[fine.len() - 1] >= gap && s1 - a >= tol && next - a >= floor
-            };
-            if kept {
-                fine.push(a);
+        if f.arcs.len() > 2 || m > 1 {
+            arcs.clear();
+            arcs.push((s0, true));
+            for &a in &f.arcs[1..f.arcs.len() - 1] {
+                if a > s0 + tol && a < s1 - tol {
+                    arcs.push((a, true));
+                }
+            }
+            for k in 1..m {
+                arcs.push((s0 + (s1 - s0) * k as f64 / m as f64, false));
+            }
+            arcs.push((s1, true));
+            arcs.sort_by(|x, y| crate::topology::cmp_arc(x.0, y.0));
+            let gap = tol.max(floor);
+            for (i, &(a, needed)) in arcs.iter().enumerate().take(arcs.len() - 1).skip(1) {
+                let kept = if needed {
+                    a - fine[fine.len() - 1] >= tol && s1 - a >= tol
+                } else {
+                    // The next needed breakpoint (s1 at the latest) must stay `floor` away too.
+                    let next = arcs[i + 1..].iter().find(|x| x.1).map_or(s1, |x| x.0);
+                    a - fine[fine.len() - 1] >= gap && s1 - a >= tol && next - a >= floor
+                };
+                if kept {
+                    fine.push(a);
+                }
             }
         }
+        // (A straight piece without subdivision points has only its ends, in this order.)
         fine.push(s1);
         if let Some(h) = opts.max_element_length {
             refined.clear();
