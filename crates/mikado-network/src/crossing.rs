@@ -614,8 +614,7 @@ pub fn crosslinks_from_crossings(
     }
     drop(fill);
     for f in 0..nf {
-        list[start[f]..start[f + 1]]
-            .sort_unstable_by(|a, b| crate::topology::cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+        list[start[f]..start[f + 1]].sort_unstable_by_key(|a| (crate::topology::arc_key(a.0), a.1));
     }
     let on = (0..nf).map(|f| &list[start[f]..start[f + 1]]);
     let mut keep = vec![true; raw.len()];

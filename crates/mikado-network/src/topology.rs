@@ -192,7 +192,7 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
     }
     for f in 0..nf {
         // Ids are distinct on a filament, so the order is total and any sort gives it.
-        list[start[f]..start[f + 1]].sort_unstable_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+        list[start[f]..start[f + 1]].sort_unstable_by_key(|a| (arc_key(a.0), a.1));
     }
     Stations { start, list }
 }
@@ -691,6 +691,21 @@ pub(crate) fn components(
     out
 }
 
+/// A key whose integer order is the order of [`cmp_arc`] on every pair of arcs (both zeros map to
+/// the key of `+0.0`; otherwise the usual total-order key of the bits, which is `total_cmp`'s
+/// order and, between numbers, `partial_cmp`'s), so that sorting by it makes the same
+/// comparisons come out the same and gives the same permutation, with integer compares.
+#[inline]
+pub(crate) fn arc_key(a: f64) -> u64 {
+    let a = if a == 0.0 { 0.0 } else { a };
+    let b = a.to_bits();
+    if b >> 63 == 1 {
+        !b
+    } else {
+        b | 1 << 63
+    }
+}
+
 /// The order of two arc lengths: `partial_cmp` (so `-0.0 == 0.0`, as before), and for a NaN,
 /// which a checked network never has, `total_cmp` instead of a panic. A total preorder, as
 /// `sort_by` needs.
@@ -700,7 +715,46 @@ pub(crate) fn cmp_arc(a: f64, b: f64) -> std::cmp::Ordering {
 
 #[cfg(test)]
 mod tests {
-    use super::round_i32;
+    use super::{arc_key, cmp_arc, round_i32};
+
+    /// `arc_key` orders every pair as `cmp_arc` does: signed zeros, NaNs of both signs and
+    /// payloads, infinities, subnormals, negatives and ordinary arcs.
+    #[test]
+    fn arc_key_orders_as_cmp_arc() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            -f64::NAN,
+            f64::from_bits(0x7ff0_0000_0000_0001),
+            f64::from_bits(0xfff8_0000_0000_0005),
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            1.0,
+            -1.0,
+            1e-4,
+            0.5,
+            0.5f64.next_up(),
+            f64::MAX,
+            f64::MIN,
+        ];
+        let mut state = 7u64;
+        for _ in 0..200 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            xs.push((state >> 11) as f64 / (1u64 << 53) as f64 * 3.0 - 1.0);
+        }
+        for &a in &xs {
+            for &b in &xs {
+                assert_eq!(arc_key(a).cmp(&arc_key(b)), cmp_arc(a, b), "{a:e} {b:e}");
+            }
+        }
+    }
 
     /// `round_i32` is `f64::round` then a saturating cast, on halves, neighbours of halves,
     /// signed zeros, huge values, infinities and NaN.
