@@ -298,7 +298,6 @@ fn search_prefiltered(
     policy: &DegeneracyPolicy,
     sort_groups: bool,
 ) -> Result<(Vec<RawCrossing>, Vec<Range<usize>>), NetworkError> {
-    use crate::topology::cmp_arc;
     let Grid {
         pieces,
         start,
@@ -371,11 +370,7 @@ fn search_prefiltered(
                 }
             }
             if sort_groups {
-                out[group..].sort_by(|p, q| {
-                    cmp_arc(p.arcs[0], q.arcs[0])
-                        .then(p.filaments[1].cmp(&q.filaments[1]))
-                        .then(cmp_arc(p.arcs[1], q.arcs[1]))
-                });
+                out[group..].sort_by_key(canonical_key);
             }
             groups.push(group..out.len());
         }
@@ -383,10 +378,18 @@ fn search_prefiltered(
     Ok((out, groups))
 }
 
+/// The key of the canonical order among the crossings of one first filament: (its arc, second
+/// filament, its arc), with [`crate::topology::arc_key`] for the arcs, so that each comparison
+/// comes out as with `cmp_arc` (and the stable sort gives the same order).
+#[inline]
+fn canonical_key(x: &RawCrossing) -> (u64, FilamentId, u64) {
+    use crate::topology::arc_key;
+    (arc_key(x.arcs[0]), x.filaments[1], arc_key(x.arcs[1]))
+}
+
 /// The raw crossings stably sorted by (first filament, its arc, second filament, its arc): a
 /// stable counting sort by the first filament, then a stable sort of each filament's few.
 fn canonical_order(raw: Vec<RawCrossing>, nf: usize) -> Vec<RawCrossing> {
-    use crate::topology::cmp_arc;
     let mut start = vec![0usize; nf + 1];
     for x in &raw {
         start[x.filaments[0].index() + 1] += 1;
@@ -411,11 +414,7 @@ fn canonical_order(raw: Vec<RawCrossing>, nf: usize) -> Vec<RawCrossing> {
     }
     drop((fill, raw));
     for f in 0..nf {
-        out[start[f]..start[f + 1]].sort_by(|p, q| {
-            cmp_arc(p.arcs[0], q.arcs[0])
-                .then(p.filaments[1].cmp(&q.filaments[1]))
-                .then(cmp_arc(p.arcs[1], q.arcs[1]))
-        });
+        out[start[f]..start[f + 1]].sort_by_key(canonical_key);
     }
     out
 }
