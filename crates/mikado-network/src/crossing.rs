@@ -314,13 +314,15 @@ fn search_prefiltered(
     let fil: Vec<u32> = pieces.iter().map(|(_, p)| p.filament).collect();
     let index: Vec<u32> = pieces.iter().map(|&(i, _)| i).collect();
     let (mx, my) = (1e-9 * lx + 1e-12 * lx, 1e-9 * ly + 1e-12 * ly);
-    // Expected crossings of straight pieces: Σ_{i<j} 2 L_i L_j / (π lx ly); reserved with a
-    // little more, so that they rarely outgrow it.
+    // Expected crossings of randomly placed straight pieces: Σ_{i<j} 2 L_i L_j / (π lx ly);
+    // reserved with a little more, so that they rarely outgrow it, but never more than 32 per
+    // piece (filaments given in code need not be random: parallel ones do not cross at all).
     let (s1, s2) = pieces.iter().fold((0.0, 0.0), |(s1, s2), (_, p)| {
         (s1 + p.len, s2 + p.len * p.len)
     });
     let expected = (s1 * s1 - s2) / (std::f64::consts::PI * lx * ly);
-    let mut out = Vec::with_capacity((1.05 * expected) as usize + 64);
+    let reserve = ((1.05 * expected) as usize).min(32 * pieces.len()) + 64;
+    let mut out = Vec::with_capacity(reserve);
     let mut groups = Vec::with_capacity(pieces.len());
     // The image of cell index `i` (possibly one period outside) seen from the period `0..n`.
     let image = |i: isize, n: usize| -> i64 {
