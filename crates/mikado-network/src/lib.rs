@@ -280,7 +280,7 @@ impl Network {
         Ok(topology::stations(&self.crosslinks, self.filaments.len())
             .on(f.index())
             .iter()
-            .map(|&(arc, c, _)| (arc, c))
+            .map(|&(arc, c, _)| (arc, CrosslinkId(c)))
             .collect())
     }
 

@@ -151,16 +151,17 @@ pub struct Pruning {
 
 /// Per filament, the crosslinks on it as `(arc, id, position)` sorted by arc (then id), in
 /// compressed rows: one allocation instead of one per filament, and the crosslink positions read
-/// in crosslink order here instead of at random by every user.
+/// in crosslink order here instead of at random by every user. The id is a plain `u32` (the
+/// [`CrosslinkId`]'s), so that the list is allocated zeroed instead of written twice.
 pub(crate) struct Stations {
     start: Vec<usize>,
-    list: Vec<(f64, CrosslinkId, [f64; 2])>,
+    list: Vec<(f64, u32, [f64; 2])>,
 }
 
 impl Stations {
     /// The stations of filament `f`.
     #[inline]
-    pub(crate) fn on(&self, f: usize) -> &[(f64, CrosslinkId, [f64; 2])] {
+    pub(crate) fn on(&self, f: usize) -> &[(f64, u32, [f64; 2])] {
         &self.list[self.start[f]..self.start[f + 1]]
     }
 
@@ -182,11 +183,11 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
         start[f + 1] += start[f];
     }
     let mut fill = start.clone();
-    let mut list = vec![(0.0, CrosslinkId(0), [0.0; 2]); start[nf]];
+    let mut list = vec![(0.0f64, 0u32, [0.0f64; 2]); start[nf]];
     for (i, c) in crosslinks.iter().enumerate() {
         for m in &c.members {
             let f = m.filament.index();
-            list[fill[f]] = (m.arc, CrosslinkId::new(i), c.position);
+            list[fill[f]] = (m.arc, CrosslinkId::new(i).0, c.position);
             fill[f] += 1;
         }
     }
@@ -247,7 +248,7 @@ pub(crate) fn segments(
             out.push(Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
-                crosslinks: [ca, cb],
+                crosslinks: [CrosslinkId(ca), CrosslinkId(cb)],
                 length: sb - sa,
                 shift: [kb[0] - ka[0], kb[1] - ka[1]],
             });
@@ -483,7 +484,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
         st.clear();
         st.push(station(0.0, Endpoint::Free, Endpoint::Free, [0.0; 2]));
         for &(s, c, position) in on.on(fi) {
-            let e = Endpoint::Crosslink(c);
+            let e = Endpoint::Crosslink(CrosslinkId(c));
             st.push(station(s, e, e, position));
         }
         if model == BoundaryModel::UnitCell {
