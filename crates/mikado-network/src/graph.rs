@@ -38,8 +38,9 @@ pub(crate) struct Graph {
 
 impl Graph {
     /// The graph of the edges `edges[e]` (their end vertices in the new numbering, or
-    /// [`NONE`] for a piece that is not part of the graph), `shifts[e]` their image shifts.
-    pub fn new(nv: usize, edges: &[[u32; 2]], shifts: &[[i32; 2]]) -> Graph {
+    /// [`NONE`] for a piece that is not part of the graph), `shift(e)` their image shifts (read
+    /// once per edge, in increasing `e`).
+    pub fn new(nv: usize, edges: &[[u32; 2]], shift: impl Fn(usize) -> [i32; 2]) -> Graph {
         debug_assert!(nv < u32::MAX as usize && edges.len() < u32::MAX as usize);
         // Edges by their lower end vertex (a stable counting sort).
         let mut start = vec![0u32; nv + 1];
@@ -61,7 +62,7 @@ impl Graph {
                 let n = *k as usize;
                 *k += 1;
                 ends[n] = [a, b];
-                new_shifts[n] = shifts[e];
+                new_shifts[n] = shift(e);
                 old_edge[n] = e as u32;
             }
         }
@@ -692,7 +693,7 @@ mod tests {
             })
             .collect();
         let shifts: Vec<[i32; 2]> = ps.iter().map(|p| p.shift).collect();
-        let mut g = Graph::new(nv, &edges, &shifts);
+        let mut g = Graph::new(nv, &edges, |e| shifts[e]);
         peel(&mut g, |v| unit && v >= nc, &mut Vec::new());
         (g, nc)
     }

@@ -350,7 +350,6 @@ impl Pruning {
         let np = self.pieces.len();
         let mut removed_now = Vec::new();
         let mut edges: Vec<[u32; 2]> = Vec::with_capacity(np);
-        let mut shifts: Vec<[i32; 2]> = Vec::with_capacity(np);
         for (i, p) in self.pieces.iter().enumerate() {
             let kept = p.removed.is_none();
             let dangling = kept && p.ends.contains(&Endpoint::Free);
@@ -363,10 +362,10 @@ impl Pruning {
                     _ => [graph::NONE; 2],
                 },
             );
-            shifts.push(p.shift);
         }
-        let mut g = graph::Graph::new(nv, &edges, &shifts);
-        drop((edges, shifts));
+        let all = &self.pieces;
+        let mut g = graph::Graph::new(nv, &edges, |e| all[e].shift);
+        drop(edges);
         // Per crosslink the number of kept pieces ending at it after step 1, its degree in the
         // graph (so that a step finds the crosslinks it leaves without kept pieces from the
         // pieces it removes, not from another pass over all pieces).
