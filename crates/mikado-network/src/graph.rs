@@ -14,6 +14,9 @@
 
 use crate::topology::Wrap;
 
+/// No vertex: the end of a piece that is not part of the graph.
+pub(crate) const NONE: u32 = u32::MAX;
+
 /// Adjacency in compressed rows over the new vertex numbering: for each vertex its incident
 /// `(edge, other vertex)`, a self-loop listed once. Edges are renumbered too, by their lower
 /// end vertex, so that the per-edge arrays are read in the same local order as the vertices.
@@ -34,25 +37,15 @@ pub(crate) struct Graph {
 }
 
 impl Graph {
-    /// The graph of the edges with `alive[e]`; `edges[e]` are the old vertex ids (`usize::MAX`
-    /// for a free end, never part of the graph), `shifts[e]` their image shifts, `new_id[old]`
-    /// the new vertex numbering.
-    pub fn new(
-        nv: usize,
-        edges: &[(usize, usize)],
-        shifts: &[[i32; 2]],
-        alive: &[bool],
-        new_id: &[u32],
-    ) -> Graph {
+    /// The graph of the edges `edges[e]` (their end vertices in the new numbering, or
+    /// [`NONE`] for a piece that is not part of the graph), `shift(e)` their image shifts (read
+    /// once per edge, in increasing `e`).
+    pub fn new(nv: usize, edges: &[[u32; 2]], shift: impl Fn(usize) -> [i32; 2]) -> Graph {
         debug_assert!(nv < u32::MAX as usize && edges.len() < u32::MAX as usize);
-        // Edges by their lower new end vertex (a stable counting sort).
+        // Edges by their lower end vertex (a stable counting sort).
         let mut start = vec![0u32; nv + 1];
-        let lower = |e: usize| -> Option<(u32, u32)> {
-            let (a, b) = edges[e];
-            (alive[e] && a < nv && b < nv).then(|| (new_id[a], new_id[b]))
-        };
-        for e in 0..edges.len() {
-            if let Some((a, b)) = lower(e) {
+        for &[a, b] in edges {
+            if a != NONE {
                 start[a.min(b) as usize + 1] += 1;
             }
         }
@@ -63,13 +56,13 @@ impl Graph {
         let mut ends = vec![[0u32; 2]; m];
         let mut new_shifts = vec![[0i32; 2]; m];
         let mut old_edge = vec![0u32; m];
-        for e in 0..edges.len() {
-            if let Some((a, b)) = lower(e) {
+        for (e, &[a, b]) in edges.iter().enumerate() {
+            if a != NONE {
                 let k = &mut start[a.min(b) as usize];
                 let n = *k as usize;
                 *k += 1;
                 ends[n] = [a, b];
-                new_shifts[n] = shifts[e];
+                new_shifts[n] = shift(e);
                 old_edge[n] = e as u32;
             }
         }
@@ -122,6 +115,18 @@ impl Graph {
         }
     }
 
+    /// Per vertex the number of alive edge ends at it (a loop counts twice).
+    pub fn degrees(&self) -> Vec<u32> {
+        let mut deg = vec![0u32; self.nv];
+        for (&[a, b], &alive) in self.ends.iter().zip(&self.alive) {
+            if alive {
+                deg[a as usize] += 1;
+                deg[b as usize] += 1;
+            }
+        }
+        deg
+    }
+
     /// Marks the edges `es` (new ids) dead and appends their piece indices to `out`.
     pub fn kill(&mut self, es: &[usize], out: &mut Vec<usize>) {
         for &e in es {
@@ -134,7 +139,11 @@ impl Graph {
 /// The new numbering: `new_id[old]` for the `nc` crosslinks at `positions` in the box `b`,
 /// row-major by cells holding about 32 crosslinks each (stable within a cell), followed by
 /// `extra` vertices (the plates) that keep their ids `nc, nc + 1, …`.
-pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -> Vec<u32> {
+pub(crate) fn spatial_order(
+    positions: impl ExactSizeIterator<Item = [f64; 2]>,
+    b: [f64; 2],
+    extra: usize,
+) -> Vec<u32> {
     let nc = positions.len();
     let cells = (nc / 32).max(1) as f64;
     let nx = ((cells * b[0] / b[1]).sqrt().ceil() as usize).clamp(1, 1 << 12);
@@ -145,7 +154,7 @@ pub(crate) fn spatial_order(positions: &[[f64; 2]], b: [f64; 2], extra: usize) -
         j * nx + i
     };
     let mut start = vec![0u32; nx * ny + 1];
-    let of: Vec<u32> = positions.iter().map(|&p| cell(p) as u32).collect();
+    let of: Vec<u32> = positions.map(|p| cell(p) as u32).collect();
     for &c in &of {
         start[c as usize + 1] += 1;
     }
@@ -193,18 +202,50 @@ pub(crate) fn peel(g: &mut Graph, is_plate: impl Fn(usize) -> bool, out: &mut Ve
     out.extend(peeled.iter().map(|&e| g.old_edge[e] as usize));
 }
 
+/// The connected clusters of the graph as step 3 sees them, found by the depth-first search of
+/// [`blocks`] before step 2b: per vertex its cluster, per cluster whether it can carry load.
+///
+/// Step 2b removes only leaf blocks (one cut vertex, so the rest stays connected) whose cycles
+/// do not wrap, and self-loops with zero shift (periodic), or blocks that touch no plate but
+/// through their cut vertex (unit cell, where a path between the plates runs through blocks
+/// that are never leaves without a plate of their own). So it changes neither which edges are
+/// connected, nor the lattice of a cluster's cycle shifts, nor which clusters hold both plates:
+/// the clusters before step 2b decide step 3 exactly as the clusters after it (the breadth-first
+/// search after step 2b, kept in the tests, is the reference).
+pub(crate) struct Clusters {
+    /// Per vertex its cluster (every vertex has one, an isolated vertex its own).
+    comp: Vec<u32>,
+    /// Per cluster whether it can carry load.
+    keep: Vec<bool>,
+}
+
 /// The biconnected blocks of the alive non-loop edges (iterative Hopcroft–Tarjan), each a range
-/// `block_start[k]..block_start[k + 1]` of `block_edges`.
-fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
+/// `block_start[k]..block_start[k + 1]` of `block_edges`, with per block whether its cycles
+/// wrap (some cycle has a non-zero net shift), and the clusters of the alive edges (loops
+/// included) with their load-bearing verdict ([`Clusters`]; `unit`, `nc` as in
+/// [`unloaded_edges`]).
+///
+/// A block's cycles wrap exactly when one of its back edges closes a cycle with a non-zero
+/// shift: the cycle of a back edge with the tree path it spans lies in the back edge's block,
+/// and these cycles generate the block's cycle space, on which the net shift is linear (the
+/// breadth-first search of the tests, `cycles_wrap`, is the reference).
+fn blocks(g: &Graph, unit: bool, nc: usize) -> (Vec<u32>, Vec<usize>, Vec<bool>, Clusters) {
     let nv = g.nv;
     let alive = &g.alive;
+    // Per vertex its cluster and image offset along the search tree; per cluster the rank of
+    // its cycle shifts (a back edge closes a cycle; a loop is one).
+    let mut comp = vec![0u32; nv];
+    let mut off = vec![[0i32; 2]; nv];
+    let mut wraps: Vec<Wrap> = Vec::new();
     // Iterative Hopcroft–Tarjan over the alive non-loop edges; each block is recorded as a
     // range of `block_edges`.
-    const NONE: u32 = u32::MAX;
     let mut disc = vec![NONE; nv];
     let mut low = vec![0u32; nv];
     let mut block_edges: Vec<u32> = Vec::new();
     let mut block_start: Vec<usize> = vec![0];
+    let mut block_wraps: Vec<bool> = Vec::new();
+    // Per edge whether it is a back edge closing a cycle with a non-zero shift.
+    let mut wrapping_back = vec![false; g.ends.len()];
     let mut estack: Vec<u32> = Vec::new();
     let mut stack: Vec<(u32, u32, u32)> = Vec::new(); // (vertex, parent edge, next adj)
     let mut time = 0u32;
@@ -212,6 +253,11 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
         if disc[root] != NONE {
             continue;
         }
+        let id = wraps.len() as u32;
+        wraps.push(Wrap::new());
+        let wrap = wraps.last_mut().expect("just pushed");
+        comp[root] = id;
+        off[root] = [0, 0];
         disc[root] = time;
         low[root] = time;
         time += 1;
@@ -221,7 +267,12 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
             if (pos as usize) < row.len() {
                 stack.last_mut().expect("non-empty").2 += 1;
                 let (e, w) = row[pos as usize];
-                if e == pe || w == v || !alive[e as usize] {
+                if e == pe || !alive[e as usize] {
+                    continue;
+                }
+                if w == v {
+                    // A loop (listed once): a cycle of its own.
+                    wrap.add(g.shifts[e as usize]);
                     continue;
                 }
                 if disc[w as usize] == NONE {
@@ -229,10 +280,19 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
                     disc[w as usize] = time;
                     low[w as usize] = time;
                     time += 1;
+                    comp[w as usize] = id;
+                    let s = g.oriented(e as usize, v);
+                    let ov = off[v as usize];
+                    off[w as usize] = [ov[0] + s[0], ov[1] + s[1]];
                     stack.push((w, e, 0));
                 } else if disc[w as usize] < disc[v as usize] {
                     estack.push(e);
                     low[v as usize] = low[v as usize].min(disc[w as usize]);
+                    let s = g.oriented(e as usize, v);
+                    let (ov, ow) = (off[v as usize], off[w as usize]);
+                    let cycle = [ov[0] + s[0] - ow[0], ov[1] + s[1] - ow[1]];
+                    wrap.add(cycle);
+                    wrapping_back[e as usize] = cycle != [0, 0];
                 }
             } else {
                 stack.pop();
@@ -240,19 +300,34 @@ fn blocks(g: &Graph) -> (Vec<u32>, Vec<usize>) {
                     let (u, v) = (u as usize, v as usize);
                     low[u] = low[u].min(low[v]);
                     if low[v] >= disc[u] {
+                        let mut wraps = false;
                         while let Some(x) = estack.pop() {
                             block_edges.push(x);
+                            wraps |= wrapping_back[x as usize];
                             if x == pe {
                                 break;
                             }
                         }
                         block_start.push(block_edges.len());
+                        block_wraps.push(wraps);
                     }
                 }
             }
         }
     }
-    (block_edges, block_start)
+    let keep = if unit {
+        (0..wraps.len() as u32)
+            .map(|id| comp[nc] == id && comp[nc + 1] == id)
+            .collect()
+    } else {
+        wraps.iter().map(|w| w.rank == 2).collect()
+    };
+    (
+        block_edges,
+        block_start,
+        block_wraps,
+        Clusters { comp, keep },
+    )
 }
 
 /// The vertices of each block, in compressed rows like the blocks.
@@ -278,12 +353,14 @@ fn block_vertices(g: &Graph, block_edges: &[u32], block_start: &[usize]) -> Vec<
 }
 
 /// Scratch for [`cycles_wrap`].
+#[cfg(test)]
 struct WrapScratch {
     in_block: Vec<bool>,
     off: Vec<Option<[i32; 2]>>,
     queue: Vec<u32>,
 }
 
+#[cfg(test)]
 impl WrapScratch {
     fn new(g: &Graph) -> Self {
         WrapScratch {
@@ -294,7 +371,9 @@ impl WrapScratch {
     }
 }
 
-/// Whether some cycle of the block (edges `block`, vertices `verts`) has a non-zero net shift.
+/// Whether some cycle of the block (edges `block`, vertices `verts`) has a non-zero net shift,
+/// by a breadth-first search of the block: the reference of [`blocks`]'s verdict in the tests.
+#[cfg(test)]
 fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) -> bool {
     for &e in block {
         sc.in_block[e as usize] = true;
@@ -332,20 +411,18 @@ fn cycles_wrap(g: &Graph, block: &[u32], verts: &[u32], sc: &mut WrapScratch) ->
 
 /// Whether a leaf block with cut vertex `cut` cannot carry load: in the unit cell when it
 /// touches no plate (vertices `≥ nc`) other than through `cut`, periodic when its cycles do not
-/// wrap.
+/// wrap (`wraps()`).
 fn leaf_removable(
-    g: &Graph,
-    block: &[u32],
     verts: &[u32],
     cut: u32,
     unit: bool,
     nc: usize,
-    sc: &mut WrapScratch,
+    wraps: impl FnOnce() -> bool,
 ) -> bool {
     if unit {
         !verts.iter().any(|&v| v as usize >= nc && v != cut)
     } else {
-        !cycles_wrap(g, block, verts, sc)
+        !wraps()
     }
 }
 
@@ -377,9 +454,16 @@ fn loops(g: &Graph, unit: bool) -> (Vec<usize>, Vec<bool>) {
 /// or with a wrapping loop), so a round's candidates are the blocks whose count of cut vertices
 /// has just dropped to one (the reference, a fresh decomposition per round, is kept in the
 /// tests).
-pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut Vec<usize>) {
+///
+/// Returns the clusters that decide step 3 ([`Clusters`]), from the same search.
+pub(crate) fn remove_leaf_blocks(
+    g: &mut Graph,
+    unit: bool,
+    nc: usize,
+    out: &mut Vec<usize>,
+) -> Clusters {
     let (dead_loops, wrapping) = loops(g, unit);
-    let (block_edges, block_start) = blocks(g);
+    let (block_edges, block_start, block_wraps, clusters) = blocks(g, unit, nc);
     let nb = block_start.len() - 1;
     let verts = block_vertices(g, &block_edges, &block_start);
     // Per vertex the number of remaining blocks it is in, and the blocks (compressed rows).
@@ -408,7 +492,6 @@ pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut
         .map(|vs| vs.iter().filter(|&&v| is_cut(&nblocks, v)).count() as u32)
         .collect();
     let mut removed = vec![false; nb];
-    let mut sc = WrapScratch::new(g);
     let mut candidates: Vec<u32> = (0..nb as u32).collect();
     let mut round: Vec<u32> = Vec::new();
     let mut first = true;
@@ -419,12 +502,11 @@ pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut
             if removed[k] || cuts[k] != 1 {
                 continue;
             }
-            let block = &block_edges[block_start[k]..block_start[k + 1]];
             let cut = *verts[k]
                 .iter()
                 .find(|&&v| is_cut(&nblocks, v))
                 .expect("one cut vertex");
-            if leaf_removable(g, block, &verts[k], cut, unit, nc, &mut sc) {
+            if leaf_removable(&verts[k], cut, unit, nc, || block_wraps[k]) {
                 removed[k] = true;
                 round.push(k as u32);
             }
@@ -460,6 +542,7 @@ pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut
         }
         g.kill(&edges, out);
     }
+    clusters
 }
 
 /// Step 2b, one round, as pruning did it before [`remove_leaf_blocks`]: the edges (new ids,
@@ -468,7 +551,7 @@ pub(crate) fn remove_leaf_blocks(g: &mut Graph, unit: bool, nc: usize, out: &mut
 #[cfg(test)]
 fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     let (mut out, wrapping) = loops(g, unit);
-    let (block_edges, block_start) = blocks(g);
+    let (block_edges, block_start, block_wraps, _) = blocks(g, unit, nc);
     let verts = block_vertices(g, &block_edges, &block_start);
     let mut nblocks = vec![0u32; g.nv];
     for vs in &verts {
@@ -477,6 +560,15 @@ fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
         }
     }
     let mut sc = WrapScratch::new(g);
+    // The search's verdict on every block's cycles is the breadth-first one.
+    for (k, vs) in verts.iter().enumerate() {
+        let block = &block_edges[block_start[k]..block_start[k + 1]];
+        assert_eq!(
+            block_wraps[k],
+            cycles_wrap(g, block, vs, &mut sc),
+            "block {k}"
+        );
+    }
     for (k, vs) in verts.iter().enumerate() {
         let mut cuts = vs
             .iter()
@@ -485,7 +577,7 @@ fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
             continue;
         };
         let block = &block_edges[block_start[k]..block_start[k + 1]];
-        if leaf_removable(g, block, vs, cut, unit, nc, &mut sc) {
+        if leaf_removable(vs, cut, unit, nc, || cycles_wrap(g, block, vs, &mut sc)) {
             out.extend(block.iter().map(|&e| e as usize));
         }
     }
@@ -493,13 +585,28 @@ fn removable_leaf_blocks(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     out
 }
 
-/// Step 3: the piece indices (sorted) of the connected clusters of alive edges that cannot carry load:
+/// Step 3: the piece indices (sorted) of the alive edges in the clusters that cannot carry load,
+/// as found before step 2b by [`remove_leaf_blocks`] (see [`Clusters`]).
+pub(crate) fn unloaded_edges(g: &Graph, clusters: &Clusters) -> Vec<usize> {
+    let mut out: Vec<usize> = g
+        .ends
+        .iter()
+        .enumerate()
+        .filter(|&(e, &[a, _])| g.alive[e] && !clusters.keep[clusters.comp[a as usize] as usize])
+        .map(|(e, _)| g.old_edge[e] as usize)
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+/// Step 3 as pruning did it before [`unloaded_edges`], a breadth-first search after step 2b:
+/// the piece indices (sorted) of the connected clusters of alive edges that cannot carry load:
 /// periodic, a cluster whose cycle shifts have rank < 2; unit cell, a cluster without both
-/// plates (vertices `nc` and `nc + 1`, which keep their ids).
-pub(crate) fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
+/// plates (vertices `nc` and `nc + 1`, which keep their ids). The reference of the tests.
+#[cfg(test)]
+fn unloaded_clusters(g: &Graph, unit: bool, nc: usize) -> Vec<usize> {
     let alive = &g.alive;
     let nv = g.nv;
-    const NONE: u32 = u32::MAX;
     let mut comp = vec![NONE; nv];
     let mut off = vec![[0i32; 2]; nv];
     let mut seen = vec![false; g.ends.len()];
@@ -572,30 +679,34 @@ mod tests {
             Endpoint::Bottom => nc,
             Endpoint::Top => nc + 1,
         };
-        let edges: Vec<(usize, usize)> = ps
+        let nv = nc + if unit { 2 } else { 0 };
+        let positions = net.crosslinks.iter().map(|c| c.position);
+        let new_id = spatial_order(positions, net.box_size, nv - nc);
+        let edges: Vec<[u32; 2]> = ps
             .iter()
-            .map(|p| (vertex(p.ends[0]), vertex(p.ends[1])))
+            .map(|p| {
+                if p.ends.contains(&Endpoint::Free) {
+                    [NONE; 2]
+                } else {
+                    [new_id[vertex(p.ends[0])], new_id[vertex(p.ends[1])]]
+                }
+            })
             .collect();
         let shifts: Vec<[i32; 2]> = ps.iter().map(|p| p.shift).collect();
-        let alive: Vec<bool> = ps
-            .iter()
-            .map(|p| !p.ends.contains(&Endpoint::Free))
-            .collect();
-        let nv = nc + if unit { 2 } else { 0 };
-        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
-        let new_id = spatial_order(&positions, net.box_size, nv - nc);
-        let mut g = Graph::new(nv, &edges, &shifts, &alive, &new_id);
+        let mut g = Graph::new(nv, &edges, |e| shifts[e]);
         peel(&mut g, |v| unit && v >= nc, &mut Vec::new());
         (g, nc)
     }
 
     /// All rounds of step 2b on one block decomposition remove what a fresh decomposition per
     /// round removes, on sparse networks near the rigidity threshold (where leaf blocks appear
-    /// round after round), periodic and unit cell.
+    /// round after round), periodic and unit cell; and step 3 from the clusters of that
+    /// decomposition's search removes what a search after step 2b removes.
     #[test]
     fn one_decomposition_removes_what_fresh_rounds_remove() {
         let mut rounds_seen = 0;
         let mut removed_seen = 0;
+        let mut clusters_seen = 0;
         for seed in 0..40u64 {
             let density = [4.5, 5.5, 6.5, 8.0][seed as usize % 4];
             let net = Network::generate(&GeneratorOptions {
@@ -621,19 +732,23 @@ mod tests {
                 }
                 let mut fast = g.clone();
                 let mut got = Vec::new();
-                remove_leaf_blocks(&mut fast, unit, nc, &mut got);
+                let clusters = remove_leaf_blocks(&mut fast, unit, nc, &mut got);
                 expected.sort_unstable();
                 got.sort_unstable();
                 assert_eq!(got, expected, "seed {seed}, {model:?}");
                 assert_eq!(fast.alive, reference.alive);
+                // Step 3 from the clusters found before step 2b is the search after it.
+                let unloaded = unloaded_edges(&fast, &clusters);
+                assert_eq!(unloaded, unloaded_clusters(&fast, unit, nc), "seed {seed}");
+                clusters_seen += unloaded.len();
                 rounds_seen = rounds_seen.max(rounds);
                 removed_seen += got.len();
             }
         }
         // The cases do exercise several rounds.
         assert!(
-            rounds_seen >= 2 && removed_seen > 0,
-            "{rounds_seen} {removed_seen}"
+            rounds_seen >= 2 && removed_seen > 0 && clusters_seen > 0,
+            "{rounds_seen} {removed_seen} {clusters_seen}"
         );
     }
 }

@@ -151,16 +151,17 @@ pub struct Pruning {
 
 /// Per filament, the crosslinks on it as `(arc, id, position)` sorted by arc (then id), in
 /// compressed rows: one allocation instead of one per filament, and the crosslink positions read
-/// in crosslink order here instead of at random by every user.
+/// in crosslink order here instead of at random by every user. The id is a plain `u32` (the
+/// [`CrosslinkId`]'s), so that the list is allocated zeroed instead of written twice.
 pub(crate) struct Stations {
     start: Vec<usize>,
-    list: Vec<(f64, CrosslinkId, [f64; 2])>,
+    list: Vec<(f64, u32, [f64; 2])>,
 }
 
 impl Stations {
     /// The stations of filament `f`.
     #[inline]
-    pub(crate) fn on(&self, f: usize) -> &[(f64, CrosslinkId, [f64; 2])] {
+    pub(crate) fn on(&self, f: usize) -> &[(f64, u32, [f64; 2])] {
         &self.list[self.start[f]..self.start[f + 1]]
     }
 
@@ -182,17 +183,17 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
         start[f + 1] += start[f];
     }
     let mut fill = start.clone();
-    let mut list = vec![(0.0, CrosslinkId(0), [0.0; 2]); start[nf]];
+    let mut list = vec![(0.0f64, 0u32, [0.0f64; 2]); start[nf]];
     for (i, c) in crosslinks.iter().enumerate() {
         for m in &c.members {
             let f = m.filament.index();
-            list[fill[f]] = (m.arc, CrosslinkId::new(i), c.position);
+            list[fill[f]] = (m.arc, CrosslinkId::new(i).0, c.position);
             fill[f] += 1;
         }
     }
     for f in 0..nf {
         // Ids are distinct on a filament, so the order is total and any sort gives it.
-        list[start[f]..start[f + 1]].sort_unstable_by(|a, b| cmp_arc(a.0, b.0).then(a.1.cmp(&b.1)));
+        list[start[f]..start[f + 1]].sort_unstable_by_key(|a| (arc_key(a.0), a.1));
     }
     Stations { start, list }
 }
@@ -234,15 +235,20 @@ pub(crate) fn segments(
     let mut out = Vec::with_capacity(on.len().saturating_sub(filaments.len()));
     for (fi, f) in filaments.iter().enumerate() {
         let st = on.on(fi);
+        // The image of each station, computed once for the segment before and after it.
+        let mut kb = match st.first() {
+            Some(&(s, _, p)) => image(f.point_at(s), p, box_size),
+            None => continue,
+        };
         for w in st.windows(2) {
-            let (sa, ca, pa) = w[0];
+            let (sa, ca, _) = w[0];
             let (sb, cb, pb) = w[1];
-            let ka = image(f.point_at(sa), pa, box_size);
-            let kb = image(f.point_at(sb), pb, box_size);
+            let ka = kb;
+            kb = image(f.point_at(sb), pb, box_size);
             out.push(Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
-                crosslinks: [ca, cb],
+                crosslinks: [CrosslinkId(ca), CrosslinkId(cb)],
                 length: sb - sa,
                 shift: [kb[0] - ka[0], kb[1] - ka[1]],
             });
@@ -259,6 +265,10 @@ struct Station {
     after: Endpoint,
     /// The crosslink's position, for a crosslink station.
     position: [f64; 2],
+    /// The integer image of the filament's point here, seen from the end's position (the
+    /// crosslink's, else the point wrapped into the box), the same for the piece before and the
+    /// piece after, so computed once.
+    image: [i32; 2],
 }
 
 /// Arcs where the unwrapped filament crosses `y = m ly`, with `true` if it goes upward.
@@ -331,62 +341,81 @@ impl Pruning {
         };
         let mut steps = Vec::new();
 
-        // Step 1: dangling ends.
+        // The graph of step 2 (the pieces left by step 1) in a cache-friendly vertex numbering
+        // (see `crate::graph`; every result is a set, so the numbering does not change them).
+        let positions = net.crosslinks.iter().map(|c| c.position);
+        let new_id = graph::spatial_order(positions, net.box_size, nv - nc);
+        // One pass over the pieces: the dangling ends, and the edges of the graph with their
+        // new end vertices.
+        let np = self.pieces.len();
         let mut removed_now = Vec::new();
+        let mut edges: Vec<[u32; 2]> = Vec::with_capacity(np);
         for (i, p) in self.pieces.iter().enumerate() {
-            if p.removed.is_none() && p.ends.contains(&Endpoint::Free) {
+            let kept = p.removed.is_none();
+            let dangling = kept && p.ends.contains(&Endpoint::Free);
+            if dangling {
                 removed_now.push(i);
             }
+            edges.push(
+                match (kept && !dangling, vertex(p.ends[0]), vertex(p.ends[1])) {
+                    (true, Some(a), Some(b)) => [new_id[a], new_id[b]],
+                    _ => [graph::NONE; 2],
+                },
+            );
         }
-        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, nc));
+        let all = &self.pieces;
+        let mut g = graph::Graph::new(nv, &edges, |e| all[e].shift);
+        drop(edges);
+        // Per crosslink the number of kept pieces ending at it after step 1, its degree in the
+        // graph (so that a step finds the crosslinks it leaves without kept pieces from the
+        // pieces it removes, not from another pass over all pieces).
+        let degree = g.degrees();
+        let mut uses: Vec<u32> = new_id[..nc].iter().map(|&v| degree[v as usize]).collect();
+        drop((degree, new_id));
 
-        // Step 2: hanging parts, on the graph of the pieces left by step 1 in a cache-friendly
-        // vertex numbering (see `crate::graph`; every result is a set, so the numbering does not
-        // change them).
-        let edges: Vec<(usize, usize)> = self
-            .pieces
-            .iter()
-            .map(|p| {
-                (
-                    vertex(p.ends[0]).unwrap_or(usize::MAX),
-                    vertex(p.ends[1]).unwrap_or(usize::MAX),
-                )
-            })
-            .collect();
-        let shifts: Vec<[i32; 2]> = self.pieces.iter().map(|p| p.shift).collect();
-        let alive: Vec<bool> = self.pieces.iter().map(|p| p.removed.is_none()).collect();
-        let positions: Vec<[f64; 2]> = net.crosslinks.iter().map(|c| c.position).collect();
-        let new_id = graph::spatial_order(&positions, net.box_size, nv - nc);
-        drop(positions);
-        let mut g = graph::Graph::new(nv, &edges, &shifts, &alive, &new_id);
-        drop((edges, shifts, alive, new_id));
+        // Step 1: dangling ends (`uses` already counts without them).
+        steps.push(self.remove(PruneStep::DanglingEnds, &removed_now, None));
+        self.mark_crosslinks(steps.last_mut().expect("just pushed"), &uses);
+
+        // Step 2: hanging parts.
         let is_plate = |v: usize| unit && v >= nc;
         let mut hanging: Vec<usize> = Vec::new();
         // 2a: peel vertices of degree one.
         graph::peel(&mut g, is_plate, &mut hanging);
         // 2b: leaf blocks that cannot carry load through their single cut vertex.
-        graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
+        let clusters = graph::remove_leaf_blocks(&mut g, unit, nc, &mut hanging);
         hanging.sort_unstable();
-        steps.push(self.remove(PruneStep::Hanging, &hanging, nc));
+        steps.push(self.remove(PruneStep::Hanging, &hanging, Some(&mut uses)));
+        self.mark_crosslinks(steps.last_mut().expect("just pushed"), &uses);
 
         // Step 3: clusters.
-        let cluster_edges = graph::unloaded_clusters(&g, unit, nc);
-        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, nc));
+        let cluster_edges = graph::unloaded_edges(&g, &clusters);
+        steps.push(self.remove(PruneStep::Clusters, &cluster_edges, Some(&mut uses)));
+        self.mark_crosslinks(steps.last_mut().expect("just pushed"), &uses);
 
-        let kept: Vec<&Piece> = self.kept_pieces().collect();
+        let (kept_pieces, kept_length) = self
+            .kept_pieces()
+            .fold((0, 0.0), |(n, a), p| (n + 1, a + p.length()));
         let report = PruningReport {
             model: self.model,
             steps,
-            kept_pieces: kept.len(),
+            kept_pieces,
             kept_crosslinks: self.crosslinks.iter().filter(|c| c.is_none()).count(),
-            kept_length: kept.iter().fold(0.0, |a, p| a + p.length()),
+            kept_length,
             total_length: net.filaments.iter().fold(0.0, |a, f| a + f.length),
         };
         self.reports.push(report);
     }
 
-    /// Marks `pieces` removed by `step`, then every crosslink left without kept pieces.
-    fn remove(&mut self, step: PruneStep, pieces: &[usize], nc: usize) -> PruneStepReport {
+    /// Marks `pieces` removed by `step` (and counts them off `uses`, the kept pieces ending at
+    /// each crosslink, if given); the report's crosslink count is left for
+    /// [`Pruning::mark_crosslinks`].
+    fn remove(
+        &mut self,
+        step: PruneStep,
+        pieces: &[usize],
+        mut uses: Option<&mut [u32]>,
+    ) -> PruneStepReport {
         let mut length = 0.0;
         let mut count = 0;
         for &i in pieces {
@@ -395,28 +424,31 @@ impl Pruning {
                 p.removed = Some(step);
                 length += p.arcs[1] - p.arcs[0];
                 count += 1;
-            }
-        }
-        let mut used = vec![false; nc];
-        for p in self.pieces.iter().filter(|p| p.removed.is_none()) {
-            for e in p.ends {
-                if let Endpoint::Crosslink(c) = e {
-                    used[c.index()] = true;
+                if let Some(uses) = uses.as_deref_mut() {
+                    for e in p.ends {
+                        if let Endpoint::Crosslink(c) = e {
+                            uses[c.index()] -= 1;
+                        }
+                    }
                 }
-            }
-        }
-        let mut crosslinks = 0;
-        for (c, state) in self.crosslinks.iter_mut().enumerate() {
-            if state.is_none() && !used[c] {
-                *state = Some(step);
-                crosslinks += 1;
             }
         }
         PruneStepReport {
             step,
             pieces: count,
-            crosslinks,
+            crosslinks: 0,
             length,
+        }
+    }
+
+    /// Marks every crosslink left without kept pieces (`uses[c] == 0`) removed by the step of
+    /// `report`, and counts them there.
+    fn mark_crosslinks(&mut self, report: &mut PruneStepReport, uses: &[u32]) {
+        for (state, &n) in self.crosslinks.iter_mut().zip(uses) {
+            if state.is_none() && n == 0 {
+                *state = Some(report.step);
+                report.crosslinks += 1;
+            }
         }
     }
 }
@@ -440,21 +472,19 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     }
     let mut out = Vec::with_capacity(on.len() + net.filaments.len());
     let mut st: Vec<Station> = Vec::new();
+    let station = |arc: f64, before: Endpoint, after: Endpoint, position: [f64; 2]| Station {
+        arc,
+        before,
+        after,
+        position,
+        image: [0; 2],
+    };
     for (fi, f) in net.filaments.iter().enumerate() {
         st.clear();
-        st.push(Station {
-            arc: 0.0,
-            before: Endpoint::Free,
-            after: Endpoint::Free,
-            position: [0.0; 2],
-        });
+        st.push(station(0.0, Endpoint::Free, Endpoint::Free, [0.0; 2]));
         for &(s, c, position) in on.on(fi) {
-            st.push(Station {
-                arc: s,
-                before: Endpoint::Crosslink(c),
-                after: Endpoint::Crosslink(c),
-                position,
-            });
+            let e = Endpoint::Crosslink(CrosslinkId(c));
+            st.push(station(s, e, e, position));
         }
         if model == BoundaryModel::UnitCell {
             for (s, up) in plate_cuts(f, b[1]) {
@@ -463,22 +493,20 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
                 } else {
                     (Endpoint::Bottom, Endpoint::Top)
                 };
-                st.push(Station {
-                    arc: s,
-                    before,
-                    after,
-                    position: [0.0; 2],
-                });
+                st.push(station(s, before, after, [0.0; 2]));
             }
             // Stable sort: a cut at the same arc as a crosslink comes after it.
             st[1..].sort_by(|x, y| cmp_arc(x.arc, y.arc));
         }
-        st.push(Station {
-            arc: f.length,
-            before: Endpoint::Free,
-            after: Endpoint::Free,
-            position: [0.0; 2],
-        });
+        st.push(station(f.length, Endpoint::Free, Endpoint::Free, [0.0; 2]));
+        for x in st.iter_mut() {
+            let p = f.point_at(x.arc);
+            let w = match x.after {
+                Endpoint::Crosslink(_) => x.position,
+                _ => wrap2(p, b),
+            };
+            x.image = image(p, w, b);
+        }
         let mut crossed = 0usize;
         let ncross = on.on(fi).len();
         for w in st.windows(2) {
@@ -497,15 +525,7 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
             } else {
                 None
             };
-            let pos = |e: Endpoint, st: &Station| -> [f64; 2] {
-                match e {
-                    Endpoint::Crosslink(_) => st.position,
-                    _ => wrap2(f.point_at(st.arc), b),
-                }
-            };
-            let ka = image(f.point_at(a.arc), pos(ends[0], &a), b);
-            let kb = image(f.point_at(z.arc), pos(ends[1], &z), b);
-            let mut shift = [kb[0] - ka[0], kb[1] - ka[1]];
+            let mut shift = [z.image[0] - a.image[0], z.image[1] - a.image[1]];
             if model == BoundaryModel::UnitCell {
                 shift[1] = 0;
             }
@@ -671,6 +691,21 @@ pub(crate) fn components(
     out
 }
 
+/// A key whose integer order is the order of [`cmp_arc`] on every pair of arcs (both zeros map to
+/// the key of `+0.0`; otherwise the usual total-order key of the bits, which is `total_cmp`'s
+/// order and, between numbers, `partial_cmp`'s), so that sorting by it makes the same
+/// comparisons come out the same and gives the same permutation, with integer compares.
+#[inline]
+pub(crate) fn arc_key(a: f64) -> u64 {
+    let a = if a == 0.0 { 0.0 } else { a };
+    let b = a.to_bits();
+    if b >> 63 == 1 {
+        !b
+    } else {
+        b | 1 << 63
+    }
+}
+
 /// The order of two arc lengths: `partial_cmp` (so `-0.0 == 0.0`, as before), and for a NaN,
 /// which a checked network never has, `total_cmp` instead of a panic. A total preorder, as
 /// `sort_by` needs.
@@ -680,7 +715,46 @@ pub(crate) fn cmp_arc(a: f64, b: f64) -> std::cmp::Ordering {
 
 #[cfg(test)]
 mod tests {
-    use super::round_i32;
+    use super::{arc_key, cmp_arc, round_i32};
+
+    /// `arc_key` orders every pair as `cmp_arc` does: signed zeros, NaNs of both signs and
+    /// payloads, infinities, subnormals, negatives and ordinary arcs.
+    #[test]
+    fn arc_key_orders_as_cmp_arc() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            -f64::NAN,
+            f64::from_bits(0x7ff0_0000_0000_0001),
+            f64::from_bits(0xfff8_0000_0000_0005),
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            1.0,
+            -1.0,
+            1e-4,
+            0.5,
+            0.5f64.next_up(),
+            f64::MAX,
+            f64::MIN,
+        ];
+        let mut state = 7u64;
+        for _ in 0..200 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            xs.push((state >> 11) as f64 / (1u64 << 53) as f64 * 3.0 - 1.0);
+        }
+        for &a in &xs {
+            for &b in &xs {
+                assert_eq!(arc_key(a).cmp(&arc_key(b)), cmp_arc(a, b), "{a:e} {b:e}");
+            }
+        }
+    }
 
     /// `round_i32` is `f64::round` then a saturating cast, on halves, neighbours of halves,
     /// signed zeros, huge values, infinities and NaN.
