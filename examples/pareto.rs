@@ -6,8 +6,8 @@
 //! `U1 = U2 = 0`, simple shear to Γ = 0.5, 4L × 4L box) at the test network's density ρ̄, bending
 //! length l_b and seed. Every variant changes one or two options of that scene's configuration
 //! ([`mikado::Scene::config`]); the unchanged configuration is the `default` variant (elements
-//! ≤ 0.1 L, arc-length axial strain, Newton with `LLᵀ` and the retraction of trial points,
-//! tolerance 1e-6, 50 steps).
+//! ≤ 0.025 L, arc-length axial strain, Newton with `LLᵀ`, the retraction of trial points and
+//! the relaxation of segment interiors, tolerance 1e-6, 50 steps).
 //!
 //! **Reference.** The same scene at `--reference-elements` (16) elements per segment, Newton at
 //! the tolerance `--reference-tolerance` (1e-8) in `--reference-steps` (200) steps. The element
@@ -297,7 +297,7 @@ fn steps(c: &mut Config, n: usize) {
 /// Every variant, in report order. The name is the key of `--variants` and of the child runs.
 fn variants() -> Vec<Variant> {
     let mut v = vec![variant(
-        "default (0.1 L, arc-length, Newton LLT, tol 1e-6, 50 steps)",
+        "default (0.025 L, arc-length, Newton LLT, tol 1e-6, 50 steps)",
         "default",
         true,
         |_| {},
@@ -310,7 +310,7 @@ fn variants() -> Vec<Variant> {
             move |c| per_segment(c, n),
         ));
     }
-    for h in [0.2, 0.05, 0.025] {
+    for h in [0.2, 0.1, 0.05] {
         v.push(variant(format!("max {h} L"), "mesh", true, move |c| {
             max_length(c, h)
         }));
@@ -318,7 +318,7 @@ fn variants() -> Vec<Variant> {
     for a in [AxialStrain::Chord, AxialStrain::ChordWithBowing] {
         let s = a.name();
         v.push(variant(
-            format!("{s}, 0.1 L"),
+            format!("{s}, 0.025 L"),
             "axial strain",
             true,
             move |c| c.mesh.axial_strain = a,
@@ -388,6 +388,9 @@ fn variants() -> Vec<Variant> {
     v.push(variant("retraction off", "solver options", true, |c| {
         c.solver.retraction = false
     }));
+    v.push(variant("relaxation off", "solver options", true, |c| {
+        c.solver.relaxation = false
+    }));
     v.push(variant("trust region", "solver options", false, |c| {
         c.solver.globalisation = Globalisation::TrustRegion
     }));
@@ -408,7 +411,7 @@ fn variants() -> Vec<Variant> {
     for (name, h, s, quick) in [
         ("8 per segment, 25 steps", None, 25, true),
         ("max 0.05 L, 25 steps", Some(0.05), 25, true),
-        ("max 0.025 L, 25 steps", Some(0.025), 25, true),
+        ("max 0.1 L, 25 steps", Some(0.1), 25, true),
         ("8 per segment, tol 1e-4, 25 steps", None, 25, false),
     ] {
         v.push(variant(name, "combinations", quick, move |c| {
@@ -1092,8 +1095,8 @@ fn report(
         md,
         "- **Scene:** the built-in example of `mikado run` (RVE, rigid crosslinks, fixed box U1 = U2 = 0, simple shear \
          to Γ = 0.5, box {BOX}L × {BOX}L) at each network's ρ̄, l_b and seed. The `default` variant is that scene \
-         unchanged: elements ≤ 0.1 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ and retraction, tangent \
-         predictor, tolerance 1e-6, 50 steps. Every other variant changes what its name says."
+         unchanged: elements ≤ 0.025 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ, retraction and \
+         relaxation of segment interiors, tangent predictor, tolerance 1e-6, 50 steps. Every other variant changes what its name says."
     );
     let _ = writeln!(
         md,
