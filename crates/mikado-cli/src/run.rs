@@ -285,8 +285,9 @@ pub struct Args {
     /// Minimum number of elements per segment.
     #[arg(long, allow_hyphen_values = true)]
     pub elements_per_segment: Option<usize>,
-    /// Maximum element length in units of L (default 0.1, the thesis's 10 elements per
-    /// filament; 100 gives one element per segment).
+    /// Maximum element length in units of L (default 0.025, within 1 % of converged at
+    /// l_b = 1e-3; 0.1 is the thesis's 10 elements per filament; 100 gives one element per
+    /// segment).
     #[arg(long, allow_hyphen_values = true)]
     pub max_element_length: Option<f64>,
     /// Target shear strain Γ of the last stage.

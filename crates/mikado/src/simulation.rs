@@ -1384,8 +1384,8 @@ impl Simulation {
 
     /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
     /// radians now. On the built-in example at Γ = 0.5, one element per segment has 7.1 % of its
-    /// elements beyond 1 rad (and τ̄ 16 % above a 4× finer mesh), the default 0.1 L mesh 2.2 %
-    /// (τ̄ within 3 %). `None` for a `threshold` that is NaN or negative.
+    /// elements beyond 1 rad (and τ̄ 16 % above a 4× finer mesh), the 0.1 L mesh 2.2 %
+    /// (τ̄ within 3 %), the default 0.025 L mesh 0.03 %. `None` for a `threshold` that is NaN or negative.
     pub fn fraction_rotated_beyond(&self, threshold: f64) -> Option<f64> {
         self.problem
             .fraction_rotated_beyond(self.stepper.state(), threshold)

@@ -1,5 +1,5 @@
 //! The four boundary-condition sets of thesis §4.3 with and without the liquid (issue 5), end to
-//! end on a small network (ρ̄ = 13, box 2.5 L, l_b = 1e-2 L, the default 0.1 L mesh).
+//! end on a small network (ρ̄ = 13, box 2.5 L, l_b = 1e-2 L, the default mesh).
 
 mod common;
 

@@ -274,18 +274,22 @@ fn the_mesh_floor_follows_the_bending_length() {
     assert!(floored.n_unknowns() < plain.n_unknowns());
 }
 
-/// The default mesh keeps every element at most 0.1 L long (the thesis's 10 elements per
-/// filament); `max_element_fraction(None)` gives one element per segment, so fewer elements, each
-/// as long as its segment; and a straight reference state has no local rotation.
+/// The default mesh keeps every element at most `DEFAULT_MAX_ELEMENT_FRACTION · L` = 0.025 L
+/// long; `max_element_fraction(None)` gives one element per segment, so fewer elements, each as
+/// long as its segment; and a straight reference state has no local rotation.
 #[test]
-fn default_mesh_limits_element_length_to_a_tenth_of_l() {
+fn default_mesh_limits_element_length_to_the_default_fraction() {
     let fine = Simulation::builder(tiny(3))
         .simple_shear(0.1, 1)
         .build()
         .unwrap();
     let longest = common::longest_element(&fine);
-    // Equal subdivision of each segment: at most 0.1 L up to round-off of the division.
-    assert!(longest <= 0.1 * (1.0 + 1e-12), "longest element {longest}");
+    // Equal subdivision of each segment: at most 0.025 L up to round-off of the division.
+    assert_eq!(mikado::DEFAULT_MAX_ELEMENT_FRACTION, 0.025);
+    assert!(
+        longest <= 0.025 * (1.0 + 1e-12),
+        "longest element {longest}"
+    );
     assert_eq!(fine.max_local_rotation(), 0.0);
     // A NaN or negative threshold has no fraction (it gave 0, issue 12); +inf has none beyond.
     assert_eq!(fine.fraction_rotated_beyond(f64::NAN), None);
