@@ -134,63 +134,52 @@ fn fire_converges_every_step_to_newtons_tolerance_with_and_without_the_polish() 
     }
 }
 
-/// The retraction changes the path of Newton's iterations, not where they end: the same tiny
-/// network sheared through its buckling events to Γ = 0.3 with and without it lands on the same
-/// states. Both are converged to the default tolerance 1e-6, which resolves τ̄ and σ̄2 to about
-/// 1e-7 of the load (`SolverOptions::tolerance`), so they must agree to 1e-5 of the largest |τ̄|
-/// (room for one load level being met from either side); a different branch would differ by
-/// percent.
-#[test]
-fn the_retraction_changes_iterations_not_the_converged_curve() {
-    let run = |on: bool| {
-        let mut sim = Simulation::builder(tiny(3))
+/// The curve of the tiny network sheared through its buckling events to Γ = 0.3 in 12 steps,
+/// with an option of the builder `set` on and off.
+fn curves_on_and_off(
+    set: impl Fn(mikado::SimulationBuilder, bool) -> mikado::SimulationBuilder,
+) -> [Vec<mikado::CurveRow>; 2] {
+    [true, false].map(|on| {
+        let builder = Simulation::builder(tiny(3))
             .bending_length(1e-2)
-            .simple_shear(0.3, 12)
-            .retraction(on)
-            .build()
-            .unwrap();
+            .simple_shear(0.3, 12);
+        let mut sim = set(builder, on).build().unwrap();
         sim.run(&mut NoObserver).unwrap();
-        sim.results().rows().cloned().collect::<Vec<_>>()
-    };
-    let (on, off) = (run(true), run(false));
-    assert_eq!(on.len(), 12);
-    assert_eq!(off.len(), 12);
+        let rows = sim.results().rows().cloned().collect::<Vec<_>>();
+        assert_eq!(rows.len(), 12);
+        rows
+    })
+}
+
+/// Both curves converged to the default tolerance 1e-6, which resolves τ̄ and σ̄2 to about 1e-7
+/// of the load (`SolverOptions::tolerance`), must agree to 1e-5 of the largest |τ̄| (room for
+/// one load level being met from either side); a different branch would differ by percent.
+fn assert_same_curve(on: &[mikado::CurveRow], off: &[mikado::CurveRow]) {
     let scale = on.iter().map(|r| r.tau.abs()).fold(0.0, f64::max);
     assert!(scale > 0.0);
-    for (a, b) in on.iter().zip(&off) {
+    for (a, b) in on.iter().zip(off) {
         assert_eq!(a.gamma, b.gamma);
         assert!((a.tau - b.tau).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
         assert!((a.sigma2 - b.sigma2).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
     }
 }
 
+/// The retraction changes the path of Newton's iterations, not where they end: the same states
+/// with and without it.
+#[test]
+fn the_retraction_changes_iterations_not_the_converged_curve() {
+    let [on, off] = curves_on_and_off(|b, on| b.retraction(on));
+    assert_same_curve(&on, &off);
+}
+
 /// The relaxation of the nodes inside segments (`SolverOptions::relaxation`) is, like the
-/// retraction, a change of path and not of the answer: the same curve with and without it, to
-/// the same 1e-5 of the largest |τ̄| (the default tolerance resolves about 1e-7 of the load), and
-/// no more Newton iterations with it than without on this network's buckling events (it exists
-/// to remove them; on the built-in example 345 → 267).
+/// retraction, a change of path and not of the answer, and it takes no more Newton iterations
+/// than without on this network's buckling events (it exists to remove them; on the built-in
+/// example 401 → 293 at the default mesh).
 #[test]
 fn the_relaxation_changes_iterations_not_the_converged_curve() {
-    let run = |on: bool| {
-        let mut sim = Simulation::builder(tiny(3))
-            .bending_length(1e-2)
-            .simple_shear(0.3, 12)
-            .relaxation(on)
-            .build()
-            .unwrap();
-        sim.run(&mut NoObserver).unwrap();
-        sim.results().rows().cloned().collect::<Vec<_>>()
-    };
-    let (on, off) = (run(true), run(false));
-    assert_eq!(on.len(), 12);
-    assert_eq!(off.len(), 12);
-    let scale = on.iter().map(|r| r.tau.abs()).fold(0.0, f64::max);
-    assert!(scale > 0.0);
-    for (a, b) in on.iter().zip(&off) {
-        assert_eq!(a.gamma, b.gamma);
-        assert!((a.tau - b.tau).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
-        assert!((a.sigma2 - b.sigma2).abs() <= 1e-5 * scale, "{a:?}\n{b:?}");
-    }
+    let [on, off] = curves_on_and_off(|b, on| b.relaxation(on));
+    assert_same_curve(&on, &off);
     let its = |rows: &[mikado::CurveRow]| rows.iter().map(|r| r.newton_iterations).sum::<usize>();
     assert!(its(&on) <= its(&off), "{} > {}", its(&on), its(&off));
 }

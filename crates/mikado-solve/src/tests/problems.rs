@@ -197,6 +197,29 @@ impl Problem for Rosenbrock {
     }
 }
 
+/// The double well `¼ (v² − 1)²` of one unknown, with its gradient and Hessian (minima at ±1).
+fn double_well(v: f64, g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+    if let Some(g) = g {
+        g[0] = v * (v * v - 1.0);
+    }
+    if let Some(h) = h {
+        h[0] = 3.0 * v * v - 1.0;
+    }
+    0.25 * (v * v - 1.0).powi(2)
+}
+
+/// A linear spring `½ k u²` of stretch `u = x_j − x_i` between two unknowns `[i, j]`.
+fn linear_spring(k: f64, u: f64, g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+    if let Some(g) = g {
+        g[0] = -k * u;
+        g[1] = k * u;
+    }
+    if let Some(h) = h {
+        h.copy_from_slice(&[k, -k, -k, k]);
+    }
+    0.5 * k * u * u
+}
+
 /// A chain of double wells coupled by springs: `E = Σ_i ¼ (x_i² − 1)² + Σ_i ½ κ (x_{i+1} − x_i)²`.
 /// At `x = 0` the Hessian is `−I + κ L` (indefinite for small κ); minima near `x = ±1`.
 pub struct DoubleWells {
@@ -225,26 +248,10 @@ impl Problem for DoubleWells {
     }
     fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
         if b < self.n {
-            let v = x[b];
-            if let Some(g) = g {
-                g[0] = v * (v * v - 1.0);
-            }
-            if let Some(h) = h {
-                h[0] = 3.0 * v * v - 1.0;
-            }
-            0.25 * (v * v - 1.0).powi(2)
+            double_well(x[b], g, h)
         } else {
             let i = b - self.n;
-            let u = x[i + 1] - x[i];
-            let k = self.kappa;
-            if let Some(g) = g {
-                g[0] = -k * u;
-                g[1] = k * u;
-            }
-            if let Some(h) = h {
-                h.copy_from_slice(&[k, -k, -k, k]);
-            }
-            0.5 * k * u * u
+            linear_spring(self.kappa, x[i + 1] - x[i], g, h)
         }
     }
 }
@@ -461,25 +468,10 @@ impl Problem for SnappingArms {
     }
     fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
         if b > 0 && b % 2 == 1 {
-            let v = x[self.dofs[b][0]];
-            if let Some(g) = g {
-                g[0] = v * (v * v - 1.0);
-            }
-            if let Some(h) = h {
-                h[0] = 3.0 * v * v - 1.0;
-            }
-            return 0.25 * (v * v - 1.0).powi(2);
+            return double_well(x[self.dofs[b][0]], g, h);
         }
         let k = if b == 0 { self.stiff } else { self.kappa };
         let [i, j] = [self.dofs[b][0], self.dofs[b][1]];
-        let u = x[j] - x[i];
-        if let Some(g) = g {
-            g[0] = -k * u;
-            g[1] = k * u;
-        }
-        if let Some(h) = h {
-            h.copy_from_slice(&[k, -k, -k, k]);
-        }
-        0.5 * k * u * u
+        linear_spring(k, x[j] - x[i], g, h)
     }
 }
