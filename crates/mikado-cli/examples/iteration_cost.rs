@@ -15,8 +15,11 @@
 //! (`mikado_solve::CholeskyKernel`).
 //!
 //! ```sh
-//! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS]
+//! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS] [FRACTION]
 //! ```
+//!
+//! `FRACTION` is the mesh's maximum element length in filament lengths (default: the library
+//! default, 0.025), or `none` for one element per segment.
 
 use mikado::{NoObserver, Simulation};
 use mikado_network::{FilamentCount, GeneratorOptions, Network};
@@ -34,6 +37,11 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(3);
+    let fraction: Option<f64> = match std::env::args().nth(2).as_deref() {
+        None => Some(mikado::DEFAULT_MAX_ELEMENT_FRACTION),
+        Some("none") => None,
+        Some(a) => Some(a.parse().expect("FRACTION is a number or `none`")),
+    };
     let opts = GeneratorOptions {
         box_size: [4.0, 4.0],
         count: FilamentCount::Density(13.0),
@@ -49,6 +57,7 @@ fn main() {
     let build = || {
         Simulation::builder(network.clone())
             .bending_length(1e-3)
+            .max_element_fraction(fraction)
             .simple_shear(0.5, 50)
             .build()
             .expect("the built-in example builds")
