@@ -47,6 +47,23 @@ pub struct NewtonSettings {
     pub shift_initial: f64,
     /// Growth factor of the shift after each failed factorisation \[10\].
     pub shift_growth: f64,
+    /// When a pure Newton factorisation fails, how far below the last accepted shift the search
+    /// goes on \[3\]; on failure it retries the last accepted shift, then grows by
+    /// `shift_growth` (with no shift accepted yet it starts at `shift_initial`). With a
+    /// Levenberg shift `μ` above the most negative curvature `λ < 0` of the scaled tangent, the
+    /// component of the iterate along that mode grows by `μ/(μ + λ)` per iteration: with `μ`
+    /// fixed at `shift_initial` = 1e-6 and `λ ≈ −1e-9` (a segment buckling at l_b = 1e-4) that
+    /// is 1.001, and Newton crawled away from the saddle for about 900 iterations (issue 10,
+    /// `sweep/rho13/lb1e-4/seed1/rve`, step 9). Tracking keeps `μ` within `shift_decay` of
+    /// `−λ`, mostly at two factorisations per iteration (the failed pure one and the tracked
+    /// one).
+    #[serde(default = "default_shift_decay")]
+    pub shift_decay: f64,
+    /// Smallest shift the tracked search tries \[1e-12\], in units of the Jacobi-scaled
+    /// diagonal: far above the round-off of the scaled tangent (ε·cond), so that a shift this
+    /// small still changes the factorisation.
+    #[serde(default = "default_shift_min")]
+    pub shift_min: f64,
     /// Largest shift before giving up with `SingularTangent` \[1e8\].
     pub shift_max: f64,
     /// `Diverged` when `‖r‖_∞ > divergence_factor · F` \[1e14\].
@@ -104,22 +121,36 @@ pub struct NewtonSettings {
     /// nodes inside segments) whose residual fails the residual test is brought to
     /// equilibrium by its own small dense Newton solve, with all other unknowns held, and the
     /// state is assembled again (no extra factorisation). A segment that snaps through then
-    /// does so in one iteration of the global solve.
+    /// does so in one iteration of the global solve. The same relaxation runs at every trial
+    /// point of the line search (after its second-order correction, from the gradient of that
+    /// pass), so that the search judges the energy with the interiors eliminated: a segment
+    /// that the linearised step sent past a fold no longer cuts the step of the whole network.
+    /// On the quick hard-case suite this lowered the sum of the mean iterations per step from
+    /// 178.0 to 152.5 (built-in example 5.98 → 5.32, l_b = 1e-4: 19.8–24.0 → 15.5–21.4).
     #[serde(default)]
     pub relaxation: bool,
-    /// Global iterations per load step in which the relaxation runs \[30\] (continuations of
-    /// the step included); the rest of the step iterates without it. Past a global instability
-    /// the relaxation can hold a network near a saddle, where every iteration lowers `Π` by
-    /// almost nothing (the free box of the hard-case suite, ρ̄ 13, seed 1, step 35: over
-    /// 15 000 iterations); plain Newton then escapes it. With 30 that step converges, and
-    /// the other cases lose little of the gain (l_b = 1e-4, seed 1: 22.0 iterations per step
-    /// without a budget, 23.6 with 30, 26.4 with 20).
+    /// Global iterations per load step in which the relaxation runs \[200\] (continuations of
+    /// the step included); the rest of the step iterates without it. A guard: with a fixed
+    /// Levenberg shift the relaxation once held a network near a saddle, where every iteration
+    /// lowered `Π` by almost nothing (the free box of the hard-case suite, ρ̄ 13, seed 1,
+    /// step 35: over 15 000 iterations), and the budget was 30. The shift now tracks the
+    /// negative curvature ([`shift_decay`](Self::shift_decay)); that step converges without a
+    /// budget, and 30 instead of 200 costs iterations at l_b = 1e-4 (seed 1, RVE: 18.1 against
+    /// 16.1 per step). No step of the quick suite reaches 200.
     #[serde(default = "default_relaxation_iterations")]
     pub relaxation_iterations: usize,
 }
 
 fn default_relaxation_iterations() -> usize {
-    30
+    200
+}
+
+fn default_shift_decay() -> f64 {
+    3.0
+}
+
+fn default_shift_min() -> f64 {
+    1e-12
 }
 
 fn default_backtrack_floor() -> f64 {
@@ -184,6 +215,8 @@ impl Default for NewtonSettings {
             max_backtracks: 30,
             shift_initial: 1e-6,
             shift_growth: 10.0,
+            shift_decay: default_shift_decay(),
+            shift_min: default_shift_min(),
             shift_max: 1e8,
             divergence_factor: 1e14,
             globalisation: Globalisation::LineSearch,
@@ -224,6 +257,7 @@ impl NewtonSettings {
             });
         }
         pos("shift_initial", self.shift_initial)?;
+        pos("shift_min", self.shift_min)?;
         pos("shift_max", self.shift_max)?;
         pos("divergence_factor", self.divergence_factor)?;
         if !(self.roundoff_factor.is_finite() && self.roundoff_factor >= 0.0) {
@@ -238,6 +272,13 @@ impl NewtonSettings {
                 name: "armijo",
                 value: self.armijo,
                 allowed: "in (0, 0.5)",
+            });
+        }
+        if !(self.shift_decay > 1.0 && self.shift_decay.is_finite()) {
+            return Err(SolveError::BadSetting {
+                name: "shift_decay",
+                value: self.shift_decay,
+                allowed: "finite and > 1",
             });
         }
         if !(self.shift_growth > 1.0 && self.shift_growth.is_finite()) {
@@ -347,16 +388,10 @@ impl Newton {
 
     fn direction(&mut self, system: &mut System, out: &mut Outcome) -> Direction {
         let s = &self.settings;
-        let mut shift = if self.last_shift > 0.0 {
-            let m = self.last_shift * 0.1;
-            if m < s.shift_initial {
-                0.0
-            } else {
-                m
-            }
-        } else {
-            0.0
-        };
+        // A pure Newton step first; when the tangent is indefinite, a factor `shift_decay`
+        // below the last accepted shift, so that the shift tracks the most negative curvature
+        // from iterate to iterate (see `NewtonSettings::shift_decay`).
+        let mut shift = 0.0;
         let check_descent = !system.proves_positive_definite();
         let mut last_eq = 0usize;
         loop {
@@ -372,7 +407,9 @@ impl Newton {
                             .sum();
                         let finite = self.d.iter().all(|v| v.is_finite());
                         if finite && (!check_descent || slope <= 0.0) {
-                            self.last_shift = shift;
+                            if shift > 0.0 {
+                                self.last_shift = shift;
+                            }
                             return Direction::Ok { shift };
                         }
                         if !finite && !check_descent {
@@ -388,8 +425,19 @@ impl Newton {
                 Err(LinearError::NonFinite { .. }) => return Direction::Fail(Status::Diverged),
                 Err(e) => return Direction::Fail(Status::InvalidInput(e.to_string())),
             }
+            // After a failed pure Newton factorisation: `shift_decay` below the last nonzero
+            // shift accepted (not below `shift_min`), then that shift (it held at an earlier
+            // iterate), then growth by `shift_growth`; with none yet, `shift_initial`.
+            let last = self.last_shift;
+            let tracked = (last / s.shift_decay).max(s.shift_min);
             shift = if shift == 0.0 {
-                s.shift_initial
+                if last > 0.0 {
+                    tracked
+                } else {
+                    s.shift_initial
+                }
+            } else if shift == tracked && last > shift {
+                last
             } else {
                 shift * s.shift_growth
             };
@@ -529,7 +577,7 @@ impl Newton {
                 problem.retract(&self.x0, x, &self.free);
             }
             let trial = if s.corrections > 0 {
-                self.corrected_trial(problem, system, x)
+                self.corrected_trial(problem, system, x, false)
             } else {
                 system.energy(problem, x)
             };
@@ -572,12 +620,15 @@ impl Newton {
     /// gave `d`, the chord step `c = −(K+μ)⁻¹ r(x₀+d)` removes the out-of-balance force the
     /// linearised step created (for beams mostly the axial force from rotating stiff segments
     /// along a straight line, `≈ EA Δψ²/2`). Up to `settings.corrections` such steps, each
-    /// kept only while it lowers the energy; returns the energy of the point kept in `x`.
+    /// kept only while it lowers the energy; returns the energy of the point kept in `x`. With
+    /// `gradient`, the system's gradient is that of the point kept on return (the last
+    /// evaluation is a gradient pass instead of an energy pass).
     fn corrected_trial(
         &mut self,
         problem: &dyn Problem,
         system: &mut System,
         x: &mut [f64],
+        gradient: bool,
     ) -> Result<f64, SolveError> {
         let mut p = system.assemble_gradient(problem, x)?;
         let rounds = self.settings.corrections;
@@ -590,7 +641,7 @@ impl Newton {
             for (xi, ci) in x.iter_mut().zip(&self.kd) {
                 *xi += ci;
             }
-            let pt = if round + 1 < rounds {
+            let pt = if gradient || round + 1 < rounds {
                 system.assemble_gradient(problem, x)
             } else {
                 system.energy(problem, x)
@@ -600,6 +651,10 @@ impl Newton {
                 _ => {
                     for (xi, ci) in x.iter_mut().zip(&self.kd) {
                         *xi -= ci;
+                    }
+                    if gradient {
+                        // The gradient of the point kept again.
+                        p = system.assemble_gradient(problem, x)?;
                     }
                     break;
                 }
@@ -692,7 +747,8 @@ impl NonlinearSolver for Newton {
             // Not at the predicted state (`it == 0`): the predictor's error is global, and
             // relaxing segments against crosslinks that have not moved yet once led to a saddle
             // (unit cell, l_b = 1e-2, seed 1, step 35: 98 iterations instead of 6).
-            if s.relaxation && it > 0 && !residual_ok && self.relax_budget(&context) {
+            let relax_now = s.relaxation && it > 0 && !residual_ok && self.relax_budget(&context);
+            if relax_now {
                 if self.relaxer.as_ref().is_none_or(|(f, _)| *f != self.free) {
                     let r = super::relax::Relaxer::build(problem, system.pattern(), &self.free);
                     self.relaxer = Some((self.free.clone(), r));
@@ -791,11 +847,33 @@ impl NonlinearSolver for Newton {
                     if retract {
                         problem.retract(&self.x0, x, &self.free);
                     }
-                    let trial = if s.corrections > 0 {
-                        self.corrected_trial(problem, system, x)
+                    let mut trial = if s.corrections > 0 {
+                        self.corrected_trial(problem, system, x, relax_now)
+                    } else if relax_now {
+                        system.assemble_gradient(problem, x)
                     } else {
                         system.energy(problem, x)
                     };
+                    // The trial point with its segments relaxed (the same groups and test as
+                    // before the direction): the search then judges the energy with the
+                    // interiors eliminated, so a segment that the linearised step sent past a
+                    // fold does not cut the step of the whole network.
+                    if trial.is_ok() && relax_now {
+                        if let Some((_, Some(r))) = self.relaxer.as_mut() {
+                            let st = r.relax(
+                                problem,
+                                system,
+                                x,
+                                s.residual_tol,
+                                s.absolute_tol * fs,
+                                s.roundoff_factor,
+                            );
+                            out.local_iterations += st.iterations;
+                            if st.moved > 0 {
+                                trial = system.energy(problem, x);
+                            }
+                        }
+                    }
                     match trial {
                         Ok(pt) => {
                             if (alpha * slope).abs() <= roundoff {
@@ -851,8 +929,8 @@ impl NonlinearSolver for Newton {
         "newton"
     }
 
-    /// `[last_shift]`: the Levenberg shift of the last accepted direction (≥ 0, scaled units),
-    /// from which the next solve starts its shift search.
+    /// `[last_shift]`: the last nonzero Levenberg shift accepted (≥ 0, scaled units; 0 before
+    /// any), from which the search of the next indefinite tangent starts.
     fn memory(&self) -> Vec<f64> {
         vec![self.last_shift]
     }

@@ -3,6 +3,7 @@
 
 use super::problems::{
     DoubleWells, NanBeyondOne, Overshoot, RandomBlocks, Rosenbrock, SpringChain, StiffRing,
+    WeakSaddle,
 };
 use crate::{
     Context, DenseKind, DenseReference, FaerLdlt, FaerLlt, Fire, Globalisation, Incremental,
@@ -102,6 +103,49 @@ fn levenberg_shift_handles_an_indefinite_start() {
     assert!(sys.factorise(0.0).is_ok());
     // Every well is near ±1 (coupling shifts them by O(κ)).
     assert!(x.iter().all(|v| (v.abs() - 1.0).abs() < 0.3), "{x:?}");
+}
+
+/// Newton from 1e-3 of the way between the saddle and a minimum of [`WeakSaddle`] at
+/// `η = 1e-9` (and `c = η`, so that the minima are at `t = ±1` and the forces far above the
+/// absolute floor), with the given shift settings: its outcome and the final `t`.
+fn escape_weak_saddle(settings: NewtonSettings) -> (Outcome, f64) {
+    let p = WeakSaddle { eta: 1e-9, c: 1e-9 };
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut x = WeakSaddle::at(1e-3 * p.t_min()).to_vec();
+    sys.assemble(&p, &x).unwrap();
+    assert!(sys.factorise(0.0).is_err(), "the start must be indefinite");
+    let out = run(&p, &mut Newton::new(settings), &mut sys, &mut x);
+    (out, std::f64::consts::FRAC_1_SQRT_2 * (x[0] - x[1]))
+}
+
+/// The Levenberg shift tracks a weakly negative curvature instead of staying at
+/// `shift_initial`. With `μ` fixed at 1e-6 above the curvature `−1e-9` (what the search did
+/// before `shift_decay`: `shift_min = shift_initial` emulates it), the unstable component grows
+/// by `μ/(μ − η) ≈ 1 + 1e-3` per iteration and 2000 iterations are not enough to leave the
+/// saddle (about 7000 are needed); tracked, the shift reaches the order of `η` in about
+/// `log₃(1e3)` iterations and the escape takes a few more. The minimum is exact to the
+/// tolerance: `t = √(η/c) = 1` to 1e-6 (the increment test; the root is simple).
+#[test]
+fn the_shift_tracks_a_weakly_negative_curvature() {
+    let settings = NewtonSettings {
+        max_iterations: 2000,
+        ..Default::default()
+    };
+    let (out, t) = escape_weak_saddle(settings.clone());
+    assert_eq!(out.status, Status::Converged, "{out:?}");
+    let t_min = 1.0;
+    assert!(
+        (t - t_min).abs() < 1e-6 * t_min,
+        "t = {t:e}, expected {t_min:e}"
+    );
+    assert!(out.iterations < 60, "{} iterations", out.iterations);
+    let fixed = NewtonSettings {
+        shift_min: settings.shift_initial,
+        shift_decay: 10.0,
+        ..settings
+    };
+    let (stuck, _) = escape_weak_saddle(fixed);
+    assert_eq!(stuck.status, Status::MaxIterations, "{stuck:?}");
 }
 
 #[test]

@@ -475,3 +475,61 @@ impl Problem for SnappingArms {
         linear_spring(k, x[j] - x[i], g, h)
     }
 }
+
+/// Two unknowns whose Jacobi-scaled tangent has a weakly negative eigenvalue at the origin:
+/// `Π = ½ (1 + b) s² + ½ (1 − b) t² + ¼ c t⁴` with `s = (u + v)/√2`, `t = (u − v)/√2` and
+/// `b = 1 + η`. Along `t` the curvature is `−η` (the unit diagonal `K_uu = K_vv = 1` at
+/// `t = 0` makes that the scaled eigenvalue too), so the origin is a saddle and the minima are
+/// at `s = 0`, `t = ±√(η/c)` with `Π = −η²/(4c)` — a segment just past its Euler load, whose
+/// buckling mode is barely unstable.
+pub struct WeakSaddle {
+    pub eta: f64,
+    pub c: f64,
+}
+
+impl WeakSaddle {
+    /// `t` of the minima.
+    pub fn t_min(&self) -> f64 {
+        (self.eta / self.c).sqrt()
+    }
+    /// `(u, v)` at `s = 0` and the given `t`.
+    pub fn at(t: f64) -> [f64; 2] {
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        [r * t, -r * t]
+    }
+}
+
+impl Problem for WeakSaddle {
+    fn n_dofs(&self) -> usize {
+        2
+    }
+    fn n_blocks(&self) -> usize {
+        1
+    }
+    fn block_dofs(&self, _b: usize) -> &[usize] {
+        &[0, 1]
+    }
+    fn eval_block(
+        &self,
+        _b: usize,
+        x: &[f64],
+        g: Option<&mut [f64]>,
+        h: Option<&mut [f64]>,
+    ) -> f64 {
+        let r = std::f64::consts::FRAC_1_SQRT_2;
+        let b = 1.0 + self.eta;
+        let (s, t) = (r * (x[0] + x[1]), r * (x[0] - x[1]));
+        let (ks, kt) = (1.0 + b, 1.0 - b + 3.0 * self.c * t * t);
+        let (gs, gt) = (ks * s, (1.0 - b) * t + self.c * t * t * t);
+        if let Some(g) = g {
+            g[0] = r * (gs + gt);
+            g[1] = r * (gs - gt);
+        }
+        if let Some(h) = h {
+            // ∂²/∂u² = ½ (k_s + k_t), ∂²/∂u∂v = ½ (k_s − k_t).
+            let (d, o) = (0.5 * (ks + kt), 0.5 * (ks - kt));
+            h.copy_from_slice(&[d, o, o, d]);
+        }
+        0.5 * ks * s * s + 0.5 * (1.0 - b) * t * t + 0.25 * self.c * t.powi(4)
+    }
+}
