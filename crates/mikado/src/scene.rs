@@ -988,6 +988,11 @@ fn toml_message(e: &toml::de::Error, text: &str) -> String {
     let Some(span) = e.span() else {
         return msg.to_string();
     };
+    // A missing top-level table or key (`network`, `stages`) comes with an empty span at the
+    // start of the text: name the scene's top level, not the table that happens to open it.
+    if span.is_empty() && span.start == 0 && msg.starts_with("missing field") {
+        return format!("the scene's top level: {msg}");
+    }
     let start = span.start.min(text.len());
     let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
     let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);

@@ -407,8 +407,9 @@ impl mikado_solve::Observer for IterAdapter<'_> {
 }
 
 /// Builder of a [`Simulation`] (takes `self` by value). Defaults: RVE, rigid crosslinks,
-/// `EA = 1`, `l_b = 1e-3`, elements no longer than 0.1 L but not shorter than l_b (see
-/// [`MeshOptions`](crate::MeshOptions)), no liquid, Newton with tolerance 1e-8, no stages (add at
+/// `EA = 1`, `l_b = 1e-3`, elements no longer than 0.025 L but not shorter than l_b (see
+/// [`MeshOptions`](crate::MeshOptions)), no liquid, Newton with tolerance 1e-6 (see
+/// [`SolverOptions`](crate::SolverOptions)), no stages (add at
 /// least one).
 pub struct SimulationBuilder {
     network: Network,
@@ -476,7 +477,8 @@ impl SimulationBuilder {
     }
     /// Maximum element length as a fraction of the filament length; `None` removes the limit
     /// (one element per segment unless `elements_per_segment` asks for more). Default
-    /// `Some(0.1)`: see [`MeshOptions`](crate::MeshOptions) for why.
+    /// `Some(0.025)` ([`DEFAULT_MAX_ELEMENT_FRACTION`](crate::DEFAULT_MAX_ELEMENT_FRACTION)): see
+    /// [`MeshOptions`](crate::MeshOptions) for why.
     pub fn max_element_fraction(mut self, fraction: Option<f64>) -> Self {
         self.config.mesh.max_element_fraction = fraction;
         self

@@ -72,6 +72,30 @@ fn assert_parse_error_names(text: &str, key: &str) {
     }
 }
 
+/// A scene without its `network` table or its stages says so at the top level instead of
+/// blaming the table that opens the file ("solver: missing field `network`" before).
+#[test]
+fn a_missing_top_level_table_is_named_at_the_top_level() {
+    for (text, missing) in [
+        (
+            "[solver]\ntolerance = 1e-6\n[[stages]]\nsteps = 1\n",
+            "`network`",
+        ),
+        ("[network]\ndensity = 13.0\n", "`stages`"),
+    ] {
+        match parse(text) {
+            Err(SceneError::Parse { message, .. }) => {
+                assert!(
+                    message.starts_with("the scene's top level: missing field")
+                        && message.contains(missing),
+                    "{message}"
+                );
+            }
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+}
+
 #[test]
 fn unknown_keys_are_errors_naming_the_key() {
     assert_parse_error_names(&format!("colour = 1\n{MINIMAL}"), "colour");
