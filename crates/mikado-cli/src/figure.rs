@@ -893,6 +893,13 @@ struct Counted {
     quantity: String,
 }
 
+/// A panel caption in both spellings: the PNG's rasteriser draws a combining macron beside its
+/// letter instead of over it, so `ρ̄` is spelled out there as `NL²/A` (N filaments of length L
+/// in the box area A, the definition of ρ̄).
+fn caption_label(caption: &str) -> Label {
+    Label::marked(caption, caption.replace("ρ̄", "NL²/A"))
+}
+
 /// Builds the panels from the ensembles in `runs/<variant>/`.
 fn draw(fig: &Figure, scenes: &[Scene], runs: &Path) -> Result<Drawn, BoxError> {
     let mut csv = String::from(FIGURE_CSV_HEADER);
@@ -900,7 +907,7 @@ fn draw(fig: &Figure, scenes: &[Scene], runs: &Path) -> Result<Drawn, BoxError> 
     let mut panels = Vec::new();
     for (k, def) in fig.panels.iter().enumerate() {
         let mut p = Panel::new(def.x_desc.clone(), def.y_desc.clone());
-        p.caption = def.caption.map(Label::plain);
+        p.caption = def.caption.map(caption_label);
         p.styles = def.styles.clone();
         p.legend_at = def.legend_at;
         p.x_from_zero = matches!(
@@ -1231,6 +1238,33 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// No caption a PNG draws has a combining mark (U+0300–U+036F), which its rasteriser puts
+    /// beside the letter; the SVG keeps `ρ̄`.
+    #[test]
+    fn png_captions_have_no_combining_marks() {
+        let mut captions = 0;
+        for f in &figures() {
+            for p in &f.panels {
+                if let Some(c) = p.caption {
+                    captions += 1;
+                    let label = caption_label(c);
+                    assert_eq!(label.get(true), c);
+                    assert!(
+                        !label
+                            .get(false)
+                            .chars()
+                            .any(|ch| ('\u{300}'..='\u{36f}').contains(&ch)),
+                        "{}: {:?}",
+                        f.id,
+                        label.get(false)
+                    );
+                }
+            }
+        }
+        assert!(captions > 0);
+        assert_eq!(caption_label("ρ̄ = 13").get(false), "NL²/A = 13");
     }
 
     #[test]

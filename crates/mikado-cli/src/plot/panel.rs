@@ -47,7 +47,7 @@ impl Label {
         }
     }
 
-    fn get(&self, marks: bool) -> &str {
+    pub(crate) fn get(&self, marks: bool) -> &str {
         if marks {
             &self.svg
         } else {
