@@ -15,11 +15,12 @@
 //! (`mikado_solve::CholeskyKernel`).
 //!
 //! ```sh
-//! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS] [FRACTION]
+//! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS] [FRACTION] [BOX]
 //! ```
 //!
 //! `FRACTION` is the mesh's maximum element length in filament lengths (default: the library
-//! default, 0.025), or `none` for one element per segment.
+//! default, 0.025), or `none` for one element per segment; `BOX` the side of the square box in
+//! filament lengths (default 4, the built-in example; 8 for the issue's 8L target).
 
 use mikado::{NoObserver, Simulation};
 use mikado_network::{FilamentCount, GeneratorOptions, Network};
@@ -42,8 +43,11 @@ fn main() {
         Some("none") => None,
         Some(a) => Some(a.parse().expect("FRACTION is a number or `none`")),
     };
+    let side: f64 = std::env::args()
+        .nth(3)
+        .map_or(4.0, |a| a.parse().expect("BOX is a number"));
     let opts = GeneratorOptions {
-        box_size: [4.0, 4.0],
+        box_size: [side, side],
         count: FilamentCount::Density(13.0),
         length: 1.0,
         seed: mikado::scene::DEFAULT_SEED,

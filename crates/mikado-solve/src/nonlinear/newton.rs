@@ -234,74 +234,46 @@ impl Default for NewtonSettings {
 impl NewtonSettings {
     /// Checks the ranges of all fields.
     pub fn validate(&self) -> Result<(), SolveError> {
-        let pos = |name, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SolveError::BadSetting {
-                    name,
-                    value: v,
-                    allowed: "finite and > 0",
-                })
-            }
-        };
+        use crate::error::check_setting;
+        let pos = |name, v: f64| check_setting(v.is_finite() && v > 0.0, name, v, "finite and > 0");
         pos("residual_tol", self.residual_tol)?;
         pos("increment_tol", self.increment_tol)?;
         pos("reaction_tol", self.reaction_tol)?;
         pos("absolute_tol", self.absolute_tol)?;
-        if !(self.reaction_floor.is_finite() && (0.0..=1.0).contains(&self.reaction_floor)) {
-            return Err(SolveError::BadSetting {
-                name: "reaction_floor",
-                value: self.reaction_floor,
-                allowed: "in [0, 1]",
-            });
-        }
+        let f = self.reaction_floor;
+        check_setting(
+            f.is_finite() && (0.0..=1.0).contains(&f),
+            "reaction_floor",
+            f,
+            "in [0, 1]",
+        )?;
         pos("shift_initial", self.shift_initial)?;
         pos("shift_min", self.shift_min)?;
         pos("shift_max", self.shift_max)?;
         pos("divergence_factor", self.divergence_factor)?;
-        if !(self.roundoff_factor.is_finite() && self.roundoff_factor >= 0.0) {
-            return Err(SolveError::BadSetting {
-                name: "roundoff_factor",
-                value: self.roundoff_factor,
-                allowed: "finite and >= 0",
-            });
+        let c = self.roundoff_factor;
+        check_setting(
+            c.is_finite() && c >= 0.0,
+            "roundoff_factor",
+            c,
+            "finite and >= 0",
+        )?;
+        let a = self.armijo;
+        check_setting(a > 0.0 && a < 0.5, "armijo", a, "in (0, 0.5)")?;
+        for (name, v) in [
+            ("shift_decay", self.shift_decay),
+            ("shift_growth", self.shift_growth),
+        ] {
+            check_setting(v > 1.0 && v.is_finite(), name, v, "finite and > 1")?;
         }
-        if !(self.armijo > 0.0 && self.armijo < 0.5) {
-            return Err(SolveError::BadSetting {
-                name: "armijo",
-                value: self.armijo,
-                allowed: "in (0, 0.5)",
-            });
-        }
-        if !(self.shift_decay > 1.0 && self.shift_decay.is_finite()) {
-            return Err(SolveError::BadSetting {
-                name: "shift_decay",
-                value: self.shift_decay,
-                allowed: "finite and > 1",
-            });
-        }
-        if !(self.shift_growth > 1.0 && self.shift_growth.is_finite()) {
-            return Err(SolveError::BadSetting {
-                name: "shift_growth",
-                value: self.shift_growth,
-                allowed: "finite and > 1",
-            });
-        }
-        if !(self.backtrack_floor > 0.0 && self.backtrack_floor <= 0.5) {
-            return Err(SolveError::BadSetting {
-                name: "backtrack_floor",
-                value: self.backtrack_floor,
-                allowed: "in (0, 0.5]",
-            });
-        }
-        if self.max_iterations == 0 {
-            return Err(SolveError::BadSetting {
-                name: "max_iterations",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
+        let b = self.backtrack_floor;
+        check_setting(b > 0.0 && b <= 0.5, "backtrack_floor", b, "in (0, 0.5]")?;
+        check_setting(
+            self.max_iterations > 0,
+            "max_iterations",
+            self.max_iterations as f64,
+            ">= 1",
+        )?;
         Ok(())
     }
 }

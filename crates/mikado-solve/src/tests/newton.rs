@@ -330,6 +330,30 @@ fn wrong_state_length_is_invalid_input() {
     assert!(
         matches!(run(&p, &mut bad, &mut sys, &mut x).status, Status::InvalidInput(m) if m.contains("armijo"))
     );
+    // The tracked shift's settings: a decay that does not lower the shift, a floor that is not
+    // a shift.
+    for (name, settings) in [
+        (
+            "shift_decay",
+            NewtonSettings {
+                shift_decay: 1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "shift_min",
+            NewtonSettings {
+                shift_min: 0.0,
+                ..Default::default()
+            },
+        ),
+    ] {
+        let status = run(&p, &mut Newton::new(settings), &mut sys, &mut x).status;
+        assert!(
+            matches!(&status, Status::InvalidInput(m) if m.contains(name)),
+            "{status:?}"
+        );
+    }
 }
 
 #[derive(Default)]
