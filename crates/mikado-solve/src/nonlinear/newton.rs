@@ -125,8 +125,10 @@ pub struct NewtonSettings {
     /// point of the line search (after its second-order correction, from the gradient of that
     /// pass), so that the search judges the energy with the interiors eliminated: a segment
     /// that the linearised step sent past a fold no longer cuts the step of the whole network.
-    /// On the quick hard-case suite this lowered the sum of the mean iterations per step from
-    /// 178.0 to 152.5 (built-in example 5.98 → 5.32, l_b = 1e-4: 19.8–24.0 → 15.5–21.4).
+    /// The relaxation starts at the predicted state. On the quick hard-case suite the trial
+    /// points lowered the sum of the mean iterations per step from 178.0 to 152.7 (built-in
+    /// example 5.98 → 5.32, l_b = 1e-4: 19.8–24.0 → 15.6–21.3), starting at the predicted state
+    /// instead of the second iterate to 140.8 (built-in 5.02, l_b = 1e-4: 14.8–18.7).
     #[serde(default)]
     pub relaxation: bool,
     /// Global iterations per load step in which the relaxation runs \[200\] (continuations of
@@ -716,10 +718,11 @@ impl NonlinearSolver for Newton {
                 break;
             }
             let (mut pi, mut rn, mut residual_ok) = (pi, rn, residual_ok);
-            // Not at the predicted state (`it == 0`): the predictor's error is global, and
-            // relaxing segments against crosslinks that have not moved yet once led to a saddle
-            // (unit cell, l_b = 1e-2, seed 1, step 35: 98 iterations instead of 6).
-            let relax_now = s.relaxation && it > 0 && !residual_ok && self.relax_budget(&context);
+            // From the predicted state on: with the shift fixed at `shift_initial`, relaxing
+            // the predicted state once held a step near a saddle (unit cell, l_b = 1e-2, seed 1,
+            // step 35: 98 iterations instead of 6); with the tracked shift it lowers the
+            // iterations of every quick hard case (sum 152.7 → 140.8 against the second iterate).
+            let relax_now = s.relaxation && !residual_ok && self.relax_budget(&context);
             if relax_now {
                 if self.relaxer.as_ref().is_none_or(|(f, _)| *f != self.free) {
                     let r = super::relax::Relaxer::build(problem, system.pattern(), &self.free);

@@ -27,9 +27,8 @@
 //! evaluate only the group's blocks. Newton then assembles the relaxed state once more (no extra
 //! factorisation) before its direction.
 //!
-//! **When.** [`Newton`](crate::Newton) relaxes from its second iterate on (not the predicted
-//! state, whose error is global) and in at most `relaxation_iterations` global iterations per
-//! load step ([`NewtonSettings`](crate::NewtonSettings)): before the direction, and at each
+//! **When.** [`Newton`](crate::Newton) relaxes from the predicted state on, in at most
+//! `relaxation_iterations` global iterations per load step ([`NewtonSettings`](crate::NewtonSettings)): before the direction, and at each
 //! trial point of the line search. At a trial point the residual is fresh (the gradient pass of
 //! the trial) but the tangent rows of the first local step are those of the iterate the search
 //! started from; the local Armijo test keeps that step safe, and a fresh local Hessian there
