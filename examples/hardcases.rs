@@ -14,7 +14,7 @@
 //! # options: --filter SUBSTR (repeatable: a case runs if its name contains any of them)
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
-//! #          --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F (solver variants;
+//! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F (solver variants;
 //! #          the report's solver line says which)
 //! ```
 
@@ -33,7 +33,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--list]";
 
 struct Args {
     quick: bool,
@@ -77,6 +77,7 @@ fn parse_args() -> Result<Args, String> {
                     ))?;
             }
             "--no-retraction" => a.solver.retraction = false,
+            "--retraction" => a.solver.retraction = true,
             "--no-relaxation" => a.solver.relaxation = false,
             "--relaxation" => a.solver.relaxation = true,
             "--backtrack-floor" => {

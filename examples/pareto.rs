@@ -6,8 +6,8 @@
 //! `U1 = U2 = 0`, simple shear to Γ = 0.5, 4L × 4L box) at the test network's density ρ̄, bending
 //! length l_b and seed. Every variant changes one or two options of that scene's configuration
 //! ([`mikado::Scene::config`]); the unchanged configuration is the `default` variant (elements
-//! ≤ 0.025 L, arc-length axial strain, Newton with `LLᵀ`, the retraction of trial points and
-//! the relaxation of segment interiors, tolerance 1e-6, 50 steps).
+//! ≤ 0.025 L, arc-length axial strain, Newton with `LLᵀ` and the relaxation of segment
+//! interiors (no retraction of trial points), tolerance 1e-6, 50 steps).
 //!
 //! **Reference.** The same scene at `--reference-elements` (16) elements per segment, Newton at
 //! the tolerance `--reference-tolerance` (1e-8) in `--reference-steps` (200) steps. The element
@@ -383,10 +383,11 @@ fn variants() -> Vec<Variant> {
             move |c| c.solver.predictor = p,
         ));
     }
-    // The solver issue's choices that are options: the retraction of trial points (on by
-    // default). `NewtonSettings::backtrack_floor` is not an option of the scene or the facade.
-    v.push(variant("retraction off", "solver options", true, |c| {
-        c.solver.retraction = false
+    // The solver issue's choices that are options: the retraction of trial points (off by
+    // default since the relaxation runs at trial points). `NewtonSettings::backtrack_floor` is
+    // not an option of the scene or the facade.
+    v.push(variant("retraction on", "solver options", true, |c| {
+        c.solver.retraction = true
     }));
     v.push(variant("relaxation off", "solver options", true, |c| {
         c.solver.relaxation = false
@@ -1095,8 +1096,8 @@ fn report(
         md,
         "- **Scene:** the built-in example of `mikado run` (RVE, rigid crosslinks, fixed box U1 = U2 = 0, simple shear \
          to Γ = 0.5, box {BOX}L × {BOX}L) at each network's ρ̄, l_b and seed. The `default` variant is that scene \
-         unchanged: elements ≤ 0.025 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ, retraction and \
-         relaxation of segment interiors, tangent predictor, tolerance 1e-6, 50 steps. Every other variant changes what its name says."
+         unchanged: elements ≤ 0.025 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ and \
+         relaxation of segment interiors (no retraction), tangent predictor, tolerance 1e-6, 50 steps. Every other variant changes what its name says."
     );
     let _ = writeln!(
         md,

@@ -448,8 +448,15 @@ pub struct SolverOptions {
     /// Newton retracts every trial point (`mikado_solve::NewtonSettings::retraction`): the
     /// rotations of a Newton step are applied as rotations of the element chords instead of
     /// straight-line moves that stretch stiff segments, so that slides after an instability take
-    /// longer steps. Default true; `false` gives the plain line search.
-    #[serde(default = "default_true")]
+    /// longer steps. Default false: with the relaxation of segment interiors at every trial
+    /// point (below) it no longer pays. On the quick hard-case suite (`docs/hardcases.md`, both
+    /// with relaxation) it raised the sum of the mean Newton iterations per step from 131.1 to
+    /// 140.8 and the CPU time from 160 s to 264 s, most at l_b = 1e-4 (11.5–15.5 against
+    /// 14.8–18.7 iterations per step, worst steps 28–65 against 72–95); at l_b = 1e-3 it saves
+    /// about 5 % of the iterations and costs more time (built-in example in the Pareto report:
+    /// 5.25 CPU s without, 6.15 s with). Without the relaxation it helps (built-in example at
+    /// 0.1 L: 8.80 → 7.40 iterations per step).
+    #[serde(default)]
     pub retraction: bool,
     /// Smallest reduction of one backtracking step of Newton's line search, in (0, 0.5]
     /// (`mikado_solve::NewtonSettings::backtrack_floor`). Default 0.4.
@@ -477,10 +484,6 @@ fn default_backtrack_floor() -> f64 {
     mikado_solve::NewtonSettings::default().backtrack_floor
 }
 
-fn default_true() -> bool {
-    true
-}
-
 fn default_max_continuations() -> usize {
     mikado_solve::StepperSettings::default().max_continuations
 }
@@ -506,7 +509,7 @@ impl Default for SolverOptions {
             linear_solver: None,
             globalisation: Globalisation::LineSearch,
             parallel_assembly: false,
-            retraction: true,
+            retraction: false,
             backtrack_floor: default_backtrack_floor(),
             relaxation: default_relaxation(),
         }

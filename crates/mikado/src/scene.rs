@@ -60,7 +60,7 @@
 //! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
 //! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
-//! retraction = true          # Newton applies the rotations of a step as rotations; default true
+//! retraction = false         # Newton applies the rotations of a step as rotations; default false
 //! backtrack_floor = 0.4      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.4
 //! relaxation = true          # Newton relaxes the nodes inside segments by local solves; default true
 //!
@@ -659,7 +659,7 @@ pub struct SolverSection {
     pub globalisation: crate::options::Globalisation,
     /// Parallel assembly (bit-identical results). Default false.
     pub parallel_assembly: bool,
-    /// Newton's retraction of trial points (see `SolverOptions::retraction`). Default true.
+    /// Newton's retraction of trial points (see `SolverOptions::retraction`). Default false.
     pub retraction: bool,
     /// Smallest reduction of one line-search backtrack, in (0, 0.5] (see
     /// `SolverOptions::backtrack_floor`).

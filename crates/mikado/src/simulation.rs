@@ -554,7 +554,7 @@ impl SimulationBuilder {
         self
     }
     /// Whether Newton retracts its trial points (rotations applied as rotations; see
-    /// [`SolverOptions::retraction`](crate::SolverOptions::retraction)). Default on.
+    /// [`SolverOptions::retraction`](crate::SolverOptions::retraction)). Default off.
     pub fn retraction(mut self, on: bool) -> Self {
         self.config.solver.retraction = on;
         self
