@@ -56,7 +56,9 @@ pub struct NewtonSettings {
     /// is 1.001, and Newton crawled away from the saddle for about 900 iterations (issue 10,
     /// `sweep/rho13/lb1e-4/seed1/rve`, step 9). Tracking keeps `μ` within `shift_decay` of
     /// `−λ`, mostly at two factorisations per iteration (the failed pure one and the tracked
-    /// one).
+    /// one). The value hardly matters beyond that: 2, 3 and 10 gave sums of the mean iterations
+    /// per step of 131.1, 131.1 and 130.1 over the quick hard-case suite (facade defaults);
+    /// 3 bounds the overshoot `μ/(−λ)` more tightly than 10.
     #[serde(default = "default_shift_decay")]
     pub shift_decay: f64,
     /// Smallest shift the tracked search tries \[1e-12\], in units of the Jacobi-scaled
@@ -113,7 +115,9 @@ pub struct NewtonSettings {
     /// failed full step suggests far too short a step. Measured on the quick hard-case suite
     /// (20 cases at ρ̄ 13, with the retraction): 0.4 instead of the former 0.1 lowers the mean
     /// iterations per step in 18 cases (built-in 7.42 → 6.90, l_b = 1e-3 unit cell 9.42 → 8.32),
-    /// leaves one unchanged and one within 0.2 %.
+    /// leaves one unchanged and one within 0.2 %. Re-checked with the facade's later defaults
+    /// (relaxation at trial points, no retraction): 0.1, 0.25 and 0.4 give sums of the mean
+    /// iterations per step of 137.5, 131.7 and 131.1 over that suite.
     #[serde(default = "default_backtrack_floor")]
     pub backtrack_floor: f64,
     /// Relax local unknowns \[false\]: before each direction, every group of the problem's local
