@@ -4,8 +4,12 @@
 //! the long steps of `docs/hardcases.md` are read (issue 10).
 //!
 //! ```sh
-//! cargo run --release -p mikado-workspace --example trace -- CASE [--over N] [--steps A..B] [--no-relaxation]
+//! cargo run --release -p mikado-workspace --example trace -- CASE [--over N] [--steps A..B] \
+//!     [--locate E1,E2,...] [--retraction] [--no-relaxation]
 //! ```
+//!
+//! `--locate` prints the node, DOF, node kind and elements of the given global equations
+//! (the indices the iteration lines of a debugger or of `Status::SingularTangent` name).
 
 #[allow(dead_code)]
 #[path = "../tests/support/hardcases.rs"]
@@ -28,42 +32,68 @@ impl Observer for Trace {
     }
 }
 
+const USAGE: &str = "usage: trace CASE [--over N] [--steps A..B] [--locate E1,E2,...] \
+                     [--retraction] [--no-relaxation]";
+
+/// Prints `message` and the usage, and exits with status 2.
+fn fail(message: &str) -> ! {
+    eprintln!("trace: {message}\n{USAGE}");
+    std::process::exit(2);
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(name) = args.first() else {
-        eprintln!("usage: trace CASE [--over N] [--steps A..B] [--no-relaxation]");
-        std::process::exit(2);
+        fail("no case given (`hardcases --list` lists them)");
     };
     let mut over = 30usize;
     let mut locate: Vec<usize> = Vec::new();
     let mut range = (0usize, usize::MAX);
     let mut options = mikado::SolverOptions::default();
     let mut k = 1;
+    let value = |k: usize, flag: &str| -> String {
+        args.get(k)
+            .cloned()
+            .unwrap_or_else(|| fail(&format!("{flag} needs a value")))
+    };
     while k < args.len() {
-        match args[k].as_str() {
+        let flag = args[k].as_str();
+        match flag {
             "--over" => {
                 k += 1;
-                over = args[k].parse().expect("--over N");
+                over = value(k, flag)
+                    .parse()
+                    .unwrap_or_else(|_| fail("--over: allowed a count of iterations"));
             }
             "--steps" => {
                 k += 1;
-                let (a, b) = args[k].split_once("..").expect("--steps A..B");
-                range = (a.parse().expect("A"), b.parse().expect("B"));
+                let v = value(k, flag);
+                let parsed = v
+                    .split_once("..")
+                    .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
+                range = parsed.unwrap_or_else(|| fail("--steps: allowed A..B (step numbers)"));
             }
-            "--no-relaxation" => options.relaxation = false,
             "--locate" => {
                 k += 1;
-                locate = args[k]
+                locate = value(k, flag)
                     .split(',')
-                    .map(|v| v.parse().expect("equation"))
+                    .map(|v| {
+                        v.parse().unwrap_or_else(|_| {
+                            fail("--locate: allowed equation numbers E1,E2,...")
+                        })
+                    })
                     .collect();
             }
-            other => panic!("unknown argument {other}"),
+            "--retraction" => options.retraction = true,
+            "--no-relaxation" => options.relaxation = false,
+            other => fail(&format!("unknown argument `{other}`")),
         }
         k += 1;
     }
-    let case = hardcases::by_name(name).unwrap_or_else(|| panic!("no case {name}"));
-    let (network, _) = hardcases::network(&case.network).expect("network");
+    let Some(case) = hardcases::by_name(name) else {
+        fail(&format!("no case `{name}` (`hardcases --list` lists them)"));
+    };
+    let (network, _) = hardcases::network(&case.network).unwrap_or_else(|e| fail(&e));
     let lines = Arc::new(Mutex::new(Vec::new()));
     let mut builder = Simulation::builder(network)
         .observer(Box::new(Trace {
@@ -76,7 +106,9 @@ fn main() {
     for s in &case.stages {
         builder = builder.stage(s.clone());
     }
-    let mut sim = builder.build().expect("builds");
+    let mut sim = builder
+        .build()
+        .unwrap_or_else(|e| fail(&format!("the case does not build: {e}")));
     for &e in &locate {
         let at = sim.locate(e);
         let kind = at.and_then(|(n, _)| sim.mesh().node(n)).map(|n| n.kind);

@@ -38,14 +38,26 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(3);
+    let fail = |what: &str| -> ! {
+        eprintln!(
+            "iteration_cost: {what}\nusage: iteration_cost [REPETITIONS] [FRACTION|none] [BOX]"
+        );
+        std::process::exit(2)
+    };
     let fraction: Option<f64> = match std::env::args().nth(2).as_deref() {
         None => Some(mikado::DEFAULT_MAX_ELEMENT_FRACTION),
         Some("none") => None,
-        Some(a) => Some(a.parse().expect("FRACTION is a number or `none`")),
+        Some(a) => Some(
+            a.parse()
+                .unwrap_or_else(|_| fail("FRACTION: a number or `none`")),
+        ),
     };
-    let side: f64 = std::env::args()
-        .nth(3)
-        .map_or(4.0, |a| a.parse().expect("BOX is a number"));
+    let side: f64 = std::env::args().nth(3).map_or(4.0, |a| {
+        a.parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite() && *v > 0.0)
+            .unwrap_or_else(|| fail("BOX: a box side > 0 in filament lengths"))
+    });
     let opts = GeneratorOptions {
         box_size: [side, side],
         count: FilamentCount::Density(13.0),
@@ -57,14 +69,14 @@ fn main() {
         },
         ..Default::default()
     };
-    let network = Network::generate(&opts).expect("the built-in network generates");
+    let network = Network::generate(&opts).unwrap_or_else(|e| fail(&e.to_string()));
     let build = || {
         Simulation::builder(network.clone())
             .bending_length(1e-3)
             .max_element_fraction(fraction)
             .simple_shear(0.5, 50)
             .build()
-            .expect("the built-in example builds")
+            .unwrap_or_else(|e| fail(&e.to_string()))
     };
     for rep in 0..reps {
         let (c0, t0) = (cpu_seconds(), Instant::now());

@@ -364,6 +364,32 @@ impl Newton {
         true
     }
 
+    /// Relaxes the groups of local unknowns that fail the residual test at the state of the
+    /// system's last gradient (`x`), counting the local iterations in `out`; whether `x` moved.
+    fn relax_groups(
+        &mut self,
+        problem: &dyn Problem,
+        system: &System,
+        x: &mut [f64],
+        fs: f64,
+        out: &mut Outcome,
+    ) -> bool {
+        let s = &self.settings;
+        let Some((_, Some(r))) = self.relaxer.as_mut() else {
+            return false;
+        };
+        let st = r.relax(
+            problem,
+            system,
+            x,
+            s.residual_tol,
+            s.absolute_tol * fs,
+            s.roundoff_factor,
+        );
+        out.local_iterations += st.iterations;
+        st.moved > 0
+    }
+
     fn direction(&mut self, system: &mut System, out: &mut Outcome) -> Direction {
         let s = &self.settings;
         // A pure Newton step first; when the tangent is indefinite, a factor `shift_decay`
@@ -732,28 +758,17 @@ impl NonlinearSolver for Newton {
                     let r = super::relax::Relaxer::build(problem, system.pattern(), &self.free);
                     self.relaxer = Some((self.free.clone(), r));
                 }
-                if let Some((_, Some(r))) = self.relaxer.as_mut() {
-                    let st = r.relax(
-                        problem,
-                        system,
-                        x,
+                if self.relax_groups(problem, system, x, fs, &mut out) {
+                    pi = match evaluate(problem, system, x, true) {
+                        Ok(pi) => pi,
+                        Err(st) => return out.stop(st),
+                    };
+                    rn = system.residual_norm();
+                    residual_ok = system.residual_converged(
                         s.residual_tol,
                         s.absolute_tol * fs,
                         s.roundoff_factor,
                     );
-                    out.local_iterations += st.iterations;
-                    if st.moved > 0 {
-                        pi = match evaluate(problem, system, x, true) {
-                            Ok(pi) => pi,
-                            Err(st) => return out.stop(st),
-                        };
-                        rn = system.residual_norm();
-                        residual_ok = system.residual_converged(
-                            s.residual_tol,
-                            s.absolute_tol * fs,
-                            s.roundoff_factor,
-                        );
-                    }
                 }
             }
             let direction_known = if residual_ok {
@@ -837,21 +852,11 @@ impl NonlinearSolver for Newton {
                     // before the direction): the search then judges the energy with the
                     // interiors eliminated, so a segment that the linearised step sent past a
                     // fold does not cut the step of the whole network.
-                    if trial.is_ok() && relax_now {
-                        if let Some((_, Some(r))) = self.relaxer.as_mut() {
-                            let st = r.relax(
-                                problem,
-                                system,
-                                x,
-                                s.residual_tol,
-                                s.absolute_tol * fs,
-                                s.roundoff_factor,
-                            );
-                            out.local_iterations += st.iterations;
-                            if st.moved > 0 {
-                                trial = system.energy(problem, x);
-                            }
-                        }
+                    if trial.is_ok()
+                        && relax_now
+                        && self.relax_groups(problem, system, x, fs, &mut out)
+                    {
+                        trial = system.energy(problem, x);
                     }
                     match trial {
                         Ok(pt) => {
