@@ -81,15 +81,18 @@ pub struct NewtonSettings {
     /// first order in `‖Δx_{k−1}‖`.
     #[serde(default = "default_true")]
     pub chord_check: bool,
-    /// Second-order (chord) corrections per trial point \[1\]; 0 = off. Every trial point
+    /// Second-order (chord) corrections per trial point \[2\]; 0 = off. Every trial point
     /// `x + αd` of the line search (or `x + d` of the trust region) is followed by up to this
     /// many chord steps `c = −(K+μ)⁻¹ r` with the same factorisation, each kept only when it
     /// lowers `Π` (the search then judges the corrected point). One correction makes an
     /// iteration a third-order (Traub) step near the solution and removes most of the axial
     /// force that a linearised rotation of a stiff segment creates (`≈ EA Δψ²/2`). Each costs
     /// one gradient assembly and one back-substitution. On the ρ̄ = 13 shear curve
-    /// (50 steps): 0 → 8.00 iterations/step, 1 → 6.62, 3 → 5.90, 8 → 5.44, with roughly equal
-    /// CPU time for 0 and 1 and more for 8.
+    /// (50 steps, before the segment relaxation): 0 → 8.00 iterations/step, 1 → 6.62,
+    /// 3 → 5.90, 8 → 5.44, with roughly equal CPU time for 0 and 1 and more for 8. With the
+    /// relaxation and the tracked shift (the built-in example of `mikado run`): 1 → 5.30,
+    /// 2 → 4.74 at the same CPU time; the quick hard-case suite's sum of mean iterations per
+    /// step 0 → 139.6, 1 → 131.1, 2 → 121.9.
     #[serde(default = "default_corrections")]
     pub corrections: usize,
     /// Round-off allowance of the residual test \[100\]: an unknown also passes when
@@ -184,7 +187,7 @@ fn default_true() -> bool {
 }
 
 fn default_corrections() -> usize {
-    1
+    2
 }
 
 /// Globalisation of [`Newton`]: what is done when the full Newton step is not acceptable.
@@ -227,7 +230,7 @@ impl Default for NewtonSettings {
             divergence_factor: 1e14,
             globalisation: Globalisation::LineSearch,
             chord_check: true,
-            corrections: 1,
+            corrections: default_corrections(),
             roundoff_factor: default_roundoff_factor(),
             retraction: true,
             backtrack_floor: default_backtrack_floor(),

@@ -359,11 +359,16 @@ fn secant_predictor_saves_iterations_on_a_log_spaced_path() {
         s.settings.predictor = predictor;
         let sum = s.run(&p, &mut NoObserver);
         assert!(sum.failure.is_none());
-        // Uniform stretch: x_i = 0.5 i at t = 1, reaction k u + c u³ with u = 0.5.
+        // Uniform stretch: x_i = 0.5 i at t = 1, reaction k u + c u³ with u = 0.5. Held to what
+        // the converged state promises (`NewtonSettings` docs): the correction still missing
+        // is below `increment_tol · length_scale` (1 here) and the reaction is resolved to
+        // `reaction_tol` relative. (Newton with two chord corrections stops 1.5e-8 and 4.3e-8 relative away.)
+        let promise = NewtonSettings::default();
         for i in 0..7 {
-            assert!((s.state()[i] - 0.5 * i as f64).abs() < 1e-9);
+            assert!((s.state()[i] - 0.5 * i as f64).abs() < promise.increment_tol);
         }
-        assert!((s.reactions(&p).unwrap()[6] - p.force(0.5)).abs() < 1e-9);
+        let g = p.force(0.5);
+        assert!((s.reactions(&p).unwrap()[6] - g).abs() < promise.reaction_tol * g.abs());
         counts.push(sum.iterations);
     }
     assert!(
