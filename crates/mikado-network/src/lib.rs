@@ -69,7 +69,7 @@ pub use stats::{NetworkStats, Spanning};
 pub use topology::{Endpoint, Piece, PruneStep, PruneStepReport, Pruning, PruningReport, Segment};
 
 use filament::wrap2;
-use mikado_core::{CrosslinkId, FilamentId};
+use mikado_core::{CrosslinkId, FilamentId, SegmentId};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -309,7 +309,30 @@ impl Network {
     /// pruning model; otherwise every piece, dangling ends included, is meshed.
     pub fn mesh(&self, opts: &MeshOptions) -> Result<Mesh, NetworkError> {
         self.check()?;
-        meshing::mesh(self, opts)
+        meshing::mesh(self, opts, &[])
+    }
+
+    /// As [`mesh`](Self::mesh), with a finer mesh on chosen segments: each listed segment's
+    /// elements are no longer than its length (network length units; the smaller of it and
+    /// `opts.max_element_length` when both are given), still subject to the floor
+    /// `opts.min_element_length`. Segments that are not in the network (or were pruned) are
+    /// ignored. Errors: a length that is not finite and > 0
+    /// ([`NetworkError::InvalidValue`]); otherwise those of [`mesh`](Self::mesh).
+    ///
+    /// This is how a model refines only what needs it, for example the segments that buckle
+    /// (the segment ids are those of the elements of an earlier mesh of the same network,
+    /// [`MeshElement::segment`]).
+    pub fn mesh_refined(
+        &self,
+        opts: &MeshOptions,
+        refined: &std::collections::BTreeMap<SegmentId, f64>,
+    ) -> Result<Mesh, NetworkError> {
+        self.check()?;
+        for &h in refined.values() {
+            error::positive("refined segment max_element_length", h)?;
+        }
+        let list: Vec<(SegmentId, f64)> = refined.iter().map(|(&k, &v)| (k, v)).collect();
+        meshing::mesh(self, opts, &list)
     }
 
     /// Statistics of the network (see [`NetworkStats`]).

@@ -6,7 +6,7 @@ use crate::mesh::{BoundaryModel, CrosslinkKind, Mesh, MeshElement, MeshNode, Nod
 use crate::options::MeshOptions;
 use crate::topology::{self, image, Endpoint, Piece};
 use crate::Network;
-use mikado_core::{CrosslinkId, FilamentId, NodeId, RotationId};
+use mikado_core::{CrosslinkId, FilamentId, NodeId, RotationId, SegmentId};
 
 /// A node of the piece being meshed: its id, its position (wrapped into the box), and the
 /// integer image of the piece's unwrapped point there.
@@ -17,7 +17,13 @@ struct NodeRec {
     image: [i32; 2],
 }
 
-pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkError> {
+/// Meshes `net`; `segment_limits` (sorted by segment, lengths finite and > 0, checked by the caller)
+/// lowers the maximum element length of the segments it lists.
+pub(crate) fn mesh(
+    net: &Network,
+    opts: &MeshOptions,
+    segment_limits: &[(SegmentId, f64)],
+) -> Result<Mesh, NetworkError> {
     opts.validate()?;
     let b = net.box_size;
     let tol = net.degeneracy.coincidence_tolerance;
@@ -158,7 +164,17 @@ pub(crate) fn mesh(net: &Network, opts: &MeshOptions) -> Result<Mesh, NetworkErr
         }
         // (A straight piece without subdivision points has only its ends, in this order.)
         fine.push(s1);
-        if let Some(h) = opts.max_element_length {
+        let own = piece.segment.and_then(|sg| {
+            segment_limits
+                .binary_search_by_key(&sg, |r| r.0)
+                .ok()
+                .map(|k| segment_limits[k].1)
+        });
+        let limit = match (opts.max_element_length, own) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        if let Some(h) = limit {
             refined.clear();
             refined.push(fine[0]);
             for w in fine.windows(2) {

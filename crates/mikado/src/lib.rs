@@ -60,7 +60,7 @@ pub mod vtk;
 
 pub use config::{BuildError, Config};
 pub use curve::{CurveRow, CurveWriter, CSV_HEADER};
-pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section};
+pub use mikado_core::{Dof, ElementId, MacroDof, NodeId, Section, SegmentId};
 /// The lower crates' errors that [`BuildError`] and [`StateError`] wrap, so that a host can match
 /// them with `mikado` as its only dependency.
 pub use mikado_liquid::LiquidError;

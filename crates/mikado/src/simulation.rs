@@ -416,6 +416,9 @@ pub struct SimulationBuilder {
     config: Config,
     observers: Vec<Box<dyn Observer + Send>>,
     keep_states: bool,
+    /// Segments meshed finer than the configuration's mesh, with their maximum element length
+    /// as a fraction of the filament length ([`refine_segments`](Self::refine_segments)).
+    refined: std::collections::BTreeMap<mikado_core::SegmentId, f64>,
     /// The first out-of-range value given to a setter that cannot keep it in the config
     /// (`bending_length`), reported by `build`.
     invalid: Option<BuildError>,
@@ -487,6 +490,38 @@ impl SimulationBuilder {
     /// 1: see [`MeshOptions`](crate::MeshOptions) for why.
     pub fn min_element_bending_lengths(mut self, lengths: f64) -> Self {
         self.config.mesh.min_element_bending_lengths = lengths;
+        self
+    }
+    /// Meshes the given segments finer than the rest: their elements are no longer than
+    /// `max_element_fraction · L` (and no longer than the configuration's own limits allow),
+    /// still not shorter than the floor of
+    /// [`min_element_bending_lengths`](Self::min_element_bending_lengths). Segment ids are those
+    /// of [`MeshElement::segment`](mikado_network::MeshElement) in any mesh of the same network
+    /// (they do not depend on the mesh options); ids not in the network are ignored. Calls add
+    /// up (a segment given twice keeps the smaller length). A fraction that is not finite and
+    /// > 0 is reported by `build` as [`BuildError::Mesh`] with field `max_element_fraction`.
+    ///
+    /// For a mesh that refines only where the response needs it, e.g. the segments that buckle
+    /// on a coarse mesh (`examples/adaptive.rs` measures what that saves).
+    pub fn refine_segments(
+        mut self,
+        segments: impl IntoIterator<Item = mikado_core::SegmentId>,
+        max_element_fraction: f64,
+    ) -> Self {
+        if !(max_element_fraction.is_finite() && max_element_fraction > 0.0) {
+            if self.invalid.is_none() {
+                self.invalid = Some(BuildError::Mesh {
+                    field: "max_element_fraction",
+                    value: max_element_fraction,
+                    allowed: "finite and > 0 (a refined segment's maximum element length, in L)",
+                });
+            }
+            return self;
+        }
+        for sg in segments {
+            let h = self.refined.entry(sg).or_insert(max_element_fraction);
+            *h = h.min(max_element_fraction);
+        }
         self
     }
     /// The axial strain measure of the elements (default
@@ -607,13 +642,21 @@ impl SimulationBuilder {
         let total_length: f64 = network.filaments.iter().map(|f| f.length).sum();
         let bm = config.model.boundary_model();
         let report = network.prune(bm)?.clone();
-        let mesh = network.mesh(&mikado_network::MeshOptions {
-            model: bm,
-            crosslinks: config.crosslinks,
-            elements_per_segment: config.mesh.elements_per_segment,
-            max_element_length: config.mesh.effective_max_length(filament_length),
-            min_element_length: config.mesh.min_element_length(&config.material),
-        })?;
+        let refined = self
+            .refined
+            .iter()
+            .map(|(&sg, &f)| (sg, f * filament_length))
+            .collect();
+        let mesh = network.mesh_refined(
+            &mikado_network::MeshOptions {
+                model: bm,
+                crosslinks: config.crosslinks,
+                elements_per_segment: config.mesh.elements_per_segment,
+                max_element_length: config.mesh.effective_max_length(filament_length),
+                min_element_length: config.mesh.min_element_length(&config.material),
+            },
+            &refined,
+        )?;
         if mesh.elements.is_empty() {
             return Err(BuildError::NotLoadBearing { report });
         }
@@ -928,6 +971,7 @@ impl Simulation {
             config: Config::default(),
             observers: Vec::new(),
             keep_states: true,
+            refined: Default::default(),
             invalid: None,
         }
     }
