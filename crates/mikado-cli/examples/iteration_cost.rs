@@ -12,7 +12,9 @@
 //! (everything included: predictors, line searches, assembly, post-processing) to the bare
 //! factorisation; the best repetition is the least disturbed by other load. The first
 //! repetition also times the bare factorisation with each of faer's kernels forced
-//! (`mikado_solve::CholeskyKernel`).
+//! (`mikado_solve::CholeskyKernel`), and the other pieces of an iteration alone at the final
+//! state (a tangent assembly, a gradient assembly, an energy, a back-substitution), so that the
+//! ratio can be read as a budget.
 //!
 //! ```sh
 //! cargo run --release -p mikado-cli --example iteration_cost -- [REPETITIONS] [FRACTION] [BOX]
@@ -118,6 +120,38 @@ fn main() {
                 "  bare factorisation by kernel: simplicial {:.3} ms, supernodal {:.3} ms",
                 bare_with(CholeskyKernel::Simplicial) * 1e3,
                 bare_with(CholeskyKernel::Supernodal) * 1e3
+            );
+            // The other pieces of an iteration, each alone at the final state: the budget an
+            // iteration spends besides its factorisation.
+            let problem = sim.problem();
+            let x = sim.unknowns().to_vec();
+            let mut system = System::new(problem, Box::new(FaerLlt::new())).expect("system");
+            system.assemble(problem, &x).expect("assembles");
+            system.factorise(0.0).expect("factorises");
+            let mut d = vec![0.0; x.len()];
+            let n = 200;
+            let time = |f: &mut dyn FnMut()| {
+                let c = cpu_seconds();
+                for _ in 0..n {
+                    f();
+                }
+                (cpu_seconds() - c) / n as f64 * 1e3
+            };
+            let tangent = time(&mut || {
+                black_box(system.assemble(problem, &x).expect("assembles"));
+            });
+            let gradient = time(&mut || {
+                black_box(system.assemble_gradient(problem, &x).expect("assembles"));
+            });
+            let energy = time(&mut || {
+                black_box(system.energy(problem, &x).expect("evaluates"));
+            });
+            system.assemble(problem, &x).expect("assembles");
+            system.factorise(0.0).expect("factorises");
+            let solve = time(&mut || system.newton_direction(&mut d).expect("solves"));
+            println!(
+                "  bare pieces at the last state (ms): tangent assembly {tangent:.3}, gradient \
+                 {gradient:.3}, energy {energy:.3}, back-substitution {solve:.3}"
             );
         }
     }
