@@ -453,6 +453,18 @@ fn image_range(a: &Piece, b: &Piece, box_size: [f64; 2]) -> Option<[i64; 4]> {
     ])
 }
 
+/// The crossing of pieces `a` and `b` at parameters `t` along `a` and `u` along `b` (each in
+/// [0, 1] of the piece), with its position wrapped into the box.
+#[inline]
+fn crossing_at(a: &Piece, b: &Piece, t: f64, u: f64, box_size: [f64; 2]) -> RawCrossing {
+    let p = [a.p0[0] + t * a.d[0], a.p0[1] + t * a.d[1]];
+    RawCrossing {
+        filaments: [FilamentId(a.filament), FilamentId(b.filament)],
+        arcs: [a.arc0 + t * a.len, b.arc0 + u * b.len],
+        position: wrap2(p, box_size),
+    }
+}
+
 /// [`test_pair`] for a pair whose only image that can be within reach is `k` (the neighbour
 /// cell's, see [`search_prefiltered`]): the pieces are intersected in that image first, and only
 /// a hit (or a parallel overlap) goes through `test_pair`'s bounding-box and image-range
@@ -484,12 +496,7 @@ fn test_pair_in_image(
                 (kx0..=kx1).contains(&k[0]) && (ky0..=ky1).contains(&k[1])
             });
             if within {
-                let p = [a.p0[0] + t * a.d[0], a.p0[1] + t * a.d[1]];
-                out.push(RawCrossing {
-                    filaments: [FilamentId(a.filament), FilamentId(b.filament)],
-                    arcs: [a.arc0 + t * a.len, b.arc0 + u * b.len],
-                    position: wrap2(p, box_size),
-                });
+                out.push(crossing_at(a, b, t, u, box_size));
             }
             Ok(())
         }
@@ -531,14 +538,7 @@ fn test_pair(
                         });
                     }
                 }
-                Hit::At(t, u) => {
-                    let p = [a.p0[0] + t * a.d[0], a.p0[1] + t * a.d[1]];
-                    out.push(RawCrossing {
-                        filaments: [FilamentId(a.filament), FilamentId(b.filament)],
-                        arcs: [a.arc0 + t * a.len, b.arc0 + u * b.len],
-                        position: wrap2(p, box_size),
-                    });
-                }
+                Hit::At(t, u) => out.push(crossing_at(a, b, t, u, box_size)),
             }
         }
     }
