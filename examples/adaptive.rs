@@ -223,7 +223,7 @@ fn main() {
     let net = network();
     let reference = reference();
     let mut rows: Vec<Row> = Vec::new();
-    let mut push = |name: String, refined: usize, r: &Run, cpu: f64| {
+    let push = |rows: &mut Vec<Row>, name: String, refined: usize, r: &Run, cpu: f64| {
         let row = Row {
             name,
             refined,
@@ -246,7 +246,8 @@ fn main() {
     let fine = run(Simulation::builder(net.clone()));
     let n_seg = fine.compression.len();
     push(
-        "fine everywhere (the default, 0.025 L)".into(),
+        &mut rows,
+        "fine everywhere (the default, 0.025 L; CPU: the smaller of two runs)".into(),
         n_seg,
         &fine,
         fine.cpu,
@@ -254,6 +255,7 @@ fn main() {
     for (coarse_name, coarse) in [("1 per segment", None), ("0.1 L", Some(0.1))] {
         let pilot = run(Simulation::builder(net.clone()).max_element_fraction(coarse));
         push(
+            &mut rows,
             format!("coarse everywhere ({coarse_name})"),
             0,
             &pilot,
@@ -275,6 +277,7 @@ fn main() {
                         .refine_segments(segs, FINE));
                     let what = label.replace("{c}", &c.to_string());
                     push(
+                        &mut rows,
                         format!("{coarse_name}, 0.025 L where {what} ({source})"),
                         n,
                         &r,
@@ -284,6 +287,11 @@ fn main() {
             }
         }
     }
+    // The default again, last: the first run of the process also pays for its cold start, so
+    // the default's time is the smaller of its two runs.
+    let again = run(Simulation::builder(net.clone()));
+    rows[0].cpu = rows[0].cpu.min(again.cpu);
+    eprintln!("fine everywhere, again: {:.2} s", again.cpu);
     let md = markdown(&rows, n_seg, &date, &commit, &load0);
     if let Err(e) = std::fs::write(&out, md) {
         fail(&format!("{}: {e}", out.display()));
