@@ -28,7 +28,7 @@
 
 use mikado::{Simulation, SimulationBuilder};
 use mikado_core::SegmentId;
-use mikado_network::{FilamentCount, GeneratorOptions, Network};
+use mikado_network::Network;
 use std::collections::BTreeMap;
 
 #[path = "support/report.rs"]
@@ -36,7 +36,6 @@ use std::collections::BTreeMap;
 mod report;
 use report::cpu_seconds;
 
-const LB: f64 = 1e-3;
 const FINE: f64 = mikado::DEFAULT_MAX_ELEMENT_FRACTION;
 const REFERENCE: &str = "docs/pareto-reference/rho13_lb1e-3_seed1_d3d97ce0fde691c8.json";
 
@@ -53,19 +52,16 @@ struct Run {
     cpu: f64,
 }
 
-fn network() -> Network {
-    let opts = GeneratorOptions {
-        box_size: [4.0, 4.0],
-        count: FilamentCount::Density(13.0),
-        length: 1.0,
-        seed: mikado::scene::DEFAULT_SEED,
-        degeneracy: mikado_network::DegeneracyPolicy {
-            coincidence_tolerance: mikado::scene::DEFAULT_MERGE_DISTANCE,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    Network::generate(&opts).unwrap_or_else(|e| fail(&e.to_string()))
+/// The built-in example's network and configuration (`mikado::Scene::builtin_example`).
+fn builtin() -> (Network, mikado::Config) {
+    let scene = mikado::Scene::builtin_example();
+    let net = scene
+        .network
+        .source(std::path::Path::new("."))
+        .and_then(|src| src.load())
+        .unwrap_or_else(|e| fail(&e.to_string()));
+    let config = scene.config().unwrap_or_else(|e| fail(&e.to_string()));
+    (net, config)
 }
 
 fn fail(what: &str) -> ! {
@@ -76,8 +72,6 @@ fn fail(what: &str) -> ! {
 fn run(builder: SimulationBuilder) -> Run {
     let c0 = cpu_seconds();
     let mut sim = builder
-        .bending_length(LB)
-        .simple_shear(0.5, 50)
         .keep_states(false)
         .build()
         .unwrap_or_else(|e| fail(&e.to_string()));
@@ -94,7 +88,8 @@ fn run(builder: SimulationBuilder) -> Run {
         .iter()
         .map(|e| e.segment.map(|sg| (sg, length[&sg])))
         .collect();
-    let euler = std::f64::consts::PI.powi(2) * LB * LB; // P_E l² / EA with L = 1
+    let lb = sim.config().material.bending_length();
+    let euler = std::f64::consts::PI.powi(2) * lb * lb; // P_E l² / EA with L = 1
     let mut compression: BTreeMap<SegmentId, f64> = BTreeMap::new();
     let mut bending: BTreeMap<SegmentId, f64> = BTreeMap::new();
     let (mut gamma, mut tau, mut sigma2) = (Vec::new(), Vec::new(), Vec::new());
@@ -114,7 +109,7 @@ fn run(builder: SimulationBuilder) -> Run {
                 let r = -f.axial * l * l / euler;
                 let v = compression.entry(sg).or_insert(f64::NEG_INFINITY);
                 *v = v.max(r);
-                let m = f.moment_a.abs().max(f.moment_b.abs()) * l / (LB * LB);
+                let m = f.moment_a.abs().max(f.moment_b.abs()) * l / (lb * lb);
                 let w = bending.entry(sg).or_insert(0.0);
                 *w = w.max(m);
             }
@@ -220,8 +215,14 @@ fn main() {
         report::commit(&[":!docs/adaptive.md"]),
         report::load_average(),
     );
-    let net = network();
+    let (net, config) = builtin();
     let reference = reference();
+    // Every run is the built-in scene with its mesh changed.
+    let base = |fraction: Option<f64>| {
+        Simulation::builder(net.clone())
+            .config(config.clone())
+            .max_element_fraction(fraction)
+    };
     let mut rows: Vec<Row> = Vec::new();
     let push = |rows: &mut Vec<Row>, name: String, refined: usize, r: &Run, cpu: f64| {
         let row = Row {
@@ -243,7 +244,7 @@ fn main() {
         );
         rows.push(row);
     };
-    let fine = run(Simulation::builder(net.clone()));
+    let fine = run(base(Some(FINE)));
     let n_seg = fine.compression.len();
     push(
         &mut rows,
@@ -253,7 +254,7 @@ fn main() {
         fine.cpu,
     );
     for (coarse_name, coarse) in [("1 per segment", None), ("0.1 L", Some(0.1))] {
-        let pilot = run(Simulation::builder(net.clone()).max_element_fraction(coarse));
+        let pilot = run(base(coarse));
         push(
             &mut rows,
             format!("coarse everywhere ({coarse_name})"),
@@ -272,9 +273,7 @@ fn main() {
                 {
                     let segs = flagged(peaks(flags_from), c);
                     let n = segs.len();
-                    let r = run(Simulation::builder(net.clone())
-                        .max_element_fraction(coarse)
-                        .refine_segments(segs, FINE));
+                    let r = run(base(coarse).refine_segments(segs, FINE));
                     let what = label.replace("{c}", &c.to_string());
                     push(
                         &mut rows,
@@ -289,7 +288,7 @@ fn main() {
     }
     // The default again, last: the first run of the process also pays for its cold start, so
     // the default's time is the smaller of its two runs.
-    let again = run(Simulation::builder(net.clone()));
+    let again = run(base(Some(FINE)));
     rows[0].cpu = rows[0].cpu.min(again.cpu);
     eprintln!("fine everywhere, again: {:.2} s", again.cpu);
     let md = markdown(&rows, n_seg, &date, &commit, &load0);

@@ -1064,7 +1064,7 @@ fn toml_key_at(before: &str, line: &str) -> Option<String> {
 impl Scene {
     /// The built-in example of `mikado run`: simple shear of an RVE at ρ̄ = 13 in a 4L × 4L box,
     /// `l_b/L = 1e-3`, fixed box (`U1 = U2 = 0`), Γ from 0 to 0.5 in 50 steps, seed 1, rigid
-    /// crosslinks, elements no longer than 0.1 L (the default mesh), Newton.
+    /// crosslinks, elements no longer than 0.025 L (the default mesh), Newton.
     pub fn builtin_example() -> Scene {
         Scene {
             model: Model::Rve,
