@@ -33,8 +33,10 @@
 //! `d` is the exact Newton correction at `x_k` (one factorisation — the same one the next
 //! iteration would need, so nothing is wasted when the test fails), or, when the linear solver
 //! holds an unshifted factorisation made during this load step (the previous iterate's, or the
-//! tangent predictor's), its chord estimate `−K_{k−1}⁻¹ r_k` (one back-substitution; equal to the
-//! Newton correction to first order in `‖x_k − x_{k−1}‖`). A predicted state is thus accepted
+//! tangent predictor's) at a state that itself passed the residual test, its chord estimate
+//! `−K_{k−1}⁻¹ r_k` (one back-substitution; equal to the Newton correction to first order in
+//! `‖x_k − x_{k−1}‖`). A factorisation of a state still far from equilibrium is not trusted
+//! for this (`NewtonSettings::chord_check` gives the case that showed why). A predicted state is thus accepted
 //! with zero iterations only after an accurate residual and a correction have been computed at
 //! it: a predictor that is one unrefined solve of an ill-conditioned tangent is refined by the
 //! iterations (iterative refinement) until the reactions stop moving.

@@ -78,7 +78,14 @@ pub struct NewtonSettings {
     /// but the contraction estimate of the increment does not, the next increment is estimated
     /// as `‖K_{k−1}⁻¹ r_k‖_∞` with the previous (unshifted) factorisation — one back-substitution
     /// instead of another assembly and factorisation. This is the next Newton increment to
-    /// first order in `‖Δx_{k−1}‖`.
+    /// first order in `‖Δx_{k−1}‖`. It is used only when the factorisation is of a state that
+    /// passed the residual test itself (the previous iterate, or the last converged state for
+    /// the tangent predictor's): a factorisation of a state far from equilibrium can misjudge
+    /// the missing correction. With the thesis's penalty liquid (k = 2.15e9 EA/L) the tangent at
+    /// the predicted state differs from the next iterate's by the penalty's geometric term
+    /// `k (A − A₀) ∂²A`, and the estimate from it accepted a state whose τ was 1.5e-5 off
+    /// (`mikado-liquid`'s `thesis_bulk_modulus_converges_through_the_solver`, found with two
+    /// corrections per trial point).
     #[serde(default = "default_true")]
     pub chord_check: bool,
     /// Second-order (chord) corrections per trial point \[2\]; 0 = off. Every trial point
@@ -705,6 +712,10 @@ impl NonlinearSolver for Newton {
         let mut last_inc = 0.0;
         let mut step_length = 0.0;
         let mut shift = 0.0;
+        // Whether the factorisation held was made at a state that passed the residual test (the
+        // tangent predictor's: the last converged state), so that its chord estimate of the
+        // missing correction can be trusted at the next iterate (see `chord_check`).
+        let mut factor_near = true;
         // Trust-region parameter (kept between iterations of one solve).
         let mut mu = 0.0;
         self.kd.resize(n, 0.0);
@@ -739,6 +750,7 @@ impl NonlinearSolver for Newton {
             // iterate's, or the tangent predictor's): one back-substitution.
             if residual_ok
                 && s.chord_check
+                && factor_near
                 && system.recent_factorisation() == Some(0.0)
                 && system.newton_direction(&mut self.kd).is_ok()
                 && correction_resolved(&s, system, &self.kd, &mut self.dg, &mut self.r0, fs, ls)
@@ -774,6 +786,8 @@ impl NonlinearSolver for Newton {
                     );
                 }
             }
+            // The factorisation made below is of this iterate.
+            factor_near = residual_ok;
             let direction_known = if residual_ok {
                 // Without a usable chord estimate, the Newton correction at this iterate decides;
                 // if it is not negligible it is also the next search direction.
