@@ -1070,9 +1070,16 @@ fn report(
          growth exponents, orderings) is in [scaling.md](scaling.md), written by `examples/scaling.rs`.\n",
         h.command,
         if args.quick {
-            " (the quick selection: one network, the most informative variants; the full set is the same command without `--quick`)"
+            let networks =
+                args.densities.len() * args.bending_lengths.len() * args.seeds.len();
+            format!(
+                " (the quick selection of the most informative variants, here on {} network{}; \
+                 the full set is the same command without `--quick`)",
+                networks,
+                if networks == 1 { "" } else { "s" }
+            )
         } else {
-            ""
+            String::new()
         }
     );
     let _ = writeln!(md, "- date: {}", h.date);
