@@ -621,6 +621,11 @@ impl Stepper {
                 && outcome.initial_energy - outcome.energy > 100.0 * self.system.energy_roundoff()
             {
                 continued += 1;
+                // The factorisation held is the last iterate's, not the predictor's of a
+                // converged state: it must not count as recent, so that the chord estimate of a
+                // state far from equilibrium cannot decide convergence at the continuation's
+                // first iterate (see `NewtonSettings::chord_check`).
+                self.system.begin_step();
                 report.continuations += 1;
                 report.iterations += outcome.iterations;
                 report.factorisations += outcome.factorisations;
