@@ -319,10 +319,13 @@ fn run_seed(
 /// The marker `status.json` of an ensemble run (`mikado run --seeds`), as `--resume` reads it.
 #[derive(Clone, Debug, Deserialize)]
 pub(crate) struct EnsembleRecordOnDisk {
-    status: String,
-    seeds: Vec<u64>,
-    shard: Option<String>,
-    shard_seeds: Vec<u64>,
+    pub(crate) status: String,
+    pub(crate) seeds: Vec<u64>,
+    pub(crate) shard: Option<String>,
+    pub(crate) shard_seeds: Vec<u64>,
+    /// The seeds that failed (absent from markers written before the field).
+    #[serde(default)]
+    pub(crate) failed: Vec<u64>,
 }
 
 impl EnsembleRecordOnDisk {

@@ -1,5 +1,5 @@
-//! `mikado figure ID [--quick] [--out DIR] [--threads N] [--force] [--png]`: the ensemble behind one
-//! figure of the thesis (chapters 4–6), and the figure drawn from it.
+//! `mikado figure ID [--quick] [--out DIR] [--threads N] [--force] [--png] [--runs-from DIR]`: the
+//! ensemble behind one figure of the thesis (chapters 4–6), and the figure drawn from it.
 //!
 //! `ID` is one of [`IDS`]. Each figure has a scene file `scenes/figures/fig_<a>_<b>.toml`
 //! (compiled into the binary) holding everything its curves share; it is an ordinary scene, and
@@ -18,6 +18,14 @@
 //!   minutes with a release build on two cores;
 //! * without it, the thesis's parameters where two cores allow (10 realisations in chapters 4
 //!   and 5, 40 in chapter 6, box 4L × 4L, l_b/L = 1e-3); what is reduced is in the scene header.
+//! * `--runs-from DIR`: a curve whose complete ensemble is already in `DIR/runs/<curve>/` (an
+//!   earlier figure's output) is drawn from there instead of being run again, when that
+//!   ensemble's `scene.toml` is this curve's scene (the output directory aside), over the same
+//!   seeds, and its marker says it ended (`finished`, or `failed` with its failed seeds reported
+//!   as this figure's). Figures 6.1, 6.2 and 6.4 draw the same six ensembles, so
+//!   `mikado figure 6.1 --out F && mikado figure 6.2 --runs-from F` runs them once. Every other
+//!   curve is run into this figure's own `runs/`; the figure's JSON line lists the reused curves
+//!   in `reused`.
 //!
 //! # Output
 //! `DIR` (default `out/figure_<a>_<b>`, `_quick` appended with `--quick`) gets
@@ -27,7 +35,8 @@
 //! snapshot, `x` the abscissa's mean, `mean` and `se` the ordinate's mean and standard error over
 //! the `n` seeds; `se` is empty for `n < 2`). A used `DIR` is refused unless `--force`.
 //! On stdout, each ensemble's JSON line (as `mikado run --seeds` prints it), then the figure's:
-//! `{"figure", "svg", "csv", "png", "seconds", "failed_seeds"}` (`png` is `null` without `--png`). A seed
+//! `{"figure", "svg", "csv", "png", "seconds", "failed_seeds", "reused"}` (`png` is `null` without
+//! `--png`). A seed
 //! that fails is reported on stderr and in `failed_seeds`, and keeps its converged steps in the
 //! mean (as `n` shows); the figure is still drawn, and the command then exits with status 1.
 
@@ -75,6 +84,11 @@ pub struct Args {
     /// For tests: two seeds, box 2L, three steps per stage, strains cut to 30 %.
     #[arg(long, hide = true, conflicts_with = "quick")]
     pub tiny: bool,
+    /// Take each curve's ensemble from DIR/runs/<curve>/ (the output of an earlier `mikado
+    /// figure`, e.g. 6.1 for 6.2 and 6.4, which draw the same ensembles) where it holds a
+    /// complete ensemble of this curve's scene and seeds; the other curves are run as usual.
+    #[arg(long, value_name = "DIR", allow_hyphen_values = true)]
+    pub runs_from: Option<PathBuf>,
 }
 
 /// Parses a figure id, naming the allowed ones otherwise.
@@ -779,12 +793,58 @@ pub fn run(args: Args) -> CliResult {
     let scenes = (0..fig.variants.len())
         .map(|v| fig.variant_scene(v, size))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(from) = &args.runs_from {
+        let same = match (std::fs::canonicalize(from), std::fs::canonicalize(&out)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => from == &out,
+        };
+        if same {
+            return Err(format!(
+                "--runs-from {} is the output directory of this figure too: give it another \
+                 --out (its runs/ would be taken over, or removed by --force)",
+                from.display()
+            )
+            .into());
+        }
+    }
     prepare(&out, &stem, args.force)?;
     let runs = out.join("runs");
     let mut failed_seeds = Vec::new();
+    let mut dirs = Vec::with_capacity(scenes.len());
+    let mut reused = Vec::new();
     for (v, scene) in scenes.iter().enumerate() {
         let dir = runs.join(fig.variants[v].name);
         let seeds: Vec<u64> = (1..=fig.seeds(v, size)?).collect();
+        if let Some(from) = &args.runs_from {
+            let candidate = from.join("runs").join(fig.variants[v].name);
+            match reusable(&candidate, scene, &seeds) {
+                Ok(failed) => {
+                    log.note(&format!(
+                        "mikado figure {}: {} ({} seeds) reused from {}",
+                        fig.id,
+                        fig.variants[v].name,
+                        seeds.len(),
+                        candidate.display()
+                    ));
+                    if !failed.is_empty() {
+                        failed_seeds.push(format!(
+                            "{}: seeds {failed:?} failed in the reused ensemble {}",
+                            fig.variants[v].name,
+                            candidate.display()
+                        ));
+                    }
+                    reused.push(fig.variants[v].name);
+                    dirs.push(candidate);
+                    continue;
+                }
+                Err(why) => log.warn(&format!(
+                    "mikado figure {}: {} is run: {} is not reused ({why})",
+                    fig.id,
+                    fig.variants[v].name,
+                    candidate.display()
+                )),
+            }
+        }
         log.note(&format!(
             "mikado figure {}: {} ({} seeds) -> {}",
             fig.id,
@@ -804,8 +864,9 @@ pub fn run(args: Args) -> CliResult {
             ));
             failed_seeds.push(format!("{}: {e}", fig.variants[v].name));
         }
+        dirs.push(dir);
     }
-    let drawn = draw(&fig, &scenes, &runs)?;
+    let drawn = draw(&fig, &scenes, &dirs)?;
     let svg = out.join(format!("{stem}.svg"));
     let csv = out.join(format!("{stem}.csv"));
     std::fs::write(&csv, &drawn.csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
@@ -823,6 +884,7 @@ pub fn run(args: Args) -> CliResult {
             "png": args.png.then(|| png.display().to_string()),
             "seconds": t0.elapsed().as_secs_f64(),
             "failed_seeds": failed_seeds,
+            "reused": reused,
         })
     );
     if failed_seeds.is_empty() {
@@ -900,8 +962,41 @@ fn caption_label(caption: &str) -> Label {
     Label::marked(caption, caption.replace("ρ̄", "NL²/A"))
 }
 
-/// Builds the panels from the ensembles in `runs/<variant>/`.
-fn draw(fig: &Figure, scenes: &[Scene], runs: &Path) -> Result<Drawn, BoxError> {
+/// Whether `dir` holds a complete ensemble (its marker `finished`, or `failed` with every seed
+/// ended) of exactly `scene` (its `scene.toml`, the output directory aside) over exactly `seeds`;
+/// `Ok` with the seeds that failed there, or why it does not.
+fn reusable(dir: &Path, scene: &Scene, seeds: &[u64]) -> Result<Vec<u64>, String> {
+    let record = crate::ensemble::EnsembleRecordOnDisk::read(dir)
+        .map_err(|e| e.to_string())?
+        .ok_or("no ensemble's status.json there")?;
+    if record.seeds != seeds || record.shard.is_some() || record.shard_seeds != seeds {
+        return Err(format!(
+            "its seeds are {:?}{}, this curve's {seeds:?}",
+            record.seeds,
+            record
+                .shard
+                .map(|s| format!(" (shard {s})"))
+                .unwrap_or_default()
+        ));
+    }
+    if record.status != "finished" && record.status != "failed" {
+        return Err(format!("its status is {}", record.status));
+    }
+    let stored = Scene::from_file(&dir.join("scene.toml")).map_err(|e| e.to_string())?;
+    let text = |s: &Scene| {
+        let mut s = s.clone();
+        s.outputs.directory = PathBuf::new();
+        s.to_toml().map_err(|e| e.to_string())
+    };
+    if text(&stored)? != text(scene)? {
+        return Err("its scene.toml is another scene".into());
+    }
+    Table::read(&dir.join(crate::ensemble::ENSEMBLE_CSV)).map_err(|e| e.to_string())?;
+    Ok(record.failed)
+}
+
+/// Builds the panels from the ensembles in `dirs` (one per variant, in order).
+fn draw(fig: &Figure, scenes: &[Scene], dirs: &[PathBuf]) -> Result<Drawn, BoxError> {
     let mut csv = String::from(FIGURE_CSV_HEADER);
     csv.push('\n');
     let mut panels = Vec::new();
@@ -915,11 +1010,11 @@ fn draw(fig: &Figure, scenes: &[Scene], runs: &Path) -> Result<Drawn, BoxError> 
             Some(Quantity::Curve { x: "gamma", .. })
         );
         for t in &def.traces {
-            let dir = runs.join(fig.variants[t.variant].name);
+            let dir = &dirs[t.variant];
             let c = match t.quantity {
-                Quantity::Curve { x, y, stage } => ensemble_series(&dir, x, y, stage)?,
+                Quantity::Curve { x, y, stage } => ensemble_series(dir, x, y, stage)?,
                 Quantity::Orientation { snapshot, column } => {
-                    orientation_series(&dir, snapshot, column)?
+                    orientation_series(dir, snapshot, column)?
                 }
             };
             write_rows(&mut csv, k + 1, fig.variants[t.variant].name, &c);
@@ -958,7 +1053,7 @@ fn draw(fig: &Figure, scenes: &[Scene], runs: &Path) -> Result<Drawn, BoxError> 
             });
         }
         if let Some(snap) = def.principal_of_snapshot {
-            for (angle, label) in principal_angles(&runs.join(fig.variants[0].name), snap)? {
+            for (angle, label) in principal_angles(&dirs[0], snap)? {
                 p.markers.push((angle, label));
             }
         }

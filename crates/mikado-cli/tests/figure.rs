@@ -116,3 +116,76 @@ fn an_unknown_figure_lists_the_allowed_ones() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--runs-from`: figure 5.3 drawn again from the ensembles of an earlier 5.3 reuses both curves
+/// (nothing is run: the new `runs/` stays empty) and writes the same CSV byte for byte; a
+/// curve whose stored scene differs (here a bending length edited in its `scene.toml`) is not
+/// reused but run, and the other one still is; the source directory as `--out` is refused.
+#[test]
+fn runs_from_reuses_matching_ensembles_only() {
+    let dir = temp_dir("figure", "runsfrom");
+    let tiny = |out: &str, extra: &[&str]| {
+        let mut a = vec!["figure", "5.3", "--tiny", "--threads", "2", "--quiet"];
+        a.extend_from_slice(&["--out", out]);
+        a.extend_from_slice(extra);
+        mikado(&dir, &a)
+    };
+    let reused = |o: &std::process::Output| -> Vec<String> {
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        let last: serde_json::Value =
+            serde_json::from_str(stdout.lines().last().expect("a JSON line")).unwrap();
+        last["reused"]
+            .as_array()
+            .expect("reused is a list")
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect()
+    };
+    let o = tiny("a", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(reused(&o).is_empty());
+    let o = tiny("b", &["--runs-from", "a"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(reused(&o), ["tension", "compression"]);
+    assert_eq!(
+        std::fs::read_dir(dir.join("b/runs")).unwrap().count(),
+        0,
+        "nothing was run"
+    );
+    let csv = |d: &str| std::fs::read(dir.join(d).join("figure_5_3.csv")).unwrap();
+    assert_eq!(csv("a"), csv("b"), "the same ensembles draw the same CSV");
+
+    let scene = dir.join("a/runs/compression/scene.toml");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let edited: String = text
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("bending_length") {
+                "bending_length = 0.02".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert_ne!(edited, text, "the scene names its bending length");
+    std::fs::write(&scene, edited).unwrap();
+    let o = tiny("c", &["--runs-from", "a"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(reused(&o), ["tension"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("another scene"), "{e}");
+    assert!(dir.join("c/runs/compression/ensemble.csv").is_file());
+    assert!(!dir.join("c/runs/tension").exists());
+    assert_eq!(csv("a"), csv("c"), "the rerun curve is the same ensemble");
+
+    let o = tiny("a", &["--runs-from", "a", "--force"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--runs-from") && !e.contains("panicked"), "{e}");
+    assert!(
+        dir.join("a/runs/tension/ensemble.csv").is_file(),
+        "nothing removed"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
