@@ -125,7 +125,10 @@ struct FaerCore {
     /// pass instead of faer re-permuting the matrix (counting, sorting) every time.
     /// Checked once here (sorted rows), so that a factorisation does not check it again.
     perm_pattern: Option<SymbolicSparseColMat<usize>>,
-    perm_target: Vec<usize>,
+    /// `perm_source[k]`: the input value position that goes to position `k` of `perm_values`.
+    perm_source: Vec<usize>,
+    /// `perm_diag[j]`: the position in `perm_values` of the diagonal of permuted column `j`.
+    perm_diag: Vec<usize>,
     perm_values: Vec<f64>,
     l_values: Vec<f64>,
     buffer: MemBuffer,
@@ -170,7 +173,8 @@ impl FaerCore {
             row_idx: Vec::new(),
             symbolic: None,
             perm_pattern: None,
-            perm_target: Vec::new(),
+            perm_source: Vec::new(),
+            perm_diag: Vec::new(),
             perm_values: Vec::new(),
             l_values: Vec::new(),
             buffer: MemBuffer::new(StackReq::EMPTY),
@@ -234,8 +238,10 @@ impl FaerCore {
         Ok(())
     }
 
-    /// Builds the permuted pattern `perm_pattern` and the map `perm_target` from the input's
-    /// value positions to it. faer's `P A Pᵀ` puts the original entry `(i, j)` at
+    /// Builds the permuted pattern `perm_pattern`, the map `perm_source` from its value
+    /// positions to the input's (a gather: the writes of a factorisation's copy run in order) and
+    /// the positions `perm_diag` of its diagonal (in column order, so that the pivot check reads
+    /// them in order). faer's `P A Pᵀ` puts the original entry `(i, j)` at
     /// `(inv[i], inv[j])` (`inv` the inverse permutation, `fwd[new] = old`); the simplicial
     /// kernel reads the upper triangle, the supernodal one the lower. Within a column the
     /// entries keep the order in which faer's own `permute_self_adjoint_to_unsorted` (which
@@ -282,10 +288,16 @@ impl FaerCore {
                 next[c] += 1;
             }
         }
-        self.perm_target = vec![0; nnz];
+        self.perm_source = entries.iter().map(|&(_, q)| q).collect();
+        let mut target = vec![0; nnz];
         for (k, &(_, q)) in entries.iter().enumerate() {
-            self.perm_target[q] = k;
+            target[q] = k;
         }
+        let fwd: Vec<usize> = match symbolic.perm() {
+            Some(p) => p.arrays().0.to_vec(),
+            None => (0..n).collect(),
+        };
+        self.perm_diag = fwd.iter().map(|&e| target[self.diag[e]]).collect();
         let rows = entries.iter().map(|&(r, _)| r).collect();
         self.perm_pattern = Some(SymbolicSparseColMat::new_unsorted_checked(
             n, n, count, None, rows,
@@ -314,11 +326,15 @@ impl FaerCore {
             .as_ref()
             .ok_or(LinearError::NotReady { missing: "analyse" })?;
         check_linear_len("values", self.row_idx.len(), values.len())?;
-        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
-            return Err(LinearError::NonFinite { index });
+        let mut finite = true;
+        for (p, &q) in self.perm_values.iter_mut().zip(&self.perm_source) {
+            let v = values[q];
+            finite &= v.is_finite();
+            *p = v;
         }
-        for (&t, &v) in self.perm_target.iter().zip(values) {
-            self.perm_values[t] = v;
+        if !finite {
+            let index = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(LinearError::NonFinite { index });
         }
         let sym = self
             .perm_pattern
@@ -384,7 +400,7 @@ impl FaerCore {
             });
         }
         if self.kind == Kind::Llt && self.pivot_tol > 0.0 {
-            if let Some((ratio, equation)) = self.min_pivot_ratio(values) {
+            if let Some((ratio, equation)) = self.min_pivot_ratio() {
                 if ratio.is_nan() || ratio < self.pivot_tol {
                     return Err(LinearError::Singular { equation });
                 }
@@ -396,18 +412,19 @@ impl FaerCore {
 
     /// Smallest `pivot_j / A_jj` over all equations of the last `LLᵀ` factorisation (pivot =
     /// `L_jj²`), with the global equation where it occurs.
-    fn min_pivot_ratio(&self, values: &[f64]) -> Option<(f64, usize)> {
+    fn min_pivot_ratio(&self) -> Option<(f64, usize)> {
         let symbolic = self.symbolic.as_ref()?;
         let fwd: Option<&[usize]> = symbolic.perm().map(|p| p.arrays().0);
         let orig = |j: usize| fwd.and_then(|f| f.get(j).copied()).unwrap_or(j);
+        // The smallest ratio in permuted order, its equation mapped back once at the end: the
+        // diagonal (`perm_diag`, increasing) and the factor's columns are both read in order.
         let mut best: Option<(f64, usize)> = None;
         let mut visit = |j: usize, ljj: f64| {
-            let e = orig(j);
-            let ajj = values[self.diag[e]];
+            let ajj = self.perm_values[self.perm_diag[j]];
             if ajj > 0.0 {
                 let r = ljj * ljj / ajj;
                 if best.is_none_or(|(b, _)| r < b) {
-                    best = Some((r, e));
+                    best = Some((r, j));
                 }
             }
         };
@@ -429,7 +446,7 @@ impl FaerCore {
                 }
             }
         }
-        best
+        best.map(|(r, j)| (r, orig(j)))
     }
 
     fn solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
