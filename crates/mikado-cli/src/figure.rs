@@ -815,17 +815,17 @@ pub fn run(args: Args) -> CliResult {
     for (v, scene) in scenes.iter().enumerate() {
         let dir = runs.join(fig.variants[v].name);
         let seeds: Vec<u64> = (1..=fig.seeds(v, size)?).collect();
+        let what = format!(
+            "mikado figure {}: {} ({} seeds)",
+            fig.id,
+            fig.variants[v].name,
+            seeds.len()
+        );
         if let Some(from) = &args.runs_from {
             let candidate = from.join("runs").join(fig.variants[v].name);
             match reusable(&candidate, scene, &seeds) {
                 Ok(failed) => {
-                    log.note(&format!(
-                        "mikado figure {}: {} ({} seeds) reused from {}",
-                        fig.id,
-                        fig.variants[v].name,
-                        seeds.len(),
-                        candidate.display()
-                    ));
+                    log.note(&format!("{what} reused from {}", candidate.display()));
                     if !failed.is_empty() {
                         failed_seeds.push(format!(
                             "{}: seeds {failed:?} failed in the reused ensemble {}",
@@ -838,20 +838,12 @@ pub fn run(args: Args) -> CliResult {
                     continue;
                 }
                 Err(why) => log.warn(&format!(
-                    "mikado figure {}: {} is run: {} is not reused ({why})",
-                    fig.id,
-                    fig.variants[v].name,
+                    "{what} is run: {} is not reused ({why})",
                     candidate.display()
                 )),
             }
         }
-        log.note(&format!(
-            "mikado figure {}: {} ({} seeds) -> {}",
-            fig.id,
-            fig.variants[v].name,
-            seeds.len(),
-            dir.display()
-        ));
+        log.note(&format!("{what} -> {}", dir.display()));
         let plan = crate::ensemble::Plan {
             seeds,
             shard: None,
