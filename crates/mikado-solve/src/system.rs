@@ -145,6 +145,12 @@ impl System {
         &mut self.assembler
     }
 
+    /// Whether blocks are evaluated in parallel ([`set_parallel`](Self::set_parallel)); the
+    /// Newton solver's local relaxation then also runs on two threads.
+    pub fn is_parallel(&self) -> bool {
+        self.assembler.is_parallel()
+    }
+
     /// Evaluates blocks in parallel (bit-identical results) or serially.
     pub fn set_parallel(&mut self, on: bool) {
         self.assembler.set_parallel(on);

@@ -441,8 +441,8 @@ pub struct SolverOptions {
     /// Newton's globalisation (also the polish of `fire-newton`). Default line search.
     #[serde(default)]
     pub globalisation: Globalisation,
-    /// Evaluates the element blocks on the rayon pool (bit-identical to the serial assembly).
-    /// Default false.
+    /// Evaluates the element blocks on the rayon pool, and relaxes Newton's segment groups on two
+    /// threads (both bit-identical to the serial run). Default false.
     #[serde(default)]
     pub parallel_assembly: bool,
     /// Newton retracts every trial point (`mikado_solve::NewtonSettings::retraction`): the

@@ -34,12 +34,23 @@
 //! started from; the local Armijo test keeps that step safe, and a fresh local Hessian there
 //! gave no fewer iterations (built-in example 266 both ways; l_b = 1e-4, seed 1, RVE: 808
 //! against 803).
+//!
+//! **Threads.** With parallel evaluation on ([`System::set_parallel`]), the failing groups are
+//! split into two halves of about equal unknowns, relaxed by `rayon::join` on two threads, the
+//! second half on a copy of `x` whose group unknowns are copied back. No block touches two groups
+//! and no group moves an unknown that another group's blocks read (those are held), so the result
+//! is the serial relaxation's bit for bit, whatever the thread count. Below
+//! `PAR_MIN_UNKNOWNS` failing unknowns it stays serial.
 
 use crate::system::System;
 use crate::Problem;
 
 /// Most unknowns in one group; larger groups are not relaxed.
 pub const MAX_GROUP: usize = 96;
+
+/// Fewest unknowns in the failing groups of one relaxation for it to run on two threads (below,
+/// the fork costs more than it saves).
+const PAR_MIN_UNKNOWNS: usize = 256;
 
 /// Local Newton iterations per group and relaxation.
 const MAX_LOCAL_ITERATIONS: usize = 30;
@@ -77,6 +88,17 @@ struct Group {
 #[derive(Debug, Clone)]
 pub(crate) struct Relaxer {
     groups: Vec<Group>,
+    /// One scratch per worker: the second works on the copy `x2` when the groups are relaxed on
+    /// two threads.
+    scratch: [Scratch; 2],
+    /// The groups failing the test at this relaxation, in group order.
+    failing: Vec<usize>,
+    x2: Vec<f64>,
+}
+
+/// The work space of one group's local solve (sized for the largest group).
+#[derive(Debug, Clone)]
+struct Scratch {
     g: Vec<f64>,
     h: Vec<f64>,
     l: Vec<f64>,
@@ -222,8 +244,7 @@ impl Relaxer {
             return None;
         }
         let m = groups.iter().map(|g| g.unknowns.len()).max().unwrap_or(0);
-        Some(Relaxer {
-            groups,
+        let scratch = Scratch {
             g: vec![0.0; m],
             h: vec![0.0; m * m],
             l: vec![0.0; m * m],
@@ -232,6 +253,13 @@ impl Relaxer {
             scale: vec![0.0; m],
             bg: vec![0.0; max_k],
             bh: vec![0.0; max_k * max_k],
+        };
+        let failing = Vec::with_capacity(groups.len());
+        Some(Relaxer {
+            groups,
+            scratch: [scratch.clone(), scratch],
+            failing,
+            x2: Vec::new(),
         })
     }
 
@@ -247,7 +275,6 @@ impl Relaxer {
         abs: f64,
         c: f64,
     ) -> RelaxStats {
-        let mut stats = RelaxStats::default();
         let level = system.load_level();
         let diag = system.pattern().diag();
         let values = system.matrix_values();
@@ -259,48 +286,92 @@ impl Relaxer {
             let k = k.abs();
             r <= abs || r <= rel * level * k.sqrt() || r <= c * f64::EPSILON * roundoff[i] * k
         };
-        for gi in 0..self.groups.len() {
-            let grp = &self.groups[gi];
-            let failing = grp
+        self.failing.clear();
+        for (gi, grp) in self.groups.iter().enumerate() {
+            if grp
                 .unknowns
                 .iter()
-                .any(|&i| !passes(i, residual[i], values[diag[i]]));
-            if !failing {
-                continue;
-            }
-            // The first local step from the system's own residual and tangent (the group's
-            // rows of both are exactly its local gradient and Hessian).
-            for (l, &i) in grp.unknowns.iter().enumerate() {
-                self.g[l] = residual[i];
-            }
-            let m = grp.unknowns.len();
-            for j in 0..m {
-                for i in j.saturating_sub(grp.band)..(j + grp.band + 1).min(m) {
-                    let q = grp.positions[i + m * j];
-                    self.h[i + m * j] = if q == usize::MAX { 0.0 } else { values[q] };
-                }
-            }
-            let (moved, its) = self.relax_group(problem, gi, x, f_ext, &passes);
-            stats.iterations += its;
-            if moved {
-                stats.moved += 1;
+                .any(|&i| !passes(i, residual[i], values[diag[i]]))
+            {
+                self.failing.push(gi);
             }
         }
-        stats
+        // One group's relaxation from the system's residual and tangent rows (exactly its local
+        // gradient and Hessian there) into `x`.
+        let work = |sc: &mut Scratch, groups: &[usize], x: &mut [f64]| {
+            let mut stats = RelaxStats::default();
+            for &gi in groups {
+                let grp = &self.groups[gi];
+                for (l, &i) in grp.unknowns.iter().enumerate() {
+                    sc.g[l] = residual[i];
+                }
+                let m = grp.unknowns.len();
+                for j in 0..m {
+                    for i in j.saturating_sub(grp.band)..(j + grp.band + 1).min(m) {
+                        let q = grp.positions[i + m * j];
+                        sc.h[i + m * j] = if q == usize::MAX { 0.0 } else { values[q] };
+                    }
+                }
+                let (moved, its) = sc.relax_group(problem, grp, x, f_ext, &passes);
+                stats.iterations += its;
+                if moved {
+                    stats.moved += 1;
+                }
+            }
+            stats
+        };
+        let [s0, s1] = &mut self.scratch;
+        let failing = &self.failing[..];
+        let total: usize = failing
+            .iter()
+            .map(|&gi| self.groups[gi].unknowns.len())
+            .sum();
+        if !system.is_parallel() || failing.len() < 2 || total < PAR_MIN_UNKNOWNS {
+            return work(s0, failing, x);
+        }
+        // Two workers on halves of the failing groups (by unknowns). No block touches two
+        // groups (a group is a connected component under "appear in a common block"), and the
+        // unknowns a group holds are in no group, so a group's local solve reads only its own
+        // unknowns and held ones: each half runs on its own copy of `x`, the result is the
+        // serial one bit for bit, and the second half's unknowns are copied back.
+        let mut acc = 0;
+        let cut = failing
+            .iter()
+            .position(|&gi| {
+                acc += self.groups[gi].unknowns.len();
+                2 * acc >= total
+            })
+            .map_or(failing.len(), |p| p + 1)
+            .min(failing.len() - 1);
+        let (a, b) = failing.split_at(cut);
+        self.x2.clear();
+        self.x2.extend_from_slice(x);
+        let x2 = &mut self.x2;
+        let (sa, sb) = rayon::join(|| work(s0, a, x), || work(s1, b, x2));
+        for &gi in b {
+            for &i in &self.groups[gi].unknowns {
+                x[i] = x2[i];
+            }
+        }
+        RelaxStats {
+            moved: sa.moved + sb.moved,
+            iterations: sa.iterations + sb.iterations,
+        }
     }
+}
 
-    /// Local energy of group `gi` at `x` (`Σ_b E_b − f·x` over its blocks and unknowns); with
+impl Scratch {
+    /// Local energy of the group `grp` at `x` (`Σ_b E_b − f·x` over its blocks and unknowns); with
     /// `derivatives`, its gradient into `self.g` and Hessian into `self.h` (`m × m`,
     /// column-major). Also returns `Σ_b |E_b| + |f·x|` (for the round-off of the energy).
     fn local_eval(
         &mut self,
         problem: &dyn Problem,
-        gi: usize,
+        grp: &Group,
         x: &[f64],
         f_ext: &[f64],
         derivatives: bool,
     ) -> (f64, f64) {
-        let grp = &self.groups[gi];
         let m = grp.unknowns.len();
         if derivatives {
             self.g[..m].iter_mut().for_each(|v| *v = 0.0);
@@ -352,25 +423,24 @@ impl Relaxer {
         (e - work, mag + work.abs())
     }
 
-    /// Local Newton with backtracking on group `gi`; returns whether `x` moved and the local
+    /// Local Newton with backtracking on the group `grp`; returns whether `x` moved and the local
     /// iterations.
     fn relax_group(
         &mut self,
         problem: &dyn Problem,
-        gi: usize,
+        grp: &Group,
         x: &mut [f64],
         f_ext: &[f64],
         passes: &dyn Fn(usize, f64, f64) -> bool,
     ) -> (bool, usize) {
-        let m = self.groups[gi].unknowns.len();
+        let m = grp.unknowns.len();
         let mut moved = false;
         let mut its = 0;
         for round in 0..MAX_LOCAL_ITERATIONS {
-            let (e0, mag) = self.local_eval(problem, gi, x, f_ext, round > 0);
+            let (e0, mag) = self.local_eval(problem, grp, x, f_ext, round > 0);
             if !e0.is_finite() {
                 break;
             }
-            let grp = &self.groups[gi];
             let all_pass = grp
                 .unknowns
                 .iter()
@@ -390,7 +460,7 @@ impl Relaxer {
                 }
                 self.scale[l] = 1.0 / k.sqrt();
             }
-            if !ok || !self.direction(m, self.groups[gi].band) {
+            if !ok || !self.direction(m, grp.band) {
                 break;
             }
             its += 1;
@@ -399,14 +469,14 @@ impl Relaxer {
                 break;
             }
             let roundoff = 100.0 * f64::EPSILON * mag;
-            for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+            for (l, &i) in grp.unknowns.iter().enumerate() {
                 self.y0[l] = x[i];
             }
             if slope.abs() <= roundoff {
                 // The energy cannot tell the full Newton step from the start: the group is at its
                 // minimum to the energy's resolution and only its residual is left; one full step
                 // (quadratically convergent there) removes it.
-                for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                for (l, &i) in grp.unknowns.iter().enumerate() {
                     x[i] = self.y0[l] + self.d[l];
                 }
                 moved = true;
@@ -418,10 +488,10 @@ impl Relaxer {
                 if (alpha * slope).abs() <= roundoff {
                     break;
                 }
-                for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                for (l, &i) in grp.unknowns.iter().enumerate() {
                     x[i] = self.y0[l] + alpha * self.d[l];
                 }
-                let (et, _) = self.local_eval(problem, gi, x, f_ext, false);
+                let (et, _) = self.local_eval(problem, grp, x, f_ext, false);
                 if et.is_finite() && et <= e0 + 1e-4 * alpha * slope {
                     accepted = true;
                     break;
@@ -435,7 +505,7 @@ impl Relaxer {
                 alpha = a_q.clamp(0.1 * alpha, 0.5 * alpha);
             }
             if !accepted {
-                for (l, &i) in self.groups[gi].unknowns.iter().enumerate() {
+                for (l, &i) in grp.unknowns.iter().enumerate() {
                     x[i] = self.y0[l];
                 }
                 break;

@@ -134,3 +134,38 @@ fn a_relaxation_moves_only_local_unknowns_and_lowers_the_energy() {
         assert!(zj > 0.9);
     }
 }
+
+/// With parallel evaluation on, the failing groups are relaxed on two threads, each half on its
+/// own copy of `x`; groups share no block, so the state, the energies of every iterate and the
+/// counts are those of the serial relaxation bit for bit. 400 arms of one unknown each are over
+/// the two-thread threshold (256 unknowns), and their arms all snap, so every group relaxes.
+#[test]
+fn two_thread_relaxation_is_bit_identical_to_serial() {
+    let m = 400;
+    let run = |parallel: bool| {
+        let p = SnappingArms::new(m, 1e3, 0.1);
+        let mut sys = system(&p);
+        sys.set_parallel(parallel);
+        let z = left_arm(0.1, 3.0);
+        let mut x = vec![4.0, 3.0];
+        x.extend(std::iter::repeat_n(z, m));
+        let mut newton = Newton::new(NewtonSettings {
+            relaxation: true,
+            residual_tol: 1e-10,
+            ..Default::default()
+        });
+        let mut e = Energies(Vec::new());
+        let out = newton.solve(&p, &mut sys, &mut x, &mut e, Context::default());
+        (out, x, e.0)
+    };
+    let (serial, x_s, e_s) = run(false);
+    let (parallel, x_p, e_p) = run(true);
+    assert_eq!(serial.status, Status::Converged, "{serial:?}");
+    assert!(serial.local_iterations >= m, "{serial:?}");
+    assert!(x_s[2..].iter().all(|&z| z > 0.9), "every arm snapped");
+    assert_eq!(serial.iterations, parallel.iterations);
+    assert_eq!(serial.local_iterations, parallel.local_iterations);
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&x_s), bits(&x_p));
+    assert_eq!(bits(&e_s), bits(&e_p));
+}
