@@ -806,6 +806,16 @@ pub fn run(args: Args) -> CliResult {
             )
             .into());
         }
+        // A mistyped DIR would otherwise run every curve again, for an hour at full size.
+        if !from.join("runs").is_dir() {
+            return Err(format!(
+                "--runs-from {}: {} is not a directory; give the --out of an earlier \
+                 `mikado figure`, which holds runs/<curve>/",
+                from.display(),
+                from.join("runs").display()
+            )
+            .into());
+        }
     }
     prepare(&out, &stem, args.force)?;
     let runs = out.join("runs");

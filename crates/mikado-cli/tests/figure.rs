@@ -120,7 +120,8 @@ fn an_unknown_figure_lists_the_allowed_ones() {
 /// `--runs-from`: figure 5.3 drawn again from the ensembles of an earlier 5.3 reuses both curves
 /// (nothing is run: the new `runs/` stays empty) and writes the same CSV byte for byte; a
 /// curve whose stored scene differs (here a bending length edited in its `scene.toml`) is not
-/// reused but run, and the other one still is; the source directory as `--out` is refused.
+/// reused but run, and the other one still is; a directory without `runs/` and the source
+/// directory as `--out` are refused.
 #[test]
 fn runs_from_reuses_matching_ensembles_only() {
     let dir = temp_dir("figure", "runsfrom");
@@ -178,6 +179,13 @@ fn runs_from_reuses_matching_ensembles_only() {
     assert!(dir.join("c/runs/compression/ensemble.csv").is_file());
     assert!(!dir.join("c/runs/tension").exists());
     assert_eq!(csv("a"), csv("c"), "the rerun curve is the same ensemble");
+
+    // A DIR that holds no earlier figure's runs/ is refused before anything runs.
+    let o = tiny("d", &["--runs-from", "no-such-figure"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("no-such-figure") && e.contains("runs"), "{e}");
+    assert!(!dir.join("d").exists(), "nothing written");
 
     let o = tiny("a", &["--runs-from", "a", "--force"]);
     assert_eq!(o.status.code(), Some(1));

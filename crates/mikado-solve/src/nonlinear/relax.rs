@@ -48,8 +48,8 @@ use crate::Problem;
 /// Most unknowns in one group; larger groups are not relaxed.
 pub const MAX_GROUP: usize = 96;
 
-/// Fewest unknowns in the failing groups of one relaxation for it to run on two threads (below,
-/// the fork costs more than it saves).
+/// Fewest unknowns in the failing groups of one relaxation for it to run on two threads: a few
+/// small groups are not worth a fork (a guess, not tuned; a group has at most [`MAX_GROUP`]).
 const PAR_MIN_UNKNOWNS: usize = 256;
 
 /// Local Newton iterations per group and relaxation.
