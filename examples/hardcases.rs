@@ -164,14 +164,14 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(
         md,
         "\nColumns: converged steps of those scheduled; Newton iterations per converged step, all step cuts of a step included \
-         (a failed step's iterations are in its status); seconds of wall clock for the whole case (network, build, steps) \
-         and process CPU seconds.\n"
+         (a failed step's iterations are in its status); τ̄ = τL/EA of the last converged step (to compare solver versions); \
+         seconds of wall clock for the whole case (network, build, steps) and process CPU seconds.\n"
     );
     let _ = writeln!(
         md,
-        "| case | unknowns | converged steps | status | mean it./step | worst it./step | s (wall) | s (CPU) |"
+        "| case | unknowns | converged steps | status | mean it./step | worst it./step | τ̄ (last step) | s (wall) | s (CPU) |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let o = &r.outcome;
         let mut status = o.status.describe();
@@ -180,7 +180,7 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
         }
         let _ = writeln!(
             md,
-            "| {} | {} | {} of {} | {} | {} | {} | {:.1} | {:.1} |",
+            "| {} | {} | {} of {} | {} | {} | {} | {} | {:.1} | {:.1} |",
             r.case.name,
             o.unknowns.map_or("–".into(), |n| n.to_string()),
             o.iterations.len(),
@@ -189,6 +189,7 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
             o.mean_iterations()
                 .map_or("–".into(), |m| format!("{m:.2}")),
             o.worst_iterations().map_or("–".into(), |w| w.to_string()),
+            o.last_tau.map_or("–".into(), |t| format!("{t:.10e}")),
             o.seconds,
             r.cpu,
         );

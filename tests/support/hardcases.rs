@@ -465,6 +465,10 @@ pub struct Outcome {
     pub iterations: Vec<usize>,
     /// Γ of the last converged step.
     pub last_gamma: Option<f64>,
+    /// τ̄ = τL/EA of the last converged step (to compare solver versions: a converged state is
+    /// right to the reaction tolerance, so two solvers agree on it to about 1e-7 relative
+    /// unless they land on different branches).
+    pub last_tau: Option<f64>,
     /// How it ended.
     pub status: Status,
     /// Wall clock of the whole case (network, build, steps), seconds.
@@ -501,6 +505,7 @@ pub fn run_with(case: &Case, max_seconds: f64, options: &mikado::SolverOptions) 
         scheduled: case.scheduled_steps(),
         iterations: Vec::new(),
         last_gamma: None,
+        last_tau: None,
         status: Status::Converged,
         seconds: 0.0,
         note: String::new(),
@@ -536,6 +541,7 @@ pub fn run_with(case: &Case, max_seconds: f64, options: &mikado::SolverOptions) 
             Ok(Some(record)) => {
                 out.iterations.push(record.row.newton_iterations);
                 out.last_gamma = Some(record.row.gamma);
+                out.last_tau = Some(record.row.tau);
             }
             Err(failure) => return finish(out, Status::StepFailed(failure.to_string())),
         }
