@@ -35,7 +35,7 @@ use mikado_beam::{
 use mikado_core::{Dof, ElementId, NodeId, Section};
 use mikado_solve::{
     FaerLlt, LinearLoadPath, Newton, NewtonSettings, NoObserver, Problem, RunSummary, Schedule,
-    SolveError, StepFailure, Stepper, System,
+    Slot, SolveError, StepFailure, Stepper, System,
 };
 
 /// Bad input to a [`Frame`] or [`FrameLoads`].
@@ -396,13 +396,7 @@ impl Problem for Frame {
         &self.dofs[b]
     }
 
-    fn eval_block(
-        &self,
-        b: usize,
-        x: &[f64],
-        grad: Option<&mut [f64]>,
-        hess: Option<&mut [f64]>,
-    ) -> f64 {
+    fn eval_block(&self, b: usize, x: &[f64], grad: Slot<'_>, hess: Slot<'_>) -> f64 {
         let el = &self.elements[b];
         let u = self.element_dofs(ElementId::new(b), x);
         let need = Need::of(grad.is_some(), hess.is_some());

@@ -13,6 +13,7 @@ use mikado_beam::{
 };
 use mikado_core::{Dof, ElementId, MacroDof, NodeId, RotationId, Section};
 use mikado_network::{affine_chord_rotation, affine_displacement, BoundaryModel, Mesh, NodeKind};
+use mikado_solve::Slot;
 use std::sync::Mutex;
 
 /// Stress components (force per length in 2D), from the conjugate forces (eq. 4.10):
@@ -1486,13 +1487,7 @@ impl mikado_solve::Problem for NetworkProblem {
         }
     }
 
-    fn eval_block(
-        &self,
-        b: usize,
-        x: &[f64],
-        grad: Option<&mut [f64]>,
-        hess: Option<&mut [f64]>,
-    ) -> f64 {
+    fn eval_block(&self, b: usize, x: &[f64], grad: Slot<'_>, hess: Slot<'_>) -> f64 {
         let dofs = &self.dofs[self.offsets[b]..self.offsets[b + 1]];
         if b < self.geometry.len() {
             let m = &self.maps[b];

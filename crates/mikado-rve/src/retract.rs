@@ -17,7 +17,7 @@
 //! one right-hand side and one back-substitution. A rigid rotation of a cluster is reproduced
 //! exactly; rotations rotate the nodal rotation unknowns additively as before.
 
-use mikado_solve::{Assembler, FaerLlt, LinearSolver, Problem};
+use mikado_solve::{Assembler, FaerLlt, LinearSolver, Problem, Slot};
 
 /// One element's chord as a linear function of the unknowns: `c = d0 + Σ_j (ax_j, ay_j) x_j`.
 #[derive(Clone, Debug, Default)]
@@ -47,13 +47,7 @@ impl Problem for Normal<'_> {
     fn block_dofs(&self, b: usize) -> &[usize] {
         &self.blocks[b]
     }
-    fn eval_block(
-        &self,
-        b: usize,
-        _x: &[f64],
-        grad: Option<&mut [f64]>,
-        hess: Option<&mut [f64]>,
-    ) -> f64 {
+    fn eval_block(&self, b: usize, _x: &[f64], grad: Slot<'_>, hess: Slot<'_>) -> f64 {
         let c = &self.coefs[b];
         let k = c.len();
         if let Some(g) = grad {

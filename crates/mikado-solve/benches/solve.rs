@@ -14,7 +14,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use mikado_solve::{
-    Assembler, Context, FaerLlt, LinearSolver, Newton, NoObserver, NonlinearSolver, Problem, System,
+    Assembler, Context, FaerLlt, LinearSolver, Newton, NoObserver, NonlinearSolver, Problem,
+    System, Task,
 };
 use std::hint::black_box;
 
@@ -192,8 +193,10 @@ fn benches(c: &mut Criterion) {
     // from the benchmark state should converge quadratically in a handful of iterations.
     {
         let mut xs = x.clone();
-        let out =
-            Newton::default().solve(&p, &mut sys, &mut xs, &mut NoObserver, Context::default());
+        let out = Newton::default().solve(
+            Task::new(&p, &mut sys, &mut NoObserver, Context::default()),
+            &mut xs,
+        );
         println!(
             "frame Newton solve: {:?} in {} iterations, residuals {:?}",
             out.status, out.iterations, out.residual_history

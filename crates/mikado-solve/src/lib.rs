@@ -101,7 +101,7 @@ pub use linear::{
 pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
 pub use nonlinear::{
     Context, Control, Fire, FireMass, FireSettings, Globalisation, Incremental, IterationInfo,
-    Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status,
+    Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status, Task,
 };
 pub use stepping::{
     Predictor, RunSummary, StepFailure, StepReport, Stepper, StepperMemory, StepperSettings,
@@ -110,6 +110,10 @@ pub use system::{Condensed, System, TangentError};
 
 /// What [`Observer::on_step`] sees (the same as a [`StepReport`]).
 pub type StepInfo = StepReport;
+
+/// An optional output buffer of [`Problem::eval_block`]: `None` when the caller does not need
+/// that quantity (then it is not computed).
+pub type Slot<'a> = Option<&'a mut [f64]>;
 
 /// A nonlinear problem `min_x E(x)` written as a sum of blocks (elements):
 /// `E(x) = Σ_b E_b(x)`, where block `b` depends only on the unknowns `block_dofs(b)`.
@@ -132,13 +136,7 @@ pub trait Problem: Sync {
     /// writes its gradient `∂E_b/∂x_local` into `grad` (length `k`) and its Hessian into `hess`
     /// (`k × k`, column-major, symmetric). Must be pure (no interior mutability) so that blocks can
     /// be evaluated in parallel.
-    fn eval_block(
-        &self,
-        b: usize,
-        x: &[f64],
-        grad: Option<&mut [f64]>,
-        hess: Option<&mut [f64]>,
-    ) -> f64;
+    fn eval_block(&self, b: usize, x: &[f64], grad: Slot<'_>, hess: Slot<'_>) -> f64;
 
     /// A typical magnitude of the generalised forces of the problem (units of `∂E/∂x`), against
     /// which the residual tolerance is measured: converged means `‖r‖_∞ ≤ residual_tol ·

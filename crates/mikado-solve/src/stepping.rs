@@ -16,7 +16,7 @@
 
 use crate::error::{check_setting, SolveError};
 use crate::load::{LoadPath, Schedule};
-use crate::nonlinear::{Context, Control, NonlinearSolver, Observer, Outcome, Status};
+use crate::nonlinear::{Context, Control, NonlinearSolver, Observer, Outcome, Status, Task};
 use crate::system::System;
 use crate::Problem;
 
@@ -548,6 +548,23 @@ impl Stepper {
         (facts, failure)
     }
 
+    /// Solves for equilibrium at load `t_new` from the trial state, in place.
+    fn solve_trial(
+        &mut self,
+        problem: &dyn Problem,
+        observer: &mut dyn Observer,
+        t_new: f64,
+    ) -> Outcome {
+        let context = Context {
+            stage: &self.stage,
+            stage_index: self.stage_index,
+            step: self.next,
+            t: t_new,
+        };
+        let task = Task::new(problem, &mut self.system, observer, context);
+        self.solver.solve(task, &mut self.trial)
+    }
+
     /// Advances one scheduled step (with sub-steps as needed) and reports it to the observer.
     pub fn step(&mut self, problem: &dyn Problem, observer: &mut dyn Observer) -> StepReport {
         let mut report = StepReport {
@@ -602,16 +619,7 @@ impl Stepper {
             let f_ok = self.system.set_external_force(&self.force);
             let outcome = match (f_ok, predictor_failure) {
                 (_, Some(status)) => Outcome::failed(status),
-                (Ok(()), None) => {
-                    let ctx = Context {
-                        stage: &self.stage,
-                        stage_index: self.stage_index,
-                        step: self.next,
-                        t: t_new,
-                    };
-                    self.solver
-                        .solve(problem, &mut self.system, &mut self.trial, observer, ctx)
-                }
+                (Ok(()), None) => self.solve_trial(problem, observer, t_new),
                 (Err(e), None) => Outcome::failed(Status::InvalidInput(e.to_string())),
             };
             let mut outcome = outcome;
@@ -629,15 +637,7 @@ impl Stepper {
                 report.continuations += 1;
                 report.iterations += outcome.iterations;
                 report.factorisations += outcome.factorisations;
-                let ctx = Context {
-                    stage: &self.stage,
-                    stage_index: self.stage_index,
-                    step: self.next,
-                    t: t_new,
-                };
-                outcome =
-                    self.solver
-                        .solve(problem, &mut self.system, &mut self.trial, observer, ctx);
+                outcome = self.solve_trial(problem, observer, t_new);
             }
             report.iterations += outcome.iterations;
             report.factorisations += outcome.factorisations;

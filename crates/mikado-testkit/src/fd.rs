@@ -133,6 +133,7 @@ pub fn check_blocks(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mikado_solve::Slot;
 
     /// One block `E = x0² x1` on two unknowns, with a Hessian entry off by `err`.
     struct Cubic {
@@ -149,13 +150,7 @@ mod tests {
         fn block_dofs(&self, _b: usize) -> &[usize] {
             &[0, 1]
         }
-        fn eval_block(
-            &self,
-            _b: usize,
-            x: &[f64],
-            grad: Option<&mut [f64]>,
-            hess: Option<&mut [f64]>,
-        ) -> f64 {
+        fn eval_block(&self, _b: usize, x: &[f64], grad: Slot<'_>, hess: Slot<'_>) -> f64 {
             let (a, b) = (x[0], x[1]);
             if let Some(g) = grad {
                 g.copy_from_slice(&[2.0 * a * b, a * a]);

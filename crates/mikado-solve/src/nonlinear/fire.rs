@@ -253,14 +253,8 @@ impl Fire {
 }
 
 impl NonlinearSolver for Fire {
-    fn solve(
-        &mut self,
-        problem: &dyn Problem,
-        system: &mut System,
-        x: &mut [f64],
-        observer: &mut dyn Observer,
-        context: Context<'_>,
-    ) -> Outcome {
+    fn solve(&mut self, task: Task<'_>, x: &mut [f64]) -> Outcome {
+        let (problem, system, observer, context) = task.into_parts();
         let s = self.settings.clone();
         let mut out = Outcome::new(s.max_iterations.min(64));
         if let Err(st) = check_problem(problem, system, x) {
@@ -350,15 +344,11 @@ impl NonlinearSolver for Fire {
             let keep = it % 16 == 0 || out.residual_history.len() < 64;
             out.record(
                 observer,
-                IterationInfo {
-                    context,
-                    iteration: it,
-                    energy: pi,
-                    residual_norm: rn,
-                    increment_norm: if it == 0 { 0.0 } else { last_inc },
-                    step_length: dt / time_unit,
-                    shift: 0.0,
-                },
+                IterationInfo::at(context, it, pi, rn).after(
+                    if it == 0 { 0.0 } else { last_inc },
+                    dt / time_unit,
+                    0.0,
+                ),
                 keep,
             );
             if !rn.is_finite() {
@@ -366,7 +356,8 @@ impl NonlinearSolver for Fire {
             }
             if let Some(ps) = &s.polish {
                 if rn <= s.polish_below * fs {
-                    return self.polish(problem, system, x, observer, context, ps, out);
+                    let task = Task::new(problem, system, observer, context);
+                    return self.polish(task, x, ps, out);
                 }
             } else if rn <= s.residual_tol * fs && (it == 0 || last_inc <= s.increment_tol * ls) {
                 out.status = Status::Converged;
@@ -473,14 +464,10 @@ impl NonlinearSolver for Fire {
 
 impl Fire {
     /// Newton from the relaxed FIRE state; merges its outcome into `out`.
-    #[allow(clippy::too_many_arguments)]
     fn polish(
         &mut self,
-        problem: &dyn Problem,
-        system: &mut System,
+        task: Task<'_>,
         x: &mut [f64],
-        observer: &mut dyn Observer,
-        context: Context<'_>,
         settings: &NewtonSettings,
         mut out: Outcome,
     ) -> Outcome {
@@ -491,10 +478,16 @@ impl Fire {
             ..settings.clone()
         });
         let mut offset = Offset {
-            inner: observer,
+            inner: task.observer,
             by: md,
         };
-        let polished = newton.solve(problem, system, x, &mut offset, context);
+        let polished = newton.solve(
+            Task {
+                observer: &mut offset,
+                ..task
+            },
+            x,
+        );
         out.status = polished.status;
         out.iterations = md + polished.iterations;
         out.polish_iterations = polished.iterations;

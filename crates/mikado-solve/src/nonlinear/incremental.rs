@@ -53,14 +53,8 @@ impl Incremental {
 }
 
 impl NonlinearSolver for Incremental {
-    fn solve(
-        &mut self,
-        problem: &dyn Problem,
-        system: &mut System,
-        x: &mut [f64],
-        observer: &mut dyn Observer,
-        context: Context<'_>,
-    ) -> Outcome {
+    fn solve(&mut self, task: Task<'_>, x: &mut [f64]) -> Outcome {
+        let (problem, system, observer, context) = task.into_parts();
         let mut out = Outcome::new(1);
         if let Err(st) = check_problem(problem, system, x) {
             return out.stop(st);
@@ -71,19 +65,7 @@ impl NonlinearSolver for Incremental {
             Err(st) => return out.stop(st),
         };
         let rn = system.residual_norm();
-        out.record(
-            observer,
-            IterationInfo {
-                context,
-                iteration: 0,
-                energy: pi,
-                residual_norm: rn,
-                increment_norm: 0.0,
-                step_length: 0.0,
-                shift: 0.0,
-            },
-            true,
-        );
+        out.record(observer, IterationInfo::at(context, 0, pi, rn), true);
         if !self.correction {
             return out.stop(Status::NotChecked);
         }

@@ -213,6 +213,48 @@ impl Default for Context<'_> {
     }
 }
 
+/// What one solve works on: the problem, its system (pattern, factorisation, scratch), the
+/// observer that sees every iteration, and where in a load history the solve happens.
+pub struct Task<'a> {
+    /// The problem.
+    pub problem: &'a dyn Problem,
+    /// Its system, with the prescribed unknowns and the external force of this solve set.
+    pub system: &'a mut System,
+    /// Sees every iteration, and may stop the solve.
+    pub observer: &'a mut dyn Observer,
+    /// Where the solve happens.
+    pub context: Context<'a>,
+}
+
+impl<'a> Task<'a> {
+    /// A task from its parts.
+    pub fn new(
+        problem: &'a dyn Problem,
+        system: &'a mut System,
+        observer: &'a mut dyn Observer,
+        context: Context<'a>,
+    ) -> Self {
+        Task {
+            problem,
+            system,
+            observer,
+            context,
+        }
+    }
+
+    /// The parts: problem, system, observer, context.
+    pub fn into_parts(
+        self,
+    ) -> (
+        &'a dyn Problem,
+        &'a mut System,
+        &'a mut dyn Observer,
+        Context<'a>,
+    ) {
+        (self.problem, self.system, self.observer, self.context)
+    }
+}
+
 /// What an observer sees after each iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationInfo<'a> {
@@ -230,6 +272,33 @@ pub struct IterationInfo<'a> {
     pub step_length: f64,
     /// Levenberg shift μ used for that increment (0 = pure Newton).
     pub shift: f64,
+}
+
+impl<'a> IterationInfo<'a> {
+    /// Iterate `iteration` of a solve at `context`, with its energy and residual norm; the
+    /// increment, step length and shift are 0 (a starting point) until [`Self::after`] sets them.
+    pub fn at(context: Context<'a>, iteration: usize, energy: f64, residual_norm: f64) -> Self {
+        IterationInfo {
+            context,
+            iteration,
+            energy,
+            residual_norm,
+            increment_norm: 0.0,
+            step_length: 0.0,
+            shift: 0.0,
+        }
+    }
+
+    /// The same iterate, reached by an increment of `‖Δx‖_∞ = increment_norm` at line-search step
+    /// length `step_length` and Levenberg shift `shift`.
+    pub fn after(self, increment_norm: f64, step_length: f64, shift: f64) -> Self {
+        IterationInfo {
+            increment_norm,
+            step_length,
+            shift,
+            ..self
+        }
+    }
 }
 
 /// What a host may answer after a load step.
@@ -266,14 +335,7 @@ impl Observer for NoObserver {}
 pub trait NonlinearSolver: Send {
     /// Solves in place. Never panics; failures are reported in the [`Outcome`]'s status. On
     /// failure `x` holds the last iterate (a stepper restores its own copy).
-    fn solve(
-        &mut self,
-        problem: &dyn Problem,
-        system: &mut System,
-        x: &mut [f64],
-        observer: &mut dyn Observer,
-        context: Context<'_>,
-    ) -> Outcome;
+    fn solve(&mut self, task: Task<'_>, x: &mut [f64]) -> Outcome;
 
     /// A short name for reports.
     fn name(&self) -> &'static str;

@@ -679,14 +679,8 @@ impl Newton {
 }
 
 impl NonlinearSolver for Newton {
-    fn solve(
-        &mut self,
-        problem: &dyn Problem,
-        system: &mut System,
-        x: &mut [f64],
-        observer: &mut dyn Observer,
-        context: Context<'_>,
-    ) -> Outcome {
+    fn solve(&mut self, task: Task<'_>, x: &mut [f64]) -> Outcome {
+        let (problem, system, observer, context) = task.into_parts();
         let mut out = Outcome::new(self.settings.max_iterations);
         if let Err(e) = self.settings.validate() {
             return out.stop(Status::InvalidInput(e.to_string()));
@@ -727,15 +721,7 @@ impl NonlinearSolver for Newton {
             let rn = system.residual_norm();
             out.record(
                 observer,
-                IterationInfo {
-                    context,
-                    iteration: it,
-                    energy: pi,
-                    residual_norm: rn,
-                    increment_norm: last_inc,
-                    step_length,
-                    shift,
-                },
+                IterationInfo::at(context, it, pi, rn).after(last_inc, step_length, shift),
                 true,
             );
             if it == 0 {

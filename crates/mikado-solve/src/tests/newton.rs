@@ -8,11 +8,11 @@ use super::problems::{
 use crate::{
     Context, DenseKind, DenseReference, FaerLdlt, FaerLlt, Fire, Globalisation, Incremental,
     IterationInfo, Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Problem,
-    Status, System,
+    Status, System, Task,
 };
 
 fn run(p: &dyn Problem, s: &mut dyn NonlinearSolver, sys: &mut System, x: &mut [f64]) -> Outcome {
-    s.solve(p, sys, x, &mut NoObserver, Context::default())
+    s.solve(Task::new(p, sys, &mut NoObserver, Context::default()), x)
 }
 
 /// Chain of 8 stiffening springs, node 0 fixed, dead force P on the last node: every spring
@@ -377,7 +377,10 @@ fn observer_sees_every_iteration() {
     let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
     let mut x: Vec<f64> = (0..10).map(|i| 0.02 * (i as f64 - 4.5)).collect();
     let mut obs = Count::default();
-    let out = Newton::default().solve(&p, &mut sys, &mut x, &mut obs, Context::default());
+    let out = Newton::default().solve(
+        Task::new(&p, &mut sys, &mut obs, Context::default()),
+        &mut x,
+    );
     assert_eq!(out.status, Status::Converged);
     assert_eq!(obs.iterations, (0..=out.iterations).collect::<Vec<_>>());
     assert!(obs.shifts > 0, "the indefinite start needs a shift");
@@ -396,7 +399,10 @@ fn newton_regularises_a_mechanism_with_the_shift() {
     sys.set_external_force(&f).unwrap();
     let mut x = vec![0.0; 11];
     let mut obs = Count::default();
-    let out = Newton::default().solve(&p, &mut sys, &mut x, &mut obs, Context::default());
+    let out = Newton::default().solve(
+        Task::new(&p, &mut sys, &mut obs, Context::default()),
+        &mut x,
+    );
     assert_eq!(out.status, Status::Converged, "{out:?}");
     assert!(obs.shifts > 0);
     for i in 0..10 {

@@ -7,7 +7,7 @@ use super::problems::{SnappingArms, SpringChain};
 use crate::nonlinear::relax::Relaxer;
 use crate::{
     Context, FaerLlt, IterationInfo, Newton, NewtonSettings, NonlinearSolver, Observer, Outcome,
-    Status, System,
+    Status, System, Task,
 };
 
 /// The arm's equilibrium `z³ − z + κ (z − y) = 0` in the left well (from `z = −1`), by scalar
@@ -47,7 +47,7 @@ fn snap(relaxation: bool) -> (Outcome, Vec<f64>, Vec<f64>) {
         ..Default::default()
     });
     let mut e = Energies(Vec::new());
-    let out = newton.solve(&p, &mut sys, &mut x, &mut e, Context::default());
+    let out = newton.solve(Task::new(&p, &mut sys, &mut e, Context::default()), &mut x);
     (out, x, e.0)
 }
 
@@ -155,7 +155,7 @@ fn two_thread_relaxation_is_bit_identical_to_serial() {
             ..Default::default()
         });
         let mut e = Energies(Vec::new());
-        let out = newton.solve(&p, &mut sys, &mut x, &mut e, Context::default());
+        let out = newton.solve(Task::new(&p, &mut sys, &mut e, Context::default()), &mut x);
         (out, x, e.0)
     };
     let (serial, x_s, e_s) = run(false);
