@@ -82,7 +82,7 @@ pub use options::{
     Model, PredictorKind, SolverKind, SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION,
     DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
-pub use post::{SnapshotError, SnapshotReport, Snapshotter};
+pub use post::{OutputError, SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};
 pub use simulation::{
     ElementForces, EnergySplit, NoObserver, Observer, Results, Simulation, SimulationBuilder,

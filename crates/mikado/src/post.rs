@@ -65,8 +65,17 @@ pub enum SnapshotError {
     /// `mikado-post` rejected the state or the options (e.g. the bin count).
     #[error("post-processing: {0}")]
     Post(#[from] mikado_post::PostError),
+    /// A requested record is not in the results, or a file could not be written.
+    #[error("snapshot: {0}")]
+    Output(#[from] OutputError),
+}
+
+/// Why the files of a snapshot (orientation or VTK) could not be made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
     /// A snapshot requested a record that is not in the results.
-    #[error("snapshot record {index} is not in the results ({len} records)")]
+    #[error("record {index} is not in the results ({len} records)")]
     NoRecord {
         /// The record index.
         index: usize,
@@ -81,6 +90,35 @@ pub enum SnapshotError {
         /// Why.
         message: String,
     },
+}
+
+impl OutputError {
+    /// The file `path` could not be written, because of `e`.
+    pub(crate) fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        OutputError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// The state of a snapshot: record `record` of `results`, or `reference` for `None`.
+pub(crate) fn record_state<'a>(
+    results: &'a Results,
+    record: Option<usize>,
+    reference: &'a [f64],
+) -> Result<&'a [f64], OutputError> {
+    match record {
+        None => Ok(reference),
+        Some(index) => results
+            .steps
+            .get(index)
+            .map(|r| r.state.x.as_slice())
+            .ok_or(OutputError::NoRecord {
+                index,
+                len: results.steps.len(),
+            }),
+    }
 }
 
 impl Simulation {
@@ -363,10 +401,7 @@ pub fn summary_file_name(step: usize) -> String {
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> SnapshotError {
-    SnapshotError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
+    OutputError::io(path, e).into()
 }
 
 /// Writes `dir/orientation_<step>.csv` (the rows) and `dir/orientation_<step>.json` (the report,
@@ -432,20 +467,7 @@ pub fn write_snapshots_of(
     let shooter = Snapshotter::new(sim, bins)?;
     let reference = sim.problem().zero_state();
     for p in picks {
-        let x: &[f64] = match p.record {
-            None => &reference,
-            Some(i) => {
-                let steps = &results.steps;
-                &steps
-                    .get(i)
-                    .ok_or(SnapshotError::NoRecord {
-                        index: i,
-                        len: steps.len(),
-                    })?
-                    .state
-                    .x
-            }
-        };
+        let x = record_state(results, p.record, &reference)?;
         let snap = shooter.snapshot(sim, x)?;
         let report = SnapshotReport {
             requested_gamma: p.requested_gamma,

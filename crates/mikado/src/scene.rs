@@ -170,25 +170,17 @@ fn conflict(message: impl Into<String>) -> SceneError {
 
 /// `[network]`: where the network comes from.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct NetworkSection {
     /// Density ρ̄ of a generated network (> 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<f64>,
     /// Box `[lx, ly]` of a generated network, units of L (each > 0). Default `[4, 4]`. Exactly
     /// two numbers: `[4.0, 4.0, 4.0]` is an error, not cut to two.
-    #[serde(
-        default,
-        rename = "box",
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "box_of_two"
-    )]
+    #[serde(rename = "box", deserialize_with = "box_of_two")]
     pub box_size: Option<[f64; 2]>,
     /// Seed of a generated network. Default 1.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
     /// Filament length of a generated network (> 0). Default 1.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length: Option<f64>,
     /// Merge distance (units of L, in (0, 0.01]): crossings closer than this along a filament
     /// (or to its end) become one crosslink when the crosslinks are built. It applies to every
@@ -197,13 +189,10 @@ pub struct NetworkSection {
     /// [`DEFAULT_MERGE_DISTANCE`] = 1e-4, the network library's default (which says why), for a
     /// generated network and a filament list; a network file keeps the crosslinks it stores unless
     /// this key is given, and then has them built again from its filaments.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub merge_distance: Option<f64>,
     /// A network JSON file (as saved by `mikado generate --out` or `mikado run`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<PathBuf>,
     /// A filament-list JSON file.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub filaments: Option<PathBuf>,
 }
 
@@ -341,16 +330,13 @@ impl NetworkSection {
 
 /// `[material]`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct MaterialSection {
     /// Bending length `l_b = √(EI/EA)` (units of L, > 0). Default 1e-3 unless `ei` is given.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bending_length: Option<f64>,
     /// Stretching stiffness EA (> 0). Default 1.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ea: Option<f64>,
     /// Bending stiffness EI (> 0). Excludes `bending_length`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ei: Option<f64>,
 }
 
@@ -469,27 +455,22 @@ impl MeshSection {
 
 /// One `[[stages]]` entry.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct StageSection {
     /// Name. Default `stage<i>` (from 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// Number of steps (≥ 1).
     pub steps: usize,
     /// Target Γ at the stage end. Omitted: U12 held.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma: Option<f64>,
     /// Target ε1 = ln(lx/lx0). Omitted: U1 held, unless `bc` frees it.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eps1: Option<f64>,
     /// Target ε2 = ln(ly/ly0). Omitted: U2 held, unless `bc` frees it.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eps2: Option<f64>,
     /// Which of U1, U2 are force-free (§4.3). Default `fixed`.
-    #[serde(default)]
     pub bc: BcSet,
     /// U12 force-free. Default false.
-    #[serde(default, skip_serializing_if = "is_false")]
+    #[serde(skip_serializing_if = "is_false")]
     pub free_shear: bool,
 }
 
@@ -577,16 +558,13 @@ impl std::str::FromStr for LiquidKind {
 
 /// `[liquid]`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct LiquidSection {
     /// Kind. Default none.
-    #[serde(default)]
     pub kind: LiquidKind,
     /// Bulk modulus k (penalty only; units of EA/L; > 0). Default [`DEFAULT_BULK_MODULUS`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bulk_modulus: Option<f64>,
     /// Filament diameter D (units of L; ≥ 0). Default [`DEFAULT_DIAMETER`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diameter: Option<f64>,
 }
 
@@ -760,7 +738,6 @@ pub struct OutputsSection {
     /// VTK snapshots `snapshot_<step>.vtp` at the snapshot strains' steps and at the end, with
     /// periodic images unwrapped or cut at the box edge ([`crate::vtk`]); absent (the default):
     /// none.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub vtk: Option<crate::vtk::PeriodicImages>,
 }
 

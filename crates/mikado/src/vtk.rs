@@ -43,6 +43,7 @@
 //! the current chord, and draws each piece translated back by its cell's image shift, so that
 //! every line lies in (the deformed image of) the box.
 
+use crate::post::OutputError;
 use crate::simulation::{Results, Simulation, StateError};
 use crate::ElementId;
 use mikado_network::mesh::NodeKind;
@@ -109,22 +110,9 @@ pub enum VtkError {
     /// The buckle angle is not a positive finite number.
     #[error("VTK buckle_angle = {0}: must be a finite angle > 0 (radians)")]
     BuckleAngle(f64),
-    /// A record index is not in the results.
-    #[error("VTK snapshot record {index} is not in the results ({len} records)")]
-    NoRecord {
-        /// The record index.
-        index: usize,
-        /// Records available.
-        len: usize,
-    },
-    /// A file could not be written.
-    #[error("cannot write {path}: {message}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        message: String,
-    },
+    /// A record index is not in the results, or a file could not be written.
+    #[error("VTK snapshot: {0}")]
+    Output(#[from] crate::post::OutputError),
     /// A file is not VTK PolyData as [`PolyData::to_xml`] writes it.
     #[error("not a VTK PolyData file as mikado writes it: {0}")]
     Parse(String),
@@ -652,26 +640,10 @@ pub fn write_vtk_snapshots(
     let reference = sim.problem().zero_state();
     let mut files = Vec::with_capacity(wanted.len());
     for (step, record) in wanted {
-        let x: &[f64] = match record {
-            None => &reference,
-            Some(i) => {
-                &results
-                    .steps
-                    .get(i)
-                    .ok_or(VtkError::NoRecord {
-                        index: i,
-                        len: results.steps.len(),
-                    })?
-                    .state
-                    .x
-            }
-        };
+        let x = crate::post::record_state(results, record, &reference)?;
         let data = polydata(sim, x, step, options)?;
         let path = dir.join(vtk_file_name(step));
-        std::fs::write(&path, data.to_xml()).map_err(|e| VtkError::Io {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        std::fs::write(&path, data.to_xml()).map_err(|e| OutputError::io(&path, e))?;
         files.push(path);
     }
     Ok(files)
