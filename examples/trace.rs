@@ -5,7 +5,7 @@
 //!
 //! ```sh
 //! cargo run --release -p mikado-workspace --example trace -- CASE [--over N] [--steps A..B] \
-//!     [--locate E1,E2,...] [--retraction] [--no-relaxation]
+//!     [--locate E1,E2,...] [--retraction] [--no-relaxation] [--predictor KIND]
 //! ```
 //!
 //! `--locate` prints the node, DOF, node kind and elements of the given global equations
@@ -33,7 +33,7 @@ impl Observer for Trace {
 }
 
 const USAGE: &str = "usage: trace CASE [--over N] [--steps A..B] [--locate E1,E2,...] \
-                     [--retraction] [--no-relaxation]";
+                     [--retraction] [--no-relaxation] [--predictor tangent|secant|auto|none]";
 
 /// Prints `message` and the usage, and exits with status 2.
 fn fail(message: &str) -> ! {
@@ -85,6 +85,16 @@ fn main() {
                     .collect();
             }
             "--retraction" => options.retraction = true,
+            "--predictor" => {
+                k += 1;
+                options.predictor = match value(k, flag).as_str() {
+                    "tangent" => mikado::PredictorKind::Tangent,
+                    "secant" => mikado::PredictorKind::Secant,
+                    "auto" => mikado::PredictorKind::Auto,
+                    "none" => mikado::PredictorKind::None,
+                    _ => fail("--predictor: allowed tangent, secant, auto, none"),
+                };
+            }
             "--no-relaxation" => options.relaxation = false,
             other => fail(&format!("unknown argument `{other}`")),
         }
