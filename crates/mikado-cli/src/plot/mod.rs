@@ -210,6 +210,9 @@ pub(crate) fn de<E: std::error::Error + Send + Sync>(
     e.to_string()
 }
 
+/// The drawing area of a figure, or a part of it, on any backend.
+pub(crate) type Area<DB> = DrawingArea<DB, Shift>;
+
 /// A figure: its size and how to draw it on any backend.
 pub(crate) trait Figure {
     /// Width and height in SVG px (1/96 in).
@@ -217,14 +220,7 @@ pub(crate) trait Figure {
     /// Draws the figure on `root` (filled white by [`render`]), every length in SVG px times `s`. `marks`: the text may
     /// use combining marks (τ̄): true in an SVG, whose viewer lays out the text; the PNG's
     /// renderer places glyphs one after another, so there the labels spell `τL/EA` instead.
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        s: f64,
-        marks: bool,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static;
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>, s: f64, marks: bool) -> DrawResult;
 }
 
 /// The output format.

@@ -16,10 +16,9 @@
 //! error naming the steps that have one; a run without any was not run with `--vtk`.
 
 use super::{
-    de, font, render, run_dir, steps_with, stroke, DrawResult, Figure, OutputArgs, PlotError,
+    de, font, render, run_dir, steps_with, stroke, Area, DrawResult, Figure, OutputArgs, PlotError,
 };
 use mikado::vtk::PolyData;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -269,15 +268,7 @@ impl Figure for NetworkFigure {
         (super::WIDTH, h + CAPTION + X_LABELS + 2.0 * MARGIN)
     }
 
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        s: f64,
-        _marks: bool,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>, s: f64, _marks: bool) -> DrawResult {
         let (w, _) = self.size();
         let (main, bar) = root.split_horizontally(((w - BAR) * s).round() as i32);
         let caption = match self.gamma {

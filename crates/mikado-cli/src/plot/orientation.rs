@@ -13,9 +13,9 @@
 
 use super::panel::{draw_legend, draw_marker, MARKER_GREY};
 use super::{
-    de, font, render, run_dir, steps_with, stroke, DrawResult, Figure, OutputArgs, PlotError, Table,
+    de, font, render, run_dir, steps_with, stroke, Area, DrawResult, Figure, OutputArgs, PlotError,
+    Table,
 };
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::PathBuf;
@@ -159,14 +159,11 @@ impl OrientationFigure {
     #[allow(clippy::type_complexity)]
     fn panel<DB: DrawingBackend>(
         &self,
-        area: &DrawingArea<DB, Shift>,
+        area: &Area<DB>,
         s: f64,
         y_desc: &str,
         lines: &[(&[f64], &str, RGBColor, bool)],
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+    ) -> DrawResult {
         let fs = super::FONT_SIZE;
         let ymax = lines
             .iter()
@@ -253,15 +250,7 @@ impl Figure for OrientationFigure {
         (super::WIDTH, CAPTION + 2.0 * PANEL)
     }
 
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        s: f64,
-        _marks: bool,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>, s: f64, _marks: bool) -> DrawResult {
         let caption = match self.gamma {
             Some(g) => format!("Γ = {g:.3}, step {}", self.step),
             None => format!("step {}", self.step),

@@ -6,10 +6,9 @@
 //! (`τ̄` solid, `σ̄₂` dashed), optional vertical marker lines (principal directions) and a
 //! caption. [`Panels`] stacks them into one figure of a journal column's width.
 
-use super::{de, font, stroke, DrawResult, Figure};
+use super::{de, font, stroke, Area, DrawResult, Figure};
 use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::types::RangedCoordf64;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -128,15 +127,7 @@ impl Figure for Panels {
         (super::WIDTH, self.panels.iter().map(Panels::height).sum())
     }
 
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        s: f64,
-        marks: bool,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>, s: f64, marks: bool) -> DrawResult {
         let mut rest = root.clone();
         for p in &self.panels {
             let (mut area, below) = rest.split_vertically((Panels::height(p) * s).round() as i32);
@@ -163,14 +154,11 @@ impl Figure for Panels {
 
 /// Draws one panel on `area` (lengths in SVG px times `s`).
 pub(crate) fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
+    area: &Area<DB>,
     s: f64,
     p: &Panel,
     marks: bool,
-) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
+) -> DrawResult {
     let all = || {
         p.lines.iter().flat_map(|l| {
             let ser = &l.series;
@@ -306,10 +294,7 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     position: SeriesLabelPosition,
     s: f64,
-) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
+) -> DrawResult {
     chart
         .configure_series_labels()
         .position(position)
@@ -329,10 +314,7 @@ pub(crate) fn draw_marker<'a, DB: DrawingBackend + 'a>(
     x: f64,
     y: (f64, f64),
     s: f64,
-) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
+) -> DrawResult {
     chart
         .draw_series(DashedLineSeries::new(
             [(x, y.0), (x, y.1)],
