@@ -136,6 +136,12 @@ pub(crate) struct Variant {
     pub edit: fn(&mut Scene),
 }
 
+impl Variant {
+    fn new(name: &'static str, label: &'static str, edit: fn(&mut Scene)) -> Self {
+        Variant { name, label, edit }
+    }
+}
+
 /// What a trace draws.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Quantity {
@@ -382,77 +388,40 @@ fn panel(x_desc: Label, y_desc: Label, traces: Vec<Trace>) -> PanelDef {
 /// The four §4.3 boundary-condition sets as variants of a fixed-box scene.
 fn bc_variants() -> Vec<Variant> {
     vec![
-        Variant {
-            name: "fixed",
-            label: "U1 = U2 = 0",
-            edit: |s| last_bc(s, BcSet::Fixed),
-        },
-        Variant {
-            name: "free",
-            label: "F1 = F2 = 0",
-            edit: |s| last_bc(s, BcSet::Free),
-        },
-        Variant {
-            name: "free-x",
-            label: "F1 = 0, U2 = 0",
-            edit: |s| last_bc(s, BcSet::FreeX),
-        },
-        Variant {
-            name: "free-y",
-            label: "U1 = 0, F2 = 0",
-            edit: |s| last_bc(s, BcSet::FreeY),
-        },
+        Variant::new("fixed", "U1 = U2 = 0", |s| last_bc(s, BcSet::Fixed)),
+        Variant::new("free", "F1 = F2 = 0", |s| last_bc(s, BcSet::Free)),
+        Variant::new("free-x", "F1 = 0, U2 = 0", |s| last_bc(s, BcSet::FreeX)),
+        Variant::new("free-y", "U1 = 0, F2 = 0", |s| last_bc(s, BcSet::FreeY)),
     ]
 }
 
-/// The three networks of chapter 6 at density `rho`: the reference (shear only, no liquid), the
-/// pre-strained network without liquid and the pre-strained one in the liquid cell.
+/// The three networks of chapter 6, at ρ̄ 13 and at ρ̄ 38: the reference (shear only, no
+/// liquid), the pre-strained network without liquid and the pre-strained one in the liquid cell.
 fn prestrain_variants() -> Vec<Variant> {
+    fn reference(s: &mut Scene, rho: f64) {
+        set_density(s, rho);
+        shear_only(s);
+        no_liquid(s);
+    }
+    fn prestrain(s: &mut Scene, rho: f64) {
+        set_density(s, rho);
+        no_liquid(s);
+    }
     vec![
-        Variant {
-            name: "reference-13",
-            label: "reference, ρ̄ 13",
-            edit: |s| {
-                set_density(s, 13.0);
-                shear_only(s);
-                no_liquid(s);
-            },
-        },
-        Variant {
-            name: "prestrain-13",
-            label: "pre-strain, no liquid, ρ̄ 13",
-            edit: |s| {
-                set_density(s, 13.0);
-                no_liquid(s);
-            },
-        },
-        Variant {
-            name: "prestrain-liquid-13",
-            label: "pre-strain, liquid, ρ̄ 13",
-            edit: |s| set_density(s, 13.0),
-        },
-        Variant {
-            name: "reference-38",
-            label: "reference, ρ̄ 38",
-            edit: |s| {
-                set_density(s, 38.0);
-                shear_only(s);
-                no_liquid(s);
-            },
-        },
-        Variant {
-            name: "prestrain-38",
-            label: "pre-strain, no liquid, ρ̄ 38",
-            edit: |s| {
-                set_density(s, 38.0);
-                no_liquid(s);
-            },
-        },
-        Variant {
-            name: "prestrain-liquid-38",
-            label: "pre-strain, liquid, ρ̄ 38",
-            edit: |s| set_density(s, 38.0),
-        },
+        Variant::new("reference-13", "reference, ρ̄ 13", |s| reference(s, 13.0)),
+        Variant::new("prestrain-13", "pre-strain, no liquid, ρ̄ 13", |s| {
+            prestrain(s, 13.0)
+        }),
+        Variant::new("prestrain-liquid-13", "pre-strain, liquid, ρ̄ 13", |s| {
+            set_density(s, 13.0)
+        }),
+        Variant::new("reference-38", "reference, ρ̄ 38", |s| reference(s, 38.0)),
+        Variant::new("prestrain-38", "pre-strain, no liquid, ρ̄ 38", |s| {
+            prestrain(s, 38.0)
+        }),
+        Variant::new("prestrain-liquid-38", "pre-strain, liquid, ρ̄ 38", |s| {
+            set_density(s, 38.0)
+        }),
     ]
 }
 
@@ -496,32 +465,16 @@ fn prestrain_orientation(column: &'static str, y_desc: Label) -> Vec<PanelDef> {
 pub(crate) fn figures() -> Vec<Figure> {
     let models = || {
         vec![
-            Variant {
-                name: "rve-13",
-                label: "RVE, ρ̄ 13",
-                edit: |s| set_density(s, 13.0),
-            },
-            Variant {
-                name: "unit-cell-13",
-                label: "unit cell, ρ̄ 13",
-                edit: |s| {
-                    set_density(s, 13.0);
-                    s.model = Model::UnitCell;
-                },
-            },
-            Variant {
-                name: "rve-38",
-                label: "RVE, ρ̄ 38",
-                edit: |s| set_density(s, 38.0),
-            },
-            Variant {
-                name: "unit-cell-38",
-                label: "unit cell, ρ̄ 38",
-                edit: |s| {
-                    set_density(s, 38.0);
-                    s.model = Model::UnitCell;
-                },
-            },
+            Variant::new("rve-13", "RVE, ρ̄ 13", |s| set_density(s, 13.0)),
+            Variant::new("unit-cell-13", "unit cell, ρ̄ 13", |s| {
+                set_density(s, 13.0);
+                s.model = Model::UnitCell;
+            }),
+            Variant::new("rve-38", "RVE, ρ̄ 38", |s| set_density(s, 38.0)),
+            Variant::new("unit-cell-38", "unit cell, ρ̄ 38", |s| {
+                set_density(s, 38.0);
+                s.model = Model::UnitCell;
+            }),
         ]
     };
     let bcs_tau_strain = |liquid: bool| {
@@ -600,19 +553,13 @@ pub(crate) fn figures() -> Vec<Figure> {
             id: "5.2",
             scene: scene_file!("fig_5_2"),
             variants: vec![
-                Variant {
-                    name: "fixed",
-                    label: "U1 = U2 = 0, no liquid",
-                    edit: |s| {
-                        no_liquid(s);
-                        last_bc(s, BcSet::Fixed);
-                    },
-                },
-                Variant {
-                    name: "free-x-liquid",
-                    label: "F1 = 0, U2 = 0, liquid",
-                    edit: |s| last_bc(s, BcSet::FreeX),
-                },
+                Variant::new("fixed", "U1 = U2 = 0, no liquid", |s| {
+                    no_liquid(s);
+                    last_bc(s, BcSet::Fixed);
+                }),
+                Variant::new("free-x-liquid", "F1 = 0, U2 = 0, liquid", |s| {
+                    last_bc(s, BcSet::FreeX)
+                }),
             ],
             full_seeds: 10,
             panels: vec![PanelDef {
@@ -631,20 +578,12 @@ pub(crate) fn figures() -> Vec<Figure> {
             id: "5.3",
             scene: scene_file!("fig_5_3"),
             variants: vec![
-                Variant {
-                    name: "tension",
-                    label: "tension",
-                    edit: |_| {},
-                },
-                Variant {
-                    name: "compression",
-                    label: "compression",
-                    edit: |s| {
-                        for st in &mut s.stages {
-                            st.eps2 = st.eps2.map(|e| -e);
-                        }
-                    },
-                },
+                Variant::new("tension", "tension", |_| {}),
+                Variant::new("compression", "compression", |s| {
+                    for st in &mut s.stages {
+                        st.eps2 = st.eps2.map(|e| -e);
+                    }
+                }),
             ],
             full_seeds: 10,
             panels: {
@@ -728,11 +667,7 @@ pub(crate) fn figures() -> Vec<Figure> {
         Figure {
             id: "6.3",
             scene: scene_file!("fig_6_3"),
-            variants: vec![Variant {
-                name: "shear-38",
-                label: "DODF",
-                edit: |_| {},
-            }],
+            variants: vec![Variant::new("shear-38", "DODF", |_| {})],
             full_seeds: 40,
             panels: vec![PanelDef {
                 styles: vec![
