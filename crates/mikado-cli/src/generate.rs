@@ -31,50 +31,38 @@ use std::time::Instant;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Box size `LX` or `LX,LY` (in units of the filament length unless --length is given).
-    #[arg(long = "box", value_name = "LX[,LY]", value_parser = crate::args::parse_box, allow_hyphen_values = true, conflicts_with = "filaments")]
+    #[arg(long = "box", value_name = "LX[,LY]", value_parser = crate::args::parse_box, allow_hyphen_values = true)]
     box_size: Option<[f64; 2]>,
     /// Density ρ̄ = N L² / (lx ly); N = round(ρ̄ lx ly / L²).
-    #[arg(long, value_name = "RHO", allow_hyphen_values = true, conflicts_with_all = ["count", "filaments"])]
+    #[arg(
+        long,
+        value_name = "RHO",
+        allow_hyphen_values = true,
+        conflicts_with = "count"
+    )]
     density: Option<f64>,
     /// Number of filaments N (instead of --density).
-    #[arg(
-        long,
-        value_name = "N",
-        conflicts_with = "filaments",
-        allow_hyphen_values = true
-    )]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     count: Option<usize>,
     /// Seed of the random generator (ChaCha8, portable).
-    #[arg(
-        long,
-        value_name = "S",
-        conflicts_with = "filaments",
-        allow_hyphen_values = true
-    )]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Filament length L.
     #[arg(
         long,
         value_name = "L",
         default_value_t = 1.0,
-        conflicts_with = "filaments",
         allow_hyphen_values = true
     )]
     length: f64,
     /// Persistence length of the initial undulation (default: straight filaments).
-    #[arg(
-        long,
-        value_name = "LP",
-        allow_hyphen_values = true,
-        conflicts_with = "filaments"
-    )]
+    #[arg(long, value_name = "LP", allow_hyphen_values = true)]
     persistence_length: Option<f64>,
     /// Straight pieces per undulated filament.
     #[arg(
         long,
         value_name = "N",
         default_value_t = 10,
-        conflicts_with = "filaments",
         allow_hyphen_values = true
     )]
     chain_pieces: usize,
@@ -82,7 +70,7 @@ pub struct Args {
     #[arg(long)]
     allow_long_filaments: bool,
     /// Read the filaments from a plain filament list instead of generating them.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with_all = GENERATOR_ARGS)]
     filaments: Option<std::path::PathBuf>,
     /// Write the whole network (with pruning record and mesh) as JSON.
     #[arg(long, value_name = "FILE")]
@@ -134,6 +122,17 @@ pub struct Args {
     )]
     parallel_tolerance: f64,
 }
+
+/// The arguments that describe the network to generate, all refused with --filaments.
+const GENERATOR_ARGS: [&str; 7] = [
+    "box_size",
+    "density",
+    "count",
+    "seed",
+    "length",
+    "persistence_length",
+    "chain_pieces",
+];
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 enum Model {
