@@ -274,7 +274,7 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     pub merge_distance: Option<f64>,
     /// Boundary model: `unit-cell` or `rve` (alias `periodic`).
-    #[arg(long, value_parser = parse_model, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub model: Option<Model>,
     /// Crosslinks: `rigid` or `hinged`.
     #[arg(long, value_parser = parse_crosslinks, allow_hyphen_values = true)]
@@ -298,10 +298,10 @@ pub struct Args {
     pub steps: Option<usize>,
     /// Nonlinear solver: `newton`, `incremental`, `fire` or `fire-newton` (FIRE, then a
     /// Newton polish whose iterations each progress line reports).
-    #[arg(long, value_parser = parse_solver, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub solver: Option<SolverKind>,
     /// Liquid cell: `none`, `penalty` or `incompressible`.
-    #[arg(long, value_parser = parse_liquid, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub liquid: Option<LiquidKind>,
     /// Bulk modulus K of the penalty liquid, in units of EA/L.
     #[arg(long, value_name = "K", allow_hyphen_values = true)]
@@ -310,7 +310,7 @@ pub struct Args {
     #[arg(long, value_name = "D", allow_hyphen_values = true)]
     pub diameter: Option<f64>,
     /// Boundary conditions of the last stage (thesis §4.3): `fixed`, `free`, `free-x`, `free-y`.
-    #[arg(long, value_parser = parse_bc, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub bc: Option<BcSet>,
     /// Snapshot strains `G1,G2,...` (Γ values; replaces the scene's outputs.snapshot_strains).
     #[arg(long, value_name = "G1,G2,...", value_parser = parse_snapshots, allow_hyphen_values = true)]
@@ -318,7 +318,7 @@ pub struct Args {
     /// Axial strain measure of the elements: `chord`, `bowing` or `arc-length` (default).
     /// `--axial-strain chord --elements-per-segment 1 --max-element-length 100` is the
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
-    #[arg(long, value_parser = parse_axial_strain)]
+    #[arg(long)]
     pub axial_strain: Option<mikado::AxialStrain>,
     /// Continue the killed (or failed) run in DIR from its checkpoint.json, with DIR's own
     /// scene.toml and network.json: the resumed curve.csv equals an uninterrupted run's. Takes no
@@ -360,21 +360,6 @@ fn parse_snapshots(s: &str) -> Result<SnapshotStrains, String> {
         })
         .collect::<Result<_, _>>()
         .map(SnapshotStrains)
-}
-fn parse_axial_strain(s: &str) -> Result<mikado::AxialStrain, String> {
-    s.parse()
-}
-fn parse_model(s: &str) -> Result<Model, String> {
-    s.parse()
-}
-fn parse_solver(s: &str) -> Result<SolverKind, String> {
-    s.parse()
-}
-fn parse_liquid(s: &str) -> Result<LiquidKind, String> {
-    s.parse()
-}
-fn parse_bc(s: &str) -> Result<BcSet, String> {
-    s.parse()
 }
 fn parse_crosslinks(s: &str) -> Result<CrosslinkKind, String> {
     match s {
