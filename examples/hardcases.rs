@@ -14,7 +14,8 @@
 //! # options: --filter SUBSTR (repeatable: a case runs if its name contains any of them)
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
-//! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F (solver variants;
+//! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F,
+//! #          --patches N (solver variants;
 //! #          the report's solver line says which)
 //! ```
 
@@ -33,7 +34,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--list]";
 
 struct Args {
     quick: bool,
@@ -80,6 +81,14 @@ fn parse_args() -> Result<Args, String> {
             "--retraction" => a.solver.retraction = true,
             "--no-relaxation" => a.solver.relaxation = false,
             "--relaxation" => a.solver.relaxation = true,
+            "--patches" => {
+                let v = value("--patches")?;
+                a.solver.patches = v
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&n| n <= 10_000)
+                    .ok_or(format!("--patches `{v}`: allowed an integer in 0..=10000"))?;
+            }
             "--backtrack-floor" => {
                 let v = value("--backtrack-floor")?;
                 a.solver.backtrack_floor = v
@@ -149,8 +158,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
-        h.solver.retraction, h.solver.relaxation, h.solver.backtrack_floor, h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.backtrack_floor, h.max_seconds
     );
     let _ = writeln!(
         md,

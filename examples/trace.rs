@@ -5,7 +5,7 @@
 //!
 //! ```sh
 //! cargo run --release -p mikado-workspace --example trace -- CASE [--over N] [--steps A..B] \
-//!     [--locate E1,E2,...] [--retraction] [--no-relaxation] [--predictor KIND]
+//!     [--locate E1,E2,...] [--retraction] [--no-relaxation] [--patches N] [--predictor KIND]
 //! ```
 //!
 //! `--locate` prints the node, DOF, node kind and elements of the given global equations
@@ -33,7 +33,8 @@ impl Observer for Trace {
 }
 
 const USAGE: &str = "usage: trace CASE [--over N] [--steps A..B] [--locate E1,E2,...] \
-                     [--retraction] [--no-relaxation] [--predictor tangent|secant|auto|none]";
+                     [--retraction] [--no-relaxation] [--patches N] \
+                     [--predictor tangent|secant|auto|none]";
 
 /// Prints `message` and the usage, and exits with status 2.
 fn fail(message: &str) -> ! {
@@ -96,6 +97,12 @@ fn main() {
                 };
             }
             "--no-relaxation" => options.relaxation = false,
+            "--patches" => {
+                k += 1;
+                options.patches = value(k, flag)
+                    .parse()
+                    .unwrap_or_else(|_| fail("--patches: allowed a count (0: off)"));
+            }
             other => fail(&format!("unknown argument `{other}`")),
         }
         k += 1;

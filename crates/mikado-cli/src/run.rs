@@ -1177,6 +1177,7 @@ bending_length = 1e-2
 [solver]
 max_iterations = 1
 max_step_cuts = 0
+max_continuations = 0
 
 [[stages]]
 name = "one-big-step"

@@ -320,6 +320,13 @@ impl Config {
                 allowed: "in (0, 0.5]",
             });
         }
+        if s.patches > 10_000 {
+            return Err(BuildError::Solver {
+                field: "patches",
+                value: s.patches as f64,
+                allowed: "an integer in 0..=10000",
+            });
+        }
         if s.max_step_cuts > 60 {
             return Err(BuildError::Solver {
                 field: "max_step_cuts",

@@ -471,6 +471,19 @@ pub struct SolverOptions {
     /// tolerance.
     #[serde(default = "default_relaxation")]
     pub relaxation: bool,
+    /// With `relaxation`: how many patches Newton relaxes before each direction and at each
+    /// trial point (`mikado_solve::NewtonSettings::patches`), 0..=10 000; 0 turns them off. A
+    /// patch is a crosslink node whose residual fails the test, with the elements around it and
+    /// the whole segments among them, brought to equilibrium by a small local solve, worst
+    /// first. Default 16: on the quick hard-case suite it lowered the sum of the mean Newton
+    /// iterations per step from 121.95 to 93.70 (built-in example 4.74 → 3.98; see
+    /// `docs/hardcases.md`).
+    #[serde(default = "default_patches")]
+    pub patches: usize,
+}
+
+fn default_patches() -> usize {
+    mikado_solve::NewtonSettings::default().patches
 }
 
 fn default_relaxation() -> bool {
@@ -512,6 +525,7 @@ impl Default for SolverOptions {
             retraction: false,
             backtrack_floor: default_backtrack_floor(),
             relaxation: default_relaxation(),
+            patches: default_patches(),
         }
     }
 }

@@ -63,6 +63,7 @@
 //! retraction = false         # Newton applies the rotations of a step as rotations; default false
 //! backtrack_floor = 0.4      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.4
 //! relaxation = true          # Newton relaxes the nodes inside segments by local solves; default true
+//! patches = 16               # with relaxation: crosslink patches relaxed too, 0..=10000 (0: off); default 16
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -644,6 +645,8 @@ pub struct SolverSection {
     pub backtrack_floor: f64,
     /// Newton's relaxation of the nodes inside segments (see `SolverOptions::relaxation`).
     pub relaxation: bool,
+    /// Crosslink patches relaxed with the segments, 0..=10000 (see `SolverOptions::patches`).
+    pub patches: usize,
 }
 
 impl Default for SolverSection {
@@ -662,6 +665,7 @@ impl Default for SolverSection {
             retraction: d.retraction,
             backtrack_floor: d.backtrack_floor,
             relaxation: d.relaxation,
+            patches: d.patches,
         }
     }
 }
@@ -697,6 +701,13 @@ impl SolverSection {
                 "an integer in 0..=1000",
             ));
         }
+        if self.patches > 10_000 {
+            return Err(out_of_range(
+                "solver.patches",
+                self.patches,
+                "an integer in 0..=10000",
+            ));
+        }
         if !(self.backtrack_floor > 0.0 && self.backtrack_floor <= 0.5) {
             return Err(out_of_range(
                 "solver.backtrack_floor",
@@ -717,6 +728,7 @@ impl SolverSection {
             retraction: self.retraction,
             backtrack_floor: self.backtrack_floor,
             relaxation: self.relaxation,
+            patches: self.patches,
         })
     }
 }

@@ -600,6 +600,12 @@ impl SimulationBuilder {
         self.config.solver.relaxation = on;
         self
     }
+    /// How many crosslink patches Newton relaxes with the segments (see
+    /// [`SolverOptions::patches`](crate::SolverOptions::patches)); 0 turns them off.
+    pub fn patches(mut self, n: usize) -> Self {
+        self.config.solver.patches = n;
+        self
+    }
     /// All solver options at once (replaces every solver setting made before).
     pub fn solver_options(mut self, options: crate::SolverOptions) -> Self {
         self.config.solver = options;
@@ -783,6 +789,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         retraction: s.retraction,
         backtrack_floor: s.backtrack_floor,
         relaxation: s.relaxation,
+        patches: s.patches,
         ..NewtonSettings::default()
     };
     match s.kind {

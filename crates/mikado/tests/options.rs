@@ -262,6 +262,21 @@ fn each_inconsistency_has_its_variant() {
         "backtrack_floor",
     );
     let mut c = shear();
+    c.solver.patches = 10_001;
+    check(
+        c,
+        &|e| {
+            matches!(
+                e,
+                BuildError::Solver {
+                    field: "patches",
+                    ..
+                }
+            )
+        },
+        "patches",
+    );
+    let mut c = shear();
     c.solver.max_iterations = 0;
     check(
         c,

@@ -164,6 +164,7 @@ fn out_of_range_values_are_errors_naming_the_key() {
         &with("[solver]\nmax_iterations = 0"),
         "solver.max_iterations",
     );
+    assert_out_of_range(&with("[solver]\npatches = 10001"), "solver.patches");
     assert_out_of_range(
         &with("[liquid]\nkind = \"penalty\"\nbulk_modulus = -5.0"),
         "liquid.bulk_modulus",

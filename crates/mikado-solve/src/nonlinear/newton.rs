@@ -155,6 +155,20 @@ pub struct NewtonSettings {
     /// 16.1 per step). No step of the quick suite reaches 200.
     #[serde(default = "default_relaxation_iterations")]
     pub relaxation_iterations: usize,
+    /// With [`relaxation`](Self::relaxation): how many patches are relaxed after the groups,
+    /// before each direction and at each trial point of the line search \[16\]; 0 turns them
+    /// off. A patch is a free unknown outside every
+    /// group that fails the residual test (a crosslink of a beam network), the unknowns of the
+    /// blocks around it and the whole groups among them, brought to equilibrium by the same
+    /// dense local Newton (see [`Relaxer::relax_patches`](super::relax::Relaxer::relax_patches)),
+    /// worst seed first, patches sharing no block. A crosslink whose segments buckle then moves
+    /// with them in one local solve instead of over many global iterations.
+    #[serde(default = "default_patches")]
+    pub patches: usize,
+}
+
+fn default_patches() -> usize {
+    16
 }
 
 fn default_relaxation_iterations() -> usize {
@@ -243,6 +257,7 @@ impl Default for NewtonSettings {
             backtrack_floor: default_backtrack_floor(),
             relaxation: false,
             relaxation_iterations: default_relaxation_iterations(),
+            patches: default_patches(),
         }
     }
 }
@@ -375,27 +390,31 @@ impl Newton {
     }
 
     /// Relaxes the groups of local unknowns that fail the residual test at the state of the
-    /// system's last gradient (`x`), counting the local iterations in `out`; whether `x` moved.
+    /// system's last gradient (`x`), or with `patches > 0` that many patches around failing
+    /// unknowns outside the groups, counting the local iterations in `out`; whether `x` moved.
     fn relax_groups(
         &mut self,
         problem: &dyn Problem,
         system: &System,
         x: &mut [f64],
         fs: f64,
+        patches: usize,
         out: &mut Outcome,
     ) -> bool {
         let s = &self.settings;
         let Some((_, Some(r))) = self.relaxer.as_mut() else {
             return false;
         };
-        let st = r.relax(
-            problem,
-            system,
-            x,
-            s.residual_tol,
-            s.absolute_tol * fs,
-            s.roundoff_factor,
-        );
+        let test = super::relax::ResidualTest {
+            rel: s.residual_tol,
+            abs: s.absolute_tol * fs,
+            roundoff: s.roundoff_factor,
+        };
+        let st = if patches == 0 {
+            r.relax(problem, system, x, test)
+        } else {
+            r.relax_patches(problem, system, x, test, patches)
+        };
         out.local_iterations += st.iterations;
         st.moved > 0
     }
@@ -759,7 +778,12 @@ impl NonlinearSolver for Newton {
                     let r = super::relax::Relaxer::build(problem, system.pattern(), &self.free);
                     self.relaxer = Some((self.free.clone(), r));
                 }
-                if self.relax_groups(problem, system, x, fs, &mut out) {
+                // The groups, then the patches (seeded from the residual before the groups moved;
+                // each patch's local solve starts from its own blocks), then one assembly.
+                let groups = self.relax_groups(problem, system, x, fs, 0, &mut out);
+                let patches =
+                    s.patches > 0 && self.relax_groups(problem, system, x, fs, s.patches, &mut out);
+                if groups || patches {
                     pi = match evaluate(problem, system, x, true) {
                         Ok(pi) => pi,
                         Err(st) => return out.stop(st),
@@ -851,15 +875,17 @@ impl NonlinearSolver for Newton {
                     } else {
                         system.energy(problem, x)
                     };
-                    // The trial point with its segments relaxed (the same groups and test as
+                    // The trial point with its segments relaxed (the same groups, patches and test as
                     // before the direction): the search then judges the energy with the
                     // interiors eliminated, so a segment that the linearised step sent past a
                     // fold does not cut the step of the whole network.
-                    if trial.is_ok()
-                        && relax_now
-                        && self.relax_groups(problem, system, x, fs, &mut out)
-                    {
-                        trial = system.energy(problem, x);
+                    if trial.is_ok() && relax_now {
+                        let groups = self.relax_groups(problem, system, x, fs, 0, &mut out);
+                        let patches = s.patches > 0
+                            && self.relax_groups(problem, system, x, fs, s.patches, &mut out);
+                        if groups || patches {
+                            trial = system.energy(problem, x);
+                        }
                     }
                     match trial {
                         Ok(pt) => {

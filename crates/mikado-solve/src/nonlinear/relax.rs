@@ -35,6 +35,22 @@
 //! gave no fewer iterations (built-in example 266 both ways; l_b = 1e-4, seed 1, RVE: 808
 //! against 803).
 //!
+//! **Patches.** A group never contains a crosslink: the unknowns of a crosslink node are shared
+//! by the segments around it, so a crosslink that must move with its buckling segments is left
+//! to the global iteration, which then crawls (on the quick hard case
+//! `sweep/rho13/lb1e-4/seed2/unit-cell`, step 11: 65 iterations, the movers the rotations of
+//! the segments at two crosslinks and the largest residual at one of them, 45 iterations at
+//! full step length with the energy falling by 1e-9 each). [`Relaxer::relax_patches`] takes the
+//! free unknowns outside every group that fail the test, worst first by `|r_i|/√K_ii`; a
+//! patch is the seed, every free unknown of the blocks around it and the whole groups among
+//! them (for a beam network: the crosslink, its neighbours and its segments), at most
+//! [`MAX_PATCH`] unknowns, relaxed by the groups' dense local Newton from its own blocks.
+//! Patches of one pass share no block. Newton relaxes `NewtonSettings::patches` of them after
+//! the groups, before the direction and at every trial point. On the quick hard-case suite 16
+//! patches lowered the sum of the mean iterations per step from 121.95 to 93.70 (that case
+//! 15.24 → 10.38; built-in example 4.74 → 3.98); 4 and 64 patches did less well on
+//! that case (10.92, 10.86).
+//!
 //! **Threads.** With parallel evaluation on ([`System::set_parallel`]), the failing groups are
 //! split into two halves of about equal unknowns, relaxed by `rayon::join` on two threads, the
 //! second half on a copy of `x` whose group unknowns are copied back. No block touches two groups
@@ -47,6 +63,9 @@ use crate::Problem;
 
 /// Most unknowns in one group; larger groups are not relaxed.
 pub const MAX_GROUP: usize = 96;
+
+/// Most unknowns in one patch ([`Relaxer::relax_patches`]); a larger patch is not relaxed.
+pub const MAX_PATCH: usize = 300;
 
 /// Fewest unknowns in the failing groups of one relaxation for it to run on two threads: a few
 /// small groups are not worth a fork (a guess, not tuned; a group has at most [`MAX_GROUP`]).
@@ -67,7 +86,7 @@ pub(crate) struct RelaxStats {
     pub iterations: usize,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct Group {
     /// Global indices of the group's unknowns.
     unknowns: Vec<usize>,
@@ -94,6 +113,20 @@ pub(crate) struct Relaxer {
     /// The groups failing the test at this relaxation, in group order.
     failing: Vec<usize>,
     x2: Vec<f64>,
+    /// The blocks of each unknown, `block_list[block_start[i]..block_start[i + 1]]`.
+    block_start: Vec<usize>,
+    block_list: Vec<usize>,
+    /// Group of each unknown (`usize::MAX`: in none).
+    group_of: Vec<usize>,
+    /// The free unknowns.
+    free: Vec<bool>,
+    /// Work space of the patches: the patch being relaxed, its membership mask, the blocks of
+    /// the patches of this pass, and the ranked seeds.
+    patch: Group,
+    in_patch: Vec<bool>,
+    block_used: Vec<bool>,
+    used: Vec<usize>,
+    seeds: Vec<(f64, usize)>,
 }
 
 /// The work space of one group's local solve (sized for the largest group).
@@ -116,8 +149,9 @@ impl Relaxer {
         self.groups.iter().map(|g| g.unknowns.clone()).collect()
     }
 
-    /// The groups of the problem's local unknowns among the `free` ones; `None` when the problem
-    /// marks no local unknowns (nothing to relax).
+    /// The groups of the problem's local unknowns among the `free` ones (possibly none: the
+    /// patches still work), and the block lists of the patches; `None` when `free` does not fit
+    /// the problem.
     pub fn build(
         problem: &dyn Problem,
         pattern: &crate::SparsePattern,
@@ -131,9 +165,6 @@ impl Relaxer {
         problem.local_unknowns(&mut local);
         for (l, &f) in local.iter_mut().zip(free) {
             *l = *l && f;
-        }
-        if !local.iter().any(|&l| l) {
-            return None;
         }
         // Union-find over the local unknowns, joined by the blocks.
         let mut parent: Vec<usize> = (0..n).collect();
@@ -196,52 +227,35 @@ impl Relaxer {
         groups.retain(|g| g.unknowns.len() <= MAX_GROUP);
         let mut max_k = 0;
         for grp in &mut groups {
-            order_for_band(problem, grp, &local);
-            // Local index of each unknown, looked up through the sorted (global, local) pairs.
-            let mut lookup: Vec<(usize, usize)> = grp
-                .unknowns
-                .iter()
-                .enumerate()
-                .map(|(l, &i)| (i, l))
-                .collect();
-            lookup.sort_unstable();
-            let m = grp.unknowns.len();
-            let mut band = 0;
-            for &b in &grp.blocks {
-                let dofs = problem.block_dofs(b);
-                max_k = max_k.max(dofs.len());
-                let first = grp.local.len();
-                for &i in dofs {
-                    let l = if i < n && local[i] {
-                        lookup
-                            .binary_search_by_key(&i, |&(g, _)| g)
-                            .map_or(usize::MAX, |p| lookup[p].1)
-                    } else {
-                        usize::MAX
-                    };
-                    grp.local.push(l);
-                }
-                let ls = &grp.local[first..];
-                for &a in ls.iter().filter(|&&a| a != usize::MAX) {
-                    for &c in ls.iter().filter(|&&c| c != usize::MAX) {
-                        band = band.max(a.abs_diff(c));
-                    }
+            max_k = max_k.max(grp.finish(problem, Some(pattern), &local));
+        }
+        let mut group_of = vec![usize::MAX; n];
+        for (gi, g) in groups.iter().enumerate() {
+            for &i in &g.unknowns {
+                group_of[i] = gi;
+            }
+        }
+        // The blocks of each unknown, in block order (CSR).
+        let mut block_start = vec![0usize; n + 1];
+        for b in 0..nb {
+            for &i in problem.block_dofs(b) {
+                if i < n {
+                    block_start[i + 1] += 1;
                 }
             }
-            grp.band = band;
-            grp.positions = (0..m * m)
-                .map(|k| {
-                    if (k % m).abs_diff(k / m) > band {
-                        return usize::MAX;
-                    }
-                    pattern
-                        .find(grp.unknowns[k % m], grp.unknowns[k / m])
-                        .unwrap_or(usize::MAX)
-                })
-                .collect();
         }
-        if groups.is_empty() {
-            return None;
+        for i in 0..n {
+            block_start[i + 1] += block_start[i];
+        }
+        let mut fill = block_start.clone();
+        let mut block_list = vec![0usize; block_start[n]];
+        for b in 0..nb {
+            for &i in problem.block_dofs(b) {
+                if i < n {
+                    block_list[fill[i]] = b;
+                    fill[i] += 1;
+                }
+            }
         }
         let m = groups.iter().map(|g| g.unknowns.len()).max().unwrap_or(0);
         let scratch = Scratch {
@@ -260,32 +274,32 @@ impl Relaxer {
             scratch: [scratch.clone(), scratch],
             failing,
             x2: Vec::new(),
+            block_start,
+            block_list,
+            group_of,
+            free: free.to_vec(),
+            patch: Group::default(),
+            in_patch: vec![false; n],
+            block_used: vec![false; nb],
+            used: Vec::new(),
+            seeds: Vec::new(),
         })
     }
 
-    /// Relaxes the groups that fail the residual test of the last assembly of `system` (at `x`)
-    /// with relative tolerance `rel`, absolute floor `abs` and round-off factor `c` (the
-    /// arguments of [`System::residual_converged`]). Moves only the groups' unknowns of `x`.
+    /// Relaxes the groups that fail the residual `test` at the last assembly of `system` (at
+    /// `x`). Moves only the groups' unknowns of `x`.
     pub fn relax(
         &mut self,
         problem: &dyn Problem,
         system: &System,
         x: &mut [f64],
-        rel: f64,
-        abs: f64,
-        c: f64,
+        test: ResidualTest,
     ) -> RelaxStats {
-        let level = system.load_level();
         let diag = system.pattern().diag();
         let values = system.matrix_values();
         let residual = system.residual();
-        let roundoff = system.roundoff_scales();
         let f_ext = system.external_force();
-        let passes = |i: usize, r: f64, k: f64| {
-            let r = r.abs();
-            let k = k.abs();
-            r <= abs || r <= rel * level * k.sqrt() || r <= c * f64::EPSILON * roundoff[i] * k
-        };
+        let passes = test.passes(system);
         self.failing.clear();
         for (gi, grp) in self.groups.iter().enumerate() {
             if grp
@@ -302,17 +316,8 @@ impl Relaxer {
             let mut stats = RelaxStats::default();
             for &gi in groups {
                 let grp = &self.groups[gi];
-                for (l, &i) in grp.unknowns.iter().enumerate() {
-                    sc.g[l] = residual[i];
-                }
-                let m = grp.unknowns.len();
-                for j in 0..m {
-                    for i in j.saturating_sub(grp.band)..(j + grp.band + 1).min(m) {
-                        let q = grp.positions[i + m * j];
-                        sc.h[i + m * j] = if q == usize::MAX { 0.0 } else { values[q] };
-                    }
-                }
-                let (moved, its) = sc.relax_group(problem, grp, x, f_ext, &passes);
+                sc.load_rows(grp, residual, values);
+                let (moved, its) = sc.relax_group(problem, grp, x, f_ext, &passes, true);
                 stats.iterations += its;
                 if moved {
                     stats.moved += 1;
@@ -356,6 +361,223 @@ impl Relaxer {
         RelaxStats {
             moved: sa.moved + sb.moved,
             iterations: sa.iterations + sb.iterations,
+        }
+    }
+}
+
+impl Relaxer {
+    /// Relaxes up to `count` patches around the free unknowns outside every group (the
+    /// crosslinks of a beam network) that fail the residual `test` at the last assembly of
+    /// `system` (at `x`), worst first by
+    /// `|r_i|/√K_ii`. A patch is its seed's unknowns, every free unknown of the blocks around
+    /// the seed, and the whole groups among them; the patches of one pass share no block, so
+    /// each is relaxed from a residual that no earlier patch of the pass changed. Each is
+    /// brought to equilibrium by the dense local Newton of the groups, from its own blocks.
+    /// Serial, in a fixed order: the same result whatever the thread count. The buffers are the
+    /// relaxer's and are reused, except the small work lists of each patch's band ordering
+    /// (`order_for_band`, a few hundred entries), which are allocated per patch.
+    pub fn relax_patches(
+        &mut self,
+        problem: &dyn Problem,
+        system: &System,
+        x: &mut [f64],
+        test: ResidualTest,
+        count: usize,
+    ) -> RelaxStats {
+        let mut stats = RelaxStats::default();
+        let n = x.len();
+        if count == 0 || n != self.free.len() {
+            return stats;
+        }
+        let diag = system.pattern().diag();
+        let values = system.matrix_values();
+        let residual = system.residual();
+        let passes = test.passes(system);
+        self.seeds.clear();
+        for i in 0..n {
+            if self.free[i] && self.group_of[i] == usize::MAX {
+                let k = values[diag[i]];
+                if !passes(i, residual[i], k) {
+                    self.seeds.push((residual[i].abs() / k.abs().sqrt(), i));
+                }
+            }
+        }
+        self.seeds
+            .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut done = 0;
+        for s in 0..self.seeds.len() {
+            if done == count {
+                break;
+            }
+            let seed = self.seeds[s].1;
+            if !self.gather_patch(problem, seed) {
+                continue;
+            }
+            done += 1;
+            let (m, k) = (self.patch.unknowns.len(), self.patch_block_size(problem));
+            let sc = &mut self.scratch[0];
+            sc.fit(m, k);
+            let (moved, its) = sc.relax_group(
+                problem,
+                &self.patch,
+                x,
+                system.external_force(),
+                &passes,
+                false,
+            );
+            stats.iterations += its;
+            stats.moved += usize::from(moved);
+        }
+        for &b in &self.used {
+            self.block_used[b] = false;
+        }
+        self.used.clear();
+        stats
+    }
+
+    /// The largest block of the current patch.
+    fn patch_block_size(&self, problem: &dyn Problem) -> usize {
+        self.patch
+            .blocks
+            .iter()
+            .map(|&b| problem.block_dofs(b).len())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Builds the patch of `seed` into `self.patch`; false (and nothing marked) when it shares
+    /// a block with an earlier patch of this pass or has more than [`MAX_PATCH`] unknowns.
+    fn gather_patch(&mut self, problem: &dyn Problem, seed: usize) -> bool {
+        let p = &mut self.patch;
+        p.unknowns.clear();
+        let blocks_of = |i: usize| &self.block_list[self.block_start[i]..self.block_start[i + 1]];
+        for &b in blocks_of(seed) {
+            for &i in problem.block_dofs(b) {
+                if i < self.free.len() && self.free[i] && !self.in_patch[i] {
+                    self.in_patch[i] = true;
+                    p.unknowns.push(i);
+                }
+            }
+        }
+        for k in 0..p.unknowns.len() {
+            let g = self.group_of[p.unknowns[k]];
+            if g != usize::MAX {
+                for &i in &self.groups[g].unknowns {
+                    if !self.in_patch[i] {
+                        self.in_patch[i] = true;
+                        p.unknowns.push(i);
+                    }
+                }
+            }
+        }
+        p.unknowns.sort_unstable();
+        p.blocks.clear();
+        for &i in &p.unknowns {
+            p.blocks.extend_from_slice(blocks_of(i));
+        }
+        p.blocks.sort_unstable();
+        p.blocks.dedup();
+        let fits = p.unknowns.len() <= MAX_PATCH && !p.blocks.iter().any(|&b| self.block_used[b]);
+        if fits {
+            for &b in &p.blocks {
+                self.block_used[b] = true;
+            }
+            self.used.extend_from_slice(&p.blocks);
+            // A patch's local solve starts from its own blocks: no positions in the matrix.
+            p.finish(problem, None, &self.in_patch);
+        }
+        for &i in &p.unknowns {
+            self.in_patch[i] = false;
+        }
+        fits
+    }
+}
+
+impl Group {
+    /// Orders the unknowns for a narrow band and fills `local`, `band` and, with a `pattern`,
+    /// `positions` (for [`Scratch::load_rows`]) from the unknowns and blocks; `member` marks the
+    /// group's unknowns. Returns the largest block.
+    fn finish(
+        &mut self,
+        problem: &dyn Problem,
+        pattern: Option<&crate::SparsePattern>,
+        member: &[bool],
+    ) -> usize {
+        let n = member.len();
+        order_for_band(problem, self, member);
+        // Local index of each unknown, looked up through the sorted (global, local) pairs.
+        let mut lookup: Vec<(usize, usize)> = self
+            .unknowns
+            .iter()
+            .enumerate()
+            .map(|(l, &i)| (i, l))
+            .collect();
+        lookup.sort_unstable();
+        let m = self.unknowns.len();
+        let mut band = 0;
+        let mut max_k = 0;
+        self.local.clear();
+        for &b in &self.blocks {
+            let dofs = problem.block_dofs(b);
+            max_k = max_k.max(dofs.len());
+            let first = self.local.len();
+            for &i in dofs {
+                let l = if i < n && member[i] {
+                    lookup
+                        .binary_search_by_key(&i, |&(g, _)| g)
+                        .map_or(usize::MAX, |p| lookup[p].1)
+                } else {
+                    usize::MAX
+                };
+                self.local.push(l);
+            }
+            let ls = &self.local[first..];
+            for &a in ls.iter().filter(|&&a| a != usize::MAX) {
+                for &c in ls.iter().filter(|&&c| c != usize::MAX) {
+                    band = band.max(a.abs_diff(c));
+                }
+            }
+        }
+        self.band = band;
+        self.positions.clear();
+        let Some(pattern) = pattern else {
+            return max_k;
+        };
+        self.positions.extend((0..m * m).map(|k| {
+            if (k % m).abs_diff(k / m) > band {
+                return usize::MAX;
+            }
+            pattern
+                .find(self.unknowns[k % m], self.unknowns[k / m])
+                .unwrap_or(usize::MAX)
+        }));
+        max_k
+    }
+}
+
+/// The residual test of the global iteration, per unknown: the arguments of
+/// [`System::residual_converged`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ResidualTest {
+    /// Relative tolerance (of the load level, in Jacobi-scaled units).
+    pub rel: f64,
+    /// Absolute floor.
+    pub abs: f64,
+    /// Round-off factor.
+    pub roundoff: f64,
+}
+
+impl ResidualTest {
+    /// Whether unknown `i` with residual `r` and diagonal `k` passes, at the load level and
+    /// round-off scales of the last assembly of `system`.
+    fn passes(self, system: &System) -> impl Fn(usize, f64, f64) -> bool + '_ {
+        let level = system.load_level();
+        let scales = system.roundoff_scales();
+        move |i: usize, r: f64, k: f64| {
+            let (r, k) = (r.abs(), k.abs());
+            r <= self.abs
+                || r <= self.rel * level * k.sqrt()
+                || r <= self.roundoff * f64::EPSILON * scales[i] * k
         }
     }
 }
@@ -423,8 +645,43 @@ impl Scratch {
         (e - work, mag + work.abs())
     }
 
-    /// Local Newton with backtracking on the group `grp`; returns whether `x` moved and the local
-    /// iterations.
+    /// The group's gradient and Hessian rows from the system's residual and matrix `values`
+    /// (exactly its local gradient and Hessian at the state of the last assembly).
+    fn load_rows(&mut self, grp: &Group, residual: &[f64], values: &[f64]) {
+        for (l, &i) in grp.unknowns.iter().enumerate() {
+            self.g[l] = residual[i];
+        }
+        let m = grp.unknowns.len();
+        for j in 0..m {
+            for i in j.saturating_sub(grp.band)..(j + grp.band + 1).min(m) {
+                let q = grp.positions[i + m * j];
+                self.h[i + m * j] = if q == usize::MAX { 0.0 } else { values[q] };
+            }
+        }
+    }
+
+    /// Grows the work space to groups of `m` unknowns and blocks of `k` (no change when large
+    /// enough).
+    fn fit(&mut self, m: usize, k: usize) {
+        for v in [&mut self.g, &mut self.d, &mut self.y0, &mut self.scale] {
+            if v.len() < m {
+                v.resize(m, 0.0);
+            }
+        }
+        for v in [&mut self.h, &mut self.l] {
+            if v.len() < m * m {
+                v.resize(m * m, 0.0);
+            }
+        }
+        if self.bg.len() < k {
+            self.bg.resize(k, 0.0);
+            self.bh.resize(k * k, 0.0);
+        }
+    }
+
+    /// Local Newton with backtracking on the group `grp`, its first step from the rows
+    /// [`load_rows`](Self::load_rows) put in place when `preloaded` (else from its own blocks);
+    /// returns whether `x` moved and the local iterations.
     fn relax_group(
         &mut self,
         problem: &dyn Problem,
@@ -432,12 +689,13 @@ impl Scratch {
         x: &mut [f64],
         f_ext: &[f64],
         passes: &dyn Fn(usize, f64, f64) -> bool,
+        preloaded: bool,
     ) -> (bool, usize) {
         let m = grp.unknowns.len();
         let mut moved = false;
         let mut its = 0;
         for round in 0..MAX_LOCAL_ITERATIONS {
-            let (e0, mag) = self.local_eval(problem, grp, x, f_ext, round > 0);
+            let (e0, mag) = self.local_eval(problem, grp, x, f_ext, round > 0 || !preloaded);
             if !e0.is_finite() {
                 break;
             }

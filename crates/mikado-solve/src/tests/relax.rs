@@ -4,7 +4,7 @@
 //! state.
 
 use super::problems::{SnappingArms, SpringChain};
-use crate::nonlinear::relax::Relaxer;
+use crate::nonlinear::relax::{Relaxer, ResidualTest};
 use crate::{
     Context, FaerLlt, IterationInfo, Newton, NewtonSettings, NonlinearSolver, Observer, Outcome,
     Status, System, Task,
@@ -19,6 +19,13 @@ fn left_arm(kappa: f64, y: f64) -> f64 {
     }
     z
 }
+
+/// The residual test of the relaxation tests: 1e-10 of the load, the default floors.
+const TEST: ResidualTest = ResidualTest {
+    rel: 1e-10,
+    abs: 1e-15,
+    roundoff: 100.0,
+};
 
 struct Energies(Vec<f64>);
 
@@ -102,12 +109,90 @@ fn groups_are_the_local_free_unknowns_joined_by_their_blocks() {
         .clone();
     let r = Relaxer::build(&p, &pattern, &held).unwrap();
     assert_eq!(r.group_unknowns(), vec![vec![2], vec![4]]);
+    // A problem without local unknowns has no groups (its patches still work).
     let chain = SpringChain::new(3, 1.0, 1.0);
     let cp = System::new(&chain, Box::new(FaerLlt::new()))
         .unwrap()
         .pattern()
         .clone();
-    assert!(Relaxer::build(&chain, &cp, &[false, true, true, true]).is_none());
+    let r = Relaxer::build(&chain, &cp, &[false, true, true, true]).unwrap();
+    assert!(r.group_unknowns().is_empty());
+    assert!(
+        Relaxer::build(&chain, &cp, &[false, true]).is_none(),
+        "free of the wrong length"
+    );
+}
+
+/// A hub held by a soft spring (`K = 0.05`) to a driver far from it: the hub is no local
+/// unknown, so the groups alone relax the arms against a hub that is out of balance too. Its patch is the hub, the driver's spring and the arms (the driver is prescribed), and
+/// one local solve brings all of them to equilibrium at once.
+#[test]
+fn a_patch_relaxes_a_failing_hub_with_its_arms_and_lowers_the_energy() {
+    let p = SnappingArms::new(3, 0.05, 0.1);
+    let mut sys = system(&p);
+    let z = left_arm(0.1, 3.0);
+    let mut x = vec![6.0, 3.0, z, z, z];
+    let before = sys.assemble(&p, &x).unwrap();
+    let free = [false, true, true, true, true];
+    let mut r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
+    let stats = r.relax_patches(&p, &sys, &mut x, TEST, 4);
+    // One patch: every arm shares the hub's blocks, so no second patch is disjoint from it.
+    assert_eq!(stats.moved, 1, "{stats:?}");
+    assert!(stats.iterations > 0);
+    assert_eq!(x[0], 6.0, "the prescribed driver is held");
+    let after = sys.assemble(&p, &x).unwrap();
+    assert!(after < before, "{after} !< {before}");
+    // Hub and arms in balance (the local test is the global one: residuals of order 1e-10 of
+    // unit forces, with diagonals of order 1). Which minimum the local solve finds is not
+    // asserted: with the hub this compliant, the arms' left wells pull it back to y ≈ 0.05.
+    for (i, g) in sys.gradient().iter().enumerate().skip(1) {
+        assert!(g.abs() < 1e-8, "unknown {i}: {g} ({x:?})");
+    }
+    assert!(
+        (x[1] - 3.0).abs() > 0.1,
+        "the hub moved with its arms: {x:?}"
+    );
+    // Nothing fails the test any more: a second pass does nothing.
+    let again = r.relax_patches(&p, &sys, &mut x, TEST, 4);
+    assert_eq!(again.moved, 0, "{again:?}");
+}
+
+/// Newton with the groups and the patches against the groups alone on the soft hub, from the
+/// same start: the same minimum (of several at this load: see above), in fewer global
+/// iterations.
+#[test]
+fn patches_take_fewer_global_iterations_to_the_same_state() {
+    let p = SnappingArms::new(5, 0.05, 0.1);
+    let z = left_arm(0.1, 3.0);
+    let run = |patches: usize| {
+        let mut sys = system(&p);
+        let mut x = vec![6.0, 3.0, z, z, z, z, z];
+        let mut newton = Newton::new(NewtonSettings {
+            relaxation: true,
+            patches,
+            residual_tol: 1e-10,
+            ..Default::default()
+        });
+        let mut e = Energies(Vec::new());
+        let out = newton.solve(Task::new(&p, &mut sys, &mut e, Context::default()), &mut x);
+        assert_eq!(out.status, Status::Converged, "patches {patches}: {out:?}");
+        for w in e.0.windows(2) {
+            assert!(w[1] <= w[0] + 1e-12 * w[0].abs().max(1.0), "{:?}", e.0);
+        }
+        (out, x)
+    };
+    let (with, x_with) = run(16);
+    let (without, x_without) = run(0);
+    // Both resolve the state to the residual tolerance 1e-10 (see the snap test above).
+    for (a, b) in x_with.iter().zip(&x_without) {
+        assert!((a - b).abs() < 1e-8, "{x_with:?}\n{x_without:?}");
+    }
+    assert!(
+        with.iterations < without.iterations,
+        "patches {} iterations, without {}",
+        with.iterations,
+        without.iterations
+    );
 }
 
 #[test]
@@ -121,7 +206,7 @@ fn a_relaxation_moves_only_local_unknowns_and_lowers_the_energy() {
     let x0 = x.clone();
     let free = [false, true, true, true, true, true];
     let mut r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
-    let stats = r.relax(&p, &sys, &mut x, 1e-10, 1e-15, 100.0);
+    let stats = r.relax(&p, &sys, &mut x, TEST);
     assert_eq!(stats.moved, 4, "{stats:?}");
     assert_eq!(x[0].to_bits(), x0[0].to_bits());
     assert_eq!(x[1].to_bits(), x0[1].to_bits());
