@@ -11,20 +11,25 @@
 //! generate + prune + mesh.
 //!
 //! Each N is run `repeats` times and the minimum of each phase is printed, as CPU seconds of this
-//! thread (from `/proc/thread-self/schedstat`, so a loaded machine inflates them less than wall
-//! time) and as wall seconds. The load average is printed with the figures.
+//! process, all threads (from `/proc/self/task/*/schedstat`, so a loaded machine inflates them
+//! less than wall time) and as wall seconds. The load average is printed with the figures.
 //!
 //! `cargo run --release -p mikado-network --example phases -- [N ...] [--repeats R]`
 //! (default: `10000 100000 --repeats 3`).
 use mikado_network::{crossing, BoundaryModel, FilamentCount, GeneratorOptions, Network};
 use std::time::Instant;
 
-/// CPU time of this thread in seconds (0 where unavailable).
+/// CPU time of this process in seconds, summed over its threads (the crossing search and other
+/// parts run on rayon's threads, which outlive the calls), 0 where unavailable.
 fn cpu() -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
-        .map_or(0.0, |ns| ns * 1e-9)
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0.0;
+    };
+    let ns: f64 = tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum();
+    ns * 1e-9
 }
 
 /// (CPU, wall) seconds of `f`, and its result.

@@ -6,6 +6,7 @@ use crate::filament::{wrap2, Filament};
 use crate::options::{CoincidencePolicy, DegeneracyPolicy, ParallelPolicy};
 use crate::{Crosslink, CrosslinkMember};
 use mikado_core::FilamentId;
+use rayon::prelude::*;
 use std::ops::Range;
 
 /// One crossing of two pieces of two different filaments, before the degeneracy policy.
@@ -96,6 +97,10 @@ pub(crate) fn intersect(
 ///
 /// The result is sorted canonically (by first filament, its arc, second filament, its arc).
 /// A filament never crosslinks with itself (possible only for undulated or long filaments).
+///
+/// On grids of at least 4 × 4 cells (all but tiny boxes) the search runs on rayon's threads in
+/// strips of cell rows fixed by the grid; the strips are merged in order, so the result (and
+/// the error, if any) does not depend on the number of threads.
 pub fn find_crossings(
     box_size: [f64; 2],
     filaments: &[Filament],
@@ -248,7 +253,8 @@ fn search_general(
 /// the sorted groups in filament order (the lower piece of a pair is its first filament, and
 /// within a group the pairs come in the general loop's order, which the stable sort keeps for
 /// equal keys, as the stable counting sort of [`canonical_order`] does); chains go through
-/// `canonical_order`.
+/// `canonical_order`, from the strips' crossings concatenated in strip order (the serial loop's
+/// order).
 fn search_fast(
     grid: &Grid,
     nf: usize,
@@ -256,20 +262,34 @@ fn search_fast(
     policy: &DegeneracyPolicy,
 ) -> Result<Vec<RawCrossing>, NetworkError> {
     let straight = grid.pieces.len() == nf;
-    let (raw, groups) = search_prefiltered(grid, box_size, policy, straight)?;
+    let strips = search_prefiltered(grid, box_size, policy, straight)?;
+    let total = strips.iter().map(|(raw, _)| raw.len()).sum();
+    let mut out = Vec::with_capacity(total);
     if !straight {
-        return Ok(canonical_order(raw, nf));
+        for (raw, _) in &strips {
+            out.extend_from_slice(raw);
+        }
+        drop(strips);
+        return Ok(canonical_order(out, nf));
     }
-    let mut group_of = vec![0..0; nf];
-    for (&(ia, _), g) in grid.pieces.iter().zip(groups) {
-        group_of[ia as usize] = g;
+    // Per filament its strip and its group there.
+    let mut group_of = vec![(0u32, 0..0); nf];
+    let mut pieces = grid.pieces.iter();
+    for (k, (_, groups)) in strips.iter().enumerate() {
+        // The groups first: `zip` takes a piece only when there is a group for it.
+        for (g, &(ia, _)) in groups.iter().zip(pieces.by_ref()) {
+            group_of[ia as usize] = (k as u32, g.clone());
+        }
     }
-    let mut out = Vec::with_capacity(raw.len());
-    for g in group_of {
-        out.extend_from_slice(&raw[g]);
+    for (k, g) in group_of {
+        out.extend_from_slice(&strips[k as usize].0[g]);
     }
     Ok(out)
 }
+
+/// Rows of cells per strip of the parallel crossing search: a fixed number, so that the strips
+/// (and with them the order in which crossings are merged) do not depend on the thread count.
+const STRIP_ROWS: usize = 4;
 
 /// The pair loop of [`find_crossings`] for a grid of at least 4 × 4 cells (`dims`), over the
 /// pieces in cell order (`start` the cell ranges): the pairs of the general loop, in the same
@@ -292,12 +312,19 @@ fn search_fast(
 ///
 /// The lower piece of a pair (by index in filament order) has the lower filament, so no
 /// crossing needs its filaments swapped.
+///
+/// The rows of cells are cut into strips of [`STRIP_ROWS`] rows, searched on rayon's threads;
+/// the result is one `(crossings, groups)` per strip, in strip order, the groups' ranges into
+/// the strip's own crossings. A strip depends only on the grid (it reads its cells and their
+/// neighbours, and writes only its own vectors), so the strips, concatenated in order, are the
+/// serial loop's crossings and groups whatever the thread count; the error returned is that of
+/// the first strip with one, the one the serial loop (which stops at its first) would return.
 fn search_prefiltered(
     grid: &Grid,
     box_size: [f64; 2],
     policy: &DegeneracyPolicy,
     sort_groups: bool,
-) -> Result<(Vec<RawCrossing>, Vec<Range<usize>>), NetworkError> {
+) -> Result<Vec<Strip>, NetworkError> {
     let Grid {
         pieces,
         start,
@@ -321,63 +348,129 @@ fn search_prefiltered(
         (s1 + p.len, s2 + p.len * p.len)
     });
     let expected = (s1 * s1 - s2) / (std::f64::consts::PI * lx * ly);
-    let reserve = ((1.05 * expected) as usize).min(32 * pieces.len()) + 64;
-    let mut out = Vec::with_capacity(reserve);
-    let mut groups = Vec::with_capacity(pieces.len());
-    // The image of cell index `i` (possibly one period outside) seen from the period `0..n`.
-    let image = |i: isize, n: usize| -> i64 {
-        if i < 0 {
-            -1
-        } else if i >= n as isize {
-            1
-        } else {
-            0
-        }
+    let per_piece = (1.05 * expected / pieces.len() as f64).min(32.0);
+    let ctx = StripSearch {
+        grid,
+        geo: &geo,
+        fil: &fil,
+        index: &index,
+        margin: [mx, my],
+        box_size,
+        policy,
+        sort_groups,
     };
-    // Per neighbour: its cell, its image, and the image's offset.
-    let mut neigh = [(0usize, [0i64; 2], 0.0f64, 0.0f64); 9];
-    for c in 0..nx * ny {
-        let (ci, cj) = ((c % nx) as isize, (c / nx) as isize);
-        let mut k = 0;
-        for dj in -1..=1isize {
-            for di in -1..=1isize {
-                let (i, j) = (ci + di, cj + dj);
-                let im = [image(i, nx), image(j, ny)];
-                let ni = i.rem_euclid(nx as isize) as usize;
-                let nj = j.rem_euclid(ny as isize) as usize;
-                neigh[k] = (nj * nx + ni, im, im[0] as f64 * lx, im[1] as f64 * ly);
-                k += 1;
+    let strips: Vec<Range<usize>> = (0..ny)
+        .step_by(STRIP_ROWS)
+        .map(|j| j * nx..(j + STRIP_ROWS).min(ny) * nx)
+        .collect();
+    let found: Vec<Result<Strip, NetworkError>> = strips
+        .into_par_iter()
+        .map(|cells| {
+            let n = start[cells.end] - start[cells.start];
+            ctx.cells(cells, (per_piece * n as f64) as usize + 64)
+        })
+        .collect();
+    found.into_iter().collect()
+}
+
+/// The crossings found in a strip of cells, and per piece of the strip (in cell order) the range
+/// of its group among them.
+type Strip = (Vec<RawCrossing>, Vec<Range<usize>>);
+
+/// What the strips of [`search_prefiltered`] share.
+struct StripSearch<'a> {
+    grid: &'a Grid,
+    /// Per piece in cell order: midpoint and half extents.
+    geo: &'a [[f64; 4]],
+    /// Per piece in cell order: its filament.
+    fil: &'a [u32],
+    /// Per piece in cell order: its index in filament order.
+    index: &'a [u32],
+    /// The prefilter's margin in x and y.
+    margin: [f64; 2],
+    box_size: [f64; 2],
+    policy: &'a DegeneracyPolicy,
+    sort_groups: bool,
+}
+
+impl StripSearch<'_> {
+    /// The serial loop of [`search_prefiltered`] over the cells `cells`, with room for
+    /// `reserve` crossings.
+    fn cells(&self, cells: Range<usize>, reserve: usize) -> Result<Strip, NetworkError> {
+        let StripSearch {
+            grid,
+            geo,
+            fil,
+            index,
+            margin: [mx, my],
+            box_size,
+            policy,
+            sort_groups,
+        } = *self;
+        let Grid {
+            pieces,
+            start,
+            dims: [nx, ny],
+        } = grid;
+        let (nx, ny) = (*nx, *ny);
+        let [lx, ly] = box_size;
+        let mut out = Vec::with_capacity(reserve);
+        let mut groups = Vec::with_capacity(start[cells.end] - start[cells.start]);
+        // The image of cell index `i` (possibly one period outside) seen from the period `0..n`.
+        let image = |i: isize, n: usize| -> i64 {
+            if i < 0 {
+                -1
+            } else if i >= n as isize {
+                1
+            } else {
+                0
             }
-        }
-        // A cell's pieces are sorted by index: those after `a` are a suffix, which only
-        // shrinks as `a` advances; `from[k]` is where it starts in neighbour `k`.
-        let mut from = neigh.map(|(nc, ..)| start[nc]);
-        for ka in start[c]..start[c + 1] {
-            let (ia, a) = &pieces[ka];
-            let group = out.len();
-            let [ax, ay, ahx, ahy] = geo[ka];
-            let (rx, ry) = (ahx + mx, ahy + my);
-            for (&(nc, im, ox, oy), from) in neigh.iter().zip(&mut from) {
-                let hi = start[nc + 1];
-                while *from < hi && index[*from] <= *ia {
-                    *from += 1;
+        };
+        // Per neighbour: its cell, its image, and the image's offset.
+        let mut neigh = [(0usize, [0i64; 2], 0.0f64, 0.0f64); 9];
+        for c in cells {
+            let (ci, cj) = ((c % nx) as isize, (c / nx) as isize);
+            let mut k = 0;
+            for dj in -1..=1isize {
+                for di in -1..=1isize {
+                    let (i, j) = (ci + di, cj + dj);
+                    let im = [image(i, nx), image(j, ny)];
+                    let ni = i.rem_euclid(nx as isize) as usize;
+                    let nj = j.rem_euclid(ny as isize) as usize;
+                    neigh[k] = (nj * nx + ni, im, im[0] as f64 * lx, im[1] as f64 * ly);
+                    k += 1;
                 }
-                let (ax, ay) = (ax - ox, ay - oy);
-                for kb in *from..hi {
-                    let [bx, by, bhx, bhy] = geo[kb];
-                    let near = ((bx - ax).abs() <= rx + bhx) & ((by - ay).abs() <= ry + bhy);
-                    if near && fil[kb] != a.filament {
-                        test_pair_in_image(a, &pieces[kb].1, im, box_size, policy, &mut out)?;
+            }
+            // A cell's pieces are sorted by index: those after `a` are a suffix, which only
+            // shrinks as `a` advances; `from[k]` is where it starts in neighbour `k`.
+            let mut from = neigh.map(|(nc, ..)| start[nc]);
+            for ka in start[c]..start[c + 1] {
+                let (ia, a) = &pieces[ka];
+                let group = out.len();
+                let [ax, ay, ahx, ahy] = geo[ka];
+                let (rx, ry) = (ahx + mx, ahy + my);
+                for (&(nc, im, ox, oy), from) in neigh.iter().zip(&mut from) {
+                    let hi = start[nc + 1];
+                    while *from < hi && index[*from] <= *ia {
+                        *from += 1;
+                    }
+                    let (ax, ay) = (ax - ox, ay - oy);
+                    for kb in *from..hi {
+                        let [bx, by, bhx, bhy] = geo[kb];
+                        let near = ((bx - ax).abs() <= rx + bhx) & ((by - ay).abs() <= ry + bhy);
+                        if near && fil[kb] != a.filament {
+                            test_pair_in_image(a, &pieces[kb].1, im, box_size, policy, &mut out)?;
+                        }
                     }
                 }
+                if sort_groups {
+                    out[group..].sort_by_key(canonical_key);
+                }
+                groups.push(group..out.len());
             }
-            if sort_groups {
-                out[group..].sort_by_key(canonical_key);
-            }
-            groups.push(group..out.len());
         }
+        Ok((out, groups))
     }
-    Ok((out, groups))
 }
 
 /// The key of the canonical order among the crossings of one first filament: (its arc, second

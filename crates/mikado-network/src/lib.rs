@@ -22,6 +22,13 @@
 //!    "10 equal elements per filament" (§3.2) corresponds to
 //!    `MeshOptions { max_element_length: Some(L / 10), .. }` (see [`MeshOptions`]).
 //!
+//! # Threads
+//! Parts of the pipeline run on rayon's threads (the global pool, or the pool the caller runs
+//! in): the crossing search, split into strips of cell rows. Every such part splits its work
+//! into pieces fixed by the input alone (never by the number of threads), each computed exactly
+//! as the serial loop computes it, and merges them in the serial order, so a network, its
+//! pruning and its mesh are the same bit for bit whatever the number of threads (one included).
+//!
 //! Units: lengths in the unit of the input (the generator's default `L = 1`); angles in
 //! radians, counter-clockwise from e1. Coordinates of a [`Filament`] are unwrapped (continuous
 //! across the periodic edges); crosslink and mesh-node positions are wrapped into
