@@ -707,9 +707,10 @@ pub fn crosslinks_from_crossings(
         }
     }
     drop(fill);
-    for f in 0..nf {
-        list[start[f]..start[f + 1]].sort_unstable_by_key(|a| (crate::topology::arc_key(a.0), a.1));
-    }
+    // Filament by filament on rayon's threads (a total order: any sort gives it).
+    crate::par::for_rows(&mut list, &start, |_, row| {
+        row.sort_unstable_by_key(|a| (crate::topology::arc_key(a.0), a.1));
+    });
     let on = (0..nf).map(|f| &list[start[f]..start[f + 1]]);
     let mut keep = vec![true; raw.len()];
     // Per raw crossing its group's root (its smallest index), and per root the group's size;

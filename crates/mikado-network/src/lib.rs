@@ -24,7 +24,10 @@
 //!
 //! # Threads
 //! Parts of the pipeline run on rayon's threads (the global pool, or the pool the caller runs
-//! in): the crossing search, split into strips of cell rows. Every such part splits its work
+//! in): the crossing search, split into strips of cell rows; the per-filament sorts of the
+//! coincidence policy and of the crosslinks along each filament; the segments, filament by
+//! filament; the checks of [`Network::check`] (only their verdict: after a failure the serial
+//! loop looks for it, so the error reported is the first one). Every such part splits its work
 //! into pieces fixed by the input alone (never by the number of threads), each computed exactly
 //! as the serial loop computes it, and merges them in the serial order, so a network, its
 //! pruning and its mesh are the same bit for bit whatever the number of threads (one included).
@@ -59,6 +62,7 @@ mod graph;
 pub mod mesh;
 mod meshing;
 mod options;
+mod par;
 mod stats;
 pub mod topology;
 
@@ -375,11 +379,11 @@ impl Network {
         // The limit of `check_length` for long filaments (the loosest one it enforces here).
         let long_limit = MAX_LONG_FILAMENT_WRAPS * self.box_size[0].min(self.box_size[1]);
         // The lengths alone (8 bytes a filament, not 80), read at random by the crosslinks below.
-        let mut lengths = Vec::with_capacity(nf);
-        for (i, f) in self.filaments.iter().enumerate() {
-            lengths.push(f.length);
-            // Fast path: the checks below, without building their field names.
-            let fine = f.length.is_finite()
+        let lengths: Vec<f64> = self.filaments.iter().map(|f| f.length).collect();
+        // Fast path: the checks below, without building their field names, on rayon's threads;
+        // only if one fails, the serial loop finds the first failure and reports it.
+        let fine = |f: &Filament| {
+            f.length.is_finite()
                 && f.length > 0.0
                 && f.length <= long_limit
                 && f.points.len() >= 2
@@ -387,8 +391,11 @@ impl Network {
                 && f.points
                     .iter()
                     .all(|p| p[0].is_finite() && p[1].is_finite())
-                && f.arcs.windows(2).all(|w| w[1] > w[0]);
-            if fine {
+                && f.arcs.windows(2).all(|w| w[1] > w[0])
+        };
+        let all_fine = par::all(nf, |i| fine(&self.filaments[i]));
+        for (i, f) in self.filaments.iter().enumerate() {
+            if all_fine || fine(f) {
                 continue;
             }
             error::positive(format!("filaments[{i}].length"), f.length)?;
@@ -416,7 +423,30 @@ impl Network {
         if !self.allow_duplicate_filaments {
             check_duplicates(&self.filaments)?;
         }
-        for (i, c) in self.crosslinks.iter().enumerate() {
+        let [lx, ly] = self.box_size;
+        let crosslink_fine = |c: &Crosslink| {
+            let [x, y] = c.position;
+            c.members.len() >= 2
+                && x.is_finite()
+                && x >= 0.0
+                && x < lx
+                && y.is_finite()
+                && y >= 0.0
+                && y < ly
+                && c.members.iter().all(|m| {
+                    m.filament.index() < nf && m.arc >= 0.0 && m.arc <= lengths[m.filament.index()]
+                })
+        };
+        let crosslinks_fine = par::all(self.crosslinks.len(), |i| {
+            crosslink_fine(&self.crosslinks[i])
+        });
+        // Only if one fails, the serial loop finds the first failure and reports it.
+        let to_report: &[Crosslink] = if crosslinks_fine {
+            &[]
+        } else {
+            &self.crosslinks
+        };
+        for (i, c) in to_report.iter().enumerate() {
             if c.members.len() < 2 {
                 return Err(NetworkError::Inconsistent {
                     what: format!("crosslinks[{i}] joins fewer than two filaments"),

@@ -38,6 +38,7 @@ use crate::graph;
 use crate::mesh::BoundaryModel;
 use crate::{Crosslink, Network};
 use mikado_core::{CrosslinkId, FilamentId, SegmentId};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A section of a filament between two consecutive crosslinks.
@@ -164,11 +165,6 @@ impl Stations {
     pub(crate) fn on(&self, f: usize) -> &[(f64, u32, [f64; 2])] {
         &self.list[self.start[f]..self.start[f + 1]]
     }
-
-    /// Number of stations in all.
-    pub(crate) fn len(&self) -> usize {
-        self.list.len()
-    }
 }
 
 /// The [`Stations`] of `nf` filaments.
@@ -191,10 +187,11 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
             fill[f] += 1;
         }
     }
-    for f in 0..nf {
-        // Ids are distinct on a filament, so the order is total and any sort gives it.
-        list[start[f]..start[f + 1]].sort_unstable_by_key(|a| (arc_key(a.0), a.1));
-    }
+    // Ids are distinct on a filament, so the order is total and any sort gives it (on rayon's
+    // threads, filament by filament).
+    crate::par::for_rows(&mut list, &start, |_, row| {
+        row.sort_unstable_by_key(|a| (arc_key(a.0), a.1));
+    });
     Stations { start, list }
 }
 
@@ -232,28 +229,47 @@ pub(crate) fn segments(
     crosslinks: &[Crosslink],
 ) -> Vec<Segment> {
     let on = stations(crosslinks, filaments.len());
-    let mut out = Vec::with_capacity(on.len().saturating_sub(filaments.len()));
-    for (fi, f) in filaments.iter().enumerate() {
-        let st = on.on(fi);
+    // One segment between each two consecutive stations of a filament: per filament the start
+    // of its segments, so that the filaments fill their own parts of the list on rayon's
+    // threads.
+    let nf = filaments.len();
+    let mut start = vec![0usize; nf + 1];
+    for f in 0..nf {
+        start[f + 1] = start[f] + on.on(f).len().saturating_sub(1);
+    }
+    let blank = Segment {
+        filament: FilamentId(0),
+        arcs: [0.0; 2],
+        crosslinks: [CrosslinkId(0); 2],
+        length: 0.0,
+        shift: [0; 2],
+    };
+    let mut out = Vec::new();
+    (0..start[nf])
+        .into_par_iter()
+        .map(|_| blank.clone())
+        .collect_into_vec(&mut out);
+    crate::par::for_rows(&mut out, &start, |fi, row| {
+        let (f, st) = (&filaments[fi], on.on(fi));
         // The image of each station, computed once for the segment before and after it.
-        let mut kb = match st.first() {
-            Some(&(s, _, p)) => image(f.point_at(s), p, box_size),
-            None => continue,
+        let Some(&(s, _, p)) = st.first() else {
+            return;
         };
-        for w in st.windows(2) {
+        let mut kb = image(f.point_at(s), p, box_size);
+        for (w, seg) in st.windows(2).zip(row) {
             let (sa, ca, _) = w[0];
             let (sb, cb, pb) = w[1];
             let ka = kb;
             kb = image(f.point_at(sb), pb, box_size);
-            out.push(Segment {
+            *seg = Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
                 crosslinks: [CrosslinkId(ca), CrosslinkId(cb)],
                 length: sb - sa,
                 shift: [kb[0] - ka[0], kb[1] - ka[1]],
-            });
+            };
         }
-    }
+    });
     out
 }
 
@@ -470,8 +486,6 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     for i in 0..net.filaments.len() {
         seg_start[i + 1] += seg_start[i];
     }
-    let mut out = Vec::with_capacity(on.len() + net.filaments.len());
-    let mut st: Vec<Station> = Vec::new();
     let station = |arc: f64, before: Endpoint, after: Endpoint, position: [f64; 2]| Station {
         arc,
         before,
@@ -479,6 +493,8 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
         position,
         image: [0; 2],
     };
+    let mut out = Vec::with_capacity(on.list.len() + net.filaments.len());
+    let mut st: Vec<Station> = Vec::new();
     for (fi, f) in net.filaments.iter().enumerate() {
         st.clear();
         st.push(station(0.0, Endpoint::Free, Endpoint::Free, [0.0; 2]));
