@@ -25,9 +25,8 @@
 //! # Threads
 //! Parts of the pipeline run on rayon's threads (the global pool, or the pool the caller runs
 //! in): the crossing search, split into strips of cell rows; the per-filament sorts of the
-//! coincidence policy; the lists of the crosslinks along each filament (in four parts of the
-//! filaments); the segments and, for the periodic model, the pieces that pruning starts from,
-//! filament by filament; the checks of [`Network::check`] (only their verdict: after a failure the serial
+//! coincidence policy and of the crosslinks along each filament; the segments, filament by
+//! filament; the checks of [`Network::check`] (only their verdict: after a failure the serial
 //! loop looks for it, so the error reported is the first one). Every such part splits its work
 //! into pieces fixed by the input alone (never by the number of threads), each computed exactly
 //! as the serial loop computes it, and merges them in the serial order, so a network, its

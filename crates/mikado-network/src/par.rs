@@ -27,34 +27,22 @@ pub(crate) fn for_rows<T: Send>(
     start: &[usize],
     f: impl Fn(usize, &mut [T]) + Sync,
 ) {
-    split_rows(list, start, CHUNK)
-        .into_par_iter()
-        .for_each(|(rows, part)| {
-            let base = start[rows.start];
-            for i in rows {
-                f(i, &mut part[start[i] - base..start[i + 1] - base]);
-            }
-        });
-}
-
-/// The compressed rows `list` (as in [`for_rows`]) cut into parts of `per_part` rows (the last
-/// one shorter): each part's rows and its disjoint slice of `list`, in order.
-pub(crate) fn split_rows<'a, T>(
-    list: &'a mut [T],
-    start: &[usize],
-    per_part: usize,
-) -> Vec<(Range<usize>, &'a mut [T])> {
     let n = start.len() - 1;
-    let per_part = per_part.max(1);
-    let mut parts = Vec::with_capacity(n.div_ceil(per_part));
+    // The rows of each chunk, as disjoint slices of `list`.
+    let mut parts = Vec::with_capacity(n.div_ceil(CHUNK));
     let mut rest = list;
-    for k in 0..n.div_ceil(per_part) {
-        let rows = k * per_part..((k + 1) * per_part).min(n);
+    for k in 0..n.div_ceil(CHUNK) {
+        let rows = k * CHUNK..((k + 1) * CHUNK).min(n);
         let (part, tail) = rest.split_at_mut(start[rows.end] - start[rows.start]);
         rest = tail;
         parts.push((rows, part));
     }
-    parts
+    parts.into_par_iter().for_each(|(rows, part)| {
+        let base = start[rows.start];
+        for i in rows {
+            f(i, &mut part[start[i] - base..start[i + 1] - base]);
+        }
+    });
 }
 
 /// Whether `ok(i)` holds for every `i` in `0..n` (checked on rayon's threads, chunk by chunk).

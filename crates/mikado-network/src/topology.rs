@@ -167,10 +167,6 @@ impl Stations {
     }
 }
 
-/// Parts of the filaments whose stations are filled in parallel by [`stations`] (each part scans
-/// all crosslinks; a constant, so the parts do not depend on the thread count).
-const STATION_PARTS: usize = 4;
-
 /// The [`Stations`] of `nf` filaments.
 pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
     let mut start = vec![0usize; nf + 1];
@@ -182,32 +178,20 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
     for f in 0..nf {
         start[f + 1] += start[f];
     }
+    let mut fill = start.clone();
     let mut list = vec![(0.0f64, 0u32, [0.0f64; 2]); start[nf]];
-    // The filaments in `STATION_PARTS` parts, each filled on one of rayon's threads from a scan
-    // of all crosslinks (sequential reads; the scattered writes, the slow part, are shared
-    // out), in crosslink order as a serial loop fills them. Then each filament's stations are
-    // sorted: ids are distinct on a filament, so the order is total and any sort gives it.
-    let per_part = nf.div_ceil(STATION_PARTS);
-    crate::par::split_rows(&mut list, &start, per_part)
-        .into_par_iter()
-        .for_each(|(fs, part)| {
-            let base = start[fs.start];
-            let mut fill: Vec<usize> = start[fs.clone()].iter().map(|&s| s - base).collect();
-            for (i, c) in crosslinks.iter().enumerate() {
-                for m in &c.members {
-                    if let Some(k) = m.filament.index().checked_sub(fs.start) {
-                        if let Some(at) = fill.get_mut(k) {
-                            part[*at] = (m.arc, CrosslinkId::new(i).0, c.position);
-                            *at += 1;
-                        }
-                    }
-                }
-            }
-            for f in fs {
-                part[start[f] - base..start[f + 1] - base]
-                    .sort_unstable_by_key(|a| (arc_key(a.0), a.1));
-            }
-        });
+    for (i, c) in crosslinks.iter().enumerate() {
+        for m in &c.members {
+            let f = m.filament.index();
+            list[fill[f]] = (m.arc, CrosslinkId::new(i).0, c.position);
+            fill[f] += 1;
+        }
+    }
+    // Ids are distinct on a filament, so the order is total and any sort gives it (on rayon's
+    // threads, filament by filament).
+    crate::par::for_rows(&mut list, &start, |_, row| {
+        row.sort_unstable_by_key(|a| (arc_key(a.0), a.1));
+    });
     Stations { start, list }
 }
 
@@ -492,90 +476,16 @@ pub fn pieces_for(net: &Network, model: BoundaryModel) -> Vec<Piece> {
 
 /// All pieces of a network for a boundary model, by filament then arc length.
 pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
-    let nf = net.filaments.len();
+    let b = net.box_size;
     let tol = net.degeneracy.coincidence_tolerance;
-    let on = stations(&net.crosslinks, nf);
-    let mut seg_start = vec![0usize; nf + 1];
+    let on = stations(&net.crosslinks, net.filaments.len());
+    let mut seg_start = vec![0usize; net.filaments.len() + 1];
     for s in &net.segments {
         seg_start[s.filament.index() + 1] += 1;
     }
-    for i in 0..nf {
+    for i in 0..net.filaments.len() {
         seg_start[i + 1] += seg_start[i];
     }
-    let pieces_of = |fi: usize, st: &mut Vec<Station>, emit: &mut dyn FnMut(Piece)| {
-        filament_pieces(net, model, &on, &seg_start, fi, st, emit);
-    };
-    if model == BoundaryModel::Periodic {
-        // The number of pieces of each filament, known in advance: one between each two
-        // consecutive stations (its crosslinks and its two free ends), less the free pieces
-        // shorter than `tol`, as `filament_pieces` skips them. Then the filaments fill their
-        // own parts of the list on rayon's threads; should a filament not fill its part exactly
-        // (it does), the serial loop below builds the list instead.
-        let mut start = vec![0usize; nf + 1];
-        for (fi, f) in net.filaments.iter().enumerate() {
-            let n = match on.on(fi) {
-                [] => usize::from(f.length - 0.0 >= tol),
-                st => {
-                    let first = st[0].0 - 0.0 < tol;
-                    let last = f.length - st[st.len() - 1].0 < tol;
-                    st.len() + 1 - usize::from(first) - usize::from(last)
-                }
-            };
-            start[fi + 1] = start[fi] + n;
-        }
-        let blank = Piece {
-            filament: FilamentId(0),
-            arcs: [0.0; 2],
-            ends: [Endpoint::Free; 2],
-            segment: None,
-            shift: [0; 2],
-            removed: None,
-        };
-        let mut out = Vec::new();
-        (0..start[nf])
-            .into_par_iter()
-            .map(|_| blank.clone())
-            .collect_into_vec(&mut out);
-        let exact = std::sync::atomic::AtomicBool::new(true);
-        crate::par::for_rows(&mut out, &start, |fi, row| {
-            let mut st = Vec::new();
-            let mut k = 0;
-            pieces_of(fi, &mut st, &mut |p| {
-                if let Some(slot) = row.get_mut(k) {
-                    *slot = p;
-                }
-                k += 1;
-            });
-            if k != row.len() {
-                exact.store(false, std::sync::atomic::Ordering::Relaxed);
-            }
-        });
-        if exact.into_inner() {
-            return out;
-        }
-    }
-    let mut out = Vec::with_capacity(on.list.len() + nf);
-    let mut st: Vec<Station> = Vec::new();
-    for fi in 0..nf {
-        pieces_of(fi, &mut st, &mut |p| out.push(p));
-    }
-    out
-}
-
-/// The pieces of filament `fi` (its stations in `on`, its first segment at `seg_start[fi]`),
-/// in arc order, passed to `emit`; `st` is scratch.
-fn filament_pieces(
-    net: &Network,
-    model: BoundaryModel,
-    on: &Stations,
-    seg_start: &[usize],
-    fi: usize,
-    st: &mut Vec<Station>,
-    emit: &mut dyn FnMut(Piece),
-) {
-    let b = net.box_size;
-    let tol = net.degeneracy.coincidence_tolerance;
-    let f = &net.filaments[fi];
     let station = |arc: f64, before: Endpoint, after: Endpoint, position: [f64; 2]| Station {
         arc,
         before,
@@ -583,7 +493,9 @@ fn filament_pieces(
         position,
         image: [0; 2],
     };
-    {
+    let mut out = Vec::with_capacity(on.list.len() + net.filaments.len());
+    let mut st: Vec<Station> = Vec::new();
+    for (fi, f) in net.filaments.iter().enumerate() {
         st.clear();
         st.push(station(0.0, Endpoint::Free, Endpoint::Free, [0.0; 2]));
         for &(s, c, position) in on.on(fi) {
@@ -633,7 +545,7 @@ fn filament_pieces(
             if model == BoundaryModel::UnitCell {
                 shift[1] = 0;
             }
-            emit(Piece {
+            out.push(Piece {
                 filament: FilamentId::new(fi),
                 arcs: [a.arc, z.arc],
                 ends,
@@ -643,6 +555,7 @@ fn filament_pieces(
             });
         }
     }
+    out
 }
 
 /// Adjacency in compressed rows: for each vertex its incident `(edge, other vertex)`.
