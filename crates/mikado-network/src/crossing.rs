@@ -407,12 +407,7 @@ impl StripSearch<'_> {
             policy,
             sort_groups,
         } = *self;
-        let Grid {
-            pieces,
-            start,
-            dims: [nx, ny],
-        } = grid;
-        let (nx, ny) = (*nx, *ny);
+        let (pieces, start, [nx, ny]) = (&grid.pieces, &grid.start, grid.dims);
         let [lx, ly] = box_size;
         let mut out = Vec::with_capacity(reserve);
         let mut groups = Vec::with_capacity(start[cells.end] - start[cells.start]);
