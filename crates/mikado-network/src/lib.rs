@@ -25,12 +25,12 @@
 //! # Threads
 //! Parts of the pipeline run on rayon's threads (the global pool, or the pool the caller runs
 //! in): the crossing search, split into strips of cell rows; the per-filament sorts of the
-//! coincidence policy and of the crosslinks along each filament; the segments, filament by
-//! filament; the checks of [`Network::check`] (only their verdict: after a failure the serial
-//! loop looks for it, so the error reported is the first one). Every such part splits its work
-//! into pieces fixed by the input alone (never by the number of threads), each computed exactly
-//! as the serial loop computes it, and merges them in the serial order, so a network, its
-//! pruning and its mesh are the same bit for bit whatever the number of threads (one included).
+//! coincidence policy and of the crosslinks along each filament; the checks of
+//! [`Network::check`] (only their verdict: after a failure the serial loop looks for it, so the
+//! error reported is the first one). Every such part splits its work into pieces fixed by the
+//! input alone (never by the number of threads), each computed exactly as the serial loop
+//! computes it, and merges them in the serial order, so a network, its pruning and its mesh are
+//! the same bit for bit whatever the number of threads (one included).
 //!
 //! Units: lengths in the unit of the input (the generator's default `L = 1`); angles in
 //! radians, counter-clockwise from e1. Coordinates of a [`Filament`] are unwrapped (continuous

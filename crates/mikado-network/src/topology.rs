@@ -38,7 +38,6 @@ use crate::graph;
 use crate::mesh::BoundaryModel;
 use crate::{Crosslink, Network};
 use mikado_core::{CrosslinkId, FilamentId, SegmentId};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A section of a filament between two consecutive crosslinks.
@@ -165,6 +164,11 @@ impl Stations {
     pub(crate) fn on(&self, f: usize) -> &[(f64, u32, [f64; 2])] {
         &self.list[self.start[f]..self.start[f + 1]]
     }
+
+    /// Number of stations in all.
+    pub(crate) fn len(&self) -> usize {
+        self.list.len()
+    }
 }
 
 /// The [`Stations`] of `nf` filaments.
@@ -229,47 +233,28 @@ pub(crate) fn segments(
     crosslinks: &[Crosslink],
 ) -> Vec<Segment> {
     let on = stations(crosslinks, filaments.len());
-    // One segment between each two consecutive stations of a filament: per filament the start
-    // of its segments, so that the filaments fill their own parts of the list on rayon's
-    // threads.
-    let nf = filaments.len();
-    let mut start = vec![0usize; nf + 1];
-    for f in 0..nf {
-        start[f + 1] = start[f] + on.on(f).len().saturating_sub(1);
-    }
-    let blank = Segment {
-        filament: FilamentId(0),
-        arcs: [0.0; 2],
-        crosslinks: [CrosslinkId(0); 2],
-        length: 0.0,
-        shift: [0; 2],
-    };
-    let mut out = Vec::new();
-    (0..start[nf])
-        .into_par_iter()
-        .map(|_| blank.clone())
-        .collect_into_vec(&mut out);
-    crate::par::for_rows(&mut out, &start, |fi, row| {
-        let (f, st) = (&filaments[fi], on.on(fi));
+    let mut out = Vec::with_capacity(on.len().saturating_sub(filaments.len()));
+    for (fi, f) in filaments.iter().enumerate() {
+        let st = on.on(fi);
         // The image of each station, computed once for the segment before and after it.
-        let Some(&(s, _, p)) = st.first() else {
-            return;
+        let mut kb = match st.first() {
+            Some(&(s, _, p)) => image(f.point_at(s), p, box_size),
+            None => continue,
         };
-        let mut kb = image(f.point_at(s), p, box_size);
-        for (w, seg) in st.windows(2).zip(row) {
+        for w in st.windows(2) {
             let (sa, ca, _) = w[0];
             let (sb, cb, pb) = w[1];
             let ka = kb;
             kb = image(f.point_at(sb), pb, box_size);
-            *seg = Segment {
+            out.push(Segment {
                 filament: FilamentId::new(fi),
                 arcs: [sa, sb],
                 crosslinks: [CrosslinkId(ca), CrosslinkId(cb)],
                 length: sb - sa,
                 shift: [kb[0] - ka[0], kb[1] - ka[1]],
-            };
+            });
         }
-    });
+    }
     out
 }
 
@@ -486,6 +471,8 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
     for i in 0..net.filaments.len() {
         seg_start[i + 1] += seg_start[i];
     }
+    let mut out = Vec::with_capacity(on.len() + net.filaments.len());
+    let mut st: Vec<Station> = Vec::new();
     let station = |arc: f64, before: Endpoint, after: Endpoint, position: [f64; 2]| Station {
         arc,
         before,
@@ -493,8 +480,6 @@ pub(crate) fn pieces(net: &Network, model: BoundaryModel) -> Vec<Piece> {
         position,
         image: [0; 2],
     };
-    let mut out = Vec::with_capacity(on.list.len() + net.filaments.len());
-    let mut st: Vec<Station> = Vec::new();
     for (fi, f) in net.filaments.iter().enumerate() {
         st.clear();
         st.push(station(0.0, Endpoint::Free, Endpoint::Free, [0.0; 2]));
