@@ -191,10 +191,11 @@ pub(crate) fn stations(crosslinks: &[Crosslink], nf: usize) -> Stations {
             fill[f] += 1;
         }
     }
-    for f in 0..nf {
-        // Ids are distinct on a filament, so the order is total and any sort gives it.
-        list[start[f]..start[f + 1]].sort_unstable_by_key(|a| (arc_key(a.0), a.1));
-    }
+    // Ids are distinct on a filament, so the order is total and any sort gives it (on rayon's
+    // threads, filament by filament).
+    crate::par::for_rows(&mut list, &start, |_, row| {
+        row.sort_unstable_by_key(|a| (arc_key(a.0), a.1));
+    });
     Stations { start, list }
 }
 
