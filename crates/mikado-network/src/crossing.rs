@@ -203,12 +203,8 @@ fn search_general(
     box_size: [f64; 2],
     policy: &DegeneracyPolicy,
 ) -> Result<Vec<RawCrossing>, NetworkError> {
-    let Grid {
-        pieces,
-        start,
-        dims: [nx, ny],
-    } = grid;
-    let (nx, ny) = (*nx, *ny);
+    let (pieces, start) = (&grid.pieces, &grid.start);
+    let [nx, ny] = grid.dims;
     let mut out = Vec::new();
     let mut neigh: Vec<usize> = Vec::with_capacity(9);
     for c in 0..nx * ny {
@@ -325,12 +321,8 @@ fn search_prefiltered(
     policy: &DegeneracyPolicy,
     sort_groups: bool,
 ) -> Result<Vec<Strip>, NetworkError> {
-    let Grid {
-        pieces,
-        start,
-        dims: [nx, ny],
-    } = grid;
-    let (nx, ny) = (*nx, *ny);
+    let (pieces, start) = (&grid.pieces, &grid.start);
+    let [nx, ny] = grid.dims;
     debug_assert!(nx >= 4 && ny >= 4);
     let [lx, ly] = box_size;
     // Midpoints and half extents side by side (32 bytes a piece), and the filaments.
@@ -569,14 +561,7 @@ fn test_pair_in_image(
 ) -> Result<(), NetworkError> {
     let [lx, ly] = box_size;
     let q = [b.p0[0] + k[0] as f64 * lx, b.p0[1] + k[1] as f64 * ly];
-    match intersect(
-        a.p0,
-        a.d,
-        q,
-        b.d,
-        policy.parallel_tolerance,
-        policy.coincidence_tolerance,
-    ) {
+    match hit(a, b, q, policy) {
         Hit::None => Ok(()),
         Hit::ParallelOverlap => test_pair(a, b, box_size, policy, out),
         Hit::At(t, u) => {
@@ -589,6 +574,19 @@ fn test_pair_in_image(
             Ok(())
         }
     }
+}
+
+/// Where piece `a` meets piece `b` moved to start at `q` (an image of `b.p0`), with the
+/// policy's tolerances.
+fn hit(a: &Piece, b: &Piece, q: [f64; 2], policy: &DegeneracyPolicy) -> Hit {
+    intersect(
+        a.p0,
+        a.d,
+        q,
+        b.d,
+        policy.parallel_tolerance,
+        policy.coincidence_tolerance,
+    )
 }
 
 fn test_pair(
@@ -607,14 +605,7 @@ fn test_pair(
             let ox = kx as f64 * lx;
             let oy = ky as f64 * ly;
             let q = [b.p0[0] + ox, b.p0[1] + oy];
-            match intersect(
-                a.p0,
-                a.d,
-                q,
-                b.d,
-                policy.parallel_tolerance,
-                policy.coincidence_tolerance,
-            ) {
+            match hit(a, b, q, policy) {
                 Hit::None => {}
                 Hit::ParallelOverlap => {
                     if policy.parallel == ParallelPolicy::Error {
