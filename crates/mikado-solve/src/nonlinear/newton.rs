@@ -160,7 +160,7 @@ pub struct NewtonSettings {
     /// off. A patch is a free unknown outside every
     /// group that fails the residual test (a crosslink of a beam network), the unknowns of the
     /// blocks around it and the whole groups among them, brought to equilibrium by the same
-    /// dense local Newton (see [`Relaxer::relax_patches`](super::relax::Relaxer::relax_patches)),
+    /// dense local Newton (see the private module `relax` of `mikado_solve::nonlinear`),
     /// worst seed first, patches sharing no block. A crosslink whose segments buckle then moves
     /// with them in one local solve instead of over many global iterations.
     #[serde(default = "default_patches")]
