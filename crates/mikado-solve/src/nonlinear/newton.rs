@@ -157,9 +157,9 @@ pub struct NewtonSettings {
     pub relaxation_iterations: usize,
     /// With [`relaxation`](Self::relaxation): how many patches are relaxed after the groups,
     /// before each direction and at each trial point of the line search \[16\]; 0 turns them
-    /// off. A patch is a free unknown outside every
-    /// group that fails the residual test (a crosslink of a beam network), the unknowns of the
-    /// blocks around it and the whole groups among them, brought to equilibrium by the same
+    /// off. A patch is a free unknown outside every group that fails the residual test (a
+    /// crosslink of a beam network), the unknowns of the blocks around it and the whole groups
+    /// among them, brought to equilibrium by the same
     /// dense local Newton (see the private module `relax` of `mikado_solve::nonlinear`),
     /// worst seed first, patches sharing no block. A crosslink whose segments buckle then moves
     /// with them in one local solve instead of over many global iterations.
@@ -390,15 +390,15 @@ impl Newton {
     }
 
     /// Relaxes the groups of local unknowns that fail the residual test at the state of the
-    /// system's last gradient (`x`), or with `patches > 0` that many patches around failing
-    /// unknowns outside the groups, counting the local iterations in `out`; whether `x` moved.
-    fn relax_groups(
+    /// system's last gradient (`x`), then up to `patches` patches around the failing unknowns
+    /// outside the groups (seeded from that same residual: each patch's local solve starts
+    /// from its own blocks), counting the local iterations in `out`; whether `x` moved.
+    fn relax_local(
         &mut self,
         problem: &dyn Problem,
         system: &System,
         x: &mut [f64],
         fs: f64,
-        patches: usize,
         out: &mut Outcome,
     ) -> bool {
         let s = &self.settings;
@@ -410,13 +410,10 @@ impl Newton {
             abs: s.absolute_tol * fs,
             roundoff: s.roundoff_factor,
         };
-        let st = if patches == 0 {
-            r.relax(problem, system, x, test)
-        } else {
-            r.relax_patches(problem, system, x, test, patches)
-        };
-        out.local_iterations += st.iterations;
-        st.moved > 0
+        let groups = r.relax(problem, system, x, test);
+        let patches = r.relax_patches(problem, system, x, test, s.patches);
+        out.local_iterations += groups.iterations + patches.iterations;
+        groups.moved + patches.moved > 0
     }
 
     fn direction(&mut self, system: &mut System, out: &mut Outcome) -> Direction {
@@ -778,12 +775,8 @@ impl NonlinearSolver for Newton {
                     let r = super::relax::Relaxer::build(problem, system.pattern(), &self.free);
                     self.relaxer = Some((self.free.clone(), r));
                 }
-                // The groups, then the patches (seeded from the residual before the groups moved;
-                // each patch's local solve starts from its own blocks), then one assembly.
-                let groups = self.relax_groups(problem, system, x, fs, 0, &mut out);
-                let patches =
-                    s.patches > 0 && self.relax_groups(problem, system, x, fs, s.patches, &mut out);
-                if groups || patches {
+                // The groups and the patches, then one assembly.
+                if self.relax_local(problem, system, x, fs, &mut out) {
                     pi = match evaluate(problem, system, x, true) {
                         Ok(pi) => pi,
                         Err(st) => return out.stop(st),
@@ -879,13 +872,11 @@ impl NonlinearSolver for Newton {
                     // before the direction): the search then judges the energy with the
                     // interiors eliminated, so a segment that the linearised step sent past a
                     // fold does not cut the step of the whole network.
-                    if trial.is_ok() && relax_now {
-                        let groups = self.relax_groups(problem, system, x, fs, 0, &mut out);
-                        let patches = s.patches > 0
-                            && self.relax_groups(problem, system, x, fs, s.patches, &mut out);
-                        if groups || patches {
-                            trial = system.energy(problem, x);
-                        }
+                    if trial.is_ok()
+                        && relax_now
+                        && self.relax_local(problem, system, x, fs, &mut out)
+                    {
+                        trial = system.energy(problem, x);
                     }
                     match trial {
                         Ok(pt) => {

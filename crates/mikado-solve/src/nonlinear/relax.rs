@@ -363,19 +363,17 @@ impl Relaxer {
             iterations: sa.iterations + sb.iterations,
         }
     }
-}
 
-impl Relaxer {
     /// Relaxes up to `count` patches around the free unknowns outside every group (the
     /// crosslinks of a beam network) that fail the residual `test` at the last assembly of
-    /// `system` (at `x`), worst first by
-    /// `|r_i|/√K_ii`. A patch is its seed's unknowns, every free unknown of the blocks around
-    /// the seed, and the whole groups among them; the patches of one pass share no block, so
-    /// each is relaxed from a residual that no earlier patch of the pass changed. Each is
-    /// brought to equilibrium by the dense local Newton of the groups, from its own blocks.
-    /// Serial, in a fixed order: the same result whatever the thread count. The buffers are the
-    /// relaxer's and are reused, except the small work lists of each patch's band ordering
-    /// (`order_for_band`, a few hundred entries), which are allocated per patch.
+    /// `system` (at `x`), worst first by `|r_i|/√K_ii`. A patch is its seed's unknowns, every
+    /// free unknown of the blocks around the seed, and the whole groups among them; the patches
+    /// of one pass share no block, so each is relaxed from a residual that no earlier patch of
+    /// the pass changed. Each is brought to equilibrium by the dense local Newton of the groups,
+    /// from its own blocks. Serial, in a fixed order: the same result whatever the thread
+    /// count. The buffers are the relaxer's and are reused, except the small work lists of each
+    /// patch's band ordering and index lookup ([`Group::finish`], a few hundred entries), which
+    /// are allocated per patch.
     pub fn relax_patches(
         &mut self,
         problem: &dyn Problem,
@@ -409,14 +407,12 @@ impl Relaxer {
             if done == count {
                 break;
             }
-            let seed = self.seeds[s].1;
-            if !self.gather_patch(problem, seed) {
+            let Some(k) = self.gather_patch(problem, self.seeds[s].1) else {
                 continue;
-            }
+            };
             done += 1;
-            let (m, k) = (self.patch.unknowns.len(), self.patch_block_size(problem));
             let sc = &mut self.scratch[0];
-            sc.fit(m, k);
+            sc.fit(self.patch.unknowns.len(), k);
             let (moved, its) = sc.relax_group(
                 problem,
                 &self.patch,
@@ -435,19 +431,10 @@ impl Relaxer {
         stats
     }
 
-    /// The largest block of the current patch.
-    fn patch_block_size(&self, problem: &dyn Problem) -> usize {
-        self.patch
-            .blocks
-            .iter()
-            .map(|&b| problem.block_dofs(b).len())
-            .max()
-            .unwrap_or(0)
-    }
-
-    /// Builds the patch of `seed` into `self.patch`; false (and nothing marked) when it shares
-    /// a block with an earlier patch of this pass or has more than [`MAX_PATCH`] unknowns.
-    fn gather_patch(&mut self, problem: &dyn Problem, seed: usize) -> bool {
+    /// Builds the patch of `seed` into `self.patch` and returns its largest block; `None` (and
+    /// nothing marked) when it shares a block with an earlier patch of this pass or has more
+    /// than [`MAX_PATCH`] unknowns.
+    fn gather_patch(&mut self, problem: &dyn Problem, seed: usize) -> Option<usize> {
         let p = &mut self.patch;
         p.unknowns.clear();
         let blocks_of = |i: usize| &self.block_list[self.block_start[i]..self.block_start[i + 1]];
@@ -478,18 +465,18 @@ impl Relaxer {
         p.blocks.sort_unstable();
         p.blocks.dedup();
         let fits = p.unknowns.len() <= MAX_PATCH && !p.blocks.iter().any(|&b| self.block_used[b]);
-        if fits {
+        let max_block = fits.then(|| {
             for &b in &p.blocks {
                 self.block_used[b] = true;
             }
             self.used.extend_from_slice(&p.blocks);
             // A patch's local solve starts from its own blocks: no positions in the matrix.
-            p.finish(problem, None, &self.in_patch);
-        }
+            p.finish(problem, None, &self.in_patch)
+        });
         for &i in &p.unknowns {
             self.in_patch[i] = false;
         }
-        fits
+        max_block
     }
 }
 
