@@ -184,6 +184,17 @@ fn the_relaxation_changes_iterations_not_the_converged_curve() {
     assert!(its(&on) <= its(&off), "{} > {}", its(&on), its(&off));
 }
 
+/// The crosslink patches (`SolverOptions::patches`, relaxed with the segments) are a change of
+/// path too: the same converged curve with 16 patches and with none, in no more Newton
+/// iterations (on the built-in example 237 → 199).
+#[test]
+fn the_patches_change_iterations_not_the_converged_curve() {
+    let [on, off] = curves_on_and_off(|b, on| b.patches(if on { 16 } else { 0 }));
+    assert_same_curve(&on, &off);
+    let its = |rows: &[mikado::CurveRow]| rows.iter().map(|r| r.newton_iterations).sum::<usize>();
+    assert!(its(&on) <= its(&off), "{} > {}", its(&on), its(&off));
+}
+
 /// Every step record counts the factorisations of its step (`StepRecord::factorisations`, the
 /// noise-free cost next to the CPU time in the Pareto report): the incremental scheme factorises
 /// exactly once per step (its one linear solve, no predictor, no shift); Newton with the tangent
