@@ -27,14 +27,33 @@ fn mesh_of(net: &Network) -> mikado_network::Mesh {
     .unwrap()
 }
 
+/// The two Newtons a converged state must not depend on: the library's default, and the one
+/// the facade runs (local relaxation of the segments and of 16 crosslink patches).
+fn newtons() -> [NewtonSettings; 2] {
+    [
+        NewtonSettings::default(),
+        NewtonSettings {
+            relaxation: true,
+            ..NewtonSettings::default()
+        },
+    ]
+}
+
 /// The linear-response check: τ(1e-6)/τ(1e-7) = 10 to 1e-4 (the nonlinearity is O(Γ) ≈ 1e-6;
-/// the rest is the solver's error at both loads, which the reaction test bounds by 1e-7).
+/// the rest is the solver's error at both loads, which the reaction test bounds by 1e-7), with
+/// and without the local relaxation.
 fn assert_linear(mesh: &mikado_network::Mesh, lb: f64) {
-    let t7 = tau(mesh, lb, 1e-7, NewtonSettings::default());
-    let t6 = tau(mesh, lb, 1e-6, NewtonSettings::default());
-    assert!(t7 > 0.0, "τ(1e-7) = {t7}");
-    let ratio = t7 / t6;
-    assert!((ratio - 0.1).abs() < 1e-5, "τ(1e-7)/τ(1e-6) = {ratio}");
+    for settings in newtons() {
+        let t7 = tau(mesh, lb, 1e-7, settings.clone());
+        let t6 = tau(mesh, lb, 1e-6, settings.clone());
+        assert!(t7 > 0.0, "τ(1e-7) = {t7}");
+        let ratio = t7 / t6;
+        let relaxed = settings.relaxation;
+        assert!(
+            (ratio - 0.1).abs() < 1e-5,
+            "τ(1e-7)/τ(1e-6) = {ratio} (relaxation {relaxed})"
+        );
+    }
 }
 
 #[test]
@@ -121,13 +140,16 @@ fn linear_modulus_is_invariant_under_a_quarter_turn() {
     let mut turned = Network::from_filament_list(&list).unwrap();
     turned.prune(BoundaryModel::Periodic).unwrap();
     let g = 1e-7;
-    let m0 = tau(&mesh_of(&net), 1e-3, g, NewtonSettings::default()) / g;
-    let m1 = tau(&mesh_of(&turned), 1e-3, g, NewtonSettings::default()) / g;
-    assert!(
-        ((m1 - m0) / m0).abs() < 1e-5,
-        "G = {m0} and turned {m1}: rel. {}",
-        (m1 - m0) / m0
-    );
+    for settings in newtons() {
+        let m0 = tau(&mesh_of(&net), 1e-3, g, settings.clone()) / g;
+        let m1 = tau(&mesh_of(&turned), 1e-3, g, settings.clone()) / g;
+        assert!(
+            ((m1 - m0) / m0).abs() < 1e-5,
+            "G = {m0} and turned {m1}: rel. {} (relaxation {})",
+            (m1 - m0) / m0,
+            settings.relaxation
+        );
+    }
 }
 
 /// The acceptance rule of the earlier solver: an absolute residual of 1e-8 EA and a small
