@@ -15,7 +15,7 @@
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
 //! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F,
-//! #          --patches N (solver variants;
+//! #          --patches N, --relaxation-threshold T (solver variants;
 //! #          the report's solver line says which)
 //! ```
 
@@ -34,7 +34,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--list]";
 
 struct Args {
     quick: bool,
@@ -88,6 +88,16 @@ fn parse_args() -> Result<Args, String> {
                     .ok()
                     .filter(|&n| n <= 10_000)
                     .ok_or(format!("--patches `{v}`: allowed an integer in 0..=10000"))?;
+            }
+            "--relaxation-threshold" => {
+                let v = value("--relaxation-threshold")?;
+                a.solver.relaxation_threshold = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|t| t.is_finite() && *t >= 0.0)
+                    .ok_or(format!(
+                        "--relaxation-threshold `{v}`: allowed a finite number >= 0"
+                    ))?;
             }
             "--backtrack-floor" => {
                 let v = value("--backtrack-floor")?;
@@ -158,8 +168,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
-        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.backtrack_floor, h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.backtrack_floor, h.max_seconds
     );
     let _ = writeln!(
         md,

@@ -320,6 +320,14 @@ impl Config {
                 allowed: "in (0, 0.5]",
             });
         }
+        let t = s.relaxation_threshold;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(BuildError::Solver {
+                field: "relaxation_threshold",
+                value: t,
+                allowed: "finite and >= 0",
+            });
+        }
         if s.patches > 10_000 {
             return Err(BuildError::Solver {
                 field: "patches",

@@ -480,10 +480,24 @@ pub struct SolverOptions {
     /// `docs/hardcases.md`).
     #[serde(default = "default_patches")]
     pub patches: usize,
+    /// With `relaxation`: a segment failing the residual test is relaxed only when one of its
+    /// unknowns would move by more than this fraction of its shortest element (or this many
+    /// radians) in a step of its own, `|r_i|/|K_ii|` (`mikado_solve::NewtonSettings::
+    /// relaxation_threshold`); finite and ≥ 0, 0 relaxes every failing segment. Default 1e-5:
+    /// smaller corrections are in the linear range of the elements and the global Newton step
+    /// removes them. On the quick hard-case suite (same sitting) it cut the CPU time by about a
+    /// third for 2.7 % more Newton iterations (see `docs/hardcases.md`); the converged curve is
+    /// the same to the tolerance.
+    #[serde(default = "default_relaxation_threshold")]
+    pub relaxation_threshold: f64,
 }
 
 fn default_patches() -> usize {
     mikado_solve::NewtonSettings::default().patches
+}
+
+fn default_relaxation_threshold() -> f64 {
+    mikado_solve::NewtonSettings::default().relaxation_threshold
 }
 
 fn default_relaxation() -> bool {
@@ -526,6 +540,7 @@ impl Default for SolverOptions {
             backtrack_floor: default_backtrack_floor(),
             relaxation: default_relaxation(),
             patches: default_patches(),
+            relaxation_threshold: default_relaxation_threshold(),
         }
     }
 }

@@ -64,6 +64,7 @@
 //! backtrack_floor = 0.4      # smallest reduction of one line-search backtrack, in (0, 0.5]; default 0.4
 //! relaxation = true          # Newton relaxes the nodes inside segments by local solves; default true
 //! patches = 16               # with relaxation: crosslink patches relaxed too, 0..=10000 (0: off); default 16
+//! relaxation_threshold = 1e-5 # with relaxation: smallest own-step move (of the element, or rad) worth a local solve, >= 0; default 1e-5
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -647,6 +648,9 @@ pub struct SolverSection {
     pub relaxation: bool,
     /// Crosslink patches relaxed with the segments, 0..=10000 (see `SolverOptions::patches`).
     pub patches: usize,
+    /// Which failing segments are relaxed, finite and ≥ 0 (see
+    /// `SolverOptions::relaxation_threshold`).
+    pub relaxation_threshold: f64,
 }
 
 impl Default for SolverSection {
@@ -666,6 +670,7 @@ impl Default for SolverSection {
             backtrack_floor: d.backtrack_floor,
             relaxation: d.relaxation,
             patches: d.patches,
+            relaxation_threshold: d.relaxation_threshold,
         }
     }
 }
@@ -708,6 +713,14 @@ impl SolverSection {
                 "an integer in 0..=10000",
             ));
         }
+        let t = self.relaxation_threshold;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(out_of_range(
+                "solver.relaxation_threshold",
+                t,
+                "finite and >= 0",
+            ));
+        }
         if !(self.backtrack_floor > 0.0 && self.backtrack_floor <= 0.5) {
             return Err(out_of_range(
                 "solver.backtrack_floor",
@@ -729,6 +742,7 @@ impl SolverSection {
             backtrack_floor: self.backtrack_floor,
             relaxation: self.relaxation,
             patches: self.patches,
+            relaxation_threshold: self.relaxation_threshold,
         })
     }
 }

@@ -606,6 +606,13 @@ impl SimulationBuilder {
         self.config.solver.patches = n;
         self
     }
+    /// Which failing segments Newton relaxes (see
+    /// [`SolverOptions::relaxation_threshold`](crate::SolverOptions::relaxation_threshold)); 0
+    /// relaxes every failing segment.
+    pub fn relaxation_threshold(mut self, t: f64) -> Self {
+        self.config.solver.relaxation_threshold = t;
+        self
+    }
     /// All solver options at once (replaces every solver setting made before).
     pub fn solver_options(mut self, options: crate::SolverOptions) -> Self {
         self.config.solver = options;
@@ -790,6 +797,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         backtrack_floor: s.backtrack_floor,
         relaxation: s.relaxation,
         patches: s.patches,
+        relaxation_threshold: s.relaxation_threshold,
         ..NewtonSettings::default()
     };
     match s.kind {

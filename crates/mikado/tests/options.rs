@@ -261,6 +261,23 @@ fn each_inconsistency_has_its_variant() {
         },
         "backtrack_floor",
     );
+    for t in [-1e-5, f64::NAN, f64::INFINITY] {
+        let mut c = shear();
+        c.solver.relaxation_threshold = t;
+        check(
+            c,
+            &|e| {
+                matches!(
+                    e,
+                    BuildError::Solver {
+                        field: "relaxation_threshold",
+                        ..
+                    }
+                )
+            },
+            "relaxation_threshold",
+        );
+    }
     let mut c = shear();
     c.solver.patches = 10_001;
     check(

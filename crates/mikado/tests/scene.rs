@@ -166,6 +166,10 @@ fn out_of_range_values_are_errors_naming_the_key() {
     );
     assert_out_of_range(&with("[solver]\npatches = 10001"), "solver.patches");
     assert_out_of_range(
+        &with("[solver]\nrelaxation_threshold = -1e-5"),
+        "solver.relaxation_threshold",
+    );
+    assert_out_of_range(
         &with("[liquid]\nkind = \"penalty\"\nbulk_modulus = -5.0"),
         "liquid.bulk_modulus",
     );

@@ -195,6 +195,22 @@ fn the_patches_change_iterations_not_the_converged_curve() {
     assert!(its(&on) <= its(&off), "{} > {}", its(&on), its(&off));
 }
 
+/// The relaxation threshold (`SolverOptions::relaxation_threshold`: segments whose own step
+/// would be tiny are left to the global step) changes the path, not the converged curve: the
+/// default 1e-5 against 0 (every failing segment relaxed). The two paths differ on this
+/// network (checked below), so the agreement is not that of one computation twice.
+#[test]
+fn the_relaxation_threshold_changes_the_path_not_the_converged_curve() {
+    let [on, off] = curves_on_and_off(|b, on| b.relaxation_threshold(if on { 1e-5 } else { 0.0 }));
+    assert_same_curve(&on, &off);
+    let bits = |rows: &[mikado::CurveRow]| rows.iter().map(|r| r.tau.to_bits()).collect::<Vec<_>>();
+    assert_ne!(
+        bits(&on),
+        bits(&off),
+        "the threshold relaxed the same groups"
+    );
+}
+
 /// Every step record counts the factorisations of its step (`StepRecord::factorisations`, the
 /// noise-free cost next to the CPU time in the Pareto report): the incremental scheme factorises
 /// exactly once per step (its one linear solve, no predictor, no shift); Newton with the tangent

@@ -165,6 +165,25 @@ pub struct NewtonSettings {
     /// with them in one local solve instead of over many global iterations.
     #[serde(default = "default_patches")]
     pub patches: usize,
+    /// With [`relaxation`](Self::relaxation): which failing groups are relaxed \[1e-5\]. A group
+    /// is relaxed only when one of its unknowns fails the residual test by a diagonal
+    /// correction `|r_i| / |K_ii|` above `relaxation_threshold · s_i`, with `s_i` its round-off
+    /// scale ([`crate::Problem::roundoff_scales`]: for beams the length of the shortest element
+    /// it belongs to, or 1 rad); it is then relaxed to the full residual test. 0 relaxes every
+    /// failing group. An unknown that a step of its own would move by a few 1e-5 of its element
+    /// is in the linear range of its elements, and the global Newton step, which couples it to
+    /// everything, removes that residual at its quadratic rate; the local solve pays where the
+    /// correction is large (a segment past a fold), not in polishing every segment of the
+    /// network at every trial point. On the quick hard-case suite (20 cases, same sitting)
+    /// 1e-5 cut the local evaluations of the built-in example from 504 000 to 194 000 and the
+    /// suite's CPU time by a third, for 2.7 % more global iterations (sum of the mean
+    /// iterations per step 93.70 → 96.25; see `docs/hardcases.md`).
+    #[serde(default = "default_relaxation_threshold")]
+    pub relaxation_threshold: f64,
+}
+
+fn default_relaxation_threshold() -> f64 {
+    1e-5
 }
 
 fn default_patches() -> usize {
@@ -258,6 +277,7 @@ impl Default for NewtonSettings {
             relaxation: false,
             relaxation_iterations: default_relaxation_iterations(),
             patches: default_patches(),
+            relaxation_threshold: default_relaxation_threshold(),
         }
     }
 }
@@ -297,6 +317,13 @@ impl NewtonSettings {
         ] {
             check_setting(v > 1.0 && v.is_finite(), name, v, "finite and > 1")?;
         }
+        let t = self.relaxation_threshold;
+        check_setting(
+            t.is_finite() && t >= 0.0,
+            "relaxation_threshold",
+            t,
+            "finite and >= 0",
+        )?;
         let b = self.backtrack_floor;
         check_setting(b > 0.0 && b <= 0.5, "backtrack_floor", b, "in (0, 0.5]")?;
         check_setting(
@@ -410,7 +437,7 @@ impl Newton {
             abs: s.absolute_tol * fs,
             roundoff: s.roundoff_factor,
         };
-        let groups = r.relax(problem, system, x, test);
+        let groups = r.relax(problem, system, x, test, s.relaxation_threshold);
         let patches = r.relax_patches(problem, system, x, test, s.patches);
         out.local_iterations += groups.iterations + patches.iterations;
         groups.moved + patches.moved > 0

@@ -21,8 +21,14 @@
 //! [`MAX_GROUP`] unknowns are left to the global iteration.
 //!
 //! **Test.** A group is relaxed when one of its unknowns fails the residual test of the global
-//! iteration (`|r_i| > residual_tol · G · √K_ii`, with its floors; see the parent module), and its
-//! local iteration stops once all of them pass it at the same load level `G`. Its first local
+//! iteration (`|r_i| > residual_tol · G · √K_ii`, with its floors; see the parent module) by a
+//! diagonal correction `|r_i| / |K_ii|` above `NewtonSettings::relaxation_threshold` times its
+//! round-off scale `s_i` (the shortest element it belongs to, or 1 rad; default 1e-5), and its
+//! local iteration stops once all of them pass the residual test at the same load level `G`.
+//! A group whose every correction is smaller is in the linear range of its elements: the global
+//! step removes its residual at the quadratic rate, and polishing it locally at every trial
+//! point was most of the relaxation's work (built-in example: 504 000 local evaluations with
+//! every failing group, 194 000 with the threshold, for 3.98 → 3.96 iterations per step). Its first local
 //! step uses the system's residual and tangent rows of the group (assembled already); later ones
 //! evaluate only the group's blocks. Newton then assembles the relaxed state once more (no extra
 //! factorisation) before its direction.
@@ -286,27 +292,31 @@ impl Relaxer {
         })
     }
 
-    /// Relaxes the groups that fail the residual `test` at the last assembly of `system` (at
-    /// `x`). Moves only the groups' unknowns of `x`.
+    /// Relaxes the groups with an unknown that fails the residual `test` at the last assembly
+    /// of `system` (at `x`) by a diagonal correction `|r_i| / |K_ii|` above `threshold` times
+    /// its round-off scale `s_i` ([`Problem::roundoff_scales`]; 0: every failing group), each to
+    /// the full `test`. Moves only the groups' unknowns of `x`.
     pub fn relax(
         &mut self,
         problem: &dyn Problem,
         system: &System,
         x: &mut [f64],
         test: ResidualTest,
+        threshold: f64,
     ) -> RelaxStats {
         let diag = system.pattern().diag();
         let values = system.matrix_values();
         let residual = system.residual();
         let f_ext = system.external_force();
         let passes = test.passes(system);
+        let scales = system.roundoff_scales();
+        let selected = |i: usize| {
+            let (r, k) = (residual[i], values[diag[i]]);
+            !passes(i, r, k) && r.abs() > threshold * scales[i] * k.abs()
+        };
         self.failing.clear();
         for (gi, grp) in self.groups.iter().enumerate() {
-            if grp
-                .unknowns
-                .iter()
-                .any(|&i| !passes(i, residual[i], values[diag[i]]))
-            {
+            if grp.unknowns.iter().any(|&i| selected(i)) {
                 self.failing.push(gi);
             }
         }

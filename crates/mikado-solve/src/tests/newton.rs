@@ -347,6 +347,21 @@ fn wrong_state_length_is_invalid_input() {
                 ..Default::default()
             },
         ),
+        // The relaxation's threshold: a move, not a sign or a NaN.
+        (
+            "relaxation_threshold",
+            NewtonSettings {
+                relaxation_threshold: -1e-5,
+                ..Default::default()
+            },
+        ),
+        (
+            "relaxation_threshold",
+            NewtonSettings {
+                relaxation_threshold: f64::NAN,
+                ..Default::default()
+            },
+        ),
     ] {
         let status = run(&p, &mut Newton::new(settings), &mut sys, &mut x).status;
         assert!(

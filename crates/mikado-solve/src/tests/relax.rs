@@ -206,7 +206,7 @@ fn a_relaxation_moves_only_local_unknowns_and_lowers_the_energy() {
     let x0 = x.clone();
     let free = [false, true, true, true, true, true];
     let mut r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
-    let stats = r.relax(&p, &sys, &mut x, TEST);
+    let stats = r.relax(&p, &sys, &mut x, TEST, 0.0);
     assert_eq!(stats.moved, 4, "{stats:?}");
     assert_eq!(x[0].to_bits(), x0[0].to_bits());
     assert_eq!(x[1].to_bits(), x0[1].to_bits());
@@ -218,6 +218,50 @@ fn a_relaxation_moves_only_local_unknowns_and_lowers_the_energy() {
         assert!(r.abs() < 1e-9, "{x:?}");
         assert!(zj > 0.9);
     }
+}
+
+/// The threshold picks the groups: a failing group is relaxed only when one of its unknowns'
+/// diagonal correction `|r_i| / |K_ii|` exceeds `threshold · s_i` (its round-off scale), and
+/// then to the full test; the others are left, bit for bit, to the global step.
+#[test]
+fn the_relaxation_threshold_leaves_small_corrections_to_the_global_step() {
+    let p = SnappingArms::new(4, 1e3, 0.1);
+    let mut sys = system(&p);
+    let z = left_arm(0.1, 3.0);
+    let x0 = vec![4.0, 4.0, z, z + 0.3, z, -0.2];
+    sys.assemble(&p, &x0).unwrap();
+    let free = [false, true, true, true, true, true];
+    let diag = sys.pattern().diag();
+    let corr: Vec<f64> = (2..6)
+        .map(|i| {
+            sys.residual()[i].abs()
+                / (sys.roundoff_scales()[i] * sys.matrix_values()[diag[i]].abs())
+        })
+        .collect();
+    let mut sorted = corr.clone();
+    sorted.sort_by(f64::total_cmp);
+    // The arms at z, z + 0.3, z, −0.2 have corrections 0.214, 0.241, 0.214, 0.292 (in units of
+    // their scale): a threshold between the second and third smallest takes two arms.
+    assert!(sorted[1] < sorted[2], "{corr:?}");
+    let t = (sorted[1] * sorted[2]).sqrt();
+    let mut r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
+    let mut x = x0.clone();
+    let stats = r.relax(&p, &sys, &mut x, TEST, t);
+    assert_eq!(stats.moved, 2, "{stats:?}");
+    for (k, i) in (2..6).enumerate() {
+        if corr[k] > t {
+            // Relaxed to the full test: in balance with the held hub.
+            let zj = x[i];
+            assert!((zj * zj * zj - zj + 0.1 * (zj - 4.0)).abs() < 1e-9, "{x:?}");
+        } else {
+            assert_eq!(x[i].to_bits(), x0[i].to_bits(), "arm {k} moved: {x:?}");
+        }
+    }
+    // Above every correction nothing is relaxed; at 0 every failing arm is.
+    let mut x = x0.clone();
+    assert_eq!(r.relax(&p, &sys, &mut x, TEST, 2.0 * sorted[3]).moved, 0);
+    assert_eq!(x, x0);
+    assert_eq!(r.relax(&p, &sys, &mut x, TEST, 0.0).moved, 4);
 }
 
 /// With parallel evaluation on, the failing groups are relaxed on two threads, each half on its
