@@ -392,6 +392,17 @@ fn variants() -> Vec<Variant> {
     v.push(variant("relaxation off", "solver options", true, |c| {
         c.solver.relaxation = false
     }));
+    // Newton's crosslink patches and the relaxation threshold (the segments whose own step is
+    // below it are left to the global step): each against its off setting.
+    v.push(variant("no patches", "solver options", true, |c| {
+        c.solver.patches = 0
+    }));
+    v.push(variant(
+        "relaxation threshold 0 (every failing segment)",
+        "solver options",
+        true,
+        |c| c.solver.relaxation_threshold = 0.0,
+    ));
     v.push(variant("trust region", "solver options", false, |c| {
         c.solver.globalisation = Globalisation::TrustRegion
     }));

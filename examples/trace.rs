@@ -6,6 +6,7 @@
 //! ```sh
 //! cargo run --release -p mikado-workspace --example trace -- CASE [--over N] [--steps A..B] \
 //!     [--locate E1,E2,...] [--retraction] [--no-relaxation] [--patches N] [--predictor KIND]
+//!     [--relaxation-threshold T]
 //! ```
 //!
 //! `--locate` prints the node, DOF, node kind and elements of the given global equations
@@ -34,7 +35,7 @@ impl Observer for Trace {
 
 const USAGE: &str = "usage: trace CASE [--over N] [--steps A..B] [--locate E1,E2,...] \
                      [--retraction] [--no-relaxation] [--patches N] \
-                     [--predictor tangent|secant|auto|none]";
+                     [--predictor tangent|secant|auto|none] [--relaxation-threshold T]";
 
 /// Prints `message` and the usage, and exits with status 2.
 fn fail(message: &str) -> ! {
@@ -103,6 +104,16 @@ fn main() {
                     .parse()
                     .unwrap_or_else(|_| fail("--patches: allowed a count (0: off)"));
             }
+            "--relaxation-threshold" => {
+                k += 1;
+                options.relaxation_threshold = value(k, flag)
+                    .parse()
+                    .ok()
+                    .filter(|t: &f64| t.is_finite() && *t >= 0.0)
+                    .unwrap_or_else(|| {
+                        fail("--relaxation-threshold: allowed a finite number >= 0")
+                    });
+            }
             other => fail(&format!("unknown argument `{other}`")),
         }
         k += 1;
@@ -148,7 +159,7 @@ fn main() {
         step += 1;
         let r = sim
             .step()
-            .map(|o| o.map(|rec| (rec.row.newton_iterations, rec.row.gamma)));
+            .map(|o| o.map(|rec| (rec.row.newton_iterations, rec.row.gamma, rec.row.tau)));
         let dump = || {
             for l in lines.lock().expect("trace lock").iter() {
                 println!("{l}");
@@ -156,8 +167,8 @@ fn main() {
         };
         match r {
             Ok(None) => break,
-            Ok(Some((it, gamma))) => {
-                println!("step {step}: gamma {gamma:.4} iterations {it}");
+            Ok(Some((it, gamma, tau))) => {
+                println!("step {step}: gamma {gamma:.4} iterations {it} tau {tau:.12e}");
                 if it > over && step >= range.0 && step <= range.1 {
                     dump();
                 }
