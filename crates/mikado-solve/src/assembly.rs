@@ -11,6 +11,18 @@
 //! per-block buffers, then scatters them serially in block order. Because the additions into each
 //! global entry happen in exactly the same order as in the serial path, the two give
 //! bit-identical results at any thread count.
+//!
+//! Block reuse ([`Assembler::set_reuse`]) keeps each block's last Hessian, gradient and energy
+//! together with the unknowns they were computed from, and a Hessian pass evaluates a block again
+//! only when one of its unknowns changed (bit for bit). [`Problem`] promises that a block is a
+//! pure function of its own unknowns, so a reused block is exactly what a new evaluation would
+//! give, and the sums (always taken over all blocks in block order) are bit-identical to an
+//! assembly without reuse. A nonlinear solver switches it on for the length of one solve, during
+//! which the problem cannot change: after a local relaxation that moved the unknowns of a few
+//! segments, the assembly of the state evaluates only the blocks of those segments. Energy and
+//! gradient passes neither read nor write the held blocks: they mostly follow a global step that
+//! moved every unknown, and on the hard-case suite holding their values cost more (a second pass
+//! over the blocks and their buffers) than it saved.
 
 use crate::error::SolveError;
 use crate::Problem;
@@ -190,6 +202,15 @@ pub struct Assembler {
     block_energy: Vec<f64>,
     block_grad: Vec<f64>,
     block_hess: Vec<f64>,
+    reuse: bool,
+    /// Per block with `reuse`: whether its buffers hold its Hessian-pass values, computed from
+    /// the unknowns `block_x` (laid out as `dofs`).
+    held: Vec<bool>,
+    block_x: Vec<f64>,
+    /// Per block: whether this pass evaluates it (reuse only).
+    stale: Vec<bool>,
+    evaluated: u64,
+    reused: u64,
 }
 
 impl Assembler {
@@ -263,6 +284,12 @@ impl Assembler {
             block_energy: Vec::new(),
             block_grad: Vec::new(),
             block_hess: Vec::new(),
+            reuse: false,
+            held: Vec::new(),
+            block_x: Vec::new(),
+            stale: Vec::new(),
+            evaluated: 0,
+            reused: 0,
         })
     }
 
@@ -290,11 +317,46 @@ impl Assembler {
     /// buffers (once); results are bit-identical to the serial path.
     pub fn set_parallel(&mut self, on: bool) {
         self.parallel = on;
-        if on && self.block_energy.len() != self.n_blocks {
+        if on {
+            self.allocate_blocks();
+        }
+    }
+
+    fn allocate_blocks(&mut self) {
+        if self.block_energy.len() != self.n_blocks {
             self.block_energy = vec![0.0; self.n_blocks];
             self.block_grad = vec![0.0; self.dofs.len()];
             self.block_hess = vec![0.0; self.scatter.len()];
         }
+    }
+
+    /// Switches block reuse on or off (see the module docs); either way every block's held
+    /// values are forgotten, so reuse never reaches across a switch. Switching on allocates the
+    /// per-block buffers (once; the parallel path shares them): about `Σ_b (k_b² + 2 k_b + 1)`
+    /// values. Only Hessian passes ([`assemble`](Self::assemble)) reuse. Results are bit-identical with and without reuse, provided the problem is not
+    /// changed while reuse is on; whoever switches it on (a solver, for one solve) must switch
+    /// it off before the problem may change.
+    pub fn set_reuse(&mut self, on: bool) {
+        self.reuse = on;
+        if on {
+            self.allocate_blocks();
+            if self.held.len() != self.n_blocks {
+                self.held = vec![false; self.n_blocks];
+                self.block_x = vec![0.0; self.dofs.len()];
+                self.stale = vec![true; self.n_blocks];
+            }
+        }
+        self.held.iter_mut().for_each(|h| *h = false);
+    }
+
+    /// Whether block reuse is on.
+    pub fn is_reuse(&self) -> bool {
+        self.reuse
+    }
+
+    /// Block evaluations made and reused since the assembler was built: `(evaluated, reused)`.
+    pub fn block_counts(&self) -> (u64, u64) {
+        (self.evaluated, self.reused)
     }
 
     fn check(&self, problem: &dyn Problem, x: &[f64]) -> Result<(), SolveError> {
@@ -357,50 +419,18 @@ impl Assembler {
             v.iter_mut().for_each(|v| *v = 0.0);
         }
         let mut sum = EnergySum::default();
-        if self.parallel && self.n_blocks > PAR_LEAF {
-            let Self {
-                dof_ptr,
-                hess_ptr,
-                block_energy,
-                block_grad,
-                block_hess,
-                ..
-            } = self;
-            let (bg, bh) = match want {
-                Want::Energy => (None, None),
-                Want::Gradient => (Some(&mut block_grad[..]), None),
-                Want::Hessian => (Some(&mut block_grad[..]), Some(&mut block_hess[..])),
-            };
-            par_eval(
-                problem,
-                x,
-                0,
-                self.n_blocks,
-                dof_ptr,
-                hess_ptr,
-                block_energy,
-                bg,
-                bh,
-            );
-            for b in 0..self.n_blocks {
-                let e = self.block_energy[b];
-                sum.total += e;
-                sum.magnitude += e.abs();
-                let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
-                if let Some(g) = grad.as_deref_mut() {
-                    for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
-                        g[d] += self.block_grad[d0 + a];
-                    }
-                }
-                if let Some(v) = values.as_deref_mut() {
-                    let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
-                    for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
-                        if p != SKIP {
-                            v[p] += self.block_hess[h0 + l];
-                        }
-                    }
-                }
+        if self.reuse && want == Want::Hessian {
+            if self.parallel && self.n_blocks > PAR_LEAF {
+                self.mark_stale(x);
+                self.par_eval_blocks(problem, x, want, true);
+                self.scatter_blocks(&mut sum, grad, values);
+            } else {
+                self.run_reusing(problem, x, &mut sum, grad, values);
             }
+        } else if self.parallel && self.n_blocks > PAR_LEAF {
+            self.par_eval_blocks(problem, x, want, false);
+            self.evaluated += self.n_blocks as u64;
+            self.scatter_blocks(&mut sum, grad, values);
         } else {
             for b in 0..self.n_blocks {
                 let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
@@ -419,6 +449,7 @@ impl Assembler {
                         problem.eval_block(b, x, Some(lg), Some(lh))
                     }
                 };
+                self.evaluated += 1;
                 sum.total += e;
                 sum.magnitude += e.abs();
                 if let Some(g) = grad.as_deref_mut() {
@@ -438,10 +469,139 @@ impl Assembler {
         }
         sum
     }
+
+    /// Evaluates the blocks (with `only_stale`, those `stale` marks) on the rayon pool into the
+    /// per-block buffers.
+    fn par_eval_blocks(&mut self, problem: &dyn Problem, x: &[f64], want: Want, only_stale: bool) {
+        let Self {
+            n_blocks,
+            dof_ptr,
+            hess_ptr,
+            block_energy,
+            block_grad,
+            block_hess,
+            stale,
+            ..
+        } = self;
+        let (bg, bh) = match want {
+            Want::Energy => (None, None),
+            Want::Gradient => (Some(&mut block_grad[..]), None),
+            Want::Hessian => (Some(&mut block_grad[..]), Some(&mut block_hess[..])),
+        };
+        let stale = only_stale.then_some(&stale[..]);
+        par_eval(
+            problem,
+            x,
+            0,
+            *n_blocks,
+            dof_ptr,
+            hess_ptr,
+            stale,
+            block_energy,
+            bg,
+            bh,
+        );
+    }
+
+    /// Whether block `b` holds its values at `x` (unknowns compared bit for bit, so that `-0.0`
+    /// and `0.0` differ); if not, records `x` as the state it is about to be evaluated at.
+    fn hold(&mut self, b: usize, x: &[f64]) -> bool {
+        let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+        let fresh = self.held[b]
+            && self.dofs[d0..d1]
+                .iter()
+                .zip(&self.block_x[d0..d1])
+                .all(|(&d, v)| x[d].to_bits() == v.to_bits());
+        if fresh {
+            self.reused += 1;
+        } else {
+            self.evaluated += 1;
+            for (&d, v) in self.dofs[d0..d1].iter().zip(&mut self.block_x[d0..d1]) {
+                *v = x[d];
+            }
+            self.held[b] = true;
+        }
+        fresh
+    }
+
+    /// Marks in `stale` the blocks that a Hessian pass at `x` must evaluate.
+    fn mark_stale(&mut self, x: &[f64]) {
+        for b in 0..self.n_blocks {
+            self.stale[b] = !self.hold(b, x);
+        }
+    }
+
+    /// The serial Hessian pass with reuse, in one sweep over the blocks: each is evaluated into
+    /// its buffers unless it holds its values at `x`, then added in block order.
+    fn run_reusing(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        sum: &mut EnergySum,
+        mut grad: Option<&mut [f64]>,
+        mut values: Option<&mut [f64]>,
+    ) {
+        for b in 0..self.n_blocks {
+            let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+            let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
+            if !self.hold(b, x) {
+                let g = &mut self.block_grad[d0..d1];
+                let h = &mut self.block_hess[h0..h1];
+                g.iter_mut().for_each(|v| *v = 0.0);
+                h.iter_mut().for_each(|v| *v = 0.0);
+                self.block_energy[b] = problem.eval_block(b, x, Some(g), Some(h));
+            }
+            let e = self.block_energy[b];
+            sum.total += e;
+            sum.magnitude += e.abs();
+            if let Some(g) = grad.as_deref_mut() {
+                for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                    g[d] += self.block_grad[d0 + a];
+                }
+            }
+            if let Some(v) = values.as_deref_mut() {
+                for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
+                    if p != SKIP {
+                        v[p] += self.block_hess[h0 + l];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Sums the per-block buffers into the energy, `grad` and `values`, in block order (the
+    /// order of the serial path, so the sums are bit-identical to it).
+    fn scatter_blocks(
+        &self,
+        sum: &mut EnergySum,
+        mut grad: Option<&mut [f64]>,
+        mut values: Option<&mut [f64]>,
+    ) {
+        for b in 0..self.n_blocks {
+            let e = self.block_energy[b];
+            sum.total += e;
+            sum.magnitude += e.abs();
+            let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+            if let Some(g) = grad.as_deref_mut() {
+                for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                    g[d] += self.block_grad[d0 + a];
+                }
+            }
+            if let Some(v) = values.as_deref_mut() {
+                let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
+                for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
+                    if p != SKIP {
+                        v[p] += self.block_hess[h0 + l];
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Evaluates blocks `lo..hi` into the per-block buffers, splitting recursively with
-/// `rayon::join` (no allocation, deterministic placement).
+/// `rayon::join` (no allocation, deterministic placement); with `stale`, only the blocks it
+/// marks.
 #[allow(clippy::too_many_arguments)]
 fn par_eval(
     problem: &dyn Problem,
@@ -450,6 +610,7 @@ fn par_eval(
     hi: usize,
     dof_ptr: &[usize],
     hess_ptr: &[usize],
+    stale: Option<&[bool]>,
     energy: &mut [f64],
     grad: Option<&mut [f64]>,
     hess: Option<&mut [f64]>,
@@ -458,6 +619,9 @@ fn par_eval(
         let mut grad = grad;
         let mut hess = hess;
         for b in lo..hi {
+            if stale.is_some_and(|s| !s[b]) {
+                continue;
+            }
             let g = grad.as_deref_mut().map(|g| {
                 let s = &mut g[dof_ptr[b] - dof_ptr[lo]..dof_ptr[b + 1] - dof_ptr[lo]];
                 s.iter_mut().for_each(|v| *v = 0.0);
@@ -489,7 +653,7 @@ fn par_eval(
         None => (None, None),
     };
     rayon::join(
-        || par_eval(problem, x, lo, mid, dof_ptr, hess_ptr, e0, g0, h0),
-        || par_eval(problem, x, mid, hi, dof_ptr, hess_ptr, e1, g1, h1),
+        || par_eval(problem, x, lo, mid, dof_ptr, hess_ptr, stale, e0, g0, h0),
+        || par_eval(problem, x, mid, hi, dof_ptr, hess_ptr, stale, e1, g1, h1),
     );
 }

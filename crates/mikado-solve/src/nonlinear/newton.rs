@@ -180,6 +180,15 @@ pub struct NewtonSettings {
     /// iterations per step 93.70 → 96.25; see `docs/hardcases.md`).
     #[serde(default = "default_relaxation_threshold")]
     pub relaxation_threshold: f64,
+    /// Reuse the blocks whose unknowns did not change within one solve \[true\]
+    /// ([`Assembler::set_reuse`](crate::Assembler::set_reuse)): after a local relaxation, the
+    /// assembly of the state evaluates only the blocks of the relaxed groups and patches. The
+    /// results are bit-identical either way
+    /// ([`Problem::eval_block`](crate::Problem::eval_block) is pure); switched on at the start
+    /// of [`solve`](crate::NonlinearSolver::solve) and off at its end, so it never reaches
+    /// across a change of the problem between solves.
+    #[serde(default = "default_true")]
+    pub reuse_blocks: bool,
 }
 
 fn default_relaxation_threshold() -> f64 {
@@ -278,6 +287,7 @@ impl Default for NewtonSettings {
             relaxation_iterations: default_relaxation_iterations(),
             patches: default_patches(),
             relaxation_threshold: default_relaxation_threshold(),
+            reuse_blocks: true,
         }
     }
 }
@@ -721,9 +731,16 @@ impl Newton {
     }
 }
 
-impl NonlinearSolver for Newton {
-    fn solve(&mut self, task: Task<'_>, x: &mut [f64]) -> Outcome {
-        let (problem, system, observer, context) = task.into_parts();
+impl Newton {
+    /// The solve itself ([`NonlinearSolver::solve`] switches block reuse around it).
+    fn solve_inner(
+        &mut self,
+        problem: &dyn Problem,
+        system: &mut System,
+        observer: &mut dyn Observer,
+        context: Context<'_>,
+        x: &mut [f64],
+    ) -> Outcome {
         let mut out = Outcome::new(self.settings.max_iterations);
         if let Err(e) = self.settings.validate() {
             return out.stop(Status::InvalidInput(e.to_string()));
@@ -953,6 +970,19 @@ impl NonlinearSolver for Newton {
             out.increment_norm = last_inc;
         }
         out.status = Status::MaxIterations;
+        out
+    }
+}
+
+impl NonlinearSolver for Newton {
+    fn solve(&mut self, task: Task<'_>, x: &mut [f64]) -> Outcome {
+        let (problem, system, observer, context) = task.into_parts();
+        let reuse = self.settings.reuse_blocks;
+        system.assembler_mut().set_reuse(reuse);
+        let out = self.solve_inner(problem, system, observer, context, x);
+        if reuse {
+            system.assembler_mut().set_reuse(false);
+        }
         out
     }
 

@@ -207,3 +207,72 @@ fn dense_pattern_has_full_upper_triangle() {
     assert_eq!(p.nnz(), 15);
     assert_eq!(p.find(4, 1), p.find(1, 4));
 }
+
+#[test]
+fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
+    let p = RandomBlocks::new(500, 3000, 42);
+    let mut x = random_x(500, 43);
+    let mut fresh = Assembler::new(&p).unwrap();
+    let nnz = fresh.pattern().nnz();
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    for parallel in [false, true] {
+        let mut reuse = Assembler::new(&p).unwrap();
+        reuse.set_parallel(parallel);
+        reuse.set_reuse(true);
+        assert!(reuse.is_reuse());
+        let (mut g1, mut g2) = (vec![0.0; 500], vec![0.0; 500]);
+        let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
+        // A gradient pass holds nothing: the Hessian pass at the same state evaluates all.
+        reuse.energy_gradient(&p, &x, &mut g2).unwrap();
+        assert_eq!(reuse.block_counts(), (3000, 0));
+        reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        assert_eq!(reuse.block_counts(), (6000, 0));
+        // The same state again: everything reused, energy and gradient from the Hessian pass.
+        let s2 = reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        let s1 = fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+        assert_eq!(reuse.block_counts(), (6000, 3000));
+        assert_eq!(s1.total.to_bits(), s2.total.to_bits());
+        assert_eq!(s1.magnitude.to_bits(), s2.magnitude.to_bits());
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(bits(&v1), bits(&v2));
+        // One unknown changed: only the blocks that name it are evaluated again.
+        let touching = (0..p.n_blocks())
+            .filter(|&b| p.block_dofs(b).contains(&7))
+            .count() as u64;
+        assert!(touching > 0 && touching < 3000);
+        x[7] += 1e-3;
+        let s2 = reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        let s1 = fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+        assert_eq!(
+            reuse.block_counts(),
+            (6000 + touching, 3000 + 3000 - touching)
+        );
+        assert_eq!(s1.total.to_bits(), s2.total.to_bits());
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(bits(&v1), bits(&v2));
+        // Energy and gradient passes evaluate everything and leave the held blocks alone.
+        let e2 = reuse.energy(&p, &x).unwrap();
+        let e1 = fresh.energy(&p, &x).unwrap();
+        assert_eq!(e1.total.to_bits(), e2.total.to_bits());
+        reuse.energy_gradient(&p, &x, &mut g2).unwrap();
+        fresh.energy_gradient(&p, &x, &mut g1).unwrap();
+        assert_eq!(bits(&g1), bits(&g2));
+        let (ev, re) = reuse.block_counts();
+        assert_eq!((ev, re), (6000 + touching + 6000, 6000 - touching));
+        reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        assert_eq!(reuse.block_counts(), (ev, re + 3000));
+        // A sign change of zero is a change (bits, not values, are compared).
+        x[7] = 0.0;
+        reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        let before = reuse.block_counts().0;
+        x[7] = -0.0;
+        reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        assert_eq!(reuse.block_counts().0, before + touching);
+        // Switching forgets: the next pass evaluates every block.
+        reuse.set_reuse(false);
+        reuse.set_reuse(true);
+        let before = reuse.block_counts().0;
+        reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        assert_eq!(reuse.block_counts().0, before + 3000);
+    }
+}

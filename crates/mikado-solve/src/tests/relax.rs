@@ -298,3 +298,47 @@ fn two_thread_relaxation_is_bit_identical_to_serial() {
     assert_eq!(bits(&x_s), bits(&x_p));
     assert_eq!(bits(&e_s), bits(&e_p));
 }
+
+#[test]
+fn block_reuse_changes_the_cost_not_one_bit_of_the_solve() {
+    let m = 40;
+    let run = |reuse_blocks: bool| {
+        let p = SnappingArms::new(m, 1e3, 0.1);
+        let mut sys = system(&p);
+        // Every other arm starts in its right well, where the global step leaves it in the
+        // linear range (under the relaxation threshold): the relaxation then moves only the
+        // snapping arms, and the blocks of the others can be reused.
+        let z = left_arm(0.1, 3.0);
+        let mut x = vec![4.0, 3.0];
+        x.extend((0..m).map(|j| if j % 2 == 0 { z } else { 1.2 }));
+        let mut newton = Newton::new(NewtonSettings {
+            relaxation: true,
+            relaxation_threshold: 1e-2,
+            // No patches: one patch around the hub would take in the whole problem.
+            patches: 0,
+            reuse_blocks,
+            residual_tol: 1e-10,
+            ..Default::default()
+        });
+        let mut e = Energies(Vec::new());
+        let out = newton.solve(Task::new(&p, &mut sys, &mut e, Context::default()), &mut x);
+        // Reuse is scoped to the solve.
+        assert!(!sys.assembler_mut().is_reuse());
+        (out, x, e.0, sys.assembler_mut().block_counts())
+    };
+    let (off, x_off, e_off, (eval_off, reused_off)) = run(false);
+    let (on, x_on, e_on, (eval_on, reused_on)) = run(true);
+    assert_eq!(off.status, Status::Converged, "{off:?}");
+    assert_eq!(off.iterations, on.iterations);
+    assert_eq!(off.local_iterations, on.local_iterations);
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&x_off), bits(&x_on));
+    assert_eq!(bits(&e_off), bits(&e_on));
+    assert_eq!(reused_off, 0);
+    assert!(reused_on > 0, "{reused_on} {on:?} {eval_on}");
+    assert_eq!(
+        eval_on + reused_on,
+        eval_off,
+        "the same passes, fewer evaluations"
+    );
+}
