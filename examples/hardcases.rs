@@ -303,18 +303,7 @@ fn main() {
         selected: cases.len(),
         total,
     };
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            eprintln!("hardcases: cannot create {}: {e}", dir.display());
-            std::process::exit(1);
-        }
-    }
-    let write = |text: &str| {
-        if let Err(e) = std::fs::write(&args.out, text) {
-            eprintln!("hardcases: cannot write {}: {e}", args.out.display());
-            std::process::exit(1);
-        }
-    };
+    let write = report::report_writer("hardcases", &args.out);
     let t0 = Instant::now();
     let mut rows = Vec::new();
     let n = cases.len();

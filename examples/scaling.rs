@@ -1436,18 +1436,7 @@ fn main() {
         quick: args.quick,
         steps,
     };
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            eprintln!("scaling: cannot create {}: {e}", dir.display());
-            std::process::exit(1);
-        }
-    }
-    let write = |text: &str| {
-        if let Err(e) = std::fs::write(&args.out, text) {
-            eprintln!("scaling: cannot write {}: {e}", args.out.display());
-            std::process::exit(1);
-        }
-    };
+    let write = report::report_writer("scaling", &args.out);
     let t0 = Instant::now();
     let mut cases: Vec<Case> = Vec::new();
     let mut failures = Vec::new();

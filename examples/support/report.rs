@@ -92,3 +92,21 @@ pub fn cpu_seconds() -> f64 {
     };
     (tick(11) + tick(12)) / 100.0
 }
+
+/// Creates the folder of the report file `out` and returns a writer of the whole report, which
+/// the example calls after every case so that an interrupted run leaves what it measured. Either
+/// failure is printed as `PROGRAM: cannot create/write PATH: reason` and exits with status 1.
+pub fn report_writer<'a>(program: &'static str, out: &'a std::path::Path) -> impl Fn(&str) + 'a {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("{program}: cannot create {}: {e}", dir.display());
+            std::process::exit(1);
+        }
+    }
+    move |text: &str| {
+        if let Err(e) = std::fs::write(out, text) {
+            eprintln!("{program}: cannot write {}: {e}", out.display());
+            std::process::exit(1);
+        }
+    }
+}
