@@ -164,6 +164,25 @@ pub(crate) fn check_len(
     }
 }
 
+/// Per-block values: energies (one per block), gradients (laid out as the block dofs) and
+/// Hessians (laid out as the scatter map).
+#[derive(Debug, Clone, Default)]
+struct BlockValues {
+    energy: Vec<f64>,
+    grad: Vec<f64>,
+    hess: Vec<f64>,
+}
+
+impl BlockValues {
+    fn allocate(&mut self, n_blocks: usize, n_grad: usize, n_hess: usize) {
+        if self.energy.len() != n_blocks {
+            self.energy = vec![0.0; n_blocks];
+            self.grad = vec![0.0; n_grad];
+            self.hess = vec![0.0; n_hess];
+        }
+    }
+}
+
 /// What an assembly pass evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Want {
@@ -199,13 +218,14 @@ pub struct Assembler {
     local_grad: Vec<f64>,
     local_hess: Vec<f64>,
     parallel: bool,
-    block_energy: Vec<f64>,
-    block_grad: Vec<f64>,
-    block_hess: Vec<f64>,
+    /// The parallel path's per-block results of the current pass.
+    scratch: BlockValues,
     reuse: bool,
-    /// Per block with `reuse`: whether its buffers hold its Hessian-pass values, computed from
-    /// the unknowns `block_x` (laid out as `dofs`).
+    /// Per block with `reuse`: whether `held_values` holds its Hessian-pass values, computed
+    /// from the unknowns `block_x` (laid out as `dofs`). Apart from `scratch`, so that a parallel
+    /// energy or gradient pass does not overwrite them.
     held: Vec<bool>,
+    held_values: BlockValues,
     block_x: Vec<f64>,
     /// Per block: whether this pass evaluates it (reuse only).
     stale: Vec<bool>,
@@ -281,11 +301,10 @@ impl Assembler {
             local_grad: vec![0.0; kmax],
             local_hess: vec![0.0; kmax * kmax],
             parallel: false,
-            block_energy: Vec::new(),
-            block_grad: Vec::new(),
-            block_hess: Vec::new(),
+            scratch: BlockValues::default(),
             reuse: false,
             held: Vec::new(),
+            held_values: BlockValues::default(),
             block_x: Vec::new(),
             stale: Vec::new(),
             evaluated: 0,
@@ -318,28 +337,22 @@ impl Assembler {
     pub fn set_parallel(&mut self, on: bool) {
         self.parallel = on;
         if on {
-            self.allocate_blocks();
-        }
-    }
-
-    fn allocate_blocks(&mut self) {
-        if self.block_energy.len() != self.n_blocks {
-            self.block_energy = vec![0.0; self.n_blocks];
-            self.block_grad = vec![0.0; self.dofs.len()];
-            self.block_hess = vec![0.0; self.scatter.len()];
+            let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.scatter.len());
+            self.scratch.allocate(nb, ng, nh);
         }
     }
 
     /// Switches block reuse on or off (see the module docs); either way every block's held
     /// values are forgotten, so reuse never reaches across a switch. Switching on allocates the
-    /// per-block buffers (once; the parallel path shares them): about `Σ_b (k_b² + 2 k_b + 1)`
-    /// values. Only Hessian passes ([`assemble`](Self::assemble)) reuse. Results are bit-identical with and without reuse, provided the problem is not
+    /// per-block buffers (once): about `Σ_b (k_b² + 2 k_b + 1)` values, as many again as
+    /// parallel evaluation holds. Only Hessian passes ([`assemble`](Self::assemble)) reuse. Results are bit-identical with and without reuse, provided the problem is not
     /// changed while reuse is on; whoever switches it on (a solver, for one solve) must switch
     /// it off before the problem may change.
     pub fn set_reuse(&mut self, on: bool) {
         self.reuse = on;
         if on {
-            self.allocate_blocks();
+            let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.scatter.len());
+            self.held_values.allocate(nb, ng, nh);
             if self.held.len() != self.n_blocks {
                 self.held = vec![false; self.n_blocks];
                 self.block_x = vec![0.0; self.dofs.len()];
@@ -423,14 +436,14 @@ impl Assembler {
             if self.parallel && self.n_blocks > PAR_LEAF {
                 self.mark_stale(x);
                 self.par_eval_blocks(problem, x, want, true);
-                self.scatter_blocks(&mut sum, grad, values);
+                self.scatter_blocks(&self.held_values, &mut sum, grad, values);
             } else {
                 self.run_reusing(problem, x, &mut sum, grad, values);
             }
         } else if self.parallel && self.n_blocks > PAR_LEAF {
             self.par_eval_blocks(problem, x, want, false);
             self.evaluated += self.n_blocks as u64;
-            self.scatter_blocks(&mut sum, grad, values);
+            self.scatter_blocks(&self.scratch, &mut sum, grad, values);
         } else {
             for b in 0..self.n_blocks {
                 let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
@@ -470,36 +483,27 @@ impl Assembler {
         sum
     }
 
-    /// Evaluates the blocks (with `only_stale`, those `stale` marks) on the rayon pool into the
-    /// per-block buffers.
+    /// Evaluates the blocks on the rayon pool into `scratch`, or with `only_stale` those that
+    /// `stale` marks into `held_values`.
     fn par_eval_blocks(&mut self, problem: &dyn Problem, x: &[f64], want: Want, only_stale: bool) {
         let Self {
             n_blocks,
             dof_ptr,
             hess_ptr,
-            block_energy,
-            block_grad,
-            block_hess,
+            scratch,
+            held_values,
             stale,
             ..
         } = self;
+        let BlockValues { energy, grad, hess } = if only_stale { held_values } else { scratch };
         let (bg, bh) = match want {
             Want::Energy => (None, None),
-            Want::Gradient => (Some(&mut block_grad[..]), None),
-            Want::Hessian => (Some(&mut block_grad[..]), Some(&mut block_hess[..])),
+            Want::Gradient => (Some(&mut grad[..]), None),
+            Want::Hessian => (Some(&mut grad[..]), Some(&mut hess[..])),
         };
         let stale = only_stale.then_some(&stale[..]);
         par_eval(
-            problem,
-            x,
-            0,
-            *n_blocks,
-            dof_ptr,
-            hess_ptr,
-            stale,
-            block_energy,
-            bg,
-            bh,
+            problem, x, 0, *n_blocks, dof_ptr, hess_ptr, stale, energy, bg, bh,
         );
     }
 
@@ -545,24 +549,26 @@ impl Assembler {
             let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
             let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
             if !self.hold(b, x) {
-                let g = &mut self.block_grad[d0..d1];
-                let h = &mut self.block_hess[h0..h1];
+                let held = &mut self.held_values;
+                let g = &mut held.grad[d0..d1];
+                let h = &mut held.hess[h0..h1];
                 g.iter_mut().for_each(|v| *v = 0.0);
                 h.iter_mut().for_each(|v| *v = 0.0);
-                self.block_energy[b] = problem.eval_block(b, x, Some(g), Some(h));
+                held.energy[b] = problem.eval_block(b, x, Some(g), Some(h));
             }
-            let e = self.block_energy[b];
+            let held = &self.held_values;
+            let e = held.energy[b];
             sum.total += e;
             sum.magnitude += e.abs();
             if let Some(g) = grad.as_deref_mut() {
                 for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
-                    g[d] += self.block_grad[d0 + a];
+                    g[d] += held.grad[d0 + a];
                 }
             }
             if let Some(v) = values.as_deref_mut() {
                 for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
                     if p != SKIP {
-                        v[p] += self.block_hess[h0 + l];
+                        v[p] += held.hess[h0 + l];
                     }
                 }
             }
@@ -573,25 +579,26 @@ impl Assembler {
     /// order of the serial path, so the sums are bit-identical to it).
     fn scatter_blocks(
         &self,
+        vals: &BlockValues,
         sum: &mut EnergySum,
         mut grad: Option<&mut [f64]>,
         mut values: Option<&mut [f64]>,
     ) {
         for b in 0..self.n_blocks {
-            let e = self.block_energy[b];
+            let e = vals.energy[b];
             sum.total += e;
             sum.magnitude += e.abs();
             let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
             if let Some(g) = grad.as_deref_mut() {
                 for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
-                    g[d] += self.block_grad[d0 + a];
+                    g[d] += vals.grad[d0 + a];
                 }
             }
             if let Some(v) = values.as_deref_mut() {
                 let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
                 for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
                     if p != SKIP {
-                        v[p] += self.block_hess[h0 + l];
+                        v[p] += vals.hess[h0 + l];
                     }
                 }
             }

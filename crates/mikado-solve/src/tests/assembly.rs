@@ -268,6 +268,19 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         x[7] = -0.0;
         reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
         assert_eq!(reuse.block_counts().0, before + touching);
+        // A gradient pass at another state, then the Hessian pass back at the held state: the
+        // held blocks are reused, unspoilt by the pass between (which on the parallel path
+        // writes its own per-block buffers).
+        let x_other: Vec<f64> = x.iter().map(|v| v + 0.1).collect();
+        reuse.energy_gradient(&p, &x_other, &mut g2).unwrap();
+        reuse.energy(&p, &x_other).unwrap();
+        let (_, re) = reuse.block_counts();
+        let s2 = reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        let s1 = fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+        assert_eq!(reuse.block_counts().1, re + 3000);
+        assert_eq!(s1.total.to_bits(), s2.total.to_bits());
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(bits(&v1), bits(&v2));
         // Switching forgets: the next pass evaluates every block.
         reuse.set_reuse(false);
         reuse.set_reuse(true);
