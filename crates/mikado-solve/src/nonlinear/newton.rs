@@ -174,10 +174,11 @@ pub struct NewtonSettings {
     /// is in the linear range of its elements, and the global Newton step, which couples it to
     /// everything, removes that residual at its quadratic rate; the local solve pays where the
     /// correction is large (a segment past a fold), not in polishing every segment of the
-    /// network at every trial point. On the quick hard-case suite (20 cases, same sitting)
-    /// 1e-5 cut the local evaluations of the built-in example from 504 000 to 194 000 and the
-    /// suite's CPU time by a third, for 2.7 % more global iterations (sum of the mean
-    /// iterations per step 93.70 → 96.25; see `docs/hardcases.md`).
+    /// network at every trial point. Against 0, 1e-5 cut the local evaluations of the built-in
+    /// example from 504 000 to 194 000 and its time by 10 % (alternating runs); on the quick
+    /// hard-case suite (20 cases, each binary alone in one sitting) the wall time fell by 6.4 %
+    /// and the worst step from 49 to 41 iterations, for 2.7 % more global iterations (sum of
+    /// the mean iterations per step 93.70 → 96.19; see `docs/hardcases.md`).
     #[serde(default = "default_relaxation_threshold")]
     pub relaxation_threshold: f64,
     /// Reuse the blocks whose unknowns did not change within one solve \[true\]
