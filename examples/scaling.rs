@@ -1288,6 +1288,33 @@ fn report(
     } else {
         let _ = writeln!(w, "Not enough ρ̄ 13 points for the fits.");
     }
+    // A complete curve at the goal's size answers the question without a fit.
+    if let Some(c) = cases
+        .iter()
+        .filter(|c| c.complete() && c.unknowns() >= GOAL_UNKNOWNS)
+        .min_by(|a, b| a.unknowns().total_cmp(&b.unknowns()))
+    {
+        let _ = writeln!(
+            w,
+            "\n**Measured:** the {}L box at ρ̄ {} ({} unknowns) was sheared to Γ = 0.5 in {} steps \
+             in {} wall / {} CPU (set-up included; {} Newton iterations, {:.1} per step, peak \
+             memory {:.1} GiB): {} on this 2-core machine, serial.",
+            c.box_size,
+            c.density,
+            c.u("unknowns"),
+            c.u("steps_done"),
+            fmt_hms(c.curve_s()),
+            fmt_hms(c.curve_cpu()),
+            c.u("iterations"),
+            c.it_per_step(),
+            c.f("peak_mib") / 1024.0,
+            if c.curve_s() < 3600.0 {
+                "under the hour"
+            } else {
+                "over the hour"
+            }
+        );
+    }
     let _ = writeln!(w, "\n{}", GOAL_NOTES);
     let _ = writeln!(
         w,
