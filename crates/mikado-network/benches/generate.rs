@@ -14,12 +14,7 @@ fn generate(c: &mut Criterion) {
     g.sample_size(10);
     for n in [1_000usize, 10_000, 100_000] {
         let side = (n as f64 / 38.0).sqrt();
-        let opts = GeneratorOptions {
-            box_size: [side, side],
-            count: FilamentCount::Number(n),
-            seed: 1,
-            ..Default::default()
-        };
+        let opts = GeneratorOptions::new([side, side], FilamentCount::Number(n), 1);
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::from_parameter(n), &opts, |b, o| {
             b.iter(|| Network::generate(o).expect("valid options"))
@@ -33,12 +28,7 @@ fn pipeline(c: &mut Criterion) {
     g.sample_size(10);
     for n in [10_000usize, 100_000] {
         let side = (n as f64 / 38.0).sqrt();
-        let opts = GeneratorOptions {
-            box_size: [side, side],
-            count: FilamentCount::Number(n),
-            seed: 1,
-            ..Default::default()
-        };
+        let opts = GeneratorOptions::new([side, side], FilamentCount::Number(n), 1);
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::from_parameter(n), &opts, |b, o| {
             b.iter(|| {

@@ -44,12 +44,7 @@ const PHASES: [&str; 6] = ["generate", "search", "policy", "prune", "mesh", "tot
 /// Minimum (CPU, wall) of every phase over `repeats` runs, and the sizes of the result.
 fn measure(n: usize, repeats: usize) -> ([(f64, f64); 6], usize, usize) {
     let side = (n as f64 / 38.0).sqrt();
-    let opts = GeneratorOptions {
-        box_size: [side, side],
-        count: FilamentCount::Number(n),
-        seed: 1,
-        ..Default::default()
-    };
+    let opts = GeneratorOptions::new([side, side], FilamentCount::Number(n), 1);
     let mut best = [(f64::INFINITY, f64::INFINITY); 6];
     let mut sizes = (0, 0);
     for _ in 0..repeats {

@@ -2,12 +2,11 @@
 use mikado_network::{BoundaryModel, FilamentCount, GeneratorOptions, MeshOptions, Network};
 
 fn main() {
-    let mut net = Network::generate(&GeneratorOptions {
-        box_size: [4.0, 4.0],
-        count: FilamentCount::Density(13.0),
-        seed: 1,
-        ..Default::default()
-    })
+    let mut net = Network::generate(&GeneratorOptions::new(
+        [4.0, 4.0],
+        FilamentCount::Density(13.0),
+        1,
+    ))
     .expect("valid options");
     println!("{}", serde_json::to_string(&net.stats()).expect("json"));
     let r = net.prune(BoundaryModel::Periodic).unwrap().clone();

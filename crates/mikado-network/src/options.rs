@@ -162,6 +162,18 @@ impl Default for GeneratorOptions {
 }
 
 impl GeneratorOptions {
+    /// Straight filaments of length 1 in the box `box_size = [lx, ly]` (units of L), as many as
+    /// `count` says, from the stream `seed`; every other field at its default. Checked by
+    /// [`validate`](Self::validate) when the network is generated, not here.
+    pub fn new(box_size: [f64; 2], count: FilamentCount, seed: u64) -> Self {
+        Self {
+            box_size,
+            count,
+            seed,
+            ..Self::default()
+        }
+    }
+
     /// Checks every field and returns the number of filaments `N` it implies.
     pub fn validate(&self) -> Result<usize, NetworkError> {
         let lx = positive("box_size[0]", self.box_size[0])?;

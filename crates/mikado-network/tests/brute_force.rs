@@ -105,12 +105,11 @@ fn grid_search_matches_brute_force_rectangular_and_tiny_boxes() {
         .iter()
         .enumerate()
     {
-        check(&GeneratorOptions {
-            box_size: *b,
-            count: FilamentCount::Density(10.0),
-            seed: seed as u64,
-            ..Default::default()
-        });
+        check(&GeneratorOptions::new(
+            *b,
+            FilamentCount::Density(10.0),
+            seed as u64,
+        ));
     }
 }
 

@@ -11,12 +11,11 @@ use mikado_network::{
 use std::collections::{BTreeMap, BTreeSet};
 
 fn network() -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [3.0, 3.0],
-        count: FilamentCount::Density(10.0),
-        seed: 7,
-        ..Default::default()
-    })
+    Network::generate(&GeneratorOptions::new(
+        [3.0, 3.0],
+        FilamentCount::Density(10.0),
+        7,
+    ))
     .unwrap()
 }
 

@@ -7,12 +7,11 @@ use mikado_network::{
 };
 
 fn generated() -> Network {
-    Network::generate(&GeneratorOptions {
-        box_size: [3.0, 3.0],
-        count: FilamentCount::Density(13.0),
-        seed: 4,
-        ..Default::default()
-    })
+    Network::generate(&GeneratorOptions::new(
+        [3.0, 3.0],
+        FilamentCount::Density(13.0),
+        4,
+    ))
     .unwrap()
 }
 

@@ -9,12 +9,11 @@ use mikado_rve::{MacroSet, NetworkProblem, Report};
 use mikado_solve::Problem;
 
 fn main() {
-    let mut net = Network::generate(&GeneratorOptions {
-        box_size: [4.0, 4.0],
-        count: FilamentCount::Density(13.0),
-        seed: 1,
-        ..Default::default()
-    })
+    let mut net = Network::generate(&GeneratorOptions::new(
+        [4.0, 4.0],
+        FilamentCount::Density(13.0),
+        1,
+    ))
     .expect("network");
     net.prune(BoundaryModel::Periodic).unwrap();
     let mesh = net.mesh(&MeshOptions::default()).expect("mesh");

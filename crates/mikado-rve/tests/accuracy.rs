@@ -122,12 +122,11 @@ fn small_strain_response_is_linear_with_a_micro_segment_at_large_bending_length(
 fn linear_modulus_is_invariant_under_a_quarter_turn() {
     let b = 3.0;
     let net = generated_network(13.0, b, 5, BoundaryModel::Periodic);
-    let mut list = Network::generate(&mikado_network::GeneratorOptions {
-        box_size: [b, b],
-        count: mikado_network::FilamentCount::Density(13.0),
-        seed: 5,
-        ..Default::default()
-    })
+    let mut list = Network::generate(&mikado_network::GeneratorOptions::new(
+        [b, b],
+        mikado_network::FilamentCount::Density(13.0),
+        5,
+    ))
     .unwrap()
     .filament_list();
     // (x, y, θ) → (b − y, x, θ + π/2): the same network turned about the box centre.

@@ -5,12 +5,11 @@ use mikado::{
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let network = Network::generate(&GeneratorOptions {
-        box_size: [3.0, 3.0],
-        count: FilamentCount::Density(13.0),
-        seed: 2,
-        ..Default::default()
-    })?;
+    let network = Network::generate(&GeneratorOptions::new(
+        [3.0, 3.0],
+        FilamentCount::Density(13.0),
+        2,
+    ))?;
     let mut sim = Simulation::builder(network.clone())
         .bending_length(1e-2)
         .simple_shear(0.1, 6)
@@ -76,12 +75,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // A failure is typed: one iteration allowed and no step cuts cannot converge a large step.
-    let mut hard = Simulation::builder(Network::generate(&GeneratorOptions {
-        box_size: [3.0, 3.0],
-        count: FilamentCount::Density(13.0),
-        seed: 3,
-        ..Default::default()
-    })?)
+    let mut hard = Simulation::builder(Network::generate(&GeneratorOptions::new(
+        [3.0, 3.0],
+        FilamentCount::Density(13.0),
+        3,
+    ))?)
     .bending_length(1e-3)
     .simple_shear(0.5, 1)
     .max_iterations(1)

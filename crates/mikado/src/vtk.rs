@@ -656,12 +656,11 @@ mod tests {
 
     /// The built-in example's network: ρ̄ 13 in a 2.5 L box, seed 1.
     fn example_network() -> Network {
-        Network::generate(&GeneratorOptions {
-            box_size: [2.5, 2.5],
-            count: FilamentCount::Density(13.0),
-            seed: 1,
-            ..Default::default()
-        })
+        Network::generate(&GeneratorOptions::new(
+            [2.5, 2.5],
+            FilamentCount::Density(13.0),
+            1,
+        ))
         .unwrap()
     }
 
