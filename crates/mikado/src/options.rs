@@ -485,9 +485,10 @@ pub struct SolverOptions {
     /// radians) in a step of its own, `|r_i|/|K_ii|` (`mikado_solve::NewtonSettings::
     /// relaxation_threshold`); finite and ≥ 0, 0 relaxes every failing segment. Default 1e-5:
     /// smaller corrections are in the linear range of the elements and the global Newton step
-    /// removes them. On the quick hard-case suite (same sitting) it cut the CPU time by about a
-    /// third for 2.7 % more Newton iterations (see `docs/hardcases.md`); the converged curve is
-    /// the same to the tolerance.
+    /// removes them. Against 0, on the quick hard-case suite (each binary alone, one sitting)
+    /// it cut the wall time by 6.4 % and the worst step from 49 to 41 iterations, for 2.7 %
+    /// more Newton iterations (see `docs/hardcases.md`); the converged curve is the same to the
+    /// tolerance.
     #[serde(default = "default_relaxation_threshold")]
     pub relaxation_threshold: f64,
 }

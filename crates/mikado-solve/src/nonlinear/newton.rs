@@ -313,13 +313,10 @@ impl NewtonSettings {
         pos("shift_min", self.shift_min)?;
         pos("shift_max", self.shift_max)?;
         pos("divergence_factor", self.divergence_factor)?;
-        let c = self.roundoff_factor;
-        check_setting(
-            c.is_finite() && c >= 0.0,
-            "roundoff_factor",
-            c,
-            "finite and >= 0",
-        )?;
+        let nonneg =
+            |name, v: f64| check_setting(v.is_finite() && v >= 0.0, name, v, "finite and >= 0");
+        nonneg("roundoff_factor", self.roundoff_factor)?;
+        nonneg("relaxation_threshold", self.relaxation_threshold)?;
         let a = self.armijo;
         check_setting(a > 0.0 && a < 0.5, "armijo", a, "in (0, 0.5)")?;
         for (name, v) in [
@@ -328,13 +325,6 @@ impl NewtonSettings {
         ] {
             check_setting(v > 1.0 && v.is_finite(), name, v, "finite and > 1")?;
         }
-        let t = self.relaxation_threshold;
-        check_setting(
-            t.is_finite() && t >= 0.0,
-            "relaxation_threshold",
-            t,
-            "finite and >= 0",
-        )?;
         let b = self.backtrack_floor;
         check_setting(b > 0.0 && b <= 0.5, "backtrack_floor", b, "in (0, 0.5]")?;
         check_setting(
