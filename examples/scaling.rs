@@ -906,7 +906,8 @@ fn report(
         w,
         "The cost of a shear curve against the size of the network, the fill-reducing orderings, \
          parallel assembly and factorisation, and what a network of 10⁶ unknowns would take. \
-         `docs/performance.md` links here. Regenerate with \
+         `docs/performance.md` links here; `docs/growth.md` is about why the Newton iterations \
+         per step grow with the box. Regenerate with \
          `nice -n 15 cargo run --release -p mikado-workspace --example scaling` \
          (`-- --quick` for a check in under 3 minutes).\n"
     );
