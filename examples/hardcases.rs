@@ -15,7 +15,7 @@
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
 //! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F,
-//! #          --patches N, --relaxation-threshold T (solver variants;
+//! #          --patches N, --relaxation-threshold T, --relax-after-corrections (solver variants;
 //! #          the report's solver line says which)
 //! ```
 
@@ -34,7 +34,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--relax-after-corrections] [--list]";
 
 struct Args {
     quick: bool,
@@ -80,6 +80,7 @@ fn parse_args() -> Result<Args, String> {
             "--no-retraction" => a.solver.retraction = false,
             "--retraction" => a.solver.retraction = true,
             "--no-relaxation" => a.solver.relaxation = false,
+            "--relax-after-corrections" => a.solver.relax_before_corrections = false,
             "--relaxation" => a.solver.relaxation = true,
             "--patches" => {
                 let v = value("--patches")?;
@@ -168,8 +169,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
-        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.backtrack_floor, h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, relax_before_corrections = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.relax_before_corrections, h.solver.backtrack_floor, h.max_seconds
     );
     let _ = writeln!(
         md,

@@ -6,7 +6,7 @@
 //! ```sh
 //! cargo run --release -p mikado-workspace --example trace -- CASE [--over N] [--steps A..B] \
 //!     [--locate E1,E2,...] [--retraction] [--no-relaxation] [--patches N] [--predictor KIND]
-//!     [--relaxation-threshold T]
+//!     [--relaxation-threshold T] [--relax-after-corrections]
 //! ```
 //!
 //! `--locate` prints the node, DOF, node kind and elements of the given global equations
@@ -35,7 +35,8 @@ impl Observer for Trace {
 
 const USAGE: &str = "usage: trace CASE [--over N] [--steps A..B] [--locate E1,E2,...] \
                      [--retraction] [--no-relaxation] [--patches N] \
-                     [--predictor tangent|secant|auto|none] [--relaxation-threshold T]";
+                     [--predictor tangent|secant|auto|none] [--relaxation-threshold T] \
+                     [--relax-after-corrections]";
 
 /// Prints `message` and the usage, and exits with status 2.
 fn fail(message: &str) -> ! {
@@ -98,6 +99,7 @@ fn main() {
                 };
             }
             "--no-relaxation" => options.relaxation = false,
+            "--relax-after-corrections" => options.relax_before_corrections = false,
             "--patches" => {
                 k += 1;
                 options.patches = value(k, flag)

@@ -491,6 +491,16 @@ pub struct SolverOptions {
     /// tolerance.
     #[serde(default = "default_relaxation_threshold")]
     pub relaxation_threshold: f64,
+    /// With `relaxation`: at each trial point of Newton's line search the segments are relaxed
+    /// before the chord corrections as well as after them
+    /// (`mikado_solve::NewtonSettings::relax_before_corrections`), so that the corrections
+    /// carry the forces of a segment's new shape to the whole network within the iteration.
+    /// Default true: on the quick hard-case suite 96.19 → 87.25 for the sum of the mean Newton
+    /// iterations per step (every case lower, worst step 41 → 38; built-in example 3.96 → 3.46,
+    /// its 8L box 6.82 → 6.36) for 3–4 % more wall time at 4L; the converged curve is the same
+    /// to the tolerance.
+    #[serde(default = "default_relax_before_corrections")]
+    pub relax_before_corrections: bool,
 }
 
 fn default_patches() -> usize {
@@ -503,6 +513,10 @@ fn default_relaxation_threshold() -> f64 {
 
 fn default_relaxation() -> bool {
     RELAX_DEFAULT
+}
+
+fn default_relax_before_corrections() -> bool {
+    mikado_solve::NewtonSettings::default().relax_before_corrections
 }
 
 /// Default of [`SolverOptions::relaxation`].
@@ -542,6 +556,7 @@ impl Default for SolverOptions {
             relaxation: default_relaxation(),
             patches: default_patches(),
             relaxation_threshold: default_relaxation_threshold(),
+            relax_before_corrections: default_relax_before_corrections(),
         }
     }
 }

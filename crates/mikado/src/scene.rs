@@ -65,6 +65,7 @@
 //! relaxation = true          # Newton relaxes the nodes inside segments by local solves; default true
 //! patches = 16               # with relaxation: crosslink patches relaxed too, 0..=10000 (0: off); default 16
 //! relaxation_threshold = 1e-5 # with relaxation: smallest own-step move (of the element, or rad) worth a local solve, >= 0; default 1e-5
+//! relax_before_corrections = true # with relaxation: trial points relaxed before the chord corrections too; default true
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -651,6 +652,9 @@ pub struct SolverSection {
     /// Which failing segments are relaxed, finite and ≥ 0 (see
     /// `SolverOptions::relaxation_threshold`).
     pub relaxation_threshold: f64,
+    /// Relax trial points before the chord corrections too (see
+    /// `SolverOptions::relax_before_corrections`). Default true.
+    pub relax_before_corrections: bool,
 }
 
 impl Default for SolverSection {
@@ -671,6 +675,7 @@ impl Default for SolverSection {
             relaxation: d.relaxation,
             patches: d.patches,
             relaxation_threshold: d.relaxation_threshold,
+            relax_before_corrections: d.relax_before_corrections,
         }
     }
 }
@@ -743,6 +748,7 @@ impl SolverSection {
             relaxation: self.relaxation,
             patches: self.patches,
             relaxation_threshold: self.relaxation_threshold,
+            relax_before_corrections: self.relax_before_corrections,
         })
     }
 }

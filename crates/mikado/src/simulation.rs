@@ -613,6 +613,13 @@ impl SimulationBuilder {
         self.config.solver.relaxation_threshold = t;
         self
     }
+    /// Whether Newton relaxes each trial point before its chord corrections too (see
+    /// [`SolverOptions::relax_before_corrections`](crate::SolverOptions::relax_before_corrections)).
+    /// Default on.
+    pub fn relax_before_corrections(mut self, on: bool) -> Self {
+        self.config.solver.relax_before_corrections = on;
+        self
+    }
     /// All solver options at once (replaces every solver setting made before).
     pub fn solver_options(mut self, options: crate::SolverOptions) -> Self {
         self.config.solver = options;
@@ -798,6 +805,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         relaxation: s.relaxation,
         patches: s.patches,
         relaxation_threshold: s.relaxation_threshold,
+        relax_before_corrections: s.relax_before_corrections,
         ..NewtonSettings::default()
     };
     match s.kind {

@@ -19,6 +19,16 @@ fn parse(text: &str) -> Result<Scene, SceneError> {
     Scene::from_toml_str(text, "test.toml")
 }
 
+/// `solver.relax_before_corrections` reaches the solver options (default true, above).
+#[test]
+fn the_relaxation_order_is_a_scene_key() {
+    let s = parse(&format!(
+        "{MINIMAL}\n[solver]\nrelax_before_corrections = false\n"
+    ))
+    .unwrap();
+    assert!(!s.config().unwrap().solver.relax_before_corrections);
+}
+
 #[test]
 fn minimal_scene_takes_the_documented_defaults() {
     let s = parse(MINIMAL).unwrap();
@@ -33,6 +43,7 @@ fn minimal_scene_takes_the_documented_defaults() {
     assert_eq!(c.mesh.min_element_bending_lengths, 1.0);
     assert_eq!(c.liquid, Liquid::None);
     assert_eq!(c.solver.kind, SolverKind::Newton);
+    assert!(c.solver.relax_before_corrections);
     assert_eq!(c.stages.len(), 1);
     assert_eq!(c.stages[0].name, "stage1");
     assert_eq!(c.stages[0].spec(MacroDof::U12).target, Some(0.2));

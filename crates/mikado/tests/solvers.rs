@@ -211,6 +211,17 @@ fn the_relaxation_threshold_changes_the_path_not_the_converged_curve() {
     );
 }
 
+/// Relaxing each trial point before its chord corrections too
+/// (`SolverOptions::relax_before_corrections`) changes the path of the iterations, not where
+/// they end; the τ̄ bits differ, so the agreement is not that of one and the same run.
+#[test]
+fn relaxing_before_the_corrections_changes_the_path_not_the_converged_curve() {
+    let [on, off] = curves_on_and_off(|b, on| b.relax_before_corrections(on));
+    assert_same_curve(&on, &off);
+    let bits = |rows: &[mikado::CurveRow]| rows.iter().map(|r| r.tau.to_bits()).collect::<Vec<_>>();
+    assert_ne!(bits(&on), bits(&off), "the option changed nothing");
+}
+
 /// Every step record counts the factorisations of its step (`StepRecord::factorisations`, the
 /// noise-free cost next to the CPU time in the Pareto report): the incremental scheme factorises
 /// exactly once per step (its one linear solve, no predictor, no shift); Newton with the tangent

@@ -102,6 +102,25 @@ pub struct NewtonSettings {
     /// step 0 → 139.6, 1 → 131.1, 2 → 121.9.
     #[serde(default = "default_corrections")]
     pub corrections: usize,
+    /// With [`relaxation`](Self::relaxation): at a trial point of the line search, relax the
+    /// failing segment groups and patches *before* the [`corrections`](Self::corrections) as
+    /// well as after them \[true\]. A segment that the linearised step sent past a fold finds its
+    /// new shape first; the chord corrections then carry the forces that shape puts on its
+    /// crosslinks to the whole network (one back-substitution each, a linear response of the
+    /// network), and the relaxation after them re-balances the segments to the corrected
+    /// crosslinks. With `false` the corrections come first and see the unrelaxed segments, so
+    /// the network's response to an event waits for the next global iteration. Each trial
+    /// point costs one more relaxation and, when it moved something, one more gradient
+    /// assembly. On the quick hard-case suite the sum of the mean iterations per step fell
+    /// from 96.19 to 87.25 (every one of the 20 cases lower; worst step 41 → 38; l_b = 1e-4:
+    /// 9.0–10.6 → 7.7–9.6 per step), for 3–4 % more wall time in two alternating runs at 4L
+    /// (134 → 138 s, 120 → 125 s on a shared machine); the built-in example went from 3.96 to
+    /// 3.46 iterations per step and its 8L box from 6.82 to 6.36, where an iteration's
+    /// factorisation outweighs the extra passes more. Relaxing only before the corrections
+    /// (none after) cost no more than `false` but saved only 3 % of the iterations and raised
+    /// the worst step to 48 (see `docs/growth.md`).
+    #[serde(default = "default_true")]
+    pub relax_before_corrections: bool,
     /// Round-off allowance of the residual test \[100\]: an unknown also passes when
     /// `|r_i| ≤ roundoff_factor · ε · s_i · |K_ii|`, with `s_i` its round-off scale
     /// ([`crate::Problem::roundoff_scales`]: the length of the shortest element it belongs to, or
@@ -281,6 +300,7 @@ impl Default for NewtonSettings {
             globalisation: Globalisation::LineSearch,
             chord_check: true,
             corrections: default_corrections(),
+            relax_before_corrections: true,
             roundoff_factor: default_roundoff_factor(),
             retraction: true,
             backtrack_floor: default_backtrack_floor(),
@@ -635,7 +655,7 @@ impl Newton {
                 problem.retract(&self.x0, x, &self.free);
             }
             let trial = if s.corrections > 0 {
-                self.corrected_trial(problem, system, x, false)
+                self.corrected_trial(problem, system, x, false, None)
             } else {
                 system.energy(problem, x)
             };
@@ -687,8 +707,12 @@ impl Newton {
         system: &mut System,
         x: &mut [f64],
         gradient: bool,
+        assembled: Option<f64>,
     ) -> Result<f64, SolveError> {
-        let mut p = system.assemble_gradient(problem, x)?;
+        let mut p = match assembled {
+            Some(p) => p,
+            None => system.assemble_gradient(problem, x)?,
+        };
         let rounds = self.settings.corrections;
         for round in 0..rounds {
             if system.newton_direction(&mut self.kd).is_err()
@@ -896,17 +920,35 @@ impl Newton {
                     if retract {
                         problem.retract(&self.x0, x, &self.free);
                     }
-                    let mut trial = if s.corrections > 0 {
-                        self.corrected_trial(problem, system, x, relax_now)
+                    let mut trial = if relax_now && s.relax_before_corrections {
+                        // The segments first, then the corrections carry the forces of their
+                        // new shapes to the network (see `relax_before_corrections`).
+                        match system.assemble_gradient(problem, x) {
+                            Ok(p) => {
+                                let moved = self.relax_local(problem, system, x, fs, &mut out);
+                                // Unmoved, the gradient at x is assembled already.
+                                let known = (!moved).then_some(p);
+                                if s.corrections > 0 {
+                                    self.corrected_trial(problem, system, x, true, known)
+                                } else if moved {
+                                    system.assemble_gradient(problem, x)
+                                } else {
+                                    Ok(p)
+                                }
+                            }
+                            Err(e) => Err(e),
+                        }
+                    } else if s.corrections > 0 {
+                        self.corrected_trial(problem, system, x, relax_now, None)
                     } else if relax_now {
                         system.assemble_gradient(problem, x)
                     } else {
                         system.energy(problem, x)
                     };
                     // The trial point with its segments relaxed (the same groups, patches and test as
-                    // before the direction): the search then judges the energy with the
-                    // interiors eliminated, so a segment that the linearised step sent past a
-                    // fold does not cut the step of the whole network.
+                    // before the direction), after the corrections: the search then judges the
+                    // energy with the interiors eliminated, so a segment that the linearised step
+                    // sent past a fold does not cut the step of the whole network.
                     if trial.is_ok()
                         && relax_now
                         && self.relax_local(problem, system, x, fs, &mut out)

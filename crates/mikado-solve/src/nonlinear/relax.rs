@@ -35,8 +35,9 @@
 //!
 //! **When.** [`Newton`](crate::Newton) relaxes from the predicted state on, in at most
 //! `relaxation_iterations` global iterations per load step ([`NewtonSettings`](crate::NewtonSettings)): before the direction, and at each
-//! trial point of the line search. At a trial point the residual is fresh (the gradient pass of
-//! the trial) but the tangent rows of the first local step are those of the iterate the search
+//! trial point of the line search, before its chord corrections (with
+//! `NewtonSettings::relax_before_corrections`) and after them. At a trial point the residual is
+//! fresh (the gradient pass of the trial) but the tangent rows of the first local step are those of the iterate the search
 //! started from; the local Armijo test keeps that step safe, and a fresh local Hessian there
 //! gave no fewer iterations (built-in example 266 both ways; l_b = 1e-4, seed 1, RVE: 808
 //! against 803).

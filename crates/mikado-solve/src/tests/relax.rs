@@ -157,41 +157,99 @@ fn a_patch_relaxes_a_failing_hub_with_its_arms_and_lowers_the_energy() {
     assert_eq!(again.moved, 0, "{again:?}");
 }
 
+/// Newton with `settings` (relaxation on, residual tolerance 1e-10) on the arms `p` from the
+/// hub at 3 with every arm in its left well and the driver at `driver`: the outcome, the state
+/// and the energy of every iterate, after checking that it converged and that the energy never
+/// rose.
+fn solve_arms(
+    p: &SnappingArms,
+    driver: f64,
+    settings: NewtonSettings,
+) -> (Outcome, Vec<f64>, Vec<f64>) {
+    let z = left_arm(0.1, 3.0);
+    let mut sys = system(p);
+    let mut x = vec![driver, 3.0, z, z, z, z, z];
+    let mut newton = Newton::new(NewtonSettings {
+        relaxation: true,
+        residual_tol: 1e-10,
+        ..settings
+    });
+    let mut e = Energies(Vec::new());
+    let out = newton.solve(Task::new(p, &mut sys, &mut e, Context::default()), &mut x);
+    assert_eq!(
+        out.status,
+        Status::Converged,
+        "{:?}: {out:?}",
+        newton.settings
+    );
+    for w in e.0.windows(2) {
+        assert!(w[1] <= w[0] + 1e-12 * w[0].abs().max(1.0), "{:?}", e.0);
+    }
+    (out, x, e.0)
+}
+
+/// Two states resolved to the residual tolerance 1e-10 of [`solve_arms`] (see the snap test
+/// above) agree to 1e-8.
+fn assert_same_state(a: &[f64], b: &[f64]) {
+    for (u, v) in a.iter().zip(b) {
+        assert!((u - v).abs() < 1e-8, "{a:?}\n{b:?}");
+    }
+}
+
 /// Newton with the groups and the patches against the groups alone on the soft hub, from the
 /// same start: the same minimum (of several at this load: see above), in fewer global
 /// iterations.
 #[test]
 fn patches_take_fewer_global_iterations_to_the_same_state() {
     let p = SnappingArms::new(5, 0.05, 0.1);
-    let z = left_arm(0.1, 3.0);
     let run = |patches: usize| {
-        let mut sys = system(&p);
-        let mut x = vec![6.0, 3.0, z, z, z, z, z];
-        let mut newton = Newton::new(NewtonSettings {
-            relaxation: true,
-            patches,
-            residual_tol: 1e-10,
-            ..Default::default()
-        });
-        let mut e = Energies(Vec::new());
-        let out = newton.solve(Task::new(&p, &mut sys, &mut e, Context::default()), &mut x);
-        assert_eq!(out.status, Status::Converged, "patches {patches}: {out:?}");
-        for w in e.0.windows(2) {
-            assert!(w[1] <= w[0] + 1e-12 * w[0].abs().max(1.0), "{:?}", e.0);
-        }
-        (out, x)
+        solve_arms(
+            &p,
+            6.0,
+            NewtonSettings {
+                patches,
+                ..Default::default()
+            },
+        )
     };
-    let (with, x_with) = run(16);
-    let (without, x_without) = run(0);
-    // Both resolve the state to the residual tolerance 1e-10 (see the snap test above).
-    for (a, b) in x_with.iter().zip(&x_without) {
-        assert!((a - b).abs() < 1e-8, "{x_with:?}\n{x_without:?}");
-    }
+    let (with, x_with, _) = run(16);
+    let (without, x_without, _) = run(0);
+    assert_same_state(&x_with, &x_without);
     assert!(
         with.iterations < without.iterations,
         "patches {} iterations, without {}",
         with.iterations,
         without.iterations
+    );
+}
+
+/// Relaxing the trial points before the chord corrections too
+/// (`NewtonSettings::relax_before_corrections`) is a change of path: the five arms of the stiff
+/// hub snap (driver moved from 3 to 4, as in the snap test above; no patches, every failing arm
+/// relaxed), and both orders reach the same state with an energy that never rises, by different
+/// iterates. Relaxed first, the snapped arms' new forces on the hub enter the corrections of the
+/// same trial point, which saves a global iteration here (2 against 3).
+#[test]
+fn the_relaxation_order_changes_the_path_not_the_state() {
+    let p = SnappingArms::new(5, 1e3, 0.1);
+    let run = |before: bool| {
+        let settings = NewtonSettings {
+            relax_before_corrections: before,
+            relaxation_threshold: 0.0,
+            patches: 0,
+            ..Default::default()
+        };
+        solve_arms(&p, 4.0, settings)
+    };
+    let (first, x_first, e_first) = run(true);
+    let (after, x_after, e_after) = run(false);
+    assert_same_state(&x_first, &x_after);
+    assert_ne!(e_first, e_after, "the order changed no iterate");
+    assert!(
+        first.iterations < after.iterations,
+        "relaxed first {} iterations, after only {}",
+        first.iterations,
+        after.iterations
     );
 }
 
