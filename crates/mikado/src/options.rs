@@ -497,8 +497,8 @@ pub struct SolverOptions {
     /// carry the forces of a segment's new shape to the whole network within the iteration.
     /// Default true: on the quick hard-case suite 96.19 → 87.25 for the sum of the mean Newton
     /// iterations per step (every case lower, worst step 41 → 38; built-in example 3.96 → 3.46,
-    /// its 8L box 6.82 → 6.36) for 3–4 % more wall time at 4L; the converged curve is the same
-    /// to the tolerance.
+    /// its 8L box 6.82 → 6.36) for 3–4 % more wall time at 4L and 2–7 % less at 8L; the
+    /// converged curve is the same to the tolerance.
     #[serde(default = "default_relax_before_corrections")]
     pub relax_before_corrections: bool,
 }

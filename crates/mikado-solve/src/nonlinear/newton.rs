@@ -116,7 +116,8 @@ pub struct NewtonSettings {
     /// 9.0–10.6 → 7.7–9.6 per step), for 3–4 % more wall time in two alternating runs at 4L
     /// (134 → 138 s, 120 → 125 s on a shared machine); the built-in example went from 3.96 to
     /// 3.46 iterations per step and its 8L box from 6.82 to 6.36, where an iteration's
-    /// factorisation outweighs the extra passes more. Relaxing only before the corrections
+    /// factorisation outweighs the extra passes more: 34.1 → 31.7 s and 31.6 → 31.0 s in two
+    /// alternating pairs. Relaxing only before the corrections
     /// (none after) cost no more than `false` but saved only 3 % of the iterations and raised
     /// the worst step to 48 (see `docs/growth.md`).
     #[serde(default = "default_true")]
