@@ -156,6 +156,13 @@ fn main() {
                 .cloned()
                 .unwrap_or_else(|| fail(&format!("{flag} needs a value")))
         };
+        let count = || {
+            value()
+                .parse::<usize>()
+                .ok()
+                .filter(|c| *c >= 1)
+                .unwrap_or_else(|| fail(&format!("{flag}: allowed a count >= 1")))
+        };
         match flag {
             "--boxes" => {
                 boxes = value()
@@ -170,20 +177,8 @@ fn main() {
                     })
                     .collect();
             }
-            "--seeds" => {
-                seeds = value()
-                    .parse()
-                    .ok()
-                    .filter(|s| *s >= 1)
-                    .unwrap_or_else(|| fail("--seeds: allowed a count >= 1"));
-            }
-            "--draws" => {
-                draws = value()
-                    .parse()
-                    .ok()
-                    .filter(|d| *d >= 1)
-                    .unwrap_or_else(|| fail("--draws: allowed a count >= 1"));
-            }
+            "--seeds" => seeds = count(),
+            "--draws" => draws = count(),
             other => fail(&format!("unknown argument `{other}`")),
         }
         k += 2;

@@ -102,24 +102,24 @@ pub struct NewtonSettings {
     /// step 0 → 139.6, 1 → 131.1, 2 → 121.9.
     #[serde(default = "default_corrections")]
     pub corrections: usize,
-    /// With [`relaxation`](Self::relaxation): at a trial point of the line search, relax the
-    /// failing segment groups and patches *before* the [`corrections`](Self::corrections) as
-    /// well as after them \[true\]. A segment that the linearised step sent past a fold finds its
-    /// new shape first; the chord corrections then carry the forces that shape puts on its
-    /// crosslinks to the whole network (one back-substitution each, a linear response of the
-    /// network), and the relaxation after them re-balances the segments to the corrected
-    /// crosslinks. With `false` the corrections come first and see the unrelaxed segments, so
-    /// the network's response to an event waits for the next global iteration. Each trial
-    /// point costs one more relaxation and, when it moved something, one more gradient
-    /// assembly. On the quick hard-case suite the sum of the mean iterations per step fell
-    /// from 96.19 to 87.25 (every one of the 20 cases lower; worst step 41 → 38; l_b = 1e-4:
-    /// 9.0–10.6 → 7.7–9.6 per step), for 3–4 % more wall time in two alternating runs at 4L
-    /// (134 → 138 s, 120 → 125 s on a shared machine); the built-in example went from 3.96 to
-    /// 3.46 iterations per step and its 8L box from 6.82 to 6.36, where an iteration's
-    /// factorisation outweighs the extra passes more: 34.1 → 31.7 s and 31.6 → 31.0 s in two
-    /// alternating pairs. Relaxing only before the corrections
-    /// (none after) cost no more than `false` but saved only 3 % of the iterations and raised
-    /// the worst step to 48 (see `docs/growth.md`).
+    /// With [`relaxation`](Self::relaxation) and [`corrections`](Self::corrections) > 0: at a
+    /// trial point of the line search, relax the failing segment groups and patches *before*
+    /// the corrections as well as after them \[true\]. A segment that the linearised step sent
+    /// past a fold finds its new shape first; the chord corrections then carry the forces that
+    /// shape puts on its crosslinks to the whole network (one back-substitution each, a linear
+    /// response of the network), and the relaxation after them re-balances the segments to the
+    /// corrected crosslinks. With `false` the corrections come first and see the unrelaxed
+    /// segments, so the network's response to an event waits for the next global iteration.
+    /// Each trial point costs one more relaxation and, when it moved something, one more
+    /// gradient assembly. On the quick hard-case suite the sum of the mean iterations per step
+    /// fell from 96.19 to 87.25 (every one of the 20 cases lower; worst step 41 → 38;
+    /// l_b = 1e-4: 9.0–10.6 → 7.7–9.6 per step), for 3–4 % more wall time in two alternating
+    /// runs at 4L (134 → 138 s, 120 → 125 s on a shared machine). The built-in example went
+    /// from 3.96 to 3.46 iterations per step and its 8L box from 6.82 to 6.36, where an
+    /// iteration's factorisation outweighs the extra passes more: 34.1 → 31.7 s and
+    /// 31.6 → 31.0 s in two alternating pairs. Relaxing only before the corrections (none
+    /// after) cost no more than `false` but saved only 3 % of the iterations and raised the
+    /// worst step to 48 (see `docs/growth.md`).
     #[serde(default = "default_true")]
     pub relax_before_corrections: bool,
     /// Round-off allowance of the residual test \[100\]: an unknown also passes when
@@ -701,7 +701,8 @@ impl Newton {
     /// along a straight line, `≈ EA Δψ²/2`). Up to `settings.corrections` such steps, each
     /// kept only while it lowers the energy; returns the energy of the point kept in `x`. With
     /// `gradient`, the system's gradient is that of the point kept on return (the last
-    /// evaluation is a gradient pass instead of an energy pass).
+    /// evaluation is a gradient pass instead of an energy pass). `assembled`: the energy at `x`
+    /// when the system's gradient is that of `x` already (no first gradient pass).
     fn corrected_trial(
         &mut self,
         problem: &dyn Problem,
@@ -921,26 +922,21 @@ impl Newton {
                     if retract {
                         problem.retract(&self.x0, x, &self.free);
                     }
-                    let mut trial = if relax_now && s.relax_before_corrections {
-                        // The segments first, then the corrections carry the forces of their
-                        // new shapes to the network (see `relax_before_corrections`).
-                        match system.assemble_gradient(problem, x) {
-                            Ok(p) => {
-                                let moved = self.relax_local(problem, system, x, fs, &mut out);
-                                // Unmoved, the gradient at x is assembled already.
-                                let known = (!moved).then_some(p);
-                                if s.corrections > 0 {
-                                    self.corrected_trial(problem, system, x, true, known)
-                                } else if moved {
-                                    system.assemble_gradient(problem, x)
-                                } else {
-                                    Ok(p)
-                                }
-                            }
+                    let mut trial = if s.corrections > 0 {
+                        // The segments first, so that the corrections carry the forces of their
+                        // new shapes to the network (see `relax_before_corrections`); when they
+                        // did not move, the gradient at x is assembled already.
+                        let first = if relax_now && s.relax_before_corrections {
+                            system.assemble_gradient(problem, x).map(|p| {
+                                (!self.relax_local(problem, system, x, fs, &mut out)).then_some(p)
+                            })
+                        } else {
+                            Ok(None)
+                        };
+                        match first {
+                            Ok(known) => self.corrected_trial(problem, system, x, relax_now, known),
                             Err(e) => Err(e),
                         }
-                    } else if s.corrections > 0 {
-                        self.corrected_trial(problem, system, x, relax_now, None)
                     } else if relax_now {
                         system.assemble_gradient(problem, x)
                     } else {
