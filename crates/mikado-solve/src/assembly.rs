@@ -19,10 +19,16 @@
 //! give, and the sums (always taken over all blocks in block order) are bit-identical to an
 //! assembly without reuse. A nonlinear solver switches it on for the length of one solve, during
 //! which the problem cannot change: after a local relaxation that moved the unknowns of a few
-//! segments, the assembly of the state evaluates only the blocks of those segments. Energy and
-//! gradient passes neither read nor write the held blocks: they mostly follow a global step that
-//! moved every unknown, and on the hard-case suite holding their values cost more (a second pass
-//! over the blocks and their buffers) than it saved.
+//! segments, the assembly of the state evaluates only the blocks of those segments. Serial
+//! energy and gradient passes read the held blocks (a block held at the state adds its held
+//! energy and gradient, the same bits as a new evaluation) but write them only when asked
+//! ([`Assembler::energy_holding`], [`Assembler::energy_gradient_holding`]): most passes follow a
+//! global step that moved every unknown, and holding all of them cost more (a second pass over
+//! the blocks and their buffers) than it saved on the hard-case suite. A solver holds the passes
+//! at the states where a relaxation or the next Hessian pass follows: the trial point of a line
+//! search before its segments are relaxed, and its last point (built-in example: the assembly
+//! evaluated about a third fewer blocks, for the same bits). The parallel path neither reads
+//! nor writes held blocks in energy and gradient passes.
 
 use crate::error::SolveError;
 use crate::Problem;
@@ -345,7 +351,9 @@ impl Assembler {
     /// Switches block reuse on or off (see the module docs); either way every block's held
     /// values are forgotten, so reuse never reaches across a switch. Switching on allocates the
     /// per-block buffers (once): about `Σ_b (k_b² + 2 k_b + 1)` values, as many again as
-    /// parallel evaluation holds. Only Hessian passes ([`assemble`](Self::assemble)) reuse. Results are bit-identical with and without reuse, provided the problem is not
+    /// parallel evaluation holds. Hessian passes ([`assemble`](Self::assemble)) and the
+    /// holding passes write held blocks; serial energy and gradient passes read them. Results
+    /// are bit-identical with and without reuse, provided the problem is not
     /// changed while reuse is on; whoever switches it on (a solver, for one solve) must switch
     /// it off before the problem may change.
     pub fn set_reuse(&mut self, on: bool) {
@@ -387,7 +395,21 @@ impl Assembler {
     /// Energy only: `Σ_b E_b(x)` (for line searches).
     pub fn energy(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<EnergySum, SolveError> {
         self.check(problem, x)?;
-        Ok(self.run(problem, x, Want::Energy, None, None))
+        Ok(self.run(problem, x, Want::Energy, false, None, None))
+    }
+
+    /// [`energy`](Self::energy), and with reuse on (serial evaluation), every block not held at
+    /// `x` is evaluated with its gradient and Hessian and held: for a state whose Hessian pass
+    /// is likely to follow (the last point of a line search's trial), which then evaluates only
+    /// the blocks that changed in between. Without reuse, or with parallel evaluation, the same
+    /// as [`energy`](Self::energy).
+    pub fn energy_holding(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+    ) -> Result<EnergySum, SolveError> {
+        self.check(problem, x)?;
+        Ok(self.run(problem, x, Want::Energy, true, None, None))
     }
 
     /// Energy and gradient: writes `∂E/∂x` into `grad` (length `n`, overwritten).
@@ -399,7 +421,20 @@ impl Assembler {
     ) -> Result<EnergySum, SolveError> {
         self.check(problem, x)?;
         check_len("grad", self.pattern.n, grad.len())?;
-        Ok(self.run(problem, x, Want::Gradient, Some(grad), None))
+        Ok(self.run(problem, x, Want::Gradient, false, Some(grad), None))
+    }
+
+    /// [`energy_gradient`](Self::energy_gradient), holding the blocks it evaluates as
+    /// [`energy_holding`](Self::energy_holding) does.
+    pub fn energy_gradient_holding(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        grad: &mut [f64],
+    ) -> Result<EnergySum, SolveError> {
+        self.check(problem, x)?;
+        check_len("grad", self.pattern.n, grad.len())?;
+        Ok(self.run(problem, x, Want::Gradient, true, Some(grad), None))
     }
 
     /// Energy, gradient and Hessian in one pass: writes `∂E/∂x` into `grad` (length `n`) and the
@@ -414,7 +449,7 @@ impl Assembler {
         self.check(problem, x)?;
         check_len("grad", self.pattern.n, grad.len())?;
         check_len("values", self.pattern.nnz(), values.len())?;
-        Ok(self.run(problem, x, Want::Hessian, Some(grad), Some(values)))
+        Ok(self.run(problem, x, Want::Hessian, true, Some(grad), Some(values)))
     }
 
     fn run(
@@ -422,6 +457,7 @@ impl Assembler {
         problem: &dyn Problem,
         x: &[f64],
         want: Want,
+        hold: bool,
         mut grad: Option<&mut [f64]>,
         mut values: Option<&mut [f64]>,
     ) -> EnergySum {
@@ -440,6 +476,8 @@ impl Assembler {
             } else {
                 self.run_reusing(problem, x, &mut sum, grad, values);
             }
+        } else if self.reuse && !(self.parallel && self.n_blocks > PAR_LEAF) {
+            self.run_reading(problem, x, hold, &mut sum, grad);
         } else if self.parallel && self.n_blocks > PAR_LEAF {
             self.par_eval_blocks(problem, x, want, false);
             self.evaluated += self.n_blocks as u64;
@@ -526,6 +564,77 @@ impl Assembler {
             self.held[b] = true;
         }
         fresh
+    }
+
+    /// Whether block `b` holds its values at `x` (as [`hold`](Self::hold), recording nothing).
+    fn held_at(&self, b: usize, x: &[f64]) -> bool {
+        let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+        self.held[b]
+            && self.dofs[d0..d1]
+                .iter()
+                .zip(&self.block_x[d0..d1])
+                .all(|(&d, v)| x[d].to_bits() == v.to_bits())
+    }
+
+    /// The serial energy or gradient pass (`grad` given) with reuse: a block held at `x` adds its
+    /// held values; another is evaluated, with `hold` into its held buffers with its Hessian
+    /// (for a Hessian pass to come), else without its Hessian. A block's energy and gradient do
+    /// not depend on whether its Hessian is asked for ([`Problem::eval_block`] is pure), so the
+    /// sums are bit-identical to a pass without reuse.
+    fn run_reading(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        hold: bool,
+        sum: &mut EnergySum,
+        mut grad: Option<&mut [f64]>,
+    ) {
+        let with_grad = grad.is_some();
+        for b in 0..self.n_blocks {
+            let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+            let e = if self.held_at(b, x) {
+                self.reused += 1;
+                if let Some(g) = grad.as_deref_mut() {
+                    for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                        g[d] += self.held_values.grad[d0 + a];
+                    }
+                }
+                self.held_values.energy[b]
+            } else if hold {
+                self.hold(b, x);
+                let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
+                let held = &mut self.held_values;
+                let g = &mut held.grad[d0..d1];
+                let h = &mut held.hess[h0..h1];
+                g.iter_mut().for_each(|v| *v = 0.0);
+                h.iter_mut().for_each(|v| *v = 0.0);
+                let e = problem.eval_block(b, x, Some(g), Some(h));
+                held.energy[b] = e;
+                if let Some(gr) = grad.as_deref_mut() {
+                    for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                        gr[d] += held.grad[d0 + a];
+                    }
+                }
+                e
+            } else {
+                self.evaluated += 1;
+                let lg = &mut self.local_grad[..d1 - d0];
+                let e = if with_grad {
+                    lg.iter_mut().for_each(|v| *v = 0.0);
+                    problem.eval_block(b, x, Some(lg), None)
+                } else {
+                    problem.eval_block(b, x, None, None)
+                };
+                if let Some(g) = grad.as_deref_mut() {
+                    for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                        g[d] += self.local_grad[a];
+                    }
+                }
+                e
+            };
+            sum.total += e;
+            sum.magnitude += e.abs();
+        }
     }
 
     /// Marks in `stale` the blocks that a Hessian pass at `x` must evaluate.

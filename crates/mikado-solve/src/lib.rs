@@ -135,7 +135,10 @@ pub trait Problem: Sync {
     /// Evaluates block `b` at the full state `x`: returns its energy `E_b`, and, when given,
     /// writes its gradient `∂E_b/∂x_local` into `grad` (length `k`) and its Hessian into `hess`
     /// (`k × k`, column-major, symmetric). Must be pure (no interior mutability) so that blocks can
-    /// be evaluated in parallel.
+    /// be evaluated in parallel. The energy and gradient must not depend on which of `grad` and
+    /// `hess` are asked for, bit for bit: block reuse ([`Assembler::set_reuse`]) serves energy
+    /// and gradient passes from a block evaluated with its Hessian
+    /// (`mikado_testkit::check_blocks` checks it).
     fn eval_block(&self, b: usize, x: &[f64], grad: Slot<'_>, hess: Slot<'_>) -> f64;
 
     /// A typical magnitude of the generalised forces of the problem (units of `∂E/∂x`), against

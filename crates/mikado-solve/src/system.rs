@@ -23,7 +23,7 @@
 //! Newton step unchanged but makes pivots comparable, and makes the Levenberg shift
 //! `K̂ + μ I` (i.e. `K + μ diag|K|`) act on all unknowns in proportion to their own stiffness.
 
-use crate::assembly::{check_len, Assembler, SparsePattern};
+use crate::assembly::{check_len, Assembler, EnergySum, SparsePattern};
 use crate::error::{check_linear_len, LinearError, SolveError};
 use crate::linear::LinearSolver;
 use crate::Problem;
@@ -262,6 +262,19 @@ impl System {
     /// gradient or matrix. Errors when `Π` is not finite.
     pub fn energy(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<f64, SolveError> {
         let s = self.assembler.energy(problem, x)?;
+        self.total_energy(s, x)
+    }
+
+    /// [`energy`](Self::energy) through [`Assembler::energy_holding`]: with block reuse on,
+    /// the blocks it evaluates are held with their Hessians for the assembly that is likely to
+    /// follow at the same state. The same value as [`energy`](Self::energy), bit for bit.
+    pub fn energy_holding(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<f64, SolveError> {
+        let s = self.assembler.energy_holding(problem, x)?;
+        self.total_energy(s, x)
+    }
+
+    /// `Π = Σ_b E_b − f·x` from an energy pass at `x`; an error when it is not finite.
+    fn total_energy(&self, s: EnergySum, x: &[f64]) -> Result<f64, SolveError> {
         let work: f64 = self.f_ext.iter().zip(x).map(|(f, x)| f * x).sum();
         let pi = s.total - work;
         if !pi.is_finite() {
@@ -284,6 +297,21 @@ impl System {
         let s = self
             .assembler
             .energy_gradient(problem, x, &mut self.gradient)?;
+        self.energy_magnitude = s.magnitude;
+        self.finish_gradient(x, s.total)
+    }
+
+    /// [`assemble_gradient`](Self::assemble_gradient) through
+    /// [`Assembler::energy_gradient_holding`]: with block reuse on, the blocks it evaluates are
+    /// held with their Hessians for a later assembly. The same values, bit for bit.
+    pub fn assemble_gradient_holding(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+    ) -> Result<f64, SolveError> {
+        let s = self
+            .assembler
+            .energy_gradient_holding(problem, x, &mut self.gradient)?;
         self.energy_magnitude = s.magnitude;
         self.finish_gradient(x, s.total)
     }

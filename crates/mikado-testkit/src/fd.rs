@@ -64,8 +64,9 @@ pub fn assert_fd_dense(p: &dyn Problem, x: &[f64], h: f64, grad_tol: f64, hess_t
     }
 }
 
-/// Checks every block of `p` at `x` on its own: its unknowns are distinct, the energy-only
-/// evaluation agrees with the full one to `1e-12 (1 + |E|)`, and the block gradient and Hessian
+/// Checks every block of `p` at `x` on its own: its unknowns are distinct, the energy-only and
+/// gradient-only evaluations give the full one's energy and gradient bit for bit (which block
+/// reuse in the assembly relies on), and the block gradient and Hessian
 /// match central differences with the step `step(b)` on each of its unknowns to
 /// `rel · (largest entry of the block's gradient, resp. Hessian) + abs`; the block Hessian is
 /// symmetric to `1e-12` of its largest entry. The Hessian is differenced through gradient-only
@@ -92,9 +93,23 @@ pub fn check_blocks(
         let mut hm = vec![0.0; k * k];
         let e = p.eval_block(b, x, Some(&mut g), Some(&mut hm));
         let e_only = p.eval_block(b, x, None, None);
-        if (e - e_only).abs() > 1e-12 * (1.0 + e.abs()) {
+        let mut g_only = vec![0.0; k];
+        let e_grad = p.eval_block(b, x, Some(&mut g_only), None);
+        // Bit for bit: the assembler's block reuse serves energy and gradient passes from a
+        // block evaluated with its Hessian (`Problem::eval_block`).
+        if e.to_bits() != e_only.to_bits() || e.to_bits() != e_grad.to_bits() {
             return Err(format!(
-                "block {b}: energy {e} with derivatives, {e_only} without"
+                "block {b}: energy {e:e} with derivatives, {e_grad:e} with the gradient only, \
+                 {e_only:e} without (must be the same bits)"
+            ));
+        }
+        if g.iter()
+            .zip(&g_only)
+            .any(|(a, c)| a.to_bits() != c.to_bits())
+        {
+            return Err(format!(
+                "block {b}: gradient {g:?} with the Hessian, {g_only:?} without (must be the \
+                 same bits)"
             ));
         }
         let h = step(b);

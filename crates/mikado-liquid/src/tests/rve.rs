@@ -34,6 +34,9 @@ fn state(p: &NetworkProblem, q: [f64; 3]) -> Vec<f64> {
 /// a margin of ≥ 100.
 fn check_fd(p: &NetworkProblem, x: &[f64]) {
     mikado_testkit::assert_fd_dense(p, x, 1e-6, 1e-7, 1e-6);
+    // Block by block too, which also checks that the energy and gradient of each block (the
+    // liquid's included) do not depend on whether its Hessian is asked for, bit for bit.
+    mikado_testkit::check_blocks(p, x, |_| 1e-6, 1e-6, 1e-6).unwrap();
 }
 
 #[test]

@@ -725,7 +725,12 @@ impl Newton {
             for (xi, ci) in x.iter_mut().zip(&self.kd) {
                 *xi += ci;
             }
-            let pt = if gradient || round + 1 < rounds {
+            // The last point is held for what follows it at the same state: the relaxation
+            // (gradient) and the next iterate's assembly.
+            let last = round + 1 == rounds;
+            let pt = if gradient && last {
+                system.assemble_gradient_holding(problem, x)
+            } else if gradient || !last {
                 system.assemble_gradient(problem, x)
             } else {
                 system.energy(problem, x)
@@ -738,7 +743,7 @@ impl Newton {
                     }
                     if gradient {
                         // The gradient of the point kept again.
-                        p = system.assemble_gradient(problem, x)?;
+                        p = system.assemble_gradient_holding(problem, x)?;
                     }
                     break;
                 }
@@ -925,9 +930,11 @@ impl Newton {
                     let mut trial = if s.corrections > 0 {
                         // The segments first, so that the corrections carry the forces of their
                         // new shapes to the network (see `relax_before_corrections`); when they
-                        // did not move, the gradient at x is assembled already.
+                        // did not move, the gradient at x is assembled already. Its blocks are
+                        // held: the relaxation moves a few segments, and the gradient after it
+                        // then evaluates only their blocks.
                         let first = if relax_now && s.relax_before_corrections {
-                            system.assemble_gradient(problem, x).map(|p| {
+                            system.assemble_gradient_holding(problem, x).map(|p| {
                                 (!self.relax_local(problem, system, x, fs, &mut out)).then_some(p)
                             })
                         } else {
@@ -950,7 +957,9 @@ impl Newton {
                         && relax_now
                         && self.relax_local(problem, system, x, fs, &mut out)
                     {
-                        trial = system.energy(problem, x);
+                        // Held for the assembly of the next iterate, which is this point when
+                        // the search accepts it (as it mostly does).
+                        trial = system.energy_holding(problem, x);
                     }
                     match trial {
                         Ok(pt) => {

@@ -127,14 +127,35 @@ pub(crate) struct Relaxer {
     group_of: Vec<usize>,
     /// The free unknowns.
     free: Vec<bool>,
-    /// Work space of the patches: the patch being relaxed, its membership mask, the blocks of
+    /// Work space of the patches: the patch being built, its membership mask, the blocks of
     /// the patches of this pass, and the ranked seeds.
     patch: Group,
     in_patch: Vec<bool>,
     block_used: Vec<bool>,
     used: Vec<usize>,
     seeds: Vec<(f64, usize)>,
+    /// The patch of each seed once built: a patch depends only on its seed, the blocks and the
+    /// free mask, all fixed for a relaxer, so it is gathered and band-ordered once, while the
+    /// entries of the patches kept stay within `patch_budget` (then a patch is built each time,
+    /// as the same patch).
+    patch_of: Vec<KeptPatch>,
+    patch_budget: usize,
 }
+
+/// What the relaxer keeps of one seed's patch.
+#[derive(Debug, Clone)]
+enum KeptPatch {
+    /// Not built yet, or built but not kept (over the budget).
+    None,
+    /// More than [`MAX_PATCH`] unknowns: never relaxed.
+    TooLarge,
+    /// The patch and its largest block.
+    Kept(Box<(Group, usize)>),
+}
+
+/// Entries (indices) of the cached patches per unknown of the problem: about 64 bytes per
+/// unknown, a few per cent of the tangent's factor.
+const PATCH_CACHE_PER_UNKNOWN: usize = 8;
 
 /// The work space of one group's local solve (sized for the largest group).
 #[derive(Debug, Clone)]
@@ -154,6 +175,22 @@ impl Relaxer {
     #[cfg(test)]
     pub fn group_unknowns(&self) -> Vec<Vec<usize>> {
         self.groups.iter().map(|g| g.unknowns.clone()).collect()
+    }
+
+    /// The same relaxer keeping no patch between passes (tests: the cache's fallback).
+    #[cfg(test)]
+    pub fn without_patch_cache(mut self) -> Self {
+        self.patch_budget = 0;
+        self
+    }
+
+    /// The number of seeds whose patch is kept (tests).
+    #[cfg(test)]
+    pub fn cached_patches(&self) -> usize {
+        self.patch_of
+            .iter()
+            .filter(|p| matches!(p, KeptPatch::Kept(_)))
+            .count()
     }
 
     /// The groups of the problem's local unknowns among the `free` ones (possibly none: the
@@ -290,6 +327,8 @@ impl Relaxer {
             block_used: vec![false; nb],
             used: Vec::new(),
             seeds: Vec::new(),
+            patch_of: vec![KeptPatch::None; n],
+            patch_budget: PATCH_CACHE_PER_UNKNOWN * n,
         })
     }
 
@@ -382,9 +421,11 @@ impl Relaxer {
     /// of one pass share no block, so each is relaxed from a residual that no earlier patch of
     /// the pass changed. Each is brought to equilibrium by the dense local Newton of the groups,
     /// from its own blocks. Serial, in a fixed order: the same result whatever the thread
-    /// count. The buffers are the relaxer's and are reused, except the small work lists of each
-    /// patch's band ordering and index lookup ([`Group::finish`], a few hundred entries), which
-    /// are allocated per patch.
+    /// count. The buffers are the relaxer's and are reused. A seed's patch is built once (its
+    /// unknowns, blocks, band ordering and index lookup: [`Group::finish`] allocates a few
+    /// hundred entries) and kept for the next passes, up to [`PATCH_CACHE_PER_UNKNOWN`]
+    /// entries per unknown of the problem in all; past that a new seed's patch is built at
+    /// each pass. On the built-in example the building was about 4 % of the run.
     pub fn relax_patches(
         &mut self,
         problem: &dyn Problem,
@@ -418,20 +459,46 @@ impl Relaxer {
             if done == count {
                 break;
             }
-            let Some(k) = self.gather_patch(problem, self.seeds[s].1) else {
-                continue;
+            let seed = self.seeds[s].1;
+            // The largest block of a patch built (not cached) just now, in `self.patch`.
+            let mut fresh = 0;
+            if matches!(self.patch_of[seed], KeptPatch::None) {
+                match self.gather_patch(problem, seed) {
+                    None => {
+                        self.patch_of[seed] = KeptPatch::TooLarge;
+                        continue;
+                    }
+                    Some(k) => {
+                        let p = &self.patch;
+                        let size = p.unknowns.len() + p.blocks.len() + p.local.len();
+                        if size <= self.patch_budget {
+                            self.patch_budget -= size;
+                            let g = std::mem::take(&mut self.patch);
+                            self.patch_of[seed] = KeptPatch::Kept(Box::new((g, k)));
+                        } else {
+                            fresh = k;
+                        }
+                    }
+                }
+            }
+            let (patch, k) = match &self.patch_of[seed] {
+                KeptPatch::Kept(kept) => (&kept.0, kept.1),
+                KeptPatch::TooLarge => continue,
+                KeptPatch::None => (&self.patch, fresh),
             };
+            // Patches of one pass share no block.
+            if patch.blocks.iter().any(|&b| self.block_used[b]) {
+                continue;
+            }
+            for &b in &patch.blocks {
+                self.block_used[b] = true;
+            }
+            self.used.extend_from_slice(&patch.blocks);
             done += 1;
             let sc = &mut self.scratch[0];
-            sc.fit(self.patch.unknowns.len(), k);
-            let (moved, its) = sc.relax_group(
-                problem,
-                &self.patch,
-                x,
-                system.external_force(),
-                &passes,
-                false,
-            );
+            sc.fit(patch.unknowns.len(), k);
+            let (moved, its) =
+                sc.relax_group(problem, patch, x, system.external_force(), &passes, false);
             stats.iterations += its;
             stats.moved += usize::from(moved);
         }
@@ -442,9 +509,8 @@ impl Relaxer {
         stats
     }
 
-    /// Builds the patch of `seed` into `self.patch` and returns its largest block; `None` (and
-    /// nothing marked) when it shares a block with an earlier patch of this pass or has more
-    /// than [`MAX_PATCH`] unknowns.
+    /// Builds the patch of `seed` into `self.patch` and returns its largest block; `None` when
+    /// it has more than [`MAX_PATCH`] unknowns.
     fn gather_patch(&mut self, problem: &dyn Problem, seed: usize) -> Option<usize> {
         let p = &mut self.patch;
         p.unknowns.clear();
@@ -475,12 +541,7 @@ impl Relaxer {
         }
         p.blocks.sort_unstable();
         p.blocks.dedup();
-        let fits = p.unknowns.len() <= MAX_PATCH && !p.blocks.iter().any(|&b| self.block_used[b]);
-        let max_block = fits.then(|| {
-            for &b in &p.blocks {
-                self.block_used[b] = true;
-            }
-            self.used.extend_from_slice(&p.blocks);
+        let max_block = (p.unknowns.len() <= MAX_PATCH).then(|| {
             // A patch's local solve starts from its own blocks: no positions in the matrix.
             p.finish(problem, None, &self.in_patch)
         });
@@ -692,8 +753,14 @@ impl Scratch {
         let m = grp.unknowns.len();
         let mut moved = false;
         let mut its = 0;
+        // The local energy, its magnitude and whether `g` and `h` hold the derivatives at `x`
+        // already (a full step accepted below was evaluated with them).
+        let mut known: Option<(f64, f64)> = None;
         for round in 0..MAX_LOCAL_ITERATIONS {
-            let (e0, mag) = self.local_eval(problem, grp, x, f_ext, round > 0 || !preloaded);
+            let (e0, mag) = match known.take() {
+                Some(k) => k,
+                None => self.local_eval(problem, grp, x, f_ext, round > 0 || !preloaded),
+            };
             if !e0.is_finite() {
                 break;
             }
@@ -747,8 +814,16 @@ impl Scratch {
                 for (l, &i) in grp.unknowns.iter().enumerate() {
                     x[i] = self.y0[l] + alpha * self.d[l];
                 }
-                let (et, _) = self.local_eval(problem, grp, x, f_ext, false);
+                // The full step is usually accepted, and the next round needs the derivatives
+                // there: evaluate them with its energy (the same energy bits as an energy-only
+                // evaluation, since a block's energy does not depend on what else it returns).
+                // The search below needs only `d`, `slope` and `e0`, which this keeps.
+                let full = alpha == 1.0;
+                let (et, mt) = self.local_eval(problem, grp, x, f_ext, full);
                 if et.is_finite() && et <= e0 + 1e-4 * alpha * slope {
+                    if full {
+                        known = Some((et, mt));
+                    }
                     accepted = true;
                     break;
                 }

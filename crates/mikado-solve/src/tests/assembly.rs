@@ -250,15 +250,22 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         assert_eq!(s1.total.to_bits(), s2.total.to_bits());
         assert_eq!(bits(&g1), bits(&g2));
         assert_eq!(bits(&v1), bits(&v2));
-        // Energy and gradient passes evaluate everything and leave the held blocks alone.
+        // Energy and gradient passes at the held state: the serial path adds the held values
+        // (no evaluation), the parallel one evaluates every block; both leave the held blocks
+        // alone and give the bits of a pass without reuse.
         let e2 = reuse.energy(&p, &x).unwrap();
         let e1 = fresh.energy(&p, &x).unwrap();
         assert_eq!(e1.total.to_bits(), e2.total.to_bits());
+        assert_eq!(e1.magnitude.to_bits(), e2.magnitude.to_bits());
         reuse.energy_gradient(&p, &x, &mut g2).unwrap();
         fresh.energy_gradient(&p, &x, &mut g1).unwrap();
         assert_eq!(bits(&g1), bits(&g2));
         let (ev, re) = reuse.block_counts();
-        assert_eq!((ev, re), (6000 + touching + 6000, 6000 - touching));
+        if parallel {
+            assert_eq!((ev, re), (6000 + touching + 6000, 6000 - touching));
+        } else {
+            assert_eq!((ev, re), (6000 + touching, 6000 - touching + 6000));
+        }
         reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
         assert_eq!(reuse.block_counts(), (ev, re + 3000));
         // A sign change of zero is a change (bits, not values, are compared).
@@ -269,8 +276,8 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
         assert_eq!(reuse.block_counts().0, before + touching);
         // A gradient pass at another state, then the Hessian pass back at the held state: the
-        // held blocks are reused, unspoilt by the pass between (which on the parallel path
-        // writes its own per-block buffers).
+        // held blocks are reused, unspoilt by the passes between (which hold nothing, and on the
+        // parallel path write their own per-block buffers).
         let x_other: Vec<f64> = x.iter().map(|v| v + 0.1).collect();
         reuse.energy_gradient(&p, &x_other, &mut g2).unwrap();
         reuse.energy(&p, &x_other).unwrap();
@@ -287,5 +294,75 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         let before = reuse.block_counts().0;
         reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
         assert_eq!(reuse.block_counts().0, before + 3000);
+    }
+}
+
+/// The holding passes (`energy_holding`, `energy_gradient_holding`) give the bits of the plain
+/// passes; with reuse on the serial path they evaluate only the blocks not held at the state
+/// and hold them with their Hessians, so that the Hessian pass at that state evaluates nothing.
+/// Without reuse, or on the parallel path, they are the plain passes.
+#[test]
+fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
+    let p = RandomBlocks::new(500, 3000, 7);
+    let mut x = random_x(500, 8);
+    let mut fresh = Assembler::new(&p).unwrap();
+    let nnz = fresh.pattern().nnz();
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    let touching = (0..p.n_blocks())
+        .filter(|&b| p.block_dofs(b).contains(&11))
+        .count() as u64;
+    assert!(touching > 0 && touching < 3000);
+    for (reuse_on, parallel) in [(true, false), (true, true), (false, false)] {
+        let mut asm = Assembler::new(&p).unwrap();
+        asm.set_parallel(parallel);
+        asm.set_reuse(reuse_on);
+        let holds = reuse_on && !parallel;
+        let (mut g1, mut g2) = (vec![0.0; 500], vec![0.0; 500]);
+        let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
+        // A holding gradient pass: the plain pass's bits, every block evaluated.
+        let s2 = asm.energy_gradient_holding(&p, &x, &mut g2).unwrap();
+        let s1 = fresh.energy_gradient(&p, &x, &mut g1).unwrap();
+        assert_eq!(s1.total.to_bits(), s2.total.to_bits());
+        assert_eq!(s1.magnitude.to_bits(), s2.magnitude.to_bits());
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(asm.block_counts(), (3000, 0));
+        // The Hessian pass at that state: nothing left to evaluate when the pass held.
+        asm.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(bits(&v1), bits(&v2));
+        let expect = if holds { (3000, 3000) } else { (6000, 0) };
+        assert_eq!(asm.block_counts(), expect);
+        // One unknown moved (a relaxed segment): a holding energy pass evaluates only the
+        // blocks that name it, then the gradient and Hessian passes there evaluate nothing.
+        x[11] -= 2e-3;
+        let (ev, re) = asm.block_counts();
+        let e2 = asm.energy_holding(&p, &x).unwrap();
+        let e1 = fresh.energy(&p, &x).unwrap();
+        assert_eq!(e1.total.to_bits(), e2.total.to_bits());
+        assert_eq!(e1.magnitude.to_bits(), e2.magnitude.to_bits());
+        asm.energy_gradient(&p, &x, &mut g2).unwrap();
+        fresh.energy_gradient(&p, &x, &mut g1).unwrap();
+        assert_eq!(bits(&g1), bits(&g2));
+        asm.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(bits(&v1), bits(&v2));
+        let after = asm.block_counts();
+        if holds {
+            assert_eq!(after, (ev + touching, re + 3 * 3000 - touching));
+        } else if reuse_on {
+            // Parallel: the energy and gradient passes evaluate all; the Hessian pass re-evaluates
+            // the blocks that changed since the last Hessian pass.
+            assert_eq!(after, (ev + 6000 + touching, re + 3000 - touching));
+        } else {
+            assert_eq!(after, (ev + 9000, re));
+        }
+        // A plain gradient pass holds nothing: the Hessian pass at its state evaluates all.
+        let x_other: Vec<f64> = x.iter().map(|v| v * 0.9).collect();
+        asm.energy_gradient(&p, &x_other, &mut g2).unwrap();
+        let (ev, _) = asm.block_counts();
+        asm.assemble(&p, &x_other, &mut g2, &mut v2).unwrap();
+        assert_eq!(asm.block_counts().0, ev + 3000);
     }
 }

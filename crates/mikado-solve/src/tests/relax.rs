@@ -157,6 +157,38 @@ fn a_patch_relaxes_a_failing_hub_with_its_arms_and_lowers_the_energy() {
     assert_eq!(again.moved, 0, "{again:?}");
 }
 
+/// A seed's patch is built once and kept: passes with the kept patches move the state exactly
+/// as passes that build every patch again (the fallback once the cache is full), bit for bit.
+#[test]
+fn kept_patches_relax_exactly_as_patches_built_at_each_pass() {
+    let p = SnappingArms::new(3, 0.05, 0.1);
+    let z = left_arm(0.1, 3.0);
+    let free = [false, true, true, true, true];
+    let run = |cache: bool| {
+        let mut sys = system(&p);
+        let mut x = vec![6.0, 3.0, z, z, z];
+        let r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
+        let mut r = if cache { r } else { r.without_patch_cache() };
+        let mut moves = Vec::new();
+        // The driver steps on between passes, so that the hub fails the test at each pass.
+        for k in 0..4 {
+            x[0] = 6.0 + 0.5 * k as f64;
+            sys.assemble(&p, &x).unwrap();
+            let stats = r.relax_patches(&p, &sys, &mut x, TEST, 4);
+            moves.push((stats.moved, stats.iterations));
+        }
+        (x, moves, r.cached_patches())
+    };
+    let (x_c, moves_c, kept_c) = run(true);
+    let (x_u, moves_u, kept_u) = run(false);
+    assert!(moves_c.iter().all(|&(m, _)| m == 1), "{moves_c:?}");
+    assert_eq!(moves_c, moves_u);
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&x_c), bits(&x_u));
+    assert!(kept_c >= 1, "the hub's patch is kept");
+    assert_eq!(kept_u, 0, "nothing is kept without a budget");
+}
+
 /// Newton with `settings` (relaxation on, residual tolerance 1e-10) on the arms `p` from the
 /// hub at 3 with every arm in its left well and the driver at `driver`: the outcome, the state
 /// and the energy of every iterate, after checking that it converged and that the energy never
