@@ -140,6 +140,8 @@ pub(crate) struct Relaxer {
     /// as the same patch).
     patch_of: Vec<KeptPatch>,
     patch_budget: usize,
+    /// The seed under which each seed's patch is kept: the first unknown with the same blocks.
+    patch_key: Vec<usize>,
 }
 
 /// What the relaxer keeps of one seed's patch.
@@ -153,9 +155,10 @@ enum KeptPatch {
     Kept(Box<(Group, usize)>),
 }
 
-/// Entries (indices) of the cached patches per unknown of the problem: about 64 bytes per
-/// unknown, a few per cent of the tangent's factor.
-const PATCH_CACHE_PER_UNKNOWN: usize = 8;
+/// Entries (indices) of the cached patches per unknown of the problem, 128 bytes per unknown:
+/// the patches of every crosslink of the built-in example take about 6 (the tangent's factor
+/// about 10).
+const PATCH_CACHE_PER_UNKNOWN: usize = 16;
 
 /// The work space of one group's local solve (sized for the largest group).
 #[derive(Debug, Clone)]
@@ -301,6 +304,16 @@ impl Relaxer {
                 }
             }
         }
+        // Unknowns with the same blocks (for a beam network: the DOFs of one node) seed the
+        // same patch: each seed's patch is kept under the first of them.
+        let mut patch_key: Vec<usize> = (0..n).collect();
+        let mut first_with: std::collections::HashMap<&[usize], usize> =
+            std::collections::HashMap::new();
+        for (i, key) in patch_key.iter_mut().enumerate() {
+            let blocks = &block_list[block_start[i]..block_start[i + 1]];
+            *key = *first_with.entry(blocks).or_insert(i);
+        }
+        drop(first_with);
         let m = groups.iter().map(|g| g.unknowns.len()).max().unwrap_or(0);
         let scratch = Scratch {
             g: vec![0.0; m],
@@ -328,6 +341,7 @@ impl Relaxer {
             used: Vec::new(),
             seeds: Vec::new(),
             patch_of: vec![KeptPatch::None; n],
+            patch_key,
             patch_budget: PATCH_CACHE_PER_UNKNOWN * n,
         })
     }
@@ -460,12 +474,13 @@ impl Relaxer {
                 break;
             }
             let seed = self.seeds[s].1;
+            let key = self.patch_key[seed];
             // The largest block of a patch built (not cached) just now, in `self.patch`.
             let mut fresh = 0;
-            if matches!(self.patch_of[seed], KeptPatch::None) {
+            if matches!(self.patch_of[key], KeptPatch::None) {
                 match self.gather_patch(problem, seed) {
                     None => {
-                        self.patch_of[seed] = KeptPatch::TooLarge;
+                        self.patch_of[key] = KeptPatch::TooLarge;
                         continue;
                     }
                     Some(k) => {
@@ -474,14 +489,14 @@ impl Relaxer {
                         if size <= self.patch_budget {
                             self.patch_budget -= size;
                             let g = std::mem::take(&mut self.patch);
-                            self.patch_of[seed] = KeptPatch::Kept(Box::new((g, k)));
+                            self.patch_of[key] = KeptPatch::Kept(Box::new((g, k)));
                         } else {
                             fresh = k;
                         }
                     }
                 }
             }
-            let (patch, k) = match &self.patch_of[seed] {
+            let (patch, k) = match &self.patch_of[key] {
                 KeptPatch::Kept(kept) => (&kept.0, kept.1),
                 KeptPatch::TooLarge => continue,
                 KeptPatch::None => (&self.patch, fresh),

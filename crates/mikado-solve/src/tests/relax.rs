@@ -189,6 +189,77 @@ fn kept_patches_relax_exactly_as_patches_built_at_each_pass() {
     assert_eq!(kept_u, 0, "nothing is kept without a budget");
 }
 
+/// A chain of 2D nodes (unknowns `2j, 2j + 1`) joined by nonlinear springs: both unknowns of a
+/// node lie in the same blocks, as the DOFs of a beam network's crosslink do.
+struct NodeChain(Vec<[usize; 4]>);
+
+impl crate::Problem for NodeChain {
+    fn n_dofs(&self) -> usize {
+        2 * (self.0.len() + 1)
+    }
+    fn n_blocks(&self) -> usize {
+        self.0.len()
+    }
+    fn block_dofs(&self, b: usize) -> &[usize] {
+        &self.0[b]
+    }
+    fn eval_block(&self, b: usize, x: &[f64], g: Option<&mut [f64]>, h: Option<&mut [f64]>) -> f64 {
+        // E = ½|Δ|² + ¼|Δ|⁴ of the difference Δ of the two nodes, at rest length 0.
+        let d = &self.0[b];
+        let (dx, dy) = (x[d[2]] - x[d[0]], x[d[3]] - x[d[1]]);
+        let q = dx * dx + dy * dy;
+        if let Some(g) = g {
+            let f = 1.0 + q;
+            g.copy_from_slice(&[-f * dx, -f * dy, f * dx, f * dy]);
+        }
+        if let Some(h) = h {
+            let (a, c) = (1.0 + q, 2.0);
+            let k = [
+                [a + c * dx * dx, c * dx * dy],
+                [c * dx * dy, a + c * dy * dy],
+            ];
+            for (i, row) in [(0, 1.0), (1, 1.0), (2, -1.0), (3, -1.0)] {
+                for (j, col) in [(0, 1.0), (1, 1.0), (2, -1.0), (3, -1.0)] {
+                    h[i + 4 * j] = row * col * k[i % 2][j % 2];
+                }
+            }
+        }
+        0.5 * q + 0.25 * q * q
+    }
+}
+
+/// The unknowns of one node seed the same patch, which is kept once: after a pass in which
+/// every free unknown fails, the relaxer keeps at most one patch per node.
+#[test]
+fn the_unknowns_of_one_node_share_one_kept_patch() {
+    let nodes = 6;
+    let p = NodeChain(
+        (0..nodes - 1)
+            .map(|j| [2 * j, 2 * j + 1, 2 * j + 2, 2 * j + 3])
+            .collect(),
+    );
+    let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    sys.set_prescribed(&[0, 1]).unwrap();
+    let mut x: Vec<f64> = (0..2 * nodes)
+        .map(|i| 0.3 * ((i * 7 % 5) as f64 - 2.0))
+        .collect();
+    x[0] = 0.0;
+    x[1] = 0.0;
+    sys.assemble(&p, &x).unwrap();
+    let mut free = vec![true; 2 * nodes];
+    free[0] = false;
+    free[1] = false;
+    let mut r = Relaxer::build(&p, sys.pattern(), &free).unwrap();
+    let stats = r.relax_patches(&p, &sys, &mut x, TEST, 2 * nodes);
+    assert!(stats.moved >= 1, "{stats:?}");
+    let kept = r.cached_patches();
+    assert!(
+        (1..nodes).contains(&kept),
+        "{kept} patches kept for {} free nodes",
+        nodes - 1
+    );
+}
+
 /// Newton with `settings` (relaxation on, residual tolerance 1e-10) on the arms `p` from the
 /// hub at 3 with every arm in its left well and the driver at `driver`: the outcome, the state
 /// and the energy of every iterate, after checking that it converged and that the energy never
