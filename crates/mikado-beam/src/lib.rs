@@ -469,8 +469,11 @@ fn frame<G: Reference + ?Sized>(reference: &G, u: &Vector6) -> Frame {
     // (stiff EA), instead of carrying an absolute round-off ε_mach.
     let (ddx, ddy) = (u[3] - u[0], u[4] - u[1]);
     let chord_strain = (ddx * (2.0 * d0x + ddx) + ddy * (2.0 * d0y + ddy)) / (l0 * (l + l0));
-    // Angle from d0 to d in (−π, π], robust for any α0 (no difference of two atan2's).
-    let psi0 = (d0x * dy - d0y * dx).atan2(d0x * dx + d0y * dy);
+    // Angle from d0 to d in (−π, π], robust for any α0 (no difference of two atan2's). The
+    // pure-Rust `libm` atan2 (musl's, error below 1 ulp) rather than the platform's: it does
+    // not vary with the platform's libm, and against glibc's it takes 15 instead of 21 ns per
+    // call (a micro-benchmark on this project's machine); it was the kernel's costliest call.
+    let psi0 = libm::atan2(d0x * dy - d0y * dx, d0x * dx + d0y * dy);
     // The branch that puts the mean local rotation nearest the hint (0: ψ nearest the mean
     // nodal rotation).
     let centre = 0.5 * (u[2] + u[5]) - geometry.branch.unwrap_or(0.0);
