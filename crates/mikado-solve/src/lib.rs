@@ -89,6 +89,7 @@ pub mod error;
 pub mod linear;
 pub mod load;
 pub mod nonlinear;
+mod simplicial;
 pub mod stepping;
 pub mod system;
 

@@ -5,7 +5,10 @@
 //! re-analysing. The values are the upper triangle of the symmetric matrix in the pattern's
 //! order. The faer solvers also permute the pattern once: a factorisation scatters the values
 //! into the permuted matrix through a precomputed map and calls faer's numeric kernel on it,
-//! instead of faer permuting the matrix anew on every call. Implementations:
+//! instead of faer permuting the matrix anew on every call. For the simplicial `LLᵀ` kernel
+//! (faer's choice for the sparse factors of networks) it runs faer's own arithmetic with each
+//! row's elimination reach found once at analysis (`simplicial.rs`): the same factor bit
+//! for bit, about a quarter faster on the built-in example's tangent. Implementations:
 //! - [`FaerLlt`]: faer's sparse Cholesky `LLᵀ` (AMD ordering by default, see [`FillOrdering`];
 //!   simplicial or supernodal chosen by faer, or by [`FaerLlt::with_kernel`]). Fails with [`LinearError::NotPositiveDefinite`]
 //!   naming the global equation whose pivot was not positive — this is how the Newton solver
@@ -137,6 +140,11 @@ struct FaerCore {
     pivot_tol: f64,
     ordering: FillOrdering,
     kernel: CholeskyKernel,
+    /// For the simplicial `LLᵀ` kernel: the rows' elimination reaches, computed once, and the
+    /// scratch of [`crate::simplicial::factorise`].
+    reach: Option<crate::simplicial::Reach>,
+    x_scratch: Vec<f64>,
+    next_scratch: Vec<usize>,
 }
 
 /// The failed pivot of a faer `LLᵀ` factorisation.
@@ -183,6 +191,9 @@ impl FaerCore {
             pivot_tol: DEFAULT_PIVOT_TOL,
             ordering: FillOrdering::Amd,
             kernel: CholeskyKernel::Auto,
+            reach: None,
+            x_scratch: Vec::new(),
+            next_scratch: Vec::new(),
         }
     }
 
@@ -233,6 +244,19 @@ impl FaerCore {
         self.buffer = MemBuffer::new(req);
         self.l_values = vec![0.0; symbolic.len_val()];
         self.permute_pattern(&symbolic);
+        self.reach = None;
+        if let (Kind::Llt, SymbolicCholeskyRaw::Simplicial(l), Some(a)) =
+            (self.kind, symbolic.raw(), self.perm_pattern.as_ref())
+        {
+            self.reach = Some(crate::simplicial::Reach::new(
+                a.col_ptr(),
+                a.row_idx(),
+                l.col_ptr(),
+                l.row_idx(),
+            ));
+            self.x_scratch = vec![0.0; self.n];
+            self.next_scratch = vec![0; self.n];
+        }
         self.symbolic = Some(symbolic);
         self.factorised = false;
         Ok(())
@@ -343,6 +367,25 @@ impl FaerCore {
         let a = SparseColMatRef::new(sym.as_ref(), &self.perm_values);
         let stack = MemStack::new(&mut self.buffer);
         let failed = match (self.kind, symbolic.raw()) {
+            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) if self.reach.is_some() => {
+                // faer's kernel with the reaches computed once (bit-identical factor).
+                let reach = self
+                    .reach
+                    .as_ref()
+                    .ok_or(LinearError::NotReady { missing: "analyse" })?;
+                crate::simplicial::factorise(
+                    reach,
+                    sym.col_ptr(),
+                    sym.row_idx(),
+                    &self.perm_values,
+                    s.col_ptr(),
+                    s.row_idx(),
+                    &mut self.l_values,
+                    &mut self.x_scratch,
+                    &mut self.next_scratch,
+                )
+                .err()
+            }
             (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) => {
                 simplicial::factorize_simplicial_numeric_llt::<usize, f64>(
                     &mut self.l_values,
@@ -506,6 +549,19 @@ impl FaerLlt {
     /// Number of stored entries of the factor `L` (after `analyse`).
     pub fn factor_nnz(&self) -> usize {
         self.core.l_values.len()
+    }
+
+    /// The values of the factor of the last factorisation (tests).
+    #[cfg(test)]
+    pub(crate) fn factor_values(&self) -> &[f64] {
+        &self.core.l_values
+    }
+
+    /// Makes the analysed solver factorise with faer's own simplicial kernel, which finds the
+    /// reaches at every call (tests: the reference of [`crate::simplicial`]).
+    #[cfg(test)]
+    pub(crate) fn use_faer_simplicial(&mut self) {
+        self.core.reach = None;
     }
 
     /// Sets the fill-reducing ordering of the next [`analyse`](LinearSolver::analyse)

@@ -389,3 +389,47 @@ fn the_permuted_pattern_gives_faer_s_own_factor_bit_for_bit() {
         assert_eq!(y2, faer_reference_solve(&p, &w, &b, kernel), "{kernel:?}");
     }
 }
+
+/// The simplicial `LLᵀ` with the reaches computed once (`crate::simplicial`) gives faer's own
+/// simplicial factor bit for bit, and fails at the same equation on indefinite matrices: random
+/// SPD matrices, then the same with negative diagonal entries at random places (each run of the
+/// kernel also leaves its scratch clean for the next).
+#[test]
+fn the_kept_reaches_give_faer_s_simplicial_factor_and_failures() {
+    for seed in 0..6 {
+        let n = 300;
+        let (p, v) = spd(n, 700, seed);
+        let mut ours = FaerLlt::new().with_kernel(CholeskyKernel::Simplicial);
+        let mut faer = FaerLlt::new().with_kernel(CholeskyKernel::Simplicial);
+        ours.analyse(&p).unwrap();
+        faer.analyse(&p).unwrap();
+        faer.use_faer_simplicial();
+        let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+        let mut r = Mix(seed + 101);
+        let mut failed = 0;
+        for round in 0..8usize {
+            let mut w = v.clone();
+            // From round 2 on, a few diagonal entries pushed negative: indefinite.
+            for _ in 0..round.saturating_sub(1) {
+                let i = (r.sym().abs() * n as f64) as usize % n;
+                w[p.diag()[i]] = -w[p.diag()[i]].abs() - 1.0;
+            }
+            let a = ours.factorise(&w);
+            let b = faer.factorise(&w);
+            assert_eq!(a, b, "seed {seed} round {round}");
+            if a.is_ok() {
+                assert_eq!(bits(ours.factor_values()), bits(faer.factor_values()));
+            } else {
+                failed += 1;
+            }
+        }
+        assert!(
+            failed >= 5,
+            "seed {seed}: {failed} indefinite rounds failed"
+        );
+        // Definite again after failures: the scratch was left clean.
+        ours.factorise(&v).unwrap();
+        faer.factorise(&v).unwrap();
+        assert_eq!(bits(ours.factor_values()), bits(faer.factor_values()));
+    }
+}
