@@ -7,9 +7,11 @@
 //! so that [`mikado::Simulation::restore`] continues bit for bit), `records` every converged
 //! step's [`mikado::StepRecord`] (the curve row; the state only of the steps that are, so far,
 //! the nearest to a snapshot strain, which the snapshots at the end may need) and
-//! `curve_rows` their number. Floats are written in serde_json's round-trip form; every
-//! checkpoint is read back and compared before it replaces the previous one, and one that
-//! would not read back bit for bit is skipped with a warning (the older checkpoint stays valid).
+//! `curve_rows` their number. Floats are written in serde_json's round-trip form, so a
+//! checkpoint reads back bit for bit when all its floats are finite; that is checked on the
+//! value before it replaces the previous one ([`crate::finite`]), and one that would not read
+//! back (a float that is not finite, which JSON writes as `null`) is skipped with a warning
+//! (the older checkpoint stays valid). A test reads a run's checkpoint back and compares it.
 //!
 //! `mikado run --resume DIR` (with no scene and no flag but `--quiet`) reads `DIR/scene.toml`
 //! (the resolved scene), `DIR/network.json` and `DIR/checkpoint.json`, builds the simulation
@@ -178,9 +180,9 @@ impl<'a> Writer<'a> {
             state: sim.state(),
             records,
         };
-        let text = serde_json::to_string(&checkpoint)?;
-        let exact = serde_json::from_str::<Checkpoint>(&text).is_ok_and(|c| c == checkpoint);
-        if !exact {
+        // Reads back bit for bit exactly when every float is finite (`crate::finite`): checked
+        // on the value, without parsing the text again (which took half the writing's time).
+        if !crate::finite::all_finite(&checkpoint) {
             if !self.warned {
                 self.warned = true;
                 log.warn(&format!(
@@ -192,6 +194,7 @@ impl<'a> Writer<'a> {
             }
             return Ok(());
         }
+        let text = serde_json::to_string(&checkpoint)?;
         let tmp = self.dir.join(CHECKPOINT_TEMP);
         let path = self.dir.join(CHECKPOINT_FILE);
         std::fs::write(&tmp, text)

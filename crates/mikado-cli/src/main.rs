@@ -11,6 +11,7 @@ mod cantilever;
 mod checkpoint;
 mod ensemble;
 mod figure;
+mod finite;
 mod generate;
 mod moduli;
 mod plot;
