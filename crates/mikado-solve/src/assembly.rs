@@ -189,6 +189,25 @@ impl BlockValues {
     }
 }
 
+/// What a block holds (`Assembler::held`): nothing, its energy and gradient, or those and its
+/// Hessian.
+const NOTHING: u8 = 0;
+const GRADIENT: u8 = 1;
+const HESSIAN: u8 = 2;
+
+/// What an energy or gradient pass with block reuse keeps of the blocks it evaluates
+/// ([`Assembler::energy_gradient_holding`]), for a later pass at a state where most blocks are
+/// unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hold {
+    /// Energy and gradient (for an energy or gradient pass to come; a Hessian pass evaluates
+    /// the block again).
+    Gradients,
+    /// Energy, gradient and Hessian (for any pass to come, a Hessian pass included); costs a
+    /// Hessian evaluation of every block the pass evaluates.
+    Hessians,
+}
+
 /// What an assembly pass evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Want {
@@ -227,10 +246,11 @@ pub struct Assembler {
     /// The parallel path's per-block results of the current pass.
     scratch: BlockValues,
     reuse: bool,
-    /// Per block with `reuse`: whether `held_values` holds its Hessian-pass values, computed
-    /// from the unknowns `block_x` (laid out as `dofs`). Apart from `scratch`, so that a parallel
-    /// energy or gradient pass does not overwrite them.
-    held: Vec<bool>,
+    /// Per block with `reuse`: what `held_values` holds of it, computed from the unknowns
+    /// `block_x` (laid out as `dofs`): [`NOTHING`], [`GRADIENT`] (energy and gradient) or
+    /// [`HESSIAN`] (with the Hessian too). Apart from `scratch`, so that a parallel energy or
+    /// gradient pass does not overwrite them.
+    held: Vec<u8>,
     held_values: BlockValues,
     block_x: Vec<f64>,
     /// Per block: whether this pass evaluates it (reuse only).
@@ -362,12 +382,12 @@ impl Assembler {
             let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.scatter.len());
             self.held_values.allocate(nb, ng, nh);
             if self.held.len() != self.n_blocks {
-                self.held = vec![false; self.n_blocks];
+                self.held = vec![NOTHING; self.n_blocks];
                 self.block_x = vec![0.0; self.dofs.len()];
                 self.stale = vec![true; self.n_blocks];
             }
         }
-        self.held.iter_mut().for_each(|h| *h = false);
+        self.held.iter_mut().for_each(|h| *h = NOTHING);
     }
 
     /// Whether block reuse is on.
@@ -395,7 +415,7 @@ impl Assembler {
     /// Energy only: `Σ_b E_b(x)` (for line searches).
     pub fn energy(&mut self, problem: &dyn Problem, x: &[f64]) -> Result<EnergySum, SolveError> {
         self.check(problem, x)?;
-        Ok(self.run(problem, x, Want::Energy, false, None, None))
+        Ok(self.run(problem, x, Want::Energy, None, None, None))
     }
 
     /// [`energy`](Self::energy), and with reuse on (serial evaluation), every block not held at
@@ -409,7 +429,7 @@ impl Assembler {
         x: &[f64],
     ) -> Result<EnergySum, SolveError> {
         self.check(problem, x)?;
-        Ok(self.run(problem, x, Want::Energy, true, None, None))
+        Ok(self.run(problem, x, Want::Energy, Some(Hold::Hessians), None, None))
     }
 
     /// Energy and gradient: writes `∂E/∂x` into `grad` (length `n`, overwritten).
@@ -421,20 +441,24 @@ impl Assembler {
     ) -> Result<EnergySum, SolveError> {
         self.check(problem, x)?;
         check_len("grad", self.pattern.n, grad.len())?;
-        Ok(self.run(problem, x, Want::Gradient, false, Some(grad), None))
+        Ok(self.run(problem, x, Want::Gradient, None, Some(grad), None))
     }
 
-    /// [`energy_gradient`](Self::energy_gradient), holding the blocks it evaluates as
-    /// [`energy_holding`](Self::energy_holding) does.
+    /// [`energy_gradient`](Self::energy_gradient), holding what `hold` says of the blocks it
+    /// evaluates (with reuse on, serial evaluation; otherwise the plain pass): with
+    /// [`Hold::Hessians`] as [`energy_holding`](Self::energy_holding) does, with
+    /// [`Hold::Gradients`] only their energies and gradients, for a gradient pass to come at a
+    /// state where a few blocks changed (a trial point before its local relaxation).
     pub fn energy_gradient_holding(
         &mut self,
         problem: &dyn Problem,
         x: &[f64],
         grad: &mut [f64],
+        hold: Hold,
     ) -> Result<EnergySum, SolveError> {
         self.check(problem, x)?;
         check_len("grad", self.pattern.n, grad.len())?;
-        Ok(self.run(problem, x, Want::Gradient, true, Some(grad), None))
+        Ok(self.run(problem, x, Want::Gradient, Some(hold), Some(grad), None))
     }
 
     /// Energy, gradient and Hessian in one pass: writes `∂E/∂x` into `grad` (length `n`) and the
@@ -449,7 +473,14 @@ impl Assembler {
         self.check(problem, x)?;
         check_len("grad", self.pattern.n, grad.len())?;
         check_len("values", self.pattern.nnz(), values.len())?;
-        Ok(self.run(problem, x, Want::Hessian, true, Some(grad), Some(values)))
+        Ok(self.run(
+            problem,
+            x,
+            Want::Hessian,
+            Some(Hold::Hessians),
+            Some(grad),
+            Some(values),
+        ))
     }
 
     fn run(
@@ -457,7 +488,7 @@ impl Assembler {
         problem: &dyn Problem,
         x: &[f64],
         want: Want,
-        hold: bool,
+        hold: Option<Hold>,
         mut grad: Option<&mut [f64]>,
         mut values: Option<&mut [f64]>,
     ) -> EnergySum {
@@ -545,31 +576,34 @@ impl Assembler {
         );
     }
 
-    /// Whether block `b` holds its values at `x` (unknowns compared bit for bit, so that `-0.0`
-    /// and `0.0` differ); if not, records `x` as the state it is about to be evaluated at.
+    /// Whether block `b` holds its Hessian-pass values at `x` (unknowns compared bit for bit, so
+    /// that `-0.0` and `0.0` differ); if not, records `x` as the state it is about to be
+    /// evaluated at, with its Hessian.
     fn hold(&mut self, b: usize, x: &[f64]) -> bool {
-        let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
-        let fresh = self.held[b]
-            && self.dofs[d0..d1]
-                .iter()
-                .zip(&self.block_x[d0..d1])
-                .all(|(&d, v)| x[d].to_bits() == v.to_bits());
+        let fresh = self.held_at(b, x, HESSIAN);
         if fresh {
             self.reused += 1;
         } else {
-            self.evaluated += 1;
-            for (&d, v) in self.dofs[d0..d1].iter().zip(&mut self.block_x[d0..d1]) {
-                *v = x[d];
-            }
-            self.held[b] = true;
+            self.record(b, x, HESSIAN);
         }
         fresh
     }
 
-    /// Whether block `b` holds its values at `x` (as [`hold`](Self::hold), recording nothing).
-    fn held_at(&self, b: usize, x: &[f64]) -> bool {
+    /// Records that block `b` is about to be evaluated at `x` into its held buffers, keeping
+    /// `what` (counted as an evaluation).
+    fn record(&mut self, b: usize, x: &[f64], what: u8) {
         let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
-        self.held[b]
+        self.evaluated += 1;
+        for (&d, v) in self.dofs[d0..d1].iter().zip(&mut self.block_x[d0..d1]) {
+            *v = x[d];
+        }
+        self.held[b] = what;
+    }
+
+    /// Whether block `b` holds at least `what` at `x` (recording nothing).
+    fn held_at(&self, b: usize, x: &[f64], what: u8) -> bool {
+        let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+        self.held[b] >= what
             && self.dofs[d0..d1]
                 .iter()
                 .zip(&self.block_x[d0..d1])
@@ -577,22 +611,22 @@ impl Assembler {
     }
 
     /// The serial energy or gradient pass (`grad` given) with reuse: a block held at `x` adds its
-    /// held values; another is evaluated, with `hold` into its held buffers with its Hessian
-    /// (for a Hessian pass to come), else without its Hessian. A block's energy and gradient do
-    /// not depend on whether its Hessian is asked for ([`Problem::eval_block`] is pure), so the
-    /// sums are bit-identical to a pass without reuse.
+    /// held values; another is evaluated, with `hold` into its held buffers (with its Hessian
+    /// for [`Hold::Hessians`]), else into scratch without its Hessian. A block's energy and
+    /// gradient do not depend on whether its Hessian is asked for ([`Problem::eval_block`]), so
+    /// the sums are bit-identical to a pass without reuse.
     fn run_reading(
         &mut self,
         problem: &dyn Problem,
         x: &[f64],
-        hold: bool,
+        hold: Option<Hold>,
         sum: &mut EnergySum,
         mut grad: Option<&mut [f64]>,
     ) {
         let with_grad = grad.is_some();
         for b in 0..self.n_blocks {
             let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
-            let e = if self.held_at(b, x) {
+            let e = if self.held_at(b, x, GRADIENT) {
                 self.reused += 1;
                 if let Some(g) = grad.as_deref_mut() {
                     for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
@@ -600,15 +634,20 @@ impl Assembler {
                     }
                 }
                 self.held_values.energy[b]
-            } else if hold {
-                self.hold(b, x);
+            } else if let Some(hold) = hold {
+                let with_hess = hold == Hold::Hessians;
+                self.record(b, x, if with_hess { HESSIAN } else { GRADIENT });
                 let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
                 let held = &mut self.held_values;
                 let g = &mut held.grad[d0..d1];
-                let h = &mut held.hess[h0..h1];
                 g.iter_mut().for_each(|v| *v = 0.0);
-                h.iter_mut().for_each(|v| *v = 0.0);
-                let e = problem.eval_block(b, x, Some(g), Some(h));
+                let e = if with_hess {
+                    let h = &mut held.hess[h0..h1];
+                    h.iter_mut().for_each(|v| *v = 0.0);
+                    problem.eval_block(b, x, Some(g), Some(h))
+                } else {
+                    problem.eval_block(b, x, Some(g), None)
+                };
                 held.energy[b] = e;
                 if let Some(gr) = grad.as_deref_mut() {
                     for (a, &d) in self.dofs[d0..d1].iter().enumerate() {

@@ -93,7 +93,7 @@ mod simplicial;
 pub mod stepping;
 pub mod system;
 
-pub use assembly::{Assembler, EnergySum, SparsePattern};
+pub use assembly::{Assembler, EnergySum, Hold, SparsePattern};
 pub use error::{LinearError, SolveError};
 pub use linear::{
     CholeskyKernel, DenseKind, DenseReference, FaerLdlt, FaerLlt, FillOrdering, LinearSolver,

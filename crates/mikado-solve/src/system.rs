@@ -303,15 +303,16 @@ impl System {
 
     /// [`assemble_gradient`](Self::assemble_gradient) through
     /// [`Assembler::energy_gradient_holding`]: with block reuse on, the blocks it evaluates are
-    /// held with their Hessians for a later assembly. The same values, bit for bit.
+    /// held as `hold` says, for a later pass. The same values, bit for bit.
     pub fn assemble_gradient_holding(
         &mut self,
         problem: &dyn Problem,
         x: &[f64],
+        hold: crate::Hold,
     ) -> Result<f64, SolveError> {
         let s = self
             .assembler
-            .energy_gradient_holding(problem, x, &mut self.gradient)?;
+            .energy_gradient_holding(problem, x, &mut self.gradient, hold)?;
         self.energy_magnitude = s.magnitude;
         self.finish_gradient(x, s.total)
     }

@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::error::{LinearError, SolveError};
+use crate::Hold;
 
 /// Settings of [`Newton`]. Defaults in brackets.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -729,7 +730,7 @@ impl Newton {
             // (gradient) and the next iterate's assembly.
             let last = round + 1 == rounds;
             let pt = if gradient && last {
-                system.assemble_gradient_holding(problem, x)
+                system.assemble_gradient_holding(problem, x, Hold::Hessians)
             } else if gradient || !last {
                 system.assemble_gradient(problem, x)
             } else {
@@ -743,7 +744,7 @@ impl Newton {
                     }
                     if gradient {
                         // The gradient of the point kept again.
-                        p = system.assemble_gradient_holding(problem, x)?;
+                        p = system.assemble_gradient_holding(problem, x, Hold::Hessians)?;
                     }
                     break;
                 }
@@ -930,13 +931,16 @@ impl Newton {
                     let mut trial = if s.corrections > 0 {
                         // The segments first, so that the corrections carry the forces of their
                         // new shapes to the network (see `relax_before_corrections`); when they
-                        // did not move, the gradient at x is assembled already. Its blocks are
-                        // held: the relaxation moves a few segments, and the gradient after it
-                        // then evaluates only their blocks.
+                        // did not move, the gradient at x is assembled already. Its blocks'
+                        // gradients are held: the relaxation moves a few segments, and the
+                        // gradient after it then evaluates only their blocks.
                         let first = if relax_now && s.relax_before_corrections {
-                            system.assemble_gradient_holding(problem, x).map(|p| {
-                                (!self.relax_local(problem, system, x, fs, &mut out)).then_some(p)
-                            })
+                            system
+                                .assemble_gradient_holding(problem, x, Hold::Gradients)
+                                .map(|p| {
+                                    (!self.relax_local(problem, system, x, fs, &mut out))
+                                        .then_some(p)
+                                })
                         } else {
                             Ok(None)
                         };

@@ -1,7 +1,7 @@
 //! Assembly against a dense brute-force sum; parallel == serial bit for bit; input errors.
 
 use super::problems::{Mix, RandomBlocks, SpringChain};
-use crate::{Assembler, Problem, SolveError, SparsePattern};
+use crate::{Assembler, Hold, Problem, SolveError, SparsePattern};
 
 /// Dense brute force: `E`, `g`, `K` by looping over blocks and adding every local entry.
 fn brute(p: &dyn Problem, x: &[f64]) -> (f64, Vec<f64>, Vec<f64>) {
@@ -320,7 +320,9 @@ fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
         let (mut g1, mut g2) = (vec![0.0; 500], vec![0.0; 500]);
         let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
         // A holding gradient pass: the plain pass's bits, every block evaluated.
-        let s2 = asm.energy_gradient_holding(&p, &x, &mut g2).unwrap();
+        let s2 = asm
+            .energy_gradient_holding(&p, &x, &mut g2, Hold::Hessians)
+            .unwrap();
         let s1 = fresh.energy_gradient(&p, &x, &mut g1).unwrap();
         assert_eq!(s1.total.to_bits(), s2.total.to_bits());
         assert_eq!(s1.magnitude.to_bits(), s2.magnitude.to_bits());
@@ -365,4 +367,37 @@ fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
         asm.assemble(&p, &x_other, &mut g2, &mut v2).unwrap();
         assert_eq!(asm.block_counts().0, ev + 3000);
     }
+}
+
+/// A pass holding gradients only serves the energy and gradient passes at its state, not the
+/// Hessian pass, which evaluates every block (and then holds them with their Hessians).
+#[test]
+fn held_gradients_serve_gradient_passes_not_hessian_passes() {
+    let p = RandomBlocks::new(300, 1500, 9);
+    let mut x = random_x(300, 10);
+    let mut fresh = Assembler::new(&p).unwrap();
+    let nnz = fresh.pattern().nnz();
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    let mut asm = Assembler::new(&p).unwrap();
+    asm.set_reuse(true);
+    let (mut g1, mut g2) = (vec![0.0; 300], vec![0.0; 300]);
+    let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
+    asm.energy_gradient_holding(&p, &x, &mut g2, Hold::Gradients)
+        .unwrap();
+    assert_eq!(asm.block_counts(), (1500, 0));
+    // One unknown moves: the gradient pass evaluates only the blocks that name it.
+    let touching = (0..p.n_blocks())
+        .filter(|&b| p.block_dofs(b).contains(&5))
+        .count() as u64;
+    x[5] += 1e-2;
+    let s2 = asm.energy_gradient(&p, &x, &mut g2).unwrap();
+    let s1 = fresh.energy_gradient(&p, &x, &mut g1).unwrap();
+    assert_eq!(s1.total.to_bits(), s2.total.to_bits());
+    assert_eq!(bits(&g1), bits(&g2));
+    assert_eq!(asm.block_counts(), (1500 + touching, 1500 - touching));
+    // The Hessian pass finds no Hessian held: it evaluates all.
+    asm.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+    fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+    assert_eq!(bits(&v1), bits(&v2));
+    assert_eq!(asm.block_counts().0, 1500 + touching + 1500);
 }
