@@ -22,12 +22,13 @@
 //! segments, the assembly of the state evaluates only the blocks of those segments. Serial
 //! energy and gradient passes read the held blocks (a block held at the state adds its held
 //! energy and gradient, the same bits as a new evaluation) but write them only when asked
-//! ([`Assembler::energy_holding`], [`Assembler::energy_gradient_holding`]): most passes follow a
-//! global step that moved every unknown, and holding all of them cost more (a second pass over
-//! the blocks and their buffers) than it saved on the hard-case suite. A solver holds the passes
-//! at the states where a relaxation or the next Hessian pass follows: the trial point of a line
-//! search before its segments are relaxed, and its last point (built-in example: the assembly
-//! evaluated about a third fewer blocks, for the same bits). The parallel path neither reads
+//! ([`Assembler::energy_holding`], [`Assembler::energy_gradient_holding`], which keep the
+//! blocks' gradients or also their Hessians, see [`Hold`]): most passes follow a global step
+//! that moved every unknown, and holding all of them cost more (a second pass over the blocks
+//! and their buffers) than it saved on the hard-case suite. A solver holds the passes at the
+//! states where a relaxation or the next Hessian pass follows: the trial point of a line search
+//! before its segments are relaxed (gradients), and its last point (Hessians); on the built-in
+//! example the run took about 10 % less CPU for the same bits. The parallel path neither reads
 //! nor writes held blocks in energy and gradient passes.
 
 use crate::error::SolveError;
