@@ -241,6 +241,12 @@ pub struct Assembler {
     dofs: Vec<usize>,
     hess_ptr: Vec<usize>,
     scatter: Vec<usize>,
+    /// The stored (upper-triangle) entries of each block's local Hessian, in local order:
+    /// `stored_local[q]` (column-major local index) goes to `stored_pos[q]` of the values, for
+    /// `q` in `stored_ptr[b]..stored_ptr[b + 1]`; the scatter without the skipped entries.
+    stored_ptr: Vec<usize>,
+    stored_local: Vec<u32>,
+    stored_pos: Vec<usize>,
     local_grad: Vec<f64>,
     local_hess: Vec<f64>,
     parallel: bool,
@@ -318,6 +324,19 @@ impl Assembler {
                 }
             }
         }
+        let mut stored_ptr = Vec::with_capacity(nb + 1);
+        let mut stored_local = Vec::new();
+        let mut stored_pos = Vec::new();
+        stored_ptr.push(0);
+        for b in 0..nb {
+            for (l, &p) in scatter[hess_ptr[b]..hess_ptr[b + 1]].iter().enumerate() {
+                if p != SKIP {
+                    stored_local.push(l as u32);
+                    stored_pos.push(p);
+                }
+            }
+            stored_ptr.push(stored_pos.len());
+        }
         Ok(Self {
             pattern,
             n_blocks: nb,
@@ -325,6 +344,9 @@ impl Assembler {
             dofs,
             hess_ptr,
             scatter,
+            stored_ptr,
+            stored_local,
+            stored_pos,
             local_grad: vec![0.0; kmax],
             local_hess: vec![0.0; kmax * kmax],
             parallel: false,
@@ -541,12 +563,7 @@ impl Assembler {
                     }
                 }
                 if let Some(v) = values.as_deref_mut() {
-                    let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
-                    for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
-                        if p != SKIP {
-                            v[p] += self.local_hess[l];
-                        }
-                    }
+                    self.add_hessian(b, &self.local_hess, v);
                 }
             }
         }
@@ -677,6 +694,19 @@ impl Assembler {
         }
     }
 
+    /// Adds the stored entries of block `b`'s local Hessian `h` (column-major, from its first
+    /// entry) into `values`, in local order.
+    #[inline]
+    fn add_hessian(&self, b: usize, h: &[f64], values: &mut [f64]) {
+        let (q0, q1) = (self.stored_ptr[b], self.stored_ptr[b + 1]);
+        for (&l, &p) in self.stored_local[q0..q1]
+            .iter()
+            .zip(&self.stored_pos[q0..q1])
+        {
+            values[p] += h[l as usize];
+        }
+    }
+
     /// Marks in `stale` the blocks that a Hessian pass at `x` must evaluate.
     fn mark_stale(&mut self, x: &[f64]) {
         for b in 0..self.n_blocks {
@@ -715,11 +745,7 @@ impl Assembler {
                 }
             }
             if let Some(v) = values.as_deref_mut() {
-                for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
-                    if p != SKIP {
-                        v[p] += held.hess[h0 + l];
-                    }
-                }
+                self.add_hessian(b, &held.hess[h0..h1], v);
             }
         }
     }
@@ -745,11 +771,7 @@ impl Assembler {
             }
             if let Some(v) = values.as_deref_mut() {
                 let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
-                for (l, &p) in self.scatter[h0..h1].iter().enumerate() {
-                    if p != SKIP {
-                        v[p] += vals.hess[h0 + l];
-                    }
-                }
+                self.add_hessian(b, &vals.hess[h0..h1], v);
             }
         }
     }
