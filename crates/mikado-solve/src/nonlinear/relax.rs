@@ -364,9 +364,10 @@ impl Relaxer {
         let f_ext = system.external_force();
         let passes = test.passes(system);
         let scales = system.roundoff_scales();
+        // The threshold first: it is cheaper than the test (no square root) and rejects most.
         let selected = |i: usize| {
             let (r, k) = (residual[i], values[diag[i]]);
-            !passes(i, r, k) && r.abs() > threshold * scales[i] * k.abs()
+            r.abs() > threshold * scales[i] * k.abs() && !passes(i, r, k)
         };
         self.failing.clear();
         for (gi, grp) in self.groups.iter().enumerate() {
