@@ -82,6 +82,38 @@ pub trait LinearSolver: Send {
     /// order) are `values`.
     fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError>;
 
+    /// Numerically factorises `S A S + shift · I`, `S = diag(scale)`, where `values` are the
+    /// upper-triangle values of `A` in the order of `pattern` (the analysed one): the same as
+    /// factorising the values `values[q] · scale[i] · scale[j]` of each entry `(i, j)`, plus
+    /// `shift` on the diagonal, computed in that order. The default forms them in `work`
+    /// (length `pattern.nnz()`) and calls [`factorise`](Self::factorise); a solver that copies
+    /// the values anyway may scale them in that copy (the faer solvers do), bit for bit the same.
+    fn factorise_scaled(
+        &mut self,
+        pattern: &SparsePattern,
+        values: &[f64],
+        scale: &[f64],
+        shift: f64,
+        work: &mut [f64],
+    ) -> Result<(), LinearError> {
+        check_linear_len("values", pattern.nnz(), values.len())?;
+        check_linear_len("work", pattern.nnz(), work.len())?;
+        check_linear_len("scale", pattern.n(), scale.len())?;
+        let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+        for j in 0..pattern.n() {
+            let sj = scale[j];
+            for q in cp[j]..cp[j + 1] {
+                work[q] = values[q] * scale[ri[q]] * sj;
+            }
+        }
+        if shift != 0.0 {
+            for &q in pattern.diag() {
+                work[q] += shift;
+            }
+        }
+        self.factorise(work)
+    }
+
     /// Solves `A y = rhs` with the last factorisation, overwriting `rhs` with `y`.
     fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError>;
 
@@ -130,6 +162,9 @@ struct FaerCore {
     perm_pattern: Option<SymbolicSparseColMat<usize>>,
     /// `perm_source[k]`: the input value position that goes to position `k` of `perm_values`.
     perm_source: Vec<usize>,
+    /// The input row and column of `perm_source[k]` (for [`FaerCore::factorise_scaled`]).
+    perm_source_row: Vec<usize>,
+    perm_source_col: Vec<usize>,
     /// `perm_diag[j]`: the position in `perm_values` of the diagonal of permuted column `j`.
     perm_diag: Vec<usize>,
     perm_values: Vec<f64>,
@@ -182,6 +217,8 @@ impl FaerCore {
             symbolic: None,
             perm_pattern: None,
             perm_source: Vec::new(),
+            perm_source_row: Vec::new(),
+            perm_source_col: Vec::new(),
             perm_diag: Vec::new(),
             perm_values: Vec::new(),
             l_values: Vec::new(),
@@ -313,6 +350,12 @@ impl FaerCore {
             }
         }
         self.perm_source = entries.iter().map(|&(_, q)| q).collect();
+        let mut col_of = vec![0usize; nnz];
+        for j in 0..n {
+            col_of[self.col_ptr[j]..self.col_ptr[j + 1]].fill(j);
+        }
+        self.perm_source_row = self.perm_source.iter().map(|&q| self.row_idx[q]).collect();
+        self.perm_source_col = self.perm_source.iter().map(|&q| col_of[q]).collect();
         let mut target = vec![0; nnz];
         for (k, &(_, q)) in entries.iter().enumerate() {
             target[q] = k;
@@ -345,10 +388,9 @@ impl FaerCore {
 
     fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
         self.factorised = false;
-        let symbolic = self
-            .symbolic
-            .as_ref()
-            .ok_or(LinearError::NotReady { missing: "analyse" })?;
+        if self.symbolic.is_none() {
+            return Err(LinearError::NotReady { missing: "analyse" });
+        }
         check_linear_len("values", self.row_idx.len(), values.len())?;
         let mut finite = true;
         for (p, &q) in self.perm_values.iter_mut().zip(&self.perm_source) {
@@ -360,6 +402,58 @@ impl FaerCore {
             let index = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
             return Err(LinearError::NonFinite { index });
         }
+        self.factorise_permuted()
+    }
+
+    /// [`LinearSolver::factorise_scaled`] with the scaling done in the copy into the permuted
+    /// values: each `values[q] · scale[i] · scale[j]` (plus `shift` on the diagonal) is formed
+    /// exactly as the default forms it, so the factor is the same bit for bit.
+    fn factorise_scaled(
+        &mut self,
+        values: &[f64],
+        scale: &[f64],
+        shift: f64,
+    ) -> Result<(), LinearError> {
+        self.factorised = false;
+        if self.symbolic.is_none() {
+            return Err(LinearError::NotReady { missing: "analyse" });
+        }
+        check_linear_len("values", self.row_idx.len(), values.len())?;
+        check_linear_len("scale", self.n, scale.len())?;
+        let mut finite = true;
+        for (k, p) in self.perm_values.iter_mut().enumerate() {
+            let (i, j) = (self.perm_source_row[k], self.perm_source_col[k]);
+            let mut v = values[self.perm_source[k]] * scale[i] * scale[j];
+            if i == j && shift != 0.0 {
+                v += shift;
+            }
+            finite &= v.is_finite();
+            *p = v;
+        }
+        if !finite {
+            // The first non-finite scaled value in the input's order, as `factorise` names it.
+            let (cp, ri) = (&self.col_ptr, &self.row_idx);
+            let index = (0..self.n)
+                .flat_map(|j| (cp[j]..cp[j + 1]).map(move |q| (q, ri[q], j)))
+                .find(|&(q, i, j)| {
+                    let mut v = values[q] * scale[i] * scale[j];
+                    if i == j && shift != 0.0 {
+                        v += shift;
+                    }
+                    !v.is_finite()
+                })
+                .map_or(0, |(q, _, _)| q);
+            return Err(LinearError::NonFinite { index });
+        }
+        self.factorise_permuted()
+    }
+
+    /// The numeric factorisation of `perm_values` (filled by the caller).
+    fn factorise_permuted(&mut self) -> Result<(), LinearError> {
+        let symbolic = self
+            .symbolic
+            .as_ref()
+            .ok_or(LinearError::NotReady { missing: "analyse" })?;
         let sym = self
             .perm_pattern
             .as_ref()
@@ -618,6 +712,17 @@ macro_rules! faer_linear_solver {
             }
             fn factorise(&mut self, values: &[f64]) -> Result<(), LinearError> {
                 self.core.factorise(values)
+            }
+            fn factorise_scaled(
+                &mut self,
+                pattern: &SparsePattern,
+                values: &[f64],
+                scale: &[f64],
+                shift: f64,
+                _work: &mut [f64],
+            ) -> Result<(), LinearError> {
+                check_linear_len("pattern", self.core.row_idx.len(), pattern.nnz())?;
+                self.core.factorise_scaled(values, scale, shift)
             }
             fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearError> {
                 self.core.solve(rhs)

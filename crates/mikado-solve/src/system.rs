@@ -441,18 +441,6 @@ impl System {
                     1.0
                 };
             }
-            let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
-            for j in 0..n {
-                let sj = self.scale[j];
-                for q in cp[j]..cp[j + 1] {
-                    self.factor_values[q] = self.values[q] * self.scale[ri[q]] * sj;
-                }
-            }
-            if shift != 0.0 {
-                for &q in diag {
-                    self.factor_values[q] += shift;
-                }
-            }
         } else {
             self.scale.iter_mut().for_each(|s| *s = 1.0);
             self.factor_values.copy_from_slice(&self.values);
@@ -464,7 +452,18 @@ impl System {
             }
         }
         self.factorisations += 1;
-        let result = self.linear.factorise(&self.factor_values);
+        let result = if self.jacobi_scaling {
+            // The solver scales (in its own copy of the values, for the faer solvers).
+            self.linear.factorise_scaled(
+                pattern,
+                &self.values,
+                &self.scale,
+                shift,
+                &mut self.factor_values,
+            )
+        } else {
+            self.linear.factorise(&self.factor_values)
+        };
         self.held = result.as_ref().ok().map(|_| shift);
         self.factor_current = result.is_ok() && self.assembled_valid;
         self.factor_stamp = self.stamp;

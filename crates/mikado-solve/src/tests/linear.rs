@@ -433,3 +433,72 @@ fn the_kept_reaches_give_faer_s_simplicial_factor_and_failures() {
         assert_eq!(bits(ours.factor_values()), bits(faer.factor_values()));
     }
 }
+
+/// The faer solvers scale the values in their own copy (`factorise_scaled`), with the factor
+/// and the solution of the default (the scaled values formed first, then `factorise`) bit for
+/// bit, with and without a shift, for both kernels and for `LDLᵀ`; and an indefinite matrix
+/// fails at the same equation either way.
+#[test]
+fn scaling_in_the_solver_s_copy_gives_the_default_s_factor() {
+    let n = 200;
+    let (p, v) = spd(n, 500, 21);
+    let mut r = Mix(22);
+    let scale: Vec<f64> = (0..n).map(|_| 0.5 + r.sym().abs()).collect();
+    let b: Vec<f64> = (0..n).map(|_| r.sym()).collect();
+    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+    let scaled = |v: &[f64], shift: f64| {
+        let mut w = vec![0.0; p.nnz()];
+        for j in 0..n {
+            for q in p.col_ptr()[j]..p.col_ptr()[j + 1] {
+                w[q] = v[q] * scale[p.row_idx()[q]] * scale[j];
+            }
+        }
+        if shift != 0.0 {
+            for &q in p.diag() {
+                w[q] += shift;
+            }
+        }
+        w
+    };
+    let mut work = vec![0.0; p.nnz()];
+    for kernel in [CholeskyKernel::Simplicial, CholeskyKernel::Supernodal] {
+        for shift in [0.0, 0.3] {
+            let mut fused = FaerLlt::new().with_kernel(kernel);
+            let mut plain = FaerLlt::new().with_kernel(kernel);
+            fused.analyse(&p).unwrap();
+            plain.analyse(&p).unwrap();
+            fused
+                .factorise_scaled(&p, &v, &scale, shift, &mut work)
+                .unwrap();
+            plain.factorise(&scaled(&v, shift)).unwrap();
+            assert_eq!(bits(fused.factor_values()), bits(plain.factor_values()));
+            let (mut y1, mut y2) = (b.clone(), b.clone());
+            fused.solve_in_place(&mut y1).unwrap();
+            plain.solve_in_place(&mut y2).unwrap();
+            assert_eq!(bits(&y1), bits(&y2), "{kernel:?} shift {shift}");
+        }
+        // Indefinite: one diagonal entry made negative fails at the same equation.
+        let mut w = v.clone();
+        w[p.diag()[77]] = -5.0 * w[p.diag()[77]].abs() - 1.0;
+        let mut fused = FaerLlt::new().with_kernel(kernel);
+        let mut plain = FaerLlt::new().with_kernel(kernel);
+        fused.analyse(&p).unwrap();
+        plain.analyse(&p).unwrap();
+        let e1 = fused.factorise_scaled(&p, &w, &scale, 0.0, &mut work);
+        let e2 = plain.factorise(&scaled(&w, 0.0));
+        assert!(e1.is_err());
+        assert_eq!(e1, e2);
+    }
+    let mut fused = FaerLdlt::new();
+    let mut plain = FaerLdlt::new();
+    fused.analyse(&p).unwrap();
+    plain.analyse(&p).unwrap();
+    fused
+        .factorise_scaled(&p, &v, &scale, 0.1, &mut work)
+        .unwrap();
+    plain.factorise(&scaled(&v, 0.1)).unwrap();
+    let (mut y1, mut y2) = (b.clone(), b.clone());
+    fused.solve_in_place(&mut y1).unwrap();
+    plain.solve_in_place(&mut y2).unwrap();
+    assert_eq!(bits(&y1), bits(&y2));
+}
