@@ -34,9 +34,6 @@
 use crate::error::SolveError;
 use crate::Problem;
 
-/// Marker in the scatter map for a local entry in the strict lower triangle (not stored).
-const SKIP: usize = usize::MAX;
-
 /// Blocks per leaf task in the parallel evaluation.
 const PAR_LEAF: usize = 128;
 
@@ -172,7 +169,7 @@ pub(crate) fn check_len(
 }
 
 /// Per-block values: energies (one per block), gradients (laid out as the block dofs) and
-/// Hessians (laid out as the scatter map).
+/// Hessians (each block's `k × k`, column-major, at `hess_ptr[b]`).
 #[derive(Debug, Clone, Default)]
 struct BlockValues {
     energy: Vec<f64>,
@@ -240,10 +237,9 @@ pub struct Assembler {
     dof_ptr: Vec<usize>,
     dofs: Vec<usize>,
     hess_ptr: Vec<usize>,
-    scatter: Vec<usize>,
     /// The stored (upper-triangle) entries of each block's local Hessian, in local order:
     /// `stored_local[q]` (column-major local index) goes to `stored_pos[q]` of the values, for
-    /// `q` in `stored_ptr[b]..stored_ptr[b + 1]`; the scatter without the skipped entries.
+    /// `q` in `stored_ptr[b]..stored_ptr[b + 1]`: the block → non-zero scatter map.
     stored_ptr: Vec<usize>,
     stored_local: Vec<u32>,
     stored_pos: Vec<usize>,
@@ -309,30 +305,21 @@ impl Assembler {
             kmax = kmax.max(bd.len());
         }
         let pattern = SparsePattern::from_columns(rows);
-        let mut scatter = Vec::with_capacity(hess_ptr[nb]);
-        for b in 0..nb {
-            let bd = &dofs[dof_ptr[b]..dof_ptr[b + 1]];
-            // Local Hessian is column-major: local entry (a, c) at a + c k.
-            for &gc in bd {
-                for &ga in bd {
-                    if ga <= gc {
-                        // Present by construction.
-                        scatter.push(pattern.find(ga, gc).unwrap_or(SKIP));
-                    } else {
-                        scatter.push(SKIP);
-                    }
-                }
-            }
-        }
+        // The stored entries (row ≤ column, present by construction) of each block's local
+        // Hessian, which is column-major: local entry (a, c) at a + c k.
         let mut stored_ptr = Vec::with_capacity(nb + 1);
         let mut stored_local = Vec::new();
         let mut stored_pos = Vec::new();
         stored_ptr.push(0);
         for b in 0..nb {
-            for (l, &p) in scatter[hess_ptr[b]..hess_ptr[b + 1]].iter().enumerate() {
-                if p != SKIP {
-                    stored_local.push(l as u32);
-                    stored_pos.push(p);
+            let bd = &dofs[dof_ptr[b]..dof_ptr[b + 1]];
+            let k = bd.len();
+            for (c, &gc) in bd.iter().enumerate() {
+                for (a, &ga) in bd.iter().enumerate() {
+                    if let Some(p) = (ga <= gc).then(|| pattern.find(ga, gc)).flatten() {
+                        stored_local.push((a + c * k) as u32);
+                        stored_pos.push(p);
+                    }
                 }
             }
             stored_ptr.push(stored_pos.len());
@@ -343,7 +330,6 @@ impl Assembler {
             dof_ptr,
             dofs,
             hess_ptr,
-            scatter,
             stored_ptr,
             stored_local,
             stored_pos,
@@ -386,7 +372,7 @@ impl Assembler {
     pub fn set_parallel(&mut self, on: bool) {
         self.parallel = on;
         if on {
-            let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.scatter.len());
+            let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.hess_ptr[self.n_blocks]);
             self.scratch.allocate(nb, ng, nh);
         }
     }
@@ -402,7 +388,7 @@ impl Assembler {
     pub fn set_reuse(&mut self, on: bool) {
         self.reuse = on;
         if on {
-            let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.scatter.len());
+            let (nb, ng, nh) = (self.n_blocks, self.dofs.len(), self.hess_ptr[self.n_blocks]);
             self.held_values.allocate(nb, ng, nh);
             if self.held.len() != self.n_blocks {
                 self.held = vec![NOTHING; self.n_blocks];

@@ -420,30 +420,25 @@ impl FaerCore {
         }
         check_linear_len("values", self.row_idx.len(), values.len())?;
         check_linear_len("scale", self.n, scale.len())?;
-        let mut finite = true;
+        // The first non-finite scaled value in the input's order, as `factorise` names it.
+        let mut first_bad = usize::MAX;
         for (k, p) in self.perm_values.iter_mut().enumerate() {
-            let (i, j) = (self.perm_source_row[k], self.perm_source_col[k]);
-            let mut v = values[self.perm_source[k]] * scale[i] * scale[j];
+            let (q, i, j) = (
+                self.perm_source[k],
+                self.perm_source_row[k],
+                self.perm_source_col[k],
+            );
+            let mut v = values[q] * scale[i] * scale[j];
             if i == j && shift != 0.0 {
                 v += shift;
             }
-            finite &= v.is_finite();
+            if !v.is_finite() {
+                first_bad = first_bad.min(q);
+            }
             *p = v;
         }
-        if !finite {
-            // The first non-finite scaled value in the input's order, as `factorise` names it.
-            let (cp, ri) = (&self.col_ptr, &self.row_idx);
-            let index = (0..self.n)
-                .flat_map(|j| (cp[j]..cp[j + 1]).map(move |q| (q, ri[q], j)))
-                .find(|&(q, i, j)| {
-                    let mut v = values[q] * scale[i] * scale[j];
-                    if i == j && shift != 0.0 {
-                        v += shift;
-                    }
-                    !v.is_finite()
-                })
-                .map_or(0, |(q, _, _)| q);
-            return Err(LinearError::NonFinite { index });
+        if first_bad != usize::MAX {
+            return Err(LinearError::NonFinite { index: first_bad });
         }
         self.factorise_permuted()
     }

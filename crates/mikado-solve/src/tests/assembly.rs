@@ -1,6 +1,6 @@
 //! Assembly against a dense brute-force sum; parallel == serial bit for bit; input errors.
 
-use super::problems::{Mix, RandomBlocks, SpringChain};
+use super::problems::{bits, Mix, RandomBlocks, SpringChain};
 use crate::{Assembler, Hold, Problem, SolveError, SparsePattern};
 
 /// Dense brute force: `E`, `g`, `K` by looping over blocks and adding every local entry.
@@ -214,7 +214,6 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
     let mut x = random_x(500, 43);
     let mut fresh = Assembler::new(&p).unwrap();
     let nnz = fresh.pattern().nnz();
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     for parallel in [false, true] {
         let mut reuse = Assembler::new(&p).unwrap();
         reuse.set_parallel(parallel);
@@ -307,7 +306,6 @@ fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
     let mut x = random_x(500, 8);
     let mut fresh = Assembler::new(&p).unwrap();
     let nnz = fresh.pattern().nnz();
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     let touching = (0..p.n_blocks())
         .filter(|&b| p.block_dofs(b).contains(&11))
         .count() as u64;
@@ -377,7 +375,6 @@ fn held_gradients_serve_gradient_passes_not_hessian_passes() {
     let mut x = random_x(300, 10);
     let mut fresh = Assembler::new(&p).unwrap();
     let nnz = fresh.pattern().nnz();
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     let mut asm = Assembler::new(&p).unwrap();
     asm.set_reuse(true);
     let (mut g1, mut g2) = (vec![0.0; 300], vec![0.0; 300]);

@@ -1,6 +1,6 @@
 //! Each linear solver against the dense reference; failed pivots name their equation.
 
-use super::problems::{Mix, RandomBlocks};
+use super::problems::{bits, Mix, RandomBlocks};
 use crate::{
     Assembler, CholeskyKernel, DenseKind, DenseReference, FaerLdlt, FaerLlt, FillOrdering,
     LinearError, LinearSolver, SparsePattern,
@@ -404,7 +404,6 @@ fn the_kept_reaches_give_faer_s_simplicial_factor_and_failures() {
         ours.analyse(&p).unwrap();
         faer.analyse(&p).unwrap();
         faer.use_faer_simplicial();
-        let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
         let mut r = Mix(seed + 101);
         let mut failed = 0;
         for round in 0..8usize {
@@ -445,7 +444,6 @@ fn scaling_in_the_solver_s_copy_gives_the_default_s_factor() {
     let mut r = Mix(22);
     let scale: Vec<f64> = (0..n).map(|_| 0.5 + r.sym().abs()).collect();
     let b: Vec<f64> = (0..n).map(|_| r.sym()).collect();
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     let scaled = |v: &[f64], shift: f64| {
         let mut w = vec![0.0; p.nnz()];
         for j in 0..n {
@@ -488,6 +486,14 @@ fn scaling_in_the_solver_s_copy_gives_the_default_s_factor() {
         let e2 = plain.factorise(&scaled(&w, 0.0));
         assert!(e1.is_err());
         assert_eq!(e1, e2);
+        // Non-finite values: the same first position of the input named, either way.
+        let mut w = v.clone();
+        let (q1, q2) = (p.col_ptr()[120] + 1, p.col_ptr()[40]);
+        w[q1] = f64::NAN;
+        w[q2] = f64::INFINITY;
+        let e1 = fused.factorise_scaled(&p, &w, &scale, 0.2, &mut work);
+        assert_eq!(e1, Err(LinearError::NonFinite { index: q1.min(q2) }));
+        assert_eq!(e1, plain.factorise(&scaled(&w, 0.2)));
     }
     let mut fused = FaerLdlt::new();
     let mut plain = FaerLdlt::new();

@@ -2,6 +2,11 @@
 
 use crate::Problem;
 
+/// The bits of each value (for comparisons that must be exact, `-0.0` against `0.0` included).
+pub fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|a| a.to_bits()).collect()
+}
+
 /// A chain of nonlinear springs on a line: unknown `i` is the position of node `i`; spring `b`
 /// joins nodes `b` and `b+1` with energy `½ k u² + ¼ c u⁴`, `u = x_{b+1} − x_b` (stiffening for
 /// `c > 0`). Force `k u + c u³`.

@@ -3,7 +3,7 @@
 //! local snap-through costs fewer global iterations with it than without, landing on the same
 //! state.
 
-use super::problems::{SnappingArms, SpringChain};
+use super::problems::{bits, SnappingArms, SpringChain};
 use crate::nonlinear::relax::{Relaxer, ResidualTest};
 use crate::{
     Context, FaerLlt, IterationInfo, Newton, NewtonSettings, NonlinearSolver, Observer, Outcome,
@@ -183,7 +183,6 @@ fn kept_patches_relax_exactly_as_patches_built_at_each_pass() {
     let (x_u, moves_u, kept_u) = run(false);
     assert!(moves_c.iter().all(|&(m, _)| m == 1), "{moves_c:?}");
     assert_eq!(moves_c, moves_u);
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&x_c), bits(&x_u));
     assert!(kept_c >= 1, "the hub's patch is kept");
     assert_eq!(kept_u, 0, "nothing is kept without a budget");
@@ -455,7 +454,6 @@ fn two_thread_relaxation_is_bit_identical_to_serial() {
     assert!(x_s[2..].iter().all(|&z| z > 0.9), "every arm snapped");
     assert_eq!(serial.iterations, parallel.iterations);
     assert_eq!(serial.local_iterations, parallel.local_iterations);
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&x_s), bits(&x_p));
     assert_eq!(bits(&e_s), bits(&e_p));
 }
@@ -492,7 +490,6 @@ fn block_reuse_changes_the_cost_not_one_bit_of_the_solve() {
     assert_eq!(off.status, Status::Converged, "{off:?}");
     assert_eq!(off.iterations, on.iterations);
     assert_eq!(off.local_iterations, on.local_iterations);
-    let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&x_off), bits(&x_on));
     assert_eq!(bits(&e_off), bits(&e_on));
     assert_eq!(reused_off, 0);
