@@ -180,6 +180,8 @@ struct FaerCore {
     reach: Option<crate::simplicial::Reach>,
     x_scratch: Vec<f64>,
     next_scratch: Vec<usize>,
+    /// The permuted right-hand side of [`crate::simplicial::solve`].
+    solve_scratch: Vec<f64>,
 }
 
 /// The failed pivot of a faer `LLᵀ` factorisation.
@@ -231,6 +233,7 @@ impl FaerCore {
             reach: None,
             x_scratch: Vec::new(),
             next_scratch: Vec::new(),
+            solve_scratch: Vec::new(),
         }
     }
 
@@ -292,6 +295,7 @@ impl FaerCore {
                 l.row_idx(),
             ));
             self.x_scratch = vec![0.0; self.n];
+            self.solve_scratch = vec![0.0; self.n];
             self.next_scratch = vec![0; self.n];
         }
         self.symbolic = Some(symbolic);
@@ -593,6 +597,26 @@ impl FaerCore {
         }
         check_linear_len("rhs", self.n, rhs.len())?;
         let n = self.n;
+        if let (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s), Some(_), Some(perm)) = (
+            self.kind,
+            symbolic.raw(),
+            self.reach.as_ref(),
+            symbolic.perm(),
+        ) {
+            // faer's simplicial solve with plain slices (bit-identical solution).
+            let (fwd, inv) = perm.arrays();
+            self.solve_scratch.resize(n, 0.0);
+            crate::simplicial::solve(
+                s.col_ptr(),
+                s.row_idx(),
+                &self.l_values,
+                fwd,
+                inv,
+                rhs,
+                &mut self.solve_scratch,
+            );
+            return Ok(());
+        }
         let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.buffer);
         match self.kind {

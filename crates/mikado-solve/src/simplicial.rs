@@ -120,3 +120,52 @@ pub(crate) fn factorise(
     }
     Ok(())
 }
+
+/// Solves `A y = rhs` in place with the factor of [`factorise`] of the permuted matrix
+/// `P A Pᵀ = L Lᵀ`: `rhs` is gathered through `perm_fwd` (`work[i] = rhs[perm_fwd[i]]`), solved
+/// with `L` and then `Lᵀ`, and scattered back through `perm_inv`. faer's simplicial solve
+/// (`LltRef::solve_in_place_with_conj`) with its arithmetic in its order, so the solution is
+/// faer's bit for bit (checked in the tests): the forward solve scales column `j` by the
+/// reciprocal of its diagonal and updates the rows below it; the transposed solve accumulates
+/// each column's products from its last row up, from zero. `work` has length `n`.
+pub(crate) fn solve(
+    l_col_ptr: &[usize],
+    l_row_idx: &[usize],
+    l_values: &[f64],
+    perm_fwd: &[usize],
+    perm_inv: &[usize],
+    rhs: &mut [f64],
+    work: &mut [f64],
+) {
+    let n = l_col_ptr.len() - 1;
+    let work = &mut work[..n];
+    for (w, &f) in work.iter_mut().zip(perm_fwd) {
+        *w = rhs[f];
+    }
+    for j in 0..n {
+        let (start, end) = (l_col_ptr[j], l_col_ptr[j + 1]);
+        let xj = work[j] * l_values[start].recip();
+        work[j] = xj;
+        for (&i, &lij) in l_row_idx[start + 1..end]
+            .iter()
+            .zip(&l_values[start + 1..end])
+        {
+            work[i] -= lij * xj;
+        }
+    }
+    for j in (0..n).rev() {
+        let (start, end) = (l_col_ptr[j], l_col_ptr[j + 1]);
+        let mut acc = 0.0;
+        for (&i, &lij) in l_row_idx[start + 1..end]
+            .iter()
+            .zip(&l_values[start + 1..end])
+            .rev()
+        {
+            acc += lij * work[i];
+        }
+        work[j] = (work[j] - acc) * l_values[start].recip();
+    }
+    for (r, &i) in rhs.iter_mut().zip(perm_inv) {
+        *r = work[i];
+    }
+}

@@ -391,7 +391,7 @@ fn the_permuted_pattern_gives_faer_s_own_factor_bit_for_bit() {
 }
 
 /// The simplicial `LLᵀ` with the reaches computed once (`crate::simplicial`) gives faer's own
-/// simplicial factor bit for bit, and fails at the same equation on indefinite matrices: random
+/// simplicial factor and solution bit for bit, and fails at the same equation on indefinite matrices: random
 /// SPD matrices, then the same with negative diagonal entries at random places (each run of the
 /// kernel also leaves its scratch clean for the next).
 #[test]
@@ -418,6 +418,12 @@ fn the_kept_reaches_give_faer_s_simplicial_factor_and_failures() {
             assert_eq!(a, b, "seed {seed} round {round}");
             if a.is_ok() {
                 assert_eq!(bits(ours.factor_values()), bits(faer.factor_values()));
+                // The solve with plain slices (`simplicial::solve`) against faer's own.
+                let rhs: Vec<f64> = (0..n).map(|_| r.sym()).collect();
+                let (mut ya, mut yb) = (rhs.clone(), rhs);
+                ours.solve_in_place(&mut ya).unwrap();
+                faer.solve_in_place(&mut yb).unwrap();
+                assert_eq!(bits(&ya), bits(&yb), "seed {seed} round {round}");
             } else {
                 failed += 1;
             }
