@@ -826,7 +826,7 @@ impl NetworkProblem {
         }
         let mut psi = Vec::with_capacity(self.geometry.len());
         for e in 0..self.geometry.len() {
-            let l = self.local_of(x, e);
+            let l = self.kinematics_of(x, e);
             let p = 0.5 * (l.phi_a + l.phi_b);
             if !p.is_finite() {
                 return false;
@@ -894,6 +894,13 @@ impl NetworkProblem {
         mikado_beam::local_state_with(&self.geometry[e], &self.section, &u, self.axial_strain)
     }
 
+    /// The corotational kinematics (chord, chord rotation, end rotations) of element index `e`
+    /// (in range) for a state of the right length: the rotations of [`local_of`](Self::local_of)
+    /// bit for bit, without the axial strain and moments.
+    fn kinematics_of(&self, x: &[f64], e: usize) -> mikado_beam::Kinematics {
+        mikado_beam::kinematics(&self.geometry[e], &self.local_dofs(x, e))
+    }
+
     /// One element's energy split.
     ///
     /// Errors as [`element_local_dofs`](Self::element_local_dofs).
@@ -919,7 +926,7 @@ impl NetworkProblem {
         let mut best = (0.0, None);
         for e in 0..self.geometry.len() {
             let id = ElementId::new(e);
-            let l = self.local_of(x, e);
+            let l = self.kinematics_of(x, e);
             let m = l.phi_a.abs().max(l.phi_b.abs());
             if best.1.is_none() || m > best.0 {
                 best = (m, Some(id));
@@ -948,7 +955,7 @@ impl NetworkProblem {
         }
         let count = (0..n)
             .filter(|&e| {
-                let l = self.local_of(x, e);
+                let l = self.kinematics_of(x, e);
                 l.phi_a.abs().max(l.phi_b.abs()) > threshold
             })
             .count();

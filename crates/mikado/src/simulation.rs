@@ -120,13 +120,14 @@ pub struct EnergySplit {
 }
 
 /// The readings of the current state behind the readers that cannot fail
-/// ([`Simulation::macro_dofs`], [`Simulation::energy_split`], [`Simulation::element_forces`],
-/// [`Simulation::network_stress`], [`Simulation::max_local_rotation`], [`Simulation::state`],
-/// [`Simulation::deformed_state`])
+/// ([`Simulation::macro_dofs`], [`Simulation::energy_split`], [`Simulation::network_stress`],
+/// [`Simulation::state`], [`Simulation::deformed_state`])
 /// and the curve row: computed once, with the state's length checked (`mikado_rve`'s readers
 /// return [`RveError::StateLength`](mikado_rve::RveError::StateLength)), wherever the state
 /// changes (at build, after a converged step, in restore, set_unknowns and set_macro_dof), so
-/// that those readers neither check nor panic.
+/// that those readers neither check nor panic. The per-element readers
+/// ([`Simulation::element_forces`], [`Simulation::max_local_rotation`]) read the state on demand
+/// instead: a step does not need them, and their state has been checked here.
 #[derive(Clone, Debug, PartialEq)]
 struct Readout {
     /// `[U1, U2, U12]`.
@@ -137,16 +138,12 @@ struct Readout {
     report: mikado_rve::Report,
     /// The network stress made dimensionless, `σ̄ = σ L/EA`.
     network_stress_bar: mikado_rve::Stress,
-    /// The element forces, in mesh element order.
-    elements: Vec<ElementForces>,
-    /// The largest local end rotation (radians).
-    max_rotation: f64,
     /// The state as `mikado-post`'s owned state ([`Simulation::deformed_state`]).
     owned: mikado_post::OwnedState,
 }
 
 impl Readout {
-    /// The readings of `problem` at `x`, with forces in units of `ea` and `ea·l`.
+    /// The readings of `problem` at `x`, with stresses in units of `ea/l`.
     fn of(
         problem: &NetworkProblem,
         x: &[f64],
@@ -154,25 +151,11 @@ impl Readout {
         l: f64,
     ) -> Result<Readout, mikado_rve::RveError> {
         let report = mikado_rve::Report::at(problem, x)?;
-        let elements = (0..problem.n_elements())
-            .map(|e| {
-                let id = ElementId::new(e);
-                let b = problem.element_local(x, id)?;
-                Ok(ElementForces {
-                    element: id,
-                    axial: b.axial_force / ea,
-                    moment_a: b.moment_a / (ea * l),
-                    moment_b: b.moment_b / (ea * l),
-                })
-            })
-            .collect::<Result<Vec<_>, mikado_rve::RveError>>()?;
         Ok(Readout {
             q: problem.macro_values(x)?,
             box_size: problem.box_size(x)?,
             network_stress_bar: report.network_stress.dimensionless(l, ea)?,
             report,
-            elements,
-            max_rotation: problem.max_local_rotation(x)?.0,
             owned: crate::post::owned_state(problem, x)?,
         })
     }
@@ -1121,7 +1104,23 @@ impl Simulation {
     /// The forces in every element now, in mesh element order (see [`ElementForces`] for units
     /// and signs).
     pub fn element_forces(&self) -> Vec<ElementForces> {
-        self.readout.elements.clone()
+        let (ea, l) = (self.config.material.ea, self.filament_length);
+        let x = self.stepper.state();
+        // Read on demand (one pass over the elements, which a step does not need): the state
+        // has the problem's length wherever it is set (checked by the readout then), and every
+        // id below is in range, so no element is left out.
+        (0..self.problem.n_elements())
+            .filter_map(|e| {
+                let id = ElementId::new(e);
+                let b = self.problem.element_local(x, id).ok()?;
+                Some(ElementForces {
+                    element: id,
+                    axial: b.axial_force / ea,
+                    moment_a: b.moment_a / (ea * l),
+                    moment_b: b.moment_b / (ea * l),
+                })
+            })
+            .collect()
     }
 
     /// The energies now, in units of `EA·L` (the curve's `energy_*` columns).
@@ -1448,7 +1447,10 @@ impl Simulation {
     /// [`NetworkProblem::max_local_rotation`](mikado_rve::NetworkProblem::max_local_rotation);
     /// refine with a smaller `max_element_fraction` when it exceeds ≈ 1).
     pub fn max_local_rotation(&self) -> f64 {
-        self.readout.max_rotation
+        // On demand, like `element_forces` (the state's length is the problem's).
+        self.problem
+            .max_local_rotation(self.stepper.state())
+            .map_or(0.0, |(m, _)| m)
     }
 
     /// The fraction of elements (0..=1) whose end rotation from the chord exceeds `threshold`
