@@ -39,6 +39,24 @@ impl ser::Error for Failed {
 
 type Res = Result<(), Failed>;
 
+/// The starts of the compound values: the checker itself checks their parts.
+macro_rules! open_compounds {
+    ($($method:ident ($($ty:ty),*)),* $(,)?) => {$(
+        fn $method(self, $(_: $ty),*) -> Result<Self, Failed> {
+            Ok(self)
+        }
+    )*};
+}
+
+/// The scalars that hold no float: nothing to check.
+macro_rules! ignore_scalars {
+    ($($method:ident ($ty:ty)),* $(,)?) => {$(
+        fn $method(self, _: $ty) -> Res {
+            Ok(())
+        }
+    )*};
+}
+
 impl ser::Serializer for &mut Check {
     type Ok = ();
     type Error = Failed;
@@ -58,42 +76,20 @@ impl ser::Serializer for &mut Check {
         self.finite &= v.is_finite();
         Ok(())
     }
-    fn serialize_bool(self, _: bool) -> Res {
-        Ok(())
-    }
-    fn serialize_i8(self, _: i8) -> Res {
-        Ok(())
-    }
-    fn serialize_i16(self, _: i16) -> Res {
-        Ok(())
-    }
-    fn serialize_i32(self, _: i32) -> Res {
-        Ok(())
-    }
-    fn serialize_i64(self, _: i64) -> Res {
-        Ok(())
-    }
-    fn serialize_u8(self, _: u8) -> Res {
-        Ok(())
-    }
-    fn serialize_u16(self, _: u16) -> Res {
-        Ok(())
-    }
-    fn serialize_u32(self, _: u32) -> Res {
-        Ok(())
-    }
-    fn serialize_u64(self, _: u64) -> Res {
-        Ok(())
-    }
-    fn serialize_char(self, _: char) -> Res {
-        Ok(())
-    }
-    fn serialize_str(self, _: &str) -> Res {
-        Ok(())
-    }
-    fn serialize_bytes(self, _: &[u8]) -> Res {
-        Ok(())
-    }
+    ignore_scalars!(
+        serialize_bool(bool),
+        serialize_i8(i8),
+        serialize_i16(i16),
+        serialize_i32(i32),
+        serialize_i64(i64),
+        serialize_u8(u8),
+        serialize_u16(u16),
+        serialize_u32(u32),
+        serialize_u64(u64),
+        serialize_char(char),
+        serialize_str(&str),
+        serialize_bytes(&[u8]),
+    );
     fn serialize_none(self) -> Res {
         Ok(())
     }
@@ -121,39 +117,15 @@ impl ser::Serializer for &mut Check {
     ) -> Res {
         value.serialize(self)
     }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Self, Failed> {
-        Ok(self)
-    }
-    fn serialize_tuple(self, _: usize) -> Result<Self, Failed> {
-        Ok(self)
-    }
-    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self, Failed> {
-        Ok(self)
-    }
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self, Failed> {
-        Ok(self)
-    }
-    fn serialize_map(self, _: Option<usize>) -> Result<Self, Failed> {
-        Ok(self)
-    }
-    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Self, Failed> {
-        Ok(self)
-    }
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self, Failed> {
-        Ok(self)
-    }
+    open_compounds!(
+        serialize_seq(Option<usize>),
+        serialize_tuple(usize),
+        serialize_tuple_struct(&'static str, usize),
+        serialize_tuple_variant(&'static str, u32, &'static str, usize),
+        serialize_map(Option<usize>),
+        serialize_struct(&'static str, usize),
+        serialize_struct_variant(&'static str, u32, &'static str, usize),
+    );
 }
 
 /// The compound serialisers: each element, field, key or value is checked in turn.
