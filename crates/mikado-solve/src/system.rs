@@ -365,6 +365,22 @@ impl System {
                 .all(|(a, b)| a.to_bits() == b.to_bits())
     }
 
+    /// Undoes [`apply_constraints`](Self::apply_constraints) on the values it left: the
+    /// couplings of prescribed unknowns and their diagonals back from what it saved (the
+    /// unconstrained matrix bit for bit).
+    fn remove_constraints(&mut self) {
+        if self.prescribed.is_empty() {
+            return;
+        }
+        for (k, &q) in self.bc_zero.iter().enumerate() {
+            self.values[q] = self.bc_saved[k];
+        }
+        let diag = self.assembler.pattern().diag();
+        for (k, &i) in self.prescribed.iter().enumerate() {
+            self.values[diag[i]] = self.prescribed_diag_signed[k];
+        }
+    }
+
     fn apply_constraints(&mut self) {
         if self.prescribed.is_empty() {
             return;
@@ -701,7 +717,9 @@ impl System {
     /// prescribed unknowns move by `delta[i]` (entries of `delta` on prescribed unknowns, input)
     /// and the external force changes by `delta_f`. Solves `K_ff Δx_f = Δf_f − K_fp Δa_p`
     /// (without the current residual) and writes `Δx_f` into the free entries of `delta`.
-    /// Assembles at `x`, so the stored gradient and matrix afterwards belong to `x`.
+    /// Assembles at `x`, so the stored gradient and matrix afterwards belong to `x`; when the
+    /// last assembly was at `x` already (bit for bit, as a converged solve leaves the system), its
+    /// matrix is reused instead, with the same values, and no block is evaluated.
     pub fn tangent_increment(
         &mut self,
         problem: &dyn Problem,
@@ -711,7 +729,15 @@ impl System {
     ) -> Result<(), TangentError> {
         check_len("delta", self.n(), delta.len())?;
         check_len("delta_f", self.n(), delta_f.len())?;
-        self.assemble_raw(problem, x)?;
+        if self.assembled_valid && self.assembled_at(x) {
+            // The constrained matrix of this very state is held (the solver's last assembly, at
+            // the converged state): the unconstrained one back from what the constraints saved,
+            // bit for bit the matrix `assemble_raw` would give (the assembly is deterministic),
+            // without another Hessian pass.
+            self.remove_constraints();
+        } else {
+            self.assemble_raw(problem, x)?;
+        }
         for i in 0..delta.len() {
             if !self.fixed[i] {
                 delta[i] = 0.0;

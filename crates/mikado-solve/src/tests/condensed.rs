@@ -1,7 +1,7 @@
 //! [`System::condensed_stiffness`]: the Schur complement on the prescribed unknowns, against the
 //! closed form of a spring chain in series and a dense Schur complement of random SPD blocks.
 
-use super::problems::{Mix, RandomBlocks, SpringChain};
+use super::problems::{bits, Mix, RandomBlocks, SpringChain};
 use crate::{FaerLdlt, FaerLlt, LinearError, Problem, System, TangentError};
 
 /// A stretched chain of `n` equal stiffening springs held at both ends: in series its end
@@ -159,4 +159,51 @@ fn a_mechanism_among_the_free_unknowns_is_a_typed_error() {
         sys.condensed_stiffness(&p, &x, &[11]),
         Err(TangentError::Solve(_))
     ));
+}
+
+/// A tangent predictor at the state the system last assembled (the solver's converged state)
+/// takes the unconstrained matrix back from what the constraints saved instead of assembling it
+/// again: no block is evaluated, and the increment, the matrix left behind and a factorisation
+/// of it are those of a system that assembles afresh, bit for bit (random blocks, two prescribed
+/// sets, LLᵀ on a shifted SPD sum).
+#[test]
+fn a_tangent_predictor_at_the_assembled_state_assembles_nothing_and_changes_no_bit() {
+    for (seed, prescribed) in [(3u64, vec![0usize, 7]), (4, vec![2, 5, 11])] {
+        let n = 16;
+        let p = RandomBlocks::new(n, 40, seed);
+        let mut r = Mix(seed + 50);
+        let x: Vec<f64> = (0..n).map(|_| 0.1 * r.sym()).collect();
+        let mut delta0 = vec![0.0; n];
+        for &d in &prescribed {
+            delta0[d] = 1e-3 * (1.0 + d as f64);
+        }
+        let df: Vec<f64> = (0..n).map(|_| 1e-4 * r.sym()).collect();
+        let mut held = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+        let mut fresh = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+        held.set_prescribed(&prescribed).unwrap();
+        fresh.set_prescribed(&prescribed).unwrap();
+        // The held system has assembled (and factorised) at x, as a converged solve leaves it.
+        held.assemble(&p, &x).unwrap();
+        held.factorise(0.0).unwrap();
+        let before = held.assembler_mut().block_counts();
+        let (mut a, mut b) = (delta0.clone(), delta0.clone());
+        held.tangent_increment(&p, &x, &mut a, &df).unwrap();
+        assert_eq!(
+            held.assembler_mut().block_counts(),
+            before,
+            "seed {seed}: no block evaluated"
+        );
+        fresh.tangent_increment(&p, &x, &mut b, &df).unwrap();
+        assert_eq!(bits(&a), bits(&b), "seed {seed}: the increment");
+        assert_eq!(
+            bits(held.matrix_values()),
+            bits(fresh.matrix_values()),
+            "seed {seed}: the constrained matrix left behind"
+        );
+        // Both hold a factorisation of that matrix: the same solution.
+        let (mut ya, mut yb) = (df.clone(), df.clone());
+        held.solve(&mut ya).unwrap();
+        fresh.solve(&mut yb).unwrap();
+        assert_eq!(bits(&ya), bits(&yb), "seed {seed}: the factorisation");
+    }
 }
