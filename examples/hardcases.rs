@@ -9,7 +9,7 @@
 //! The report is rewritten after every case, so an interrupted run keeps the rows it has.
 //!
 //! ```sh
-//! cargo run --release -p mikado-workspace --example hardcases            # the full suite (hours)
+//! cargo run --release -p mikado-workspace --example hardcases            # the full suite (~17 min)
 //! cargo run --release -p mikado-workspace --example hardcases -- --quick # the ρ̄ 13 subset
 //! # options: --filter SUBSTR (repeatable: a case runs if its name contains any of them)
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
@@ -155,7 +155,7 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
         let _ = writeln!(
             md,
             "> **This is the quick subset** (`--quick`: {} of the suite's {} cases, all at ρ̄ 13 in a 4L box, \
-             so the 8L and 16L boxes are not in it). The full suite is `cargo run --release -p mikado-workspace --example hardcases` and takes hours.\n",
+             so the 8L and 16L boxes are not in it). The full suite is `cargo run --release -p mikado-workspace --example hardcases` and takes about 17 minutes on one core (996 s wall on 2026-12-18).\n",
             h.selected, h.total
         );
     }
