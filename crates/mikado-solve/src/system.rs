@@ -49,6 +49,9 @@ pub struct System {
     /// to it under the current constraints.
     assembled_x: Vec<f64>,
     assembled_valid: bool,
+    /// Whether the external force changed (bit for bit) since the last full assembly, so that
+    /// the gradient stored with it is no longer that of the current force.
+    force_changed: bool,
     /// Whether the factorisation the linear solver holds is of the current `values`.
     factor_current: bool,
     /// Round-off resolution scale of each unknown ([`Problem::roundoff_scales`]).
@@ -111,6 +114,7 @@ impl System {
             prescribed_diag_signed: Vec::new(),
             assembled_x: vec![0.0; n],
             assembled_valid: false,
+            force_changed: false,
             factor_current: false,
             roundoff,
             held: None,
@@ -229,6 +233,12 @@ impl System {
             return Err(SolveError::NonFinite {
                 what: "external force",
             });
+        }
+        if f.iter()
+            .zip(&self.f_ext)
+            .any(|(a, b)| a.to_bits() != b.to_bits())
+        {
+            self.force_changed = true;
         }
         self.f_ext.copy_from_slice(f);
         Ok(())
@@ -353,6 +363,7 @@ impl System {
         if x.len() == self.assembled_x.len() {
             self.assembled_x.copy_from_slice(x);
             self.assembled_valid = true;
+            self.force_changed = false;
         }
         pi
     }
@@ -718,8 +729,9 @@ impl System {
     /// and the external force changes by `delta_f`. Solves `K_ff Δx_f = Δf_f − K_fp Δa_p`
     /// (without the current residual) and writes `Δx_f` into the free entries of `delta`.
     /// Assembles at `x`, so the stored gradient and matrix afterwards belong to `x`; when the
-    /// last assembly was at `x` already (bit for bit, as a converged solve leaves the system), its
-    /// matrix is reused instead, with the same values, and no block is evaluated.
+    /// last assembly was at `x` already (bit for bit, as a converged solve leaves the system) and
+    /// the external force has not changed since, its matrix and gradient are reused instead, with
+    /// the same values, and no block is evaluated.
     pub fn tangent_increment(
         &mut self,
         problem: &dyn Problem,
@@ -729,11 +741,12 @@ impl System {
     ) -> Result<(), TangentError> {
         check_len("delta", self.n(), delta.len())?;
         check_len("delta_f", self.n(), delta_f.len())?;
-        if self.assembled_valid && self.assembled_at(x) {
+        if self.assembled_valid && !self.force_changed && self.assembled_at(x) {
             // The constrained matrix of this very state is held (the solver's last assembly, at
-            // the converged state): the unconstrained one back from what the constraints saved,
-            // bit for bit the matrix `assemble_raw` would give (the assembly is deterministic),
-            // without another Hessian pass.
+            // the converged state), with its gradient for the same external force: the
+            // unconstrained matrix back from what the constraints saved, bit for bit the one
+            // `assemble_raw` would give (the assembly is deterministic), without another Hessian
+            // pass.
             self.remove_constraints();
         } else {
             self.assemble_raw(problem, x)?;

@@ -165,7 +165,7 @@ fn a_mechanism_among_the_free_unknowns_is_a_typed_error() {
 /// takes the unconstrained matrix back from what the constraints saved instead of assembling it
 /// again: no block is evaluated, and the increment, the matrix left behind and a factorisation
 /// of it are those of a system that assembles afresh, bit for bit (random blocks, two prescribed
-/// sets, LLᵀ on a shifted SPD sum).
+/// sets, LLᵀ on a shifted SPD sum). After the external force changed it assembles again.
 #[test]
 fn a_tangent_predictor_at_the_assembled_state_assembles_nothing_and_changes_no_bit() {
     for (seed, prescribed) in [(3u64, vec![0usize, 7]), (4, vec![2, 5, 11])] {
@@ -205,5 +205,24 @@ fn a_tangent_predictor_at_the_assembled_state_assembles_nothing_and_changes_no_b
         held.solve(&mut ya).unwrap();
         fresh.solve(&mut yb).unwrap();
         assert_eq!(bits(&ya), bits(&yb), "seed {seed}: the factorisation");
+        // A new external force since that assembly: the gradient stored with it is stale, so the
+        // predictor assembles again (and its gradient is the fresh system's).
+        let f: Vec<f64> = (0..n).map(|_| 1e-2 * r.sym()).collect();
+        held.set_external_force(&f).unwrap();
+        fresh.set_external_force(&f).unwrap();
+        let before = held.assembler_mut().block_counts();
+        let (mut a, mut b) = (delta0.clone(), delta0.clone());
+        held.tangent_increment(&p, &x, &mut a, &df).unwrap();
+        assert!(
+            held.assembler_mut().block_counts().0 > before.0,
+            "seed {seed}"
+        );
+        fresh.tangent_increment(&p, &x, &mut b, &df).unwrap();
+        assert_eq!(bits(&a), bits(&b), "seed {seed}: the increment, new force");
+        assert_eq!(
+            bits(held.gradient()),
+            bits(fresh.gradient()),
+            "seed {seed}: the gradient with the new force"
+        );
     }
 }
