@@ -49,9 +49,10 @@ pub struct System {
     /// to it under the current constraints.
     assembled_x: Vec<f64>,
     assembled_valid: bool,
-    /// Whether the external force changed (bit for bit) since the last full assembly, so that
-    /// the gradient stored with it is no longer that of the current force.
-    force_changed: bool,
+    /// Whether the stored energy and gradient are no longer those of the last full assembly: a
+    /// gradient pass at another state overwrote them, or the external force changed (bit for
+    /// bit) since.
+    gradient_stale: bool,
     /// Whether the factorisation the linear solver holds is of the current `values`.
     factor_current: bool,
     /// Round-off resolution scale of each unknown ([`Problem::roundoff_scales`]).
@@ -114,7 +115,7 @@ impl System {
             prescribed_diag_signed: Vec::new(),
             assembled_x: vec![0.0; n],
             assembled_valid: false,
-            force_changed: false,
+            gradient_stale: false,
             factor_current: false,
             roundoff,
             held: None,
@@ -238,7 +239,7 @@ impl System {
             .zip(&self.f_ext)
             .any(|(a, b)| a.to_bits() != b.to_bits())
         {
-            self.force_changed = true;
+            self.gradient_stale = true;
         }
         self.f_ext.copy_from_slice(f);
         Ok(())
@@ -304,6 +305,7 @@ impl System {
         problem: &dyn Problem,
         x: &[f64],
     ) -> Result<f64, SolveError> {
+        self.gradient_stale = true;
         let s = self
             .assembler
             .energy_gradient(problem, x, &mut self.gradient)?;
@@ -320,6 +322,7 @@ impl System {
         x: &[f64],
         hold: crate::Hold,
     ) -> Result<f64, SolveError> {
+        self.gradient_stale = true;
         let s = self
             .assembler
             .energy_gradient_holding(problem, x, &mut self.gradient, hold)?;
@@ -363,7 +366,7 @@ impl System {
         if x.len() == self.assembled_x.len() {
             self.assembled_x.copy_from_slice(x);
             self.assembled_valid = true;
-            self.force_changed = false;
+            self.gradient_stale = false;
         }
         pi
     }
@@ -730,8 +733,8 @@ impl System {
     /// (without the current residual) and writes `Δx_f` into the free entries of `delta`.
     /// Assembles at `x`, so the stored gradient and matrix afterwards belong to `x`; when the
     /// last assembly was at `x` already (bit for bit, as a converged solve leaves the system) and
-    /// the external force has not changed since, its matrix and gradient are reused instead, with
-    /// the same values, and no block is evaluated.
+    /// neither a gradient pass nor a new external force has replaced its gradient since, its
+    /// matrix and gradient are reused instead, with the same values, and no block is evaluated.
     pub fn tangent_increment(
         &mut self,
         problem: &dyn Problem,
@@ -741,7 +744,7 @@ impl System {
     ) -> Result<(), TangentError> {
         check_len("delta", self.n(), delta.len())?;
         check_len("delta_f", self.n(), delta_f.len())?;
-        if self.assembled_valid && !self.force_changed && self.assembled_at(x) {
+        if self.assembled_valid && !self.gradient_stale && self.assembled_at(x) {
             // The constrained matrix of this very state is held (the solver's last assembly, at
             // the converged state), with its gradient for the same external force: the
             // unconstrained matrix back from what the constraints saved, bit for bit the one

@@ -165,7 +165,8 @@ fn a_mechanism_among_the_free_unknowns_is_a_typed_error() {
 /// takes the unconstrained matrix back from what the constraints saved instead of assembling it
 /// again: no block is evaluated, and the increment, the matrix left behind and a factorisation
 /// of it are those of a system that assembles afresh, bit for bit (random blocks, two prescribed
-/// sets, LLᵀ on a shifted SPD sum). After the external force changed it assembles again.
+/// sets, LLᵀ on a shifted SPD sum). After the external force changed, or a gradient pass at
+/// another state replaced the stored gradient, it assembles again.
 #[test]
 fn a_tangent_predictor_at_the_assembled_state_assembles_nothing_and_changes_no_bit() {
     for (seed, prescribed) in [(3u64, vec![0usize, 7]), (4, vec![2, 5, 11])] {
@@ -223,6 +224,27 @@ fn a_tangent_predictor_at_the_assembled_state_assembles_nothing_and_changes_no_b
             bits(held.gradient()),
             bits(fresh.gradient()),
             "seed {seed}: the gradient with the new force"
+        );
+        // A gradient pass at another state since the assembly at x: likewise.
+        let y: Vec<f64> = x.iter().map(|v| v + 1e-3).collect();
+        held.assemble_gradient(&p, &y).unwrap();
+        let before = held.assembler_mut().block_counts();
+        let (mut a, mut b) = (delta0.clone(), delta0.clone());
+        held.tangent_increment(&p, &x, &mut a, &df).unwrap();
+        assert!(
+            held.assembler_mut().block_counts().0 > before.0,
+            "seed {seed}"
+        );
+        fresh.tangent_increment(&p, &x, &mut b, &df).unwrap();
+        assert_eq!(
+            bits(&a),
+            bits(&b),
+            "seed {seed}: the increment after a pass at y"
+        );
+        assert_eq!(
+            bits(held.gradient()),
+            bits(fresh.gradient()),
+            "seed {seed}: the gradient at x again"
         );
     }
 }
