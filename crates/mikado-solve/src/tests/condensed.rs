@@ -211,40 +211,26 @@ fn a_tangent_predictor_at_the_assembled_state_assembles_nothing_and_changes_no_b
         let f: Vec<f64> = (0..n).map(|_| 1e-2 * r.sym()).collect();
         held.set_external_force(&f).unwrap();
         fresh.set_external_force(&f).unwrap();
-        let before = held.assembler_mut().block_counts();
-        let (mut a, mut b) = (delta0.clone(), delta0.clone());
-        held.tangent_increment(&p, &x, &mut a, &df).unwrap();
-        assert!(
-            held.assembler_mut().block_counts().0 > before.0,
-            "seed {seed}"
-        );
-        fresh.tangent_increment(&p, &x, &mut b, &df).unwrap();
-        assert_eq!(bits(&a), bits(&b), "seed {seed}: the increment, new force");
-        assert_eq!(
-            bits(held.gradient()),
-            bits(fresh.gradient()),
-            "seed {seed}: the gradient with the new force"
-        );
+        let mut predict_both = |held: &mut System, what: &str| {
+            let before = held.assembler_mut().block_counts();
+            let (mut a, mut b) = (delta0.clone(), delta0.clone());
+            held.tangent_increment(&p, &x, &mut a, &df).unwrap();
+            assert!(
+                held.assembler_mut().block_counts().0 > before.0,
+                "seed {seed}, {what}"
+            );
+            fresh.tangent_increment(&p, &x, &mut b, &df).unwrap();
+            assert_eq!(bits(&a), bits(&b), "seed {seed}, {what}: the increment");
+            assert_eq!(
+                bits(held.gradient()),
+                bits(fresh.gradient()),
+                "seed {seed}, {what}: the gradient at x"
+            );
+        };
+        predict_both(&mut held, "a new force");
         // A gradient pass at another state since the assembly at x: likewise.
         let y: Vec<f64> = x.iter().map(|v| v + 1e-3).collect();
         held.assemble_gradient(&p, &y).unwrap();
-        let before = held.assembler_mut().block_counts();
-        let (mut a, mut b) = (delta0.clone(), delta0.clone());
-        held.tangent_increment(&p, &x, &mut a, &df).unwrap();
-        assert!(
-            held.assembler_mut().block_counts().0 > before.0,
-            "seed {seed}"
-        );
-        fresh.tangent_increment(&p, &x, &mut b, &df).unwrap();
-        assert_eq!(
-            bits(&a),
-            bits(&b),
-            "seed {seed}: the increment after a pass at y"
-        );
-        assert_eq!(
-            bits(held.gradient()),
-            bits(fresh.gradient()),
-            "seed {seed}: the gradient at x again"
-        );
+        predict_both(&mut held, "a gradient pass at y");
     }
 }
