@@ -28,7 +28,10 @@ pub enum Predictor {
     /// Secant extrapolation from the last two converged states (none when only one is known).
     Secant,
     /// First-order (tangent) increment from the stiffness at the last converged state: one extra
-    /// factorisation per sub-step.
+    /// factorisation per sub-step (none when the condensed stiffness of that state was computed
+    /// already, as the facade does for the differential modulus), and no assembly when the
+    /// solver's last assembly was at that state
+    /// ([`System::tangent_increment`](crate::System::tangent_increment)).
     Tangent,
     /// Secant when two converged states are known, tangent otherwise \[default\].
     #[default]
