@@ -459,6 +459,15 @@ impl FaerCore {
             .ok_or(LinearError::NotReady { missing: "analyse" })?;
         let a = SparseColMatRef::new(sym.as_ref(), &self.perm_values);
         let stack = MemStack::new(&mut self.buffer);
+        // One of faer's numeric kernels on `a` into the factor's values, with its default
+        // regularisation (none), and its failure as the failed pivot (faer's 1-based index).
+        macro_rules! faer_kernel {
+            ($m:ident :: $f:ident, $reg:ident, $pivot:ident, $($rest:expr),+) => {
+                $m::$f::<usize, f64>(&mut self.l_values, a, $reg::default(), $($rest),+)
+                    .err()
+                    .map($pivot)
+            };
+        }
         let failed = match (self.kind, symbolic.raw()) {
             (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) if self.reach.is_some() => {
                 // faer's kernel with the reaches computed once (bit-identical factor).
@@ -479,54 +488,38 @@ impl FaerCore {
                 )
                 .err()
             }
-            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) => {
-                simplicial::factorize_simplicial_numeric_llt::<usize, f64>(
-                    &mut self.l_values,
-                    a,
-                    LltRegularization::default(),
-                    s,
-                    stack,
-                )
-                .err()
-                .map(llt_pivot)
-            }
-            (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s)) => {
-                supernodal::factorize_supernodal_numeric_llt::<usize, f64>(
-                    &mut self.l_values,
-                    a,
-                    LltRegularization::default(),
-                    s,
-                    self.par,
-                    stack,
-                    Default::default(),
-                )
-                .err()
-                .map(llt_pivot)
-            }
-            (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s)) => {
-                simplicial::factorize_simplicial_numeric_ldlt::<usize, f64>(
-                    &mut self.l_values,
-                    a,
-                    LdltRegularization::default(),
-                    s,
-                    stack,
-                )
-                .err()
-                .map(ldlt_pivot)
-            }
-            (Kind::Ldlt, SymbolicCholeskyRaw::Supernodal(s)) => {
-                supernodal::factorize_supernodal_numeric_ldlt::<usize, f64>(
-                    &mut self.l_values,
-                    a,
-                    LdltRegularization::default(),
-                    s,
-                    self.par,
-                    stack,
-                    Default::default(),
-                )
-                .err()
-                .map(ldlt_pivot)
-            }
+            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) => faer_kernel!(
+                simplicial::factorize_simplicial_numeric_llt,
+                LltRegularization,
+                llt_pivot,
+                s,
+                stack
+            ),
+            (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s)) => faer_kernel!(
+                supernodal::factorize_supernodal_numeric_llt,
+                LltRegularization,
+                llt_pivot,
+                s,
+                self.par,
+                stack,
+                Default::default()
+            ),
+            (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s)) => faer_kernel!(
+                simplicial::factorize_simplicial_numeric_ldlt,
+                LdltRegularization,
+                ldlt_pivot,
+                s,
+                stack
+            ),
+            (Kind::Ldlt, SymbolicCholeskyRaw::Supernodal(s)) => faer_kernel!(
+                supernodal::factorize_supernodal_numeric_ldlt,
+                LdltRegularization,
+                ldlt_pivot,
+                s,
+                self.par,
+                stack,
+                Default::default()
+            ),
         };
         if let Some(index) = failed {
             let equation = Self::unpermute(symbolic, index);
