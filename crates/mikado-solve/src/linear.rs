@@ -468,13 +468,9 @@ impl FaerCore {
                     .map($pivot)
             };
         }
-        let failed = match (self.kind, symbolic.raw()) {
-            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) if self.reach.is_some() => {
+        let failed = match (self.kind, symbolic.raw(), self.reach.as_ref()) {
+            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s), Some(reach)) => {
                 // faer's kernel with the reaches computed once (bit-identical factor).
-                let reach = self
-                    .reach
-                    .as_ref()
-                    .ok_or(LinearError::NotReady { missing: "analyse" })?;
                 crate::simplicial::factorise(
                     reach,
                     sym.col_ptr(),
@@ -488,14 +484,14 @@ impl FaerCore {
                 )
                 .err()
             }
-            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s)) => faer_kernel!(
+            (Kind::Llt, SymbolicCholeskyRaw::Simplicial(s), None) => faer_kernel!(
                 simplicial::factorize_simplicial_numeric_llt,
                 LltRegularization,
                 llt_pivot,
                 s,
                 stack
             ),
-            (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s)) => faer_kernel!(
+            (Kind::Llt, SymbolicCholeskyRaw::Supernodal(s), _) => faer_kernel!(
                 supernodal::factorize_supernodal_numeric_llt,
                 LltRegularization,
                 llt_pivot,
@@ -504,14 +500,14 @@ impl FaerCore {
                 stack,
                 Default::default()
             ),
-            (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s)) => faer_kernel!(
+            (Kind::Ldlt, SymbolicCholeskyRaw::Simplicial(s), _) => faer_kernel!(
                 simplicial::factorize_simplicial_numeric_ldlt,
                 LdltRegularization,
                 ldlt_pivot,
                 s,
                 stack
             ),
-            (Kind::Ldlt, SymbolicCholeskyRaw::Supernodal(s)) => faer_kernel!(
+            (Kind::Ldlt, SymbolicCholeskyRaw::Supernodal(s), _) => faer_kernel!(
                 supernodal::factorize_supernodal_numeric_ldlt,
                 LdltRegularization,
                 ldlt_pivot,
