@@ -315,6 +315,26 @@ fn variants() -> Vec<Variant> {
             max_length(c, h)
         }));
     }
+    // Elements graded toward the crosslinks (`MeshOptions::grading`): the same counts as the
+    // equal mesh of the same maximum length, shorter next to the crosslinks.
+    for (a, h, quick) in [
+        (0.5, 0.025, true),
+        (0.8, 0.025, false),
+        (0.5, 0.0275, true),
+        (0.5, 0.03, false),
+        (0.5, 0.05, true),
+        (0.5, 0.1, false),
+    ] {
+        v.push(variant(
+            format!("graded {a}, max {h} L"),
+            "mesh",
+            quick,
+            move |c| {
+                max_length(c, h);
+                c.mesh.grading = a;
+            },
+        ));
+    }
     for a in [AxialStrain::Chord, AxialStrain::ChordWithBowing] {
         let s = a.name();
         v.push(variant(
@@ -484,6 +504,8 @@ const SKIPPED: &[(&str, &str)] = &[
 /// The reference's configuration change.
 fn reference_apply(c: &mut Config, r: RefSettings) {
     c.mesh.elements_per_segment = r.elements;
+    // Equal elements, whatever the default grading: the cache key names no grading.
+    c.mesh.grading = 0.0;
     c.solver.tolerance = r.tolerance;
     // Named in the cache key: the retraction changes the reference's iteration counts (not its
     // converged curve), so a cached file says which it was computed with.

@@ -103,6 +103,15 @@ pub struct Args {
     /// as `mikado run` does): segments shorter than twice it stay one element.
     #[arg(long, value_name = "H", allow_hyphen_values = true)]
     min_element_length: Option<f64>,
+    /// Grading of the subdivisions toward the ends of each segment, in [0, 1) (default 0: equal
+    /// elements), as `mikado run --mesh-grading`.
+    #[arg(
+        long,
+        value_name = "A",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    mesh_grading: f64,
     /// Do not prune before meshing.
     #[arg(long)]
     no_prune: bool,
@@ -221,6 +230,7 @@ pub fn run(args: Args) -> CliResult {
         elements_per_segment: args.elements_per_segment,
         max_element_length: args.max_element_length,
         min_element_length: args.min_element_length,
+        grading: args.mesh_grading,
     };
     let mesh = net.mesh(&mesh_opts)?;
     let macro_dofs = if model == BoundaryModel::Periodic {

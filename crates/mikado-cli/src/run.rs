@@ -320,6 +320,11 @@ pub struct Args {
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
     #[arg(long)]
     pub axial_strain: Option<mikado::AxialStrain>,
+    /// Grading of each segment's elements toward its crosslinks, in [0, 1) (default 0: equal
+    /// elements; with A > 0 the elements next to a crosslink are about 1 − A times the equal
+    /// length, the same number per segment). Replaces the scene's mesh.grading.
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
+    pub mesh_grading: Option<f64>,
     /// Continue the killed (or failed) run in DIR from its checkpoint.json, with DIR's own
     /// scene.toml and network.json: the resumed curve.csv equals an uninterrupted run's. Takes no
     /// scene and no other flag but --quiet; a finished run is left alone. On an ensemble's DIR:
@@ -390,6 +395,7 @@ impl Args {
             diameter: self.diameter,
             bc: self.bc,
             axial_strain: self.axial_strain,
+            mesh_grading: self.mesh_grading,
         }
     }
 }
@@ -1005,6 +1011,7 @@ mod tests {
             quiet: true,
             force: false,
             axial_strain: None,
+            mesh_grading: None,
             resume: None,
             stop_after_steps: None,
             vtk: false,

@@ -7,6 +7,7 @@ use crate::options::MeshOptions;
 use crate::topology::{self, image, Endpoint, Piece};
 use crate::Network;
 use mikado_core::{CrosslinkId, FilamentId, NodeId, RotationId, SegmentId};
+use std::f64::consts::TAU;
 
 /// A node of the piece being meshed: its id, its position (wrapped into the box), and the
 /// integer image of the piece's unwrapped point there.
@@ -143,8 +144,9 @@ pub(crate) fn mesh(
                     arcs.push((a, true));
                 }
             }
+            let a = window_grading(opts.grading, s1 - s0, m, floor);
             for k in 1..m {
-                arcs.push((s0 + (s1 - s0) * k as f64 / m as f64, false));
+                arcs.push((subdivision_point(s0, s1 - s0, k, m, a), false));
             }
             arcs.push((s1, true));
             arcs.sort_by(|x, y| crate::topology::cmp_arc(x.0, y.0));
@@ -180,8 +182,9 @@ pub(crate) fn mesh(
             for w in fine.windows(2) {
                 let d = w[1] - w[0];
                 let n = ((d / h).ceil().max(1.0) as usize).min(most_pieces(d));
+                let a = window_grading(opts.grading, d, n, floor);
                 for k in 1..n {
-                    refined.push(w[0] + d * k as f64 / n as f64);
+                    refined.push(subdivision_point(w[0], d, k, n, a));
                 }
                 refined.push(w[1]);
             }
@@ -298,4 +301,31 @@ pub(crate) fn mesh(
         elements,
         n_rotations,
     })
+}
+
+/// Point `k` of the subdivision of the interval `[w0, w0 + d]` into `n` pieces with the grading
+/// `a` ([`MeshOptions::grading`]): `w0 + d · g(k/n)`, `g(t) = t − a sin(2πt)/(2π)`. With `a = 0`
+/// it is the equal subdivision, computed as it always was (`w0 + d · k / n`), so that an ungraded
+/// mesh is the same bit for bit.
+fn subdivision_point(w0: f64, d: f64, k: usize, n: usize, a: f64) -> f64 {
+    if a == 0.0 {
+        w0 + d * k as f64 / n as f64
+    } else {
+        let t = k as f64 / n as f64;
+        w0 + d * (t - a * (TAU * t).sin() / TAU)
+    }
+}
+
+/// The grading used on an interval of length `d` cut into `n` pieces: `a`, lowered where needed
+/// so that the shortest pieces (the first and the last: `g′(t) = 1 − a cos 2πt` is smallest at
+/// the ends) are not shorter than `floor`, which the equal pieces `d/n` already respect; 0 for
+/// `n ≤ 2`, where grading moves no point (`g(1/2) = 1/2`).
+fn window_grading(a: f64, d: f64, n: usize, floor: f64) -> f64 {
+    if a == 0.0 || n <= 2 {
+        return 0.0;
+    }
+    let t = 1.0 / n as f64;
+    // The first piece is d (t − a sin(2πt)/(2π)) ≥ floor  ⇔  a ≤ (t − floor/d) 2π / sin(2πt).
+    let most = (t - floor / d) * TAU / (TAU * t).sin();
+    a.min(most.max(0.0))
 }

@@ -266,8 +266,10 @@ pub(crate) fn check_length(
 /// # Element sizes and the thesis's "10 elements per filament"
 /// Every *piece* (a segment between two crosslinks, a kept dangling end, or, in the unit cell, a
 /// part of a segment between a crosslink and a plate) is cut into
-/// `max(elements_per_segment, ceil(piece_length / max_element_length))` equal elements; for an
-/// undulated filament the chain corners inside the piece are nodes as well. The thesis meshes each
+/// `max(elements_per_segment, ceil(piece_length / max_element_length))` equal elements (graded
+/// ones with [`grading`](MeshOptions#grading-toward-the-crosslinks) > 0, which keeps the count,
+/// so that the limit then bounds the equal length and a graded element is at most `1 + grading`
+/// times it); for an undulated filament the chain corners inside the piece are nodes as well. The thesis meshes each
 /// filament (length `L`) into 10 equal elements; the same resolution is obtained here with
 /// `max_element_length = Some(L / 10)` (every element at most `L/10`, crosslinks still exactly
 /// at nodes), which gives about `10 + (number of crosslinks on the filament)` elements per
@@ -283,6 +285,19 @@ pub(crate) fn check_length(
 /// are closer than the floor; only the added subdivision points are dropped. The facade sets the
 /// floor to the bending length `l_b = √(EI/EA)` (see `mikado::MeshOptions`); `None` (the
 /// default) and any floor below the coincidence tolerance mesh exactly as without one.
+///
+/// # Grading toward the crosslinks
+/// With `grading = a > 0` each equal subdivision above (the `elements_per_segment` one of a
+/// piece, and the `max_element_length` one of each interval between the nodes placed before it)
+/// puts its point `k` of `n` at `g(k/n)` of the interval instead of `k/n`, with
+/// `g(t) = t − a sin(2πt)/(2π)`: the same number of elements, about `1 − a` times the equal
+/// length at both ends of the interval and `1 + a` times it in the middle, symmetric about the
+/// middle. It is for tensioned filaments, which bend in a boundary layer of width `√(EI/P)` next
+/// to each crosslink (about `0.03 L` at `l_b = 1e-3 L` and an axial strain of `1e-3`), where the
+/// equal elements of a `0.025 L` mesh are too coarse. The floor still holds: on an interval whose
+/// end pieces would fall below `min_element_length`, `a` is lowered until they do not; an interval
+/// cut into one or two pieces is not changed. `a = 0` (the default) is the equal subdivision, bit
+/// for bit.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct MeshOptions {
@@ -297,6 +312,10 @@ pub struct MeshOptions {
     /// Shortest element that subdivision may create (finite, ≥ 0, network length units), or
     /// `None` (default) for no floor. See [the floor](MeshOptions#the-floor-min_element_length).
     pub min_element_length: Option<f64>,
+    /// Grading of the subdivisions toward the ends of each interval they cut (finite, in
+    /// `[0, 1)`; default 0, equal elements). See [grading](MeshOptions#grading-toward-the-crosslinks).
+    #[serde(default)]
+    pub grading: f64,
 }
 
 impl Default for MeshOptions {
@@ -307,6 +326,7 @@ impl Default for MeshOptions {
             elements_per_segment: 1,
             max_element_length: None,
             min_element_length: None,
+            grading: 0.0,
         }
     }
 }
@@ -323,6 +343,14 @@ impl MeshOptions {
         }
         if let Some(h) = self.max_element_length {
             positive("max_element_length", h)?;
+        }
+        let a = self.grading;
+        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+            return Err(NetworkError::value(
+                "grading",
+                a,
+                "finite and in [0, 1) (0: equal elements)",
+            ));
         }
         if let Some(h) = self.min_element_length {
             if !(h.is_finite() && h >= 0.0) {

@@ -206,6 +206,7 @@ proptest! {
             elements_per_segment: eps,
             max_element_length: h,
             min_element_length: None,
+            grading: 0.0,
         };
         let plain = net.mesh(&opts).unwrap();
         let floored = net.mesh(&MeshOptions { min_element_length: Some(1e-12), ..opts }).unwrap();

@@ -269,6 +269,7 @@ proptest! {
         seed in any::<u64>(), lx in 2.0..4.0f64, ly in 2.0..4.5f64, rho in 3.0..15.0f64,
         unit in any::<bool>(), hinged in any::<bool>(), prune in any::<bool>(),
         eps in 1usize..4, h in proptest::option::of(0.05..0.6f64), undulated in any::<bool>(),
+        grading in prop_oneof![Just(0.0), 0.0..0.95f64],
     ) {
         let model = if unit { BoundaryModel::UnitCell } else { BoundaryModel::Periodic };
         let mut net = gen(lx, ly, rho, seed, undulated.then_some(1.0));
@@ -281,10 +282,14 @@ proptest! {
             elements_per_segment: eps,
             max_element_length: h,
             min_element_length: None,
+            grading,
         }).unwrap();
         check_geometry(&mesh);
         if let Some(h) = h {
-            prop_assert!(mesh.elements.iter().all(|e| e.length <= h * (1.0 + 1e-9)));
+            // Graded, the limit bounds the equal length d/n; a graded piece is at most
+            // (1 + a) d/n, as g′(t) = 1 − a cos 2πt ≤ 1 + a.
+            let most = h * (1.0 + grading) * (1.0 + 1e-9);
+            prop_assert!(mesh.elements.iter().all(|e| e.length <= most));
         }
         // Element lengths add up to the meshed contour length for straight filaments.
         if !undulated {

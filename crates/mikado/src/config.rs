@@ -282,6 +282,14 @@ impl Config {
                 });
             }
         }
+        let a = self.mesh.grading;
+        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+            return Err(BuildError::Mesh {
+                field: "grading",
+                value: a,
+                allowed: "finite and in [0, 1) (0: equal elements)",
+            });
+        }
         let f = self.mesh.min_element_bending_lengths;
         if !(f.is_finite() && f >= 0.0) {
             return Err(BuildError::Mesh {

@@ -80,7 +80,7 @@ pub use mikado_solve::{IterationInfo, Status};
 pub use options::{
     AxialStrain, CrosslinkKind, Globalisation, LinearSolverKind, Liquid, Material, MeshOptions,
     Model, PredictorKind, SolverKind, SolverOptions, DEFAULT_MAX_ELEMENT_FRACTION,
-    DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
+    DEFAULT_MESH_GRADING, DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
 };
 pub use post::{OutputError, SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};

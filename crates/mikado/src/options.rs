@@ -112,6 +112,9 @@ impl Material {
 /// 6–13 % off the reference there.
 pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.025;
 
+/// Default of [`MeshOptions::grading`]: equal elements.
+pub const DEFAULT_MESH_GRADING: f64 = 0.0;
+
 /// Default of [`MeshOptions::min_element_bending_lengths`]: subdivision never makes an element
 /// shorter than one bending length `l_b`.
 pub const DEFAULT_MIN_ELEMENT_BENDING_LENGTHS: f64 = 1.0;
@@ -121,7 +124,10 @@ pub const DEFAULT_MIN_ELEMENT_BENDING_LENGTHS: f64 = 1.0;
 /// Each segment (the part of a filament between two consecutive crosslinks) gets at least
 /// `elements_per_segment` equal elements, and more if needed so that no element is longer than
 /// `max_element_fraction · L` (with `L` the filament length) nor `max_element_length`, but
-/// never elements shorter than `min_element_bending_lengths · l_b`, the floor.
+/// never elements shorter than `min_element_bending_lengths · l_b`, the floor. With
+/// [`grading`](MeshOptions::grading) `a > 0` the segment keeps that count of elements, graded
+/// toward its crosslinks: the limits then bound the equal length, and an element is between
+/// about `1 − a` and `1 + a` times it.
 ///
 /// **The floor: no elements shorter than `l_b`.** A segment shorter than twice the floor stays
 /// one element whatever the other options ask, and a longer one is cut into fewer, longer
@@ -187,6 +193,19 @@ pub struct MeshOptions {
     /// element per segment.
     #[serde(default)]
     pub axial_strain: AxialStrain,
+    /// Grading of each segment's elements toward its ends (finite, in `[0, 1)`; 0: equal
+    /// elements). Default [`DEFAULT_MESH_GRADING`]. With `a > 0` a segment keeps its number of
+    /// elements, but those next to its crosslinks are about `1 − a` times the equal length and
+    /// those in its middle `1 + a` times (node `k` of `n` at `g(k/n)` of the segment,
+    /// `g(t) = t − a sin(2πt)/(2π)`; `mikado_network::MeshOptions::grading`, which also says how
+    /// the floor lowers `a` on short segments). It resolves the bending boundary layer of width
+    /// `√(EI/P)` that a tensioned filament has at each crosslink.
+    #[serde(default = "default_grading")]
+    pub grading: f64,
+}
+
+fn default_grading() -> f64 {
+    DEFAULT_MESH_GRADING
 }
 
 fn default_min_bending_lengths() -> f64 {
@@ -224,6 +243,7 @@ impl Default for MeshOptions {
             max_element_fraction: default_fraction(),
             min_element_bending_lengths: DEFAULT_MIN_ELEMENT_BENDING_LENGTHS,
             axial_strain: AxialStrain::ArcLength,
+            grading: DEFAULT_MESH_GRADING,
         }
     }
 }

@@ -34,6 +34,9 @@
 //! min_element_bending_lengths = 1.0  # ≥ 0; default 1: no element shorter than l_b is made by
 //!                            # subdivision (segments under 2 l_b stay one element); 0: no floor
 //! axial_strain = "arc-length" # "chord" | "bowing" | "arc-length"; default "arc-length"
+//! grading = 0.0              # in [0, 1); default 0: equal elements; a > 0 makes a segment's
+//!                            # elements next to its crosslinks about 1 − a times the equal
+//!                            # length (see `MeshOptions::grading`)
 //!
 //! [[stages]]                 # one or more, run in order
 //! name = "shear"             # default "stage<i>"
@@ -382,8 +385,10 @@ pub struct MeshSection {
     /// Minimum elements per segment (≥ 1). Default 1.
     #[serde(default = "one")]
     pub elements_per_segment: usize,
-    /// Maximum element length (> 0, units of L). Default 0.1 (the thesis's 10 elements per
-    /// filament); a value at least the segment length (e.g. 100) gives one element per segment.
+    /// Maximum element length (> 0, units of L). Default 0.025
+    /// ([`DEFAULT_MAX_ELEMENT_FRACTION`](crate::DEFAULT_MAX_ELEMENT_FRACTION); 0.1 is the thesis's
+    /// 10 elements per filament); a value at least the segment length (e.g. 100) gives one element
+    /// per segment.
     #[serde(default = "default_max_element_length")]
     pub max_element_length: f64,
     /// Shortest element that subdivision may create, in bending lengths `l_b` (finite, ≥ 0; 0:
@@ -395,6 +400,14 @@ pub struct MeshSection {
     /// `"arc-length"` (see [`AxialStrain`](crate::AxialStrain)).
     #[serde(default)]
     pub axial_strain: crate::AxialStrain,
+    /// Grading of each segment's elements toward its crosslinks (finite, in `[0, 1)`). Default
+    /// [`DEFAULT_MESH_GRADING`](crate::DEFAULT_MESH_GRADING) (see [`MeshOptions::grading`]).
+    #[serde(default = "default_grading")]
+    pub grading: f64,
+}
+
+fn default_grading() -> f64 {
+    crate::options::DEFAULT_MESH_GRADING
 }
 
 fn default_min_element_bending_lengths() -> f64 {
@@ -416,6 +429,7 @@ impl Default for MeshSection {
             max_element_length: default_max_element_length(),
             min_element_bending_lengths: default_min_element_bending_lengths(),
             axial_strain: crate::AxialStrain::default(),
+            grading: default_grading(),
         }
     }
 }
@@ -446,12 +460,21 @@ impl MeshSection {
                 "finite and >= 0 (bending lengths; 0: no floor)",
             ));
         }
+        let a = self.grading;
+        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+            return Err(out_of_range(
+                "mesh.grading",
+                a,
+                "finite and in [0, 1) (0: equal elements)",
+            ));
+        }
         Ok(MeshOptions {
             elements_per_segment: self.elements_per_segment,
             max_element_length: None,
             max_element_fraction: Some(h),
             min_element_bending_lengths: f,
             axial_strain: self.axial_strain,
+            grading: a,
         })
     }
 }
@@ -858,6 +881,8 @@ pub struct Overrides {
     pub merge_distance: Option<f64>,
     /// `--axial-strain`: replaces `mesh.axial_strain`.
     pub axial_strain: Option<crate::AxialStrain>,
+    /// `--mesh-grading`: replaces `mesh.grading`.
+    pub mesh_grading: Option<f64>,
 }
 
 impl NetworkSource {
@@ -1396,6 +1421,9 @@ impl Scene {
         }
         if let Some(a) = o.axial_strain {
             self.mesh.axial_strain = a;
+        }
+        if let Some(a) = o.mesh_grading {
+            self.mesh.grading = a;
         }
         if let Some(k) = o.solver {
             self.solver.kind = k;

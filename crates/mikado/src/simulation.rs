@@ -469,6 +469,14 @@ impl SimulationBuilder {
         self.config.mesh.max_element_fraction = fraction;
         self
     }
+    /// Grading of each segment's elements toward its crosslinks, in `[0, 1)` (0: equal elements).
+    /// Default [`DEFAULT_MESH_GRADING`](crate::DEFAULT_MESH_GRADING): see
+    /// [`MeshOptions::grading`](crate::MeshOptions::grading). A value outside `[0, 1)` is reported
+    /// by `build` as [`BuildError::Mesh`] with field `grading`.
+    pub fn mesh_grading(mut self, grading: f64) -> Self {
+        self.config.mesh.grading = grading;
+        self
+    }
     /// Shortest element that subdivision may create, in bending lengths (0: no floor). Default
     /// 1: see [`MeshOptions`](crate::MeshOptions) for why.
     pub fn min_element_bending_lengths(mut self, lengths: f64) -> Self {
@@ -657,6 +665,7 @@ impl SimulationBuilder {
                 elements_per_segment: config.mesh.elements_per_segment,
                 max_element_length: config.mesh.effective_max_length(filament_length),
                 min_element_length: config.mesh.min_element_length(&config.material),
+                grading: config.mesh.grading,
             },
             &refined,
         )?;

@@ -244,6 +244,7 @@ const MESH: &[(&str, &[&str])] = &[
         "axial_strain",
         &["\"chord\"", "\"bowing\"", "\"arc-length\"", "\"arc\""],
     ),
+    ("grading", &["0.0", "0.5", "0.0", "0.5", "1.0", "-0.1"]),
 ];
 const STAGE: &[(&str, &[&str])] = &[
     ("name", &["\"shear\"", "\"a,b\"", "\"\""]),

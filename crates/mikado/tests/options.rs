@@ -83,6 +83,11 @@ fn each_inconsistency_has_its_variant() {
             "min_element_bending_lengths",
         );
     }
+    for bad in [-0.1, 1.0, f64::NAN] {
+        let mut c = shear();
+        c.mesh.grading = bad;
+        check(c, &|e| matches!(e, BuildError::Mesh { .. }), "grading");
+    }
     let mut c = shear();
     c.mesh.max_element_fraction = Some(0.0);
     check(

@@ -166,6 +166,8 @@ fn out_of_range_values_are_errors_naming_the_key() {
         &with("[mesh]\nmin_element_bending_lengths = -1.0"),
         "mesh.min_element_bending_lengths",
     );
+    assert_out_of_range(&with("[mesh]\ngrading = 1.0"), "mesh.grading");
+    assert_out_of_range(&with("[mesh]\ngrading = -0.5"), "mesh.grading");
     assert_out_of_range(&with("[solver]\ntolerance = 2.0"), "solver.tolerance");
     assert_out_of_range(
         &with("[solver]\nbacktrack_floor = 0.6"),
@@ -699,6 +701,63 @@ bc = "free-x"
             never_panics(&text);
         }
     }
+}
+
+/// `mesh.grading` defaults to 0 (equal elements), survives the TOML round trip, is replaced by
+/// `--mesh-grading`, and reaches the mesh: the same element count, shorter elements at the ends.
+#[test]
+fn grading_is_a_mesh_key_and_an_override_that_reaches_the_mesh() {
+    assert_eq!(
+        parse(MINIMAL).unwrap().config().unwrap().mesh.grading,
+        mikado::DEFAULT_MESH_GRADING
+    );
+    let s = parse(&format!("{MINIMAL}\n[mesh]\ngrading = 0.5\n")).unwrap();
+    assert_eq!(s.config().unwrap().mesh.grading, 0.5);
+    let again = parse(&s.to_toml().unwrap()).unwrap();
+    assert_eq!(again.config().unwrap().mesh.grading, 0.5);
+    let mut o = parse(MINIMAL).unwrap();
+    o.apply(&Overrides {
+        mesh_grading: Some(0.25),
+        ..Overrides::default()
+    })
+    .unwrap();
+    assert_eq!(o.config().unwrap().mesh.grading, 0.25);
+    // The mesh: a generated network meshed equal and graded.
+    let mesh_of = |grading: f64| {
+        let mut sc = parse(MINIMAL).unwrap();
+        sc.apply(&Overrides {
+            mesh_grading: Some(grading),
+            ..Overrides::default()
+        })
+        .unwrap();
+        let config = sc.config().unwrap();
+        let network = sc
+            .network
+            .source(std::path::Path::new("."))
+            .unwrap()
+            .load()
+            .unwrap();
+        let sim = mikado::Simulation::builder(network)
+            .config(config)
+            .build()
+            .unwrap();
+        let lengths: Vec<f64> = sim.mesh().elements.iter().map(|e| e.length).collect();
+        lengths
+    };
+    let (equal, graded) = (mesh_of(0.0), mesh_of(0.5));
+    assert_eq!(equal.len(), graded.len());
+    // Elements under 0.6 × 0.025 L: in the equal mesh only whole short segments (a segment cut
+    // into n ≥ 2 has elements over half the limit), in the graded one also the end elements of
+    // the segments cut into 3 or more (about (1 − 0.5) times their equal length).
+    let short = |l: &[f64]| l.iter().filter(|&&x| x < 0.6 * 0.025).count();
+    assert!(
+        short(&graded) > short(&equal) + 100,
+        "{} vs {}",
+        short(&graded),
+        short(&equal)
+    );
+    let total = |l: &[f64]| l.iter().sum::<f64>();
+    assert!((total(&graded) - total(&equal)).abs() < 1e-9 * total(&equal));
 }
 
 /// `mesh.axial_strain` takes the kebab-case names of `AxialStrain`, defaults to `arc-length`,
