@@ -6,19 +6,15 @@
 //! box of size 3, whose rounding is a few ulps (see `mesh_floor.rs`).
 
 use mikado_core::SegmentId;
-use mikado_network::{
-    BoundaryModel, FilamentCount, GeneratorOptions, Mesh, MeshOptions, Network, NetworkError,
-};
+use mikado_network::{BoundaryModel, Mesh, MeshOptions, Network, NetworkError};
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
+mod common;
+
+/// A ρ̄ = 10 network in a 3 × 3 box (seed 7).
 fn network() -> Network {
-    Network::generate(&GeneratorOptions::new(
-        [3.0, 3.0],
-        FilamentCount::Density(10.0),
-        7,
-    ))
-    .unwrap()
+    common::gen(3.0, 3.0, 10.0, 7, None, None)
 }
 
 fn options(max: f64, grading: f64, floor: Option<f64>) -> MeshOptions {

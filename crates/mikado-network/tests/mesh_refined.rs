@@ -5,18 +5,14 @@
 //! wrapped into a box of size 4 (a few ulps, see `mesh_floor.rs`).
 
 use mikado_core::SegmentId;
-use mikado_network::{
-    BoundaryModel, FilamentCount, GeneratorOptions, Mesh, MeshOptions, Network, NetworkError,
-};
+use mikado_network::{BoundaryModel, Mesh, MeshOptions, Network, NetworkError};
 use std::collections::{BTreeMap, BTreeSet};
 
+mod common;
+
+/// A ρ̄ = 10 network in a 3 × 3 box (seed 7).
 fn network() -> Network {
-    Network::generate(&GeneratorOptions::new(
-        [3.0, 3.0],
-        FilamentCount::Density(10.0),
-        7,
-    ))
-    .unwrap()
+    common::gen(3.0, 3.0, 10.0, 7, None, None)
 }
 
 fn options(max: Option<f64>) -> MeshOptions {
