@@ -316,16 +316,20 @@ fn subdivision_point(w0: f64, d: f64, k: usize, n: usize, a: f64) -> f64 {
     }
 }
 
-/// The grading used on an interval of length `d` cut into `n` pieces: `a`, lowered where needed
-/// so that the shortest pieces (the first and the last: `g′(t) = 1 − a cos 2πt` is smallest at
-/// the ends) are not shorter than `floor`, which the equal pieces `d/n` already respect; 0 for
-/// `n ≤ 2`, where grading moves no point (`g(1/2) = 1/2`).
+/// The grading used on an interval of length `d` cut into `n` pieces: `a`, or 0 (equal pieces)
+/// when the shortest graded pieces (the first and the last: `g′(t) = 1 − a cos 2πt` is smallest
+/// at the ends) would be shorter than `floor`, which the equal pieces `d/n` respect; 0 for
+/// `n ≤ 2`, where grading moves no point (`g(1/2) = 1/2`). (Not a grading lowered until the end
+/// pieces equal the floor: a crosslink merged from nearby crossings sits up to the merge distance
+/// from the filament's own point, which would put such end elements below the floor.)
 fn window_grading(a: f64, d: f64, n: usize, floor: f64) -> f64 {
     if a == 0.0 || n <= 2 {
         return 0.0;
     }
     let t = 1.0 / n as f64;
-    // The first piece is d (t − a sin(2πt)/(2π)) ≥ floor  ⇔  a ≤ (t − floor/d) 2π / sin(2πt).
-    let most = (t - floor / d) * TAU / (TAU * t).sin();
-    a.min(most.max(0.0))
+    if d * (t - a * (TAU * t).sin() / TAU) < floor {
+        0.0
+    } else {
+        a
+    }
 }

@@ -294,9 +294,9 @@ pub(crate) fn check_length(
 /// length at both ends of the interval and `1 + a` times it in the middle, symmetric about the
 /// middle. It is for tensioned filaments, which bend in a boundary layer of width `√(EI/P)` next
 /// to each crosslink (about `0.03 L` at `l_b = 1e-3 L` and an axial strain of `1e-3`), where the
-/// equal elements of a `0.025 L` mesh are too coarse. The floor still holds: on an interval whose
-/// end pieces would fall below `min_element_length`, `a` is lowered until they do not; an interval
-/// cut into one or two pieces is not changed. `a = 0` (the default) is the equal subdivision, bit
+/// equal elements of a `0.025 L` mesh are too coarse. The floor still holds: an interval whose
+/// graded end pieces would fall below `min_element_length` keeps equal pieces; an interval cut
+/// into one or two pieces is not changed. `a = 0` (the default) is the equal subdivision, bit
 /// for bit.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]

@@ -1,6 +1,6 @@
 //! `MeshOptions::grading`: subdivision points at `g(k/n)` of each interval,
-//! `g(t) = t − a sin(2πt)/(2π)`, with the floor lowering `a` where the end pieces would be too
-//! short.
+//! `g(t) = t − a sin(2πt)/(2π)`, and equal pieces where the graded end pieces would fall below
+//! the floor.
 //!
 //! Element lengths are compared to 1e-12 absolute: they come from node positions wrapped into a
 //! box of size 3, whose rounding is a few ulps (see `mesh_floor.rs`).
@@ -83,7 +83,7 @@ fn graded_segments_keep_their_element_count_and_follow_the_map() {
 }
 
 #[test]
-fn the_floor_lowers_the_grading_of_short_segments_only() {
+fn the_floor_keeps_equal_pieces_where_grading_would_breach_it() {
     let net = network();
     let (h, a, floor) = (0.04, 0.9, 0.012);
     let mesh = net.mesh(&options(h, a, Some(floor))).unwrap();
@@ -96,10 +96,11 @@ fn the_floor_lowers_the_grading_of_short_segments_only() {
         let d: f64 = ls.iter().sum();
         let full = d * g(1.0 / n as f64, a);
         if full < floor {
-            // The grading was lowered until the end pieces are exactly the floor.
+            // Equal pieces (each at least the floor, as n <= d / floor).
+            let equal = d / n as f64;
             assert!(
-                (ls[0] - floor).abs() < 1e-12,
-                "segment {sg:?}: {} vs {floor}",
+                (ls[0] - equal).abs() < 1e-12,
+                "segment {sg:?}: {} vs {equal}",
                 ls[0]
             );
             bound += 1;
