@@ -58,10 +58,30 @@ pub struct StepperSettings {
     /// from the start. Each continuation is one more attempt of `max_iterations`.
     #[serde(default = "default_continuations")]
     pub max_continuations: usize,
+    /// Guard of the tangent predictor \[true\]: the predicted state is kept only when its energy
+    /// `Π` (at the new load) is not above that of the plain prediction, the last converged state
+    /// with the prescribed values moved (what [`Predictor::None`] gives). Otherwise its free
+    /// increment is halved, up to [`PREDICTOR_GUARD_HALVINGS`] times, until it is not, and the
+    /// plain prediction is taken when no halving is. Near a singular tangent the first-order
+    /// increment can be arbitrarily large (a `ρ̄ = 13`, `l_b = 1e-4` unit cell predicted nodes
+    /// 10 L away, at `Π = 3e4` against `1e-6`), and Newton then spent 729 iterations and
+    /// converged on another branch, with τ̄ 30× too large. Costs two energy passes per tangent
+    /// prediction; a kept prediction changes no bit of the path. Not applied for a solver that
+    /// requires its predictor (the incremental scheme, whose step the prediction is).
+    #[serde(default = "default_true")]
+    pub predictor_guard: bool,
 }
+
+/// Halvings of the tangent predictor's free increment that its guard tries
+/// ([`StepperSettings::predictor_guard`]) before it takes the plain prediction.
+pub const PREDICTOR_GUARD_HALVINGS: usize = 4;
 
 fn default_continuations() -> usize {
     10
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for StepperSettings {
@@ -72,6 +92,7 @@ impl Default for StepperSettings {
             growth: 2.0,
             predictor: Predictor::Auto,
             max_continuations: default_continuations(),
+            predictor_guard: true,
         }
     }
 }
@@ -236,6 +257,10 @@ pub struct Stepper {
     force: Vec<f64>,
     force_now: Vec<f64>,
     delta_f: Vec<f64>,
+    /// The plain prediction, for the tangent predictor's guard.
+    plain: Vec<f64>,
+    /// Whether the trial state holds a tangent prediction (the guard applies).
+    tangent_trial: bool,
 }
 
 impl std::fmt::Debug for Stepper {
@@ -285,6 +310,8 @@ impl Stepper {
             force: vec![0.0; n],
             force_now: vec![0.0; n],
             delta_f: vec![0.0; n],
+            plain: vec![0.0; n],
+            tangent_trial: false,
             x: x0,
         };
         s.install_load()?;
@@ -491,6 +518,7 @@ impl Stepper {
             (p, _) => p,
         };
         self.trial.copy_from_slice(&self.x);
+        self.tangent_trial = false;
         let mut facts = 0;
         match mode {
             Predictor::Secant => {
@@ -540,6 +568,9 @@ impl Stepper {
                     delta[i] = self.x[i] + d;
                 }
                 self.trial = delta;
+                // Not for a solver whose scheme the predictor is (the incremental one): only a
+                // prediction that a solve then corrects is guarded.
+                self.tangent_trial = ok && required.is_none();
             }
             Predictor::None | Predictor::Auto => {}
         }
@@ -549,6 +580,38 @@ impl Stepper {
             }
         }
         (facts, failure)
+    }
+
+    /// The tangent predictor's guard ([`StepperSettings::predictor_guard`]), with the new load's
+    /// external force in the system: keeps the trial state when its energy is not above the
+    /// plain prediction's, else halves its free increment until it is (or takes the plain one).
+    fn guard_prediction(&mut self, problem: &dyn Problem) {
+        if !(self.settings.predictor_guard && self.tangent_trial) {
+            return;
+        }
+        let n = self.x.len();
+        self.plain.copy_from_slice(&self.x);
+        for (k, &d) in self.load.prescribed().iter().enumerate() {
+            if d < n {
+                self.plain[d] = self.values[k];
+            }
+        }
+        // Without a finite plain energy there is nothing to compare with: the prediction stays.
+        let Ok(e_plain) = self.system.energy(problem, &self.plain) else {
+            return;
+        };
+        if matches!(self.system.energy(problem, &self.trial), Ok(e) if e <= e_plain) {
+            return;
+        }
+        for _ in 0..PREDICTOR_GUARD_HALVINGS {
+            for i in 0..n {
+                self.trial[i] = self.plain[i] + 0.5 * (self.trial[i] - self.plain[i]);
+            }
+            if matches!(self.system.energy(problem, &self.trial), Ok(e) if e <= e_plain) {
+                return;
+            }
+        }
+        self.trial.copy_from_slice(&self.plain);
     }
 
     /// Solves for equilibrium at load `t_new` from the trial state, in place.
@@ -620,6 +683,9 @@ impl Stepper {
             let (facts, predictor_failure) = self.predict(problem, t_new);
             report.factorisations += facts;
             let f_ok = self.system.set_external_force(&self.force);
+            if f_ok.is_ok() && predictor_failure.is_none() {
+                self.guard_prediction(problem);
+            }
             let outcome = match (f_ok, predictor_failure) {
                 (_, Some(status)) => Outcome::failed(status),
                 (Ok(()), None) => self.solve_trial(problem, observer, t_new),

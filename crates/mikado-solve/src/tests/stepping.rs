@@ -520,3 +520,48 @@ fn restore_repeats_the_steps_after_a_saved_state_bit_for_bit() {
         Err(SolveError::Length { .. })
     ));
 }
+
+/// The tangent predictor's guard (`StepperSettings::predictor_guard`): a chain of springs whose
+/// linear stiffness is 1e-6 of its cubic one predicts, from its unloaded state, an increment of
+/// 1e6 per spring for a unit force; the guard drops it (its energy ~1e24 is far above the plain
+/// prediction's 0) and Newton starts from the plain state. Both ways the step converges to the
+/// same equilibrium; the guarded one needs fewer iterations (3 against 28). On a path where the prediction is
+/// good (the smooth chain above), the guard keeps it and changes no bit.
+#[test]
+fn the_predictor_guard_drops_a_prediction_above_the_plain_one_and_keeps_a_good_one() {
+    let p = SpringChain::new(4, 1e-6, 1.0);
+    let run = |guard: bool| {
+        let mut s = chain_force_stepper(&p, 1.0, 1);
+        s.settings.predictor = Predictor::Tangent;
+        s.settings.predictor_guard = guard;
+        let r = s.step(&p, &mut NoObserver);
+        assert_eq!(r.status, Status::Converged, "guard {guard}: {r:?}");
+        (r.iterations, s.state().to_vec())
+    };
+    assert!(crate::StepperSettings::default().predictor_guard);
+    let (it_on, x_on) = run(true);
+    let (it_off, x_off) = run(false);
+    let u = cubic_root(1e-6, 1.0, 1.0);
+    for x in [&x_on, &x_off] {
+        assert!(
+            (x[4] - 4.0 * u).abs() < 1e-8 * 4.0 * u,
+            "{x:?} vs {}",
+            4.0 * u
+        );
+    }
+    assert!(
+        it_on < it_off,
+        "guarded {it_on} iterations, unguarded {it_off}"
+    );
+
+    let smooth = SpringChain::new(10, 1.0, 1.0);
+    let path = |guard: bool| {
+        let mut s = chain_force_stepper(&smooth, 20.0, 20);
+        s.settings.predictor = Predictor::Tangent;
+        s.settings.predictor_guard = guard;
+        let sum = s.run(&smooth, &mut NoObserver);
+        assert!(sum.failure.is_none());
+        (sum.iterations, super::problems::bits(s.state()))
+    };
+    assert_eq!(path(true), path(false));
+}
