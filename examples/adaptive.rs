@@ -1,7 +1,7 @@
 //! Does refining only the segments that buckle pay (issue 11 item 7, "model only what a scene
 //! needs")? On the built-in example of `mikado run` (RVE, ρ̄ 13, box 4L, l_b 1e-3 L, seed 1,
 //! simple shear to Γ = 0.5 in 50 steps), this measures the error and the cost of meshes that
-//! are fine (elements ≤ 0.025 L, the default) only on chosen segments and coarse elsewhere
+//! are fine (equal elements ≤ 0.025 L, the default until 2026-12-18) only on chosen segments and coarse elsewhere
 //! (one element per segment, or ≤ 0.1 L), built with `SimulationBuilder::refine_segments`.
 //!
 //! Which segments: those whose compressive axial force reaches `c · P_E` at some step, with
@@ -36,7 +36,9 @@ use std::collections::BTreeMap;
 mod report;
 use report::cpu_seconds;
 
-const FINE: f64 = mikado::DEFAULT_MAX_ELEMENT_FRACTION;
+/// The fine mesh of this study: equal elements ≤ 0.025 L (the default until 2026-12-18, when the
+/// default became graded; every run here has grading 0).
+const FINE: f64 = 0.025;
 const REFERENCE: &str = "docs/pareto-reference/rho13_lb1e-3_seed1_d3d97ce0fde691c8.json";
 
 /// One finished run: τ̄ and σ̄2 per step, the per-segment peaks of `−N l² / (π² EI)` and of
@@ -222,6 +224,7 @@ fn main() {
         Simulation::builder(net.clone())
             .config(config.clone())
             .max_element_fraction(fraction)
+            .mesh_grading(0.0)
     };
     let mut rows: Vec<Row> = Vec::new();
     let push = |rows: &mut Vec<Row>, name: String, refined: usize, r: &Run, cpu: f64| {
@@ -248,7 +251,7 @@ fn main() {
     let n_seg = fine.compression.len();
     push(
         &mut rows,
-        "fine everywhere (the default, 0.025 L; CPU: the smaller of two runs)".into(),
+        "fine everywhere (equal 0.025 L, the default until 2026-12-18; CPU: the smaller of two runs)".into(),
         n_seg,
         &fine,
         fine.cpu,

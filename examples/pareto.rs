@@ -5,11 +5,13 @@
 //! **Scene.** The built-in example of `mikado run` (RVE, rigid crosslinks, fixed box
 //! `U1 = U2 = 0`, simple shear to Γ = 0.5, 4L × 4L box) at the test network's density ρ̄, bending
 //! length l_b and seed. Every variant changes one or two options of that scene's configuration
-//! ([`mikado::Scene::config`]); the unchanged configuration is the `default` variant (elements
-//! ≤ 0.025 L, arc-length axial strain, Newton with `LLᵀ` and the relaxation of segment
+//! ([`mikado::Scene::config`]); the unchanged configuration is the `default` variant (the
+//! element count of equal elements ≤ 0.0275 L, graded 0.5 toward the crosslinks, arc-length
+//! axial strain, Newton with `LLᵀ` and the relaxation of segment
 //! interiors (no retraction of trial points), tolerance 1e-6, 50 steps).
 //!
-//! **Reference.** The same scene at `--reference-elements` (16) elements per segment, Newton at
+//! **Reference.** The same scene at `--reference-elements` (16) equal elements per segment (and
+//! no element over 0.025 L, the default limit when the cached curves were computed), Newton at
 //! the tolerance `--reference-tolerance` (1e-8) in `--reference-steps` (200) steps. The element
 //! floor of one bending length stays (`MeshOptions::min_element_bending_lengths`), so a segment
 //! shorter than 2 l_b stays one element. The curve is cached as JSON under
@@ -276,13 +278,17 @@ fn variant(
     }
 }
 
+/// `n` equal elements per segment.
 fn per_segment(c: &mut Config, n: usize) {
+    c.mesh.grading = 0.0;
     c.mesh.elements_per_segment = n;
     c.mesh.max_element_fraction = None;
     c.mesh.max_element_length = None;
 }
 
+/// Equal elements no longer than `h` L.
 fn max_length(c: &mut Config, h: f64) {
+    c.mesh.grading = 0.0;
     c.mesh.elements_per_segment = 1;
     c.mesh.max_element_fraction = Some(h);
     c.mesh.max_element_length = None;
@@ -297,7 +303,7 @@ fn steps(c: &mut Config, n: usize) {
 /// Every variant, in report order. The name is the key of `--variants` and of the child runs.
 fn variants() -> Vec<Variant> {
     let mut v = vec![variant(
-        "default (0.025 L, arc-length, Newton LLT, tol 1e-6, 50 steps)",
+        "default (graded 0.5, 0.0275 L, arc-length, Newton LLT, tol 1e-6, 50 steps)",
         "default",
         true,
         |_| {},
@@ -310,18 +316,19 @@ fn variants() -> Vec<Variant> {
             move |c| per_segment(c, n),
         ));
     }
-    for h in [0.2, 0.1, 0.05] {
+    // (0.025 L: the default until 2026-12-18.)
+    for h in [0.2, 0.1, 0.05, 0.025] {
         v.push(variant(format!("max {h} L"), "mesh", true, move |c| {
             max_length(c, h)
         }));
     }
     // Elements graded toward the crosslinks (`MeshOptions::grading`): the same counts as the
     // equal mesh of the same maximum length, shorter next to the crosslinks.
+    // (Graded 0.5 at 0.0275 L is the default.)
     for (a, h, quick) in [
         (0.5, 0.025, true),
         (0.8, 0.025, false),
-        (0.5, 0.0275, true),
-        (0.5, 0.03, false),
+        (0.5, 0.03, true),
         (0.5, 0.05, true),
         (0.5, 0.1, false),
     ] {
@@ -338,7 +345,7 @@ fn variants() -> Vec<Variant> {
     for a in [AxialStrain::Chord, AxialStrain::ChordWithBowing] {
         let s = a.name();
         v.push(variant(
-            format!("{s}, 0.025 L"),
+            format!("{s}, default mesh"),
             "axial strain",
             true,
             move |c| c.mesh.axial_strain = a,
@@ -504,8 +511,10 @@ const SKIPPED: &[(&str, &str)] = &[
 /// The reference's configuration change.
 fn reference_apply(c: &mut Config, r: RefSettings) {
     c.mesh.elements_per_segment = r.elements;
-    // Equal elements, whatever the default grading: the cache key names no grading.
+    // Equal elements no longer than 0.025 L, whatever the defaults: the cached curves were
+    // computed so, and the cache key names neither.
     c.mesh.grading = 0.0;
+    c.mesh.max_element_fraction = Some(0.025);
     c.solver.tolerance = r.tolerance;
     // Named in the cache key: the retraction changes the reference's iteration counts (not its
     // converged curve), so a cached file says which it was computed with.
@@ -1136,7 +1145,7 @@ fn report(
         md,
         "- **Scene:** the built-in example of `mikado run` (RVE, rigid crosslinks, fixed box U1 = U2 = 0, simple shear \
          to Γ = 0.5, box {BOX}L × {BOX}L) at each network's ρ̄, l_b and seed. The `default` variant is that scene \
-         unchanged: elements ≤ 0.025 L (not shorter than l_b), arc-length axial strain, Newton with LLᵀ and \
+         unchanged: the element count of equal elements ≤ 0.0275 L, graded 0.5 toward the crosslinks (not shorter than l_b), arc-length axial strain, Newton with LLᵀ and \
          relaxation of segment interiors (no retraction), tangent predictor, tolerance 1e-6, 50 steps. Every other variant changes what its name says."
     );
     let _ = writeln!(

@@ -3,7 +3,7 @@
 //! (default `docs/scaling.md` of the workspace; `docs/performance.md` links to it).
 //!
 //! Every case is the built-in example scene of `mikado run` (periodic RVE, fixed box, rigid
-//! crosslinks, l_b = 1e-3 L, the default mesh (elements ≤ 0.025 L), Newton with `LLᵀ`, simple
+//! crosslinks, l_b = 1e-3 L, the default mesh (graded 0.5, the count of elements ≤ 0.0275 L), Newton with `LLᵀ`, simple
 //! shear to Γ = 0.5 in 50 steps, seed 1) with another box and density: boxes of 4, 8, 16 and 32 L
 //! at ρ̄ 13 and 4, 8 and 16 L at ρ̄ 38. Each case runs in a child process (this binary with
 //! `--child`), so that its peak memory (`VmHWM` of `/proc/self/status`, read right after the
@@ -931,10 +931,12 @@ fn report(
     let _ = writeln!(
         w,
         "- scene: the built-in example (periodic RVE, fixed box, rigid crosslinks, l_b = 1e-3 L, \
-         elements ≤ {} L, arc-length axial strain, Newton with faer `LLᵀ`, seed 1), box and ρ̄ as \
-         given, simple shear to Γ = 0.5 in {} steps; serial unless said; each case in its own \
-         child process; cap {:.0} s of wall clock per curve, checked between steps",
+         the element count of equal elements ≤ {} L graded {} toward the crosslinks, arc-length \
+         axial strain, Newton with faer `LLᵀ`, seed 1), box and ρ̄ as given, simple shear to \
+         Γ = 0.5 in {} steps; serial unless said; each case in its own child process; cap {:.0} s \
+         of wall clock per curve, checked between steps",
         Scene::builtin_example().mesh.max_element_length,
+        Scene::builtin_example().mesh.grading,
         h.steps,
         h.cap
     );

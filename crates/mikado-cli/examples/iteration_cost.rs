@@ -21,7 +21,7 @@
 //! ```
 //!
 //! `FRACTION` is the mesh's maximum element length in filament lengths (default: the library
-//! default, 0.025), or `none` for one element per segment; `BOX` the side of the square box in
+//! default, 0.0275, graded 0.5), or `none` for one element per segment; `BOX` the side of the square box in
 //! filament lengths (default 4, the built-in example; 8 for the issue's 8L target).
 
 use mikado::{NoObserver, Simulation};

@@ -285,9 +285,10 @@ pub struct Args {
     /// Minimum number of elements per segment.
     #[arg(long, allow_hyphen_values = true)]
     pub elements_per_segment: Option<usize>,
-    /// Maximum element length in units of L (default 0.025, within 1 % of converged at
-    /// l_b = 1e-3; 0.1 is the thesis's 10 elements per filament; 100 gives one element per
-    /// segment).
+    /// Maximum element length in units of L (default 0.0275; with the default --mesh-grading
+    /// 0.5 within 1 % of converged at l_b = 1e-3; 0.1 is the thesis's 10 elements per filament;
+    /// 100 gives one element per segment). Graded, it bounds the equal length of a segment's
+    /// elements.
     #[arg(long, allow_hyphen_values = true)]
     pub max_element_length: Option<f64>,
     /// Target shear strain Γ of the last stage.
@@ -320,9 +321,9 @@ pub struct Args {
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
     #[arg(long)]
     pub axial_strain: Option<mikado::AxialStrain>,
-    /// Grading of each segment's elements toward its crosslinks, in [0, 1) (default 0: equal
-    /// elements; with A > 0 the elements next to a crosslink are about 1 − A times the equal
-    /// length, the same number per segment). Replaces the scene's mesh.grading.
+    /// Grading of each segment's elements toward its crosslinks, in [0, 1) (default 0.5; 0:
+    /// equal elements; with A > 0 the elements next to a crosslink are about 1 − A times the
+    /// equal length, the same number per segment). Replaces the scene's mesh.grading.
     #[arg(long, value_name = "A", allow_hyphen_values = true)]
     pub mesh_grading: Option<f64>,
     /// Continue the killed (or failed) run in DIR from its checkpoint.json, with DIR's own

@@ -106,14 +106,16 @@ impl Material {
     }
 }
 
-/// Default of [`MeshOptions::max_element_fraction`]: elements no longer than `0.025 L`, the
-/// fastest mesh within 1 % of a converged reference at l_b = 1e-3 at both ρ̄ = 13 and 38
-/// (`docs/performance.md`, issue 11). The thesis's "10 elements per filament" (§3.2), `0.1`, is
-/// 6–13 % off the reference there.
-pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.025;
+/// Default of [`MeshOptions::max_element_fraction`]: as many elements per segment as equal
+/// elements no longer than `0.0275 L` take, graded with [`DEFAULT_MESH_GRADING`]: with it, the
+/// fastest mesh within 1 % of a converged reference at l_b = 1e-3 at both ρ̄ = 13 and 38, on
+/// every seed (`docs/performance.md`, issue 11; the table in [`MeshOptions`]). The thesis's
+/// "10 elements per filament" (§3.2), `0.1`, is 6–13 % off the reference there.
+pub const DEFAULT_MAX_ELEMENT_FRACTION: f64 = 0.0275;
 
-/// Default of [`MeshOptions::grading`]: equal elements.
-pub const DEFAULT_MESH_GRADING: f64 = 0.0;
+/// Default of [`MeshOptions::grading`]: elements next to a crosslink about half the equal length
+/// (see [`MeshOptions`] for the measurements).
+pub const DEFAULT_MESH_GRADING: f64 = 0.5;
 
 /// Default of [`MeshOptions::min_element_bending_lengths`]: subdivision never makes an element
 /// shorter than one bending length `l_b`.
@@ -140,21 +142,29 @@ pub const DEFAULT_MIN_ELEMENT_BENDING_LENGTHS: f64 = 1.0;
 /// entries of `≈ 5e17 EA/L` beside `EA/L`). The default floor is `1 · l_b`; `0` restores the
 /// unfloored mesh.
 ///
-/// **Why the default is `0.025 L`.** Measured against a reference of 16 elements per segment at
-/// tolerance 1e-8 in 200 steps (`cargo run --release -p mikado-workspace --example pareto`,
-/// `docs/performance.md`; the error is the largest relative τ̄ or σ̄2 error over Γ = 0.05 … 0.5):
+/// **Why the default is `0.0275 L`, graded 0.5.** Measured against a reference of 16 equal
+/// elements per segment at tolerance 1e-8 in 200 steps (`cargo run --release -p
+/// mikado-workspace --example pareto`, `docs/performance.md`; the error is the largest relative
+/// τ̄ or σ̄2 error over Γ = 0.05 … 0.5), mean and worst of 3 seeds, with the mean CPU seconds:
 ///
-/// | mesh | ρ̄ 13 (3 seeds): error, CPU s | ρ̄ 38 (seed 1): error, CPU s |
+/// | mesh | ρ̄ 13: error mean / worst, CPU s | ρ̄ 38: error mean / worst, CPU s |
 /// |---|---|---|
-/// | `0.1 L` (the thesis's 10 per filament; the default until 2026-12) | 10.9 %, 2.9 | 6.1 %, 27 |
-/// | `0.05 L` | 3.4 %, 5.1 | 1.6 %, 48 |
-/// | `0.025 L` (default) | 0.73 %, 10.0 | 0.55 %, 72 |
-/// | 8 per segment | 0.84 %, 13.9 | not finished in 600 s |
+/// | equal, `0.025 L` (the default until 2026-12-18) | 0.73 % / 0.88 %, 2.64 | 0.58 % / 0.61 %, 22.7 |
+/// | graded 0.5, `0.025 L` | 0.27 % / 0.41 %, 2.54 | 0.49 % / 0.53 %, 22.0 |
+/// | graded 0.5, `0.0275 L` (default) | 0.40 % / 0.63 %, 2.34 | 0.58 % / 0.60 %, 21.9 |
+/// | graded 0.5, `0.03 L` | 0.65 % / 1.06 %, 2.22 | 0.67 % / 0.70 %, 21.2 |
+/// | graded 0.5, `0.05 L` | 2.31 % / 3.11 %, 1.48 | 1.68 % / 1.78 %, 14.1 |
+/// | graded 0.5, `0.1 L` | 9.59 % / 11.89 %, 0.96 | 6.77 % / 7.76 %, 12.4 |
 ///
-/// (l_b = 1e-3 L, box 4L, 50 steps; CPU seconds on the shared 2-core machine, before the
-/// relaxation of segment interiors lowered them). `0.025 L` is the fastest within 1 % at both
-/// densities. The largest errors of coarser meshes sit where many segments buckle (Γ ≈ 0.2 at
-/// ρ̄ 13).
+/// (l_b = 1e-3 L, box 4L, 50 steps, 98ea36f with the grading of a32f24a; CPU seconds on the
+/// shared 2-core machine under load 1–3.) Graded 0.5 at `0.0275 L` is the fastest within 1 %
+/// on every seed at both densities. Grading 0.8 at `0.025 L` gives 0.27 % / 0.47 % and
+/// 0.53 % / 0.63 %: no better than 0.5. Equal elements measured earlier: `0.1 L` (the thesis's
+/// 10 per filament, the default until 2026-12) 10.9 % at ρ̄ 13 and 6.1 % at ρ̄ 38, `0.05 L`
+/// 3.4 % and 1.6 %, 8 equal elements per segment 0.84 % at ρ̄ 13. The largest errors of coarser
+/// meshes sit where many segments buckle (Γ ≈ 0.2 at ρ̄ 13). At ρ̄ 38 the error is about 0.5 %
+/// already at Γ = 0.05 for every fine mesh: within the reference's own uncertainty there (its
+/// half-refined mesh differs from it by 0.75 % at ρ̄ 13).
 ///
 /// **Why not one element per segment.** A single cubic element
 /// cannot buckle between two clamped crosslinks, and at large strain its end rotations relative
@@ -179,7 +189,7 @@ pub struct MeshOptions {
     /// Optional maximum element length (> 0, in network length units). Default none.
     pub max_element_length: Option<f64>,
     /// Optional maximum element length as a fraction of the filament length `L` (> 0).
-    /// Default `Some(0.025)` ([`DEFAULT_MAX_ELEMENT_FRACTION`]); `None` = no limit.
+    /// Default `Some(0.0275)` ([`DEFAULT_MAX_ELEMENT_FRACTION`]); `None` = no limit.
     #[serde(default = "default_fraction")]
     pub max_element_fraction: Option<f64>,
     /// Shortest element that subdivision may create, in bending lengths `l_b = √(EI/EA)`

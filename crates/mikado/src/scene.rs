@@ -28,15 +28,16 @@
 //!
 //! [mesh]
 //! elements_per_segment = 1   # ≥ 1; default 1
-//! max_element_length = 0.025 # > 0, units of L; default 0.025 (within 1 % of converged at
-//!                            # l_b = 1e-3; 0.1 = the thesis's 10 elements per filament, 6–13 %
-//!                            # off; 100 = one element per segment: see `MeshOptions`)
+//! max_element_length = 0.0275 # > 0, units of L; default 0.0275 (graded 0.5: within 1 % of
+//!                            # converged at l_b = 1e-3; 0.1 = the thesis's 10 elements per
+//!                            # filament, 6–13 % off; 100 = one element per segment: see
+//!                            # `MeshOptions`)
 //! min_element_bending_lengths = 1.0  # ≥ 0; default 1: no element shorter than l_b is made by
 //!                            # subdivision (segments under 2 l_b stay one element); 0: no floor
 //! axial_strain = "arc-length" # "chord" | "bowing" | "arc-length"; default "arc-length"
-//! grading = 0.0              # in [0, 1); default 0: equal elements; a > 0 makes a segment's
-//!                            # elements next to its crosslinks about 1 − a times the equal
-//!                            # length (see `MeshOptions::grading`)
+//! grading = 0.5              # in [0, 1); default 0.5; 0: equal elements; a > 0 makes a
+//!                            # segment's elements next to its crosslinks about 1 − a times the
+//!                            # equal length (see `MeshOptions::grading`)
 //!
 //! [[stages]]                 # one or more, run in order
 //! name = "shear"             # default "stage<i>"
@@ -385,7 +386,7 @@ pub struct MeshSection {
     /// Minimum elements per segment (≥ 1). Default 1.
     #[serde(default = "one")]
     pub elements_per_segment: usize,
-    /// Maximum element length (> 0, units of L). Default 0.025
+    /// Maximum element length (> 0, units of L). Default 0.0275
     /// ([`DEFAULT_MAX_ELEMENT_FRACTION`](crate::DEFAULT_MAX_ELEMENT_FRACTION); 0.1 is the thesis's
     /// 10 elements per filament); a value at least the segment length (e.g. 100) gives one element
     /// per segment.
@@ -1098,7 +1099,7 @@ fn toml_key_at(before: &str, line: &str) -> Option<String> {
 impl Scene {
     /// The built-in example of `mikado run`: simple shear of an RVE at ρ̄ = 13 in a 4L × 4L box,
     /// `l_b/L = 1e-3`, fixed box (`U1 = U2 = 0`), Γ from 0 to 0.5 in 50 steps, seed 1, rigid
-    /// crosslinks, elements no longer than 0.025 L (the default mesh), Newton.
+    /// crosslinks, the default mesh (graded 0.5, the element count of 0.0275 L), Newton.
     pub fn builtin_example() -> Scene {
         Scene {
             model: Model::Rve,

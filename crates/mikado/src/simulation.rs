@@ -390,7 +390,8 @@ impl mikado_solve::Observer for IterAdapter<'_> {
 }
 
 /// Builder of a [`Simulation`] (takes `self` by value). Defaults: RVE, rigid crosslinks,
-/// `EA = 1`, `l_b = 1e-3`, elements no longer than 0.025 L but not shorter than l_b (see
+/// `EA = 1`, `l_b = 1e-3`, as many elements as equal ones no longer than 0.0275 L take, graded
+/// 0.5 toward the crosslinks, but not shorter than l_b (see
 /// [`MeshOptions`](crate::MeshOptions)), no liquid, Newton with tolerance 1e-6 (see
 /// [`SolverOptions`](crate::SolverOptions)), no stages (add at
 /// least one).
@@ -463,7 +464,7 @@ impl SimulationBuilder {
     }
     /// Maximum element length as a fraction of the filament length; `None` removes the limit
     /// (one element per segment unless `elements_per_segment` asks for more). Default
-    /// `Some(0.025)` ([`DEFAULT_MAX_ELEMENT_FRACTION`](crate::DEFAULT_MAX_ELEMENT_FRACTION)): see
+    /// `Some(0.0275)` ([`DEFAULT_MAX_ELEMENT_FRACTION`](crate::DEFAULT_MAX_ELEMENT_FRACTION)): see
     /// [`MeshOptions`](crate::MeshOptions) for why.
     pub fn max_element_fraction(mut self, fraction: Option<f64>) -> Self {
         self.config.mesh.max_element_fraction = fraction;

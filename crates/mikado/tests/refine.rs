@@ -42,19 +42,23 @@ fn refining_every_segment_is_the_uniform_mesh_bit_for_bit() {
 #[test]
 fn only_the_chosen_segments_are_refined() {
     let net = tiny(3);
+    // Equal elements (grading 0), for which the limit bounds every element.
     let coarse = Simulation::builder(net.clone())
+        .mesh_grading(0.0)
         .max_element_fraction(None)
         .simple_shear(0.05, 2)
         .build()
         .unwrap();
     let half: Vec<SegmentId> = segments(&coarse).into_iter().step_by(2).collect();
     let refined = Simulation::builder(net.clone())
+        .mesh_grading(0.0)
         .max_element_fraction(None)
         .refine_segments(half.iter().copied(), 0.02)
         .simple_shear(0.05, 2)
         .build()
         .unwrap();
     let fine = Simulation::builder(net)
+        .mesh_grading(0.0)
         .max_element_fraction(Some(0.02))
         .simple_shear(0.05, 2)
         .build()

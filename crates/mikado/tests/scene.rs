@@ -38,7 +38,8 @@ fn minimal_scene_takes_the_documented_defaults() {
     assert_eq!(c.material.ea, 1.0);
     assert!((c.material.bending_length() - 1e-3).abs() < 1e-15);
     assert_eq!(c.mesh.elements_per_segment, 1);
-    assert_eq!(c.mesh.max_element_fraction, Some(0.025));
+    assert_eq!(c.mesh.max_element_fraction, Some(0.0275));
+    assert_eq!(c.mesh.grading, 0.5);
     assert_eq!(c.mesh.max_element_length, None);
     assert_eq!(c.mesh.min_element_bending_lengths, 1.0);
     assert_eq!(c.liquid, Liquid::None);
@@ -746,10 +747,10 @@ fn grading_is_a_mesh_key_and_an_override_that_reaches_the_mesh() {
     };
     let (equal, graded) = (mesh_of(0.0), mesh_of(0.5));
     assert_eq!(equal.len(), graded.len());
-    // Elements under 0.6 × 0.025 L: in the equal mesh only whole short segments (a segment cut
+    // Elements under 0.6 × 0.0275 L: in the equal mesh only whole short segments (a segment cut
     // into n ≥ 2 has elements over half the limit), in the graded one also the end elements of
     // the segments cut into 3 or more (about (1 − 0.5) times their equal length).
-    let short = |l: &[f64]| l.iter().filter(|&&x| x < 0.6 * 0.025).count();
+    let short = |l: &[f64]| l.iter().filter(|&&x| x < 0.6 * 0.0275).count();
     assert!(
         short(&graded) > short(&equal) + 100,
         "{} vs {}",

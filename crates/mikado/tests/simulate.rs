@@ -274,9 +274,11 @@ fn the_mesh_floor_follows_the_bending_length() {
     assert!(floored.n_unknowns() < plain.n_unknowns());
 }
 
-/// The default mesh keeps every element at most `DEFAULT_MAX_ELEMENT_FRACTION · L` = 0.025 L
-/// long; `max_element_fraction(None)` gives one element per segment, so fewer elements, each as
-/// long as its segment; and a straight reference state has no local rotation.
+/// The default mesh keeps every element at most `(1 + DEFAULT_MESH_GRADING) ·
+/// DEFAULT_MAX_ELEMENT_FRACTION · L` = 1.5 × 0.0275 L long (graded elements are at most `1 + a`
+/// times the equal length the limit bounds), and equal elements (grading 0) at most 0.0275 L;
+/// `max_element_fraction(None)` gives one element per segment, so fewer elements, each as long
+/// as its segment; and a straight reference state has no local rotation.
 #[test]
 fn default_mesh_limits_element_length_to_the_default_fraction() {
     let fine = Simulation::builder(tiny(3))
@@ -284,11 +286,23 @@ fn default_mesh_limits_element_length_to_the_default_fraction() {
         .build()
         .unwrap();
     let longest = common::longest_element(&fine);
-    // Equal subdivision of each segment: at most 0.025 L up to round-off of the division.
-    assert_eq!(mikado::DEFAULT_MAX_ELEMENT_FRACTION, 0.025);
+    assert_eq!(mikado::DEFAULT_MAX_ELEMENT_FRACTION, 0.0275);
+    assert_eq!(mikado::DEFAULT_MESH_GRADING, 0.5);
     assert!(
-        longest <= 0.025 * (1.0 + 1e-12),
+        longest <= 1.5 * 0.0275 * (1.0 + 1e-12),
         "longest element {longest}"
+    );
+    // Equal subdivision of each segment: at most 0.0275 L up to round-off of the division.
+    let equal = Simulation::builder(tiny(3))
+        .mesh_grading(0.0)
+        .simple_shear(0.1, 1)
+        .build()
+        .unwrap();
+    assert_eq!(equal.n_unknowns(), fine.n_unknowns());
+    let longest_equal = common::longest_element(&equal);
+    assert!(
+        longest_equal <= 0.0275 * (1.0 + 1e-12) && longest_equal < longest,
+        "longest equal element {longest_equal}, graded {longest}"
     );
     assert_eq!(fine.max_local_rotation(), 0.0);
     // A NaN or negative threshold has no fraction (it gave 0, issue 12); +inf has none beyond.
