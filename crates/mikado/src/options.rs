@@ -464,6 +464,11 @@ pub struct SolverOptions {
     /// Predictor of each step. Default tangent.
     #[serde(default)]
     pub predictor: PredictorKind,
+    /// Guard of the tangent predictor (`mikado_solve::StepperSettings::predictor_guard`): a
+    /// prediction whose energy is above the plain one's (the last state with only the prescribed
+    /// unknowns moved) is halved, then dropped. Default true.
+    #[serde(default = "default_predictor_guard")]
+    pub predictor_guard: bool,
     /// The linear solver; `None` (the default) takes [`LinearSolverKind::default_for`] the
     /// nonlinear solver. FIRE needs `Llt`.
     #[serde(default)]
@@ -556,6 +561,10 @@ fn default_backtrack_floor() -> f64 {
     mikado_solve::NewtonSettings::default().backtrack_floor
 }
 
+fn default_predictor_guard() -> bool {
+    mikado_solve::StepperSettings::default().predictor_guard
+}
+
 fn default_max_continuations() -> usize {
     mikado_solve::StepperSettings::default().max_continuations
 }
@@ -578,6 +587,7 @@ impl Default for SolverOptions {
             max_step_cuts: 6,
             max_continuations: default_max_continuations(),
             predictor: PredictorKind::Tangent,
+            predictor_guard: default_predictor_guard(),
             linear_solver: None,
             globalisation: Globalisation::LineSearch,
             parallel_assembly: false,

@@ -61,6 +61,8 @@
 //! max_step_cuts = 6          # ≥ 0; default 6
 //! max_continuations = 10     # 0..=1000; default 10: a solve still minimising at its limit goes on
 //! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
+//! predictor_guard = true     # default true: a tangent prediction above the plain one's energy is
+//!                            # halved, then dropped (see `SolverOptions::predictor_guard`)
 //! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
 //! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false
@@ -658,6 +660,8 @@ pub struct SolverSection {
     pub max_continuations: usize,
     /// Predictor: `tangent` (default), `secant`, `auto` or `none`.
     pub predictor: crate::options::PredictorKind,
+    /// The tangent predictor's guard (see `SolverOptions::predictor_guard`). Default true.
+    pub predictor_guard: bool,
     /// Linear solver: `llt` or `ldlt`; absent: the nonlinear solver's default.
     pub linear_solver: Option<crate::options::LinearSolverKind>,
     /// Newton's globalisation: `LineSearch` (default) or `TrustRegion`.
@@ -691,6 +695,7 @@ impl Default for SolverSection {
             max_step_cuts: d.max_step_cuts,
             max_continuations: d.max_continuations,
             predictor: d.predictor,
+            predictor_guard: d.predictor_guard,
             linear_solver: d.linear_solver,
             globalisation: d.globalisation,
             parallel_assembly: d.parallel_assembly,
@@ -764,6 +769,7 @@ impl SolverSection {
             max_step_cuts: self.max_step_cuts,
             max_continuations: self.max_continuations,
             predictor: self.predictor,
+            predictor_guard: self.predictor_guard,
             linear_solver: self.linear_solver,
             globalisation: self.globalisation,
             parallel_assembly: self.parallel_assembly,

@@ -564,6 +564,12 @@ impl SimulationBuilder {
         self.config.solver.max_continuations = n;
         self
     }
+    /// The tangent predictor's guard
+    /// ([`SolverOptions::predictor_guard`](crate::SolverOptions::predictor_guard)); default true.
+    pub fn predictor_guard(mut self, on: bool) -> Self {
+        self.config.solver.predictor_guard = on;
+        self
+    }
     /// The linear solver (`Llt` or `Ldlt`; default: `Ldlt` for the incremental scheme, `Llt`
     /// otherwise, see [`LinearSolverKind`]).
     pub fn linear_solver(mut self, kind: LinearSolverKind) -> Self {
@@ -724,6 +730,7 @@ impl SimulationBuilder {
         stepper.settings.max_cuts = config.solver.max_step_cuts;
         stepper.settings.max_continuations = config.solver.max_continuations;
         stepper.settings.predictor = config.solver.predictor.to_solve();
+        stepper.settings.predictor_guard = config.solver.predictor_guard;
         if config.solver.max_step_cuts == 0 {
             stepper.settings.min_step_fraction = 1.0;
         }
@@ -1420,6 +1427,7 @@ impl Simulation {
         self.stepper.settings.max_cuts = options.max_step_cuts;
         self.stepper.settings.max_continuations = options.max_continuations;
         self.stepper.settings.predictor = options.predictor.to_solve();
+        self.stepper.settings.predictor_guard = options.predictor_guard;
         self.stepper.settings.min_step_fraction = if options.max_step_cuts == 0 {
             1.0
         } else {

@@ -289,6 +289,7 @@ const SOLVER: &[(&str, &[&str])] = &[
     ("parallel_assembly", &["true", "false"]),
     ("retraction", &["true", "false"]),
     ("relaxation", &["true", "false"]),
+    ("predictor_guard", &["true", "false"]),
 ];
 const OUTPUTS: &[(&str, &[&str])] = &[
     ("directory", &["\"out\"", "\"\""]),

@@ -29,6 +29,24 @@ fn the_relaxation_order_is_a_scene_key() {
     assert!(!s.config().unwrap().solver.relax_before_corrections);
 }
 
+/// `solver.predictor_guard` reaches the solver options (default true, as the stepper's).
+#[test]
+fn the_predictor_guard_is_a_scene_key() {
+    assert!(
+        parse(MINIMAL)
+            .unwrap()
+            .config()
+            .unwrap()
+            .solver
+            .predictor_guard
+    );
+    assert!(mikado_solve::StepperSettings::default().predictor_guard);
+    let s = parse(&format!("{MINIMAL}\n[solver]\npredictor_guard = false\n")).unwrap();
+    assert!(!s.config().unwrap().solver.predictor_guard);
+    let again = parse(&s.to_toml().unwrap()).unwrap();
+    assert!(!again.config().unwrap().solver.predictor_guard);
+}
+
 #[test]
 fn minimal_scene_takes_the_documented_defaults() {
     let s = parse(MINIMAL).unwrap();
