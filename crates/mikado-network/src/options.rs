@@ -332,6 +332,14 @@ impl Default for MeshOptions {
 }
 
 impl MeshOptions {
+    /// What [`grading`](MeshOptions::grading) allows, as error messages say it.
+    pub const GRADING_ALLOWED: &'static str = "finite and in [0, 1) (0: equal elements)";
+
+    /// Whether `a` is an allowed [`grading`](MeshOptions::grading): in `[0, 1)` (so finite).
+    pub fn valid_grading(a: f64) -> bool {
+        (0.0..1.0).contains(&a)
+    }
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<(), NetworkError> {
         if self.elements_per_segment == 0 || self.elements_per_segment > 1_000_000 {
@@ -344,12 +352,11 @@ impl MeshOptions {
         if let Some(h) = self.max_element_length {
             positive("max_element_length", h)?;
         }
-        let a = self.grading;
-        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+        if !Self::valid_grading(self.grading) {
             return Err(NetworkError::value(
                 "grading",
-                a,
-                "finite and in [0, 1) (0: equal elements)",
+                self.grading,
+                Self::GRADING_ALLOWED,
             ));
         }
         if let Some(h) = self.min_element_length {

@@ -259,8 +259,6 @@ pub struct Stepper {
     delta_f: Vec<f64>,
     /// The plain prediction, for the tangent predictor's guard.
     plain: Vec<f64>,
-    /// Whether the trial state holds a tangent prediction (the guard applies).
-    tangent_trial: bool,
 }
 
 impl std::fmt::Debug for Stepper {
@@ -311,7 +309,6 @@ impl Stepper {
             force_now: vec![0.0; n],
             delta_f: vec![0.0; n],
             plain: vec![0.0; n],
-            tangent_trial: false,
             x: x0,
         };
         s.install_load()?;
@@ -503,8 +500,9 @@ impl Stepper {
     }
 
     /// Builds the trial state at load `t_new` into `self.trial`; returns factorisations used,
-    /// or the failure when a tangent predictor the solver depends on cannot be computed.
-    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> (usize, Option<Status>) {
+    /// the failure when a tangent predictor the solver depends on cannot be computed, and
+    /// whether the trial is a tangent prediction for [`guard_prediction`](Self::guard_prediction).
+    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> (usize, Option<Status>, bool) {
         let n = self.x.len();
         self.load.prescribed_values(t_new, &mut self.values);
         self.force.iter_mut().for_each(|v| *v = 0.0);
@@ -518,7 +516,7 @@ impl Stepper {
             (p, _) => p,
         };
         self.trial.copy_from_slice(&self.x);
-        self.tangent_trial = false;
+        let mut guarded = false;
         let mut facts = 0;
         match mode {
             Predictor::Secant => {
@@ -570,7 +568,7 @@ impl Stepper {
                 self.trial = delta;
                 // Not for a solver whose scheme the predictor is (the incremental one): only a
                 // prediction that a solve then corrects is guarded.
-                self.tangent_trial = ok && required.is_none();
+                guarded = ok && required.is_none() && self.settings.predictor_guard;
             }
             Predictor::None | Predictor::Auto => {}
         }
@@ -579,16 +577,13 @@ impl Stepper {
                 self.trial[d] = self.values[k];
             }
         }
-        (facts, failure)
+        (facts, failure, guarded)
     }
 
-    /// The tangent predictor's guard ([`StepperSettings::predictor_guard`]), with the new load's
-    /// external force in the system: keeps the trial state when its energy is not above the
+    /// The tangent predictor's guard ([`StepperSettings::predictor_guard`]), on a tangent
+    /// prediction, with the new load's external force in the system: keeps the trial state when its energy is not above the
     /// plain prediction's, else halves its free increment until it is (or takes the plain one).
     fn guard_prediction(&mut self, problem: &dyn Problem) {
-        if !(self.settings.predictor_guard && self.tangent_trial) {
-            return;
-        }
         let n = self.x.len();
         self.plain.copy_from_slice(&self.x);
         for (k, &d) in self.load.prescribed().iter().enumerate() {
@@ -680,10 +675,10 @@ impl Stepper {
             let t_new = if h == remaining { target } else { self.t + h };
             report.attempted = t_new;
             self.system.begin_step();
-            let (facts, predictor_failure) = self.predict(problem, t_new);
+            let (facts, predictor_failure, guarded) = self.predict(problem, t_new);
             report.factorisations += facts;
             let f_ok = self.system.set_external_force(&self.force);
-            if f_ok.is_ok() && predictor_failure.is_none() {
+            if guarded && f_ok.is_ok() && predictor_failure.is_none() {
                 self.guard_prediction(problem);
             }
             let outcome = match (f_ok, predictor_failure) {

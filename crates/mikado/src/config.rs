@@ -282,12 +282,11 @@ impl Config {
                 });
             }
         }
-        let a = self.mesh.grading;
-        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+        if !mikado_network::MeshOptions::valid_grading(self.mesh.grading) {
             return Err(BuildError::Mesh {
                 field: "grading",
-                value: a,
-                allowed: "finite and in [0, 1) (0: equal elements)",
+                value: self.mesh.grading,
+                allowed: mikado_network::MeshOptions::GRADING_ALLOWED,
             });
         }
         let f = self.mesh.min_element_bending_lengths;

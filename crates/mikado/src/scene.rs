@@ -464,11 +464,11 @@ impl MeshSection {
             ));
         }
         let a = self.grading;
-        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+        if !mikado_network::MeshOptions::valid_grading(a) {
             return Err(out_of_range(
                 "mesh.grading",
                 a,
-                "finite and in [0, 1) (0: equal elements)",
+                mikado_network::MeshOptions::GRADING_ALLOWED,
             ));
         }
         Ok(MeshOptions {
