@@ -29,6 +29,21 @@ pub enum NetworkError {
         /// The allowed range, in words.
         allowed: &'static str,
     },
+    /// The generator's options imply more crossings than
+    /// [`MAX_EXPECTED_CROSSINGS`](crate::MAX_EXPECTED_CROSSINGS) (a memory guard).
+    #[error(
+        "{filaments} filaments at density {density} would cross about {crossings:.2e} times \
+         (N (N - 1) L^2 / (pi lx ly)); at most 1e8 crossings (about 50 GB) are allowed: lower \
+         the density or the box"
+    )]
+    TooManyCrossings {
+        /// `N`.
+        filaments: usize,
+        /// `ρ̄ = N L² / (lx ly)`.
+        density: f64,
+        /// The expected number of crossings.
+        crossings: f64,
+    },
     /// Two filaments of a list are the same filament (the same length and the same points,
     /// bit for bit, in either direction). A duplicate would double the stiffness of its
     /// crosslinks silently (a list of every filament twice gives exactly twice τ̄); set

@@ -74,7 +74,8 @@ pub use mesh::{
 };
 pub use options::{
     CoincidencePolicy, DegeneracyPolicy, FilamentCount, GeneratorOptions, MeshOptions,
-    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_FILAMENTS, MAX_LONG_FILAMENT_WRAPS,
+    ParallelPolicy, DEFAULT_MERGE_DISTANCE, MAX_EXPECTED_CROSSINGS, MAX_FILAMENTS,
+    MAX_LONG_FILAMENT_WRAPS,
 };
 pub use stats::{NetworkStats, Spanning};
 pub use topology::{Endpoint, Piece, PruneStep, PruneStepReport, Pruning, PruningReport, Segment};

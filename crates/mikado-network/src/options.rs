@@ -7,6 +7,21 @@ use serde::{Deserialize, Serialize};
 /// Largest number of filaments the generator accepts (memory guard).
 pub const MAX_FILAMENTS: usize = 20_000_000;
 
+/// Largest expected number of crossings the generator accepts (memory guard): `N (N − 1) L² /
+/// (π lx ly)`, Buffon's count for `N` curves of length `L` (straight or undulated) in the box,
+/// about `N ρ̄ / π`. The network and its one-element-per-segment mesh take about 0.5 kB per
+/// crossing (1.2e7 crossings, ρ̄ = 38 in a 162 L box, took 5.5 GB and 39 s with `mikado
+/// generate`), so 1e8 crossings is about 50 GB: a density or a count above it could only end in
+/// an allocation failure, and is refused before anything is allocated.
+pub const MAX_EXPECTED_CROSSINGS: f64 = 1e8;
+
+/// Buffon's expected crossing count of `n` curves of length `l` in a periodic box of area
+/// `area`: each pair crosses `2 l² / (π area)` times on average.
+fn expected_crossings(n: usize, l: f64, area: f64) -> f64 {
+    let n = n as f64;
+    n * (n - 1.0) * l * l / (std::f64::consts::PI * area)
+}
+
 /// How many filaments to place.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -226,7 +241,27 @@ impl GeneratorOptions {
                 allowed: "in 1..=20000000",
             });
         }
+        let crossings = expected_crossings(n, l, lx * ly);
+        if crossings > MAX_EXPECTED_CROSSINGS {
+            return Err(NetworkError::TooManyCrossings {
+                filaments: n,
+                density: n as f64 * l * l / (lx * ly),
+                crossings,
+            });
+        }
         Ok(n)
+    }
+
+    /// The expected number of crossings of the network these options generate,
+    /// `N (N − 1) L² / (π lx ly)` (see [`MAX_EXPECTED_CROSSINGS`]), or `None` when the options
+    /// are not valid.
+    pub fn expected_crossings(&self) -> Option<f64> {
+        let n = self.validate().ok()?;
+        Some(expected_crossings(
+            n,
+            self.length,
+            self.box_size[0] * self.box_size[1],
+        ))
     }
 
     /// `true` if the options ask for undulated filaments (finite persistence length).

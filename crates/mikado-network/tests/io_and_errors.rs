@@ -223,6 +223,54 @@ fn bad_generator_options_name_the_field() {
     .is_ok());
 }
 
+/// The crossing guard: Buffon's `N (N − 1) L² / (π lx ly)` above 1e8 is refused by `validate`
+/// (before anything is allocated, so this test allocates nothing large), just below it is not,
+/// and the estimate is within its statistical error of a generated network's crosslink count.
+#[test]
+fn a_density_with_more_expected_crossings_than_the_guard_is_refused_before_allocating() {
+    // 4L x 4L: N = 16 ρ̄, crossings = N (N - 1) / (16 π); 1e8 is reached at ρ̄ ≈ 4431.
+    let at = |rho: f64| GeneratorOptions {
+        box_size: [4.0, 4.0],
+        count: FilamentCount::Density(rho),
+        ..opts(1)
+    };
+    let err = at(1e6).validate().unwrap_err();
+    match &err {
+        NetworkError::TooManyCrossings {
+            filaments,
+            crossings,
+            ..
+        } => {
+            assert_eq!(*filaments, 16_000_000);
+            let expect = 16e6 * (16e6 - 1.0) / (16.0 * std::f64::consts::PI);
+            assert!((crossings / expect - 1.0).abs() < 1e-12);
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+    let text = err.to_string();
+    assert!(
+        text.contains("1e8") && text.contains("lower the density"),
+        "{text}"
+    );
+    assert!(matches!(
+        at(4500.0).validate(),
+        Err(NetworkError::TooManyCrossings { .. })
+    ));
+    assert_eq!(at(4400.0).validate().unwrap(), 70_400);
+    assert!(Network::generate(&at(1e6)).is_err());
+    // The estimate against a generated network (ρ̄ 13, 4L x 3L): the crosslink count is a sum
+    // of nearly independent pair events, Poisson-like, so its standard deviation is about √E
+    // ≈ 25; 5 of them allow for that, and for crossings merged at the merge distance.
+    let o = opts(3);
+    let e = o.expected_crossings().unwrap();
+    let net = Network::generate(&o).unwrap();
+    let got = net.crosslinks.len() as f64;
+    assert!(
+        (got - e).abs() < 5.0 * e.sqrt(),
+        "{got} crosslinks against {e} expected"
+    );
+}
+
 #[test]
 fn bad_filament_lists_and_json_give_typed_errors() {
     let e = FilamentList::from_json("{not json").unwrap_err();
