@@ -33,6 +33,23 @@ pub(crate) fn parse_box(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
+/// Parses one seed: an integer in `0..=i64::MAX`. A run writes its seed into `scene.toml`,
+/// whose integers are signed 64-bit, so a larger one could be run but not written back or
+/// resumed (the scene's `network.seed` check says the same for a scene built in code).
+pub(crate) fn parse_seed(t: &str) -> Result<u64, String> {
+    let v = t
+        .trim()
+        .parse::<u64>()
+        .map_err(|_| format!("seed `{t}` is not an integer >= 0"))?;
+    if i64::try_from(v).is_err() {
+        return Err(format!(
+            "seed {v} is above 9223372036854775807: a seed is written to scene.toml as a TOML \
+             integer (signed 64-bit)"
+        ));
+    }
+    Ok(v)
+}
+
 /// The largest number of seeds one `--seeds` list may hold.
 const MAX_SEEDS: u64 = 1_000_000;
 
@@ -42,9 +59,7 @@ pub(crate) fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
     let mut seeds = Vec::new();
     for part in s.split(',').map(str::trim) {
         let num = |t: &str| -> Result<u64, String> {
-            t.trim().parse::<u64>().map_err(|_| {
-                format!("seed `{t}` is not an integer >= 0 (expected A..B or S1,S2,...)")
-            })
+            parse_seed(t).map_err(|e| format!("{e} (expected A..B or S1,S2,...)"))
         };
         match part.split_once("..") {
             Some((a, b)) => {
@@ -142,6 +157,19 @@ mod tests {
         assert!(parse_seeds("0..99999999")
             .unwrap_err()
             .contains("more than"));
+        // The largest seed a scene.toml can hold, and one above it (u64::MAX).
+        assert_eq!(
+            parse_seeds("9223372036854775807").unwrap(),
+            vec![i64::MAX as u64]
+        );
+        for bad in ["18446744073709551615", "1,9223372036854775808"] {
+            let e = parse_seeds(bad).unwrap_err();
+            assert!(e.contains("TOML integer"), "{bad}: {e}");
+        }
+        assert!(parse_seed("9223372036854775808")
+            .unwrap_err()
+            .contains("9223372036854775807"));
+        assert_eq!(parse_seed(" 7 ").unwrap(), 7);
     }
 
     #[test]

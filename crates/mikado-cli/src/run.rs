@@ -244,7 +244,7 @@ pub struct Args {
     #[arg(long = "box", value_name = "LX[,LY]", value_parser = crate::args::parse_box, allow_hyphen_values = true)]
     pub box_size: Option<[f64; 2]>,
     /// Seed of a generated network.
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "seeds")]
+    #[arg(long, value_parser = crate::args::parse_seed, allow_hyphen_values = true, conflicts_with = "seeds")]
     pub seed: Option<u64>,
     /// Run an ensemble of generated networks, one per seed: `A..B` (inclusive), `S1,S2,...` or
     /// a mix (`1..4,9`). Each seed writes `DIR/seed_<s>/` (the files of a single run); `DIR`

@@ -327,10 +327,20 @@ impl NetworkSection {
                 "large enough for N >= 1: density >= 0.5 L^2/(lx ly)",
             ));
         }
+        let seed = self.seed.unwrap_or(DEFAULT_SEED);
+        // A scene is written back as TOML (`scene.toml` of a run), whose integers are signed
+        // 64-bit: a larger seed could be run but not written, and the run not resumed.
+        if i64::try_from(seed).is_err() {
+            return Err(out_of_range(
+                "network.seed",
+                seed,
+                "an integer in 0..=9223372036854775807 (a TOML integer)",
+            ));
+        }
         Ok(NetworkSource::Generate {
             density,
             box_size,
-            seed: self.seed.unwrap_or(DEFAULT_SEED),
+            seed,
             length,
             merge_distance: merge * length,
         })

@@ -225,6 +225,16 @@ fn out_of_range_values_are_errors_naming_the_key() {
         "[network]\ndensity = 2.0\nbox = [4.0, 0.0]\n[[stages]]\nsteps = 1\n",
         "network.box[1]",
     );
+    // A seed that a scene built in code may hold but `scene.toml` (signed 64-bit integers)
+    // could not: refused with the key; the largest TOML integer is a valid seed.
+    let mut s = parse("[network]\ndensity = 2.0\n[[stages]]\nsteps = 1\n").unwrap();
+    s.network.seed = Some(u64::MAX);
+    match s.network.source(Path::new(".")) {
+        Err(SceneError::OutOfRange { key, .. }) => assert_eq!(key, "network.seed"),
+        other => panic!("expected out of range `network.seed`, got {other:?}"),
+    }
+    s.network.seed = Some(i64::MAX as u64);
+    assert!(s.network.source(Path::new(".")).is_ok());
     // A negative count cannot even be parsed as an unsigned integer: a parse error naming it.
     assert_parse_error_names(
         "[network]\ndensity = 1.0\n[[stages]]\nsteps = -3\n",
