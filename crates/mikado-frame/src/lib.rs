@@ -35,7 +35,7 @@ use mikado_beam::{
 use mikado_core::{Dof, ElementId, NodeId, Section};
 use mikado_solve::{
     FaerLlt, LinearLoadPath, Newton, NewtonSettings, NoObserver, Problem, RunSummary, Schedule,
-    Slot, SolveError, StepFailure, Stepper, System,
+    Slot, SolveError, StepFailure, Stepper, System, MAX_SCHEDULE_STEPS,
 };
 
 /// Bad input to a [`Frame`] or [`FrameLoads`].
@@ -588,6 +588,11 @@ pub struct CantileverSolution {
 }
 
 impl Cantilever {
+    /// Largest number of elements [`validate`](Self::validate) accepts (a memory guard: 3 × 10⁶
+    /// unknowns, four orders of magnitude past the element's fourth-order convergence to
+    /// round-off).
+    pub const MAX_ELEMENTS: usize = 1_000_000;
+
     /// A cantilever with `α` and `elements`, 10 load steps and the defaults above.
     pub fn new(alpha: f64, elements: usize) -> Self {
         Self {
@@ -613,8 +618,18 @@ impl Cantilever {
             alpha,
             "finite and >= 0",
         )?;
-        in_range(self.elements != 0, "elements", 0.0, ">= 1")?;
-        in_range(self.steps != 0, "steps", 0.0, ">= 1")?;
+        in_range(
+            (1..=Self::MAX_ELEMENTS).contains(&self.elements),
+            "elements",
+            self.elements as f64,
+            "an integer in 1..=1000000",
+        )?;
+        in_range(
+            (1..=MAX_SCHEDULE_STEPS).contains(&self.steps),
+            "steps",
+            self.steps as f64,
+            "an integer in 1..=10000000",
+        )?;
         positive("ea_over_ei", self.ea_over_ei)?;
         self.newton.validate()?;
         Ok(())
@@ -664,6 +679,18 @@ mod tests {
             (
                 Cantilever {
                     steps: 0,
+                    ..Cantilever::new(1.0, 4)
+                },
+                "steps",
+            ),
+            // The memory guards, checked before anything is allocated.
+            (
+                Cantilever::new(1.0, Cantilever::MAX_ELEMENTS + 1),
+                "elements",
+            ),
+            (
+                Cantilever {
+                    steps: 1_000_000_000,
                     ..Cantilever::new(1.0, 4)
                 },
                 "steps",

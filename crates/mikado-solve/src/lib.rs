@@ -99,7 +99,7 @@ pub use linear::{
     CholeskyKernel, DenseKind, DenseReference, FaerLdlt, FaerLlt, FillOrdering, LinearSolver,
     DEFAULT_PIVOT_TOL,
 };
-pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule};
+pub use load::{FnLoadPath, LinearLoadPath, LoadFn, LoadPath, Schedule, MAX_SCHEDULE_STEPS};
 pub use nonlinear::{
     Context, Control, Fire, FireMass, FireSettings, Globalisation, Incremental, IterationInfo,
     Newton, NewtonSettings, NoObserver, NonlinearSolver, Observer, Outcome, Status, Task,

@@ -185,14 +185,30 @@ pub struct Schedule {
     values: Vec<f64>,
 }
 
+/// Largest number of steps [`Schedule::linear`] and [`Schedule::log`] make (a memory guard: the
+/// schedule holds `n + 1` load parameters, and `n` steps are at least `n` solves); the facade's
+/// stages allow the same.
+pub const MAX_SCHEDULE_STEPS: usize = 10_000_000;
+
+/// `n` in `1..=MAX_SCHEDULE_STEPS`.
+fn check_step_count(n: usize) -> Result<(), SolveError> {
+    if n == 0 {
+        return Err(SolveError::BadSchedule {
+            reason: "the number of steps n must be at least 1".into(),
+        });
+    }
+    if n > MAX_SCHEDULE_STEPS {
+        return Err(SolveError::BadSchedule {
+            reason: format!("{n} steps are too many: at most {MAX_SCHEDULE_STEPS}"),
+        });
+    }
+    Ok(())
+}
+
 impl Schedule {
-    /// `n ≥ 1` equal steps from `t0` to `t1` (`t0 ≠ t1`).
+    /// `n` equal steps from `t0` to `t1` (`t0 ≠ t1`), `1 ≤ n ≤` [`MAX_SCHEDULE_STEPS`].
     pub fn linear(t0: f64, t1: f64, n: usize) -> Result<Self, SolveError> {
-        if n == 0 {
-            return Err(SolveError::BadSchedule {
-                reason: "the number of steps n must be at least 1".into(),
-            });
-        }
+        check_step_count(n)?;
         let values = (0..=n)
             .map(|k| {
                 if k == n {
@@ -205,14 +221,11 @@ impl Schedule {
         Self::from_values(values)
     }
 
-    /// `n ≥ 1` logarithmically spaced steps from `t0` to `t1` (both `> 0`, or both `< 0`):
+    /// `n` logarithmically spaced steps (`1 ≤ n ≤` [`MAX_SCHEDULE_STEPS`]) from `t0` to `t1`
+    /// (both `> 0`, or both `< 0`):
     /// `t_k = t0 (t1/t0)^{k/n}`.
     pub fn log(t0: f64, t1: f64, n: usize) -> Result<Self, SolveError> {
-        if n == 0 {
-            return Err(SolveError::BadSchedule {
-                reason: "the number of steps n must be at least 1".into(),
-            });
-        }
+        check_step_count(n)?;
         if t0.is_nan() || t1.is_nan() || t0 * t1 <= 0.0 {
             return Err(SolveError::BadSchedule {
                 reason: format!(

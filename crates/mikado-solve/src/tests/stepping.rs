@@ -287,6 +287,16 @@ fn schedules_are_validated() {
     assert!((v[1] - 1e-2).abs() < 1e-15 && v[3] == 1.0);
     assert_eq!(Schedule::linear(0.0, 2.0, 4).unwrap().values()[2], 1.0);
     assert!(Schedule::linear(0.0, 1.0, 0).is_err());
+    // The memory guard: refused before the n + 1 values are allocated (1e9 steps would be 8 GB).
+    for e in [
+        Schedule::linear(0.0, 1.0, 1_000_000_000).unwrap_err(),
+        Schedule::log(1e-3, 1.0, crate::MAX_SCHEDULE_STEPS + 1).unwrap_err(),
+    ] {
+        assert!(
+            matches!(&e, SolveError::BadSchedule { reason } if reason.contains("at most 10000000")),
+            "{e}"
+        );
+    }
     assert!(Schedule::log(0.0, 1.0, 3).is_err());
     assert!(Schedule::from_values(vec![0.0, 0.5, 0.5]).is_err());
     assert!(Schedule::from_values(vec![0.0, f64::NAN]).is_err());
