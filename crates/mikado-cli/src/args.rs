@@ -50,6 +50,19 @@ pub(crate) fn parse_seed(t: &str) -> Result<u64, String> {
     Ok(v)
 }
 
+/// The largest `--threads` accepted.
+pub(crate) const MAX_THREADS: usize = 1024;
+
+/// Parses `--threads`: an integer in `0..=MAX_THREADS`, 0 for the available cores.
+pub(crate) fn parse_threads(t: &str) -> Result<usize, String> {
+    match t.trim().parse::<usize>() {
+        Ok(v) if v <= MAX_THREADS => Ok(v),
+        _ => Err(format!(
+            "`{t}` is not allowed: an integer in 0..={MAX_THREADS} (0: the available cores)"
+        )),
+    }
+}
+
 /// The largest number of seeds one `--seeds` list may hold.
 const MAX_SEEDS: u64 = 1_000_000;
 
@@ -170,6 +183,14 @@ mod tests {
             .unwrap_err()
             .contains("9223372036854775807"));
         assert_eq!(parse_seed(" 7 ").unwrap(), 7);
+        assert_eq!(parse_threads("0").unwrap(), 0);
+        assert_eq!(parse_threads("1024").unwrap(), 1024);
+        for bad in ["1025", "100000", "-1", "two"] {
+            assert!(
+                parse_threads(bad).unwrap_err().contains("0..=1024"),
+                "{bad}"
+            );
+        }
     }
 
     #[test]

@@ -180,7 +180,10 @@ impl Ensemble<'_> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads.unwrap_or(0))
             .build()
-            .map_err(|e| format!("cannot start {:?} threads: {e}", self.threads))?;
+            .map_err(|e| match self.threads {
+                Some(n) if n > 0 => format!("cannot start {n} threads: {e}"),
+                _ => format!("cannot start a thread per available core: {e}"),
+            })?;
         let threads = pool.current_num_threads();
         let status = |status, finished: Vec<u64>, failed: Vec<u64>| EnsembleStatus {
             status,

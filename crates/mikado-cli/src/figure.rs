@@ -69,8 +69,8 @@ pub struct Args {
     /// Output directory [default: out/figure_<a>_<b>, with _quick appended for --quick].
     #[arg(long, value_name = "DIR", allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
-    /// Seeds run at once [default: the available cores].
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    /// Seeds run at once, at most 1024 [default, or 0: the available cores].
+    #[arg(long, value_name = "N", value_parser = crate::args::parse_threads, allow_hyphen_values = true)]
     pub threads: Option<usize>,
     /// Run into a directory that holds an earlier figure's files (they are removed first).
     #[arg(long)]

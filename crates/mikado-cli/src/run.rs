@@ -253,9 +253,9 @@ pub struct Args {
     /// `status.json`.
     #[arg(long, value_name = "A..B|S1,S2,...", value_parser = crate::args::parse_seeds, allow_hyphen_values = true)]
     pub seeds: Option<std::vec::Vec<u64>>,
-    /// Seeds run at once in an ensemble [default: the available cores]. Each seed's files are
-    /// byte-identical whatever the number.
-    #[arg(long, value_name = "N", requires = "seeds", allow_hyphen_values = true)]
+    /// Seeds run at once in an ensemble, at most 1024 [default, or 0: the available cores].
+    /// Each seed's files are byte-identical whatever the number.
+    #[arg(long, value_name = "N", requires = "seeds", value_parser = crate::args::parse_threads, allow_hyphen_values = true)]
     pub threads: Option<usize>,
     /// Run shard `k` of `n` of the ensemble (every n-th seed from the k-th), e.g. for a Slurm job
     /// array; `mikado merge` combines the shards' directories.
