@@ -231,7 +231,7 @@ impl Reference for PreparedGeometry {
 #[non_exhaustive]
 pub enum BeamError {
     /// A field of the reference geometry is out of range.
-    #[error("beam geometry: {field} = {value} is not allowed: length must be finite and > 0, angle finite")]
+    #[error("beam geometry: {field} = {value:?} is not allowed: length must be finite and > 0, angle finite")]
     InvalidGeometry {
         /// `length` or `angle`.
         field: &'static str,
@@ -242,7 +242,7 @@ pub enum BeamError {
     #[error("beam section: {0}")]
     InvalidSection(#[from] mikado_core::SectionError),
     /// A DOF is NaN or infinite.
-    #[error("beam DOF u[{index}] = {value} is not finite")]
+    #[error("beam DOF u[{index}] = {value:?} is not finite")]
     NonFiniteDof {
         /// Position in `[ux_a, uy_a, θ_a, ux_b, uy_b, θ_b]`.
         index: usize,

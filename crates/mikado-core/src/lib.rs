@@ -157,7 +157,7 @@ impl fmt::Display for MacroDof {
 #[non_exhaustive]
 pub enum SectionError {
     /// A stiffness was zero, negative or not finite.
-    #[error("{field} = {value} is not allowed: it must be finite and > 0")]
+    #[error("{field} = {value:?} is not allowed: it must be finite and > 0")]
     NotPositive {
         /// The offending field (`ea`, `ei` or `bending_length`).
         field: &'static str,

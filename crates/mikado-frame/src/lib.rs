@@ -68,7 +68,7 @@ pub enum FrameError {
     #[error("element section: {0}")]
     Section(#[from] mikado_core::SectionError),
     /// A parameter is out of range.
-    #[error("{name} = {value} is not allowed: {allowed}")]
+    #[error("{name} = {value:?} is not allowed: {allowed}")]
     OutOfRange {
         /// Parameter name.
         name: &'static str,

@@ -9,7 +9,7 @@ use mikado_core::MacroDof;
 #[non_exhaustive]
 pub enum LiquidError {
     /// A scalar parameter is outside its allowed range.
-    #[error("{field} = {value} is not allowed: it must be {allowed}")]
+    #[error("{field} = {value:?} is not allowed: it must be {allowed}")]
     OutOfRange {
         /// The offending field (`bulk_modulus`, `diameter`, `lx0`, `ly0`, `total_length`, ...).
         field: &'static str,

@@ -10,7 +10,7 @@ use mikado_core::FilamentId;
 #[non_exhaustive]
 pub enum NetworkError {
     /// A numeric input outside its allowed range (zero, negative, NaN, infinite, …).
-    #[error("{field} = {value} is not allowed: it must be {allowed}")]
+    #[error("{field} = {value:?} is not allowed: it must be {allowed}")]
     InvalidValue {
         /// The offending field, e.g. `box_size[0]`, `density`, `filaments[3].length`.
         field: String,

@@ -8,7 +8,7 @@ use mikado_core::{ElementId, SegmentId};
 #[non_exhaustive]
 pub enum PostError {
     /// A scalar parameter outside its allowed range.
-    #[error("{field} = {value} is not allowed: {allowed}")]
+    #[error("{field} = {value:?} is not allowed: {allowed}")]
     InvalidValue {
         /// The parameter.
         field: &'static str,
@@ -28,7 +28,7 @@ pub enum PostError {
         allowed: &'static str,
     },
     /// A non-finite entry in an input array.
-    #[error("{field}[{index}] = {value} is not allowed: every entry must be finite")]
+    #[error("{field}[{index}] = {value:?} is not allowed: every entry must be finite")]
     NotFinite {
         /// The array.
         field: &'static str,
@@ -75,7 +75,7 @@ pub enum PostError {
         what: &'static str,
     },
     /// Abscissae of a curve that do not increase strictly.
-    #[error("{field}[{index}] = {value} does not exceed the previous entry: abscissae must increase strictly")]
+    #[error("{field}[{index}] = {value:?} does not exceed the previous entry: abscissae must increase strictly")]
     NotIncreasing {
         /// The array.
         field: &'static str,

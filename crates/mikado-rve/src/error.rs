@@ -82,7 +82,7 @@ pub enum RveError {
     #[error("section: {0}")]
     InvalidSection(#[from] mikado_core::SectionError),
     /// A scalar option is out of range.
-    #[error("{field} = {value} is not allowed: {allowed}")]
+    #[error("{field} = {value:?} is not allowed: {allowed}")]
     InvalidOption {
         /// The option.
         field: &'static str,

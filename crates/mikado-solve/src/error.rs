@@ -63,7 +63,7 @@ pub enum SolveError {
         what: &'static str,
     },
     /// A setting is outside its allowed range.
-    #[error("setting `{name}` = {value} is invalid: {allowed}")]
+    #[error("setting `{name}` = {value:?} is invalid: {allowed}")]
     BadSetting {
         /// Name of the field.
         name: &'static str,
@@ -143,7 +143,7 @@ pub enum LinearError {
     },
     /// An option of the solver is out of range (e.g. the AMD dense-row threshold of
     /// [`FillOrdering::AmdWith`](crate::FillOrdering::AmdWith)).
-    #[error("linear solver option {option} = {value}: allowed {allowed}")]
+    #[error("linear solver option {option} = {value:?}: allowed {allowed}")]
     InvalidOption {
         /// The option.
         option: &'static str,

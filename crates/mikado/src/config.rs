@@ -50,7 +50,7 @@ impl Default for Config {
 #[non_exhaustive]
 pub enum BuildError {
     /// A stiffness is zero, negative or not finite.
-    #[error("material.{field} = {value} is not allowed: it must be finite and > 0")]
+    #[error("material.{field} = {value:?} is not allowed: it must be finite and > 0")]
     Stiffness {
         /// `ea`, `ei` or `bending_length`.
         field: &'static str,
@@ -58,7 +58,7 @@ pub enum BuildError {
         value: f64,
     },
     /// A mesh option is out of range.
-    #[error("mesh.{field} = {value} is not allowed: {allowed}")]
+    #[error("mesh.{field} = {value:?} is not allowed: {allowed}")]
     Mesh {
         /// `elements_per_segment`, `max_element_length`, `max_element_fraction` or
         /// `min_element_bending_lengths`.
@@ -80,7 +80,7 @@ pub enum BuildError {
         name: String,
     },
     /// A target strain is NaN or infinite.
-    #[error("stage {stage} (`{name}`): the target of {dof} is {value}: it must be finite")]
+    #[error("stage {stage} (`{name}`): the target of {dof} is {value:?}: it must be finite")]
     NonFiniteTarget {
         /// Stage index.
         stage: usize,
@@ -93,7 +93,7 @@ pub enum BuildError {
     },
     /// A target strain would collapse the box (`ε ≤ −20`, i.e. a box size below `e^−20 l0`) or
     /// is absurdly large (`|s| > 100`).
-    #[error("stage {stage} (`{name}`): the target of {dof} is {value}: allowed {allowed}")]
+    #[error("stage {stage} (`{name}`): the target of {dof} is {value:?}: allowed {allowed}")]
     TargetOutOfRange {
         /// Stage index.
         stage: usize,
@@ -140,7 +140,7 @@ pub enum BuildError {
         dof: MacroDof,
     },
     /// A liquid option is out of range.
-    #[error("liquid.{field} = {value} is not allowed: {allowed}")]
+    #[error("liquid.{field} = {value:?} is not allowed: {allowed}")]
     Liquid {
         /// `bulk_modulus` or `diameter`.
         field: &'static str,
@@ -174,7 +174,7 @@ pub enum BuildError {
         fraction: f64,
     },
     /// A solver option is out of range.
-    #[error("solver.{field} = {value} is not allowed: {allowed}")]
+    #[error("solver.{field} = {value:?} is not allowed: {allowed}")]
     Solver {
         /// `tolerance`, `max_iterations` or `max_step_cuts`.
         field: &'static str,

@@ -163,13 +163,42 @@ pub enum SceneError {
     Serialize(String),
 }
 
-fn out_of_range(key: impl Into<String>, value: impl ToString, allowed: &'static str) -> SceneError {
+fn out_of_range(key: impl Into<String>, value: impl Shown, allowed: &'static str) -> SceneError {
     SceneError::OutOfRange {
         key: key.into(),
-        value: value.to_string(),
+        value: value.shown(),
         allowed,
     }
 }
+
+/// A value as an out-of-range message shows it: a float in its shortest round-trip form
+/// (`1e300`, not the 301 digits of its `Display`), anything else as displayed.
+trait Shown {
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        format!("{self:?}")
+    }
+}
+
+impl Shown for &f64 {
+    fn shown(&self) -> String {
+        format!("{self:?}")
+    }
+}
+
+macro_rules! shown_as_displayed {
+    ($($t:ty),*) => {$(
+        impl Shown for $t {
+            fn shown(&self) -> String {
+                self.to_string()
+            }
+        }
+    )*};
+}
+shown_as_displayed!(usize, u64, u32, i64, String, &str);
 
 fn conflict(message: impl Into<String>) -> SceneError {
     SceneError::Conflict {

@@ -286,7 +286,7 @@ pub enum StateError {
         expected: usize,
     },
     /// A value is NaN or infinite.
-    #[error("state entry {index} = {value} is not finite")]
+    #[error("state entry {index} = {value:?} is not finite")]
     NonFinite {
         /// Position.
         index: usize,

@@ -586,6 +586,23 @@ fn a_density_giving_no_filament_is_out_of_range() {
     }
 }
 
+/// An out-of-range float is shown in its shortest round-trip form: `1e300`, not the 301 digits
+/// of its `Display`; the message of the facade's own range checks likewise.
+#[test]
+fn out_of_range_floats_are_shown_short() {
+    let s = parse(&format!("{MINIMAL}\n").replace("13.0", "13.0\nmerge_distance = 1e300")).unwrap();
+    match s.network.source(Path::new("")) {
+        Err(SceneError::OutOfRange { key, value, .. }) => {
+            assert_eq!(key, "network.merge_distance");
+            assert_eq!(value, "1e300");
+        }
+        other => panic!("{other:?}"),
+    }
+    let s = parse(&format!("{MINIMAL}\n[material]\nea = 1e300\nei = -1e300\n")).unwrap();
+    let e = s.config().unwrap_err().to_string();
+    assert!(e.contains("-1e300") && e.len() < 200, "{e}");
+}
+
 /// Warnings at the edges of the physical ranges: inside is silent, outside names the key.
 #[test]
 fn physical_range_warnings() {
