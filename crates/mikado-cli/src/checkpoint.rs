@@ -103,15 +103,15 @@ fn row_only(record: &StepRecord) -> StepRecord {
     }
 }
 
-/// The indices of `records` nearest each of `gammas` in Γ (the last on ties, as
-/// `mikado::post::pick_snapshots` breaks them): the only records whose states a snapshot can
-/// pick once more steps follow, since a later step can only take a pick over.
-fn snapshot_candidates(records: &[StepRecord], gammas: &[f64]) -> Vec<usize> {
+/// The indices of the records whose Γ are `record_gammas` nearest each of `gammas` (the last on
+/// ties, as `mikado::post::pick_snapshots` breaks them): the only records whose states a
+/// snapshot can pick once more steps follow, since a later step can only take a pick over.
+fn snapshot_candidates(record_gammas: &[f64], gammas: &[f64]) -> Vec<usize> {
     let mut keep = Vec::new();
     for &g in gammas {
         let mut best: Option<(usize, f64)> = None;
-        for (i, r) in records.iter().enumerate() {
-            let d = (r.row.gamma - g).abs();
+        for (i, rg) in record_gammas.iter().enumerate() {
+            let d = (rg - g).abs();
             if d.is_finite() && best.is_none_or(|(_, bd)| d <= bd) {
                 best = Some((i, d));
             }
@@ -135,12 +135,25 @@ pub(crate) fn all_results<'a>(
 }
 
 /// Writes the checkpoints of one run.
+///
+/// A checkpoint holds every converged step's record, so a run of `n` steps writes `O(n²)`
+/// records in all. The records without a state never change once written: their JSON is kept
+/// ([`Writer::rows`]) and only the new steps', the snapshot candidates' and the state's are
+/// formatted at each step. The text is byte for byte what `serde_json::to_string` gives for the
+/// whole [`Checkpoint`] (a test compares them); formatting the floats of all the rows again had
+/// made the checkpoints about 10 % of an 800-step run.
 pub(crate) struct Writer<'a> {
     dir: &'a Path,
     fingerprint: String,
     snapshots: &'a [f64],
     prior: &'a [StepRecord],
     warned: bool,
+    /// The JSON of each record so far without its state ([`row_only`]), in step order.
+    rows: Vec<String>,
+    /// Their Γ, for [`snapshot_candidates`].
+    gammas: Vec<f64>,
+    /// Whether every float of `rows` is finite (reads back bit for bit).
+    rows_finite: bool,
 }
 
 impl<'a> Writer<'a> {
@@ -156,6 +169,9 @@ impl<'a> Writer<'a> {
             snapshots,
             prior,
             warned: false,
+            rows: Vec::new(),
+            gammas: Vec::new(),
+            rows_finite: true,
         }
     }
 
@@ -164,37 +180,65 @@ impl<'a> Writer<'a> {
         &self.fingerprint
     }
 
+    /// The text of the checkpoint after `sim`'s last converged step, or `None` when it would
+    /// not read back bit for bit (a float that is not finite, checked on the values, without
+    /// parsing the text again).
+    fn text(&mut self, sim: &Simulation) -> Result<Option<String>, BoxError> {
+        let all: Vec<&StepRecord> = self.prior.iter().chain(&sim.results().steps).collect();
+        for r in &all[self.rows.len().min(all.len())..] {
+            let row = row_only(r);
+            self.rows_finite &= crate::finite::all_finite(&row);
+            self.rows.push(serde_json::to_string(&row)?);
+            self.gammas.push(r.row.gamma);
+        }
+        let state = sim.state();
+        let candidates = snapshot_candidates(&self.gammas[..all.len()], self.snapshots);
+        let mut full: Vec<(usize, String)> = Vec::with_capacity(candidates.len());
+        let mut finite = self.rows_finite && crate::finite::all_finite(&state);
+        for i in candidates {
+            if full.iter().any(|(j, _)| *j == i) {
+                continue;
+            }
+            finite &= crate::finite::all_finite(all[i]);
+            full.push((i, serde_json::to_string(all[i])?));
+        }
+        if !finite {
+            return Ok(None);
+        }
+        let n = all.len();
+        let mut text = format!(
+            "{{\"format\":{FORMAT},\"curve_rows\":{n},\"mesh_fingerprint\":{},\"state\":{},\"records\":[",
+            serde_json::to_string(&self.fingerprint)?,
+            serde_json::to_string(&state)?,
+        );
+        for (i, row) in self.rows[..n].iter().enumerate() {
+            if i > 0 {
+                text.push(',');
+            }
+            match full.iter().find(|(j, _)| *j == i) {
+                Some((_, with_state)) => text.push_str(with_state),
+                None => text.push_str(row),
+            }
+        }
+        text.push_str("]}");
+        Ok(Some(text))
+    }
+
     /// Replaces `checkpoint.json` with `sim`'s state after its last converged step. A
     /// checkpoint that would not read back bit for bit is skipped, with one warning per run.
     pub(crate) fn write(&mut self, sim: &Simulation, log: &Log) -> Result<(), BoxError> {
-        let all: Vec<&StepRecord> = self.prior.iter().chain(&sim.results().steps).collect();
-        let owned: Vec<StepRecord> = all.iter().map(|r| row_only(r)).collect();
-        let mut records = owned;
-        for i in snapshot_candidates(&records, self.snapshots) {
-            records[i] = all[i].clone();
-        }
-        let checkpoint = Checkpoint {
-            format: FORMAT,
-            curve_rows: records.len(),
-            mesh_fingerprint: self.fingerprint.clone(),
-            state: sim.state(),
-            records,
-        };
-        // Reads back bit for bit exactly when every float is finite (`crate::finite`): checked
-        // on the value, without parsing the text again (which took half the writing's time).
-        if !crate::finite::all_finite(&checkpoint) {
+        let Some(text) = self.text(sim)? else {
             if !self.warned {
                 self.warned = true;
                 log.warn(&format!(
                     "mikado run: warning: the state after step {} does not read back bit for bit \
                      from JSON (a value that is not finite?): its checkpoint is not written, an \
                      older one stays",
-                    checkpoint.state.step
+                    sim.state().step
                 ));
             }
             return Ok(());
-        }
-        let text = serde_json::to_string(&checkpoint)?;
+        };
         let tmp = self.dir.join(CHECKPOINT_TEMP);
         let path = self.dir.join(CHECKPOINT_FILE);
         std::fs::write(&tmp, text)
@@ -413,6 +457,15 @@ mod tests {
 
     /// Six steps to Γ = 0.1 of a 2.5 L box at ρ̄ = 13, l_b = 1e-2 (about 0.2 s in debug).
     fn six_steps() -> Simulation {
+        let mut sim = six_steps_unstepped();
+        while !sim.is_finished() {
+            sim.step().unwrap();
+        }
+        sim
+    }
+
+    /// The simulation of [`six_steps`] before its first step.
+    fn six_steps_unstepped() -> Simulation {
         let mut scene = mikado::Scene::builtin_example();
         scene
             .apply(&mikado::Overrides {
@@ -424,14 +477,10 @@ mod tests {
             })
             .unwrap();
         let network = scene.network.source(Path::new("")).unwrap().load().unwrap();
-        let mut sim = Simulation::builder(network)
+        Simulation::builder(network)
             .config(scene.config().unwrap())
             .build()
-            .unwrap();
-        while !sim.is_finished() {
-            sim.step().unwrap();
-        }
-        sim
+            .unwrap()
     }
 
     /// What makes keeping only the candidates' states enough: every record that
@@ -445,10 +494,50 @@ mod tests {
         let (picks, _) = mikado::post::pick_snapshots(sim.results(), &gammas);
         let picked: Vec<usize> = picks.iter().filter_map(|p| p.record).collect();
         assert!(picked.len() >= 4, "{picked:?}");
+        let record_gammas: Vec<f64> = records.iter().map(|r| r.row.gamma).collect();
         for k in 1..=records.len() {
-            let kept = snapshot_candidates(&records[..k], &gammas);
+            let kept = snapshot_candidates(&record_gammas[..k], &gammas);
             for &i in picked.iter().filter(|&&i| i < k) {
                 assert!(kept.contains(&i), "record {i} not kept after {k} steps");
+            }
+        }
+    }
+
+    /// The checkpoint as serde writes the whole value: the text [`Writer`] assembles from kept
+    /// rows must be this, byte for byte.
+    fn whole_value_text(all: &[StepRecord], sim: &Simulation, gammas: &[f64]) -> String {
+        let mut records: Vec<StepRecord> = all.iter().map(row_only).collect();
+        let record_gammas: Vec<f64> = all.iter().map(|r| r.row.gamma).collect();
+        for i in snapshot_candidates(&record_gammas, gammas) {
+            records[i] = all[i].clone();
+        }
+        serde_json::to_string(&Checkpoint {
+            format: FORMAT,
+            curve_rows: records.len(),
+            mesh_fingerprint: mesh_fingerprint(sim),
+            state: sim.state(),
+            records,
+        })
+        .unwrap()
+    }
+
+    /// The writer's text after each step, with and without records of a resumed run before
+    /// them, and with snapshot requests that move between steps (two nearest the same record
+    /// too), equals the whole value's serialisation byte for byte.
+    #[test]
+    fn the_assembled_checkpoint_is_the_whole_values_serialisation() {
+        let done = six_steps();
+        let prior = done.results().steps[..2].to_vec();
+        let gammas = [0.0, 0.031, 0.034, 0.07, 1.0];
+        for prior in [&[][..], &prior[..]] {
+            let mut sim = six_steps_unstepped();
+            let mut w = Writer::new(Path::new("."), &sim, &gammas, prior);
+            while !sim.is_finished() {
+                sim.step().unwrap();
+                let all: Vec<StepRecord> =
+                    prior.iter().chain(&sim.results().steps).cloned().collect();
+                let text = w.text(&sim).unwrap().expect("finite");
+                assert_eq!(text, whole_value_text(&all, &sim, &gammas));
             }
         }
     }
