@@ -1339,7 +1339,24 @@ same. That is not changed here: a Newton iteration is several factorisations' wo
 so the curve gains less than the bare factorisation, and the change moves the solution of the \
 unscaled tangent by its condition number times round-off, so it needs a curve-level \
 comparison (τ̄ unchanged within the solver tolerance) before it becomes the default. \
-`FaerLlt::with_kernel(CholeskyKernel::Supernodal)` selects it.";
+`FaerLlt::with_kernel(CholeskyKernel::Supernodal)` selects it.
+
+**A nested dissection of our own, tried and dropped (2026-12-18, not in this table).** A \
+graph nested dissection was written as a `FillOrdering` and measured on these tangents with a \
+temporary probe (the patch did not land): unknowns with the same couplings grouped into node \
+supervariables, George's level-structure separators from a pseudo-peripheral node (the \
+lightest level boundary that leaves each side at least 30 % of the weight), each part ordered \
+before its separator, parts of at most `leaf` unknowns ordered by faer's AMD. It filled more \
+than AMD and factorised slower on every network: 4L ρ̄ 13 (18 035 unknowns), nnz(L) 2.8–3.0e5 \
+against 1.80e5, the fastest kernel 4.5 ms against 2.35 ms; 4L ρ̄ 38 (64 238), 3.4–3.7e6 against \
+2.11e6, 52–53 ms against 24–27 ms (more even parts, 45 %, filled 3.9–4.2e6); 16L ρ̄ 13 \
+(280 577), 9.6e6–1.09e7 against 2.96e6 (simplicial) and 6.1e6 (supernodal), 144–153 ms against \
+57–66 ms. The separators were not the trouble: the first one of the 4L ρ̄ 38 torus held 489 \
+unknowns (163 nodes), below the ≈ 2 × 97 crossings of two straight cuts through the box. One \
+such separator alone, with AMD on both halves, already filled 2.74e6 (38 ms): on these networks, \
+chains of segments between sparse crosslinks, AMD's local choices beat eliminating a separator \
+last. AMD on the grouped graph (no separator) gave 2.08e6 and 24.3 ms, the same as AMD on the \
+unknowns.";
 
 /// The written analysis of the goal, beside the numbers of the run (kept in sync with the
 /// numbers by whoever regenerates the report).
