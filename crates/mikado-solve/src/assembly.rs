@@ -28,8 +28,10 @@
 //! and their buffers) than it saved on the hard-case suite. A solver holds the passes at the
 //! states where a relaxation or the next Hessian pass follows: the trial point of a line search
 //! before its segments are relaxed (gradients), and its last point (Hessians); on the built-in
-//! example the run took about 10 % less CPU for the same bits. The parallel path neither reads
-//! nor writes held blocks in energy and gradient passes.
+//! example the run took about 10 % less CPU for the same bits. The parallel path reads and holds
+//! blocks as the serial one does (it decides which blocks are held, and records the others, in
+//! block order before it evaluates them on the pool), so the two make the same evaluations and
+//! give the same bits.
 
 use crate::error::SolveError;
 use crate::Problem;
@@ -214,6 +216,13 @@ enum Want {
     Hessian,
 }
 
+impl Want {
+    /// Whether a pass of this kind computes the gradients and the Hessians of its blocks.
+    fn parts(self) -> [bool; 2] {
+        [self != Want::Energy, self == Want::Hessian]
+    }
+}
+
 /// Energy of an assembly pass: the sum `Σ_b E_b` and the sum of magnitudes `Σ_b |E_b|` (an
 /// estimate of the round-off scale of the sum, used by line searches).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -246,7 +255,8 @@ pub struct Assembler {
     local_grad: Vec<f64>,
     local_hess: Vec<f64>,
     parallel: bool,
-    /// The parallel path's per-block results of the current pass.
+    /// The parallel path's per-block results of the current pass (of the blocks it evaluates
+    /// without holding them, with reuse).
     scratch: BlockValues,
     reuse: bool,
     /// Per block with `reuse`: what `held_values` holds of it, computed from the unknowns
@@ -381,7 +391,7 @@ impl Assembler {
     /// values are forgotten, so reuse never reaches across a switch. Switching on allocates the
     /// per-block buffers (once): about `Σ_b (k_b² + 2 k_b + 1)` values, as many again as
     /// parallel evaluation holds. Hessian passes ([`assemble`](Self::assemble)) and the
-    /// holding passes write held blocks; serial energy and gradient passes read them. Results
+    /// holding passes write held blocks; energy and gradient passes read them. Results
     /// are bit-identical with and without reuse, provided the problem is not
     /// changed while reuse is on; whoever switches it on (a solver, for one solve) must switch
     /// it off before the problem may change.
@@ -427,11 +437,10 @@ impl Assembler {
         Ok(self.run(problem, x, Want::Energy, None, None, None))
     }
 
-    /// [`energy`](Self::energy), and with reuse on (serial evaluation), every block not held at
-    /// `x` is evaluated with its gradient and Hessian and held: for a state whose Hessian pass
-    /// is likely to follow (the last point of a line search's trial), which then evaluates only
-    /// the blocks that changed in between. Without reuse, or with parallel evaluation, the same
-    /// as [`energy`](Self::energy).
+    /// [`energy`](Self::energy), and with reuse on, every block not held at `x` is evaluated
+    /// with its gradient and Hessian and held: for a state whose Hessian pass is likely to
+    /// follow (the last point of a line search's trial), which then evaluates only the blocks
+    /// that changed in between. Without reuse, the same as [`energy`](Self::energy).
     pub fn energy_holding(
         &mut self,
         problem: &dyn Problem,
@@ -454,7 +463,7 @@ impl Assembler {
     }
 
     /// [`energy_gradient`](Self::energy_gradient), holding what `hold` says of the blocks it
-    /// evaluates (with reuse on, serial evaluation; otherwise the plain pass): with
+    /// evaluates (with reuse on; otherwise the plain pass): with
     /// [`Hold::Hessians`] as [`energy_holding`](Self::energy_holding) does, with
     /// [`Hold::Gradients`] only their energies and gradients, for a gradient pass to come at a
     /// state where a few blocks changed (a trial point before its local relaxation).
@@ -511,15 +520,17 @@ impl Assembler {
         if self.reuse && want == Want::Hessian {
             if self.parallel && self.n_blocks > PAR_LEAF {
                 self.mark_stale(x);
-                self.par_eval_blocks(problem, x, want, true);
+                self.par_eval_blocks(problem, x, true, true, [true, true]);
                 self.scatter_blocks(&self.held_values, &mut sum, grad, values);
             } else {
                 self.run_reusing(problem, x, &mut sum, grad, values);
             }
         } else if self.reuse && !(self.parallel && self.n_blocks > PAR_LEAF) {
             self.run_reading(problem, x, hold, &mut sum, grad);
+        } else if self.reuse {
+            self.par_run_reading(problem, x, want, hold, &mut sum, grad);
         } else if self.parallel && self.n_blocks > PAR_LEAF {
-            self.par_eval_blocks(problem, x, want, false);
+            self.par_eval_blocks(problem, x, false, false, want.parts());
             self.evaluated += self.n_blocks as u64;
             self.scatter_blocks(&self.scratch, &mut sum, grad, values);
         } else {
@@ -556,9 +567,16 @@ impl Assembler {
         sum
     }
 
-    /// Evaluates the blocks on the rayon pool into `scratch`, or with `only_stale` those that
-    /// `stale` marks into `held_values`.
-    fn par_eval_blocks(&mut self, problem: &dyn Problem, x: &[f64], want: Want, only_stale: bool) {
+    /// Evaluates the blocks on the rayon pool (with `only_stale`, those that `stale` marks) into
+    /// `held_values` (`into_held`) or `scratch`, with their gradients and Hessians as asked.
+    fn par_eval_blocks(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        into_held: bool,
+        only_stale: bool,
+        [with_grad, with_hess]: [bool; 2],
+    ) {
         let Self {
             n_blocks,
             dof_ptr,
@@ -568,15 +586,19 @@ impl Assembler {
             stale,
             ..
         } = self;
-        let BlockValues { energy, grad, hess } = if only_stale { held_values } else { scratch };
-        let (bg, bh) = match want {
-            Want::Energy => (None, None),
-            Want::Gradient => (Some(&mut grad[..]), None),
-            Want::Hessian => (Some(&mut grad[..]), Some(&mut hess[..])),
-        };
+        let BlockValues { energy, grad, hess } = if into_held { held_values } else { scratch };
         let stale = only_stale.then_some(&stale[..]);
         par_eval(
-            problem, x, 0, *n_blocks, dof_ptr, hess_ptr, stale, energy, bg, bh,
+            problem,
+            x,
+            0,
+            *n_blocks,
+            dof_ptr,
+            hess_ptr,
+            stale,
+            energy,
+            with_grad.then_some(&mut grad[..]),
+            with_hess.then_some(&mut hess[..]),
         );
     }
 
@@ -677,6 +699,63 @@ impl Assembler {
             };
             sum.total += e;
             sum.magnitude += e.abs();
+        }
+    }
+
+    /// [`run_reading`](Self::run_reading) with the evaluations on the rayon pool: which blocks
+    /// are held at `x` (and, with `hold`, the recording of the others) is decided first, in
+    /// block order; the blocks not held are evaluated in parallel, into their held buffers with
+    /// `hold`, else into `scratch`; the sums are then taken in block order from whichever buffer
+    /// has each block. The same evaluations, counts and bits as the serial pass.
+    fn par_run_reading(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        want: Want,
+        hold: Option<Hold>,
+        sum: &mut EnergySum,
+        mut grad: Option<&mut [f64]>,
+    ) {
+        let level = match hold {
+            Some(Hold::Hessians) => HESSIAN,
+            _ => GRADIENT,
+        };
+        for b in 0..self.n_blocks {
+            let fresh = self.held_at(b, x, GRADIENT);
+            self.stale[b] = !fresh;
+            if fresh {
+                self.reused += 1;
+            } else if hold.is_some() {
+                self.record(b, x, level);
+            } else {
+                self.evaluated += 1;
+            }
+        }
+        let parts = match hold {
+            Some(h) => [true, h == Hold::Hessians],
+            None => [want == Want::Gradient, false],
+        };
+        self.par_eval_blocks(problem, x, hold.is_some(), true, parts);
+        let own = if hold.is_some() {
+            &self.held_values
+        } else {
+            &self.scratch
+        };
+        for b in 0..self.n_blocks {
+            let vals = if self.stale[b] {
+                own
+            } else {
+                &self.held_values
+            };
+            let e = vals.energy[b];
+            sum.total += e;
+            sum.magnitude += e.abs();
+            if let Some(g) = grad.as_deref_mut() {
+                let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
+                for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
+                    g[d] += vals.grad[d0 + a];
+                }
+            }
         }
     }
 

@@ -249,9 +249,8 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         assert_eq!(s1.total.to_bits(), s2.total.to_bits());
         assert_eq!(bits(&g1), bits(&g2));
         assert_eq!(bits(&v1), bits(&v2));
-        // Energy and gradient passes at the held state: the serial path adds the held values
-        // (no evaluation), the parallel one evaluates every block; both leave the held blocks
-        // alone and give the bits of a pass without reuse.
+        // Energy and gradient passes at the held state add the held values (no evaluation, on
+        // either path), leave the held blocks alone and give the bits of a pass without reuse.
         let e2 = reuse.energy(&p, &x).unwrap();
         let e1 = fresh.energy(&p, &x).unwrap();
         assert_eq!(e1.total.to_bits(), e2.total.to_bits());
@@ -260,11 +259,7 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         fresh.energy_gradient(&p, &x, &mut g1).unwrap();
         assert_eq!(bits(&g1), bits(&g2));
         let (ev, re) = reuse.block_counts();
-        if parallel {
-            assert_eq!((ev, re), (6000 + touching + 6000, 6000 - touching));
-        } else {
-            assert_eq!((ev, re), (6000 + touching, 6000 - touching + 6000));
-        }
+        assert_eq!((ev, re), (6000 + touching, 6000 - touching + 6000));
         reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
         assert_eq!(reuse.block_counts(), (ev, re + 3000));
         // A sign change of zero is a change (bits, not values, are compared).
@@ -275,8 +270,8 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
         reuse.assemble(&p, &x, &mut g2, &mut v2).unwrap();
         assert_eq!(reuse.block_counts().0, before + touching);
         // A gradient pass at another state, then the Hessian pass back at the held state: the
-        // held blocks are reused, unspoilt by the passes between (which hold nothing, and on the
-        // parallel path write their own per-block buffers).
+        // held blocks are reused, unspoilt by the passes between (which hold nothing: what they
+        // evaluate goes to scratch buffers).
         let x_other: Vec<f64> = x.iter().map(|v| v + 0.1).collect();
         reuse.energy_gradient(&p, &x_other, &mut g2).unwrap();
         reuse.energy(&p, &x_other).unwrap();
@@ -297,9 +292,9 @@ fn block_reuse_is_bit_identical_and_evaluates_only_the_changed_blocks() {
 }
 
 /// The holding passes (`energy_holding`, `energy_gradient_holding`) give the bits of the plain
-/// passes; with reuse on the serial path they evaluate only the blocks not held at the state
-/// and hold them with their Hessians, so that the Hessian pass at that state evaluates nothing.
-/// Without reuse, or on the parallel path, they are the plain passes.
+/// passes; with reuse on (serial or parallel evaluation) they evaluate only the blocks not held
+/// at the state and hold them with their Hessians, so that the Hessian pass at that state
+/// evaluates nothing. Without reuse they are the plain passes.
 #[test]
 fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
     let p = RandomBlocks::new(500, 3000, 7);
@@ -314,7 +309,7 @@ fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
         let mut asm = Assembler::new(&p).unwrap();
         asm.set_parallel(parallel);
         asm.set_reuse(reuse_on);
-        let holds = reuse_on && !parallel;
+        let holds = reuse_on;
         let (mut g1, mut g2) = (vec![0.0; 500], vec![0.0; 500]);
         let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
         // A holding gradient pass: the plain pass's bits, every block evaluated.
@@ -351,10 +346,6 @@ fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
         let after = asm.block_counts();
         if holds {
             assert_eq!(after, (ev + touching, re + 3 * 3000 - touching));
-        } else if reuse_on {
-            // Parallel: the energy and gradient passes evaluate all; the Hessian pass re-evaluates
-            // the blocks that changed since the last Hessian pass.
-            assert_eq!(after, (ev + 6000 + touching, re + 3000 - touching));
         } else {
             assert_eq!(after, (ev + 9000, re));
         }
@@ -372,29 +363,34 @@ fn holding_passes_hold_their_blocks_for_the_assembly_at_the_same_state() {
 #[test]
 fn held_gradients_serve_gradient_passes_not_hessian_passes() {
     let p = RandomBlocks::new(300, 1500, 9);
-    let mut x = random_x(300, 10);
     let mut fresh = Assembler::new(&p).unwrap();
     let nnz = fresh.pattern().nnz();
-    let mut asm = Assembler::new(&p).unwrap();
-    asm.set_reuse(true);
-    let (mut g1, mut g2) = (vec![0.0; 300], vec![0.0; 300]);
-    let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
-    asm.energy_gradient_holding(&p, &x, &mut g2, Hold::Gradients)
-        .unwrap();
-    assert_eq!(asm.block_counts(), (1500, 0));
-    // One unknown moves: the gradient pass evaluates only the blocks that name it.
-    let touching = (0..p.n_blocks())
-        .filter(|&b| p.block_dofs(b).contains(&5))
-        .count() as u64;
-    x[5] += 1e-2;
-    let s2 = asm.energy_gradient(&p, &x, &mut g2).unwrap();
-    let s1 = fresh.energy_gradient(&p, &x, &mut g1).unwrap();
-    assert_eq!(s1.total.to_bits(), s2.total.to_bits());
-    assert_eq!(bits(&g1), bits(&g2));
-    assert_eq!(asm.block_counts(), (1500 + touching, 1500 - touching));
-    // The Hessian pass finds no Hessian held: it evaluates all.
-    asm.assemble(&p, &x, &mut g2, &mut v2).unwrap();
-    fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
-    assert_eq!(bits(&v1), bits(&v2));
-    assert_eq!(asm.block_counts().0, 1500 + touching + 1500);
+    // 1500 blocks: several parallel leaves (128 blocks each) on the parallel path.
+    for parallel in [false, true] {
+        let mut x = random_x(300, 10);
+        let mut asm = Assembler::new(&p).unwrap();
+        asm.set_parallel(parallel);
+        asm.set_reuse(true);
+        let (mut g1, mut g2) = (vec![0.0; 300], vec![0.0; 300]);
+        let (mut v1, mut v2) = (vec![0.0; nnz], vec![0.0; nnz]);
+        asm.energy_gradient_holding(&p, &x, &mut g2, Hold::Gradients)
+            .unwrap();
+        assert_eq!(asm.block_counts(), (1500, 0));
+        // One unknown moves: the gradient pass evaluates only the blocks that name it.
+        let touching = (0..p.n_blocks())
+            .filter(|&b| p.block_dofs(b).contains(&5))
+            .count() as u64;
+        x[5] += 1e-2;
+        let s2 = asm.energy_gradient(&p, &x, &mut g2).unwrap();
+        let s1 = fresh.energy_gradient(&p, &x, &mut g1).unwrap();
+        assert_eq!(s1.total.to_bits(), s2.total.to_bits());
+        assert_eq!(s1.magnitude.to_bits(), s2.magnitude.to_bits());
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(asm.block_counts(), (1500 + touching, 1500 - touching));
+        // The Hessian pass finds no Hessian held: it evaluates all.
+        asm.assemble(&p, &x, &mut g2, &mut v2).unwrap();
+        fresh.assemble(&p, &x, &mut g1, &mut v1).unwrap();
+        assert_eq!(bits(&v1), bits(&v2));
+        assert_eq!(asm.block_counts().0, 1500 + touching + 1500);
+    }
 }
