@@ -33,18 +33,18 @@ pub(crate) fn parse_box(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
-/// Parses one seed: an integer in `0..=i64::MAX`. A run writes its seed into `scene.toml`,
-/// whose integers are signed 64-bit, so a larger one could be run but not written back or
-/// resumed (the scene's `network.seed` check says the same for a scene built in code).
+/// Parses one seed: an integer in `0..=`[`mikado::scene::MAX_SEED`], the scene's own limit,
+/// checked here already so that an ensemble refuses a bad seed before it runs any.
 pub(crate) fn parse_seed(t: &str) -> Result<u64, String> {
     let v = t
         .trim()
         .parse::<u64>()
         .map_err(|_| format!("seed `{t}` is not an integer >= 0"))?;
-    if i64::try_from(v).is_err() {
+    if v > mikado::scene::MAX_SEED {
         return Err(format!(
-            "seed {v} is above 9223372036854775807: a seed is written to scene.toml as a TOML \
-             integer (signed 64-bit)"
+            "seed {v} is above {}: a seed is written to scene.toml as a TOML integer (signed \
+             64-bit)",
+            mikado::scene::MAX_SEED
         ));
     }
     Ok(v)

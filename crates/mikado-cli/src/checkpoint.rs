@@ -150,8 +150,6 @@ pub(crate) struct Writer<'a> {
     warned: bool,
     /// The JSON of each record so far without its state ([`row_only`]), in step order.
     rows: Vec<String>,
-    /// Their Γ, for [`snapshot_candidates`].
-    gammas: Vec<f64>,
     /// Whether every float of `rows` is finite (reads back bit for bit).
     rows_finite: bool,
 }
@@ -170,7 +168,6 @@ impl<'a> Writer<'a> {
             prior,
             warned: false,
             rows: Vec::new(),
-            gammas: Vec::new(),
             rows_finite: true,
         }
     }
@@ -185,14 +182,14 @@ impl<'a> Writer<'a> {
     /// parsing the text again).
     fn text(&mut self, sim: &Simulation) -> Result<Option<String>, BoxError> {
         let all: Vec<&StepRecord> = self.prior.iter().chain(&sim.results().steps).collect();
-        for r in &all[self.rows.len().min(all.len())..] {
+        for r in &all[self.rows.len()..] {
             let row = row_only(r);
             self.rows_finite &= crate::finite::all_finite(&row);
             self.rows.push(serde_json::to_string(&row)?);
-            self.gammas.push(r.row.gamma);
         }
         let state = sim.state();
-        let candidates = snapshot_candidates(&self.gammas[..all.len()], self.snapshots);
+        let gammas: Vec<f64> = all.iter().map(|r| r.row.gamma).collect();
+        let candidates = snapshot_candidates(&gammas, self.snapshots);
         let mut full: Vec<(usize, String)> = Vec::with_capacity(candidates.len());
         let mut finite = self.rows_finite && crate::finite::all_finite(&state);
         for i in candidates {

@@ -33,8 +33,9 @@ pub enum NetworkError {
     /// [`MAX_EXPECTED_CROSSINGS`](crate::MAX_EXPECTED_CROSSINGS) (a memory guard).
     #[error(
         "{filaments} filaments at density {density} would cross about {crossings:.2e} times \
-         (N (N - 1) L^2 / (pi lx ly)); at most 1e8 crossings (about 50 GB) are allowed: lower \
-         the density or the box"
+         (N (N - 1) L^2 / (pi lx ly)); at most {max:e} crossings are allowed (about 0.5 kB \
+         each): lower the density or the box",
+        max = crate::MAX_EXPECTED_CROSSINGS
     )]
     TooManyCrossings {
         /// `N`.

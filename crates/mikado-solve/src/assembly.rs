@@ -216,6 +216,17 @@ enum Want {
     Hessian,
 }
 
+/// How a reading pass takes a block ([`Assembler::take`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Take {
+    /// From its held values.
+    Held,
+    /// Evaluated into its held buffers, held as given.
+    Holding(Hold),
+    /// Evaluated, not held.
+    Plain,
+}
+
 impl Want {
     /// Whether a pass of this kind computes the gradients and the Hessians of its blocks.
     fn parts(self) -> [bool; 2] {
@@ -652,17 +663,16 @@ impl Assembler {
         let with_grad = grad.is_some();
         for b in 0..self.n_blocks {
             let (d0, d1) = (self.dof_ptr[b], self.dof_ptr[b + 1]);
-            let e = if self.held_at(b, x, GRADIENT) {
-                self.reused += 1;
+            let take = self.take(b, x, hold);
+            let e = if take == Take::Held {
                 if let Some(g) = grad.as_deref_mut() {
                     for (a, &d) in self.dofs[d0..d1].iter().enumerate() {
                         g[d] += self.held_values.grad[d0 + a];
                     }
                 }
                 self.held_values.energy[b]
-            } else if let Some(hold) = hold {
+            } else if let Take::Holding(hold) = take {
                 let with_hess = hold == Hold::Hessians;
-                self.record(b, x, if with_hess { HESSIAN } else { GRADIENT });
                 let (h0, h1) = (self.hess_ptr[b], self.hess_ptr[b + 1]);
                 let held = &mut self.held_values;
                 let g = &mut held.grad[d0..d1];
@@ -682,7 +692,6 @@ impl Assembler {
                 }
                 e
             } else {
-                self.evaluated += 1;
                 let lg = &mut self.local_grad[..d1 - d0];
                 let e = if with_grad {
                     lg.iter_mut().for_each(|v| *v = 0.0);
@@ -716,20 +725,8 @@ impl Assembler {
         sum: &mut EnergySum,
         mut grad: Option<&mut [f64]>,
     ) {
-        let level = match hold {
-            Some(Hold::Hessians) => HESSIAN,
-            _ => GRADIENT,
-        };
         for b in 0..self.n_blocks {
-            let fresh = self.held_at(b, x, GRADIENT);
-            self.stale[b] = !fresh;
-            if fresh {
-                self.reused += 1;
-            } else if hold.is_some() {
-                self.record(b, x, level);
-            } else {
-                self.evaluated += 1;
-            }
+            self.stale[b] = self.take(b, x, hold) != Take::Held;
         }
         let parts = match hold {
             Some(h) => [true, h == Hold::Hessians],
@@ -756,6 +753,28 @@ impl Assembler {
                     g[d] += vals.grad[d0 + a];
                 }
             }
+        }
+    }
+
+    /// How an energy or gradient pass with reuse takes block `b` at `x`, counted: from its held
+    /// values, or evaluated and held as `hold` says (recorded here), or evaluated plainly. The
+    /// one decision of [`run_reading`](Self::run_reading) and
+    /// [`par_run_reading`](Self::par_run_reading).
+    fn take(&mut self, b: usize, x: &[f64], hold: Option<Hold>) -> Take {
+        if self.held_at(b, x, GRADIENT) {
+            self.reused += 1;
+            Take::Held
+        } else if let Some(h) = hold {
+            let level = if h == Hold::Hessians {
+                HESSIAN
+            } else {
+                GRADIENT
+            };
+            self.record(b, x, level);
+            Take::Holding(h)
+        } else {
+            self.evaluated += 1;
+            Take::Plain
         }
     }
 

@@ -283,6 +283,11 @@ pub enum NetworkSource {
 /// Default seed of a generated network.
 pub const DEFAULT_SEED: u64 = 1;
 
+/// Largest seed of a generated network a scene accepts, `i64::MAX`: a scene is written back as
+/// TOML (`scene.toml` of a run), whose integers are signed 64-bit, so a larger seed could be run
+/// but not written, and the run not resumed.
+pub const MAX_SEED: u64 = i64::MAX as u64;
+
 /// Default merge distance, units of L (see [`NetworkSection::merge_distance`]): the network
 /// library's one default, [`mikado_network::DEFAULT_MERGE_DISTANCE`].
 pub use mikado_network::DEFAULT_MERGE_DISTANCE;
@@ -357,9 +362,7 @@ impl NetworkSection {
             ));
         }
         let seed = self.seed.unwrap_or(DEFAULT_SEED);
-        // A scene is written back as TOML (`scene.toml` of a run), whose integers are signed
-        // 64-bit: a larger seed could be run but not written, and the run not resumed.
-        if i64::try_from(seed).is_err() {
+        if seed > MAX_SEED {
             return Err(out_of_range(
                 "network.seed",
                 seed,
