@@ -15,7 +15,8 @@
 //! #          --out FILE (default docs/hardcases.md)  --max-seconds-per-case S (default 600)
 //! #          --list (print the selected case names and exit)
 //! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F,
-//! #          --patches N, --relaxation-threshold T, --relax-after-corrections (solver variants;
+//! #          --patches N, --relaxation-threshold T, --relax-after-corrections,
+//! #          --predictor tangent|hermite|secant|auto|none (solver variants;
 //! #          the report's solver line says which)
 //! ```
 
@@ -34,7 +35,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--relax-after-corrections] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--relax-after-corrections] [--predictor KIND] [--list]";
 
 struct Args {
     quick: bool,
@@ -82,6 +83,7 @@ fn parse_args() -> Result<Args, String> {
             "--no-relaxation" => a.solver.relaxation = false,
             "--relax-after-corrections" => a.solver.relax_before_corrections = false,
             "--relaxation" => a.solver.relaxation = true,
+            "--predictor" => a.solver.predictor = value("--predictor")?.parse()?,
             "--patches" => {
                 let v = value("--patches")?;
                 a.solver.patches = v
@@ -169,8 +171,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, relax_before_corrections = {}, backtrack_floor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
-        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.relax_before_corrections, h.solver.backtrack_floor, h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, relax_before_corrections = {}, backtrack_floor = {}, predictor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.relax_before_corrections, h.solver.backtrack_floor, h.solver.predictor.name(), h.max_seconds
     );
     let _ = writeln!(
         md,

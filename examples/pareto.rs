@@ -399,6 +399,7 @@ fn variants() -> Vec<Variant> {
         }));
     }
     for (name, p) in [
+        ("hermite predictor", PredictorKind::Hermite),
         ("secant predictor", PredictorKind::Secant),
         ("auto predictor", PredictorKind::Auto),
         ("no predictor", PredictorKind::None),
@@ -406,7 +407,7 @@ fn variants() -> Vec<Variant> {
         v.push(variant(
             name,
             "solver options",
-            p == PredictorKind::Secant,
+            matches!(p, PredictorKind::Secant | PredictorKind::Hermite),
             move |c| c.solver.predictor = p,
         ));
     }

@@ -35,7 +35,7 @@ impl Observer for Trace {
 
 const USAGE: &str = "usage: trace CASE [--over N] [--steps A..B] [--locate E1,E2,...] \
                      [--retraction] [--no-relaxation] [--patches N] \
-                     [--predictor tangent|secant|auto|none] [--relaxation-threshold T] \
+                     [--predictor tangent|hermite|secant|auto|none] [--relaxation-threshold T] \
                      [--relax-after-corrections]";
 
 /// Prints `message` and the usage, and exits with status 2.
@@ -90,13 +90,9 @@ fn main() {
             "--retraction" => options.retraction = true,
             "--predictor" => {
                 k += 1;
-                options.predictor = match value(k, flag).as_str() {
-                    "tangent" => mikado::PredictorKind::Tangent,
-                    "secant" => mikado::PredictorKind::Secant,
-                    "auto" => mikado::PredictorKind::Auto,
-                    "none" => mikado::PredictorKind::None,
-                    _ => fail("--predictor: allowed tangent, secant, auto, none"),
-                };
+                options.predictor = value(k, flag)
+                    .parse()
+                    .unwrap_or_else(|e: String| fail(&format!("--predictor: {e}")));
             }
             "--no-relaxation" => options.relaxation = false,
             "--relax-after-corrections" => options.relax_before_corrections = false,

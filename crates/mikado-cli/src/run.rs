@@ -321,6 +321,12 @@ pub struct Args {
     /// discretisation of a corotational elasticBeamColumn with one element per segment.
     #[arg(long)]
     pub axial_strain: Option<mikado::AxialStrain>,
+    /// Predictor of each step's first iterate: `tangent` (default), `hermite` (the tangent plus
+    /// the curvature of the path over the last step, kept where it lowers the energy: fewer
+    /// iterations where steps are smooth, more where nearly every step buckles something),
+    /// `secant`, `auto` or `none`. Replaces the scene's solver.predictor.
+    #[arg(long, allow_hyphen_values = true)]
+    pub predictor: Option<mikado::PredictorKind>,
     /// Grading of each segment's elements toward its crosslinks, in [0, 1) (default 0.5; 0:
     /// equal elements; with A > 0 the elements next to a crosslink are about 1 − A times the
     /// equal length, the same number per segment). Replaces the scene's mesh.grading.
@@ -397,6 +403,7 @@ impl Args {
             bc: self.bc,
             axial_strain: self.axial_strain,
             mesh_grading: self.mesh_grading,
+            predictor: self.predictor,
         }
     }
 }
@@ -1013,6 +1020,7 @@ mod tests {
             force: false,
             axial_strain: None,
             mesh_grading: None,
+            predictor: None,
             resume: None,
             stop_after_steps: None,
             vtk: false,

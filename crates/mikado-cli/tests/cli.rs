@@ -288,6 +288,25 @@ fn a_box_shrinking_below_the_filament_length_warns() {
     );
 }
 
+/// `--predictor hermite` reaches the run (its scene.toml records it), and a misspelt predictor
+/// is refused before anything runs, naming the choices.
+#[test]
+fn the_predictor_is_a_run_flag() {
+    let dir = temp_dir("it", "predictor");
+    let o = run_tiny(&dir, &["--predictor", "hermite", "--out", "o", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scene = String::from_utf8(read(dir.join("o/scene.toml"))).unwrap();
+    assert!(scene.contains("predictor = \"hermite\""), "{scene}");
+    let o = run_tiny(&dir, &["--predictor", "hermit", "--out", "p"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("hermit") && e.contains("tangent, hermite, secant"),
+        "{e}"
+    );
+    assert!(!dir.join("p").exists(), "nothing ran");
+}
+
 /// `--model periodic` is accepted by run (the scene records `rve`), and `--model rve` by
 /// generate; the stdout line of a run is JSON with every documented key.
 #[test]

@@ -36,6 +36,35 @@ pub enum Predictor {
     /// Secant when two converged states are known, tangent otherwise \[default\].
     #[default]
     Auto,
+    /// The tangent increment `h v` (as [`Tangent`](Self::Tangent), `v = dx/dt` at the last
+    /// converged state `x_k`) plus the curvature of the path over the last converged step: with
+    /// the secant `s = (x_k − x_{k−1})/Δt` of that step, the Hermite extrapolation
+    /// `x_k + h v + (h²/Δt)(v − s)`, whose error is third order in the step where the path is
+    /// smooth (the tangent's is second order). The curvature term is kept only when the energy
+    /// `Π` at the new load is not above the tangent prediction's (one more energy pass per
+    /// step); without a previous converged state of the stage (its first step, after
+    /// [`Stepper::state_mut`]) it is the tangent prediction. The
+    /// [`predictor_guard`](StepperSettings::predictor_guard) then judges the kept prediction
+    /// as it judges the tangent's.
+    ///
+    /// Measured on the full hard-case suite (`hardcases --predictor hermite` against the
+    /// default tangent; the facade's defaults otherwise; box 4L, Γ to 0.5 in 50 steps), mean
+    /// Newton iterations per step over the converged cases of each group, tangent → Hermite:
+    ///
+    /// | ρ̄ | l_b = 1e-2 | 1e-3 | 1e-4 |
+    /// |---|---|---|---|
+    /// | 7 | 1.71 → 1.17 | 3.16 → 2.61 | 7.15 → 5.51 |
+    /// | 13 | 1.59 → 1.34 | 3.61 → 3.58 | 8.68 → 9.63 |
+    /// | 20 | 1.72 → 1.51 | 3.67 → 3.64 | 8.43 → 8.49 |
+    /// | 38 | 2.15 → 1.91 | 4.78 → 4.65 | 9.91 → 8.62 |
+    ///
+    /// Over all 125 converged cases the sum of the means falls from 575.2 to 549.2 and the
+    /// worst step from 146 to 123 iterations, but 11 cases instead of 9 have a step over 50.
+    /// Where almost every step holds buckling events (ρ̄ 13 at l_b = 1e-4) the last step's
+    /// secant says little about the next, and the energy test keeps the curvature term where
+    /// it lowers `Π`, which is not always where it saves iterations; so the facade's default
+    /// stays the tangent predictor.
+    Hermite,
 }
 
 /// Settings of a [`Stepper`]. Defaults in brackets.
@@ -70,6 +99,15 @@ pub struct StepperSettings {
     /// requires its predictor (the incremental scheme, whose step the prediction is).
     #[serde(default = "default_true")]
     pub predictor_guard: bool,
+}
+
+/// What [`Stepper::judge_prediction`] checks of a prediction.
+#[derive(Debug, Clone, Copy)]
+struct Judge {
+    /// The tangent predictor's guard applies.
+    guard: bool,
+    /// The trial holds the Hermite predictor's curvature term (`Stepper::curvature`).
+    curvature: bool,
 }
 
 /// Halvings of the tangent predictor's free increment that its guard tries
@@ -228,9 +266,10 @@ pub struct StepperMemory {
     pub t: f64,
     /// Sub-step fraction the next step starts with (in `(0, 1]`; below 1 after step cuts).
     pub fraction: f64,
-    /// The previous converged state and its load parameter, the secant predictor's history;
-    /// `None` when there is none or when no predictor that may use it is selected (the tangent
-    /// and no-prediction predictors never read it, so it is not stored for them).
+    /// The previous converged state and its load parameter, the secant's and the Hermite
+    /// predictor's history; `None` when there is none or when no predictor that may use it is
+    /// selected (the tangent and no-prediction predictors never read it, so it is not stored
+    /// for them).
     pub previous: Option<(f64, Vec<f64>)>,
     /// [`NonlinearSolver::memory`].
     pub solver: Vec<f64>,
@@ -259,6 +298,8 @@ pub struct Stepper {
     delta_f: Vec<f64>,
     /// The plain prediction, for the tangent predictor's guard.
     plain: Vec<f64>,
+    /// The Hermite predictor's curvature term, added to the tangent prediction in `trial`.
+    curvature: Vec<f64>,
 }
 
 impl std::fmt::Debug for Stepper {
@@ -309,6 +350,7 @@ impl Stepper {
             force_now: vec![0.0; n],
             delta_f: vec![0.0; n],
             plain: vec![0.0; n],
+            curvature: Vec::new(),
             x: x0,
         };
         s.install_load()?;
@@ -357,7 +399,10 @@ impl Stepper {
     /// The stepper's memory at the current state (see [`StepperMemory`]).
     pub fn memory(&self) -> StepperMemory {
         let chosen = self.solver.predictor().unwrap_or(self.settings.predictor);
-        let secant = matches!(chosen, Predictor::Secant | Predictor::Auto);
+        let secant = matches!(
+            chosen,
+            Predictor::Secant | Predictor::Auto | Predictor::Hermite
+        );
         StepperMemory {
             stage_index: self.stage_index,
             next: self.next,
@@ -500,9 +545,9 @@ impl Stepper {
     }
 
     /// Builds the trial state at load `t_new` into `self.trial`; returns factorisations used,
-    /// the failure when a tangent predictor the solver depends on cannot be computed, and
-    /// whether the trial is a tangent prediction for [`guard_prediction`](Self::guard_prediction).
-    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> (usize, Option<Status>, bool) {
+    /// the failure when a tangent predictor the solver depends on cannot be computed, and what
+    /// [`judge_prediction`](Self::judge_prediction) is to check.
+    fn predict(&mut self, problem: &dyn Problem, t_new: f64) -> (usize, Option<Status>, Judge) {
         let n = self.x.len();
         self.load.prescribed_values(t_new, &mut self.values);
         self.force.iter_mut().for_each(|v| *v = 0.0);
@@ -516,7 +561,10 @@ impl Stepper {
             (p, _) => p,
         };
         self.trial.copy_from_slice(&self.x);
-        let mut guarded = false;
+        let mut judge = Judge {
+            guard: false,
+            curvature: false,
+        };
         let mut facts = 0;
         match mode {
             Predictor::Secant => {
@@ -530,7 +578,7 @@ impl Stepper {
                     }
                 }
             }
-            Predictor::Tangent => {
+            Predictor::Tangent | Predictor::Hermite => {
                 // delta on prescribed = new value − current.
                 let mut delta = std::mem::take(&mut self.trial);
                 delta.iter_mut().for_each(|v| *v = 0.0);
@@ -561,6 +609,30 @@ impl Stepper {
                         Err(e) => Status::InvalidInput(e.to_string()),
                     });
                 }
+                // Hermite: the curvature term (h²/Δt)(v − s) = (hv − s h)(h/Δt), on the free
+                // unknowns (the prescribed ones take their values below).
+                let last = self.prev_t.map(|tp| self.t - tp).filter(|&dt| dt != 0.0);
+                if let (Predictor::Hermite, true, Some(dt)) = (mode, ok, last) {
+                    let c = (t_new - self.t) / dt;
+                    self.curvature.resize(n, 0.0);
+                    for i in 0..n {
+                        self.curvature[i] = (delta[i] - (self.x[i] - self.prev[i]) * c) * c;
+                    }
+                    for &d in self.load.prescribed() {
+                        if d < n {
+                            self.curvature[d] = 0.0;
+                        }
+                    }
+                    for (d, k) in delta.iter_mut().zip(&self.curvature) {
+                        *d += k;
+                    }
+                    judge.curvature = self.curvature.iter().all(|v| v.is_finite());
+                    if !judge.curvature {
+                        for (d, k) in delta.iter_mut().zip(&self.curvature) {
+                            *d -= k;
+                        }
+                    }
+                }
                 for i in 0..n {
                     let d = if ok { delta[i] } else { 0.0 };
                     delta[i] = self.x[i] + d;
@@ -568,7 +640,7 @@ impl Stepper {
                 self.trial = delta;
                 // Not for a solver whose scheme the predictor is (the incremental one): only a
                 // prediction that a solve then corrects is guarded.
-                guarded = ok && required.is_none() && self.settings.predictor_guard;
+                judge.guard = ok && required.is_none() && self.settings.predictor_guard;
             }
             Predictor::None | Predictor::Auto => {}
         }
@@ -577,14 +649,40 @@ impl Stepper {
                 self.trial[d] = self.values[k];
             }
         }
-        (facts, failure, guarded)
+        (facts, failure, judge)
     }
 
-    /// The tangent predictor's guard ([`StepperSettings::predictor_guard`]), on a tangent
-    /// prediction, with the new load's external force in the system: keeps the trial state when its energy is not above the
-    /// plain prediction's, else halves its free increment until it is (or takes the plain one).
-    fn guard_prediction(&mut self, problem: &dyn Problem) {
+    /// With the new load's external force in the system: the Hermite predictor's choice (the
+    /// curvature term stays only when it does not raise `Π` above the tangent prediction's),
+    /// then the tangent predictor's guard ([`StepperSettings::predictor_guard`]), which keeps the
+    /// trial state when its energy is not above the plain prediction's, else halves its free
+    /// increment until it is (or takes the plain one).
+    fn judge_prediction(&mut self, problem: &dyn Problem, judge: Judge) {
         let n = self.x.len();
+        // The energy of the trial state when known.
+        let mut e_trial = None;
+        if judge.curvature {
+            let e_hermite = self.system.energy(problem, &self.trial).ok();
+            for (t, k) in self.trial.iter_mut().zip(&self.curvature) {
+                *t -= k;
+            }
+            let e_tangent = self.system.energy(problem, &self.trial).ok();
+            e_trial = e_tangent;
+            let keep = match (e_hermite, e_tangent) {
+                (Some(eh), Some(et)) => eh < et,
+                (Some(_), None) => true,
+                _ => false,
+            };
+            if keep {
+                for (t, k) in self.trial.iter_mut().zip(&self.curvature) {
+                    *t += k;
+                }
+                e_trial = e_hermite;
+            }
+        }
+        if !judge.guard {
+            return;
+        }
         self.plain.copy_from_slice(&self.x);
         for (k, &d) in self.load.prescribed().iter().enumerate() {
             if d < n {
@@ -595,7 +693,11 @@ impl Stepper {
         let Ok(e_plain) = self.system.energy(problem, &self.plain) else {
             return;
         };
-        if matches!(self.system.energy(problem, &self.trial), Ok(e) if e <= e_plain) {
+        let e_trial = match e_trial {
+            Some(e) => Ok(e),
+            None => self.system.energy(problem, &self.trial),
+        };
+        if matches!(e_trial, Ok(e) if e <= e_plain) {
             return;
         }
         for _ in 0..PREDICTOR_GUARD_HALVINGS {
@@ -675,11 +777,11 @@ impl Stepper {
             let t_new = if h == remaining { target } else { self.t + h };
             report.attempted = t_new;
             self.system.begin_step();
-            let (facts, predictor_failure, guarded) = self.predict(problem, t_new);
+            let (facts, predictor_failure, judge) = self.predict(problem, t_new);
             report.factorisations += facts;
             let f_ok = self.system.set_external_force(&self.force);
-            if guarded && f_ok.is_ok() && predictor_failure.is_none() {
-                self.guard_prediction(problem);
+            if (judge.guard || judge.curvature) && f_ok.is_ok() && predictor_failure.is_none() {
+                self.judge_prediction(problem, judge);
             }
             let outcome = match (f_ok, predictor_failure) {
                 (_, Some(status)) => Outcome::failed(status),

@@ -372,7 +372,7 @@ impl std::str::FromStr for SolverKind {
 
 /// How the free unknowns are predicted at the start of each (sub)step.
 ///
-/// The same four choices as `mikado_solve::Predictor`, but not that type: the facade's default
+/// The same five choices as `mikado_solve::Predictor`, but not that type: the facade's default
 /// is `Tangent` (fewest Newton iterations on the built-in example, below) where the stepper's
 /// is `Auto`, and scenes spell the names kebab-case.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -389,16 +389,56 @@ pub enum PredictorKind {
     Auto,
     /// No prediction: free unknowns start from the last converged values.
     None,
+    /// The tangent increment plus the curvature of the path over the last step (a Hermite
+    /// extrapolation, `mikado_solve::Predictor::Hermite`), kept where it lowers the energy of
+    /// the prediction. Fewer Newton iterations where the path is smooth between steps (stiff
+    /// filaments, sparse networks), more where nearly every step buckles something (ρ̄ 13 at
+    /// l_b = 1e-4); the figures are in `mikado_solve::Predictor::Hermite`'s docs.
+    Hermite,
 }
 
 impl PredictorKind {
+    /// Every choice, in the order of the docs.
+    pub const ALL: [PredictorKind; 5] = [
+        PredictorKind::Tangent,
+        PredictorKind::Hermite,
+        PredictorKind::Secant,
+        PredictorKind::Auto,
+        PredictorKind::None,
+    ];
+
+    /// The name used in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PredictorKind::Tangent => "tangent",
+            PredictorKind::Hermite => "hermite",
+            PredictorKind::Secant => "secant",
+            PredictorKind::Auto => "auto",
+            PredictorKind::None => "none",
+        }
+    }
+
     pub(crate) fn to_solve(self) -> mikado_solve::Predictor {
         match self {
             PredictorKind::Tangent => mikado_solve::Predictor::Tangent,
             PredictorKind::Secant => mikado_solve::Predictor::Secant,
             PredictorKind::Auto => mikado_solve::Predictor::Auto,
             PredictorKind::None => mikado_solve::Predictor::None,
+            PredictorKind::Hermite => mikado_solve::Predictor::Hermite,
         }
+    }
+}
+
+impl std::str::FromStr for PredictorKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
+                format!("predictor `{s}` is not one of: {}", names.join(", "))
+            })
     }
 }
 

@@ -60,7 +60,7 @@
 //! max_iterations = 200       # ≥ 1; default 200
 //! max_step_cuts = 6          # ≥ 0; default 6
 //! max_continuations = 10     # 0..=1000; default 10: a solve still minimising at its limit goes on
-//! predictor = "tangent"      # "tangent" | "secant" | "auto" | "none"; default "tangent"
+//! predictor = "tangent"      # "tangent" | "hermite" | "secant" | "auto" | "none"; default "tangent"
 //! predictor_guard = true     # default true: a tangent prediction above the plain one's energy is
 //!                            # halved, then dropped (see `SolverOptions::predictor_guard`)
 //! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
@@ -932,6 +932,8 @@ pub struct Overrides {
     pub axial_strain: Option<crate::AxialStrain>,
     /// `--mesh-grading`: replaces `mesh.grading`.
     pub mesh_grading: Option<f64>,
+    /// `--predictor`: replaces `solver.predictor`.
+    pub predictor: Option<crate::options::PredictorKind>,
 }
 
 impl NetworkSource {
@@ -1476,6 +1478,9 @@ impl Scene {
         }
         if let Some(k) = o.solver {
             self.solver.kind = k;
+        }
+        if let Some(p) = o.predictor {
+            self.solver.predictor = p;
         }
         if let Some(kind) = o.liquid {
             if kind != self.liquid.kind {

@@ -55,7 +55,7 @@ fn toml_float(v: f64) -> String {
 }
 
 /// The names that the scene's enums take, and some that they do not.
-const WORDS: [&str; 36] = [
+const WORDS: [&str; 37] = [
     "rve",
     "unit-cell",
     "periodic",
@@ -73,6 +73,7 @@ const WORDS: [&str; 36] = [
     "fire",
     "fire-newton",
     "tangent",
+    "hermite",
     "secant",
     "auto",
     "llt",

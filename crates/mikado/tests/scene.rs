@@ -809,6 +809,36 @@ fn grading_is_a_mesh_key_and_an_override_that_reaches_the_mesh() {
 /// `mesh.axial_strain` takes the kebab-case names of `AxialStrain`, defaults to `arc-length`,
 /// survives the TOML round trip, is replaced by `--axial-strain`, and a misspelt name is a parse
 /// error that lists the allowed ones.
+/// `solver.predictor` takes every `PredictorKind` by its name (round trip through TOML and
+/// `FromStr`), refuses a misspelt one naming the choices, and `--predictor`'s override replaces
+/// it; the default stays `tangent`.
+#[test]
+fn predictor_is_a_solver_key_and_an_override() {
+    use mikado::PredictorKind;
+    assert_eq!(
+        parse(MINIMAL).unwrap().config().unwrap().solver.predictor,
+        PredictorKind::Tangent
+    );
+    for p in PredictorKind::ALL {
+        let name = p.name();
+        let s = parse(&format!("{MINIMAL}\n[solver]\npredictor = \"{name}\"\n")).unwrap();
+        assert_eq!(s.config().unwrap().solver.predictor, p);
+        let again = parse(&s.to_toml().unwrap()).unwrap();
+        assert_eq!(again.config().unwrap().solver.predictor, p);
+        assert_eq!(name.parse::<PredictorKind>(), Ok(p));
+    }
+    assert!(parse(&format!("{MINIMAL}\n[solver]\npredictor = \"hermit\"\n")).is_err());
+    let e = "hermit".parse::<PredictorKind>().unwrap_err();
+    assert!(e.contains("tangent, hermite, secant, auto, none"), "{e}");
+    let mut s = parse(MINIMAL).unwrap();
+    s.apply(&Overrides {
+        predictor: Some(PredictorKind::Hermite),
+        ..Overrides::default()
+    })
+    .unwrap();
+    assert_eq!(s.config().unwrap().solver.predictor, PredictorKind::Hermite);
+}
+
 #[test]
 fn axial_strain_is_a_mesh_key_and_an_override() {
     use mikado::AxialStrain;

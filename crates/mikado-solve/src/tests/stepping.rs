@@ -575,3 +575,123 @@ fn the_predictor_guard_drops_a_prediction_above_the_plain_one_and_keeps_a_good_o
     };
     assert_eq!(path(true), path(false));
 }
+
+/// The residual norm at each solve's first iterate (the predicted state).
+struct Initial(Vec<f64>);
+
+impl Observer for Initial {
+    fn on_iteration(&mut self, info: &crate::IterationInfo<'_>) {
+        if info.iteration == 0 {
+            self.0.push(info.residual_norm);
+        }
+    }
+}
+
+/// The largest residual norm at the predicted states of the steps that end at t = 0.5, 0.75
+/// and 1 of a force-controlled path of the stiffening chain (`steps` a multiple of 4), and the
+/// Newton iterations of the path.
+fn predicted_residual(predictor: Predictor, steps: usize) -> (f64, usize) {
+    let p = SpringChain::new(10, 1.0, 1.0);
+    let mut s = chain_force_stepper(&p, 20.0, steps);
+    s.settings.predictor = predictor;
+    let mut seen = Initial(Vec::new());
+    let sum = s.run(&p, &mut seen);
+    assert!(sum.failure.is_none(), "{predictor:?}: {:?}", sum.failure);
+    assert_eq!(seen.0.len(), steps, "one solve per step");
+    let worst = [steps / 2, 3 * steps / 4, steps]
+        .iter()
+        .fold(0.0_f64, |m, &k| m.max(seen.0[k - 1]));
+    (worst, sum.iterations)
+}
+
+/// `Predictor::Hermite` on a smooth path: the tangent prediction's error is second order in the
+/// step and the Hermite extrapolation's third order, so halving the step divides the residual
+/// at the predicted state by about 4 and 8 (the residual is linear in the prediction error,
+/// the chain's tangent being regular). Measured from 40 to 80 steps: 4.12 and 8.61; the bounds
+/// 3–5 and 6–10 leave room for the next-order terms at these step sizes. The Hermite residual
+/// is also far below the tangent's (6.0e-4 against 9.4e-3 at 40 steps), and the path takes
+/// fewer Newton iterations (43 against 44).
+#[test]
+fn hermite_prediction_is_third_order_on_a_smooth_path() {
+    let (t40, it_t) = predicted_residual(Predictor::Tangent, 40);
+    let (t80, _) = predicted_residual(Predictor::Tangent, 80);
+    let (h40, it_h) = predicted_residual(Predictor::Hermite, 40);
+    let (h80, _) = predicted_residual(Predictor::Hermite, 80);
+    let (rt, rh) = (t40 / t80, h40 / h80);
+    assert!(
+        (3.0..5.0).contains(&rt),
+        "tangent: halving the step divides by {rt}"
+    );
+    assert!(
+        (6.0..10.0).contains(&rh),
+        "Hermite: halving the step divides by {rh}"
+    );
+    assert!(h40 < 0.2 * t40, "Hermite {h40:e} against tangent {t40:e}");
+    assert!(it_h < it_t, "Hermite {it_h} iterations, tangent {it_t}");
+}
+
+/// The Hermite predictor keeps its curvature term only where it lowers the energy: on a linear
+/// chain whose prescribed end reverses direction at t = 0.5, the tangent prediction is exact
+/// at every step (no Newton iteration), and the curvature of the last step (the reversal
+/// step's `v − s = 2v`) would put the first step after the reversal off equilibrium by `2hv`.
+/// The energy test drops it there, so every step still needs no iteration.
+#[test]
+fn hermite_predictor_drops_a_curvature_term_that_raises_the_energy() {
+    let p = SpringChain::new(6, 3.0, 0.0);
+    let load = FnLoadPath::new()
+        .prescribe(0, |_| 0.0)
+        .prescribe(6, |t: f64| 2.0 * t.min(1.0 - t));
+    let system = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+    let mut s = Stepper::new(
+        system,
+        Box::new(Newton::default()),
+        vec![0.0; 7],
+        "there and back",
+        Box::new(load),
+        Schedule::linear(0.0, 1.0, 8).unwrap(),
+    )
+    .unwrap();
+    s.settings.predictor = Predictor::Hermite;
+    while !s.is_finished() {
+        let r = s.step(&p, &mut NoObserver);
+        assert_eq!(r.status, Status::Converged, "{r:?}");
+        assert_eq!(r.iterations, 0, "step {}: {r:?}", r.step);
+    }
+    let end = s.state()[6];
+    assert!(end.abs() < 1e-12, "back at the start: {end:e}");
+}
+
+/// The Hermite predictor reads the previous converged state, so the stepper's memory keeps it
+/// and a restore continues bit for bit; the curvature term is in use on this path (its states
+/// differ from the tangent predictor's).
+#[test]
+fn hermite_restore_repeats_the_steps_bit_for_bit() {
+    let p = SpringChain::new(10, 1.0, 1.0);
+    let path = |predictor: Predictor, restore_after: Option<usize>| {
+        let mut s = chain_force_stepper(&p, 20.0, 8);
+        s.settings.predictor = predictor;
+        let mut states = Vec::new();
+        let mut saved = None;
+        while !s.is_finished() {
+            assert!(s.step(&p, &mut NoObserver).is_success());
+            states.push(super::problems::bits(s.state()));
+            if Some(states.len()) == restore_after {
+                let m = s.memory();
+                assert!(m.previous.is_some(), "the Hermite history is kept");
+                saved = Some((s.state().to_vec(), m));
+            }
+        }
+        if let Some((x, m)) = saved {
+            s.restore(&x, &m).unwrap();
+            let mut again = Vec::new();
+            while !s.is_finished() {
+                assert!(s.step(&p, &mut NoObserver).is_success());
+                again.push(super::problems::bits(s.state()));
+            }
+            assert_eq!(again, states[restore_after.unwrap()..]);
+        }
+        states
+    };
+    let hermite = path(Predictor::Hermite, Some(3));
+    assert_ne!(hermite, path(Predictor::Tangent, None));
+}
