@@ -4,17 +4,20 @@
 
 mod common;
 
-use common::{mikado, read, temp_dir};
+use common::{mikado, read};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// The runs every test reads (made once per test binary): `run` (box 2, Γ to 0.15 in 3 steps,
 /// snapshots at Γ = 0.05 and the end, `--vtk`), `plain` (no snapshots, no VTK) and `ens` (two
-/// seeds).
+/// seeds). They outlive every test of the binary (a static is never dropped), so they live in
+/// Cargo's scratch directory for tests (`target/tmp`), emptied at the start, not in the system's.
 fn runs() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = temp_dir("plot", "runs");
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mikado-cli-plot-runs");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
         let small = [
             "--box",
             "2",

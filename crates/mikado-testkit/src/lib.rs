@@ -6,17 +6,20 @@
 //! * [`tiny`]: hand-built networks small enough to check by hand;
 //! * [`fd`]: dense assembly of a `mikado_solve::Problem` and the central-difference check of
 //!   its gradient and Hessian;
-//! * [`stepping`]: running an rve `Loading` to equilibrium with Newton.
+//! * [`stepping`]: running an rve `Loading` to equilibrium with Newton;
+//! * [`dir`]: scratch directories that tests leave behind only when they fail.
 //!
 //! Everything is re-exported at the top, so `use mikado_testkit::*;` brings in the lot.
 //! Fixtures panic on bad input (they are test code): a failing fixture is a failing test.
 #![warn(missing_docs)]
 
+pub mod dir;
 pub mod fd;
 pub mod mesh;
 pub mod stepping;
 pub mod tiny;
 
+pub use dir::TempDir;
 pub use fd::{assert_fd_dense, check_blocks, dense, total_energy};
 pub use mesh::{
     build_mesh, generated, generated_network, longest_element, network, random_filaments, rve_mesh,

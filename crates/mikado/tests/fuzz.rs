@@ -33,14 +33,11 @@
 use mikado::{Overrides, Scene, Simulation};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as RunnerConfig, TestRunner};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// A fresh directory for one test's files.
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mikado-fuzz-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh directory for one test's files, removed when the test passes.
+fn temp_dir(tag: &str) -> mikado_testkit::TempDir {
+    mikado_testkit::TempDir::new("mikado-fuzz", tag)
 }
 
 /// A number as TOML writes it, `nan` and `inf` included.

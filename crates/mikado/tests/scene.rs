@@ -717,8 +717,7 @@ bc = "free-x"
             let at = at.min(valid.len());
             let end = (at + cut).min(valid.len());
             let text = format!("{}{insert}{}", &valid[..at], &valid[end..]);
-            let dir = std::env::temp_dir().join(format!("mikado-fuzz-{}", std::process::id()));
-            std::fs::create_dir_all(&dir).unwrap();
+            let dir = mikado_testkit::TempDir::new("mikado-scene-fuzz", "list");
             let path = dir.join("list.json");
             for t in [valid.as_str(), text.as_str()] {
                 std::fs::write(&path, t).unwrap();

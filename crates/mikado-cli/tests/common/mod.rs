@@ -2,15 +2,13 @@
 //! `mikado` in it, and reading its files back.
 #![allow(dead_code)] // each test file uses its own subset
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-/// A fresh, empty directory for one test (`suite` keeps the test files apart).
-pub fn temp_dir(suite: &str, tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mikado-cli-{suite}-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty directory for one test (`suite` keeps the test files apart), removed when
+/// the test passes.
+pub fn temp_dir(suite: &str, tag: &str) -> mikado_testkit::TempDir {
+    mikado_testkit::TempDir::new(&format!("mikado-cli-{suite}"), tag)
 }
 
 /// Runs the `mikado` binary with `args` in `dir`.
