@@ -47,8 +47,9 @@ pub enum Predictor {
     /// [`predictor_guard`](StepperSettings::predictor_guard) then judges the kept prediction
     /// as it judges the tangent's.
     ///
-    /// Measured on the full hard-case suite (`hardcases --predictor hermite` against the
-    /// default tangent; the facade's defaults otherwise; box 4L, Γ to 0.5 in 50 steps), mean
+    /// Measured on the full hard-case suite (`hardcases --predictor hermite`, in
+    /// `docs/hardcases-hermite.md`, against the default tangent's `docs/hardcases.md`; the
+    /// facade's defaults otherwise; box 4L, Γ to 0.5 in 50 steps), mean
     /// Newton iterations per step over the converged cases of each group, tangent → Hermite:
     ///
     /// | ρ̄ | l_b = 1e-2 | 1e-3 | 1e-4 |
