@@ -152,6 +152,29 @@ fn a_stopped_run_resumes_to_the_uninterrupted_files() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// With `--predictor hermite` the prediction reads the previous converged state too: the
+/// checkpoint keeps it (the stepper's memory), so the resumed run's files still equal the
+/// uninterrupted run's byte for byte.
+#[test]
+fn a_stopped_hermite_run_resumes_to_the_uninterrupted_files() {
+    let dir = temp_dir("resume", "hermite");
+    ok(&run(&dir, "ref", &["--predictor", "hermite"]));
+    ok(&run(
+        &dir,
+        "part",
+        &["--predictor", "hermite", "--stop-after-steps", "3"],
+    ));
+    assert_eq!(status(&dir.join("part"))["status"], "running");
+    ok(&mikado(&dir, &["run", "--resume", "part", "--quiet"]));
+    assert_same_outputs(&dir.join("ref"), &dir.join("part"));
+    let checkpoint: serde_json::Value =
+        serde_json::from_slice(&read(dir.join("part/checkpoint.json"))).unwrap();
+    assert!(
+        checkpoint.to_string().contains("\"previous\":["),
+        "the checkpoint holds the previous state"
+    );
+}
+
 /// A run killed (SIGKILL) as soon as its checkpoint of step 2 is on disk, wherever it then
 /// is (writing a row, a checkpoint, or inside a step), resumes to the uninterrupted run's
 /// curve byte for byte. Forty steps take the debug build well over a second, so the kill comes
