@@ -148,7 +148,11 @@ pub struct NewtonSettings {
     /// iterations per step in 18 cases (built-in 7.42 → 6.90, l_b = 1e-3 unit cell 9.42 → 8.32),
     /// leaves one unchanged and one within 0.2 %. Re-checked with the facade's later defaults
     /// (relaxation at trial points, no retraction): 0.1, 0.25 and 0.4 give sums of the mean
-    /// iterations per step of 137.5, 131.7 and 131.1 over that suite.
+    /// iterations per step of 137.5, 131.7 and 131.1 over that suite. 0.5 (plain halving) on
+    /// the full suite, at the graded default mesh: the sum over the 125 converged cases
+    /// 575.2 → 565.4, the worst step 146 → 118, 8 cases with a step over 50 instead of 9, and
+    /// l_b = 1e-4 8.36 → 8.11 per step; but the built-in example 3.46 → 3.50 and its 8L box
+    /// 6.42 → 6.46, so 0.4 stays (`hardcases --backtrack-floor 0.5`).
     #[serde(default = "default_backtrack_floor")]
     pub backtrack_floor: f64,
     /// Relax local unknowns \[false\]: before each direction, every group of the problem's local
