@@ -16,7 +16,7 @@
 //! #          --list (print the selected case names and exit)
 //! #          --retraction, --no-retraction, --no-relaxation, --relaxation, --backtrack-floor F,
 //! #          --patches N, --relaxation-threshold T, --relax-after-corrections,
-//! #          --predictor tangent|hermite|secant|auto|none (solver variants;
+//! #          --predictor tangent|hermite|secant|auto|none, --shift-reach R (solver variants;
 //! #          the report's solver line says which)
 //! ```
 
@@ -35,7 +35,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--relax-after-corrections] [--predictor KIND] [--list]";
+const USAGE: &str = "usage: hardcases [--quick] [--filter SUBSTR]... [--out FILE] [--max-seconds-per-case S] [--retraction] [--no-retraction] [--no-relaxation] [--relaxation] [--backtrack-floor F] [--patches N] [--relaxation-threshold T] [--relax-after-corrections] [--predictor KIND] [--shift-reach R] [--list]";
 
 struct Args {
     quick: bool,
@@ -84,6 +84,14 @@ fn parse_args() -> Result<Args, String> {
             "--relax-after-corrections" => a.solver.relax_before_corrections = false,
             "--relaxation" => a.solver.relaxation = true,
             "--predictor" => a.solver.predictor = value("--predictor")?.parse()?,
+            "--shift-reach" => {
+                let v = value("--shift-reach")?;
+                a.solver.shift_reach = v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|r| r.is_finite() && *r >= 1.0)
+                    .ok_or(format!("--shift-reach `{v}`: allowed a finite number >= 1"))?;
+            }
             "--patches" => {
                 let v = value("--patches")?;
                 a.solver.patches = v
@@ -171,8 +179,8 @@ fn report(h: &Header, rows: &[Row], elapsed: f64, done: bool) -> String {
     let _ = writeln!(md, "- git commit: {}", h.commit);
     let _ = writeln!(
         md,
-        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, relax_before_corrections = {}, backtrack_floor = {}, predictor = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
-        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.relax_before_corrections, h.solver.backtrack_floor, h.solver.predictor.name(), h.max_seconds
+        "- solver: `mikado::SolverOptions` retraction = {}, relaxation = {}, patches = {}, relaxation_threshold = {:e}, relax_before_corrections = {}, backtrack_floor = {}, predictor = {}, shift_reach = {} (the facade's defaults otherwise), serial; per-case cap {} s of wall clock, checked between steps",
+        h.solver.retraction, h.solver.relaxation, h.solver.patches, h.solver.relaxation_threshold, h.solver.relax_before_corrections, h.solver.backtrack_floor, h.solver.predictor.name(), h.solver.shift_reach, h.max_seconds
     );
     let _ = writeln!(
         md,

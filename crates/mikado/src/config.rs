@@ -327,6 +327,13 @@ impl Config {
                 allowed: "in (0, 0.5]",
             });
         }
+        if !(s.shift_reach.is_finite() && s.shift_reach >= 1.0) {
+            return Err(BuildError::Solver {
+                field: "shift_reach",
+                value: s.shift_reach,
+                allowed: "finite and >= 1",
+            });
+        }
         let t = s.relaxation_threshold;
         if !(t.is_finite() && t >= 0.0) {
             return Err(BuildError::Solver {

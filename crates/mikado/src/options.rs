@@ -576,6 +576,12 @@ pub struct SolverOptions {
     /// converged curve is the same to the tolerance.
     #[serde(default = "default_relax_before_corrections")]
     pub relax_before_corrections: bool,
+    /// How much further below the tracked Levenberg shift Newton's first retry goes after a
+    /// failed factorisation (`mikado_solve::NewtonSettings::shift_reach`); finite and ≥ 1.
+    /// Default 1 (no further); 10 lowered the quick hard-case suite's iterations (figures in
+    /// that field's docs).
+    #[serde(default = "default_shift_reach")]
+    pub shift_reach: f64,
 }
 
 fn default_patches() -> usize {
@@ -588,6 +594,10 @@ fn default_relaxation_threshold() -> f64 {
 
 fn default_relaxation() -> bool {
     RELAX_DEFAULT
+}
+
+fn default_shift_reach() -> f64 {
+    mikado_solve::NewtonSettings::default().shift_reach
 }
 
 fn default_relax_before_corrections() -> bool {
@@ -637,6 +647,7 @@ impl Default for SolverOptions {
             patches: default_patches(),
             relaxation_threshold: default_relaxation_threshold(),
             relax_before_corrections: default_relax_before_corrections(),
+            shift_reach: default_shift_reach(),
         }
     }
 }

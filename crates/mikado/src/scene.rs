@@ -72,6 +72,7 @@
 //! patches = 16               # with relaxation: crosslink patches relaxed too, 0..=10000 (0: off); default 16
 //! relaxation_threshold = 1e-5 # with relaxation: smallest own-step move (of the element, or rad) worth a local solve, >= 0; default 1e-5
 //! relax_before_corrections = true # with relaxation: trial points relaxed before the chord corrections too; default true
+//! shift_reach = 1.0          # Newton's first retry of an indefinite tangent goes this much further below the tracked shift, >= 1; default 1
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -725,6 +726,9 @@ pub struct SolverSection {
     /// Relax trial points before the chord corrections too (see
     /// `SolverOptions::relax_before_corrections`). Default true.
     pub relax_before_corrections: bool,
+    /// How much further below the tracked Levenberg shift the first retry goes, finite and ≥ 1
+    /// (see `SolverOptions::shift_reach`). Default 1.
+    pub shift_reach: f64,
 }
 
 impl Default for SolverSection {
@@ -747,6 +751,7 @@ impl Default for SolverSection {
             patches: d.patches,
             relaxation_threshold: d.relaxation_threshold,
             relax_before_corrections: d.relax_before_corrections,
+            shift_reach: d.shift_reach,
         }
     }
 }
@@ -789,6 +794,13 @@ impl SolverSection {
                 "an integer in 0..=10000",
             ));
         }
+        if !(self.shift_reach.is_finite() && self.shift_reach >= 1.0) {
+            return Err(out_of_range(
+                "solver.shift_reach",
+                self.shift_reach,
+                "finite and >= 1",
+            ));
+        }
         let t = self.relaxation_threshold;
         if !(t.is_finite() && t >= 0.0) {
             return Err(out_of_range(
@@ -821,6 +833,7 @@ impl SolverSection {
             patches: self.patches,
             relaxation_threshold: self.relaxation_threshold,
             relax_before_corrections: self.relax_before_corrections,
+            shift_reach: self.shift_reach,
         })
     }
 }

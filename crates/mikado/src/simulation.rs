@@ -806,6 +806,7 @@ fn nonlinear_solver(config: &Config) -> Box<dyn NonlinearSolver> {
         patches: s.patches,
         relaxation_threshold: s.relaxation_threshold,
         relax_before_corrections: s.relax_before_corrections,
+        shift_reach: s.shift_reach,
         ..NewtonSettings::default()
     };
     match s.kind {

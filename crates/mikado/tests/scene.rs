@@ -29,6 +29,27 @@ fn the_relaxation_order_is_a_scene_key() {
     assert!(!s.config().unwrap().solver.relax_before_corrections);
 }
 
+/// `solver.shift_reach` reaches the solver options (default 1, as Newton's) and is refused
+/// below 1, naming the key.
+#[test]
+fn the_shift_reach_is_a_scene_key() {
+    let d = parse(MINIMAL).unwrap().config().unwrap().solver.shift_reach;
+    assert_eq!(d, 1.0);
+    assert_eq!(d, mikado_solve::NewtonSettings::default().shift_reach);
+    let s = parse(&format!("{MINIMAL}\n[solver]\nshift_reach = 10.0\n")).unwrap();
+    assert_eq!(s.config().unwrap().solver.shift_reach, 10.0);
+    let again = parse(&s.to_toml().unwrap()).unwrap();
+    assert_eq!(again.config().unwrap().solver.shift_reach, 10.0);
+    let e = parse(&format!("{MINIMAL}\n[solver]\nshift_reach = 0.5\n"))
+        .and_then(|s| s.config())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("solver.shift_reach") && e.contains(">= 1"),
+        "{e}"
+    );
+}
+
 /// `solver.predictor_guard` reaches the solver options (default true, as the stepper's).
 #[test]
 fn the_predictor_guard_is_a_scene_key() {

@@ -67,6 +67,20 @@ pub struct NewtonSettings {
     /// small still changes the factorisation.
     #[serde(default = "default_shift_min")]
     pub shift_min: f64,
+    /// How much further below the tracked shift the first retry after a failed pure Newton
+    /// factorisation goes \[1: not further\]: with `R > 1` it tries `last/(shift_decay · R)`
+    /// first, then `last/shift_decay`, then `last`, then growth (one more factorisation when the
+    /// first retry fails). A step that starts far inside an indefinite region needs a large
+    /// shift once (μ = 13 in units of the diagonal at a prediction of
+    /// `sweep/rho13/lb1e-4/seed1/unit-cell`, step 9); `shift_decay` alone then lowers it by 3
+    /// per iteration, so that the step crawls for a dozen damped iterations after the negative
+    /// curvature has gone. Finite and ≥ 1. Measured with `R = 10` (an experiment patch; see
+    /// `docs/hardcases.md` for the baseline) on the quick hard-case suite: the sum of the mean
+    /// iterations per step 90.05 → 87.49, worst step 94 → 84, all four l_b = 1e-4 cases lower,
+    /// built-in example 3.46 → 3.48; with the Hermite predictor (`Predictor::Hermite`) 91.61 →
+    /// 86.33, worst step 96 → 65.
+    #[serde(default = "default_shift_reach")]
+    pub shift_reach: f64,
     /// Largest shift before giving up with `SingularTangent` \[1e8\].
     pub shift_max: f64,
     /// `Diverged` when `‖r‖_∞ > divergence_factor · F` \[1e14\].
@@ -233,6 +247,10 @@ fn default_shift_decay() -> f64 {
     3.0
 }
 
+fn default_shift_reach() -> f64 {
+    1.0
+}
+
 fn default_shift_min() -> f64 {
     1e-12
 }
@@ -301,6 +319,7 @@ impl Default for NewtonSettings {
             shift_growth: 10.0,
             shift_decay: default_shift_decay(),
             shift_min: default_shift_min(),
+            shift_reach: default_shift_reach(),
             shift_max: 1e8,
             divergence_factor: 1e14,
             globalisation: Globalisation::LineSearch,
@@ -345,6 +364,13 @@ impl NewtonSettings {
         nonneg("relaxation_threshold", self.relaxation_threshold)?;
         let a = self.armijo;
         check_setting(a > 0.0 && a < 0.5, "armijo", a, "in (0, 0.5)")?;
+        let r = self.shift_reach;
+        check_setting(
+            r.is_finite() && r >= 1.0,
+            "shift_reach",
+            r,
+            "finite and >= 1",
+        )?;
         for (name, v) in [
             ("shift_decay", self.shift_decay),
             ("shift_growth", self.shift_growth),
@@ -509,17 +535,24 @@ impl Newton {
                 Err(LinearError::NonFinite { .. }) => return Direction::Fail(Status::Diverged),
                 Err(e) => return Direction::Fail(Status::InvalidInput(e.to_string())),
             }
-            // After a failed pure Newton factorisation: `shift_decay` below the last nonzero
-            // shift accepted (not below `shift_min`), then that shift (it held at an earlier
-            // iterate), then growth by `shift_growth`; with none yet, `shift_initial`.
+            // After a failed pure Newton factorisation: `shift_decay · shift_reach` below the
+            // last nonzero shift accepted, then `shift_decay` below it (neither below
+            // `shift_min`), then that shift (it held at an earlier iterate), then growth by
+            // `shift_growth`; with none yet, `shift_initial`.
             let last = self.last_shift;
             let tracked = (last / s.shift_decay).max(s.shift_min);
+            let reach = (last / (s.shift_decay * s.shift_reach)).max(s.shift_min);
+            let reaching = s.shift_reach > 1.0 && reach < tracked;
             shift = if shift == 0.0 {
-                if last > 0.0 {
-                    tracked
-                } else {
+                if last <= 0.0 {
                     s.shift_initial
+                } else if reaching {
+                    reach
+                } else {
+                    tracked
                 }
+            } else if reaching && shift == reach {
+                tracked
             } else if shift == tracked && last > shift {
                 last
             } else {

@@ -148,6 +148,61 @@ fn the_shift_tracks_a_weakly_negative_curvature() {
     assert_eq!(stuck.status, Status::MaxIterations, "{stuck:?}");
 }
 
+/// `shift_reach` > 1 (a first retry further below the tracked shift): from the weak saddle the
+/// shift reaches the curvature sooner, so the escape takes fewer iterations (measured: 5
+/// against 11) to the same minimum; the indefinite start of [`DoubleWells`] ends in the same
+/// wells; `shift_reach = 1` is the default search, bit for bit.
+#[test]
+fn a_deeper_first_retry_of_the_shift_converges_to_the_same_minima() {
+    let base = NewtonSettings {
+        max_iterations: 2000,
+        ..Default::default()
+    };
+    let (tracked, t1) = escape_weak_saddle(base.clone());
+    let (reached, t10) = escape_weak_saddle(NewtonSettings {
+        shift_reach: 10.0,
+        ..base.clone()
+    });
+    assert_eq!(reached.status, Status::Converged, "{reached:?}");
+    assert!((t10 - 1.0).abs() < 1e-6, "t = {t10:e}");
+    assert!((t1 - 1.0).abs() < 1e-6, "t = {t1:e}");
+    assert!(
+        reached.iterations < tracked.iterations,
+        "reach 10: {} iterations, tracked: {}",
+        reached.iterations,
+        tracked.iterations
+    );
+    let (same, t_same) = escape_weak_saddle(NewtonSettings {
+        shift_reach: 1.0,
+        ..base
+    });
+    assert_eq!(
+        (same.iterations, t_same.to_bits()),
+        (tracked.iterations, t1.to_bits())
+    );
+
+    let p = DoubleWells::new(20, 0.1);
+    let start: Vec<f64> = (0..20).map(|i| 0.01 * (i as f64 - 9.5)).collect();
+    let solve = |reach: f64| {
+        let mut sys = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+        let mut x = start.clone();
+        let mut newton = Newton::new(NewtonSettings {
+            shift_reach: reach,
+            ..Default::default()
+        });
+        let out = run(&p, &mut newton, &mut sys, &mut x);
+        assert_eq!(out.status, Status::Converged, "reach {reach}: {out:?}");
+        sys.assemble(&p, &x).unwrap();
+        assert!(sys.factorise(0.0).is_ok(), "reach {reach}: a minimum");
+        (out.iterations, x)
+    };
+    let (i1, x1) = solve(1.0);
+    let (i10, x10) = solve(10.0);
+    assert!(x10.iter().all(|v| (v.abs() - 1.0).abs() < 0.3), "{x10:?}");
+    let wells = |x: &[f64]| x.iter().map(|v| v.is_sign_positive()).collect::<Vec<_>>();
+    assert_eq!(wells(&x1), wells(&x10), "{i1} / {i10} iterations");
+}
+
 #[test]
 fn newton_minimises_rosenbrock() {
     // The classic start (−1.2, 1) crosses the region where the Hessian is indefinite.
@@ -344,6 +399,20 @@ fn wrong_state_length_is_invalid_input() {
             "shift_min",
             NewtonSettings {
                 shift_min: 0.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "shift_reach",
+            NewtonSettings {
+                shift_reach: 0.5,
+                ..Default::default()
+            },
+        ),
+        (
+            "shift_reach",
+            NewtonSettings {
+                shift_reach: f64::NAN,
                 ..Default::default()
             },
         ),
