@@ -54,17 +54,20 @@ pub enum Predictor {
     ///
     /// | ρ̄ | l_b = 1e-2 | 1e-3 | 1e-4 |
     /// |---|---|---|---|
-    /// | 7 | 1.71 → 1.17 | 3.16 → 2.61 | 7.15 → 5.51 |
-    /// | 13 | 1.59 → 1.34 | 3.61 → 3.58 | 8.68 → 9.63 |
-    /// | 20 | 1.72 → 1.51 | 3.67 → 3.64 | 8.43 → 8.49 |
-    /// | 38 | 2.15 → 1.91 | 4.78 → 4.65 | 9.91 → 8.62 |
+    /// | 7 | 1.70 → 1.16 | 3.16 → 2.62 | 7.12 → 5.26 |
+    /// | 13 | 1.59 → 1.34 | 3.60 → 3.54 | 8.10 → 8.37 |
+    /// | 20 | 1.72 → 1.51 | 3.64 → 3.58 | 7.50 → 7.52 |
+    /// | 38 | 2.02 → 1.81 | 4.54 → 4.56 | 7.33 → 7.25 |
     ///
-    /// Over all 125 converged cases the sum of the means falls from 575.2 to 549.2 and the
-    /// worst step from 146 to 123 iterations, but 11 cases instead of 9 have a step over 50.
-    /// Where almost every step holds buckling events (ρ̄ 13 at l_b = 1e-4) the last step's
-    /// secant says little about the next, and the energy test keeps the curvature term where
-    /// it lowers `Π`, which is not always where it saves iterations; so the facade's default
-    /// stays the tangent predictor.
+    /// Over all 125 converged cases the sum of the means falls from 542.5 to 511.3 (the
+    /// built-in example 3.48 → 3.44), 8 cases have a step over 50 either way, but the worst
+    /// step rises from 118 to 122 and the 8L box from 6.04 to 6.44. Where almost every step
+    /// holds buckling events (ρ̄ 13 at l_b = 1e-4) the last step's secant says little about
+    /// the next, and the energy test keeps the curvature term where it lowers `Π`, which is
+    /// not always where it saves iterations (a prediction of lower energy can sit deeper in an
+    /// indefinite region: see `NewtonSettings::shift_reach`, before which the sum was
+    /// 575.2 → 549.2 and 11 cases against 9 had a step over 50); so the facade's default stays
+    /// the tangent predictor.
     Hermite,
 }
 

@@ -578,8 +578,8 @@ pub struct SolverOptions {
     pub relax_before_corrections: bool,
     /// How much further below the tracked Levenberg shift Newton's first retry goes after a
     /// failed factorisation (`mikado_solve::NewtonSettings::shift_reach`); finite and ≥ 1.
-    /// Default 1 (no further); 10 lowered the quick hard-case suite's iterations (figures in
-    /// that field's docs).
+    /// Default 10: on the full hard-case suite 5.7 % fewer Newton iterations than 1 (the search
+    /// before this option), the worst step 146 → 118 (figures in that field's docs).
     #[serde(default = "default_shift_reach")]
     pub shift_reach: f64,
 }

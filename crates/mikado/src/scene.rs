@@ -72,7 +72,7 @@
 //! patches = 16               # with relaxation: crosslink patches relaxed too, 0..=10000 (0: off); default 16
 //! relaxation_threshold = 1e-5 # with relaxation: smallest own-step move (of the element, or rad) worth a local solve, >= 0; default 1e-5
 //! relax_before_corrections = true # with relaxation: trial points relaxed before the chord corrections too; default true
-//! shift_reach = 1.0          # Newton's first retry of an indefinite tangent goes this much further below the tracked shift, >= 1; default 1
+//! shift_reach = 10.0         # Newton's first retry of an indefinite tangent goes this much further below the tracked shift, >= 1; default 10
 //!
 //! [outputs]
 //! directory = "out"          # relative to the working directory; default "out" (`mikado run --out` overrides it)
@@ -727,7 +727,7 @@ pub struct SolverSection {
     /// `SolverOptions::relax_before_corrections`). Default true.
     pub relax_before_corrections: bool,
     /// How much further below the tracked Levenberg shift the first retry goes, finite and ≥ 1
-    /// (see `SolverOptions::shift_reach`). Default 1.
+    /// (see `SolverOptions::shift_reach`). Default 10.
     pub shift_reach: f64,
 }
 

@@ -29,17 +29,17 @@ fn the_relaxation_order_is_a_scene_key() {
     assert!(!s.config().unwrap().solver.relax_before_corrections);
 }
 
-/// `solver.shift_reach` reaches the solver options (default 1, as Newton's) and is refused
+/// `solver.shift_reach` reaches the solver options (default 10, as Newton's) and is refused
 /// below 1, naming the key.
 #[test]
 fn the_shift_reach_is_a_scene_key() {
     let d = parse(MINIMAL).unwrap().config().unwrap().solver.shift_reach;
-    assert_eq!(d, 1.0);
+    assert_eq!(d, 10.0);
     assert_eq!(d, mikado_solve::NewtonSettings::default().shift_reach);
-    let s = parse(&format!("{MINIMAL}\n[solver]\nshift_reach = 10.0\n")).unwrap();
-    assert_eq!(s.config().unwrap().solver.shift_reach, 10.0);
+    let s = parse(&format!("{MINIMAL}\n[solver]\nshift_reach = 1.0\n")).unwrap();
+    assert_eq!(s.config().unwrap().solver.shift_reach, 1.0);
     let again = parse(&s.to_toml().unwrap()).unwrap();
-    assert_eq!(again.config().unwrap().solver.shift_reach, 10.0);
+    assert_eq!(again.config().unwrap().solver.shift_reach, 1.0);
     let e = parse(&format!("{MINIMAL}\n[solver]\nshift_reach = 0.5\n"))
         .and_then(|s| s.config())
         .unwrap_err()

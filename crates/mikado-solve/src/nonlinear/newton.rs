@@ -68,17 +68,17 @@ pub struct NewtonSettings {
     #[serde(default = "default_shift_min")]
     pub shift_min: f64,
     /// How much further below the tracked shift the first retry after a failed pure Newton
-    /// factorisation goes \[1: not further\]: with `R > 1` it tries `last/(shift_decay · R)`
-    /// first, then `last/shift_decay`, then `last`, then growth (one more factorisation when the
-    /// first retry fails). A step that starts far inside an indefinite region needs a large
+    /// factorisation goes \[10\]: with `R > 1` it tries `last/(shift_decay · R)` first, then
+    /// `last/shift_decay`, then `last`, then growth (one more factorisation when the first retry
+    /// fails); 1 tries `last/shift_decay` first, the search before this setting. A step that starts far inside an indefinite region needs a large
     /// shift once (μ = 13 in units of the diagonal at a prediction of
     /// `sweep/rho13/lb1e-4/seed1/unit-cell`, step 9); `shift_decay` alone then lowers it by 3
     /// per iteration, so that the step crawls for a dozen damped iterations after the negative
-    /// curvature has gone. Finite and ≥ 1. Measured with `R = 10` (an experiment patch; see
-    /// `docs/hardcases.md` for the baseline) on the quick hard-case suite: the sum of the mean
-    /// iterations per step 90.05 → 87.49, worst step 94 → 84, all four l_b = 1e-4 cases lower,
-    /// built-in example 3.46 → 3.48; with the Hermite predictor (`Predictor::Hermite`) 91.61 →
-    /// 86.33, worst step 96 → 65.
+    /// curvature has gone. Finite and ≥ 1. On the full hard-case suite (`docs/hardcases.md`,
+    /// 125 converged cases), 1 → 10: the sum of the mean iterations per step 575.2 → 542.5, the
+    /// worst step 146 → 118, cases with a step over 50 9 → 8; at l_b = 1e-4 ρ̄ 13 8.68 → 8.10,
+    /// ρ̄ 20 8.43 → 7.50, ρ̄ 38 9.91 → 7.33; the 8L box 6.42 → 6.04 and 16L 9.96 → 9.44; no group
+    /// higher but the built-in example's seed, 3.46 → 3.48.
     #[serde(default = "default_shift_reach")]
     pub shift_reach: f64,
     /// Largest shift before giving up with `SingularTangent` \[1e8\].
@@ -248,7 +248,7 @@ fn default_shift_decay() -> f64 {
 }
 
 fn default_shift_reach() -> f64 {
-    1.0
+    10.0
 }
 
 fn default_shift_min() -> f64 {

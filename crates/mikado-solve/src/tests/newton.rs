@@ -151,11 +151,13 @@ fn the_shift_tracks_a_weakly_negative_curvature() {
 /// `shift_reach` > 1 (a first retry further below the tracked shift): from the weak saddle the
 /// shift reaches the curvature sooner, so the escape takes fewer iterations (measured: 5
 /// against 11) to the same minimum; the indefinite start of [`DoubleWells`] ends in the same
-/// wells; `shift_reach = 1` is the default search, bit for bit.
+/// wells; 10 is the default.
 #[test]
 fn a_deeper_first_retry_of_the_shift_converges_to_the_same_minima() {
+    assert_eq!(NewtonSettings::default().shift_reach, 10.0);
     let base = NewtonSettings {
         max_iterations: 2000,
+        shift_reach: 1.0,
         ..Default::default()
     };
     let (tracked, t1) = escape_weak_saddle(base.clone());
@@ -171,14 +173,6 @@ fn a_deeper_first_retry_of_the_shift_converges_to_the_same_minima() {
         "reach 10: {} iterations, tracked: {}",
         reached.iterations,
         tracked.iterations
-    );
-    let (same, t_same) = escape_weak_saddle(NewtonSettings {
-        shift_reach: 1.0,
-        ..base
-    });
-    assert_eq!(
-        (same.iterations, t_same.to_bits()),
-        (tracked.iterations, t1.to_bits())
     );
 
     let p = DoubleWells::new(20, 0.1);
