@@ -403,7 +403,7 @@ impl Stepper {
     /// The stepper's memory at the current state (see [`StepperMemory`]).
     pub fn memory(&self) -> StepperMemory {
         let chosen = self.solver.predictor().unwrap_or(self.settings.predictor);
-        let secant = matches!(
+        let reads_previous = matches!(
             chosen,
             Predictor::Secant | Predictor::Auto | Predictor::Hermite
         );
@@ -414,7 +414,7 @@ impl Stepper {
             fraction: self.fraction,
             previous: self
                 .prev_t
-                .filter(|_| secant)
+                .filter(|_| reads_previous)
                 .map(|tp| (tp, self.prev.clone())),
             solver: self.solver.memory(),
         }
