@@ -58,6 +58,19 @@ fn sweep_rho13_lb1e4_seed1_unit_cell() {
     assert_converges("sweep/rho13/lb1e-4/seed1/unit-cell");
 }
 
+/// ρ̄ 13, l_b 1e-4, seed 2, unit cell: at step 10 (from Γ = 0.09, next to an instability) the
+/// tangent prediction puts nodes far away, and the predictor guard's shifted tangent
+/// (`StepperSettings::predictor_guard_shifts`) keeps the step at 21 iterations; from the plain
+/// prediction it took 84.
+///
+/// `cargo test --release -p mikado-workspace --test hardcases -- --ignored --exact sweep_rho13_lb1e4_seed2_unit_cell`
+/// (row: `cargo run --release -p mikado-workspace --example hardcases -- --filter sweep/rho13/lb1e-4/seed2/unit-cell`)
+#[test]
+#[ignore = "release-mode solver run; see the doc comment for the command"]
+fn sweep_rho13_lb1e4_seed2_unit_cell() {
+    assert_converges("sweep/rho13/lb1e-4/seed2/unit-cell");
+}
+
 /// A free box (F1 = F2 = 0) without liquid to Γ = 0.8, ρ̄ 13, seed 1.
 ///
 /// `cargo test --release -p mikado-workspace --test hardcases -- --ignored --exact free_box_rho13_seed1`

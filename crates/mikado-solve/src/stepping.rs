@@ -103,7 +103,33 @@ pub struct StepperSettings {
     /// requires its predictor (the incremental scheme, whose step the prediction is).
     #[serde(default = "default_true")]
     pub predictor_guard: bool,
+    /// Shifted predictions in the guard \[true\]: where the guard would otherwise take the plain
+    /// prediction (no halving of the tangent increment is below its energy), and where the
+    /// tangent of the last converged state cannot be factorised, the first-order increment is
+    /// computed again through the tangent shifted by `μ I` in its Jacobi-scaled form
+    /// ([`System::shifted_tangent_increment`](crate::System::shifted_tangent_increment)), for
+    /// `μ` in [`PREDICTOR_SHIFTS`] from the smallest up. A soft mode of scaled stiffness `λ`
+    /// (a mechanism just stiffened by bending, at an instability) then carries `λ/(λ + μ)` of
+    /// the huge increment that made the prediction fail, and the network's response to the load
+    /// keeps the rest. The prediction of least energy `Π` is kept when it is below the plain
+    /// one's; the ladder stops at the first shift whose energy rises again after one was. Costs
+    /// one factorisation and one energy pass per shift tried, only at the steps where the guard
+    /// rejects the tangent prediction (2 of 1113 on the quick hard-case suite).
+    ///
+    /// Measured on `sweep/rho13/lb1e-4/seed2/unit-cell` of the hard-case suite (step 10, from
+    /// Γ = 0.09 near a buckling instability): the tangent prediction had `Π = 3.1e4`, its fourth
+    /// halving still above the plain one's 2.97; the shift `μ = 1e-7` predicts `Π = 6.8e-3`, and
+    /// the step takes 21 Newton iterations instead of 84.
+    #[serde(default = "default_true")]
+    pub predictor_guard_shifts: bool,
 }
+
+/// The shifts `μ` of the guard's shifted predictions
+/// ([`StepperSettings::predictor_guard_shifts`]), smallest first: a decade apart from 1e-10
+/// (about where the Jacobi-scaled tangent's round-off lies) to 1.
+pub const PREDICTOR_SHIFTS: [f64; 11] = [
+    1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0,
+];
 
 /// What [`Stepper::judge_prediction`] checks of a prediction.
 #[derive(Debug, Clone, Copy)]
@@ -112,6 +138,9 @@ struct Judge {
     guard: bool,
     /// The trial holds the Hermite predictor's curvature term (`Stepper::curvature`).
     curvature: bool,
+    /// The tangent increment could not be computed (the trial is the plain prediction): with
+    /// the guard, only the shifted predictions are tried.
+    tangent_failed: bool,
 }
 
 /// Halvings of the tangent predictor's free increment that its guard tries
@@ -135,6 +164,7 @@ impl Default for StepperSettings {
             predictor: Predictor::Auto,
             max_continuations: default_continuations(),
             predictor_guard: true,
+            predictor_guard_shifts: true,
         }
     }
 }
@@ -304,6 +334,8 @@ pub struct Stepper {
     plain: Vec<f64>,
     /// The Hermite predictor's curvature term, added to the tangent prediction in `trial`.
     curvature: Vec<f64>,
+    /// A shifted prediction of the guard, being judged.
+    shifted: Vec<f64>,
 }
 
 impl std::fmt::Debug for Stepper {
@@ -355,6 +387,7 @@ impl Stepper {
             delta_f: vec![0.0; n],
             plain: vec![0.0; n],
             curvature: Vec::new(),
+            shifted: Vec::new(),
             x: x0,
         };
         s.install_load()?;
@@ -568,6 +601,7 @@ impl Stepper {
         let mut judge = Judge {
             guard: false,
             curvature: false,
+            tangent_failed: false,
         };
         let mut facts = 0;
         match mode {
@@ -643,8 +677,12 @@ impl Stepper {
                 }
                 self.trial = delta;
                 // Not for a solver whose scheme the predictor is (the incremental one): only a
-                // prediction that a solve then corrects is guarded.
-                judge.guard = ok && required.is_none() && self.settings.predictor_guard;
+                // prediction that a solve then corrects is guarded. Without a tangent increment
+                // the guard has only its shifted predictions to try.
+                judge.guard = required.is_none()
+                    && self.settings.predictor_guard
+                    && (ok || self.settings.predictor_guard_shifts);
+                judge.tangent_failed = !ok;
             }
             Predictor::None | Predictor::Auto => {}
         }
@@ -660,8 +698,10 @@ impl Stepper {
     /// curvature term stays only when it does not raise `Π` above the tangent prediction's),
     /// then the tangent predictor's guard ([`StepperSettings::predictor_guard`]), which keeps the
     /// trial state when its energy is not above the plain prediction's, else halves its free
-    /// increment until it is (or takes the plain one).
-    fn judge_prediction(&mut self, problem: &dyn Problem, judge: Judge) {
+    /// increment until it is, or tries the shifted predictions
+    /// ([`StepperSettings::predictor_guard_shifts`]), or takes the plain one. Returns the
+    /// factorisations it made.
+    fn judge_prediction(&mut self, problem: &dyn Problem, judge: Judge) -> usize {
         let n = self.x.len();
         // The energy of the trial state when known.
         let mut e_trial = None;
@@ -685,7 +725,7 @@ impl Stepper {
             }
         }
         if !judge.guard {
-            return;
+            return 0;
         }
         self.plain.copy_from_slice(&self.x);
         for (k, &d) in self.load.prescribed().iter().enumerate() {
@@ -695,24 +735,82 @@ impl Stepper {
         }
         // Without a finite plain energy there is nothing to compare with: the prediction stays.
         let Ok(e_plain) = self.system.energy(problem, &self.plain) else {
-            return;
+            return 0;
         };
-        let e_trial = match e_trial {
-            Some(e) => Ok(e),
-            None => self.system.energy(problem, &self.trial),
-        };
-        if matches!(e_trial, Ok(e) if e <= e_plain) {
-            return;
-        }
-        for _ in 0..PREDICTOR_GUARD_HALVINGS {
-            for i in 0..n {
-                self.trial[i] = self.plain[i] + 0.5 * (self.trial[i] - self.plain[i]);
+        if !judge.tangent_failed {
+            let e_trial = match e_trial {
+                Some(e) => Ok(e),
+                None => self.system.energy(problem, &self.trial),
+            };
+            if matches!(e_trial, Ok(e) if e <= e_plain) {
+                return 0;
             }
-            if matches!(self.system.energy(problem, &self.trial), Ok(e) if e <= e_plain) {
-                return;
+            for _ in 0..PREDICTOR_GUARD_HALVINGS {
+                for i in 0..n {
+                    self.trial[i] = self.plain[i] + 0.5 * (self.trial[i] - self.plain[i]);
+                }
+                if matches!(self.system.energy(problem, &self.trial), Ok(e) if e <= e_plain) {
+                    return 0;
+                }
             }
         }
         self.trial.copy_from_slice(&self.plain);
+        if self.settings.predictor_guard_shifts {
+            self.shifted_prediction(problem, e_plain)
+        } else {
+            0
+        }
+    }
+
+    /// The guard's shifted predictions ([`StepperSettings::predictor_guard_shifts`]): the
+    /// first-order increment from the last converged state through its tangent shifted by each
+    /// `μ` of [`PREDICTOR_SHIFTS`] in turn; the one of least energy goes to `trial` when it is
+    /// below `e_plain` (`trial` holds the plain prediction on entry and keeps it otherwise).
+    /// Stops at the first shift whose energy is not below the best once one was. Returns the
+    /// factorisations made.
+    fn shifted_prediction(&mut self, problem: &dyn Problem, e_plain: f64) -> usize {
+        let n = self.x.len();
+        let mut delta = std::mem::take(&mut self.shifted);
+        delta.resize(n, 0.0);
+        let (mut best, mut found, mut facts) = (e_plain, false, 0);
+        for &mu in &PREDICTOR_SHIFTS {
+            delta.iter_mut().for_each(|v| *v = 0.0);
+            for (k, &d) in self.load.prescribed().iter().enumerate() {
+                if d < n {
+                    delta[d] = self.values[k] - self.x[d];
+                }
+            }
+            facts += 1;
+            let ok = self
+                .system
+                .shifted_tangent_increment(problem, &self.x, &mut delta, &self.delta_f, mu)
+                .is_ok()
+                && delta.iter().all(|v| v.is_finite());
+            let energy = if ok {
+                for (d, x) in delta.iter_mut().zip(&self.x) {
+                    *d += x;
+                }
+                for (k, &d) in self.load.prescribed().iter().enumerate() {
+                    if d < n {
+                        delta[d] = self.values[k];
+                    }
+                }
+                self.system.energy(problem, &delta).ok()
+            } else {
+                None
+            };
+            match energy {
+                Some(e) if e < best => {
+                    best = e;
+                    found = true;
+                    std::mem::swap(&mut self.trial, &mut delta);
+                }
+                _ if found => break,
+                _ => {}
+            }
+        }
+        self.shifted = delta;
+        facts
     }
 
     /// Solves for equilibrium at load `t_new` from the trial state, in place.
@@ -785,7 +883,7 @@ impl Stepper {
             report.factorisations += facts;
             let f_ok = self.system.set_external_force(&self.force);
             if (judge.guard || judge.curvature) && f_ok.is_ok() && predictor_failure.is_none() {
-                self.judge_prediction(problem, judge);
+                report.factorisations += self.judge_prediction(problem, judge);
             }
             let outcome = match (f_ok, predictor_failure) {
                 (_, Some(status)) => Outcome::failed(status),

@@ -742,6 +742,22 @@ impl System {
         delta: &mut [f64],
         delta_f: &[f64],
     ) -> Result<(), TangentError> {
+        self.shifted_tangent_increment(problem, x, delta, delta_f, 0.0)
+    }
+
+    /// [`tangent_increment`](Self::tangent_increment) through the factorisation of the tangent
+    /// shifted as [`factorise`](Self::factorise) shifts it (`shift · I` added to the
+    /// Jacobi-scaled matrix): `(K̂_ff + shift I)` in place of `K_ff`, a Levenberg-damped first-order
+    /// increment whose component along a soft mode of scaled stiffness `λ ≪ shift` is cut by
+    /// `λ/shift`. A factorisation with this shift held of this very matrix is reused.
+    pub fn shifted_tangent_increment(
+        &mut self,
+        problem: &dyn Problem,
+        x: &[f64],
+        delta: &mut [f64],
+        delta_f: &[f64],
+        shift: f64,
+    ) -> Result<(), TangentError> {
         check_len("delta", self.n(), delta.len())?;
         check_len("delta_f", self.n(), delta_f.len())?;
         if self.assembled_valid && !self.gradient_stale && self.assembled_at(x) {
@@ -773,12 +789,13 @@ impl System {
                     delta_f[i] - kd[i]
                 };
             }
-            // A factorisation of this very matrix (unshifted) may be held already, e.g. from
-            // the condensed stiffness of the converged state: reuse it (same values bit for bit).
-            if self.factor_current && self.held == Some(0.0) {
+            // A factorisation of this very matrix with this shift may be held already, e.g.
+            // the unshifted one from the condensed stiffness of the converged state: reuse it
+            // (same values bit for bit).
+            if self.factor_current && self.held == Some(shift) {
                 self.factor_stamp = self.stamp;
             } else {
-                self.factorise(0.0)?;
+                self.factorise(shift)?;
             }
             self.solve(&mut kd)?;
             Ok(())

@@ -506,7 +506,9 @@ pub struct SolverOptions {
     pub predictor: PredictorKind,
     /// Guard of the tangent predictor (`mikado_solve::StepperSettings::predictor_guard`): a
     /// prediction whose energy is above the plain one's (the last state with only the prescribed
-    /// unknowns moved) is halved, then dropped. Default true.
+    /// unknowns moved) is halved, then replaced by the tangent increment through a shifted
+    /// tangent when one has a lower energy (`StepperSettings::predictor_guard_shifts`), then
+    /// dropped. Default true.
     #[serde(default = "default_predictor_guard")]
     pub predictor_guard: bool,
     /// The linear solver; `None` (the default) takes [`LinearSolverKind::default_for`] the

@@ -62,7 +62,7 @@
 //! max_continuations = 10     # 0..=1000; default 10: a solve still minimising at its limit goes on
 //! predictor = "tangent"      # "tangent" | "hermite" | "secant" | "auto" | "none"; default "tangent"
 //! predictor_guard = true     # default true: a tangent prediction above the plain one's energy is
-//!                            # halved, then dropped (see `SolverOptions::predictor_guard`)
+//!                            # halved, then shifted, then dropped (`SolverOptions::predictor_guard`)
 //! # linear_solver = "llt"    # "llt" | "ldlt"; default: ldlt for incremental, llt otherwise
 //! globalisation = "LineSearch" # Newton's: "LineSearch" | "TrustRegion"; default "LineSearch"
 //! parallel_assembly = false  # element blocks on the rayon pool, bit-identical; default false

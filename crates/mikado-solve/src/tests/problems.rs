@@ -538,3 +538,72 @@ impl Problem for WeakSaddle {
         0.5 * ks * s * s + 0.5 * (1.0 - b) * t * t + 0.25 * self.c * t.powi(4)
     }
 }
+
+/// A soft mode driven by a prescribed unknown `p` (unknown 2): two unknowns `w₁`, `w₂` coupled
+/// stiffly in their difference and softly in their sum `s = w₁ + w₂`,
+/// `Π = ½ k (w₁ − w₂)² + ½ ε (w₁² + w₂²) + ¼ a s⁴ − c p s + ½ p²`. At the origin the free
+/// tangent's soft eigenvalue is `ε` against a unit diagonal (for `k = 1`), so the first-order
+/// increment of `s` for a step `δp` is `2c δp/ε` — a mechanism at its instability, stiffened
+/// only at fourth order. The equilibrium at `p` solves `ε s + 2a s³ = 2c p` with `w₁ = w₂`.
+pub struct SoftMode {
+    pub k: f64,
+    pub eps: f64,
+    pub a: f64,
+    pub c: f64,
+}
+
+impl SoftMode {
+    /// `s` at equilibrium for the prescribed `p` (Newton on the cubic, from above).
+    pub fn s_eq(&self, p: f64) -> f64 {
+        let mut s = (self.c * p / self.a).cbrt().max(1e-300) * 2.0;
+        for _ in 0..200 {
+            let f = self.eps * s + 2.0 * self.a * s.powi(3) - 2.0 * self.c * p;
+            s -= f / (self.eps + 6.0 * self.a * s * s);
+        }
+        s
+    }
+}
+
+impl Problem for SoftMode {
+    fn n_dofs(&self) -> usize {
+        3
+    }
+    fn n_blocks(&self) -> usize {
+        1
+    }
+    fn block_dofs(&self, _b: usize) -> &[usize] {
+        &[0, 1, 2]
+    }
+    fn eval_block(
+        &self,
+        _b: usize,
+        x: &[f64],
+        g: Option<&mut [f64]>,
+        h: Option<&mut [f64]>,
+    ) -> f64 {
+        let Self { k, eps, a, c } = *self;
+        let (w1, w2, p) = (x[0], x[1], x[2]);
+        let (d, s) = (w1 - w2, w1 + w2);
+        if let Some(g) = g {
+            g[0] = k * d + eps * w1 + a * s.powi(3) - c * p;
+            g[1] = -k * d + eps * w2 + a * s.powi(3) - c * p;
+            g[2] = -c * s + p;
+        }
+        if let Some(h) = h {
+            let q = 3.0 * a * s * s;
+            h.copy_from_slice(&[
+                k + eps + q,
+                -k + q,
+                -c,
+                -k + q,
+                k + eps + q,
+                -c,
+                -c,
+                -c,
+                1.0,
+            ]);
+        }
+        0.5 * k * d * d + 0.5 * eps * (w1 * w1 + w2 * w2) + 0.25 * a * s.powi(4) - c * p * s
+            + 0.5 * p * p
+    }
+}

@@ -576,6 +576,79 @@ fn the_predictor_guard_drops_a_prediction_above_the_plain_one_and_keeps_a_good_o
     assert_eq!(path(true), path(false));
 }
 
+/// The guard's shifted predictions (`StepperSettings::predictor_guard_shifts`) on a soft mode
+/// at its instability (`SoftMode`, soft eigenvalue `ε = 1e-9` of a unit diagonal, `c = 0.01`):
+/// the tangent increment `2c/ε = 2e7` of the sum `s` has `Π ≈ 4e28`, and its fourth halving is
+/// still far above the plain prediction's `½`. Through the tangent shifted by `μ = 0.1` the sum
+/// is predicted at `2c/(ε + μ) ≈ 0.2`, 7 % below the equilibrium's 0.215, where the residual
+/// `|s³ − c| = 0.002` is a fifth of the plain state's `c` (the next shift, 1, predicts
+/// `s = 0.02` at a higher energy and ends the ladder). The step then converges in no more
+/// iterations than from the plain state, to the same equilibrium (to 1e-6 relative, what
+/// Newton's reaction test promises of the stresses). On one unknown the line search finds the
+/// tiny step along the huge direction at once, so the iterations do not show the gain that a
+/// network does (`tests/hardcases.rs`: `sweep/rho13/lb1e-4/seed2/unit-cell`, 84 → 21 at its
+/// step 10). The shifts cost factorisations, which the report counts. With `ε = 0` the tangent
+/// at the start cannot be factorised at all: the shifted predictions are then the guard's only
+/// ones, and they predict the same.
+#[test]
+fn the_guard_shifts_the_tangent_of_a_soft_mode_instead_of_dropping_its_prediction() {
+    assert!(crate::StepperSettings::default().predictor_guard_shifts);
+    for eps in [1e-9, 0.0] {
+        let p = super::problems::SoftMode {
+            k: 1.0,
+            eps,
+            a: 1.0,
+            c: 0.01,
+        };
+        let run = |shifts: bool| {
+            let load = LinearLoadPath::new(3, vec![2], vec![0.0], vec![1.0]).unwrap();
+            let system = System::new(&p, Box::new(FaerLlt::new())).unwrap();
+            let mut s = Stepper::new(
+                system,
+                Box::new(Newton::default()),
+                vec![0.0; 3],
+                "soft",
+                Box::new(load),
+                Schedule::linear(0.0, 1.0, 1).unwrap(),
+            )
+            .unwrap();
+            s.settings.predictor = Predictor::Tangent;
+            s.settings.predictor_guard_shifts = shifts;
+            let mut first = Initial(Vec::new());
+            let r = s.step(&p, &mut first);
+            assert_eq!(
+                r.status,
+                Status::Converged,
+                "eps {eps}, shifts {shifts}: {r:?}"
+            );
+            (r, s.state().to_vec(), first.0[0])
+        };
+        let (on, x_on, r0_on) = run(true);
+        let (off, x_off, r0_off) = run(false);
+        let s_eq = p.s_eq(1.0);
+        for x in [&x_on, &x_off] {
+            assert!(
+                (x[0] + x[1] - s_eq).abs() < 1e-6 * s_eq && (x[0] - x[1]).abs() < 1e-6 * s_eq,
+                "eps {eps}: {x:?} against s = {s_eq}"
+            );
+        }
+        assert!(
+            on.iterations <= off.iterations,
+            "eps {eps}: {} iterations with the shifted prediction, {} without",
+            on.iterations,
+            off.iterations
+        );
+        assert!(
+            (r0_on - 0.2 * r0_off).abs() < 1e-3 * r0_on,
+            "eps {eps}: predicted residual {r0_on:e} with shifts, {r0_off:e} without"
+        );
+        assert!(
+            on.factorisations > off.factorisations,
+            "eps {eps}: {on:?} / {off:?}"
+        );
+    }
+}
+
 /// The residual norm at each solve's first iterate (the predicted state).
 struct Initial(Vec<f64>);
 
