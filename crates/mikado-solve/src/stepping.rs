@@ -41,7 +41,7 @@ pub enum Predictor {
     /// the secant `s = (x_k − x_{k−1})/Δt` of that step, the Hermite extrapolation
     /// `x_k + h v + (h²/Δt)(v − s)`, whose error is third order in the step where the path is
     /// smooth (the tangent's is second order). The curvature term is kept only when the energy
-    /// `Π` at the new load is not above the tangent prediction's (one more energy pass per
+    /// `Π` at the new load is below the tangent prediction's (one more energy pass per
     /// step); without a previous converged state of the stage (its first step, after
     /// [`Stepper::state_mut`]) it is the tangent prediction. The
     /// [`predictor_guard`](StepperSettings::predictor_guard) then judges the kept prediction
@@ -54,14 +54,16 @@ pub enum Predictor {
     ///
     /// | ρ̄ | l_b = 1e-2 | 1e-3 | 1e-4 |
     /// |---|---|---|---|
-    /// | 7 | 1.70 → 1.16 | 3.16 → 2.62 | 7.12 → 5.26 |
-    /// | 13 | 1.59 → 1.34 | 3.60 → 3.54 | 8.10 → 8.37 |
+    /// | 7 | 1.70 → 1.16 | 3.16 → 2.62 | 7.12 → 5.29 |
+    /// | 13 | 1.59 → 1.34 | 3.60 → 3.54 | 8.03 → 8.30 |
     /// | 20 | 1.72 → 1.51 | 3.64 → 3.58 | 7.50 → 7.52 |
-    /// | 38 | 2.02 → 1.81 | 4.54 → 4.56 | 7.33 → 7.25 |
+    /// | 38 | 2.02 → 1.79 | 4.54 → 4.56 | 7.33 → 7.27 |
     ///
-    /// Over all 125 converged cases the sum of the means falls from 542.5 to 511.3 (the
-    /// built-in example 3.48 → 3.44), 8 cases have a step over 50 either way, but the worst
-    /// step rises from 118 to 122 and the 8L box from 6.04 to 6.44. Where almost every step
+    /// Over all 125 converged cases the sum of the means falls from 541.7 to 510.5 (the
+    /// built-in example 3.48 → 3.42, the 16L box 9.44 → 9.40), 7 cases have a step over 50
+    /// either way, but the worst step rises from 118 to 119 and the 8L box from 6.04 to 6.42.
+    /// The Hermite prediction is built beside the tangent one, so where its curvature term is
+    /// dropped the trial is the tangent prediction bit for bit. Where almost every step
     /// holds buckling events (ρ̄ 13 at l_b = 1e-4) the last step's secant says little about
     /// the next, and the energy test keeps the curvature term where it lowers `Π`, which is
     /// not always where it saves iterations (a prediction of lower energy can sit deeper in an
@@ -334,8 +336,9 @@ pub struct Stepper {
     plain: Vec<f64>,
     /// The Hermite predictor's curvature term, added to the tangent prediction in `trial`.
     curvature: Vec<f64>,
-    /// A shifted prediction of the guard, being judged.
-    shifted: Vec<f64>,
+    /// A second predicted state being judged against `trial`: the Hermite prediction, or one of
+    /// the guard's shifted ones.
+    spare: Vec<f64>,
 }
 
 impl std::fmt::Debug for Stepper {
@@ -387,7 +390,7 @@ impl Stepper {
             delta_f: vec![0.0; n],
             plain: vec![0.0; n],
             curvature: Vec::new(),
-            shifted: Vec::new(),
+            spare: Vec::new(),
             x: x0,
         };
         s.install_load()?;
@@ -661,15 +664,9 @@ impl Stepper {
                             self.curvature[d] = 0.0;
                         }
                     }
-                    for (d, k) in delta.iter_mut().zip(&self.curvature) {
-                        *d += k;
-                    }
+                    // Added to the tangent prediction by `judge_prediction`, which keeps it
+                    // only where it lowers the energy.
                     judge.curvature = self.curvature.iter().all(|v| v.is_finite());
-                    if !judge.curvature {
-                        for (d, k) in delta.iter_mut().zip(&self.curvature) {
-                            *d -= k;
-                        }
-                    }
                 }
                 for i in 0..n {
                     let d = if ok { delta[i] } else { 0.0 };
@@ -706,10 +703,13 @@ impl Stepper {
         // The energy of the trial state when known.
         let mut e_trial = None;
         if judge.curvature {
-            let e_hermite = self.system.energy(problem, &self.trial).ok();
-            for (t, k) in self.trial.iter_mut().zip(&self.curvature) {
-                *t -= k;
+            // The Hermite prediction beside the tangent one in `trial` (the curvature term is 0
+            // on the prescribed unknowns, which keep their values bit for bit).
+            self.spare.resize(n, 0.0);
+            for ((h, t), k) in self.spare.iter_mut().zip(&self.trial).zip(&self.curvature) {
+                *h = t + k;
             }
+            let e_hermite = self.system.energy(problem, &self.spare).ok();
             let e_tangent = self.system.energy(problem, &self.trial).ok();
             e_trial = e_tangent;
             let keep = match (e_hermite, e_tangent) {
@@ -718,9 +718,7 @@ impl Stepper {
                 _ => false,
             };
             if keep {
-                for (t, k) in self.trial.iter_mut().zip(&self.curvature) {
-                    *t += k;
-                }
+                std::mem::swap(&mut self.trial, &mut self.spare);
                 e_trial = e_hermite;
             }
         }
@@ -770,7 +768,7 @@ impl Stepper {
     /// factorisations made.
     fn shifted_prediction(&mut self, problem: &dyn Problem, e_plain: f64) -> usize {
         let n = self.x.len();
-        let mut delta = std::mem::take(&mut self.shifted);
+        let mut delta = std::mem::take(&mut self.spare);
         delta.resize(n, 0.0);
         let (mut best, mut found, mut facts) = (e_plain, false, 0);
         for &mu in &PREDICTOR_SHIFTS {
@@ -809,7 +807,7 @@ impl Stepper {
                 _ => {}
             }
         }
-        self.shifted = delta;
+        self.spare = delta;
         facts
     }
 
