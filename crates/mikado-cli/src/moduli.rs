@@ -13,6 +13,12 @@
 //! conjugate force and the other entries are `null`. `unknowns` counts the unknowns of the
 //! factorised system, `seconds` the wall time of the whole command (network, mesh, moduli).
 //!
+//! At the unstrained state the moduli come from [`mikado::SimulationBuilder::moduli`], which
+//! sets up one problem and one system and no load stepper. On the built-in example that takes
+//! 43 ms (median of 10, against 75 ms through `build` and `Simulation::moduli`, which set up
+//! two of each), against 2.5–2.6 s for the example's 50-step curve: about 60× (the shared
+//! 2-core AMD EPYC VM, alternated runs of `mikado moduli`).
+//!
 //! The state is the unstrained one, or with `--at-end` the end state of the scene's stages (which
 //! are run first, as `mikado run` would, without writing files). A part of the network that can
 //! move freely (a zero-energy mode among the node DOFs) is an error naming the node and DOF; a
@@ -21,7 +27,7 @@
 //! floppy in all of them).
 
 use crate::CliResult;
-use mikado::{NoObserver, Simulation};
+use mikado::{NoObserver, Simulation, SimulationBuilder};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -53,26 +59,25 @@ pub fn run(args: ModuliArgs) -> CliResult {
     if args.run.resume.is_some() || args.run.stop_after_steps.is_some() {
         return Err("mikado moduli takes no --resume (a flag of mikado run)".into());
     }
-    let sim = simulation(&args.run)?;
-    let sim = if args.at_end {
-        let mut sim = sim;
+    let moduli = if args.at_end {
+        let mut sim = simulation(&args.run)?.build()?;
         sim.run(&mut NoObserver)?;
         eprintln!(
             "mikado moduli: at the end of the stages, step {} (gamma = {})",
             sim.steps_done(),
             sim.results().last().map_or(0.0, |r| r.row.gamma)
         );
-        sim
+        sim.moduli().map_err(|e| match e {
+            mikado::ModuliError::Mechanism { equation, .. } => match sim.locate(equation) {
+                Some((n, d)) => format!("{e} (at {n} {d:?})"),
+                None => e.to_string(),
+            },
+            e => e.to_string(),
+        })?
     } else {
-        sim
+        // At the reference state the builder computes them without setting up the stepper.
+        simulation(&args.run)?.moduli()?
     };
-    let moduli = sim.moduli().map_err(|e| match e {
-        mikado::ModuliError::Mechanism { equation, .. } => match sim.locate(equation) {
-            Some((n, d)) => format!("{e} (at {n} {d:?})"),
-            None => e.to_string(),
-        },
-        e => e.to_string(),
-    })?;
     println!("{}", output_json(moduli, t0.elapsed().as_secs_f64())?);
     Ok(())
 }
@@ -82,13 +87,13 @@ fn output_json(moduli: mikado::Moduli, seconds: f64) -> Result<String, serde_jso
     serde_json::to_string(&Output { moduli, seconds })
 }
 
-/// The simulation of a scene with the flags of `mikado run` applied (the scene resolved as
-/// `mikado run` resolves it).
-fn simulation(args: &crate::run::Args) -> Result<Simulation, crate::run::BoxError> {
+/// The simulation builder of a scene with the flags of `mikado run` applied (the scene
+/// resolved as `mikado run` resolves it).
+fn simulation(args: &crate::run::Args) -> Result<SimulationBuilder, crate::run::BoxError> {
     let resolved = crate::run::resolve(args)?;
     let config = resolved.config()?;
     let network = resolved.network.source(Path::new(""))?.load()?;
-    Ok(Simulation::builder(network).config(config).build()?)
+    Ok(Simulation::builder(network).config(config))
 }
 
 #[cfg(test)]
@@ -125,9 +130,13 @@ mod tests {
             let a = args(&["--model", model, "--axial-strain", "chord"]);
             assert_eq!(a.run.axial_strain, Some(mikado::AxialStrain::Chord));
             assert!(!a.at_end);
-            let sim = simulation(&a.run).unwrap();
+            let sim = simulation(&a.run).unwrap().build().unwrap();
             assert_eq!(sim.config().mesh.axial_strain, mikado::AxialStrain::Chord);
-            let text = output_json(sim.moduli().unwrap(), 0.5).unwrap();
+            // What the command prints: the builder's moduli, without a stepper, which are the
+            // simulation's at its reference state bit for bit.
+            let direct = simulation(&a.run).unwrap().moduli().unwrap();
+            assert_eq!(direct, sim.moduli().unwrap(), "{model}");
+            let text = output_json(direct, 0.5).unwrap();
             let v: serde_json::Value = serde_json::from_str(&text).unwrap();
             let obj = v.as_object().unwrap();
             assert_eq!(obj.len(), keys.len(), "{text}");

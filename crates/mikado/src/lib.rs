@@ -85,7 +85,7 @@ pub use options::{
 pub use post::{OutputError, SnapshotError, SnapshotReport, Snapshotter};
 pub use scene::{Overrides, Scene, SceneError};
 pub use simulation::{
-    ElementForces, EnergySplit, NoObserver, Observer, Results, Simulation, SimulationBuilder,
-    State, StateError, StateMemory, StepFailure, StepRecord,
+    ElementForces, EnergySplit, ModuliSetupError, NoObserver, Observer, Results, Simulation,
+    SimulationBuilder, State, StateError, StateMemory, StepFailure, StepRecord,
 };
 pub use stage::{Axis, BcSet, MacroSpec, Stage};

@@ -636,9 +636,80 @@ impl SimulationBuilder {
         self
     }
 
+    /// The linear moduli of the network at its reference state, as [`Simulation::moduli`] gives
+    /// them before the first step, bit for bit, without setting up the load stepper: the
+    /// options validated and the network pruned and meshed as [`build`](Self::build) does them,
+    /// then one network problem with the moduli's macro DOFs and one factorised system. What
+    /// `mikado moduli` runs without `--at-end`; on its built-in example it takes about half the
+    /// time of `build` followed by [`Simulation::moduli`], which sets up two problems and two
+    /// systems.
+    pub fn moduli(self) -> Result<mikado_rve::Moduli, ModuliSetupError> {
+        use mikado_rve::ModuliError;
+        let prepared = self.prepare()?;
+        let full = moduli_problem(&prepared.config, &prepared.mesh, prepared.filament_length)
+            .map_err(ModuliError::from)?;
+        let x = full.zero_state();
+        let m = mikado_rve::linear_moduli(&full, &x, Box::new(FaerLlt::new()))?;
+        Ok(
+            m.dimensionless(prepared.filament_length, prepared.config.material.ea)
+                .map_err(ModuliError::from)?,
+        )
+    }
+
     /// Validates the options, prunes and meshes the network, and sets up the problem and the
     /// solver. Every inconsistency is a [`BuildError`] naming the field.
     pub fn build(self) -> Result<Simulation, BuildError> {
+        Self::finish(self.prepare()?)
+    }
+}
+
+/// Why [`SimulationBuilder::moduli`] gave no moduli: the set-up or the moduli themselves.
+#[derive(Debug, thiserror::Error)]
+pub enum ModuliSetupError {
+    /// The options or the network (what [`SimulationBuilder::build`] would refuse).
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// The moduli (a mechanism, a state that does not fit, the linear algebra).
+    #[error(transparent)]
+    Moduli(#[from] mikado_rve::ModuliError),
+}
+
+/// What [`SimulationBuilder::prepare`] gives: the validated options, the pruned network and
+/// its mesh.
+struct Prepared {
+    config: Config,
+    network: Network,
+    mesh: Mesh,
+    filament_length: f64,
+    total_length: f64,
+    observers: Vec<Box<dyn Observer + Send>>,
+    keep_states: bool,
+}
+
+/// The network problem of [`Simulation::moduli`]: the mesh with `U12`, and for the RVE `U1`
+/// and `U2` too, as unknowns, no liquid.
+fn moduli_problem(
+    config: &Config,
+    mesh: &Mesh,
+    filament_length: f64,
+) -> Result<NetworkProblem, mikado_rve::RveError> {
+    let mut macros = MacroSet::default();
+    macros.set(MacroDof::U12, true);
+    if config.model == Model::Rve {
+        macros.set(MacroDof::U1, true);
+        macros.set(MacroDof::U2, true);
+    }
+    NetworkProblem::builder(mesh, config.material.section())
+        .macros(macros)
+        .filament_length(filament_length)
+        .axial_strain(config.mesh.axial_strain)
+        .build()
+}
+
+impl SimulationBuilder {
+    /// The first part of [`build`](Self::build) (and all of [`moduli`](Self::moduli)'s set-up
+    /// but the problem): the options validated, the network checked, pruned and meshed.
+    fn prepare(self) -> Result<Prepared, BuildError> {
         if let Some(e) = self.invalid {
             return Err(e);
         }
@@ -679,6 +750,28 @@ impl SimulationBuilder {
         if mesh.elements.is_empty() {
             return Err(BuildError::NotLoadBearing { report });
         }
+        Ok(Prepared {
+            config,
+            network,
+            mesh,
+            filament_length,
+            total_length,
+            observers: self.observers,
+            keep_states: self.keep_states,
+        })
+    }
+
+    /// The set-up after [`prepare`](Self::prepare).
+    fn finish(prepared: Prepared) -> Result<Simulation, BuildError> {
+        let Prepared {
+            config,
+            network,
+            mesh,
+            filament_length,
+            total_length,
+            observers,
+            keep_states,
+        } = prepared;
         let [lx0, ly0] = mesh.box_size;
         let reference = mikado_liquid::ReferenceBox::new(lx0, ly0)?;
 
@@ -754,11 +847,11 @@ impl SimulationBuilder {
             area_fraction,
             dependent,
             axis_bcs: plan.axis_bcs,
-            observers: self.observers,
+            observers,
             stage_start: [0.0; 3],
             nodal_forces: Vec::new(),
             force,
-            keep_states: self.keep_states,
+            keep_states,
             readout,
         })
     }
@@ -1616,17 +1709,7 @@ impl Simulation {
     /// macroscopically has [`Moduli::zero_modes`](mikado_rve::Moduli::zero_modes) > 0 and
     /// modulus 0 in those directions.
     pub fn moduli(&self) -> Result<mikado_rve::Moduli, mikado_rve::ModuliError> {
-        let mut macros = MacroSet::default();
-        macros.set(MacroDof::U12, true);
-        if self.config.model == Model::Rve {
-            macros.set(MacroDof::U1, true);
-            macros.set(MacroDof::U2, true);
-        }
-        let full = NetworkProblem::builder(&self.mesh, self.config.material.section())
-            .macros(macros)
-            .filament_length(self.filament_length)
-            .axial_strain(self.config.mesh.axial_strain)
-            .build()?;
+        let full = moduli_problem(&self.config, &self.mesh, self.filament_length)?;
         // Same node and rotation numbering (the macro unknowns come last in both maps).
         let x = self.stepper.state();
         let q = self.readout.q;

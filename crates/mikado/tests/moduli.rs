@@ -313,3 +313,36 @@ fn a_floppy_network_has_zero_moduli_and_counts_its_zero_modes() {
     assert_eq!(m.zero_modes, 0, "{m:?}");
     assert!(m.shear_modulus > 1e-5, "{m:?}");
 }
+
+/// `SimulationBuilder::moduli` (what `mikado moduli` runs without `--at-end`) gives the moduli
+/// of `Simulation::moduli` at the reference state bit for bit, for the RVE and the unit cell,
+/// and for an RVE with a penalty liquid (which neither includes); bad options are the
+/// `BuildError` that `build` gives.
+#[test]
+fn the_builder_gives_the_reference_moduli_without_a_stepper() {
+    let builder = |model: Model| {
+        Simulation::builder(network([3.0, 3.0], 13.0, 3))
+            .model(model)
+            .bending_length(1e-2)
+            .stage(Stage::simple_shear(0.1, 2))
+    };
+    for model in [Model::Rve, Model::UnitCell] {
+        let direct = builder(model).moduli().unwrap();
+        let sim = builder(model).build().unwrap();
+        assert_eq!(direct, sim.moduli().unwrap(), "{model:?}");
+    }
+    let liquid = || {
+        builder(Model::Rve).liquid(mikado::Liquid::Penalty {
+            bulk_modulus: 1.0,
+            diameter: 0.0,
+        })
+    };
+    let with_liquid = liquid().build().unwrap().moduli().unwrap();
+    assert_eq!(liquid().moduli().unwrap(), with_liquid);
+    assert_eq!(with_liquid, builder(Model::Rve).moduli().unwrap());
+    assert!(matches!(
+        builder(Model::Rve).bending_length(-1.0).moduli(),
+        Err(mikado::ModuliSetupError::Build(_))
+    ));
+    assert!(builder(Model::Rve).bending_length(-1.0).build().is_err());
+}
