@@ -202,6 +202,10 @@ fn benches(c: &mut Criterion) {
             out.status, out.iterations, out.residual_history
         );
     }
+    // The pattern and scatter map, built once per network.
+    c.bench_function("assembler_new_10k_blocks", |b| {
+        b.iter(|| black_box(Assembler::new(&p).unwrap()))
+    });
     let mut asm = Assembler::new(&p).unwrap();
     let mut g = vec![0.0; p.n_dofs()];
     let mut v = vec![0.0; asm.pattern().nnz()];

@@ -74,6 +74,65 @@ impl SparsePattern {
         }
     }
 
+    /// The pattern of the blocks `dofs[dof_ptr[b]..dof_ptr[b + 1]]` over `n` unknowns, with
+    /// `count[j]` the upper entries they give column `j` (repeats included) plus one for its
+    /// diagonal: every column's rows in one flat array, then sorted and deduplicated in place
+    /// (the same pattern as [`from_columns`](Self::from_columns) of the per-column lists, without
+    /// a list per column).
+    fn from_blocks(n: usize, dofs: &[usize], dof_ptr: &[usize], count: &[usize]) -> Self {
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        for &c in count {
+            start.push(start.last().copied().unwrap_or(0) + c);
+        }
+        let mut rows = vec![0usize; start[n]];
+        let mut fill: Vec<usize> = start[..n].to_vec();
+        for (j, f) in fill.iter_mut().enumerate() {
+            rows[*f] = j;
+            *f += 1;
+        }
+        for b in 0..dof_ptr.len().saturating_sub(1) {
+            let bd = &dofs[dof_ptr[b]..dof_ptr[b + 1]];
+            for &gj in bd {
+                for &gi in bd {
+                    if gi < gj {
+                        rows[fill[gj]] = gi;
+                        fill[gj] += 1;
+                    }
+                }
+            }
+        }
+        drop(fill);
+        // Sorted and deduplicated column by column, compacted towards the front (a column's
+        // kept rows never start after its own slice, so the copy reads before it writes over).
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut diag = Vec::with_capacity(n);
+        col_ptr.push(0);
+        let mut w = 0;
+        for j in 0..n {
+            rows[start[j]..start[j + 1]].sort_unstable();
+            let mut last = usize::MAX;
+            for r in start[j]..start[j + 1] {
+                let i = rows[r];
+                if i != last {
+                    rows[w] = i;
+                    w += 1;
+                    last = i;
+                }
+            }
+            diag.push(w - 1); // the diagonal is the largest row of an upper column
+            col_ptr.push(w);
+        }
+        rows.truncate(w);
+        rows.shrink_to_fit();
+        Self {
+            n,
+            col_ptr,
+            row_idx: rows,
+            diag,
+        }
+    }
+
     /// Builds the pattern of a dense symmetric `n × n` matrix (used by tests and references).
     pub fn dense(n: usize) -> Self {
         Self::from_columns((0..n).map(|j| (0..j).collect()).collect())
@@ -296,7 +355,9 @@ impl Assembler {
         dof_ptr.push(0);
         hess_ptr.push(0);
         let mut seen = vec![usize::MAX; n];
-        let mut rows: Vec<Vec<usize>> = vec![Vec::new(); n];
+        // Per column, the number of upper entries the blocks give (repeats included) and its
+        // diagonal: the pattern is filled in one flat array, with no list per column.
+        let mut count = vec![1usize; n];
         let mut kmax = 0;
         for b in 0..nb {
             let bd = problem.block_dofs(b);
@@ -314,18 +375,14 @@ impl Assembler {
                 seen[d] = b;
             }
             for &gj in bd {
-                for &gi in bd {
-                    if gi < gj {
-                        rows[gj].push(gi);
-                    }
-                }
+                count[gj] += bd.iter().filter(|&&gi| gi < gj).count();
             }
             dofs.extend_from_slice(bd);
             dof_ptr.push(dofs.len());
             hess_ptr.push(hess_ptr[b] + bd.len() * bd.len());
             kmax = kmax.max(bd.len());
         }
-        let pattern = SparsePattern::from_columns(rows);
+        let pattern = SparsePattern::from_blocks(n, &dofs, &dof_ptr, &count);
         // The stored entries (row ≤ column, present by construction) of each block's local
         // Hessian, which is column-major: local entry (a, c) at a + c k.
         let mut stored_ptr = Vec::with_capacity(nb + 1);

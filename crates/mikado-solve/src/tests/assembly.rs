@@ -394,3 +394,42 @@ fn held_gradients_serve_gradient_passes_not_hessian_passes() {
         assert_eq!(asm.block_counts().0, 1500 + touching + 1500);
     }
 }
+
+/// The pattern holds exactly the pairs `i ≤ j` that share a block, and every diagonal, for
+/// random blocks with repeated pairs and unknowns in no block (a set built here from the
+/// blocks, independently of the assembler's flat fill).
+#[test]
+fn pattern_is_exactly_the_pairs_that_share_a_block() {
+    for (n, nb, seed) in [
+        (1, 0, 1),
+        (6, 0, 2),
+        (30, 25, 7),
+        (200, 400, 11),
+        (50, 3, 5),
+    ] {
+        let p = RandomBlocks::new(n, nb, seed);
+        let asm = Assembler::new(&p).unwrap();
+        let mut want = std::collections::BTreeSet::new();
+        for j in 0..n {
+            want.insert((j, j));
+        }
+        for b in 0..p.n_blocks() {
+            for &gj in p.block_dofs(b) {
+                for &gi in p.block_dofs(b) {
+                    if gi <= gj {
+                        want.insert((gi, gj));
+                    }
+                }
+            }
+        }
+        let pat = asm.pattern();
+        let mut got = std::collections::BTreeSet::new();
+        for j in 0..n {
+            for &i in &pat.row_idx()[pat.col_ptr()[j]..pat.col_ptr()[j + 1]] {
+                assert!(got.insert((i, j)), "({i}, {j}) twice");
+            }
+        }
+        assert_eq!(got, want, "n {n}, {nb} blocks");
+        assert_eq!(pat.nnz(), want.len());
+    }
+}
