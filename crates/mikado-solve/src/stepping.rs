@@ -138,7 +138,8 @@ pub const PREDICTOR_SHIFTS: [f64; 11] = [
 struct Judge {
     /// The tangent predictor's guard applies.
     guard: bool,
-    /// The trial holds the Hermite predictor's curvature term (`Stepper::curvature`).
+    /// The Hermite predictor's curvature term (`Stepper::curvature`) is to be tried on top of
+    /// the tangent prediction in the trial.
     curvature: bool,
     /// The tangent increment could not be computed (the trial is the plain prediction): with
     /// the guard, only the shifted predictions are tried.
@@ -334,7 +335,8 @@ pub struct Stepper {
     delta_f: Vec<f64>,
     /// The plain prediction, for the tangent predictor's guard.
     plain: Vec<f64>,
-    /// The Hermite predictor's curvature term, added to the tangent prediction in `trial`.
+    /// The Hermite predictor's curvature term, which `judge_prediction` adds to the tangent
+    /// prediction in `trial` (in `spare`) and keeps where it lowers the energy.
     curvature: Vec<f64>,
     /// A second predicted state being judged against `trial`: the Hermite prediction, or one of
     /// the guard's shifted ones.
@@ -692,7 +694,7 @@ impl Stepper {
     }
 
     /// With the new load's external force in the system: the Hermite predictor's choice (the
-    /// curvature term stays only when it does not raise `Π` above the tangent prediction's),
+    /// curvature term stays only when it lowers `Π` below the tangent prediction's),
     /// then the tangent predictor's guard ([`StepperSettings::predictor_guard`]), which keeps the
     /// trial state when its energy is not above the plain prediction's, else halves its free
     /// increment until it is, or tries the shifted predictions
