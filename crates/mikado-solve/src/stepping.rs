@@ -622,14 +622,8 @@ impl Stepper {
                 }
             }
             Predictor::Tangent | Predictor::Hermite => {
-                // delta on prescribed = new value − current.
                 let mut delta = std::mem::take(&mut self.trial);
-                delta.iter_mut().for_each(|v| *v = 0.0);
-                for (k, &d) in self.load.prescribed().iter().enumerate() {
-                    if d < n {
-                        delta[d] = self.values[k] - self.x[d];
-                    }
-                }
+                self.prescribed_step(&mut delta);
                 for i in 0..n {
                     self.delta_f[i] = self.force[i] - self.force_now[i];
                 }
@@ -762,6 +756,18 @@ impl Stepper {
         }
     }
 
+    /// `delta` zero on the free unknowns and, on the prescribed ones, the step to their values
+    /// at the new load (new value − current), as a tangent increment starts.
+    fn prescribed_step(&self, delta: &mut [f64]) {
+        let n = self.x.len();
+        delta.iter_mut().for_each(|v| *v = 0.0);
+        for (k, &d) in self.load.prescribed().iter().enumerate() {
+            if d < n {
+                delta[d] = self.values[k] - self.x[d];
+            }
+        }
+    }
+
     /// The guard's shifted predictions ([`StepperSettings::predictor_guard_shifts`]): the
     /// first-order increment from the last converged state through its tangent shifted by each
     /// `μ` of [`PREDICTOR_SHIFTS`] in turn; the one of least energy goes to `trial` when it is
@@ -772,14 +778,10 @@ impl Stepper {
         let n = self.x.len();
         let mut delta = std::mem::take(&mut self.spare);
         delta.resize(n, 0.0);
-        let (mut best, mut found, mut facts) = (e_plain, false, 0);
+        // A prediction is kept only below `e_plain`: one was found once `best` is below it.
+        let (mut best, mut facts) = (e_plain, 0);
         for &mu in &PREDICTOR_SHIFTS {
-            delta.iter_mut().for_each(|v| *v = 0.0);
-            for (k, &d) in self.load.prescribed().iter().enumerate() {
-                if d < n {
-                    delta[d] = self.values[k] - self.x[d];
-                }
-            }
+            self.prescribed_step(&mut delta);
             facts += 1;
             let ok = self
                 .system
@@ -802,10 +804,9 @@ impl Stepper {
             match energy {
                 Some(e) if e < best => {
                     best = e;
-                    found = true;
                     std::mem::swap(&mut self.trial, &mut delta);
                 }
-                _ if found => break,
+                _ if best < e_plain => break,
                 _ => {}
             }
         }

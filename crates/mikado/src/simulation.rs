@@ -661,52 +661,7 @@ impl SimulationBuilder {
     pub fn build(self) -> Result<Simulation, BuildError> {
         Self::finish(self.prepare()?)
     }
-}
 
-/// Why [`SimulationBuilder::moduli`] gave no moduli: the set-up or the moduli themselves.
-#[derive(Debug, thiserror::Error)]
-pub enum ModuliSetupError {
-    /// The options or the network (what [`SimulationBuilder::build`] would refuse).
-    #[error(transparent)]
-    Build(#[from] BuildError),
-    /// The moduli (a mechanism, a state that does not fit, the linear algebra).
-    #[error(transparent)]
-    Moduli(#[from] mikado_rve::ModuliError),
-}
-
-/// What [`SimulationBuilder::prepare`] gives: the validated options, the pruned network and
-/// its mesh.
-struct Prepared {
-    config: Config,
-    network: Network,
-    mesh: Mesh,
-    filament_length: f64,
-    total_length: f64,
-    observers: Vec<Box<dyn Observer + Send>>,
-    keep_states: bool,
-}
-
-/// The network problem of [`Simulation::moduli`]: the mesh with `U12`, and for the RVE `U1`
-/// and `U2` too, as unknowns, no liquid.
-fn moduli_problem(
-    config: &Config,
-    mesh: &Mesh,
-    filament_length: f64,
-) -> Result<NetworkProblem, mikado_rve::RveError> {
-    let mut macros = MacroSet::default();
-    macros.set(MacroDof::U12, true);
-    if config.model == Model::Rve {
-        macros.set(MacroDof::U1, true);
-        macros.set(MacroDof::U2, true);
-    }
-    NetworkProblem::builder(mesh, config.material.section())
-        .macros(macros)
-        .filament_length(filament_length)
-        .axial_strain(config.mesh.axial_strain)
-        .build()
-}
-
-impl SimulationBuilder {
     /// The first part of [`build`](Self::build) (and all of [`moduli`](Self::moduli)'s set-up
     /// but the problem): the options validated, the network checked, pruned and meshed.
     fn prepare(self) -> Result<Prepared, BuildError> {
@@ -855,6 +810,49 @@ impl SimulationBuilder {
             readout,
         })
     }
+}
+
+/// Why [`SimulationBuilder::moduli`] gave no moduli: the set-up or the moduli themselves.
+#[derive(Debug, thiserror::Error)]
+pub enum ModuliSetupError {
+    /// The options or the network (what [`SimulationBuilder::build`] would refuse).
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// The moduli (a mechanism, a state that does not fit, the linear algebra).
+    #[error(transparent)]
+    Moduli(#[from] mikado_rve::ModuliError),
+}
+
+/// What [`SimulationBuilder::prepare`] gives: the validated options, the pruned network and
+/// its mesh.
+struct Prepared {
+    config: Config,
+    network: Network,
+    mesh: Mesh,
+    filament_length: f64,
+    total_length: f64,
+    observers: Vec<Box<dyn Observer + Send>>,
+    keep_states: bool,
+}
+
+/// The network problem of [`Simulation::moduli`]: the mesh with `U12`, and for the RVE `U1`
+/// and `U2` too, as unknowns, no liquid.
+fn moduli_problem(
+    config: &Config,
+    mesh: &Mesh,
+    filament_length: f64,
+) -> Result<NetworkProblem, mikado_rve::RveError> {
+    let mut macros = MacroSet::default();
+    macros.set(MacroDof::U12, true);
+    if config.model == Model::Rve {
+        macros.set(MacroDof::U1, true);
+        macros.set(MacroDof::U2, true);
+    }
+    NetworkProblem::builder(mesh, config.material.section())
+        .macros(macros)
+        .filament_length(filament_length)
+        .axial_strain(config.mesh.axial_strain)
+        .build()
 }
 
 fn liquid_error(

@@ -70,9 +70,10 @@ pub struct NewtonSettings {
     /// How much further below the tracked shift the first retry after a failed pure Newton
     /// factorisation goes \[10\]: with `R > 1` it tries `last/(shift_decay · R)` first, then
     /// `last/shift_decay`, then `last`, then growth (one more factorisation when the first retry
-    /// fails); 1 tries `last/shift_decay` first, the search before this setting. A step that starts far inside an indefinite region needs a large
-    /// shift once (μ = 13 in units of the diagonal at a prediction of
-    /// `sweep/rho13/lb1e-4/seed1/unit-cell`, step 9); `shift_decay` alone then lowers it by 3
+    /// fails); 1 tries `last/shift_decay` first, the search before this setting. A step that
+    /// starts far inside an indefinite region needs a large shift once (μ = 13 in units of the
+    /// diagonal at a prediction of `sweep/rho13/lb1e-4/seed1/unit-cell`, step 9);
+    /// `shift_decay` alone then lowers it by 3
     /// per iteration, so that the step crawls for a dozen damped iterations after the negative
     /// curvature has gone. Finite and ≥ 1. On the full hard-case suite (`docs/hardcases.md`,
     /// 125 converged cases), 1 → 10: the sum of the mean iterations per step 575.2 → 542.5, the

@@ -192,6 +192,8 @@ fn a_deeper_first_retry_of_the_shift_converges_to_the_same_minima() {
     };
     let (i1, x1) = solve(1.0);
     let (i10, x10) = solve(10.0);
+    // In a well: the two springs pull an unknown with at most 2κ·2 = 0.4 against the well's
+    // curvature 2 at ±1, so it sits within about 0.2 of ±1.
     assert!(x10.iter().all(|v| (v.abs() - 1.0).abs() < 0.3), "{x10:?}");
     let wells = |x: &[f64]| x.iter().map(|v| v.is_sign_positive()).collect::<Vec<_>>();
     assert_eq!(wells(&x1), wells(&x10), "{i1} / {i10} iterations");
